@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.20)
+project(splinevdb VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SPLINEVDB_NATIVE "Optimise for this machine's CPU (-march=native); binaries are not portable" OFF)
+option(SPLINEVDB_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SPLINEVDB_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(SPLINEVDB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+include(GNUInstallDirs)
+
+# OpenVDB 10 on Debian ships only FindOpenVDB.cmake (it needs boost-iostreams).
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_package(TBB REQUIRED)
+find_package(OpenImageIO REQUIRED)
+find_package(glm REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+
+set(SPLINEVDB_WARNINGS -Wall -Wextra)
+if(SPLINEVDB_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(SPLINEVDB_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---------------------------------------------------------------- library
+file(GLOB_RECURSE SPLINEVDB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE SPLINEVDB_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/splinevdb/*.h)
+add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
+add_library(splinevdb::splinevdb ALIAS splinevdb)
+target_include_directories(splinevdb PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_options(splinevdb PRIVATE ${SPLINEVDB_WARNINGS})
+target_link_libraries(splinevdb
+  PUBLIC OpenVDB::openvdb TBB::tbb
+  PRIVATE OpenImageIO::OpenImageIO glm::glm ZLIB::ZLIB Threads::Threads)
+configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
+
+# ---------------------------------------------------------------- CLI
+file(GLOB SPLINEVDB_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli/*.cpp)
+add_executable(splinevdb_cli ${SPLINEVDB_CLI_SOURCES})
+set_target_properties(splinevdb_cli PROPERTIES OUTPUT_NAME splinevdb)
+target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
+target_link_libraries(splinevdb_cli PRIVATE splinevdb CLI11::CLI11 glm::glm)
+
+# ---------------------------------------------------------------- install + exported package
+install(TARGETS splinevdb EXPORT splinevdbTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/splinevdb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/splinevdb)
+install(EXPORT splinevdbTargets NAMESPACE splinevdb:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/splinevdb)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(tools/cmake/splinevdbConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/splinevdb)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/splinevdb)
+
+# ---------------------------------------------------------------- tests
+if(SPLINEVDB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,55 @@
+/// @file Prefilter.h
+/// @brief Direct cubic B-spline transform (Unser's prefilter) on dense lines and volumes.
+///
+/// The prefilter turns samples f into coefficients c such that the cubic
+/// B-spline sum_k c[k] beta3(x - k) passes through every sample (REFERENCE.md §3).
+/// Dense arrays are x fastest: element (i,j,k) is at i + nx*(j + ny*k).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace splinevdb {
+
+/// @brief How a line is continued past its ends.
+enum class Boundary {
+    Mirror,   ///< whole-sample symmetric, d c b | a b c d | c b a (scipy 'mirror')
+    Constant, ///< the samples continue as a constant background value on both sides (the VDB meaning)
+    Periodic  ///< the line repeats (scipy 'grid-wrap')
+};
+
+/// @brief The cubic B-spline pole z = sqrt(3) - 2 (REFERENCE.md §3).
+constexpr double kBSplinePole = -0.267949192431122706472553658494127633;
+
+/// @brief Horizon H = ceil(ln tol / ln |z|) of the mirror causal initialisation (REFERENCE.md §3 table).
+int causalHorizon(double tolerance);
+
+/// @brief Halo width in voxels beyond which sparse coefficients differ from the background
+/// by less than @a relTolerance times max|f - b| in 3D (REFERENCE.md §4: 21.3 |z|^d).
+int coefficientHalo(double relTolerance);
+
+/// @brief Options of the prefilter.
+struct PrefilterOptions {
+    Boundary boundary = Boundary::Mirror; ///< line continuation
+    double background = 0.0;              ///< value outside the line, for Boundary::Constant
+    double tolerance = 1e-7;              ///< truncation tolerance of the mirror initialisation sum
+};
+
+/// @brief Prefilters one strided line in place, accumulating in @a Acc.
+/// @details Implements REFERENCE.md §3 exactly: gain 6, causal pass with the
+/// boundary's initial value, anticausal pass. A line of length 1 is left unchanged.
+/// Throws splinevdb::Error when the result is not finite.
+template <typename T, typename Acc = double>
+void prefilterLine(T* data, std::size_t n, std::ptrdiff_t stride, const PrefilterOptions& opt = {});
+
+/// @brief Prefilters a dense x-fastest volume in place along x, then y, then z (TBB-parallel over lines).
+/// @details Axes of length 1 are skipped. Float data accumulates in float (measured
+/// within 3e-7 of double relative to the data range, REFERENCE.md §5), with the
+/// initial-value sums in double. Throws splinevdb::Error on non-finite input or output.
+void prefilterVolume(float* data, std::size_t nx, std::size_t ny, std::size_t nz,
+                     const PrefilterOptions& opt = {});
+/// @brief Double-precision reference version of prefilterVolume().
+void prefilterVolume(double* data, std::size_t nx, std::size_t ny, std::size_t nz,
+                     const PrefilterOptions& opt = {});
+
+} // namespace splinevdb

@@ -1,0 +1,48 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Python with Debian's scipy/numpy (the pyenv python3 on PATH lacks them).
+find_program(SPLINEVDB_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+
+# One test program per module directory, mirroring src/.
+file(GLOB TEST_MODULE_DIRS LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(mod ${TEST_MODULE_DIRS})
+  if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${mod} AND NOT mod STREQUAL "bench" AND NOT mod STREQUAL "data"
+     AND NOT mod STREQUAL "consumer")
+    file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/*.cpp)
+    if(srcs)
+      add_executable(test_${mod} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/TestSupport.cpp)
+      target_include_directories(test_${mod} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+      target_compile_options(test_${mod} PRIVATE ${SPLINEVDB_WARNINGS})
+      target_compile_definitions(test_${mod} PRIVATE
+        SPLINEVDB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+        SPLINEVDB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+        SPLINEVDB_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+        SPLINEVDB_CLI="$<TARGET_FILE:splinevdb_cli>"
+        SPLINEVDB_PYTHON="${SPLINEVDB_SYSTEM_PYTHON}")
+      target_link_libraries(test_${mod} PRIVATE splinevdb GTest::gtest GTest::gtest_main)
+      add_dependencies(test_${mod} splinevdb_cli)
+      gtest_discover_tests(test_${mod} TEST_PREFIX "${mod}." DISCOVERY_TIMEOUT 60
+        PROPERTIES ENVIRONMENT "SPLINEVDB_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+    endif()
+  endif()
+endforeach()
+
+# A user's project built against the installed package (find_package(splinevdb)).
+add_test(NAME install.consumer_project
+  COMMAND ${CMAKE_COMMAND}
+    -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${PROJECT_BINARY_DIR}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+set_tests_properties(install.consumer_project PROPERTIES TIMEOUT 600)
+
+if(SPLINEVDB_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+  foreach(b ${bench_srcs})
+    get_filename_component(bn ${b} NAME_WE)
+    add_executable(${bn} ${b})
+    target_compile_options(${bn} PRIVATE ${SPLINEVDB_WARNINGS})
+    target_link_libraries(${bn} PRIVATE splinevdb benchmark::benchmark)
+  endforeach()
+endif()

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package splinevdb needs to build, test and run its
+# demo. The README and .ci/run both call this script; it is the single list.
+set -euo pipefail
+if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+export DEBIAN_FRONTEND=noninteractive
+PKGS=(
+  # toolchain
+  build-essential cmake ninja-build ccache pkg-config git
+  # core: OpenVDB 10 (its FindOpenVDB needs boost-iostreams), TBB, GLM, CLI11
+  libopenvdb-dev libboost-iostreams-dev libtbb-dev libblosc-dev zlib1g-dev
+  libglm-dev libcli11-dev
+  # images
+  libopenimageio-dev openimageio-tools
+  # medical formats
+  libteem-dev libnifti2-dev libgdcm-dev
+  # tests and benchmarks
+  googletest libgtest-dev libgmock-dev libbenchmark-dev
+  # OpenVDB command-line tools (vdb_print, vdb_render, vdb_tool) for comparison tests
+  libopenvdb-tools
+  # python reference (scipy is the external reference for spline values), plots
+  python3 python3-numpy python3-scipy python3-matplotlib python3-openvdb python3-openimageio
+  python3-imageio python3-nibabel
+)
+if ! dpkg-query -W -f='${Status}\n' "${PKGS[@]}" 2>/dev/null | grep -qv '^install ok installed$' \
+   && [ "$(dpkg-query -W -f='${Status}\n' "${PKGS[@]}" 2>/dev/null | wc -l)" -eq "${#PKGS[@]}" ]; then
+  echo "install-deps: all ${#PKGS[@]} packages already installed"
+  exit 0
+fi
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${PKGS[@]}"
