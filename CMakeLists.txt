@@ -26,6 +26,7 @@ list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenImageIO REQUIRED)
+include(${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake/FixOpenImageIO.cmake)
 find_package(glm REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -57,17 +58,23 @@ configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/spli
 
 # ---------------------------------------------------------------- CLI
 file(GLOB SPLINEVDB_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli/*.cpp)
-add_executable(splinevdb_cli ${SPLINEVDB_CLI_SOURCES})
-set_target_properties(splinevdb_cli PROPERTIES OUTPUT_NAME splinevdb)
-target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
-target_link_libraries(splinevdb_cli PRIVATE splinevdb CLI11::CLI11 glm::glm)
+if(SPLINEVDB_CLI_SOURCES)
+  add_executable(splinevdb_cli ${SPLINEVDB_CLI_SOURCES})
+  set_target_properties(splinevdb_cli PROPERTIES OUTPUT_NAME splinevdb)
+  target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
+  target_link_libraries(splinevdb_cli PRIVATE splinevdb CLI11::CLI11 glm::glm)
+else()
+  message(WARNING "tools/cli/*.cpp not found: the splinevdb CLI is not built")
+endif()
 
 # ---------------------------------------------------------------- install + exported package
 install(TARGETS splinevdb EXPORT splinevdbTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET splinevdb_cli)
+  install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 install(DIRECTORY include/splinevdb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/splinevdb)
 install(EXPORT splinevdbTargets NAMESPACE splinevdb:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/splinevdb)
@@ -78,6 +85,7 @@ configure_package_config_file(tools/cmake/splinevdbConfig.cmake.in
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/splinevdbConfigVersion.cmake
+  tools/cmake/FixOpenImageIO.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/splinevdb)
 
 # ---------------------------------------------------------------- tests

@@ -18,10 +18,12 @@ foreach(mod ${TEST_MODULE_DIRS})
         SPLINEVDB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
         SPLINEVDB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
         SPLINEVDB_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-        SPLINEVDB_CLI="$<TARGET_FILE:splinevdb_cli>"
+        SPLINEVDB_CLI="$<$<TARGET_EXISTS:splinevdb_cli>:$<TARGET_FILE:splinevdb_cli>>"
         SPLINEVDB_PYTHON="${SPLINEVDB_SYSTEM_PYTHON}")
       target_link_libraries(test_${mod} PRIVATE splinevdb GTest::gtest GTest::gtest_main)
-      add_dependencies(test_${mod} splinevdb_cli)
+      if(TARGET splinevdb_cli)
+        add_dependencies(test_${mod} splinevdb_cli)
+      endif()
       gtest_discover_tests(test_${mod} TEST_PREFIX "${mod}." DISCOVERY_TIMEOUT 60
         PROPERTIES ENVIRONMENT "SPLINEVDB_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
     endif()
