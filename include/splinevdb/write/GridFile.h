@@ -15,6 +15,16 @@ void initialize();
 /// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
 openvdb::GridPtrVec readGrids(const std::string& path);
 
+/// @brief The grids and the file-level metadata of a .vdb file.
+struct VdbFileContents {
+    openvdb::GridPtrVec grids;     ///< every grid, fully loaded
+    openvdb::MetaMap::Ptr metadata; ///< file-level metadata (never null)
+};
+
+/// @brief Reads every grid and the file-level metadata of a .vdb file.
+/// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
+VdbFileContents readVdbFile(const std::string& path);
+
 /// @brief Returns grid @a name of @a grids as a FloatGrid, or the first FloatGrid when @a name is empty.
 /// @throws splinevdb::Error (mentioning @a path) when there is no such grid or it is not float.
 openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,

@@ -1,0 +1,157 @@
+// Reading .vdb files with errors that name the file, and writing them atomically.
+#include <splinevdb/write/GridFile.h>
+#include <splinevdb/util/Error.h>
+
+#include <openvdb/io/File.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace splinevdb {
+
+void initialize()
+{
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+namespace {
+
+/// Checks that @a path is a readable regular file starting with the OpenVDB magic number.
+void checkVdbHeader(const std::string& path)
+{
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (ec || !fs::exists(st)) throw Error(path, "no such file: expected an existing .vdb file");
+    if (fs::is_directory(st)) throw Error(path, "is a directory: expected a .vdb file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
+    unsigned char head[8] = {0};
+    in.read(reinterpret_cast<char*>(head), sizeof head);
+    const std::streamsize got = in.gcount();
+    const std::int64_t magic = std::int64_t(head[0]) | std::int64_t(head[1]) << 8 | std::int64_t(head[2]) << 16
+                               | std::int64_t(head[3]) << 24;
+    if (got < std::streamsize(sizeof head) || magic != openvdb::OPENVDB_MAGIC)
+        throw Error(path, "not a VDB file (no OpenVDB header): expected a .vdb file written by OpenVDB");
+}
+
+std::string describeGrids(const openvdb::GridPtrVec& grids)
+{
+    std::ostringstream s;
+    for (std::size_t n = 0; n < grids.size(); ++n)
+        s << (n ? ", " : "") << "'" << grids[n]->getName() << "' (" << grids[n]->valueType() << ")";
+    return s.str();
+}
+
+} // namespace
+
+VdbFileContents readVdbFile(const std::string& path)
+{
+    initialize();
+    checkVdbHeader(path);
+    VdbFileContents out;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        openvdb::GridPtrVecPtr grids = file.getGrids();
+        out.metadata = file.getMetadata();
+        file.close();
+        if (grids) out.grids = *grids;
+    } catch (const openvdb::Exception& e) {
+        throw Error(path, std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
+    } catch (const std::exception& e) {
+        throw Error(path, std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
+    }
+    if (!out.metadata) out.metadata.reset(new openvdb::MetaMap);
+    return out;
+}
+
+openvdb::GridPtrVec readGrids(const std::string& path) { return readVdbFile(path).grids; }
+
+openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,
+                                        const std::string& path)
+{
+    if (grids.empty()) throw Error(path, "the file holds no grids: expected at least one float grid");
+    if (name.empty()) {
+        for (const auto& g : grids)
+            if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return f;
+        throw Error(path, "no float grid among " + describeGrids(grids) + ": expected a float grid");
+    }
+    for (const auto& g : grids) {
+        if (g->getName() != name) continue;
+        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return f;
+        throw Error(path, "grid '" + name + "' holds " + g->valueType() + " values: expected a float grid");
+    }
+    throw Error(path, "no grid named '" + name + "'; the file holds " + describeGrids(grids));
+}
+
+void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta)
+{
+    initialize();
+    if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");
+    const fs::path target(path);
+    std::error_code ec;
+    if (fs::is_directory(target, ec)) throw Error(path, "is a directory: expected a file name such as out.vdb");
+    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    if (!fs::is_directory(dir, ec))
+        throw Error(path, "directory " + dir.string() + " does not exist: expected an existing directory");
+
+    // Permissions of the result: those of the file it replaces, else 0666 minus the umask.
+    mode_t mode = 0;
+    struct stat st;
+    if (::stat(path.c_str(), &st) == 0) {
+        mode = st.st_mode & 07777;
+    } else {
+        const mode_t mask = ::umask(0);
+        ::umask(mask);
+        mode = 0666 & ~mask;
+    }
+
+    std::string tmp = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+    std::vector<char> buf(tmp.begin(), tmp.end());
+    buf.push_back('\0');
+    const int fd = ::mkstemp(buf.data());
+    if (fd < 0)
+        throw Error(path, "cannot create a temporary file in " + dir.string() + ": " + std::strerror(errno));
+    tmp.assign(buf.data());
+    ::fchmod(fd, mode);
+    ::close(fd);
+
+    try {
+        {
+            openvdb::io::File file(tmp);
+            file.write(grids, fileMeta);
+            file.close();
+        }
+        const int rfd = ::open(tmp.c_str(), O_RDONLY);
+        if (rfd < 0) throw Error(std::string("cannot reopen the temporary file: ") + std::strerror(errno));
+        const bool synced = ::fsync(rfd) == 0;
+        const int syncErr = errno;
+        struct stat ts;
+        const bool sized = ::fstat(rfd, &ts) == 0 && ts.st_size > 0;
+        ::close(rfd);
+        if (!synced) throw Error(std::string("cannot flush the temporary file to disk: ") + std::strerror(syncErr));
+        if (!sized) throw Error("the temporary file is empty after writing");
+        if (std::rename(tmp.c_str(), path.c_str()) != 0)
+            throw Error(std::string("cannot rename the temporary file into place: ") + std::strerror(errno));
+    } catch (const Error& e) {
+        std::remove(tmp.c_str());
+        throw Error(path, std::string("cannot write: ") + e.what());
+    } catch (const std::exception& e) {
+        std::remove(tmp.c_str());
+        throw Error(path, std::string("cannot write: ") + e.what());
+    }
+}
+
+} // namespace splinevdb
