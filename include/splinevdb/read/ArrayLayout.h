@@ -1,0 +1,40 @@
+/// @file ArrayLayout.h
+/// @brief Element types, byte orders and axis orders of dense arrays stored in files.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief Element type of a dense array in a file (all are converted to float on reading).
+/// @details u32/i32 values beyond 2^24 in magnitude lose precision in float; f64
+/// values beyond the float range are refused (NaN and Inf pass through to the
+/// grid's non-finite policy).
+enum class ScalarType { U8, I8, U16, I16, U32, I32, F32, F64 };
+
+/// @brief Byte order of multi-byte elements.
+enum class Endian { Little, Big };
+
+/// @brief How a C-order array is indexed.
+/// @details ZYX: shape (nz, ny, nx), element [k][j][i] is voxel (i,j,k), x fastest in
+/// memory (raw files, SimpleITK/ITK arrays). XYZ: shape (nx, ny, nz), element
+/// [i][j][k] is voxel (i,j,k) (nibabel, pyopenvdb copyFromArray); in C order z is fastest.
+enum class Axes { ZYX, XYZ };
+
+/// @brief Name of a type as used on the command line, e.g. "i16".
+const char* scalarTypeName(ScalarType t);
+/// @brief Size in bytes of one element.
+std::size_t scalarTypeSize(ScalarType t);
+/// @brief Parses "u8|i8|u16|i16|u32|i32|f32|f64"; throws splinevdb::Error listing the valid names.
+ScalarType parseScalarType(const std::string& name);
+/// @brief Name of a byte order, "little" or "big".
+const char* endianName(Endian e);
+/// @brief Parses "little|big"; throws splinevdb::Error listing the valid names.
+Endian parseEndian(const std::string& name);
+/// @brief Name of an axis order, "zyx" or "xyz".
+const char* axesName(Axes a);
+/// @brief Parses "zyx|xyz"; throws splinevdb::Error listing the valid names.
+Axes parseAxes(const std::string& name);
+
+} // namespace splinevdb

@@ -1,0 +1,42 @@
+/// @file VolumeReader.h
+/// @brief Reading a dense volume from any supported file format (raw, .npy).
+#pragma once
+
+#include <splinevdb/grid/DenseVolume.h>
+#include <splinevdb/read/ArrayLayout.h>
+#include <splinevdb/read/RawReader.h>
+
+#include <openvdb/math/Vec3.h>
+#include <openvdb/util/NullInterrupter.h>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief What readVolume() needs to know about an input file.
+struct ReadOptions {
+    std::string format;                                ///< "raw", "npy", or "" to choose from the file
+    std::optional<std::array<std::uint64_t, 3>> dims;  ///< raw only, required: samples along x, y, z
+    std::optional<ScalarType> type;                    ///< raw only, required: element type
+    std::optional<Endian> endian;                      ///< raw only: byte order (default little)
+    std::optional<std::uint64_t> offset;               ///< raw only: header bytes to skip (default 0)
+    Axes axes = Axes::ZYX;                             ///< array index order (raw and npy)
+    std::optional<openvdb::Vec3d> spacing;             ///< voxel spacing (default 1,1,1)
+    std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0)
+};
+
+/// @brief The format readVolume() would use for @a path: @a format if given, else from
+/// the extension (.npy; .raw .bin .dat .img), the .npy magic bytes, or "raw" when @a rawHint.
+/// @throws splinevdb::Error when it cannot tell, or for an unknown format name.
+std::string volumeFormat(const std::string& path, const std::string& format, bool rawHint = false);
+
+/// @brief Reads @a path as a DenseVolume with the geometry of @a opt.
+/// @throws splinevdb::Error naming the file: unknown format, raw options given for
+/// .npy input, missing raw dims/type, invalid geometry, or any reader error.
+DenseVolume readVolume(const std::string& path, const ReadOptions& opt,
+                       openvdb::util::NullInterrupter* interrupter = nullptr);
+
+} // namespace splinevdb

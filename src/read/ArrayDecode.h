@@ -1,0 +1,30 @@
+// Private helpers shared by the readers: decoding a block of file elements into floats.
+#pragma once
+
+#include <splinevdb/read/ArrayLayout.h>
+
+#include <openvdb/util/NullInterrupter.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace splinevdb {
+namespace detail {
+
+/// "X x Y x Z" for messages.
+std::string dimsText(const std::array<std::uint64_t, 3>& d);
+
+/// Size of @a path in bytes; throws Error when it is missing, a directory or unreadable.
+std::uint64_t fileSize(const std::string& path);
+
+/// Reads nx*ny*nz elements of @a type at byte @a offset of @a path and returns them as floats,
+/// x fastest. @a zFastest says the file holds them z fastest (index z + nz*(y + ny*x)).
+/// The caller has checked the counts and the file size.
+std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, ScalarType type, Endian endian,
+                               const std::array<std::uint64_t, 3>& dims, bool zFastest,
+                               openvdb::util::NullInterrupter* interrupter);
+
+} // namespace detail
+} // namespace splinevdb
