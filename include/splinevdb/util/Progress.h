@@ -1,0 +1,40 @@
+/// @file Progress.h
+/// @brief A progress reporter for long operations: percentages on a terminal, and Ctrl-C as a clean cancel.
+#pragma once
+
+#include <openvdb/util/NullInterrupter.h>
+
+#include <atomic>
+#include <mutex>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief Prints "name NN%" on stderr when enabled; wasInterrupted() is true after SIGINT (see installInterruptHandler()).
+class ConsoleProgress : public openvdb::util::NullInterrupter
+{
+public:
+    /// @brief Reports when @a enabled (callers pass e.g. !quiet && isatty(stderr)).
+    explicit ConsoleProgress(bool enabled);
+    /// @brief True when stderr is a terminal.
+    static bool stderrIsTerminal();
+    /// @brief Makes SIGINT/SIGTERM set a flag that wasInterrupted() reports, so work stops cleanly.
+    static void installInterruptHandler();
+    /// @brief True after SIGINT/SIGTERM was received (with the handler installed).
+    static bool interruptRequested();
+
+    /// @brief Starts reporting the operation @a name.
+    void start(const char* name = nullptr) override;
+    /// @brief Ends the current operation, clearing its line.
+    void end() override;
+    /// @brief Reports @a percent (when >= 0); thread-safe. True when an interrupt was requested.
+    bool wasInterrupted(int percent = -1) override;
+
+private:
+    bool mEnabled;
+    std::mutex mMutex;
+    std::string mName;
+    std::atomic<int> mLast{-1};
+};
+
+} // namespace splinevdb
