@@ -1,0 +1,66 @@
+/// @file PointProbe.h
+/// @brief The engine behind `splinevdb sample`: read points, reconstruct value + gradient at each, print them.
+#pragma once
+
+#include <splinevdb/sample/Filter.h>
+#include <splinevdb/sample/Sampler.h>
+
+#include <openvdb/openvdb.h>
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace splinevdb {
+
+/// @brief Coordinate space of probe points (and of the gradients reported).
+enum class Space {
+    Index, ///< voxel centres at integer coordinates
+    World  ///< the grid's transform
+};
+
+/// @brief Parses "index|world"; throws splinevdb::Error listing the valid names.
+Space parseSpace(const std::string& name);
+
+/// @brief Reads points, three numbers per line (spaces, tabs or commas between them).
+/// @details Blank lines and text from '#' to the end of a line are skipped.
+/// @throws splinevdb::Error naming @a sourceName and the line number of a malformed line.
+std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sourceName);
+
+/// @brief Options of probeFile().
+struct ProbeOptions {
+    std::string grid;                        ///< grid name; empty: the first float grid that is not a coefficient grid
+    Filter filter = Filter::BSplineInterp;   ///< reconstruction filter
+    Gradient gradient = Gradient::Analytic;  ///< gradient estimator (None: value only, gradient printed as 0)
+    Space space = Space::Index;              ///< space of the points and of the gradients
+    Precision precision = Precision::Float;  ///< evaluation precision
+    double coeffTolerance = 1e-6;            ///< largest acceptable relative tolerance of stored coefficients (and of built ones)
+};
+
+/// @brief What probeFile() used.
+struct ProbeReport {
+    std::string gridName;             ///< the data grid sampled
+    bool reusedCoefficients = false;  ///< a coefficient grid stored in the file was used
+    bool builtCoefficients = false;   ///< a coefficient grid was built in memory
+    std::size_t points = 0;           ///< number of points sampled
+};
+
+/// @brief The data grid of @a grids to sample: @a name, or the first float grid that is not a coefficient grid.
+/// @throws splinevdb::Error mentioning @a path when there is none.
+openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const std::string& name,
+                                       const std::string& path);
+
+/// @brief Samples @a data at @a points (TBB-parallel, one Sampler copy per task), in @a space.
+std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space);
+
+/// @brief Writes one line "x y z value gx gy gz" per point, every number with %.9g.
+void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, const std::vector<Sample>& samples);
+
+/// @brief Reads @a vdbPath, samples the grid at the points read from @a points and writes them to @a out.
+/// @details For filters that need coefficients, a coefficient grid stored in the file with a
+/// tolerance <= coeffTolerance is reused (findCoefficients), otherwise one is built in memory.
+/// @throws splinevdb::Error naming the file concerned.
+ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
+                      std::ostream& out, const ProbeOptions& opt);
+
+} // namespace splinevdb

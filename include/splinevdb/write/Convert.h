@@ -1,0 +1,64 @@
+/// @file Convert.h
+/// @brief The read -> grid -> (coefficients) -> write pipeline behind `splinevdb convert`.
+#pragma once
+
+#include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/grid/GridFromDense.h>
+#include <splinevdb/read/VolumeReader.h>
+
+#include <openvdb/openvdb.h>
+#include <openvdb/util/NullInterrupter.h>
+
+#include <array>
+#include <cstddef>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief File-level metadata keys written by convertToVdb().
+namespace filemeta {
+constexpr const char* kVersion = "splinevdb_version";           ///< splinevdb version that wrote the file (string)
+constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input path as given (string)
+constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw" or "npy" (string)
+constexpr const char* kSourceType = "splinevdb_source_type";    ///< element type in the input, e.g. "i16" (string)
+constexpr const char* kSourceDims = "splinevdb_source_dims";    ///< input dims x,y,z (vec3i)
+constexpr const char* kSourceAxes = "splinevdb_source_axes";    ///< axis order of the input array, "zyx" or "xyz" (string)
+constexpr const char* kValueMin = "splinevdb_value_min";        ///< smallest finite input value (double)
+constexpr const char* kValueMax = "splinevdb_value_max";        ///< largest finite input value (double)
+constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced"; ///< non-finite samples replaced (int64, only when > 0)
+} // namespace filemeta
+
+/// @brief Everything `convert` needs besides the two paths.
+struct ConvertOptions {
+    ReadOptions read;          ///< input format, raw layout, axes, geometry
+    GridOptions grid;          ///< grid name, background, tolerance, class, non-finite policy
+    bool coefficients = false; ///< also store the sparse interpolating B-spline coefficient grid
+    CoefficientOptions coeff;  ///< options of the coefficient grid
+};
+
+/// @brief What convertToVdb() produced.
+struct ConvertResult {
+    std::array<std::size_t, 3> dims{{0, 0, 0}}; ///< input dims x, y, z
+    std::string sourceFormat;                   ///< "raw" or "npy"
+    std::string sourceType;                     ///< element type of the input
+    double minValue = 0.0;                      ///< smallest finite input value
+    double maxValue = 0.0;                      ///< largest finite input value
+    std::size_t nonFinite = 0;                  ///< non-finite samples in the input
+    openvdb::Index64 activeVoxels = 0;          ///< active voxels of the data grid
+    openvdb::Index64 coefficientVoxels = 0;     ///< active voxels of the coefficient grid (0 if none)
+};
+
+/// @brief Checks an output path before any work: it must end in .vdb, its directory must
+/// exist, and it must not be the input file. Throws splinevdb::Error naming the offending file.
+void checkOutputPath(const std::string& input, const std::string& output);
+
+/// @brief Smallest and largest finite value of @a vol (TBB-parallel); false when there is none.
+bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue);
+
+/// @brief Reads @a input, builds the grid (and coefficients), writes @a output atomically with file metadata.
+/// @details On any error nothing is written and an existing @a output is left untouched.
+/// @throws splinevdb::Error naming the file concerned.
+ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
+                           openvdb::util::NullInterrupter* interrupter = nullptr);
+
+} // namespace splinevdb
