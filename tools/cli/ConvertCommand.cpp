@@ -1,0 +1,107 @@
+// `splinevdb convert IN OUT.vdb`: raw or .npy input to a sparse FloatGrid (and its B-spline coefficients).
+#include "Commands.h"
+
+#include <splinevdb/util/Error.h>
+#include <splinevdb/util/Parse.h>
+#include <splinevdb/util/Progress.h>
+#include <splinevdb/write/Convert.h>
+
+#include <cstdio>
+#include <memory>
+
+namespace splinevdb {
+namespace cli {
+
+namespace {
+
+struct ConvertArgs {
+    std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
+    std::string name = "density", nonFinite = "error";
+    double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
+    bool coefficients = false, quiet = false;
+};
+
+/// Runs @a f, prefixing an error with the input file and the option name.
+template <typename F> auto option(const std::string& input, const std::string& flag, F f)
+{
+    try {
+        return f();
+    } catch (const Error& e) {
+        throw Error(input, flag + ": " + e.what());
+    }
+}
+
+int runConvert(const ConvertArgs& a)
+{
+    ConvertOptions opt;
+    ReadOptions& r = opt.read;
+    r.format = a.format;
+    if (!a.dims.empty()) r.dims = option(a.input, "--dims", [&] { return parseUnsignedTriple(a.dims, "dims"); });
+    if (!a.type.empty()) r.type = option(a.input, "--type", [&] { return parseScalarType(a.type); });
+    if (!a.endian.empty()) r.endian = option(a.input, "--endian", [&] { return parseEndian(a.endian); });
+    if (!a.offset.empty()) r.offset = option(a.input, "--offset", [&] { return parseUnsigned(a.offset, "offset"); });
+    r.axes = option(a.input, "--axes", [&] { return parseAxes(a.axes); });
+    if (!a.spacing.empty()) {
+        const auto s = option(a.input, "--spacing", [&] { return parseDoubleTriple(a.spacing, "spacing"); });
+        r.spacing = openvdb::Vec3d(s[0], s[1], s[2]);
+    }
+    if (!a.origin.empty()) {
+        const auto o = option(a.input, "--origin", [&] { return parseDoubleTriple(a.origin, "origin"); });
+        r.origin = openvdb::Vec3d(o[0], o[1], o[2]);
+    }
+    opt.grid.name = a.name;
+    opt.grid.background = float(a.background);
+    opt.grid.tolerance = float(a.tolerance);
+    if (a.nonFinite == "error") opt.grid.nonFinite = NonFinitePolicy::Error;
+    else if (a.nonFinite == "zero") opt.grid.nonFinite = NonFinitePolicy::Zero;
+    else if (a.nonFinite == "background") opt.grid.nonFinite = NonFinitePolicy::Background;
+    else throw Error(a.input, "--non-finite: unknown policy '" + a.nonFinite + "': expected error, zero or background");
+    opt.coefficients = a.coefficients;
+    opt.coeff.relTolerance = a.coeffTolerance;
+
+    const bool progress = showProgress(a.quiet);
+    ConsoleProgress::installInterruptHandler();
+    ConsoleProgress reporter(progress);
+    const ConvertResult res = convertToVdb(a.input, a.output, opt, &reporter);
+    if (progress) {
+        std::fprintf(stderr, "splinevdb: wrote %s: grid '%s', %zu x %zu x %zu %s samples, %llu active voxels",
+                     a.output.c_str(), a.name.c_str(), res.dims[0], res.dims[1], res.dims[2], res.sourceType.c_str(),
+                     static_cast<unsigned long long>(res.activeVoxels));
+        if (a.coefficients)
+            std::fprintf(stderr, ", %llu coefficient voxels", static_cast<unsigned long long>(res.coefficientVoxels));
+        std::fprintf(stderr, "\n");
+    }
+    return 0;
+}
+
+} // namespace
+
+Action addConvert(CLI::App& app)
+{
+    auto args = std::make_shared<ConvertArgs>();
+    CLI::App* c = app.add_subcommand("convert", "Convert a raw or .npy volume to a sparse .vdb FloatGrid");
+    c->add_option("input", args->input, "Input volume (.npy, or raw with --dims and --type)")->required();
+    c->add_option("output", args->output, "Output .vdb file (written atomically; never the input)")->required();
+    c->add_option("--format", args->format, "Input format raw|npy (default: from the file name)");
+    c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
+    c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
+    c->add_option("--endian", args->endian, "Raw: byte order little|big (default little)");
+    c->add_option("--offset", args->offset, "Raw: header bytes to skip (default 0)");
+    c->add_option("--axes", args->axes,
+                  "Array index order: zyx = shape (nz,ny,nx), x fastest (default; raw, SimpleITK); "
+                  "xyz = indexed [x][y][z] (nibabel, pyopenvdb)");
+    c->add_option("--spacing", args->spacing, "Voxel spacing sx,sy,sz (world = origin + index * spacing)");
+    c->add_option("--origin", args->origin, "World position ox,oy,oz of the centre of voxel (0,0,0)");
+    c->add_option("--name", args->name, "Grid name (default density)");
+    c->add_option("--background", args->background, "Background value (default 0)");
+    c->add_option("--tolerance", args->tolerance, "Voxels within this of the background become inactive (default 0)");
+    c->add_option("--non-finite", args->nonFinite, "NaN/Inf samples: error|zero|background (default error)");
+    c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
+    c->add_option("--coeff-tolerance", args->coeffTolerance,
+                  "Coefficient tolerance relative to the data range (default 1e-6)");
+    c->add_flag("-q,--quiet", args->quiet, "No progress output");
+    return [args] { return runConvert(*args); };
+}
+
+} // namespace cli
+} // namespace splinevdb

@@ -1,0 +1,73 @@
+// `splinevdb sample FILE.vdb`: value and gradient at points read from stdin or --points.
+#include "Commands.h"
+
+#include <splinevdb/probe/PointProbe.h>
+#include <splinevdb/util/Error.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+namespace splinevdb {
+namespace cli {
+
+namespace {
+
+struct SampleArgs {
+    std::string file, grid, filter = "bspline-interp", gradient, space = "index", points, precision = "float";
+    double coeffTolerance = 1e-6;
+    bool quiet = false;
+};
+
+int runSample(const SampleArgs& a)
+{
+    ProbeOptions opt;
+    opt.grid = a.grid;
+    opt.filter = parseFilter(a.filter);
+    // Default gradient: analytic, or central for nearest (which has no analytic derivative).
+    opt.gradient = !a.gradient.empty() ? parseGradient(a.gradient)
+                                       : (opt.filter == Filter::Nearest ? Gradient::Central : Gradient::Analytic);
+    opt.space = parseSpace(a.space);
+    if (a.precision == "float") opt.precision = Precision::Float;
+    else if (a.precision == "double") opt.precision = Precision::Double;
+    else throw Error("--precision: unknown precision '" + a.precision + "': expected float or double");
+    opt.coeffTolerance = a.coeffTolerance;
+
+    if (a.points.empty() || a.points == "-")
+        return probeFile(a.file, std::cin, "<stdin>", std::cout, opt), 0;
+    std::error_code ec;
+    if (!std::filesystem::exists(a.points, ec)) throw Error(a.points, "no such file: expected a file of points x y z");
+    if (std::filesystem::is_directory(a.points, ec)) throw Error(a.points, "is a directory: expected a file of points");
+    std::ifstream in(a.points);
+    if (!in) throw Error(a.points, std::string("cannot open for reading: ") + std::strerror(errno));
+    probeFile(a.file, in, a.points, std::cout, opt);
+    return 0;
+}
+
+} // namespace
+
+Action addSample(CLI::App& app)
+{
+    auto args = std::make_shared<SampleArgs>();
+    CLI::App* c = app.add_subcommand("sample", "Print 'x y z value gx gy gz' at points (three numbers per line)");
+    c->add_option("file", args->file, "A .vdb file")->required();
+    c->add_option("--grid", args->grid, "Grid name (default: the first float grid that is not a coefficient grid)");
+    c->add_option("--filter", args->filter,
+                  "nearest|trilinear|catmull-rom|mitchell|bspline-approx|bspline-interp (default bspline-interp)");
+    c->add_option("--gradient", args->gradient,
+                  "none|central|improved-central|analytic (default analytic; central for nearest)");
+    c->add_option("--space", args->space, "Space of the points and gradients: index|world (default index)");
+    c->add_option("--points", args->points, "File of points (default: standard input)");
+    c->add_option("--precision", args->precision, "Evaluation precision float|double (default float)");
+    c->add_option("--coeff-tolerance", args->coeffTolerance,
+                  "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "
+                  "else build them with it (default 1e-6)");
+    c->add_flag("-q,--quiet", args->quiet, "No progress output");
+    return [args] { return runSample(*args); };
+}
+
+} // namespace cli
+} // namespace splinevdb

@@ -1,0 +1,54 @@
+// splinevdb: convert dense volumes to sparse VDB grids, inspect them, and sample them with B-spline filters.
+#include "Commands.h"
+
+#include <splinevdb/util/Error.h>
+#include <splinevdb/util/Progress.h>
+#include <splinevdb/Version.h>
+
+#include <iostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace splinevdb {
+namespace cli {
+
+bool showProgress(bool quiet) { return !quiet && ConsoleProgress::stderrIsTerminal(); }
+
+} // namespace cli
+} // namespace splinevdb
+
+int main(int argc, char** argv)
+{
+    CLI::App app{"splinevdb " SPLINEVDB_VERSION
+                 ": sparse volume data on OpenVDB with exact cubic B-spline reconstruction"};
+    app.name("splinevdb");
+    app.set_version_flag("--version", SPLINEVDB_VERSION);
+    app.require_subcommand(1);
+
+    const std::vector<std::pair<std::string, splinevdb::cli::Action>> actions{
+        {"convert", splinevdb::cli::addConvert(app)},
+        {"info", splinevdb::cli::addInfo(app)},
+        {"sample", splinevdb::cli::addSample(app)}};
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::Success& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::cerr << "splinevdb: " << e.what() << " (run 'splinevdb --help' for usage)\n";
+        return 2;
+    }
+
+    try {
+        for (const auto& kv : actions)
+            if (app.got_subcommand(kv.first)) return kv.second();
+        std::cerr << "splinevdb: no subcommand given (run 'splinevdb --help' for usage)\n";
+        return 2;
+    } catch (const splinevdb::Error& e) {
+        std::cerr << "splinevdb: " << e.what() << "\n";
+    } catch (const std::exception& e) {
+        std::cerr << "splinevdb: " << e.what() << "\n";
+    }
+    return 1;
+}
