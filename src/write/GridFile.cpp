@@ -46,6 +46,18 @@ void checkVdbHeader(const std::string& path)
         throw Error(path, "not a VDB file (no OpenVDB header): expected a .vdb file written by OpenVDB");
 }
 
+/// io::File::write does not check its stream after writing (a full disk would leave a
+/// truncated file behind); this writes the same seekable archive to a stream we check.
+class CheckedWriter : public openvdb::io::File
+{
+public:
+    explicit CheckedWriter(const std::string& path) : openvdb::io::File(path) {}
+    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const
+    {
+        openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
+    }
+};
+
 std::string describeGrids(const openvdb::GridPtrVec& grids)
 {
     std::ostringstream s;
@@ -129,10 +141,16 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
     ::close(fd);
 
     try {
+        for (const auto& g : grids)
+            if (!g) throw Error("null grid in the list of grids to write");
         {
-            openvdb::io::File file(tmp);
-            file.write(grids, fileMeta);
-            file.close();
+            std::ofstream os(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
+            if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
+            CheckedWriter(tmp).writeTo(os, grids, fileMeta);
+            os.flush();
+            if (!os) throw Error(std::string("write failed (disk full or file size limit?): ") + std::strerror(errno));
+            os.close();
+            if (os.fail()) throw Error(std::string("closing the temporary file failed: ") + std::strerror(errno));
         }
         const int rfd = ::open(tmp.c_str(), O_RDONLY);
         if (rfd < 0) throw Error(std::string("cannot reopen the temporary file: ") + std::strerror(errno));

@@ -5,6 +5,7 @@
 #include <splinevdb/util/Progress.h>
 #include <splinevdb/Version.h>
 
+#include <csignal>
 #include <iostream>
 #include <string>
 #include <utility>
@@ -20,6 +21,8 @@ bool showProgress(bool quiet) { return !quiet && ConsoleProgress::stderrIsTermin
 
 int main(int argc, char** argv)
 {
+    // A file size limit makes writes fail with EFBIG (reported, temporary file removed) instead of killing us.
+    std::signal(SIGXFSZ, SIG_IGN);
     CLI::App app{"splinevdb " SPLINEVDB_VERSION
                  ": sparse volume data on OpenVDB with exact cubic B-spline reconstruction"};
     app.name("splinevdb");
