@@ -1,0 +1,167 @@
+/// @file RayMarcher.h
+/// @brief Ray marching of a reconstructed field (iso, DVR, MIP) with value-range empty-space skipping.
+///
+/// Skipping. The field is split into 8^3 blocks of sample positions (the VDB
+/// leaf blocks: positions whose floor lies in the block). For each block the
+/// reconstruction can only read the stencil grid's values in the block dilated
+/// by the filter's value stencil (stencilSupport(filter, Gradient::None)), so
+/// min/max of those values bounds the reconstructed value over the block: exactly
+/// for the convex filters (REFERENCE.md §4), and after widening about the
+/// midpoint by (max_t sum_i |w_i(t)|)^3 for Catmull-Rom and Mitchell. Blocks whose
+/// bound can matter for the mode (contains the iso value; maps to non-zero
+/// opacity; can exceed the MIP window) form a BoolGrid mask, built top-down
+/// (4096^3 and 128^3 regions become tiles or are pruned whole), and OpenVDB's
+/// VolumeRayIntersector (hierarchical DDA) returns the spans of each ray through
+/// it, skipping whole internal nodes and tiles.
+///
+/// Identical images. Samples lie on one lattice t_k = t_in + k * step along each
+/// ray (t_in = entry into the region where the field differs from background);
+/// the skipping path evaluates the lattice points inside each span plus one on
+/// either side, which are exactly the points whose samples can change the result.
+#pragma once
+
+#include <splinevdb/sample/Filter.h>
+#include <splinevdb/sample/Sampler.h>
+#include <splinevdb/shade/Shading.h>
+#include <splinevdb/shade/TransferFunction.h>
+
+#include <openvdb/openvdb.h>
+
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief What a ray computes.
+enum class RenderMode {
+    Iso, ///< first crossing of the iso value, shaded surface
+    Dvr, ///< direct volume rendering (emission-absorption through a transfer function)
+    Mip  ///< maximum intensity projection
+};
+
+/// @brief Command-line name of a mode ("iso", "dvr", "mip").
+const char* renderModeName(RenderMode m);
+/// @brief Parses "iso", "dvr" or "mip"; throws splinevdb::Error otherwise.
+RenderMode parseRenderMode(const std::string& name);
+
+/// @brief A closed interval of values.
+struct ValueRange {
+    float lo = std::numeric_limits<float>::infinity();   ///< lower end
+    float hi = -std::numeric_limits<float>::infinity();  ///< upper end
+    /// @brief True when no value was added.
+    bool empty() const { return lo > hi; }
+};
+
+/// @brief Exact min/max of the values of @a grid (voxels, tiles and background) over the index box @a box (inclusive).
+ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box);
+
+/// @brief Factor (max_t sum_i |w_i(t)|)^3 by which a stencil's coefficient half-range bounds the reconstruction's deviation (1 for convex filters).
+double boundsWidening(Filter f);
+
+/// @brief Bound of the reconstruction with filter @a f over sample positions whose floor lies in @a floorBox.
+/// @details @a stencilGrid is the grid the filter reads (Sampler::stencilGrid()); the bound also
+/// covers float rounding of the weighted sums.
+ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f, const openvdb::CoordBBox& floorBox);
+
+/// @brief The blocks a ray must visit for a mode, as a mask grid in the stencil grid's index space.
+class SkipMask
+{
+public:
+    /// @brief Decides from a block's value bound whether its samples can change the result.
+    using Predicate = std::function<bool(float lo, float hi)>;
+    /// @brief Builds the mask of the blocks of @a stencilGrid (read by filter @a f) that satisfy @a interesting (TBB-parallel).
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting);
+
+    /// @brief Index box (min, min + dim) of sample positions whose value can differ from the background; empty if none.
+    const openvdb::CoordBBox& bounds() const { return mBounds; }
+    /// @brief Mask of interesting blocks (leaves fully on, tiles for whole interesting nodes); identity transform.
+    openvdb::BoolGrid::ConstPtr mask() const { return mMask; }
+    /// @brief True when the background value itself is interesting (then all of bounds() is marched).
+    bool backgroundInteresting() const { return mBackgroundInteresting; }
+    /// @brief Number of 8^3 blocks marked.
+    std::size_t leafCount() const { return mLeafCount; }
+    /// @brief Number of internal-node tiles marked (128^3 or 4096^3 regions).
+    std::size_t tileCount() const { return mTileCount; }
+    /// @brief Number of value bounds evaluated while building.
+    std::size_t boundsEvaluated() const { return mBoundsEvaluated; }
+    /// @brief Wall time of the build in seconds.
+    double buildSeconds() const { return mBuildSeconds; }
+
+private:
+    openvdb::CoordBBox mBounds;
+    openvdb::BoolGrid::Ptr mMask;
+    bool mBackgroundInteresting = false;
+    std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
+    double mBuildSeconds = 0.0;
+};
+
+/// @brief Options of a RayMarcher.
+struct MarchOptions {
+    RenderMode mode = RenderMode::Iso;               ///< what to compute
+    float iso = 0.0f;                                ///< iso value (Iso)
+    double stepVoxels = 0.5;                         ///< lattice step in voxels (of the smallest voxel side)
+    bool skip = true;                                ///< empty-space skipping (false: plain stepping over bounds())
+    double refineVoxels = 1e-4;                      ///< iso refinement tolerance in voxels
+    double earlyAlpha = 0.995;                       ///< DVR early termination threshold
+    NormalConvention normals = NormalConvention::Gradient; ///< gradient -> outward normal
+    bool twoSided = false;                           ///< flip normals toward the viewer
+    ShadingOptions shading;                          ///< lighting
+    TransferFunction tf;                             ///< absolute-valued transfer function (Dvr)
+    float gradientShadingScale = 0.0f;               ///< DVR: |grad| (per voxel) at which shading is fully applied; 0 = 5% of the TF's value span
+    float mipLo = 0.0f;                              ///< MIP window low (maps to black)
+    float mipHi = 1.0f;                              ///< MIP window high (maps to white)
+    bool wantNormal = false;                         ///< fill RayResult::normal
+};
+
+/// @brief What one ray produced.
+struct RayResult {
+    openvdb::Vec4f rgba{0.0f, 0.0f, 0.0f, 0.0f};     ///< premultiplied colour and alpha
+    openvdb::Vec3f normal{0.0f, 0.0f, 0.0f};         ///< world unit normal at the first hit (DVR: where alpha passes 0.5), 0 if none
+    float depth = std::numeric_limits<float>::infinity(); ///< world distance to that hit, +inf if none
+};
+
+/// @brief Counters accumulated over rays.
+struct RayStats {
+    std::uint64_t rays = 0;          ///< rays traced
+    std::uint64_t samples = 0;       ///< lattice samples evaluated
+    std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
+    std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
+    double lengthInBounds = 0.0;     ///< world ray length inside bounds()
+    double lengthMarched = 0.0;      ///< world ray length inside spans (equal to lengthInBounds without skipping)
+    /// @brief Adds @a o to this.
+    void add(const RayStats& o);
+};
+
+/// @brief Traces rays through one field; copy it per thread (copies share the skip mask).
+class RayMarcher
+{
+public:
+    /// @brief Prepares marching of @a sampler's field (builds the skip mask when opt.skip).
+    /// @throws splinevdb::Error for a non-positive step or a Dvr mode with an empty transfer function.
+    RayMarcher(const Sampler& sampler, const MarchOptions& opt);
+    /// @brief A copy with its own Sampler and intersector (for another thread).
+    RayMarcher(const RayMarcher& other);
+    /// @brief Not assignable.
+    RayMarcher& operator=(const RayMarcher&) = delete;
+    ~RayMarcher();
+
+    /// @brief Traces the world ray origin + t dir, t >= 0 (@a dir need not be unit); counters go to @a stats if given.
+    RayResult trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, RayStats* stats = nullptr);
+
+    /// @brief The skip mask (null when skipping is off).
+    const SkipMask* skipMask() const;
+    /// @brief Index box of the marched region (bounds of the field).
+    const openvdb::CoordBBox& bounds() const;
+    /// @brief The options.
+    const MarchOptions& options() const;
+
+private:
+    struct Shared;
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+} // namespace splinevdb

@@ -1,0 +1,76 @@
+/// @file Render.h
+/// @brief Whole-image rendering of a FloatGrid: options, statistics and the render() entry points.
+///
+/// Defaults (RenderOptions): mode from the grid class (level set -> iso at 0,
+/// otherwise dvr), filter bspline-interp with the analytic gradient, a
+/// perspective camera framing the active bounding box, 1024x1024, step 0.5 voxel,
+/// transfer function "fog" rescaled to the grid's value range. Pixels are
+/// rendered in 16x16 tiles in parallel with TBB, one RayMarcher (and Sampler)
+/// copy per task.
+#pragma once
+
+#include <splinevdb/march/Camera.h>
+#include <splinevdb/march/RayMarcher.h>
+#include <splinevdb/sample/Filter.h>
+#include <splinevdb/shade/Shading.h>
+#include <splinevdb/write/ImageWriter.h>
+
+#include <openvdb/openvdb.h>
+
+#include <functional>
+#include <optional>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief Everything a render needs besides the grid.
+struct RenderOptions {
+    std::string gridName;                           ///< grid to render (renderGrids); empty = first float grid
+    std::optional<RenderMode> mode;                 ///< default: Iso for level sets, Dvr otherwise
+    std::optional<float> iso;                       ///< default: 0 for level sets, mid value range otherwise
+    Filter filter = Filter::BSplineInterp;          ///< value reconstruction
+    Gradient gradient = Gradient::Analytic;         ///< gradient estimator for shading
+    CameraOptions camera;                           ///< camera (unset fields frame the active bounding box)
+    ShadingOptions shading;                         ///< lighting
+    std::string tf = "fog";                         ///< transfer function preset or file (Dvr)
+    double step = 0.5;                              ///< march step in voxels
+    int threads = 0;                                ///< worker threads, 0 = all
+    bool skip = true;                               ///< empty-space skipping
+    bool aovNormal = false;                         ///< fill RenderImage::normal
+    bool aovDepth = false;                          ///< fill RenderImage::depth
+    double coefficientTolerance = 1e-6;             ///< relative tolerance of coefficients built in memory (and accepted from the file)
+    int tileSize = 16;                              ///< pixel tile edge of a task
+    std::function<void(double)> progress;           ///< called with the fraction done (from one thread at a time); may be empty
+};
+
+/// @brief What a render did and how long it took.
+struct RenderStats {
+    std::string gridName;          ///< grid rendered
+    RenderMode mode = RenderMode::Iso; ///< mode used
+    float iso = 0.0f;              ///< iso value used (Iso)
+    bool coefficientsFromFile = false; ///< coefficient grid found in the file
+    bool coefficientsBuilt = false;    ///< coefficient grid built in memory
+    double coefficientSeconds = 0.0;   ///< time to build coefficients
+    std::size_t coefficientVoxels = 0; ///< active voxels of the coefficient grid used
+    double skipBuildSeconds = 0.0;     ///< time to build the skip mask
+    std::size_t maskLeaves = 0;        ///< 8^3 blocks in the skip mask
+    std::size_t maskTiles = 0;         ///< internal-node tiles in the skip mask
+    double renderSeconds = 0.0;        ///< time tracing rays
+    double totalSeconds = 0.0;         ///< whole render() call
+    std::size_t nonFinitePixels = 0;   ///< pixel channels that were not finite and were zeroed (a bug if non-zero)
+    RayStats rays;                     ///< ray counters
+    /// @brief Multi-line human-readable summary (rays/s, samples per ray, fraction skipped, phase times).
+    std::string summary() const;
+};
+
+/// @brief Renders @a grid; @a coefficients is its B-spline coefficient grid (built when null and the filter needs it).
+/// @throws splinevdb::Error for invalid options.
+RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients,
+                   const RenderOptions& opt, RenderStats* stats = nullptr);
+
+/// @brief Selects opt.gridName (or the first float grid) among @a grids, reuses a matching coefficient grid
+/// (findCoefficients) or builds one, and renders; @a path names the file in errors.
+RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt, const std::string& path,
+                        RenderStats* stats = nullptr);
+
+} // namespace splinevdb

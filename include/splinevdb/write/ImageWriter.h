@@ -1,0 +1,46 @@
+/// @file ImageWriter.h
+/// @brief A rendered image with optional AOVs, written with OpenImageIO (png, exr, tif, ...) atomically.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace splinevdb {
+
+/// @brief A float image: premultiplied RGBA plus optional normal and depth AOVs, row 0 at the top.
+struct RenderImage {
+    int width = 0;                 ///< pixels per row
+    int height = 0;                ///< rows
+    std::vector<float> rgba;       ///< 4 floats per pixel, premultiplied colour and alpha
+    std::vector<float> normal;     ///< 3 floats per pixel: world unit normal at the first hit, 0 where none (empty if not requested)
+    std::vector<float> depth;      ///< 1 float per pixel: world distance from the eye to the first hit, +inf where none (empty if not requested)
+
+    /// @brief Allocates @a w x @a h pixels (transparent black), with the requested AOVs.
+    void resize(int w, int h, bool withNormal, bool withDepth);
+    /// @brief Index of pixel (@a x, @a y).
+    std::size_t pixel(int x, int y) const { return std::size_t(y) * std::size_t(width) + std::size_t(x); }
+};
+
+/// @brief What to write.
+struct ImageWriteOptions {
+    bool alpha = false;   ///< write the A channel (png/tif: RGBA instead of RGB)
+    bool normal = false;  ///< write N.X N.Y N.Z (EXR only)
+    bool depth = false;   ///< write Z (EXR only)
+};
+
+/// @brief Lower-case extension of @a path without the dot ("" if none).
+std::string imageExtension(const std::string& path);
+
+/// @brief Writes @a img to @a path with OpenImageIO through a temporary file renamed at the end.
+/// @details EXR: half RGB(A) plus float AOV channels N.X N.Y N.Z Z; png: 8 bit; tif: 16 bit.
+/// Colour is written as is (premultiplied; over black when there is no alpha channel).
+/// @throws splinevdb::Error naming the file for an unknown format, AOVs on a non-EXR file, or any write failure;
+/// an existing file at @a path is left untouched on failure.
+void writeImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt = {});
+
+/// @brief Reads an image back with OpenImageIO as float RGBA (missing channels 0, alpha 1); for tests and tools.
+/// @throws splinevdb::Error naming the file.
+RenderImage readImageRGBA(const std::string& path);
+
+} // namespace splinevdb

@@ -1,0 +1,547 @@
+#include <splinevdb/march/RayMarcher.h>
+#include <splinevdb/sample/Kernels.h>
+#include <splinevdb/util/Error.h>
+
+#include <openvdb/tools/RayIntersector.h>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace splinevdb {
+
+// ------------------------------------------------------------------ names
+
+const char* renderModeName(RenderMode m)
+{
+    switch (m) {
+    case RenderMode::Iso: return "iso";
+    case RenderMode::Dvr: return "dvr";
+    case RenderMode::Mip: return "mip";
+    }
+    return "?";
+}
+
+RenderMode parseRenderMode(const std::string& name)
+{
+    if (name == "iso") return RenderMode::Iso;
+    if (name == "dvr") return RenderMode::Dvr;
+    if (name == "mip") return RenderMode::Mip;
+    throw Error("unknown render mode '" + name + "': expected iso, dvr or mip");
+}
+
+void RayStats::add(const RayStats& o)
+{
+    rays += o.rays;
+    samples += o.samples;
+    refineSamples += o.refineSamples;
+    spans += o.spans;
+    lengthInBounds += o.lengthInBounds;
+    lengthMarched += o.lengthMarched;
+}
+
+// ------------------------------------------------------------------ range queries on the tree
+
+namespace {
+
+using openvdb::Coord;
+using openvdb::CoordBBox;
+using FloatTree = openvdb::FloatTree;
+using RootT = FloatTree::RootNodeType;
+using Int2T = RootT::ChildNodeType;
+using Int1T = Int2T::ChildNodeType;
+using LeafT = Int1T::ChildNodeType;
+
+struct MinMax {
+    float lo = std::numeric_limits<float>::infinity();
+    float hi = -std::numeric_limits<float>::infinity();
+    void add(float v)
+    {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+    }
+};
+
+void rangeNode(const LeafT& leaf, const CoordBBox& box, MinMax& r)
+{
+    CoordBBox b = leaf.getNodeBoundingBox();
+    b.intersect(box);
+    if (b.empty()) return;
+    const float* data = leaf.buffer().data();
+    for (int x = b.min().x(); x <= b.max().x(); ++x)
+        for (int y = b.min().y(); y <= b.max().y(); ++y) {
+            const openvdb::Index base = LeafT::coordToOffset(Coord(x, y, b.min().z()));
+            const int nz = b.max().z() - b.min().z() + 1;
+            for (int k = 0; k < nz; ++k) r.add(data[base + k]);
+        }
+}
+
+template <typename NodeT> void rangeNode(const NodeT& node, const CoordBBox& box, MinMax& r)
+{
+    using ChildT = typename NodeT::ChildNodeType;
+    CoordBBox b = node.getNodeBoundingBox();
+    b.intersect(box);
+    if (b.empty()) return;
+    constexpr int D = int(ChildT::DIM);
+    const Coord lo(b.min().x() & ~(D - 1), b.min().y() & ~(D - 1), b.min().z() & ~(D - 1));
+    for (int x = lo.x(); x <= b.max().x(); x += D)
+        for (int y = lo.y(); y <= b.max().y(); y += D)
+            for (int z = lo.z(); z <= b.max().z(); z += D) {
+                const Coord c(x, y, z);
+                const openvdb::Index n = NodeT::coordToOffset(c);
+                if (node.isChildMaskOn(n)) rangeNode(*node.template probeConstNode<ChildT>(c), box, r);
+                else r.add(node.getValue(c));
+            }
+}
+
+MinMax rangeTree(const FloatTree& tree, const CoordBBox& box)
+{
+    MinMax r;
+    if (box.empty()) return r;
+    const RootT& root = tree.root();
+    constexpr int D = int(Int2T::DIM);
+    const Coord lo(box.min().x() & ~(D - 1), box.min().y() & ~(D - 1), box.min().z() & ~(D - 1));
+    for (openvdb::Int64 x = lo.x(); x <= box.max().x(); x += D)
+        for (openvdb::Int64 y = lo.y(); y <= box.max().y(); y += D)
+            for (openvdb::Int64 z = lo.z(); z <= box.max().z(); z += D) {
+                const Coord c{int(x), int(y), int(z)};
+                if (const Int2T* n = root.template probeConstNode<Int2T>(c)) rangeNode(*n, box, r);
+                else r.add(root.getValue(c));
+            }
+    return r;
+}
+
+/// Value stencil of a filter, widened by one voxel for Nearest (its reconstruction is
+/// discontinuous across block faces; the widening makes adjacent blocks' bounds overlap).
+std::pair<int, int> valueSupport(Filter f)
+{
+    auto s = stencilSupport(f, Gradient::None);
+    if (f == Filter::Nearest) { s.first -= 1; s.second += 1; }
+    return s;
+}
+
+/// Raw stored range and the widened reconstruction bound of one floor box.
+struct Bound {
+    MinMax stored;
+    float lo, hi;
+};
+
+Bound boundOf(const FloatTree& tree, Filter f, double widen, const CoordBBox& floorBox)
+{
+    const auto s = valueSupport(f);
+    CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
+    Bound b;
+    b.stored = rangeTree(tree, box);
+    double lo = b.stored.lo, hi = b.stored.hi;
+    if (widen > 1.0) {
+        const double m = 0.5 * (lo + hi), h = 0.5 * (hi - lo) * widen;
+        lo = m - h;
+        hi = m + h;
+    }
+    // Float rounding of the weighted sums: below 64 * FLT_EPSILON/2 * sum|w| * max|c|.
+    const double e = 1e-5 * widen * std::max(std::abs(lo), std::abs(hi));
+    b.lo = float(lo - e);
+    b.hi = float(hi + e);
+    if (double(b.lo) > lo - e) b.lo = std::nextafter(b.lo, -std::numeric_limits<float>::infinity());
+    if (double(b.hi) < hi + e) b.hi = std::nextafter(b.hi, std::numeric_limits<float>::infinity());
+    return b;
+}
+
+/// Inclusive box of floor positions whose samples can read a value that is not the background.
+CoordBBox floorBounds(const openvdb::FloatGrid& g, Filter f)
+{
+    const FloatTree& tree = g.tree();
+    const float bg = tree.background();
+    CoordBBox nodes;
+    for (auto l = tree.cbeginLeaf(); l; ++l) nodes.expand(l->getNodeBoundingBox());
+    auto it = tree.cbeginValueAll();
+    it.setMaxDepth(FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; it; ++it) {
+        if (*it == bg) continue;
+        CoordBBox bb;
+        it.getBoundingBox(bb);
+        nodes.expand(bb);
+    }
+    if (nodes.empty()) return CoordBBox();
+    const auto s = valueSupport(f);
+    return CoordBBox(nodes.min().offsetBy(-s.second), nodes.max().offsetBy(-s.first));
+}
+
+double seconds(std::chrono::steady_clock::time_point t0)
+{
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+} // namespace
+
+ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box)
+{
+    const MinMax m = rangeTree(grid.tree(), box);
+    ValueRange r;
+    r.lo = m.lo;
+    r.hi = m.hi;
+    return r;
+}
+
+double boundsWidening(Filter f)
+{
+    if (isConvex(f)) return 1.0;
+    const double B = f == Filter::CatmullRom ? 0.0 : 1.0 / 3.0;
+    const double C = f == Filter::CatmullRom ? 0.5 : 1.0 / 3.0;
+    double L = 1.0;
+    for (int i = 0; i <= 4096; ++i) {
+        double w[4];
+        kernels::bcWeights<double>(i / 4096.0, B, C, w, nullptr, nullptr);
+        L = std::max(L, std::abs(w[0]) + std::abs(w[1]) + std::abs(w[2]) + std::abs(w[3]));
+    }
+    L *= 1.0 + 1e-6; // the sum is smooth in t: the sampled maximum is within 1e-7 of the true one
+    return L * L * L;
+}
+
+ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f, const openvdb::CoordBBox& floorBox)
+{
+    const Bound b = boundOf(stencilGrid.tree(), f, boundsWidening(f), floorBox);
+    ValueRange r;
+    r.lo = b.lo;
+    r.hi = b.hi;
+    return r;
+}
+
+// ------------------------------------------------------------------ skip mask
+
+SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    const FloatTree& tree = stencilGrid.tree();
+    const double widen = boundsWidening(f);
+    const CoordBBox fb = floorBounds(stencilGrid, f);
+    mMask = openvdb::BoolGrid::create(false);
+    mMask->setName("splinevdb_skip_mask");
+    if (fb.empty()) { mBuildSeconds = seconds(t0); return; }
+    mBounds = CoordBBox(fb.min(), fb.max().offsetBy(1));
+
+    {
+        const float bg = tree.background();
+        const double e = 1e-5 * widen * std::abs(bg);
+        mBackgroundInteresting = interesting(float(bg - e), float(bg + e));
+    }
+    if (mBackgroundInteresting) {
+        mMask->tree().fill(fb, true, true);
+        mLeafCount = mMask->tree().leafCount();
+        mTileCount = mMask->tree().activeTileCount();
+        mBuildSeconds = seconds(t0);
+        return;
+    }
+
+    auto regionsOf = [&](const CoordBBox& box, int dim) {
+        std::vector<Coord> out;
+        const Coord lo(box.min().x() & ~(dim - 1), box.min().y() & ~(dim - 1), box.min().z() & ~(dim - 1));
+        for (openvdb::Int64 x = lo.x(); x <= box.max().x(); x += dim)
+            for (openvdb::Int64 y = lo.y(); y <= box.max().y(); y += dim)
+                for (openvdb::Int64 z = lo.z(); z <= box.max().z(); z += dim) out.emplace_back(int(x), int(y), int(z));
+        return out;
+    };
+    auto clipped = [&](const Coord& c, int dim) {
+        CoordBBox b(c, c.offsetBy(dim - 1));
+        b.intersect(fb);
+        return b;
+    };
+
+    openvdb::BoolTree& mt = mMask->tree();
+    std::size_t evaluated = 0;
+    // Level 2 (4096^3) and level 1 (128^3) regions: pruned whole, or made tiles when uniform.
+    std::vector<Coord> level1;
+    for (const Coord& c2 : regionsOf(fb, int(Int2T::DIM))) {
+        const CoordBBox r2 = clipped(c2, int(Int2T::DIM));
+        const Bound b2 = boundOf(tree, f, widen, r2);
+        ++evaluated;
+        if (!interesting(b2.lo, b2.hi)) continue;
+        if (b2.stored.lo == b2.stored.hi) { mt.addTile(2, c2, true, true); ++mTileCount; continue; }
+        for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
+    }
+
+    struct Local {
+        std::vector<Coord> leaves, tiles;
+        std::size_t evaluated = 0;
+    };
+    tbb::enumerable_thread_specific<Local> locals;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, level1.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+        Local& L = locals.local();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const CoordBBox r1 = clipped(level1[i], int(Int1T::DIM));
+            const Bound b1 = boundOf(tree, f, widen, r1);
+            ++L.evaluated;
+            if (!interesting(b1.lo, b1.hi)) continue;
+            if (b1.stored.lo == b1.stored.hi) { L.tiles.push_back(level1[i]); continue; }
+            for (const Coord& c0 : regionsOf(r1, int(LeafT::DIM))) {
+                const Bound b0 = boundOf(tree, f, widen, clipped(c0, int(LeafT::DIM)));
+                ++L.evaluated;
+                if (interesting(b0.lo, b0.hi)) L.leaves.push_back(c0);
+            }
+        }
+    });
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mt);
+    for (const Local& L : locals) {
+        evaluated += L.evaluated;
+        for (const Coord& c : L.tiles) { mt.addTile(1, c, true, true); ++mTileCount; }
+        for (const Coord& c : L.leaves) {
+            acc.touchLeaf(c)->setValuesOn();
+            ++mLeafCount;
+        }
+    }
+    mBoundsEvaluated = evaluated;
+    mBuildSeconds = seconds(t0);
+}
+
+// ------------------------------------------------------------------ ray marcher
+
+using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::BoolGrid>;
+using RayT = openvdb::math::Ray<double>;
+
+struct RayMarcher::Shared {
+    MarchOptions opt;
+    std::unique_ptr<SkipMask> skip;
+    std::unique_ptr<Intersector> master; // null when skipping is off or nothing is interesting
+    CoordBBox bounds;                    // (min, min + dim) of the marched region
+    openvdb::math::Transform::ConstPtr xform;
+    double voxel = 1.0;    // smallest voxel side, world units
+    double dt = 0.5;       // lattice step, world units
+    double refineTol = 1e-4;
+    float gradRef = 1.0f;  // DVR |grad| per voxel for full shading
+    float stepVoxels = 0.5f;
+};
+
+struct RayMarcher::Impl {
+    Impl(std::shared_ptr<const Shared> s, const Sampler& smp)
+        : shared(std::move(s)), sampler(smp)
+    {
+        if (shared->master) inter.reset(new Intersector(*shared->master));
+    }
+    std::shared_ptr<const Shared> shared;
+    Sampler sampler;
+    std::unique_ptr<Intersector> inter;
+};
+
+RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
+{
+    if (!(opt.stepVoxels > 0.0) || !std::isfinite(opt.stepVoxels)) throw Error("--step must be a positive number of voxels");
+    if (opt.mode == RenderMode::Dvr && opt.tf.empty()) throw Error("dvr mode needs a non-empty transfer function");
+    if (opt.mode == RenderMode::Mip && !(opt.mipHi > opt.mipLo)) throw Error("mip window must have hi > lo");
+    auto s = std::make_shared<Shared>();
+    s->opt = opt;
+    const openvdb::FloatGrid& sg = sampler.stencilGrid();
+    s->xform = sampler.dataGrid().transformPtr();
+    const openvdb::Vec3d vs = s->xform->voxelSize();
+    s->voxel = std::min({vs[0], vs[1], vs[2]});
+    s->dt = opt.stepVoxels * s->voxel;
+    s->stepVoxels = float(opt.stepVoxels);
+    s->refineTol = opt.refineVoxels * s->voxel;
+    if (opt.mode == RenderMode::Dvr) {
+        const auto& p = opt.tf.points();
+        const float span = p.back().value - p.front().value;
+        s->gradRef = opt.gradientShadingScale > 0.0f ? opt.gradientShadingScale : std::max(0.05f * span, 1e-20f);
+    }
+
+    SkipMask::Predicate pred;
+    switch (opt.mode) {
+    case RenderMode::Iso: {
+        const float iso = opt.iso;
+        pred = [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
+        break;
+    }
+    case RenderMode::Dvr: {
+        const TransferFunction* tf = &s->opt.tf;
+        pred = [tf](float lo, float hi) { return tf->maxOpacity(lo, hi) > 0.0f; };
+        break;
+    }
+    case RenderMode::Mip: {
+        const float lo0 = opt.mipLo;
+        pred = [lo0](float, float hi) { return hi > lo0; };
+        break;
+    }
+    }
+    if (opt.skip) {
+        s->skip.reset(new SkipMask(sg, sampler.filter(), pred));
+        s->bounds = s->skip->bounds();
+        if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
+            s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
+    } else {
+        const CoordBBox fb = floorBounds(sg, sampler.filter());
+        if (!fb.empty()) s->bounds = CoordBBox(fb.min(), fb.max().offsetBy(1));
+    }
+    mImpl.reset(new Impl(std::move(s), sampler));
+}
+
+RayMarcher::RayMarcher(const RayMarcher& other) : mImpl(new Impl(other.mImpl->shared, other.mImpl->sampler)) {}
+
+RayMarcher::~RayMarcher() = default;
+
+const SkipMask* RayMarcher::skipMask() const { return mImpl->shared->skip.get(); }
+const openvdb::CoordBBox& RayMarcher::bounds() const { return mImpl->shared->bounds; }
+const MarchOptions& RayMarcher::options() const { return mImpl->shared->opt; }
+
+RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dirIn, RayStats* statsOut)
+{
+    const Shared& S = *mImpl->shared;
+    const MarchOptions& O = S.opt;
+    Sampler& smp = mImpl->sampler;
+    RayStats st;
+    st.rays = 1;
+    RayResult res;
+    auto finish = [&]() {
+        if (statsOut) statsOut->add(st);
+        for (int i = 0; i < 4; ++i) if (!std::isfinite(res.rgba[i])) res.rgba[i] = 0.0f;
+        return res;
+    };
+
+    const double dl = dirIn.length();
+    if (!(dl > 0.0) || !std::isfinite(dl) || S.bounds.empty()) return finish();
+    const openvdb::Vec3d d = dirIn / dl;
+    if (!std::isfinite(origin[0]) || !std::isfinite(origin[1]) || !std::isfinite(origin[2])) return finish();
+
+    // Index-space ray whose parameter is the world distance along d.
+    const openvdb::Vec3d oi = S.xform->worldToIndex(origin);
+    openvdb::Vec3d di = S.xform->baseMap()->applyInverseJacobian(d);
+    for (int a = 0; a < 3; ++a) // axis-parallel rays: a vanishing component keeps every division finite
+        if (std::abs(di[a]) < 1e-15) di[a] = std::signbit(di[a]) ? -1e-15 : 1e-15;
+
+    // Clip to the field's bounds (continuous box [min, max]).
+    double t0 = 0.0, t1 = std::numeric_limits<double>::max();
+    for (int a = 0; a < 3; ++a) {
+        const double inv = 1.0 / di[a];
+        double ta = (double(S.bounds.min()[a]) - oi[a]) * inv;
+        double tb = (double(S.bounds.max()[a]) - oi[a]) * inv;
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+    }
+    if (!(t0 <= t1) || !std::isfinite(t1)) return finish();
+    st.lengthInBounds = t1 - t0;
+
+    const double dt = S.dt;
+    const std::int64_t K = std::int64_t(std::floor((t1 - t0) / dt));
+    auto tAt = [&](std::int64_t k) { return t0 + double(k) * dt; };
+    auto posAt = [&](double t) { return oi + di * t; };
+
+    // Per-mode state.
+    bool done = false;
+    float prevF = 0.0f;
+    float mipMax = -std::numeric_limits<float>::infinity();
+    openvdb::Vec3f C(0.0f);
+    float T = 1.0f;
+    std::int64_t last = -2;
+
+    auto shadeHit = [&](double th) {
+        const Sample s = smp.sample(posAt(th));
+        const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
+        const openvdb::Vec3d n = surfaceNormal(gw, O.normals, d, O.twoSided);
+        const openvdb::Vec3f c = blinnPhong(O.shading.surfaceColor, n, d, O.shading);
+        res.rgba = openvdb::Vec4f(c[0], c[1], c[2], 1.0f);
+        res.normal = openvdb::Vec3f(n);
+        res.depth = float(th);
+    };
+
+    auto refine = [&](double a, float fa, double b, float fb) {
+        // Bracketed root: alternate regula falsi and bisection so the bracket always shrinks.
+        for (int it = 0; it < 64 && (b - a) > S.refineTol; ++it) {
+            double m = (it % 2 == 0 && fb != fa) ? a - double(fa) * (b - a) / double(fb - fa) : 0.5 * (a + b);
+            if (!(m > a && m < b)) m = 0.5 * (a + b);
+            const float fm = smp.value(posAt(m)) - O.iso;
+            ++st.refineSamples;
+            if (fm == 0.0f) return m;
+            if ((fm < 0.0f) == (fa < 0.0f)) { a = m; fa = fm; }
+            else { b = m; fb = fm; }
+        }
+        const double m = fb != fa ? a - double(fa) * (b - a) / double(fb - fa) : 0.5 * (a + b);
+        return std::min(std::max(m, a), b);
+    };
+
+    auto process = [&](std::int64_t k) {
+        const bool contiguous = (k == last + 1);
+        last = k;
+        const double t = tAt(k);
+        const openvdb::Vec3d p = posAt(t);
+        ++st.samples;
+        switch (O.mode) {
+        case RenderMode::Iso: {
+            const float f = smp.value(p) - O.iso;
+            if (contiguous && ((f < 0.0f) != (prevF < 0.0f))) {
+                shadeHit(refine(tAt(k - 1), prevF, t, f));
+                done = true;
+            }
+            prevF = f;
+            break;
+        }
+        case RenderMode::Mip: {
+            mipMax = std::max(mipMax, smp.value(p));
+            if (mipMax >= O.mipHi) done = true;
+            break;
+        }
+        case RenderMode::Dvr: {
+            const float v = smp.value(p);
+            const openvdb::Vec4f e = O.tf(v);
+            if (!(e[3] > 0.0f)) break;
+            const float a = 1.0f - std::pow(1.0f - std::min(e[3], 0.999999f), S.stepVoxels);
+            openvdb::Vec3f c(e[0], e[1], e[2]);
+            openvdb::Vec3d n(0.0);
+            if (smp.gradient() != Gradient::None) {
+                const Sample s = smp.sample(p);
+                const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
+                n = surfaceNormal(gw, O.normals, d, true);
+                const openvdb::Vec3f lit = blinnPhong(c, n, d, O.shading);
+                float w = s.gradient.length() / S.gradRef;
+                w = std::isfinite(w) ? std::min(std::max(w, 0.0f), 1.0f) : 0.0f;
+                c = c * (1.0f - w) + lit * w;
+            }
+            C += c * (T * a);
+            T *= 1.0f - a;
+            if (!std::isfinite(res.depth) && T <= 0.5f) {
+                res.depth = float(t);
+                res.normal = openvdb::Vec3f(n);
+            }
+            if (1.0f - T >= float(O.earlyAlpha)) done = true;
+            break;
+        }
+        }
+    };
+
+    auto visit = [&](std::int64_t ka, std::int64_t kb) {
+        ka = std::max<std::int64_t>({ka, 0, last + 1});
+        kb = std::min(kb, K);
+        for (std::int64_t k = ka; k <= kb && !done; ++k) process(k);
+    };
+
+    if (!O.skip) {
+        st.lengthMarched = st.lengthInBounds;
+        visit(0, K);
+    } else if (mImpl->inter) {
+        Intersector& in = *mImpl->inter;
+        if (in.setIndexRay(RayT(oi, di, t0, t1))) {
+            double s0 = 0.0, s1 = 0.0;
+            while (!done && in.march(s0, s1)) {
+                ++st.spans;
+                s0 = std::max(s0, t0);
+                s1 = std::min(s1, t1);
+                if (s1 < s0) continue;
+                st.lengthMarched += s1 - s0;
+                // The lattice points in the span plus one on each side.
+                visit(std::int64_t(std::floor((s0 - t0) / dt)), std::int64_t(std::ceil((s1 - t0) / dt)));
+            }
+        }
+    }
+
+    if (O.mode == RenderMode::Dvr) {
+        res.rgba = openvdb::Vec4f(C[0], C[1], C[2], 1.0f - T);
+    } else if (O.mode == RenderMode::Mip) {
+        const float m = std::max(mipMax, O.mipLo);
+        float g = (m - O.mipLo) / (O.mipHi - O.mipLo);
+        g = std::isfinite(g) ? std::min(std::max(g, 0.0f), 1.0f) : 0.0f;
+        res.rgba = openvdb::Vec4f(g, g, g, g);
+    }
+    return finish();
+}
+
+} // namespace splinevdb
