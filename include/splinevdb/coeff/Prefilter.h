@@ -35,17 +35,18 @@ struct PrefilterOptions {
     double tolerance = 1e-7;              ///< truncation tolerance of the mirror initialisation sum
 };
 
-/// @brief Prefilters one strided line in place, accumulating in @a Acc.
+/// @brief Prefilters one strided line in place; recursions run in @a Acc (double), storage in @a T.
 /// @details Implements REFERENCE.md §3 exactly: gain 6, causal pass with the
-/// boundary's initial value, anticausal pass. A line of length 1 is left unchanged.
-/// Throws splinevdb::Error when the result is not finite.
+/// boundary's initial value, anticausal pass. A mirror or periodic line of length 1
+/// is left unchanged. Throws splinevdb::Error when the result is not finite.
 template <typename T, typename Acc = double>
 void prefilterLine(T* data, std::size_t n, std::ptrdiff_t stride, const PrefilterOptions& opt = {});
 
 /// @brief Prefilters a dense x-fastest volume in place along x, then y, then z (TBB-parallel over lines).
-/// @details Axes of length 1 are skipped. Float data accumulates in float (measured
-/// within 3e-7 of double relative to the data range, REFERENCE.md §5), with the
-/// initial-value sums in double. Throws splinevdb::Error on non-finite input or output.
+/// @details Mirror and periodic axes of length 1 are skipped. The recursions run in
+/// double; float storage rounds each stored value once, so the error stays within
+/// a few float ulps of the data range whatever the line length (measured in
+/// tests/coeff). Throws splinevdb::Error on non-finite input or output.
 void prefilterVolume(float* data, std::size_t nx, std::size_t ny, std::size_t nz,
                      const PrefilterOptions& opt = {});
 /// @brief Double-precision reference version of prefilterVolume().

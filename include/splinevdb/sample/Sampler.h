@@ -39,7 +39,7 @@ struct Sample {
 struct SampleHessian {
     float value = 0.0f;                           ///< reconstructed value
     openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f};    ///< gradient
-    openvdb::Mat3f hessian = openvdb::Mat3f::zero(); ///< symmetric matrix of second derivatives
+    openvdb::math::Mat3f hessian = openvdb::math::Mat3f::zero(); ///< symmetric matrix of second derivatives
 };
 
 /// @brief Index offsets [lo, hi] relative to floor(x) of the samples one evaluation reads, per axis.

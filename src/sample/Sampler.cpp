@@ -1,0 +1,304 @@
+// Stencil gathering and separable evaluation of value, gradient and Hessian.
+//
+// Per axis, a sample position x = i + t (i = floor(x)) gets up to four weight
+// vectors over an S-tap frame starting at i - (S/2 - 1):
+//   a  value weights of the filter
+//   d  derivative weights of the chosen estimator
+//   p  weights of the estimator across the other axes (a for central/analytic,
+//      linear [0, 1-t, t, 0] for improved-central: the bilinear blend of the
+//      four grid lines through the cell's corners)
+//   s  second-derivative weights (Hessian, analytic only)
+// value = a(x) a(y) a(z) S;  g_x = d(x) p(y) p(z) S, and cyclically.
+// The stencil is contracted along z (contiguous), then y, then x, sharing the
+// partial sums between value, gradient and Hessian.
+#include <splinevdb/sample/Kernels.h>
+#include <splinevdb/sample/Sampler.h>
+#include <splinevdb/util/Error.h>
+
+#include "../detail/Gather.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace splinevdb {
+
+namespace {
+
+constexpr int kMaxS = 6;
+
+/// Number of taps per axis of the value weights.
+int valueTaps(Filter f) { return f == Filter::Nearest || f == Filter::Trilinear ? 2 : 4; }
+
+/// Frame size: value taps, +2 for central differences, at least 4 for improved-central.
+int frameTaps(Filter f, Gradient g)
+{
+    const int v = valueTaps(f);
+    if (g == Gradient::Central) return v + 2;
+    if (g == Gradient::ImprovedCentral) return std::max(v, 4);
+    return v;
+}
+
+struct Config {
+    Filter filter;
+    Gradient gradient;
+    int S;          // frame taps
+    int lead;       // origin = floor(x) - lead
+    bool sharedP;   // p == a
+};
+
+Config makeConfig(Filter f, Gradient g)
+{
+    Config c{f, g, frameTaps(f, g), 0, g != Gradient::ImprovedCentral};
+    c.lead = c.S / 2 - 1;
+    return c;
+}
+
+/// Value weights of filter f over its own valueTaps(f) frame.
+template <typename T> void valueWeights(Filter f, T t, T* a)
+{
+    switch (f) {
+    case Filter::Nearest: a[0] = t < T(0.5) ? T(1) : T(0); a[1] = T(1) - a[0]; break;
+    case Filter::Trilinear: a[0] = T(1) - t; a[1] = t; break;
+    case Filter::CatmullRom: kernels::catmullRomWeights(t, a); break;
+    case Filter::Mitchell: kernels::bcWeights<T>(t, T(1) / T(3), T(1) / T(3), a, nullptr, nullptr); break;
+    case Filter::BSplineApprox:
+    case Filter::BSplineInterp: kernels::bsplineWeights(t, a); break;
+    }
+}
+
+/// Analytic derivative (and second derivative) weights over the value frame.
+template <typename T> void analyticWeights(Filter f, T t, T* d, T* s)
+{
+    switch (f) {
+    case Filter::Nearest: d[0] = d[1] = T(0); if (s) s[0] = s[1] = T(0); break;
+    case Filter::Trilinear: d[0] = T(-1); d[1] = T(1); if (s) s[0] = s[1] = T(0); break;
+    case Filter::CatmullRom: kernels::bcWeights<T>(t, T(0), T(0.5), nullptr, d, s); break;
+    case Filter::Mitchell: kernels::bcWeights<T>(t, T(1) / T(3), T(1) / T(3), nullptr, d, s); break;
+    case Filter::BSplineApprox:
+    case Filter::BSplineInterp:
+        kernels::bsplineDerivWeights(t, d);
+        if (s) kernels::bsplineSecondWeights(t, s);
+        break;
+    }
+}
+
+template <typename T> struct AxisWeights { T a[kMaxS], p[kMaxS], d[kMaxS], s[kMaxS]; };
+
+template <typename T> void axisWeights(const Config& c, T t, bool hess, AxisWeights<T>& w)
+{
+    const int v = valueTaps(c.filter), pad = (c.S - v) / 2;
+    for (int k = 0; k < c.S; ++k) w.a[k] = w.p[k] = w.d[k] = w.s[k] = T(0);
+    valueWeights(c.filter, t, w.a + pad);
+    switch (c.gradient) {
+    case Gradient::None: break;
+    case Gradient::Analytic: analyticWeights(c.filter, t, w.d + pad, hess ? w.s + pad : nullptr); break;
+    case Gradient::Central: // (A(x+1) - A(x-1)) / 2
+        for (int k = 0; k < c.S; ++k)
+            w.d[k] = ((k > 0 ? w.a[k - 1] : T(0)) - (k + 1 < c.S ? w.a[k + 1] : T(0))) * T(0.5);
+        break;
+    case Gradient::ImprovedCentral: // frame is 4 taps i-1..i+2
+        kernels::bsplineDerivWeights(t, w.d);
+        w.p[1] = T(1) - t; w.p[2] = t;
+        break;
+    }
+    if (c.sharedP) for (int k = 0; k < c.S; ++k) w.p[k] = w.a[k];
+}
+
+template <typename T> struct Result { T v = 0, g[3] = {0, 0, 0}, h[6] = {0, 0, 0, 0, 0, 0}; }; // h: xx yy zz xy xz yz
+
+/// Stencil layout: st[(i*S + j)*S + k], i along x, j along y, k along z (z contiguous, as in a VDB leaf).
+template <int S, typename T>
+void evaluate(const float* st, const AxisWeights<T> w[3], bool grad, bool sharedP, bool hess, Result<T>& r)
+{
+    const AxisWeights<T>&X = w[0], &Y = w[1], &Z = w[2];
+    T za[S][S], zp[S][S], zd[S][S], zs[S][S];
+    for (int i = 0; i < S; ++i)
+        for (int j = 0; j < S; ++j) {
+            const float* line = st + (i * S + j) * S;
+            T sa = 0, sp = 0, sd = 0, ss = 0;
+            for (int k = 0; k < S; ++k) {
+                const T v = T(line[k]);
+                sa += Z.a[k] * v;
+                if (grad) { sd += Z.d[k] * v; if (!sharedP) sp += Z.p[k] * v; }
+                if (hess) ss += Z.s[k] * v;
+            }
+            za[i][j] = sa; zd[i][j] = sd; zp[i][j] = sharedP ? sa : sp; zs[i][j] = ss;
+        }
+    T v = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
+    for (int i = 0; i < S; ++i) {
+        T ya_za = 0, yp_zp = 0, yd_zp = 0, yp_zd = 0, ys_za = 0, ya_zs = 0, ya_zd = 0, yd_zd = 0;
+        for (int j = 0; j < S; ++j) {
+            ya_za += Y.a[j] * za[i][j];
+            if (grad) {
+                yd_zp += Y.d[j] * zp[i][j];
+                if (sharedP) { yp_zd += Y.a[j] * zd[i][j]; }
+                else { yp_zp += Y.p[j] * zp[i][j]; yp_zd += Y.p[j] * zd[i][j]; }
+            }
+            if (hess) { ys_za += Y.s[j] * za[i][j]; ya_zs += Y.a[j] * zs[i][j]; yd_zd += Y.d[j] * zd[i][j]; }
+        }
+        if (sharedP) yp_zp = ya_za;
+        ya_zd = yp_zd; // equal when sharedP (the only case with hess)
+        v += X.a[i] * ya_za;
+        if (grad) { gx += X.d[i] * yp_zp; gy += X.p[i] * yd_zp; gz += X.p[i] * yp_zd; }
+        if (hess) {
+            hxx += X.s[i] * ya_za; hyy += X.a[i] * ys_za; hzz += X.a[i] * ya_zs;
+            hxy += X.d[i] * yd_zp; hxz += X.d[i] * ya_zd; hyz += X.a[i] * yd_zd;
+        }
+    }
+    r.v = v; r.g[0] = gx; r.g[1] = gy; r.g[2] = gz;
+    r.h[0] = hxx; r.h[1] = hyy; r.h[2] = hzz; r.h[3] = hxy; r.h[4] = hxz; r.h[5] = hyz;
+}
+
+using Accessor = openvdb::FloatGrid::ConstAccessor;
+
+[[noreturn]] void badPosition(const openvdb::Vec3d& p)
+{
+    throw Error("sample position (" + std::to_string(p[0]) + ", " + std::to_string(p[1]) + ", "
+                + std::to_string(p[2]) + ") is not finite or lies outside the VDB index range");
+}
+
+} // namespace
+
+std::pair<int, int> stencilSupport(Filter f, Gradient g)
+{
+    const Config c = makeConfig(f, g);
+    return {-c.lead, c.S - 1 - c.lead};
+}
+
+struct Sampler::Impl {
+    explicit Impl(const openvdb::FloatGrid& grid) : acc(grid.getConstAccessor()) {}
+    Accessor acc;
+    Config config{Filter::Nearest, Gradient::None, 2, 0, true};
+    openvdb::Coord cachedOrigin{std::numeric_limits<int>::min()};
+    alignas(32) float stencil[kMaxS * kMaxS * kMaxS];
+
+    template <typename T> Result<T> eval(const openvdb::Vec3d& p, bool grad, bool hess);
+};
+
+template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, bool grad, bool hess)
+{
+    constexpr double kLimit = double(std::numeric_limits<int>::max() - 16);
+    if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) badPosition(p);
+    const Config& c = config;
+    AxisWeights<T> w[3];
+    openvdb::Coord o;
+    for (int a = 0; a < 3; ++a) {
+        const double fl = std::floor(p[a]);
+        o[a] = int(fl) - c.lead;
+        axisWeights<T>(c, T(p[a] - fl), hess, w[a]);
+    }
+    if (o != cachedOrigin) { detail::gatherBox(acc, o, c.S, c.S, c.S, stencil); cachedOrigin = o; }
+    Result<T> r;
+    switch (c.S) {
+    case 2: evaluate<2, T>(stencil, w, grad, c.sharedP, hess, r); break;
+    case 4: evaluate<4, T>(stencil, w, grad, c.sharedP, hess, r); break;
+    default: evaluate<6, T>(stencil, w, grad, c.sharedP, hess, r); break;
+    }
+    return r;
+}
+
+Sampler::Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coefficients, Filter f, Gradient g,
+                 Precision p)
+    : mData(&data), mGrid(&data), mFilter(f), mGradient(g), mPrecision(p), mImpl(nullptr)
+{
+    if (!isValidPair(f, g))
+        throw Error(std::string("gradient '") + gradientName(g) + "' is not defined for filter '" + filterName(f)
+                    + "' (nearest-neighbour reconstruction has no derivative; use central)");
+    if (needsCoefficients(f)) {
+        if (!coefficients)
+            throw Error(std::string("filter '") + filterName(f) + "' needs the B-spline coefficient grid of '"
+                        + data.getName() + "' (see buildCoefficients)");
+        mGrid = coefficients;
+    }
+    mImpl = new Impl(*mGrid);
+    mImpl->config = makeConfig(f, g);
+}
+
+Sampler::Sampler(const Sampler& o)
+    : mData(o.mData), mGrid(o.mGrid), mFilter(o.mFilter), mGradient(o.mGradient), mPrecision(o.mPrecision),
+      mImpl(new Impl(*o.mGrid))
+{
+    mImpl->config = o.mImpl->config;
+}
+
+Sampler::~Sampler() { delete mImpl; }
+
+float Sampler::value(const openvdb::Vec3d& p)
+{
+    if (mPrecision == Precision::Double) return float(mImpl->eval<double>(p, false, false).v);
+    return mImpl->eval<float>(p, false, false).v;
+}
+
+Sample Sampler::sample(const openvdb::Vec3d& p)
+{
+    const bool grad = mGradient != Gradient::None;
+    Sample s;
+    if (mPrecision == Precision::Double) {
+        const auto r = mImpl->eval<double>(p, grad, false);
+        s.value = float(r.v);
+        s.gradient = openvdb::Vec3f(float(r.g[0]), float(r.g[1]), float(r.g[2]));
+    } else {
+        const auto r = mImpl->eval<float>(p, grad, false);
+        s.value = r.v;
+        s.gradient = openvdb::Vec3f(r.g[0], r.g[1], r.g[2]);
+    }
+    return s;
+}
+
+Sample Sampler::sampleWorld(const openvdb::Vec3d& w)
+{
+    Sample s = sample(mData->transform().worldToIndex(w));
+    s.gradient = openvdb::Vec3f(gradientToWorld(openvdb::Vec3d(s.gradient)));
+    return s;
+}
+
+SampleHessian Sampler::sampleHessian(const openvdb::Vec3d& p)
+{
+    if (!hasHessian(mFilter))
+        throw Error(std::string("filter '") + filterName(mFilter) + "' has no second derivatives");
+    // The Hessian is always the analytic one of the filter, whatever the gradient estimator.
+    const Config saved = mImpl->config;
+    const Config analytic = makeConfig(mFilter, Gradient::Analytic);
+    if (analytic.S != saved.S) mImpl->cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min());
+    mImpl->config = analytic;
+    SampleHessian s;
+    auto fill = [&](const auto& r) {
+        s.value = float(r.v);
+        s.gradient = openvdb::Vec3f(float(r.g[0]), float(r.g[1]), float(r.g[2]));
+        s.hessian = openvdb::math::Mat3f(float(r.h[0]), float(r.h[3]), float(r.h[4]),
+                                   float(r.h[3]), float(r.h[1]), float(r.h[5]),
+                                   float(r.h[4]), float(r.h[5]), float(r.h[2]));
+    };
+    try {
+        if (mPrecision == Precision::Double) fill(mImpl->eval<double>(p, true, true));
+        else fill(mImpl->eval<float>(p, true, true));
+    } catch (...) {
+        mImpl->config = saved;
+        throw;
+    }
+    mImpl->config = saved;
+    if (analytic.S != saved.S) mImpl->cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min());
+    return s;
+}
+
+SampleHessian Sampler::sampleHessianWorld(const openvdb::Vec3d& w)
+{
+    SampleHessian s = sampleHessian(mData->transform().worldToIndex(w));
+    s.gradient = openvdb::Vec3f(gradientToWorld(openvdb::Vec3d(s.gradient)));
+    s.hessian = openvdb::math::Mat3f(hessianToWorld(openvdb::Mat3d(s.hessian)));
+    return s;
+}
+
+openvdb::Vec3d Sampler::gradientToWorld(const openvdb::Vec3d& g) const
+{
+    return mData->transform().baseMap()->applyIJT(g);
+}
+
+openvdb::Mat3d Sampler::hessianToWorld(const openvdb::Mat3d& h) const
+{
+    return mData->transform().baseMap()->applyIJC(h);
+}
+
+} // namespace splinevdb

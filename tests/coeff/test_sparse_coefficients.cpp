@@ -1,0 +1,220 @@
+// Sparse coefficient grids: equal to the global dense transform within the
+// tolerance, topology bounded by the dilated data, tiles and level sets,
+// metadata, non-finite data.
+#include <splinevdb/coeff/Prefilter.h>
+#include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/sample/Sampler.h>
+#include <splinevdb/util/Error.h>
+
+#include "GridFixtures.h"
+#include "TestSupport.h"
+
+#include <gtest/gtest.h>
+#include <openvdb/tools/LevelSetSphere.h>
+
+#include <cfloat>
+#include <cmath>
+#include <limits>
+#include <set>
+#include <tuple>
+
+using namespace splinevdb;
+using openvdb::Coord;
+
+namespace {
+
+/// A sparse blob: random values inside a ball of radius r around c, background elsewhere (inactive).
+openvdb::FloatGrid::Ptr blob(const Coord& c, int r, float background, unsigned seed)
+{
+    auto grid = openvdb::FloatGrid::create(background);
+    auto acc = grid->getAccessor();
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> U(-1.0f, 2.0f);
+    for (int i = -r; i <= r; ++i)
+        for (int j = -r; j <= r; ++j)
+            for (int k = -r; k <= r; ++k)
+                if (i * i + j * j + k * k <= r * r) acc.setValue(c.offsetBy(i, j, k), U(rng));
+    return grid;
+}
+
+struct DenseComparison {
+    double maxError = 0;      ///< max |sparse - dense| over the box
+    double maxCoefficient = 0; ///< max |dense coefficient - background|
+    /// Allowed error: the truncation tolerance plus the rounding of float storage.
+    double allowed(double tol, double range) const { return tol * range + 4 * FLT_EPSILON * maxCoefficient; }
+};
+
+/// Dense global transform (double) of a grid's field over box [lo, hi], the field
+/// continued by its background outside the box (the box must contain all of the
+/// field that differs from the background).
+DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::FloatGrid& coeffs, const Coord& lo,
+                               const Coord& hi)
+{
+    const Coord dim = hi - lo + Coord(1);
+    std::vector<double> vol(std::size_t(dim.x()) * dim.y() * dim.z());
+    auto acc = data.getConstAccessor();
+    for (int k = 0; k < dim.z(); ++k)
+        for (int j = 0; j < dim.y(); ++j)
+            for (int i = 0; i < dim.x(); ++i)
+                vol[i + std::size_t(dim.x()) * (j + std::size_t(dim.y()) * k)] = acc.getValue(lo.offsetBy(i, j, k));
+    PrefilterOptions o;
+    o.boundary = Boundary::Constant;
+    o.background = data.background();
+    prefilterVolume(vol.data(), std::size_t(dim.x()), std::size_t(dim.y()), std::size_t(dim.z()), o);
+    auto cacc = coeffs.getConstAccessor();
+    DenseComparison r;
+    for (int k = 0; k < dim.z(); ++k)
+        for (int j = 0; j < dim.y(); ++j)
+            for (int i = 0; i < dim.x(); ++i) {
+                const double d = vol[i + std::size_t(dim.x()) * (j + std::size_t(dim.y()) * k)];
+                r.maxError = std::max(r.maxError, std::abs(double(cacc.getValue(lo.offsetBy(i, j, k))) - d));
+                r.maxCoefficient = std::max(r.maxCoefficient, std::abs(d - data.background()));
+            }
+    return r;
+}
+
+} // namespace
+
+TEST(SparseCoefficients, EqualToGlobalDenseTransformWithinTolerance)
+{
+    openvdb::initialize();
+    auto data = blob(Coord(3, -5, 10), 9, 0.3f, 1);
+    const double range = dataRange(*data);
+    EXPECT_NEAR(range, 1.7, 0.05); // values in [-1, 2] around background 0.3
+    for (double tol : {1e-3, 1e-4, 1e-6}) {
+        CoefficientOptions o;
+        o.relTolerance = tol;
+        auto coeffs = buildCoefficients(*data, o);
+        const int H = coefficientHalo(tol);
+        // the dense box reaches 40 voxels beyond the data: beyond the halo the
+        // dense coefficients are not stored, and must be within tolerance of b
+        const DenseComparison c = compareToDense(*data, *coeffs, Coord(3 - 9 - 40, -5 - 9 - 40, 10 - 9 - 40),
+                                                 Coord(3 + 9 + 40, -5 + 9 + 40, 10 + 9 + 40));
+        EXPECT_LE(c.maxError, c.allowed(tol, range)) << "tolerance " << tol << " halo " << H;
+        // and the halo is not wastefully wide: one voxel less would miss the tolerance
+        if (tol >= 1e-4) {
+            o.halo = H - 2;
+            auto thin = buildCoefficients(*data, o);
+            const DenseComparison t = compareToDense(*data, *thin, Coord(3 - 9 - 40, -5 - 9 - 40, 10 - 9 - 40),
+                                                     Coord(3 + 9 + 40, -5 + 9 + 40, 10 + 9 + 40));
+            EXPECT_GT(t.maxError, c.maxError) << "tolerance " << tol;
+            o.halo = 0;
+        }
+        EXPECT_EQ(coeffs->background(), 0.3f);
+        CoefficientInfo info;
+        ASSERT_TRUE(coefficientInfo(*coeffs, info));
+        EXPECT_EQ(info.halo, H);
+        EXPECT_EQ(info.sourceGrid, data->getName());
+        EXPECT_DOUBLE_EQ(info.relTolerance, tol);
+    }
+}
+
+TEST(SparseCoefficients, ActiveTopologyIsTheBoxDilatedData)
+{
+    openvdb::initialize();
+    auto data = blob(Coord(0, 0, 0), 3, 0.0f, 2);
+    // plus a few isolated voxels far apart
+    data->tree().setValue(Coord(40, 0, 0), 1.0f);
+    data->tree().setValue(Coord(-33, 17, 90), -1.0f);
+    CoefficientOptions o;
+    o.relTolerance = 1e-3; // H = 8
+    auto coeffs = buildCoefficients(*data, o);
+    const int H = coefficientHalo(1e-3);
+    std::set<std::tuple<int, int, int>> dilated; // brute force
+    for (auto it = data->cbeginValueOn(); it; ++it) {
+        const Coord c = it.getCoord();
+        for (int i = -H; i <= H; ++i)
+            for (int j = -H; j <= H; ++j)
+                for (int k = -H; k <= H; ++k) dilated.emplace(c.x() + i, c.y() + j, c.z() + k);
+    }
+    EXPECT_EQ(coeffs->activeVoxelCount(), openvdb::Index64(dilated.size()));
+    for (auto it = coeffs->cbeginValueOn(); it; ++it) {
+        const Coord c = it.getCoord();
+        ASSERT_TRUE(dilated.count({c.x(), c.y(), c.z()})) << c;
+    }
+}
+
+TEST(SparseCoefficients, CostFollowsActiveVoxelsNotTheBoundingBox)
+{
+    openvdb::initialize();
+    auto near = blob(Coord(0, 0, 0), 5, 0.0f, 3);
+    auto far = blob(Coord(0, 0, 0), 5, 0.0f, 3);
+    auto other = blob(Coord(4000, -3000, 2504), 5, 0.0f, 3);
+    far->tree().merge(other->tree());
+    auto cn = buildCoefficients(*near), cf = buildCoefficients(*far);
+    EXPECT_EQ(cf->tree().leafCount(), 2 * cn->tree().leafCount());
+    EXPECT_EQ(cf->activeVoxelCount(), 2 * cn->activeVoxelCount());
+    EXPECT_LT(cf->memUsage(), 2.2 * cn->memUsage() + 1e6);
+}
+
+TEST(SparseCoefficients, InterpolatesTheDataThroughTheSampler)
+{
+    openvdb::initialize();
+    auto data = blob(Coord(10, 10, 10), 7, -0.5f, 4);
+    auto coeffs = buildCoefficients(*data);
+    Sampler s(*data, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
+    auto acc = data->getConstAccessor();
+    double err = 0;
+    for (int i = 0; i <= 20; ++i)
+        for (int j = 0; j <= 20; ++j)
+            for (int k = 0; k <= 20; ++k)
+                err = std::max(err, double(std::abs(s.value(openvdb::Vec3d(i, j, k)) - acc.getValue(Coord(i, j, k)))));
+    EXPECT_LE(err, 3e-6);
+}
+
+TEST(SparseCoefficients, LevelSetWithInteriorTiles)
+{
+    openvdb::initialize();
+    // a narrow-band level set: inside it is -background, held in inactive tiles
+    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(30.0f, openvdb::Vec3f(0), 1.0f, 3.0f);
+    CoefficientOptions o;
+    o.relTolerance = 1e-4;
+    auto coeffs = buildCoefficients(*ls, o);
+    const double range = dataRange(*ls);
+    EXPECT_NEAR(range, 2 * ls->background(), 1e-6);
+    // equal to the dense transform of the field on a box through the centre
+    const DenseComparison c = compareToDense(*ls, *coeffs, Coord(-46, -46, -46), Coord(46, 46, 46));
+    EXPECT_LE(c.maxError, c.allowed(1e-4, range));
+    // deep inside, the coefficients are the interior value, and the spline too
+    Sampler s(*ls, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
+    EXPECT_NEAR(s.value(openvdb::Vec3d(0.3, -2.1, 1.7)), -ls->background(), 1e-5);
+    EXPECT_TRUE(coeffs->tree().hasActiveTiles() || coeffs->tree().leafCount() < ls->tree().leafCount() * 20);
+}
+
+TEST(SparseCoefficients, NonFiniteDataIsRejectedWithTheVoxel)
+{
+    openvdb::initialize();
+    auto data = blob(Coord(0, 0, 0), 3, 0.0f, 5);
+    data->tree().setValue(Coord(1, 2, -1), std::numeric_limits<float>::quiet_NaN());
+    try {
+        buildCoefficients(*data);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("(1, 2, -1)"), std::string::npos) << e.what();
+    }
+}
+
+TEST(SparseCoefficients, StoredNextToTheSourceAndFoundAgain)
+{
+    openvdb::initialize();
+    auto data = blob(Coord(0, 0, 0), 4, 0.0f, 6);
+    data->setName("density");
+    CoefficientOptions o;
+    o.relTolerance = 1e-5;
+    auto coeffs = buildCoefficients(*data, o);
+    EXPECT_EQ(coeffs->getName(), coefficientGridName("density"));
+    const std::string path = testsupport::tempDir("coeff_meta") + "/c.vdb";
+    {
+        openvdb::io::File f(path);
+        f.write({data, coeffs});
+    }
+    openvdb::io::File f(path);
+    f.open();
+    openvdb::GridPtrVec grids = *f.getGrids();
+    EXPECT_TRUE(findCoefficients(grids, "density", 1e-5));
+    EXPECT_TRUE(findCoefficients(grids, "density", 1e-3));  // a tighter one serves a looser request
+    EXPECT_FALSE(findCoefficients(grids, "density", 1e-7)); // too loose for this request
+    EXPECT_FALSE(findCoefficients(grids, "other", 1e-3));
+    auto found = findCoefficients(grids, "density", 1e-5);
+    EXPECT_EQ(found->activeVoxelCount(), coeffs->activeVoxelCount());
+}
