@@ -259,7 +259,7 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
         const Bound b2 = boundOf(tree, f, widen, r2);
         ++evaluated;
         if (!interesting(b2.lo, b2.hi)) continue;
-        if (b2.stored.lo == b2.stored.hi) { mt.addTile(2, c2, true, true); ++mTileCount; continue; }
+        if (b2.stored.lo == b2.stored.hi) { mt.addTile(3, c2, true, true); continue; } // root tile, 4096^3
         for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
     }
 
@@ -276,22 +276,32 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
             ++L.evaluated;
             if (!interesting(b1.lo, b1.hi)) continue;
             if (b1.stored.lo == b1.stored.hi) { L.tiles.push_back(level1[i]); continue; }
+            const std::size_t before = L.leaves.size();
             for (const Coord& c0 : regionsOf(r1, int(LeafT::DIM))) {
                 const Bound b0 = boundOf(tree, f, widen, clipped(c0, int(LeafT::DIM)));
                 ++L.evaluated;
                 if (interesting(b0.lo, b0.hi)) L.leaves.push_back(c0);
+            }
+            // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves.
+            if (L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES) && r1.volume() == Int1T::NUM_VOXELS) {
+                L.leaves.resize(before);
+                L.tiles.push_back(level1[i]);
             }
         }
     });
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mt);
     for (const Local& L : locals) {
         evaluated += L.evaluated;
-        for (const Coord& c : L.tiles) { mt.addTile(1, c, true, true); ++mTileCount; }
+        for (const Coord& c : L.tiles) mt.addTile(2, c, true, true); // tile of a level-2 node, 128^3
         for (const Coord& c : L.leaves) {
             acc.touchLeaf(c)->setValuesOn();
             ++mLeafCount;
         }
     }
+    // Fully-on leaves become tiles (the hierarchical DDA treats an active tile like a leaf).
+    acc.clear();
+    mt.prune();
+    mTileCount = std::size_t(mt.activeTileCount());
     mBoundsEvaluated = evaluated;
     mBuildSeconds = seconds(t0);
 }

@@ -103,24 +103,35 @@ void writeImage(const std::string& path, const RenderImage& img, const ImageWrit
     }
 }
 
-RenderImage readImageRGBA(const std::string& path)
+ImageChannels readImageChannels(const std::string& path)
 {
     auto in = OIIO::ImageInput::open(path);
     if (!in) throw Error(path, "cannot read image: " + OIIO::geterror());
     const OIIO::ImageSpec& spec = in->spec();
-    const int nch = spec.nchannels;
-    std::vector<float> buf(std::size_t(spec.width) * spec.height * nch);
-    if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, buf.data())) throw Error(path, "cannot read image: " + in->geterror());
-    RenderImage img;
-    img.resize(spec.width, spec.height, false, false);
-    int idx[4] = {-1, -1, -1, -1};
-    for (int c = 0; c < nch; ++c) {
-        const std::string& nm = spec.channelnames[c];
-        if (nm == "R") idx[0] = c; else if (nm == "G") idx[1] = c; else if (nm == "B") idx[2] = c; else if (nm == "A") idx[3] = c;
-    }
-    for (std::size_t i = 0; i < std::size_t(spec.width) * spec.height; ++i)
-        for (int k = 0; k < 4; ++k) img.rgba[4 * i + k] = idx[k] >= 0 ? buf[i * nch + idx[k]] : (k == 3 ? 1.0f : 0.0f);
+    ImageChannels ch;
+    ch.width = spec.width;
+    ch.height = spec.height;
+    ch.names = spec.channelnames;
+    ch.data.resize(std::size_t(spec.width) * spec.height * spec.nchannels);
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, ch.data.data()))
+        throw Error(path, "cannot read image: " + in->geterror());
     in->close();
+    return ch;
+}
+
+RenderImage readImageRGBA(const std::string& path)
+{
+    const ImageChannels ch = readImageChannels(path);
+    const std::size_t nch = ch.names.size();
+    RenderImage img;
+    img.resize(ch.width, ch.height, false, false);
+    int idx[4] = {-1, -1, -1, -1};
+    for (std::size_t c = 0; c < nch; ++c) {
+        const std::string& nm = ch.names[c];
+        if (nm == "R") idx[0] = int(c); else if (nm == "G") idx[1] = int(c); else if (nm == "B") idx[2] = int(c); else if (nm == "A") idx[3] = int(c);
+    }
+    for (std::size_t i = 0; i < std::size_t(ch.width) * ch.height; ++i)
+        for (int k = 0; k < 4; ++k) img.rgba[4 * i + k] = idx[k] >= 0 ? ch.data[i * nch + idx[k]] : (k == 3 ? 1.0f : 0.0f);
     return img;
 }
 

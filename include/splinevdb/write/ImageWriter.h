@@ -39,6 +39,18 @@ std::string imageExtension(const std::string& path);
 /// an existing file at @a path is left untouched on failure.
 void writeImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt = {});
 
+/// @brief All channels of an image file as floats, interleaved.
+struct ImageChannels {
+    int width = 0;                  ///< pixels per row
+    int height = 0;                 ///< rows
+    std::vector<std::string> names; ///< channel names in file order, e.g. R G B A N.X N.Y N.Z Z
+    std::vector<float> data;        ///< width * height * names.size() floats, row 0 at the top
+};
+
+/// @brief Reads every channel of an image with OpenImageIO (for tests and tools).
+/// @throws splinevdb::Error naming the file.
+ImageChannels readImageChannels(const std::string& path);
+
 /// @brief Reads an image back with OpenImageIO as float RGBA (missing channels 0, alpha 1); for tests and tools.
 /// @throws splinevdb::Error naming the file.
 RenderImage readImageRGBA(const std::string& path);

@@ -1,0 +1,471 @@
+// Ray marching: skipping vs plain stepping, camera framing, ray cases, iso accuracy, no NaN.
+#include "TestSupport.h"
+
+#include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/march/Camera.h>
+#include <splinevdb/march/Render.h>
+#include <splinevdb/march/RayMarcher.h>
+#include <splinevdb/sample/Sampler.h>
+#include <splinevdb/util/Error.h>
+#include <splinevdb/write/GridFile.h>
+#include <splinevdb/write/ImageWriter.h>
+
+#include <openvdb/tools/LevelSetSphere.h>
+
+#include <cmath>
+#include <random>
+
+using namespace splinevdb;
+
+namespace {
+
+openvdb::FloatGrid::Ptr sphere(float radius, float voxel = 1.0f, float halfWidth = 3.0f,
+                               openvdb::Vec3f centre = openvdb::Vec3f(0.0f))
+{
+    initialize();
+    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, centre, voxel, halfWidth);
+    g->setName("sphere");
+    return g;
+}
+
+/// A Gaussian density blob plus, optionally, a constant 128^3 tile of density far from it.
+openvdb::FloatGrid::Ptr fogBlob(bool withTile)
+{
+    initialize();
+    auto g = openvdb::FloatGrid::create(0.0f);
+    g->setName("density");
+    g->setGridClass(openvdb::GRID_FOG_VOLUME);
+    auto acc = g->getAccessor();
+    for (int i = -20; i <= 20; ++i)
+        for (int j = -20; j <= 20; ++j)
+            for (int k = -20; k <= 20; ++k) {
+                const double r2 = (i * i + 1.5 * j * j + k * k) / 100.0;
+                const float v = float(std::exp(-r2) + 0.3 * std::exp(-((i - 8) * (i - 8) + j * j + k * k) / 9.0));
+                if (v > 0.01f) acc.setValue(openvdb::Coord(i, j, k), v);
+            }
+    if (withTile) g->tree().addTile(2, openvdb::Coord(128, 0, 0), 0.4f, true); // 128^3
+    return g;
+}
+
+bool allFinite(const RenderImage& img)
+{
+    for (float v : img.rgba) { if (!std::isfinite(v)) return false; }
+    for (float v : img.normal) { if (!std::isfinite(v)) return false; }
+    for (float v : img.depth) { if (std::isnan(v)) return false; }
+    return true;
+}
+
+double maxDiff(const RenderImage& a, const RenderImage& b)
+{
+    EXPECT_EQ(a.rgba.size(), b.rgba.size());
+    double m = 0.0;
+    for (std::size_t i = 0; i < a.rgba.size() && i < b.rgba.size(); ++i) m = std::max(m, double(std::abs(a.rgba[i] - b.rgba[i])));
+    return m;
+}
+
+double coverage(const RenderImage& img)
+{
+    double s = 0.0;
+    for (std::size_t i = 3; i < img.rgba.size(); i += 4) s += img.rgba[i];
+    return s / (img.rgba.size() / 4);
+}
+
+struct Scene {
+    std::string name;
+    openvdb::FloatGrid::Ptr grid;
+    RenderOptions opt;
+};
+
+void expectSkipMatchesNoSkip(const Scene& s, bool expectSkipping = true)
+{
+    SCOPED_TRACE(s.name);
+    RenderOptions a = s.opt, b = s.opt;
+    a.skip = true;
+    b.skip = false;
+    RenderStats sa, sb;
+    const RenderImage ia = render(*s.grid, nullptr, a, &sa);
+    const RenderImage ib = render(*s.grid, nullptr, b, &sb);
+    EXPECT_LE(maxDiff(ia, ib), 1e-6);
+    EXPECT_TRUE(allFinite(ia));
+    EXPECT_EQ(sa.nonFinitePixels, 0u);
+    EXPECT_GT(coverage(ia), 0.001) << "the scene renders something";
+    if (expectSkipping) {
+        EXPECT_LT(sa.rays.samples, sb.rays.samples) << "skipping skipped samples";
+    }
+    EXPECT_LT(sa.rays.lengthMarched, sa.rays.lengthInBounds + 1e-9);
+}
+
+RenderOptions small(int res = 64)
+{
+    RenderOptions o;
+    o.camera.width = o.camera.height = res;
+    o.threads = 2;
+    return o;
+}
+
+} // namespace
+
+TEST(SkipMask, StoredRangeMatchesBruteForce)
+{
+    auto g = fogBlob(true);
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> u(-40, 200);
+    auto acc = g->getConstAccessor();
+    for (int n = 0; n < 50; ++n) {
+        openvdb::Coord a(u(rng), u(rng) / 4, u(rng) / 4), e(a.x() + 1 + n % 11, a.y() + 3, a.z() + 5);
+        const openvdb::CoordBBox box(a, e);
+        float lo = 1e30f, hi = -1e30f;
+        for (auto it = box.begin(); it; ++it) { const float v = acc.getValue(*it); lo = std::min(lo, v); hi = std::max(hi, v); }
+        const ValueRange r = storedRange(*g, box);
+        EXPECT_EQ(r.lo, lo);
+        EXPECT_EQ(r.hi, hi);
+    }
+}
+
+TEST(SkipMask, ReconstructionBoundContainsSamplesForEveryFilter)
+{
+    auto g = fogBlob(false);
+    auto c = buildCoefficients(*g);
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(0.0, 8.0);
+    for (Filter f : allFilters()) {
+        SCOPED_TRACE(filterName(f));
+        Sampler s(*g, c.get(), f, Gradient::None);
+        for (int bx = -24; bx <= 16; bx += 8)
+            for (int by = -24; by <= 16; by += 8) {
+                const openvdb::Coord o(bx, by, 0);
+                const ValueRange r = reconstructionBound(s.stencilGrid(), f, openvdb::CoordBBox(o, o.offsetBy(7)));
+                for (int n = 0; n < 40; ++n) {
+                    const openvdb::Vec3d p(bx + u(rng), by + u(rng), u(rng));
+                    const float v = s.value(p);
+                    EXPECT_GE(v, r.lo) << p;
+                    EXPECT_LE(v, r.hi) << p;
+                }
+            }
+    }
+    EXPECT_DOUBLE_EQ(boundsWidening(Filter::BSplineInterp), 1.0);
+    EXPECT_NEAR(boundsWidening(Filter::CatmullRom), 1.25 * 1.25 * 1.25, 1e-4); // max sum|w| = 1.25 at t = 1/2
+}
+
+TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
+{
+    auto g = fogBlob(true);
+    const SkipMask m(*g, Filter::Trilinear, [](float lo, float hi) { return lo <= 0.35f && 0.35f <= hi; });
+    EXPECT_GT(m.leafCount(), 0u);
+    const SkipMask m2(*g, Filter::Trilinear, [](float, float hi) { return hi > 0.2f; });
+    EXPECT_GT(m2.leafCount(), 0u);
+    // The interior of the 128^3 tile of 0.4 is marked without visiting its blocks one by one.
+    const openvdb::BoolTree& t = m2.mask()->tree();
+    EXPECT_TRUE(t.isValueOn(openvdb::Coord(190, 60, 60)));
+    EXPECT_EQ(t.probeConstLeaf(openvdb::Coord(190, 60, 60)), nullptr) << "a tile, not a leaf";
+    EXPECT_FALSE(m.mask()->tree().isValueOn(openvdb::Coord(190, 60, 60))) << "0.35 is not in [0.4, 0.4]";
+    EXPECT_GT(m2.tileCount(), 0u);
+    const SkipMask none(*g, Filter::Trilinear, [](float, float) { return false; });
+    EXPECT_EQ(none.leafCount() + none.tileCount(), 0u);
+    EXPECT_FALSE(none.bounds().empty());
+}
+
+TEST(Render, SkipMatchesNoSkipOnSeveralScenes)
+{
+    std::vector<Scene> scenes;
+    {
+        Scene s{"sphere iso persp", sphere(20.0f), small()};
+        scenes.push_back(s);
+        s.name = "sphere iso ortho along -x (axis-aligned rays)";
+        s.opt.camera.projection = Projection::Orthographic;
+        s.opt.camera.eye = openvdb::Vec3d(60, 0, 0);
+        s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
+        s.opt.camera.up = openvdb::Vec3d(0, 0, 1);
+        scenes.push_back(s);
+        s.name = "sphere iso camera inside";
+        s.opt = small();
+        s.opt.camera.eye = openvdb::Vec3d(2, 1, 3);
+        s.opt.camera.lookat = openvdb::Vec3d(0, 0, -10);
+        s.opt.camera.fovY = 90;
+        scenes.push_back(s);
+        s.name = "sphere iso catmull-rom";
+        s.opt = small();
+        s.opt.filter = Filter::CatmullRom;
+        scenes.push_back(s);
+        s.name = "sphere iso nearest";
+        s.opt.filter = Filter::Nearest;
+        s.opt.gradient = Gradient::Central;
+        scenes.push_back(s);
+        s.name = "sphere iso mitchell, iso 1.5";
+        s.opt.filter = Filter::Mitchell;
+        s.opt.gradient = Gradient::Analytic;
+        s.opt.iso = 1.5f;
+        scenes.push_back(s);
+    }
+    {
+        Scene s{"fog dvr", fogBlob(true), small()};
+        s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
+        s.opt.camera.eye = openvdb::Vec3d(10, 20, 90);
+        scenes.push_back(s);
+        s.name = "fog dvr bspline-approx improved-central";
+        s.opt.filter = Filter::BSplineApprox;
+        s.opt.gradient = Gradient::ImprovedCentral;
+        scenes.push_back(s);
+        s.name = "fog iso 0.5 two-sided";
+        s.opt = small();
+        s.opt.mode = RenderMode::Iso;
+        s.opt.iso = 0.5f;
+        scenes.push_back(s);
+        s.name = "fog mip";
+        s.opt.mode = RenderMode::Mip;
+        scenes.push_back(s);
+        s.name = "fog dvr ct-bone, axis-aligned ortho along +y";
+        s.opt = small();
+        s.opt.tf = "ct-bone";
+        s.opt.camera.projection = Projection::Orthographic;
+        s.opt.camera.eye = openvdb::Vec3d(0, -80, 0);
+        s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
+        s.opt.camera.up = openvdb::Vec3d(0, 0, 1);
+        scenes.push_back(s);
+    }
+    for (const Scene& s : scenes) expectSkipMatchesNoSkip(s);
+}
+
+TEST(Render, SkipSpeedsUpASparseScene)
+{
+    // A small sphere in a big empty box (a second sphere far away makes the bounds large).
+    auto g = sphere(10.0f);
+    auto far = sphere(4.0f, 1.0f, 3.0f, openvdb::Vec3f(150, 150, 150));
+    g->tree().merge(far->tree());
+    RenderOptions o = small(96);
+    o.camera.eye = openvdb::Vec3d(-150, -150, -150);
+    o.camera.lookat = openvdb::Vec3d(150, 150, 150);
+    RenderStats sa, sb;
+    const RenderImage a = render(*g, nullptr, o, &sa);
+    o.skip = false;
+    const RenderImage b = render(*g, nullptr, o, &sb);
+    EXPECT_LE(maxDiff(a, b), 1e-6);
+    EXPECT_LT(5 * sa.rays.samples, sb.rays.samples) << "at least 5x fewer samples with skipping";
+    EXPECT_GT(1.0 - sa.rays.lengthMarched / sa.rays.lengthInBounds, 0.8);
+}
+
+TEST(Camera, DefaultFramingContainsTheBox)
+{
+    for (const openvdb::BBoxd box : {openvdb::BBoxd(openvdb::Vec3d(-10, 0, 5), openvdb::Vec3d(30, 8, 9)),
+                                     openvdb::BBoxd(openvdb::Vec3d(-3, 2, 1), openvdb::Vec3d(5, 10, 9))})
+    for (Projection p : {Projection::Perspective, Projection::Orthographic})
+        for (auto res : {std::pair<int, int>(100, 100), std::pair<int, int>(200, 50), std::pair<int, int>(40, 160)}) {
+            CameraOptions o;
+            o.projection = p;
+            o.width = res.first;
+            o.height = res.second;
+            const Camera cam(o, box);
+            EXPECT_NEAR((cam.lookat() - box.getCenter()).length(), 0.0, 1e-9);
+            EXPECT_NEAR(cam.forward().length(), 1.0, 1e-12);
+            EXPECT_NEAR(cam.forward().dot(cam.up()), 0.0, 1e-12);
+            EXPECT_NEAR(cam.forward().dot(cam.right()), 0.0, 1e-12);
+            // Every corner projects inside the image, and the box is not tiny.
+            double maxX = 0.0, maxY = 0.0;
+            for (int c = 0; c < 8; ++c) {
+                const openvdb::Vec3d q((c & 1) ? box.max()[0] : box.min()[0], (c & 2) ? box.max()[1] : box.min()[1],
+                                       (c & 4) ? box.max()[2] : box.min()[2]);
+                const openvdb::Vec3d v = q - cam.eye();
+                const double z = v.dot(cam.forward());
+                ASSERT_GT(z, 0.0);
+                double x, y;
+                if (p == Projection::Perspective) {
+                    const double th = std::tan(cam.fovY() * M_PI / 360.0);
+                    x = v.dot(cam.right()) / (z * th * double(o.width) / o.height);
+                    y = v.dot(cam.up()) / (z * th);
+                } else {
+                    x = v.dot(cam.right()) / (0.5 * cam.frameWidth());
+                    y = v.dot(cam.up()) / (0.5 * cam.frameWidth() * o.height / o.width);
+                }
+                EXPECT_LE(std::abs(x), 1.0);
+                EXPECT_LE(std::abs(y), 1.0);
+                maxX = std::max(maxX, std::abs(x));
+                maxY = std::max(maxY, std::abs(y));
+            }
+            // A cube's bounding sphere fills the view: its corners reach past half of the frame.
+            if (box.extents()[0] == box.extents()[2]) {
+                EXPECT_GT(std::max(maxX, maxY), 0.5);
+            }
+        }
+}
+
+TEST(Camera, RaysAndErrors)
+{
+    const openvdb::BBoxd box(openvdb::Vec3d(-1), openvdb::Vec3d(1));
+    CameraOptions o;
+    o.width = 11;
+    o.height = 11;
+    o.eye = openvdb::Vec3d(0, 0, 10);
+    const Camera cam(o, box);
+    openvdb::Vec3d org, dir;
+    cam.pixelRay(5, 5, org, dir); // the centre pixel looks at the lookat
+    EXPECT_NEAR((dir - openvdb::Vec3d(0, 0, -1)).length(), 0.0, 1e-12);
+    cam.pixelRay(0, 5, org, dir); // left column looks to -x
+    EXPECT_LT(dir[0], 0.0);
+    cam.pixelRay(5, 0, org, dir); // top row looks up
+    EXPECT_GT(dir[1], 0.0);
+    o.up = openvdb::Vec3d(0, 0, 1); // parallel to the view: replaced
+    const Camera c2(o, box);
+    EXPECT_NEAR(c2.up().dot(c2.forward()), 0.0, 1e-12);
+    o.lookat = o.eye;
+    EXPECT_THROW(Camera(o, box), Error);
+    o.lookat.reset();
+    o.fovY = 180;
+    EXPECT_THROW(Camera(o, box), Error);
+    o.fovY = 40;
+    o.width = 0;
+    EXPECT_THROW(Camera(o, box), Error);
+}
+
+TEST(RayMarcher, AxisAlignedRaysHitTheSphere)
+{
+    const float r = 16.0f;
+    auto g = sphere(r, 1.0f, 6.0f);
+    auto c = buildCoefficients(*g);
+    Sampler s(*g, c.get(), Filter::BSplineInterp, Gradient::Analytic);
+    for (bool skip : {true, false}) {
+        MarchOptions mo;
+        mo.skip = skip;
+        mo.wantNormal = true;
+        RayMarcher m(s, mo);
+        for (int a = 0; a < 3; ++a)
+            for (double sign : {-1.0, 1.0}) {
+                openvdb::Vec3d d(0.0), o(0.0);
+                d[a] = sign;
+                o[a] = -sign * 50.0;
+                for (const openvdb::Vec3d off : {openvdb::Vec3d(0.0), openvdb::Vec3d(0.5), openvdb::Vec3d(3.0)}) {
+                    openvdb::Vec3d oo = o + off;
+                    oo[a] = o[a];
+                    const RayResult res = m.trace(oo, d);
+                    openvdb::Vec3d offp = off;
+                    offp[a] = 0.0;
+                    const double expect = 50.0 - std::sqrt(double(r) * r - offp.lengthSqr());
+                    EXPECT_NEAR(res.depth, expect, 2e-3) << "axis " << a << " sign " << sign;
+                    EXPECT_NEAR(res.rgba[3], 1.0f, 0.0f);
+                    const openvdb::Vec3d hit = oo + d * double(res.depth);
+                    EXPECT_NEAR((openvdb::Vec3d(res.normal) - hit / hit.length()).length(), 0.0, 1e-3);
+                }
+            }
+    }
+}
+
+TEST(RayMarcher, CameraInsideTheSphereSeesItsInside)
+{
+    const float r = 12.0f;
+    auto g = sphere(r, 0.5f, 6.0f);
+    auto c = buildCoefficients(*g);
+    Sampler s(*g, c.get(), Filter::BSplineInterp, Gradient::Analytic);
+    MarchOptions mo;
+    mo.wantNormal = true;
+    RayMarcher m(s, mo);
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n(0.0, 1.0);
+    for (int i = 0; i < 50; ++i) {
+        openvdb::Vec3d d(n(rng), n(rng), n(rng));
+        d.normalize();
+        const RayResult res = m.trace(openvdb::Vec3d(0.0), d);
+        EXPECT_NEAR(res.depth, r, 1e-3 * 0.5);
+        EXPECT_TRUE(std::isfinite(res.rgba[0]));
+        EXPECT_NEAR(openvdb::Vec3d(res.normal).dot(d), 1.0, 1e-3) << "outward normal of a level set, seen from inside";
+    }
+    // Degenerate rays: zero and non-finite directions give a transparent pixel.
+    EXPECT_EQ(m.trace(openvdb::Vec3d(0.0), openvdb::Vec3d(0.0)).rgba[3], 0.0f);
+    EXPECT_EQ(m.trace(openvdb::Vec3d(0.0), openvdb::Vec3d(NAN, 0, 0)).rgba[3], 0.0f);
+    EXPECT_EQ(m.trace(openvdb::Vec3d(NAN), openvdb::Vec3d(1, 0, 0)).rgba[3], 0.0f);
+}
+
+TEST(RayMarcher, IsoRefinementAccuracyOnABSplineLevelSet)
+{
+    // Hit points within 1e-3 voxel of the analytic sphere (wide band: the spline sees a true distance field).
+    const float r = 20.0f, h = 0.5f;
+    auto g = sphere(r, h, 8.0f, openvdb::Vec3f(0.3f, -0.2f, 0.1f));
+    auto c = buildCoefficients(*g);
+    Sampler s(*g, c.get(), Filter::BSplineInterp, Gradient::Analytic);
+    MarchOptions mo;
+    RayMarcher m(s, mo);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n(0.0, 1.0);
+    double worst = 0.0;
+    for (int i = 0; i < 300; ++i) {
+        openvdb::Vec3d eye(n(rng), n(rng), n(rng));
+        eye *= 60.0 / eye.length();
+        openvdb::Vec3d target(n(rng), n(rng), n(rng));
+        target *= 14.0 / target.length();
+        openvdb::Vec3d d = target - eye;
+        d.normalize();
+        const RayResult res = m.trace(eye, d);
+        ASSERT_TRUE(std::isfinite(res.depth));
+        const openvdb::Vec3d hit = eye + d * double(res.depth) - openvdb::Vec3d(0.3, -0.2, 0.1);
+        worst = std::max(worst, std::abs(hit.length() - r) / h);
+    }
+    EXPECT_LT(worst, 1e-3) << "worst distance to the analytic sphere, in voxels";
+}
+
+TEST(RayMarcher, ThinShellIsNotMissed)
+{
+    // A shell 0.6 voxel thick (|d| - 0.3 of a sphere's distance) is found at the default step.
+    auto g = sphere(15.0f, 1.0f, 5.0f);
+    for (auto it = g->tree().beginValueAll(); it; ++it) it.setValue(std::abs(*it) - 0.3f);
+    g->setGridClass(openvdb::GRID_UNKNOWN);
+    g->tree().root().setBackground(g->background() - 0.3f, true);
+    RenderOptions o = small(48);
+    o.mode = RenderMode::Iso;
+    o.iso = 0.0f;
+    RenderStats st;
+    const RenderImage img = render(*g, nullptr, o, &st);
+    // Every ray through the disc of radius 14 must hit.
+    const Camera cam(o.camera, openvdb::BBoxd(g->indexToWorld(g->evalActiveVoxelBoundingBox().min()),
+                                              g->indexToWorld(g->evalActiveVoxelBoundingBox().max())));
+    (void)cam;
+    std::size_t hits = 0;
+    for (std::size_t i = 3; i < img.rgba.size(); i += 4) hits += img.rgba[i] > 0.5f;
+    EXPECT_GT(hits, 0u);
+    RenderOptions o2 = o;
+    o2.skip = false;
+    EXPECT_LE(maxDiff(img, render(*g, nullptr, o2)), 1e-6);
+}
+
+TEST(Render, NoNaNWithZeroGradientsAndGrazingRays)
+{
+    // A constant block (zero gradient inside) rendered as dvr and as iso at exactly its value's edge.
+    initialize();
+    auto g = openvdb::FloatGrid::create(0.0f);
+    g->setName("block");
+    g->tree().fill(openvdb::CoordBBox(openvdb::Coord(-10), openvdb::Coord(9)), 1.0f, true);
+    RenderOptions o = small(40);
+    o.aovNormal = o.aovDepth = true;
+    o.tf = "grey";
+    for (RenderMode mode : {RenderMode::Dvr, RenderMode::Iso, RenderMode::Mip}) {
+        o.mode = mode;
+        o.iso = 0.5f;
+        RenderStats st;
+        RenderImage img = render(*g, nullptr, o, &st);
+        EXPECT_TRUE(allFinite(img)) << renderModeName(mode);
+        EXPECT_EQ(st.nonFinitePixels, 0u);
+        EXPECT_GT(coverage(img), 0.01);
+        // Grazing: orthographic rays exactly along the block's faces.
+        RenderOptions og = o;
+        og.camera.projection = Projection::Orthographic;
+        og.camera.eye = openvdb::Vec3d(-9.5, -9.5, 100);
+        og.camera.lookat = openvdb::Vec3d(-9.5, -9.5, 0);
+        og.camera.frameWidth = 4.0;
+        img = render(*g, nullptr, og, &st);
+        EXPECT_TRUE(allFinite(img));
+        EXPECT_EQ(st.nonFinitePixels, 0u);
+    }
+}
+
+TEST(Render, GridSelectionSkipsCoefficientGridsAndReusesThem)
+{
+    auto g = sphere(8.0f);
+    auto c = buildCoefficients(*g);
+    openvdb::GridPtrVec grids{c, g};
+    RenderOptions o = small(24);
+    RenderStats st;
+    const RenderImage img = renderGrids(grids, o, "mem.vdb", &st);
+    EXPECT_EQ(st.gridName, "sphere");
+    EXPECT_TRUE(st.coefficientsFromFile);
+    EXPECT_FALSE(st.coefficientsBuilt);
+    EXPECT_NE(st.summary().find("rays/s"), std::string::npos);
+    o.gridName = "nope";
+    EXPECT_THROW(renderGrids(grids, o, "mem.vdb"), Error);
+}

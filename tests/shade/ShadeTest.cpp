@@ -1,0 +1,143 @@
+// Transfer functions (presets, CSV, ParaView JSON, errors) and shading (normals, Blinn-Phong).
+#include "TestSupport.h"
+
+#include <splinevdb/shade/Shading.h>
+#include <splinevdb/shade/TransferFunction.h>
+#include <splinevdb/util/Error.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+
+using namespace splinevdb;
+
+namespace {
+std::string errorOf(const std::function<void()>& f)
+{
+    try { f(); } catch (const Error& e) { return e.what(); }
+    return "";
+}
+} // namespace
+
+TEST(TransferFunction, CsvParsesAndInterpolates)
+{
+    const auto tf = TransferFunction::parseCsv("# comment\nvalue,r,g,b,a\n10, 1,0,0, 0\n\n0,0,0,1,0.5 # inline\n20,0,1,0,1\n", "t.csv");
+    ASSERT_EQ(tf.points().size(), 3u);
+    EXPECT_FLOAT_EQ(tf.points().front().value, 0.0f) << "sorted";
+    const auto v = tf(5.0f);
+    EXPECT_FLOAT_EQ(v[0], 0.5f);
+    EXPECT_FLOAT_EQ(v[2], 0.5f);
+    EXPECT_FLOAT_EQ(v[3], 0.25f);
+    EXPECT_FLOAT_EQ(tf(-100.0f)[3], 0.5f) << "constant beyond the ends";
+    EXPECT_FLOAT_EQ(tf(100.0f)[3], 1.0f);
+    EXPECT_FLOAT_EQ(tf.maxOpacity(2.0f, 12.0f), 0.4f);
+    EXPECT_FLOAT_EQ(tf.maxOpacity(9.0f, 11.0f), 0.1f);
+    EXPECT_FALSE(tf.normalized());
+}
+
+TEST(TransferFunction, CsvErrorsNameFileAndLine)
+{
+    std::string e = errorOf([] { TransferFunction::parseCsv("0,0,0,0,0\n1,1,1,1\n", "bad.csv"); });
+    EXPECT_NE(e.find("bad.csv"), std::string::npos) << e;
+    EXPECT_NE(e.find("line 2"), std::string::npos) << e;
+    EXPECT_NE(e.find("5"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseCsv("0,0,0,0,0\n1,255,0,0,1\n", "bad.csv"); });
+    EXPECT_NE(e.find("line 2"), std::string::npos) << e;
+    EXPECT_NE(e.find("[0,1]"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseCsv("0,0,0,0,0\nfoo,1,1,1,1\n", "bad.csv"); });
+    EXPECT_NE(e.find("line 2"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseCsv("# nothing\n", "empty.csv"); });
+    EXPECT_NE(e.find("empty.csv"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseCsv("0,0,0,0,nan\n", "nan.csv"); });
+    EXPECT_NE(e.find("nan.csv"), std::string::npos) << e;
+}
+
+TEST(TransferFunction, ParaViewJson)
+{
+    const std::string json = R"([
+  {
+    "ColorSpace" : "RGB",
+    "Name" : "Test map",
+    "RGBPoints" : [ 0, 0, 0, 1,   100, 1, 0, 0 ],
+    "Points" : [ 20, 0, 0.5, 0,   60, 0.8, 0.5, 0 ]
+  }
+])";
+    const auto tf = TransferFunction::parseParaViewJson(json, "m.json");
+    EXPECT_EQ(tf.name(), "Test map");
+    EXPECT_FLOAT_EQ(tf(50.0f)[0], 0.5f);
+    EXPECT_FLOAT_EQ(tf(40.0f)[3], 0.4f);
+    EXPECT_FLOAT_EQ(tf(10.0f)[3], 0.0f);
+    EXPECT_FLOAT_EQ(tf(90.0f)[3], 0.8f);
+    EXPECT_FLOAT_EQ(tf.maxOpacity(0.0f, 20.0f), 0.0f);
+    // Without "Points": opacity ramps 0..1 over the colour points.
+    const auto ramp = TransferFunction::parseParaViewJson(R"({"RGBPoints":[-1,0,0,0, 1,1,1,1]})", "r.json");
+    EXPECT_FLOAT_EQ(ramp(0.0f)[3], 0.5f);
+}
+
+TEST(TransferFunction, JsonErrorsNameFileAndLine)
+{
+    std::string e = errorOf([] { TransferFunction::parseParaViewJson("[\n {\n \"RGBPoints\": [0,0,0,\n }\n]", "x.json"); });
+    EXPECT_NE(e.find("x.json"), std::string::npos) << e;
+    EXPECT_NE(e.find("line 4"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseParaViewJson("{\"Name\": \"no points\"}", "y.json"); });
+    EXPECT_NE(e.find("RGBPoints"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseParaViewJson("{\"RGBPoints\": [0,0,0]}", "z.json"); });
+    EXPECT_NE(e.find("groups of 4"), std::string::npos) << e;
+    e = errorOf([] { TransferFunction::parseParaViewJson("{\"RGBPoints\": [0,0,0,\"red\"]}", "w.json"); });
+    EXPECT_NE(e.find("only numbers"), std::string::npos) << e;
+}
+
+TEST(TransferFunction, PresetsFilesAndUnknownNames)
+{
+    for (const auto& n : TransferFunction::presetNames()) {
+        const auto tf = TransferFunction::preset(n);
+        EXPECT_TRUE(tf.normalized()) << n;
+        EXPECT_FALSE(tf.empty());
+        const auto abs = tf.rescaled(100.0, 300.0);
+        EXPECT_FALSE(abs.normalized());
+        EXPECT_GE(abs.points().front().value, 100.0f);
+        EXPECT_LE(abs.points().back().value, 300.0f);
+    }
+    EXPECT_FLOAT_EQ(TransferFunction::preset("fog").maxOpacity(0.0f, 0.0f), 0.0f) << "background is transparent";
+    std::string e = errorOf([] { TransferFunction::load("no-such-preset-or-file"); });
+    EXPECT_NE(e.find("ct-bone"), std::string::npos) << "lists the presets: " << e;
+    const std::string dir = testsupport::tempDir("tf");
+    { std::ofstream f(dir + "/a.csv"); f << "0,0,0,0,0\n1,1,1,1,1\n"; }
+    { std::ofstream f(dir + "/b.json"); f << R"({"RGBPoints":[0,0,0,0, 1,1,1,1]})"; }
+    { std::ofstream f(dir + "/c.csv"); f << "0,0,0,0,0\n1,1,1,1\n"; }
+    EXPECT_EQ(TransferFunction::load(dir + "/a.csv").points().size(), 2u);
+    EXPECT_EQ(TransferFunction::load(dir + "/b.json").points().size(), 2u);
+    e = errorOf([&] { TransferFunction::load(dir + "/c.csv"); });
+    EXPECT_NE(e.find("c.csv: line 2"), std::string::npos) << e;
+}
+
+TEST(Shading, NormalsConventionsAndDegenerateGradients)
+{
+    const openvdb::Vec3d ray(0, 0, -1);
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0.0), NormalConvention::Gradient, ray, false), openvdb::Vec3d(0, 0, 1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(NAN, 0, 0), NormalConvention::Gradient, ray, true), openvdb::Vec3d(0, 0, 1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::Gradient, ray, false), openvdb::Vec3d(0, 0, 1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::NegativeGradient, ray, false), openvdb::Vec3d(0, 0, -1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::NegativeGradient, ray, true), openvdb::Vec3d(0, 0, 1))
+        << "two-sided: faces the viewer";
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, -2), NormalConvention::Gradient, ray, false), openvdb::Vec3d(0, 0, -1))
+        << "level sets are one-sided";
+}
+
+TEST(Shading, BlinnPhong)
+{
+    ShadingOptions o;
+    const openvdb::Vec3f base(1.0f);
+    const openvdb::Vec3d ray(0, 0, -1);
+    const auto front = blinnPhong(base, openvdb::Vec3d(0, 0, 1), ray, o);
+    EXPECT_NEAR(front[0], o.ambient + o.diffuse + o.specular, 1e-6) << "headlight, normal toward the eye";
+    const auto back = blinnPhong(base, openvdb::Vec3d(0, 0, -1), ray, o);
+    EXPECT_NEAR(back[0], o.ambient, 1e-6);
+    o.headlight = false;
+    o.lightDir = openvdb::Vec3d(1, 0, 0);
+    const auto side = blinnPhong(base, openvdb::Vec3d(0, 0, 1), ray, o);
+    EXPECT_NEAR(side[0], o.ambient, 1e-6) << "light at 90 degrees";
+    o.lightDir = openvdb::Vec3d(0.0);
+    const auto fallback = blinnPhong(base, openvdb::Vec3d(0, 0, 1), ray, o);
+    EXPECT_TRUE(std::isfinite(fallback[0]));
+}
