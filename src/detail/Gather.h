@@ -12,7 +12,8 @@
 namespace splinevdb {
 namespace detail {
 
-template <typename AccessorT>
+/// @a MaxRun > 0 promises nz <= MaxRun, so the z runs are short fixed-bound loops (sampler stencils).
+template <int MaxRun = 0, typename AccessorT>
 inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz, float* out)
 {
     using LeafT = openvdb::FloatTree::LeafNodeType;
@@ -29,10 +30,16 @@ inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, i
                 if (const LeafT* leaf = acc.probeConstLeaf(c)) {
                     const float* buf = leaf->buffer().data();
                     for (int x = x0; x < x1; ++x)
-                        for (int y = y0; y < y1; ++y)
-                            std::memcpy(out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]),
-                                        buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog) + (z0 & kMask),
-                                        sizeof(float) * run);
+                        for (int y = y0; y < y1; ++y) {
+                            float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]);
+                            const float* src = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog) + (z0 & kMask);
+                            if constexpr (MaxRun > 0) {
+                                for (int z = 0; z < MaxRun; ++z)
+                                    if (std::size_t(z) < run) dst[z] = src[z];
+                            } else {
+                                std::memcpy(dst, src, sizeof(float) * run);
+                            }
+                        }
                 } else {
                     const float v = acc.getValue(c); // tile or background: constant over this piece
                     for (int x = x0; x < x1; ++x)

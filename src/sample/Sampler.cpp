@@ -109,8 +109,8 @@ template <typename T> void axisWeights(const Config& c, T t, bool hess, AxisWeig
 template <typename T> struct Result { T v = 0, g[3] = {0, 0, 0}, h[6] = {0, 0, 0, 0, 0, 0}; }; // h: xx yy zz xy xz yz
 
 /// Stencil layout: st[(i*S + j)*S + k], i along x, j along y, k along z (z contiguous, as in a VDB leaf).
-template <int S, typename T>
-void evaluate(const float* st, const AxisWeights<T> w[3], bool grad, bool sharedP, bool hess, Result<T>& r)
+template <int S, typename T, bool grad, bool sharedP, bool hess>
+void evaluate(const float* st, const AxisWeights<T> w[3], Result<T>& r)
 {
     const AxisWeights<T>&X = w[0], &Y = w[1], &Z = w[2];
     T za[S][S], zp[S][S], zd[S][S], zs[S][S];
@@ -140,6 +140,7 @@ void evaluate(const float* st, const AxisWeights<T> w[3], bool grad, bool shared
         }
         if (sharedP) yp_zp = ya_za;
         ya_zd = yp_zd; // equal when sharedP (the only case with hess)
+        (void)ya_zd; (void)ys_za; (void)ya_zs; (void)yd_zd;
         v += X.a[i] * ya_za;
         if (grad) { gx += X.d[i] * yp_zp; gy += X.p[i] * yd_zp; gz += X.p[i] * yp_zd; }
         if (hess) {
@@ -189,12 +190,30 @@ template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, boo
         o[a] = int(fl) - c.lead;
         axisWeights<T>(c, T(p[a] - fl), hess, w[a]);
     }
-    if (o != cachedOrigin) { detail::gatherBox(acc, o, c.S, c.S, c.S, stencil); cachedOrigin = o; }
+    if (o != cachedOrigin) {
+        if (c.S == 4) detail::gatherBox<4>(acc, o, 4, 4, 4, stencil);
+        else if (c.S == 2) detail::gatherBox<2>(acc, o, 2, 2, 2, stencil);
+        else detail::gatherBox<6>(acc, o, 6, 6, 6, stencil);
+        cachedOrigin = o;
+    }
     Result<T> r;
-    switch (c.S) {
-    case 2: evaluate<2, T>(stencil, w, grad, c.sharedP, hess, r); break;
-    case 4: evaluate<4, T>(stencil, w, grad, c.sharedP, hess, r); break;
-    default: evaluate<6, T>(stencil, w, grad, c.sharedP, hess, r); break;
+    // compile-time variants: the inner loops carry no flags
+    if (hess) {
+        if (c.S == 4) evaluate<4, T, true, true, true>(stencil, w, r);
+        else if (c.S == 2) evaluate<2, T, true, true, true>(stencil, w, r);
+        else evaluate<6, T, true, true, true>(stencil, w, r);
+    } else if (!grad) {
+        if (c.S == 4) evaluate<4, T, false, true, false>(stencil, w, r);
+        else if (c.S == 2) evaluate<2, T, false, true, false>(stencil, w, r);
+        else evaluate<6, T, false, true, false>(stencil, w, r);
+    } else if (c.sharedP) {
+        if (c.S == 4) evaluate<4, T, true, true, false>(stencil, w, r);
+        else if (c.S == 2) evaluate<2, T, true, true, false>(stencil, w, r);
+        else evaluate<6, T, true, true, false>(stencil, w, r);
+    } else {
+        if (c.S == 4) evaluate<4, T, true, false, false>(stencil, w, r);
+        else if (c.S == 2) evaluate<2, T, true, false, false>(stencil, w, r);
+        else evaluate<6, T, true, false, false>(stencil, w, r);
     }
     return r;
 }
