@@ -49,7 +49,10 @@ std::string coefficientGridName(const std::string& source);
 double dataRange(const openvdb::FloatGrid& grid);
 
 /// @brief Builds the sparse interpolating B-spline coefficients of @a data (TBB-parallel over leaves).
-/// @details Topology: the active voxels of @a data dilated by H (box). Each leaf
+/// @details Topology: the active voxels of @a data (active tiles voxelized) dilated
+/// by H (box distance); inactive tiles (e.g. a level set's interior) stay tiles
+/// holding their value, which is their coefficient. Every voxel of an output leaf,
+/// active or not, holds its computed coefficient. Each leaf
 /// is computed from a block of the field with an H-voxel halo by the exact
 /// infinite-line recursion, so the result matches a global dense transform of
 /// the field embedded in its background within relTolerance * dataRange.
