@@ -28,22 +28,98 @@ void initialize()
 
 namespace {
 
-/// Checks that @a path is a readable regular file starting with the OpenVDB magic number.
-void checkVdbHeader(const std::string& path)
+/// Reads little-endian integers and length-prefixed strings from a file, bounded by its size.
+class HeaderScanner
+{
+public:
+    HeaderScanner(const std::string& path, std::uint64_t size) : mPath(path), mSize(size), mIn(path, std::ios::binary)
+    {
+        if (!mIn) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
+    }
+    template <typename T> T read(const char* what)
+    {
+        unsigned char b[sizeof(T)];
+        need(sizeof(T), what);
+        mIn.read(reinterpret_cast<char*>(b), sizeof(T));
+        if (!mIn) truncated(what);
+        mPos += sizeof(T);
+        std::uint64_t v = 0;
+        for (std::size_t n = 0; n < sizeof(T); ++n) v |= std::uint64_t(b[n]) << (8 * n);
+        return static_cast<T>(v);
+    }
+    void skip(std::uint64_t n, const char* what)
+    {
+        need(n, what);
+        mIn.seekg(std::streamoff(mPos + n));
+        mPos += n;
+    }
+    void skipString(const char* what) { skip(read<std::uint32_t>(what), what); }
+    void seek(std::uint64_t pos, const char* what)
+    {
+        if (pos > mSize) truncated(what);
+        mIn.seekg(std::streamoff(pos));
+        mPos = pos;
+    }
+    [[noreturn]] void truncated(const std::string& what) const
+    {
+        throw Error(mPath, "truncated or corrupt VDB file: " + what + " extends past the end of the "
+                    + std::to_string(mSize) + "-byte file");
+    }
+
+private:
+    void need(std::uint64_t n, const char* what) const
+    {
+        if (n > mSize || mPos > mSize - n) truncated(what);
+    }
+    const std::string& mPath;
+    std::uint64_t mSize;
+    std::ifstream mIn;
+    std::uint64_t mPos = 0;
+};
+
+/// Checks that @a path is a regular file with the OpenVDB magic number and, for the
+/// seekable format OpenVDB writes (file version >= 222), that the header, the file
+/// metadata and every grid's byte range lie within the file. OpenVDB itself does not
+/// check this: a truncated file can read as fewer grids, or spend minutes on garbage sizes.
+void checkVdbStructure(const std::string& path)
 {
     std::error_code ec;
     const fs::file_status st = fs::status(path, ec);
     if (ec || !fs::exists(st)) throw Error(path, "no such file: expected an existing .vdb file");
     if (fs::is_directory(st)) throw Error(path, "is a directory: expected a .vdb file");
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
-    unsigned char head[8] = {0};
-    in.read(reinterpret_cast<char*>(head), sizeof head);
-    const std::streamsize got = in.gcount();
-    const std::int64_t magic = std::int64_t(head[0]) | std::int64_t(head[1]) << 8 | std::int64_t(head[2]) << 16
-                               | std::int64_t(head[3]) << 24;
-    if (got < std::streamsize(sizeof head) || magic != openvdb::OPENVDB_MAGIC)
+    const std::uint64_t size = std::uint64_t(fs::file_size(path, ec));
+    if (ec) throw Error(path, "cannot read its size: " + ec.message());
+    HeaderScanner in(path, size);
+    if (size < 8 || in.read<std::int64_t>("the magic number") != openvdb::OPENVDB_MAGIC)
         throw Error(path, "not a VDB file (no OpenVDB header): expected a .vdb file written by OpenVDB");
+    const std::uint32_t version = in.read<std::uint32_t>("the file version");
+    if (version < 222) return; // older layouts: leave the checks to OpenVDB
+    in.read<std::uint32_t>("the library version");
+    in.read<std::uint32_t>("the library version");
+    const bool hasOffsets = in.read<std::uint8_t>("the header") != 0;
+    in.skip(36, "the file UUID");
+    const std::int32_t metaCount = in.read<std::int32_t>("the file metadata");
+    if (metaCount < 0) in.truncated("the file metadata count");
+    for (std::int32_t m = 0; m < metaCount; ++m) {
+        in.skipString("a file metadata name");
+        in.skipString("a file metadata type");
+        in.skipString("a file metadata value");
+    }
+    const std::int32_t gridCount = in.read<std::int32_t>("the grid count");
+    if (gridCount < 0) in.truncated("the grid count");
+    if (!hasOffsets) return;
+    for (std::int32_t g = 0; g < gridCount; ++g) {
+        const std::string what = "grid " + std::to_string(g + 1) + " of " + std::to_string(gridCount);
+        in.skipString(what.c_str());
+        in.skipString(what.c_str());
+        in.skipString(what.c_str()); // instance parent name (file version >= 216)
+        const std::int64_t gridPos = in.read<std::int64_t>(what.c_str());
+        const std::int64_t blockPos = in.read<std::int64_t>(what.c_str());
+        const std::int64_t endPos = in.read<std::int64_t>(what.c_str());
+        if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || std::uint64_t(endPos) > size)
+            in.truncated(what + " (bytes " + std::to_string(gridPos) + " to " + std::to_string(endPos) + ")");
+        in.seek(std::uint64_t(endPos), what.c_str());
+    }
 }
 
 /// io::File::write does not check its stream after writing (a full disk would leave a
@@ -71,7 +147,7 @@ std::string describeGrids(const openvdb::GridPtrVec& grids)
 VdbFileContents readVdbFile(const std::string& path)
 {
     initialize();
-    checkVdbHeader(path);
+    checkVdbStructure(path);
     VdbFileContents out;
     try {
         openvdb::io::File file(path);
