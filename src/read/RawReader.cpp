@@ -35,10 +35,16 @@ DenseVolume readRaw(const std::string& path, const RawOptions& opt, openvdb::uti
     const std::uint64_t bytes = count * esize;
     const std::uint64_t size = detail::fileSize(path);
     if (opt.offset > size || size - opt.offset < bytes) {
-        throw Error(path, "file too small: expected at least " + std::to_string(opt.offset) + " + "
-                    + std::to_string(bytes) + " = " + std::to_string(opt.offset + bytes) + " bytes (offset + "
-                    + detail::dimsText(opt.dims) + " " + scalarTypeName(opt.type) + " samples), found "
-                    + std::to_string(size) + " bytes");
+        const std::string samples = detail::dimsText(opt.dims) + " " + scalarTypeName(opt.type) + " samples";
+        std::string need;
+        if (opt.offset == 0)
+            need = std::to_string(bytes) + " bytes (" + samples + ")";
+        else if (bytes > std::numeric_limits<std::uint64_t>::max() - opt.offset)
+            need = "more than 2^64 bytes (an offset of " + std::to_string(opt.offset) + " + " + samples + ")";
+        else
+            need = std::to_string(opt.offset + bytes) + " bytes (an offset of " + std::to_string(opt.offset)
+                   + " + " + std::to_string(bytes) + " bytes of " + samples + ")";
+        throw Error(path, "file too small: expected at least " + need + ", found " + std::to_string(size) + " bytes");
     }
     DenseVolume vol;
     vol.values = detail::decodeArray(path, opt.offset, opt.type, opt.endian, opt.dims, opt.axes == Axes::XYZ,
