@@ -39,6 +39,7 @@ void RayStats::add(const RayStats& o)
     samples += o.samples;
     refineSamples += o.refineSamples;
     spans += o.spans;
+    jumped += o.jumped;
     lengthInBounds += o.lengthInBounds;
     lengthMarched += o.lengthMarched;
 }
@@ -212,7 +213,39 @@ ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f, 
 
 // ------------------------------------------------------------------ skip mask
 
-SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
+namespace {
+bool convexDerivative(Filter f)
+{
+    return f == Filter::BSplineApprox || f == Filter::BSplineInterp || f == Filter::Trilinear;
+}
+
+/// Per-axis max |v(p + e_a) - v(p)| over pairs inside the floor box dilated by the value stencil.
+openvdb::Vec3f slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const CoordBBox& floorBox)
+{
+    const auto s = valueSupport(f);
+    const CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
+    const openvdb::Coord dim = box.dim();
+    std::vector<float> v(std::size_t(dim.x()) * dim.y() * dim.z());
+    std::size_t i = 0;
+    for (int x = box.min().x(); x <= box.max().x(); ++x)
+        for (int y = box.min().y(); y <= box.max().y(); ++y)
+            for (int z = box.min().z(); z <= box.max().z(); ++z) v[i++] = acc.getValue(Coord(x, y, z));
+    const std::size_t sx = std::size_t(dim.y()) * dim.z(), sy = std::size_t(dim.z());
+    float g[3] = {0.0f, 0.0f, 0.0f};
+    for (int x = 0; x < dim.x(); ++x)
+        for (int y = 0; y < dim.y(); ++y)
+            for (int z = 0; z < dim.z(); ++z) {
+                const std::size_t n = x * sx + y * sy + z;
+                if (x + 1 < dim.x()) g[0] = std::max(g[0], std::abs(v[n + sx] - v[n]));
+                if (y + 1 < dim.y()) g[1] = std::max(g[1], std::abs(v[n + sy] - v[n]));
+                if (z + 1 < dim.z()) g[2] = std::max(g[2], std::abs(v[n + 1] - v[n]));
+            }
+    // Margin for float rounding of the differences and of the sampler's sums.
+    return openvdb::Vec3f(g[0], g[1], g[2]) * 1.0001f + openvdb::Vec3f(1e-30f);
+}
+} // namespace
+
+SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes)
 {
     const auto t0 = std::chrono::steady_clock::now();
     const FloatTree& tree = stencilGrid.tree();
@@ -263,8 +296,10 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
         for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
     }
 
+    const bool slopes = withSlopes && convexDerivative(f);
     struct Local {
         std::vector<Coord> leaves, tiles;
+        std::vector<openvdb::Vec3f> slopes;
         std::size_t evaluated = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -282,16 +317,28 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
                 ++L.evaluated;
                 if (interesting(b0.lo, b0.hi)) L.leaves.push_back(c0);
             }
+            if (slopes) {
+                openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
+                for (std::size_t j = before; j < L.leaves.size(); ++j)
+                    L.slopes.push_back(slopeOf(sacc, f, clipped(L.leaves[j], int(LeafT::DIM))));
+            }
             // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves.
             if (L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES) && r1.volume() == Int1T::NUM_VOXELS) {
                 L.leaves.resize(before);
+                if (slopes) L.slopes.resize(before);
                 L.tiles.push_back(level1[i]);
             }
         }
     });
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mt);
+    if (slopes) mSlopes = openvdb::Vec3fGrid::create(openvdb::Vec3f(-1.0f));
     for (const Local& L : locals) {
         evaluated += L.evaluated;
+        if (slopes) {
+            auto sa = mSlopes->getAccessor();
+            for (std::size_t j = 0; j < L.leaves.size(); ++j)
+                sa.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), L.slopes[j]);
+        }
         for (const Coord& c : L.tiles) mt.addTile(2, c, true, true); // tile of a level-2 node, 128^3
         for (const Coord& c : L.leaves) {
             acc.touchLeaf(c)->setValuesOn();
@@ -301,7 +348,10 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
     // Fully-on leaves become tiles (the hierarchical DDA treats an active tile like a leaf).
     acc.clear();
     mt.prune();
-    mTileCount = std::size_t(mt.activeTileCount());
+    // Count the tiles of whole nodes (128^3 and 4096^3), not the pruned leaves.
+    auto ti = mt.cbeginValueOn();
+    ti.setMaxDepth(openvdb::BoolTree::ValueOnCIter::LEAF_DEPTH - 2);
+    for (; ti; ++ti) ++mTileCount;
     mBoundsEvaluated = evaluated;
     mBuildSeconds = seconds(t0);
 }
@@ -322,6 +372,7 @@ struct RayMarcher::Shared {
     double refineTol = 1e-4;
     float gradRef = 1.0f;  // DVR |grad| per voxel for full shading
     float stepVoxels = 0.5f;
+    float bgAbs = 0.0f;    // |background| of the stencil grid, for rounding margins
 };
 
 struct RayMarcher::Impl {
@@ -329,10 +380,12 @@ struct RayMarcher::Impl {
         : shared(std::move(s)), sampler(smp)
     {
         if (shared->master) inter.reset(new Intersector(*shared->master));
+        if (shared->skip && shared->skip->slopes()) slopeAcc.reset(new openvdb::Vec3fGrid::ConstAccessor(shared->skip->slopes()->getConstAccessor()));
     }
     std::shared_ptr<const Shared> shared;
     Sampler sampler;
     std::unique_ptr<Intersector> inter;
+    std::unique_ptr<openvdb::Vec3fGrid::ConstAccessor> slopeAcc; // iso: per-block slope bounds
 };
 
 RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
@@ -349,6 +402,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     s->dt = opt.stepVoxels * s->voxel;
     s->stepVoxels = float(opt.stepVoxels);
     s->refineTol = opt.refineVoxels * s->voxel;
+    s->bgAbs = std::abs(sg.background());
     if (opt.mode == RenderMode::Dvr) {
         const auto& p = opt.tf.points();
         const float span = p.back().value - p.front().value;
@@ -374,7 +428,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     }
     }
     if (opt.skip) {
-        s->skip.reset(new SkipMask(sg, sampler.filter(), pred));
+        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
             s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
@@ -443,6 +497,9 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     openvdb::Vec3f C(0.0f);
     float T = 1.0f;
     std::int64_t last = -2;
+    std::int64_t jumpTo = -1; // iso: lattice points below this are proven sign-constant (not evaluated)
+    auto* slopeAcc = mImpl->slopeAcc.get();
+    const openvdb::Vec3d adi(std::abs(di[0]), std::abs(di[1]), std::abs(di[2]));
 
     auto shadeHit = [&](double th) {
         const Sample s = smp.sample(posAt(th));
@@ -483,6 +540,27 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                 done = true;
             }
             prevF = f;
+            if (!done && slopeAcc) {
+                // |f| / (max |df/dt| in this block) is a distance without a zero: skip the lattice
+                // points it covers, but only within the current 8^3 block (its slope bound).
+                const openvdb::Coord ip = openvdb::Coord::floor(p);
+                const openvdb::Vec3f g = slopeAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
+                if (g[0] >= 0.0f) {
+                    const double lr = g[0] * adi[0] + g[1] * adi[1] + g[2] * adi[2];
+                    const double a = std::abs(double(f)) * (1.0 - 1e-4) - 1e-5 * S.bgAbs;
+                    if (a > 0.0 && lr > 0.0) {
+                        double texit = std::numeric_limits<double>::max();
+                        for (int ax = 0; ax < 3; ++ax) {
+                            const double o = double(ip[ax] & ~7);
+                            const double te = di[ax] > 0 ? (o + 8.0 - p[ax]) / di[ax] : (o - p[ax]) / di[ax];
+                            texit = std::min(texit, te);
+                        }
+                        const double reach = std::min(a / lr, texit * (1.0 - 1e-9));
+                        const std::int64_t n = std::int64_t(std::floor(reach / dt));
+                        if (n >= 1) jumpTo = k + n;
+                    }
+                }
+            }
             break;
         }
         case RenderMode::Mip: {
@@ -521,7 +599,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     auto visit = [&](std::int64_t ka, std::int64_t kb) {
         ka = std::max<std::int64_t>({ka, 0, last + 1});
         kb = std::min(kb, K);
-        for (std::int64_t k = ka; k <= kb && !done; ++k) process(k);
+        for (std::int64_t k = ka; k <= kb && !done; ++k) {
+            if (k < jumpTo) { ++st.jumped; continue; }
+            process(k);
+        }
     };
 
     if (!O.skip) {

@@ -60,7 +60,8 @@ std::string RenderStats::summary() const
     s << "rays: " << rays.rays << " in " << renderSeconds << " s = " << std::setprecision(0)
       << (renderSeconds > 0 ? double(rays.rays) / renderSeconds : 0.0) << " rays/s" << std::setprecision(2)
       << ", samples/ray " << double(rays.samples) / r << " (+" << double(rays.refineSamples) / r << " refinement)"
-      << ", spans/ray " << double(rays.spans) / r << "\n";
+      << ", spans/ray " << double(rays.spans) / r << ", iso samples proven sign-constant and skipped/ray "
+      << double(rays.jumped) / r << "\n";
     const double skipped = rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;
     s << "ray length skipped: " << std::setprecision(1) << 100.0 * skipped << "% of the length inside the field's bounds\n";
     if (nonFinitePixels) s << "WARNING: " << nonFinitePixels << " non-finite pixels were zeroed\n";

@@ -73,7 +73,8 @@ public:
     /// @brief Decides from a block's value bound whether its samples can change the result.
     using Predicate = std::function<bool(float lo, float hi)>;
     /// @brief Builds the mask of the blocks of @a stencilGrid (read by filter @a f) that satisfy @a interesting (TBB-parallel).
-    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting);
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
+        : SkipMask(stencilGrid, f, interesting, false) {}
 
     /// @brief Index box (min, min + dim) of sample positions whose value can differ from the background; empty if none.
     const openvdb::CoordBBox& bounds() const { return mBounds; }
@@ -89,10 +90,18 @@ public:
     std::size_t boundsEvaluated() const { return mBoundsEvaluated; }
     /// @brief Wall time of the build in seconds.
     double buildSeconds() const { return mBuildSeconds; }
+    /// @brief Per-block bounds of |df/dx|, |df/dy|, |df/dz| (index units), one voxel per marked 8^3 block at
+    /// (origin >> 3); null unless requested. Background (-1) = unknown.
+    /// @details For the B-splines and trilinear the derivative along an axis is a convex combination of
+    /// first differences of the stencil values, so max |difference| over the block's stencil is a bound.
+    openvdb::Vec3fGrid::ConstPtr slopes() const { return mSlopes; }
+    /// @brief Like the other constructor; with @a withSlopes (and a filter with convex derivative weights) also builds slopes().
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes);
 
 private:
     openvdb::CoordBBox mBounds;
     openvdb::BoolGrid::Ptr mMask;
+    openvdb::Vec3fGrid::Ptr mSlopes;
     bool mBackgroundInteresting = false;
     std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
     double mBuildSeconds = 0.0;
@@ -129,6 +138,7 @@ struct RayStats {
     std::uint64_t samples = 0;       ///< lattice samples evaluated
     std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
     std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
+    std::uint64_t jumped = 0;        ///< iso lattice samples proven sign-constant by the slope bound and not evaluated
     double lengthInBounds = 0.0;     ///< world ray length inside bounds()
     double lengthMarched = 0.0;      ///< world ray length inside spans (equal to lengthInBounds without skipping)
     /// @brief Adds @a o to this.

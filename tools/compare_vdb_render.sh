@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Renders `vdb_tool -sphere d=256` with vdb_render and with `splinevdb render` (bspline-interp + analytic)
+# from the same camera at the same resolution, and prints both wall times from this one run.
+# Usage: tools/compare_vdb_render.sh [SPLINEVDB_BINARY] [WORKDIR]
+set -euo pipefail
+bin=${1:-${SPLINEVDB_BUILD_DIR:-$(cd "$(dirname "$0")/.." && pwd)/build}/splinevdb}
+work=${2:-$(mktemp -d)}
+mkdir -p "$work"
+vdb_tool -quiet -sphere d=256 r=1 -write "$work/sphere256.vdb" >/dev/null
+cam_vr="-translate 0,0,3 -lookat 0,0,0 -up 0,1,0 -fov 40 -res 1024x1024"
+cam_sv="--eye 0,0,3 --lookat 0,0,0 --up 0,1,0 --fov 40 --res 1024x1024"
+t0=$(date +%s.%N)
+vdb_render "$work/sphere256.vdb" "$work/vdb_render.exr" $cam_vr -shader diffuse
+t1=$(date +%s.%N)
+"$bin" render "$work/sphere256.vdb" "$work/splinevdb.png" $cam_sv --stats -q
+t2=$(date +%s.%N)
+echo "vdb_render (diffuse):                     $(echo "$t1 - $t0" | bc) s"
+echo "splinevdb render (bspline-interp+analytic): $(echo "$t2 - $t1" | bc) s"
+echo "images in $work"
