@@ -52,9 +52,9 @@ void ConsoleProgress::end()
 
 bool ConsoleProgress::wasInterrupted(int percent)
 {
-    if (mEnabled && percent >= 0 && percent <= 100 && percent != mLast.load()) {
+    if (mEnabled && percent >= 0 && percent <= 100 && percent > mLast.load()) {
         std::lock_guard<std::mutex> lock(mMutex);
-        if (percent != mLast.load()) {
+        if (percent > mLast.load()) { // monotonic, although parallel tasks report out of order
             mLast = percent;
             std::fprintf(stderr, "\r\033[Ksplinevdb: %s %3d%%", mName.c_str(), percent);
             std::fflush(stderr);

@@ -11,16 +11,31 @@ namespace splinevdb {
 /// @details u32/i32 values beyond 2^24 in magnitude lose precision in float; f64
 /// values beyond the float range are refused (NaN and Inf pass through to the
 /// grid's non-finite policy).
-enum class ScalarType { U8, I8, U16, I16, U32, I32, F32, F64 };
+enum class ScalarType {
+    U8,  ///< unsigned 8-bit integer
+    I8,  ///< signed 8-bit integer
+    U16, ///< unsigned 16-bit integer
+    I16, ///< signed 16-bit integer
+    U32, ///< unsigned 32-bit integer (exact in float up to 2^24)
+    I32, ///< signed 32-bit integer (exact in float up to 2^24 in magnitude)
+    F32, ///< IEEE single precision
+    F64  ///< IEEE double precision (must lie within the float range)
+};
 
 /// @brief Byte order of multi-byte elements.
-enum class Endian { Little, Big };
+enum class Endian {
+    Little, ///< least significant byte first (x86-64, ARM; numpy '<')
+    Big     ///< most significant byte first (numpy '>')
+};
 
 /// @brief How a C-order array is indexed.
 /// @details ZYX: shape (nz, ny, nx), element [k][j][i] is voxel (i,j,k), x fastest in
 /// memory (raw files, SimpleITK/ITK arrays). XYZ: shape (nx, ny, nz), element
 /// [i][j][k] is voxel (i,j,k) (nibabel, pyopenvdb copyFromArray); in C order z is fastest.
-enum class Axes { ZYX, XYZ };
+enum class Axes {
+    ZYX, ///< shape (nz, ny, nx), element [k][j][i] is voxel (i,j,k)
+    XYZ  ///< shape (nx, ny, nz), element [i][j][k] is voxel (i,j,k)
+};
 
 /// @brief Name of a type as used on the command line, e.g. "i16".
 const char* scalarTypeName(ScalarType t);

@@ -27,7 +27,7 @@ public:
     void start(const char* name = nullptr) override;
     /// @brief Ends the current operation, clearing its line.
     void end() override;
-    /// @brief Reports @a percent (when >= 0); thread-safe. True when an interrupt was requested.
+    /// @brief Reports @a percent (when >= 0 and above the last one shown); thread-safe. True when an interrupt was requested.
     bool wasInterrupted(int percent = -1) override;
 
 private:
