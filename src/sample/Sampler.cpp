@@ -15,12 +15,12 @@
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
 
-#include "../detail/Gather.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 namespace splinevdb {
 
@@ -89,7 +89,7 @@ template <typename T> struct AxisWeights { T a[kMaxS], p[kMaxS], d[kMaxS], s[kMa
 template <typename T> void axisWeights(const Config& c, T t, bool hess, AxisWeights<T>& w)
 {
     const int v = valueTaps(c.filter), pad = (c.S - v) / 2;
-    for (int k = 0; k < c.S; ++k) w.a[k] = w.p[k] = w.d[k] = w.s[k] = T(0);
+    for (int k = 0; k < kMaxS; ++k) w.a[k] = w.p[k] = w.d[k] = w.s[k] = T(0); // fixed bound: no memset call
     valueWeights(c.filter, t, w.a + pad);
     switch (c.gradient) {
     case Gradient::None: break;
@@ -103,7 +103,8 @@ template <typename T> void axisWeights(const Config& c, T t, bool hess, AxisWeig
         w.p[1] = T(1) - t; w.p[2] = t;
         break;
     }
-    if (c.sharedP) for (int k = 0; k < c.S; ++k) w.p[k] = w.a[k];
+    if (c.sharedP)
+        for (int k = 0; k < kMaxS; ++k) w.p[k] = w.a[k];
 }
 
 template <typename T> struct Result { T v = 0, g[3] = {0, 0, 0}, h[6] = {0, 0, 0, 0, 0, 0}; }; // h: xx yy zz xy xz yz
@@ -152,6 +153,48 @@ void evaluate(const float* st, const AxisWeights<T> w[3], Result<T>& r)
     r.h[0] = hxx; r.h[1] = hyy; r.h[2] = hzz; r.h[3] = hxy; r.h[4] = hxz; r.h[5] = hyz;
 }
 
+/// The hot case, S = 4 in float without Hessian, written with 4-wide vectors
+/// (GCC/Clang vector extensions: SSE on x86-64, NEON on arm64) over the x taps.
+typedef float v4sf __attribute__((vector_size(16)));
+
+inline v4sf load4(const float* p)
+{
+    v4sf v;
+    std::memcpy(&v, p, sizeof(v));
+    return v;
+}
+inline float hsum(v4sf v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+
+template <bool grad, bool sharedP>
+void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r)
+{
+    // Contract x first, with vectors over the 4 contiguous z taps of each (i, j) row.
+    const AxisWeights<float>&X = w[0], &Y = w[1], &Z = w[2];
+    v4sf xa[4], xd[4], xp[4];
+    for (int j = 0; j < 4; ++j) {
+        const v4sf s0 = load4(st + (0 * 4 + j) * 4), s1 = load4(st + (1 * 4 + j) * 4),
+                   s2 = load4(st + (2 * 4 + j) * 4), s3 = load4(st + (3 * 4 + j) * 4);
+        xa[j] = X.a[0] * s0 + X.a[1] * s1 + X.a[2] * s2 + X.a[3] * s3;
+        if (grad) {
+            xd[j] = X.d[0] * s0 + X.d[1] * s1 + X.d[2] * s2 + X.d[3] * s3;
+            if (!sharedP) xp[j] = X.p[0] * s0 + X.p[1] * s1 + X.p[2] * s2 + X.p[3] * s3;
+        }
+    }
+    const v4sf aa = Y.a[0] * xa[0] + Y.a[1] * xa[1] + Y.a[2] * xa[2] + Y.a[3] * xa[3];
+    const v4sf za = load4(Z.a);
+    r.v = hsum(za * aa);
+    if (!grad) return;
+    const v4sf* XP = sharedP ? xa : xp;
+    const float* YP = sharedP ? Y.a : Y.p;
+    const v4sf dp = YP[0] * xd[0] + YP[1] * xd[1] + YP[2] * xd[2] + YP[3] * xd[3]; // d_x p_y
+    const v4sf pd = Y.d[0] * XP[0] + Y.d[1] * XP[1] + Y.d[2] * XP[2] + Y.d[3] * XP[3]; // p_x d_y
+    const v4sf pp = sharedP ? aa : YP[0] * XP[0] + YP[1] * XP[1] + YP[2] * XP[2] + YP[3] * XP[3];
+    const v4sf zp = sharedP ? za : load4(Z.p);
+    r.g[0] = hsum(zp * dp);
+    r.g[1] = hsum(zp * pd);
+    r.g[2] = hsum(load4(Z.d) * pp);
+}
+
 using Accessor = openvdb::FloatGrid::ConstAccessor;
 
 [[noreturn]] void badPosition(const openvdb::Vec3d& p)
@@ -168,11 +211,81 @@ std::pair<int, int> stencilSupport(Filter f, Gradient g)
     return {-c.lead, c.S - 1 - c.lead};
 }
 
+/// The 2x2x2 leaf-sized blocks a stencil (S <= 8) can touch, with their data:
+/// a leaf buffer, or a row of the tile value addressed with the x/y offset masked
+/// out. Slots are probed lazily and kept while the stencil stays in the same
+/// 2x2x2 block neighbourhood, so ray-coherent samples rarely touch the tree.
+struct BlockCache {
+    using LeafT = openvdb::FloatTree::LeafNodeType;
+    static constexpr int kDim = int(LeafT::DIM), kMask = kDim - 1, kLog = int(LeafT::LOG2DIM);
+    openvdb::Coord base{std::numeric_limits<int>::min()}; // leaf origin of slot (0,0,0)
+    const float* data[8];
+    int xyMask[8];
+    bool valid[8];
+    float tileRow[8][kDim];
+
+    void reset(const openvdb::Coord& b)
+    {
+        base = b;
+        for (bool& v : valid) v = false;
+    }
+    template <typename AccT> void fetch(AccT& acc, int slot)
+    {
+        const openvdb::Coord c = base.offsetBy(slot & 4 ? kDim : 0, slot & 2 ? kDim : 0, slot & 1 ? kDim : 0);
+        if (const LeafT* leaf = acc.probeConstLeaf(c)) {
+            data[slot] = leaf->buffer().data();
+            xyMask[slot] = ~0;
+        } else {
+            std::fill(tileRow[slot], tileRow[slot] + kDim, acc.getValue(c));
+            data[slot] = tileRow[slot];
+            xyMask[slot] = 0;
+        }
+        valid[slot] = true;
+    }
+
+    /// Copies the S^3 stencil at origin o into st[(i*S + j)*S + k] (z fastest, as in a leaf).
+    template <int S, typename AccT> void gather(AccT& acc, const openvdb::Coord& o, float* st)
+    {
+        static_assert(S <= kDim, "a stencil spans at most two blocks per axis");
+        const openvdb::Coord b(o.x() & ~kMask, o.y() & ~kMask, o.z() & ~kMask);
+        if (b != base) reset(b);
+        const int lx0 = o.x() & kMask, ly0 = o.y() & kMask, lz = o.z() & kMask;
+        const int nz0 = std::min(S, kDim - lz); // taps in the first z block
+        const bool splitX = lx0 + S > kDim, splitY = ly0 + S > kDim, splitZ = nz0 < S;
+        // make sure every slot this stencil touches is fetched
+        for (int sx = 0; sx <= int(splitX); ++sx)
+            for (int sy = 0; sy <= int(splitY); ++sy)
+                for (int sz = 0; sz <= int(splitZ); ++sz) {
+                    const int slot = (sx << 2) | (sy << 1) | sz;
+                    if (!valid[slot]) fetch(acc, slot);
+                }
+        int slotX[S], offX[S], slotY[S], offY[S];
+        for (int i = 0; i < S; ++i) {
+            const int xi = lx0 + i, yi = ly0 + i;
+            slotX[i] = (xi >> kLog) << 2; offX[i] = (xi & kMask) << (2 * kLog);
+            slotY[i] = (yi >> kLog) << 1; offY[i] = (yi & kMask) << kLog;
+        }
+        for (int i = 0; i < S; ++i)
+            for (int j = 0; j < S; ++j) {
+                const int slot = slotX[i] | slotY[j], xy = offX[i] | offY[j];
+                float* dst = st + (i * S + j) * S;
+                const float* p0 = data[slot] + (xy & xyMask[slot]) + lz;
+                if (!splitZ) {
+                    std::memcpy(dst, p0, sizeof(float) * S); // constant size: a few moves
+                } else {
+                    const float* p1 = data[slot | 1] + (xy & xyMask[slot | 1]);
+                    for (int k = 0; k < S; ++k) dst[k] = k < nz0 ? p0[k] : p1[k - nz0];
+                }
+            }
+    }
+};
+
 struct Sampler::Impl {
     explicit Impl(const openvdb::FloatGrid& grid) : acc(grid.getConstAccessor()) {}
     Accessor acc;
     Config config{Filter::Nearest, Gradient::None, 2, 0, true};
     openvdb::Coord cachedOrigin{std::numeric_limits<int>::min()};
+    BlockCache blocks;
     alignas(32) float stencil[kMaxS * kMaxS * kMaxS];
 
     template <typename T> Result<T> eval(const openvdb::Vec3d& p, bool grad, bool hess);
@@ -191,9 +304,9 @@ template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, boo
         axisWeights<T>(c, T(p[a] - fl), hess, w[a]);
     }
     if (o != cachedOrigin) {
-        if (c.S == 4) detail::gatherBox<4>(acc, o, 4, 4, 4, stencil);
-        else if (c.S == 2) detail::gatherBox<2>(acc, o, 2, 2, 2, stencil);
-        else detail::gatherBox<6>(acc, o, 6, 6, 6, stencil);
+        if (c.S == 4) blocks.gather<4>(acc, o, stencil);
+        else if (c.S == 2) blocks.gather<2>(acc, o, stencil);
+        else blocks.gather<6>(acc, o, stencil);
         cachedOrigin = o;
     }
     Result<T> r;
@@ -203,14 +316,23 @@ template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, boo
         else if (c.S == 2) evaluate<2, T, true, true, true>(stencil, w, r);
         else evaluate<6, T, true, true, true>(stencil, w, r);
     } else if (!grad) {
+        if constexpr (std::is_same<T, float>::value) {
+            if (c.S == 4) { evaluate4f<false, true>(stencil, w, r); return r; }
+        }
         if (c.S == 4) evaluate<4, T, false, true, false>(stencil, w, r);
         else if (c.S == 2) evaluate<2, T, false, true, false>(stencil, w, r);
         else evaluate<6, T, false, true, false>(stencil, w, r);
     } else if (c.sharedP) {
+        if constexpr (std::is_same<T, float>::value) {
+            if (c.S == 4) { evaluate4f<true, true>(stencil, w, r); return r; }
+        }
         if (c.S == 4) evaluate<4, T, true, true, false>(stencil, w, r);
         else if (c.S == 2) evaluate<2, T, true, true, false>(stencil, w, r);
         else evaluate<6, T, true, true, false>(stencil, w, r);
     } else {
+        if constexpr (std::is_same<T, float>::value) {
+            if (c.S == 4) { evaluate4f<true, false>(stencil, w, r); return r; }
+        }
         if (c.S == 4) evaluate<4, T, true, false, false>(stencil, w, r);
         else if (c.S == 2) evaluate<2, T, true, false, false>(stencil, w, r);
         else evaluate<6, T, true, false, false>(stencil, w, r);
