@@ -17,6 +17,8 @@ Action addConvert(CLI::App& app);
 Action addInfo(CLI::App& app);
 /// @brief Registers `sample` on @a app.
 Action addSample(CLI::App& app);
+/// @brief Registers `render` on @a app.
+Action addRender(CLI::App& app);
 
 /// @brief True when progress should be shown: stderr is a terminal and --quiet was not given.
 bool showProgress(bool quiet);

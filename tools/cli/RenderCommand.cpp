@@ -16,9 +16,6 @@
 namespace splinevdb {
 namespace cli {
 
-/// @brief Registers `render` on @a app.
-Action addRender(CLI::App& app);
-
 namespace {
 
 struct RenderArgs {

@@ -32,7 +32,8 @@ int main(int argc, char** argv)
     const std::vector<std::pair<std::string, splinevdb::cli::Action>> actions{
         {"convert", splinevdb::cli::addConvert(app)},
         {"info", splinevdb::cli::addInfo(app)},
-        {"sample", splinevdb::cli::addSample(app)}};
+        {"sample", splinevdb::cli::addSample(app)},
+        {"render", splinevdb::cli::addRender(app)}};
 
     try {
         app.parse(argc, argv);
