@@ -128,6 +128,19 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> accessors(
         [&] { return data.getConstAccessor(); });
 
+    // Region of interest: drop the leaves it does not touch before computing anything.
+    if (opt.region) {
+        auto racc = opt.region->getConstAccessor();
+        std::vector<openvdb::Coord> drop;
+        for (auto leaf = out->tree().cbeginLeaf(); leaf; ++leaf) {
+            const openvdb::Coord org = leaf->origin();
+            const auto* rl = racc.probeConstLeaf(org);
+            const bool keep = rl ? !rl->isEmpty() : racc.isValueOn(org);
+            if (!keep) drop.push_back(org);
+        }
+        for (const auto& org : drop) out->tree().addTile(1, org, b, false);
+    }
+
     openvdb::tree::LeafManager<openvdb::FloatTree> leaves(out->tree());
     const std::size_t leafCount = leaves.leafCount();
     std::atomic<std::size_t> done{0};
@@ -175,6 +188,7 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     out->insertMeta(coeffmeta::kTolerance, openvdb::DoubleMetadata(opt.halo > 0 ? 0.0 : opt.relTolerance));
     out->insertMeta(coeffmeta::kHalo, openvdb::Int32Metadata(H));
     out->insertMeta(coeffmeta::kRange, openvdb::DoubleMetadata(scan.maxDev));
+    if (opt.region) out->insertMeta(coeffmeta::kPartial, openvdb::BoolMetadata(true));
     return out;
 }
 
@@ -188,6 +202,7 @@ bool coefficientInfo(const openvdb::GridBase& grid, CoefficientInfo& info)
     if (auto t = grid.getMetadata<openvdb::DoubleMetadata>(coeffmeta::kTolerance)) info.relTolerance = t->value();
     if (auto h = grid.getMetadata<openvdb::Int32Metadata>(coeffmeta::kHalo)) info.halo = h->value();
     if (auto r = grid.getMetadata<openvdb::DoubleMetadata>(coeffmeta::kRange)) info.dataRange = r->value();
+    if (auto q = grid.getMetadata<openvdb::BoolMetadata>(coeffmeta::kPartial)) info.partial = q->value();
     return true;
 }
 
@@ -197,7 +212,7 @@ openvdb::FloatGrid::Ptr findCoefficients(const openvdb::GridPtrVec& grids, const
     for (const auto& g : grids) {
         CoefficientInfo info;
         if (!g || !coefficientInfo(*g, info)) continue;
-        if (info.sourceGrid != sourceName || info.kind != "bspline-interp") continue;
+        if (info.sourceGrid != sourceName || info.kind != "bspline-interp" || info.partial) continue;
         const double achieved = info.relTolerance > 0.0 ? info.relTolerance : 21.3 * std::pow(-kBSplinePole, info.halo);
         if (achieved > maxRelTolerance * (1.0 + 1e-12)) continue;
         if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return fg;

@@ -218,3 +218,29 @@ TEST(SparseCoefficients, StoredNextToTheSourceAndFoundAgain)
     auto found = findCoefficients(grids, "density", 1e-5);
     EXPECT_EQ(found->activeVoxelCount(), coeffs->activeVoxelCount());
 }
+
+TEST(SparseCoefficients, RegionOfInterestComputesOnlyWhatIsAsked)
+{
+    openvdb::initialize();
+    auto data = blob(Coord(0, 0, 0), 12, 0.0f, 7);
+    auto full = buildCoefficients(*data);
+    // a region covering one 8^3 block only
+    auto region = openvdb::MaskGrid::create();
+    region->tree().setValueOn(Coord(3, 3, 3));
+    CoefficientOptions o;
+    o.region = region.get();
+    auto part = buildCoefficients(*data, o);
+    EXPECT_EQ(part->tree().leafCount(), 1u);
+    EXPECT_LT(part->tree().leafCount(), full->tree().leafCount());
+    auto pa = part->getConstAccessor();
+    auto fa = full->getConstAccessor();
+    for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 8; ++j)
+            for (int k = 0; k < 8; ++k) ASSERT_EQ(pa.getValue(Coord(i, j, k)), fa.getValue(Coord(i, j, k)));
+    CoefficientInfo info;
+    ASSERT_TRUE(coefficientInfo(*part, info));
+    EXPECT_TRUE(info.partial);
+    // a partial grid is never reused as the complete one
+    EXPECT_FALSE(findCoefficients({part}, data->getName(), 1e-3));
+    EXPECT_TRUE(findCoefficients({full}, data->getName(), 1e-3));
+}

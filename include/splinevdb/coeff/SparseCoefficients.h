@@ -22,6 +22,11 @@ struct CoefficientOptions {
     double relTolerance = 1e-6;
     /// @brief Halo in voxels; 0 derives it from relTolerance with coefficientHalo().
     int halo = 0;
+    /// @brief Optional region of interest (index space of the data): only coefficient
+    /// leaves that touch an active voxel or tile of it are computed and kept; the rest
+    /// are dropped (they read as the background). A renderer passes the blocks a ray
+    /// can see (near the iso value, or with non-zero opacity), dilated by the stencil.
+    const openvdb::MaskGrid* region = nullptr;
 };
 
 /// @brief Metadata a coefficient grid carries, so readers can reuse it.
@@ -31,6 +36,7 @@ struct CoefficientInfo {
     double relTolerance = 0.0;     ///< tolerance it was built with
     int halo = 0;                  ///< halo H in voxels
     double dataRange = 0.0;        ///< max|f - background| of the source when built
+    bool partial = false;          ///< built for a region of interest only (not reusable elsewhere)
 };
 
 /// @brief Metadata keys on a coefficient grid.
@@ -40,6 +46,7 @@ constexpr const char* kKind = "splinevdb_coefficient_kind";   ///< "bspline-inte
 constexpr const char* kTolerance = "splinevdb_coefficient_tolerance"; ///< relative tolerance (double)
 constexpr const char* kHalo = "splinevdb_coefficient_halo";   ///< halo in voxels (int)
 constexpr const char* kRange = "splinevdb_coefficient_data_range"; ///< max|f-b| of the source (double)
+constexpr const char* kPartial = "splinevdb_coefficient_partial"; ///< true when built for a region only (bool)
 } // namespace coeffmeta
 
 /// @brief Name given to the coefficient grid of grid @a source.
@@ -64,7 +71,7 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
 /// @brief Reads the splinevdb metadata of a grid; false if it is not a coefficient grid.
 bool coefficientInfo(const openvdb::GridBase& grid, CoefficientInfo& info);
 
-/// @brief Finds, among @a grids, the coefficient grid of @a sourceName built with tolerance <= @a maxRelTolerance.
+/// @brief Finds, among @a grids, the complete (not partial) coefficient grid of @a sourceName built with tolerance <= @a maxRelTolerance.
 /// @return null when there is none.
 openvdb::FloatGrid::Ptr findCoefficients(const openvdb::GridPtrVec& grids, const std::string& sourceName,
                                          double maxRelTolerance);
