@@ -34,6 +34,13 @@ openvdb::math::Transform::Ptr makeTransform(const VolumeGeometry& g)
         for (int c = 0; c < 3; ++c)
             if (!std::isfinite(g.direction(r, c)))
                 throw Error("invalid direction matrix: expected finite entries");
+    // OpenVDB 10 refuses maps whose determinant is below 3e-15 (math::Tolerance<double>),
+    // e.g. 1e-6 voxels given in metres: say so instead of failing inside OpenVDB.
+    const double volume = g.spacing[0] * g.spacing[1] * g.spacing[2];
+    if (volume < 3.0 * openvdb::math::Tolerance<double>::value())
+        throw Error("voxel size " + vecText(g.spacing) + " is too small for OpenVDB (voxel volume "
+                    + std::to_string(volume) + " below its limit 3e-15): express the spacing in smaller units, "
+                    "e.g. micrometres instead of metres");
 
     if (g.direction.eq(openvdb::Mat3d::identity())) {
         openvdb::math::MapBase::Ptr map(new openvdb::math::ScaleTranslateMap(g.spacing, g.origin));
