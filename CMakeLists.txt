@@ -54,6 +54,14 @@ target_compile_options(splinevdb PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb
   PUBLIC OpenVDB::openvdb TBB::tbb
   PRIVATE OpenImageIO::OpenImageIO glm::glm ZLIB::ZLIB Threads::Threads)
+# Medical formats. Debian's teem and NIfTI CMake configs are broken: find the files directly.
+find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
+find_library(TEEM_LIBRARY teem REQUIRED)
+find_path(NIFTI_INCLUDE_DIR nifti/nifti2_io.h REQUIRED)
+find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
+find_library(ZNZ_LIBRARY znz REQUIRED)
+target_include_directories(splinevdb PRIVATE ${TEEM_INCLUDE_DIR} ${NIFTI_INCLUDE_DIR} ${NIFTI_INCLUDE_DIR}/nifti)
+target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY})
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI

@@ -13,7 +13,7 @@ PKGS=(
   # images
   libopenimageio-dev openimageio-tools
   # medical formats
-  libteem-dev libnifti2-dev libgdcm-dev
+  libteem-dev libnifti2-dev libniftiio-dev libgdcm-dev
   # tests and benchmarks
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   # OpenVDB command-line tools (vdb_print, vdb_render, vdb_tool) for comparison tests

@@ -182,5 +182,33 @@ std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, Sc
     return out;
 }
 
+void decodeBuffer(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type,
+                  Endian endian, float* dst)
+{
+    const bool swap = scalarTypeSize(type) > 1 && ((endian == Endian::Little) != hostIsLittle());
+    switch (type) {
+    case ScalarType::U8: convert<std::uint8_t>(src, n, swap, dst); break;
+    case ScalarType::I8: convert<std::int8_t>(src, n, swap, dst); break;
+    case ScalarType::U16: convert<std::uint16_t>(src, n, swap, dst); break;
+    case ScalarType::I16: convert<std::int16_t>(src, n, swap, dst); break;
+    case ScalarType::U32: convert<std::uint32_t>(src, n, swap, dst); break;
+    case ScalarType::I32: convert<std::int32_t>(src, n, swap, dst); break;
+    case ScalarType::F32: convert<float>(src, n, swap, dst); break;
+    case ScalarType::F64:
+        for (std::size_t m = 0; m < n; ++m) {
+            const double v = load<double>(src + m * 8, swap);
+            if (std::isfinite(v) && std::abs(v) > double(FLT_MAX)) {
+                std::ostringstream s;
+                s.precision(17);
+                s << "value " << v << " at element " << m << " is beyond the float range: expected |value| <= "
+                  << double(FLT_MAX);
+                throw Error(path, s.str());
+            }
+            dst[m] = static_cast<float>(v);
+        }
+        break;
+    }
+}
+
 } // namespace detail
 } // namespace splinevdb

@@ -26,5 +26,10 @@ std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, Sc
                                const std::array<std::uint64_t, 3>& dims, bool zFastest,
                                openvdb::util::NullInterrupter* interrupter);
 
+/// Converts @a count elements of @a type at @a src (byte order @a endian) to floats at @a dst.
+/// F64 values beyond the float range throw Error naming @a path and the element number.
+void decodeBuffer(const std::string& path, const unsigned char* src, std::size_t count, ScalarType type,
+                  Endian endian, float* dst);
+
 } // namespace detail
 } // namespace splinevdb

@@ -38,6 +38,11 @@ struct DenseVolume {
     std::string sourceFile;                      ///< file the values came from (for messages and metadata)
     std::string sourceFormat;                    ///< e.g. "raw", "npy"
     std::string sourceType;                      ///< element type in the file, e.g. "i16"
+    std::string space;                           ///< world convention of the geometry: "RAS", "LPS" or "" (unknown)
+    std::string fileSpace;                       ///< world convention the file stated ("RAS", "LPS", "LAS" or "")
+    std::string units;                           ///< world units stated by the file (e.g. "mm"), "" if none
+    double rescaleSlope = 1.0;                   ///< value scaling the reader applied (file value * slope + intercept)
+    double rescaleIntercept = 0.0;               ///< value offset the reader applied
 
     /// @brief Number of samples.
     std::size_t size() const { return dims[0] * dims[1] * dims[2]; }

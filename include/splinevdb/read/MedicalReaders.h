@@ -1,0 +1,43 @@
+/// @file MedicalReaders.h
+/// @brief Readers of self-describing medical volume formats: NRRD, NIfTI-1/2 and MetaImage.
+///
+/// Each reader returns the volume in the file's own world coordinates (geometry,
+/// DenseVolume::space = "RAS", "LPS" or "" when the file does not say), with the
+/// file's value scaling applied. readVolume() then maps it to the requested world convention.
+#pragma once
+
+#include <splinevdb/grid/DenseVolume.h>
+
+#include <openvdb/util/NullInterrupter.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace splinevdb {
+
+/// @brief Which 3-D volume to take from a 4-D (or 5-D) file.
+struct VolumeSelect {
+    std::optional<std::uint64_t> frame;   ///< index along the time axis (NIfTI dim 4, NRRD time/list axis)
+    std::optional<std::uint64_t> channel; ///< index along the vector/channel axis (NIfTI dim 5, NRRD vector axis, MHA channels)
+};
+
+/// @brief Reads a NRRD file (.nrrd, or a detached .nhdr header; raw, gzip, bzip2 and ascii encodings) via teem.
+/// @throws splinevdb::Error naming the file.
+DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel = {},
+                     openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// @brief Reads a NIfTI-1 or NIfTI-2 file (.nii, .nii.gz, .hdr/.img) via libnifti2; sform preferred over qform, scl_slope/scl_inter applied.
+/// @throws splinevdb::Error naming the file.
+DenseVolume readNifti(const std::string& path, const VolumeSelect& sel = {},
+                      openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// @brief Reads a MetaImage file (.mha, or .mhd with ElementDataFile = LOCAL, a file name or LIST; zlib-compressed or not).
+/// @throws splinevdb::Error naming the file.
+DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel = {},
+                          openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// @brief Throws splinevdb::Error naming @a path when @a count float samples would not fit in this machine's memory.
+void checkVolumeFitsMemory(const std::string& path, std::uint64_t count, const std::string& dimsText);
+
+} // namespace splinevdb

@@ -1,0 +1,213 @@
+// NRRD (.nrrd, .nhdr + detached data) via teem.
+#include "ArrayDecode.h"
+
+#include <splinevdb/read/MedicalReaders.h>
+#include <splinevdb/util/Error.h>
+
+#include <teem/nrrd.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <unistd.h>
+#include <vector>
+
+namespace splinevdb {
+
+void checkVolumeFitsMemory(const std::string& path, std::uint64_t count, const std::string& dimsText)
+{
+    const long pages = ::sysconf(_SC_PHYS_PAGES), pageSize = ::sysconf(_SC_PAGE_SIZE);
+    const double memory = pages > 0 && pageSize > 0 ? double(pages) * double(pageSize) : 0.0;
+    if (memory > 0.0 && double(count) * 4.0 > memory)
+        throw Error(path, "the header claims " + dimsText + " = " + std::to_string(count) + " samples ("
+                              + std::to_string(double(count) * 4.0 / 1e9) + " GB as float), more than this machine's "
+                              + std::to_string(memory / 1e9) + " GB of memory: expected a smaller volume or a correct header");
+}
+
+namespace {
+
+std::string biffText()
+{
+    char* err = biffGetDone(NRRD);
+    std::string s = err ? err : "unknown teem error";
+    std::free(err);
+    while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+    for (char& c : s)
+        if (c == '\n') c = ';';
+    return s;
+}
+
+struct NrrdDeleter { void operator()(Nrrd* n) const { nrrdNuke(n); } };
+struct IoDeleter { void operator()(NrrdIoState* n) const { nrrdIoStateNix(n); } };
+
+std::string typeName(int t)
+{
+    switch (t) {
+    case nrrdTypeChar: return "i8";
+    case nrrdTypeUChar: return "u8";
+    case nrrdTypeShort: return "i16";
+    case nrrdTypeUShort: return "u16";
+    case nrrdTypeInt: return "i32";
+    case nrrdTypeUInt: return "u32";
+    case nrrdTypeLLong: return "i64";
+    case nrrdTypeULLong: return "u64";
+    case nrrdTypeFloat: return "f32";
+    case nrrdTypeDouble: return "f64";
+    default: return "";
+    }
+}
+
+std::string spaceName(int space)
+{
+    switch (space) {
+    case nrrdSpaceRightAnteriorSuperior: return "RAS";
+    case nrrdSpaceLeftAnteriorSuperior: return "LAS";
+    case nrrdSpaceLeftPosteriorSuperior: return "LPS";
+    default: return "";
+    }
+}
+
+bool isTimeKind(int kind) { return kind == nrrdKindTime; }
+
+} // namespace
+
+DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+{
+    detail::fileSize(path); // exists, is a file
+    std::unique_ptr<Nrrd, NrrdDeleter> nrrd(nrrdNew());
+    std::unique_ptr<NrrdIoState, IoDeleter> nio(nrrdIoStateNew());
+
+    // Header first: check the sizes before teem allocates.
+    nrrdIoStateSet(nio.get(), nrrdIoStateSkipData, AIR_TRUE);
+    if (nrrdLoad(nrrd.get(), path.c_str(), nio.get()))
+        throw Error(path, "cannot read the NRRD header: " + biffText());
+    const unsigned dim = nrrd->dim;
+    if (dim < 2 || dim > 4)
+        throw Error(path, "NRRD dimension " + std::to_string(dim) + " is not supported: expected a 2-D, 3-D or 4-D array");
+    const std::string tname = typeName(nrrd->type);
+    if (tname.empty())
+        throw Error(path, std::string("NRRD type '") + airEnumStr(nrrdType, nrrd->type)
+                              + "' is not supported: expected an integer or floating-point scalar type");
+    std::uint64_t total = 1;
+    std::string sizes;
+    for (unsigned a = 0; a < dim; ++a) {
+        const std::uint64_t n = nrrd->axis[a].size;
+        if (n == 0) throw Error(path, "NRRD axis " + std::to_string(a) + " has size 0: expected sizes > 0");
+        if (total > (std::uint64_t(1) << 62) / n) throw Error(path, "NRRD sizes overflow 64 bits: the header is corrupt");
+        total *= n;
+        sizes += (a ? " x " : "") + std::to_string(n);
+    }
+    checkVolumeFitsMemory(path, total, sizes);
+
+    // Which axes are spatial.
+    const unsigned sdim = nrrd->spaceDim;
+    std::vector<unsigned> spatial, extra;
+    for (unsigned a = 0; a < dim; ++a) {
+        bool isSpace;
+        if (sdim > 0) isSpace = nrrdSpaceVecExists(sdim, nrrd->axis[a].spaceDirection);
+        else isSpace = dim < 4 || !(nrrd->axis[a].kind != nrrdKindUnknown && nrrd->axis[a].kind != nrrdKindDomain
+                                    && nrrd->axis[a].kind != nrrdKindSpace);
+        (isSpace ? spatial : extra).push_back(a);
+    }
+    if (dim == 4 && extra.empty()) extra.push_back(3), spatial.pop_back();
+    if (spatial.size() + (dim == 2 ? 1 : 0) != 3 || extra.size() > 1)
+        throw Error(path, "NRRD with " + std::to_string(spatial.size()) + " spatial axes (sizes " + sizes
+                              + "): expected 3 spatial axes and at most one frame or channel axis");
+    if (sdim != 0 && sdim != 3)
+        throw Error(path, "NRRD space dimension " + std::to_string(sdim) + " is not supported: expected a 3-D space");
+
+    std::uint64_t pick = 0;
+    if (!extra.empty()) {
+        const auto& ax = nrrd->axis[extra[0]];
+        const bool time = isTimeKind(ax.kind);
+        const char* what = time ? "frame" : "channel";
+        const std::optional<std::uint64_t> chosen = sel.frame ? sel.frame : sel.channel;
+        if (!chosen)
+            throw Error(path, "is 4-D: axis " + std::to_string(extra[0]) + " (kind '" + airEnumStr(nrrdKind, ax.kind)
+                                  + "') holds " + std::to_string(ax.size) + " " + what
+                                  + "s (sizes " + sizes + "): expected --" + what + " N to pick one, 0 <= N < "
+                                  + std::to_string(ax.size));
+        if (sel.frame && sel.channel)
+            throw Error(path, "has one extra axis: expected only one of --frame and --channel");
+        if (*chosen >= ax.size)
+            throw Error(path, std::string(what) + " " + std::to_string(*chosen) + " is out of range: expected 0 <= N < "
+                                  + std::to_string(ax.size));
+        pick = *chosen;
+    } else if (sel.frame || sel.channel) {
+        throw Error(path, "is a 3-D volume (sizes " + sizes + "): --frame and --channel apply to 4-D inputs only");
+    }
+
+    // Now the data.
+    if (interrupter) interrupter->start(("reading " + path).c_str());
+    std::unique_ptr<Nrrd, NrrdDeleter> data(nrrdNew());
+    if (nrrdLoad(data.get(), path.c_str(), nullptr)) {
+        if (interrupter) interrupter->end();
+        throw Error(path, "cannot read the NRRD data: " + biffText());
+    }
+    if (interrupter) interrupter->end();
+
+    DenseVolume vol;
+    vol.sourceFile = path;
+    vol.sourceFormat = "nrrd";
+    vol.sourceType = tname;
+    std::array<std::uint64_t, 3> n{{1, 1, 1}}, stride{{0, 0, 0}};
+    std::vector<std::uint64_t> axisStride(dim);
+    std::uint64_t s = 1;
+    for (unsigned a = 0; a < dim; ++a) axisStride[a] = s, s *= data->axis[a].size;
+    for (std::size_t c = 0; c < spatial.size(); ++c) n[c] = data->axis[spatial[c]].size, stride[c] = axisStride[spatial[c]];
+    const std::uint64_t base = extra.empty() ? 0 : pick * axisStride[extra[0]];
+    for (int c = 0; c < 3; ++c) vol.dims[c] = std::size_t(n[c]);
+    vol.values.resize(vol.size());
+
+    double (*lookup)(const void*, size_t) = nrrdDLookup[data->type];
+    const void* ptr = data->data;
+    const bool isF64 = data->type == nrrdTypeDouble;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vol.dims[2]), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k)
+            for (std::size_t j = 0; j < vol.dims[1]; ++j)
+                for (std::size_t i = 0; i < vol.dims[0]; ++i) {
+                    const double v = lookup(ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
+                    vol.at(i, j, k) = (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
+                }
+    });
+
+    // Geometry: world = origin + sum_c dir_c * index_c.
+    VolumeGeometry& g = vol.geometry;
+    if (sdim == 3) {
+        for (std::size_t c = 0; c < 3; ++c) {
+            if (c >= spatial.size()) { // 2-D image: a unit normal to the slice
+                openvdb::Vec3d a(g.direction(0, 0), g.direction(1, 0), g.direction(2, 0));
+                openvdb::Vec3d b(g.direction(0, 1), g.direction(1, 1), g.direction(2, 1));
+                openvdb::Vec3d nrm = a.cross(b);
+                nrm.normalize();
+                for (int r = 0; r < 3; ++r) g.direction(r, 2) = nrm[r];
+                g.spacing[2] = 1.0;
+                continue;
+            }
+            const double* d = data->axis[spatial[c]].spaceDirection;
+            const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            if (!(len > 0.0) || !std::isfinite(len))
+                throw Error(path, "NRRD space direction of axis " + std::to_string(spatial[c])
+                                      + " is zero or not finite: expected a non-zero vector");
+            g.spacing[c] = len;
+            for (int r = 0; r < 3; ++r) g.direction(r, c) = d[r] / len;
+        }
+        for (int r = 0; r < 3; ++r) g.origin[r] = std::isfinite(data->spaceOrigin[r]) ? data->spaceOrigin[r] : 0.0;
+        vol.space = spaceName(data->space);
+        if (data->spaceUnits[0] && data->spaceUnits[0][0]) vol.units = data->spaceUnits[0];
+    } else {
+        for (std::size_t c = 0; c < spatial.size(); ++c) {
+            const auto& ax = data->axis[spatial[c]];
+            g.spacing[c] = std::isfinite(ax.spacing) && ax.spacing != 0.0 ? std::abs(ax.spacing) : 1.0;
+            if (std::isfinite(ax.spacing) && ax.spacing < 0.0) g.direction(c, c) = -1.0;
+            g.origin[c] = std::isfinite(ax.min) ? ax.min : 0.0;
+            if (ax.units && ax.units[0]) vol.units = ax.units;
+        }
+    }
+    return vol;
+}
+
+} // namespace splinevdb
