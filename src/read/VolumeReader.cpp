@@ -29,16 +29,70 @@ bool hasNpyMagic(const std::string& path)
     return in.gcount() == 6 && std::memcmp(head, "\x93NUMPY", 6) == 0;
 }
 
+bool hasMagic(const std::string& path, const char* magic, std::size_t n)
+{
+    std::ifstream in(path, std::ios::binary);
+    std::string head(n, '\0');
+    in.read(&head[0], std::streamsize(n));
+    return std::size_t(in.gcount()) == n && head.compare(0, n, magic, n) == 0;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix)
+{
+    if (s.size() < suffix.size()) return false;
+    for (std::size_t n = 0; n < suffix.size(); ++n)
+        if (std::tolower((unsigned char)s[s.size() - suffix.size() + n]) != suffix[n]) return false;
+    return true;
+}
+
+/// Maps @a vol's geometry from its file's convention to @a world.
+void applyWorld(DenseVolume& vol, WorldConvention world)
+{
+    vol.fileSpace = vol.space;
+    if (world == WorldConvention::File || vol.space.size() != 3) return;
+    const std::string target = world == WorldConvention::Ras ? "RAS" : "LPS";
+    openvdb::Mat3d flip = openvdb::Mat3d::identity();
+    for (int a = 0; a < 3; ++a)
+        if (vol.space[std::size_t(a)] != target[std::size_t(a)]) flip(a, a) = -1.0;
+    vol.geometry.origin = flip * vol.geometry.origin;
+    vol.geometry.direction = flip * vol.geometry.direction;
+    vol.space = target;
+}
+
 } // namespace
+
+WorldConvention parseWorldConvention(const std::string& name)
+{
+    if (name == "ras") return WorldConvention::Ras;
+    if (name == "lps") return WorldConvention::Lps;
+    if (name == "file") return WorldConvention::File;
+    throw Error("unknown world convention '" + name + "': expected ras, lps or file");
+}
+
+const char* worldConventionName(WorldConvention w)
+{
+    return w == WorldConvention::Ras ? "ras" : w == WorldConvention::Lps ? "lps" : "file";
+}
 
 std::string volumeFormat(const std::string& path, const std::string& format, bool rawHint)
 {
     if (!format.empty()) {
-        if (format == "raw" || format == "npy") return format;
-        throw Error(path, "unknown input format '" + format + "': expected raw or npy");
+        if (format == "raw" || format == "npy" || format == "nrrd" || format == "nifti" || format == "metaimage")
+            return format;
+        if (format == "mha" || format == "mhd") return "metaimage";
+        if (format == "nii") return "nifti";
+        throw Error(path, "unknown input format '" + format + "': expected raw, npy, nrrd, nifti or metaimage");
     }
     const std::string ext = lowerExtension(path);
     if (ext == ".npy") return "npy";
+    if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
+    if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
+    if (ext == ".mha" || ext == ".mhd") return "metaimage";
+    if (ext == ".img" && !rawHint) {
+        std::error_code ec;
+        if (std::filesystem::exists(std::filesystem::path(path).replace_extension(".hdr"), ec)) return "nifti";
+    }
+    if (hasMagic(path, "NRRD000", 7)) return "nrrd";
     if (ext == ".raw" || ext == ".bin" || ext == ".dat" || ext == ".img") return "raw";
     if (hasNpyMagic(path)) return "npy";
     if (rawHint) return "raw";
@@ -46,7 +100,8 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
         throw Error(path, ".npz archives are not supported: expected a .npy file; extract one array, "
                           "e.g. np.save('a.npy', np.load(f)['name'])");
     if (ext == ".vdb") throw Error(path, "is already a VDB file: expected a raw or .npy input");
-    throw Error(path, "cannot tell the input format from the name: expected a .npy file, or a raw file "
+    throw Error(path, "cannot tell the input format from the name: expected .npy, .nrrd/.nhdr, .nii/.nii.gz/.hdr, "
+                      ".mha/.mhd, or a raw file "
                       "(.raw, .bin, .dat, .img, or any name when its dims and type are given)");
 }
 
@@ -63,6 +118,26 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
         throw Error(path, e.what());
     }
     DenseVolume vol;
+    const bool header = format == "nrrd" || format == "nifti" || format == "metaimage";
+    if (header) {
+        if (rawGiven)
+            throw Error(path, "dims, type, endian and offset describe raw files only: a " + format
+                                  + " file carries its own (leave them out)");
+        if (format == "nrrd") vol = readNrrd(path, opt.select, interrupter);
+        else if (format == "nifti") vol = readNifti(path, opt.select, interrupter);
+        else vol = readMetaImage(path, opt.select, interrupter);
+        if (opt.spacing) vol.geometry.spacing = *opt.spacing;
+        if (opt.origin) vol.geometry.origin = *opt.origin;
+        try {
+            makeTransform(vol.geometry);
+        } catch (const Error& e) {
+            throw Error(path, std::string("invalid geometry in the header: ") + e.what());
+        }
+        applyWorld(vol, opt.world);
+        return vol;
+    }
+    if (opt.select.frame || opt.select.channel)
+        throw Error(path, "--frame and --channel apply to 4-D NRRD, NIfTI and MetaImage inputs only");
     if (format == "npy") {
         if (rawGiven)
             throw Error(path, "dims, type, endian and offset describe raw files only: a .npy file carries its own "

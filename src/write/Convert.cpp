@@ -69,6 +69,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     res.dims = vol.dims;
     res.sourceFormat = vol.sourceFormat;
     res.sourceType = vol.sourceType;
+    res.world = vol.space.empty() ? "file" : vol.space;
     const bool hasRange = finiteRange(vol, res.minValue, res.maxValue);
 
     openvdb::FloatGrid::Ptr grid = gridFromDense(vol, opt.grid, interrupter);
@@ -97,6 +98,13 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     meta.insertMeta(filemeta::kSourceDims,
                     openvdb::Vec3IMetadata(openvdb::Vec3i(int(res.dims[0]), int(res.dims[1]), int(res.dims[2]))));
     meta.insertMeta(filemeta::kSourceAxes, openvdb::StringMetadata(axesName(opt.read.axes)));
+    meta.insertMeta(filemeta::kWorld, openvdb::StringMetadata(res.world));
+    meta.insertMeta(filemeta::kSourceSpace, openvdb::StringMetadata(vol.fileSpace));
+    if (!vol.units.empty()) meta.insertMeta(filemeta::kUnits, openvdb::StringMetadata(vol.units));
+    if (vol.rescaleSlope != 1.0 || vol.rescaleIntercept != 0.0) {
+        meta.insertMeta(filemeta::kRescaleSlope, openvdb::DoubleMetadata(vol.rescaleSlope));
+        meta.insertMeta(filemeta::kRescaleIntercept, openvdb::DoubleMetadata(vol.rescaleIntercept));
+    }
     if (hasRange) {
         meta.insertMeta(filemeta::kValueMin, openvdb::DoubleMetadata(res.minValue));
         meta.insertMeta(filemeta::kValueMax, openvdb::DoubleMetadata(res.maxValue));

@@ -16,7 +16,7 @@ namespace {
 
 struct ConvertArgs {
     std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
-    std::string name = "density", nonFinite = "error";
+    std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
     double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false;
 };
@@ -49,13 +49,17 @@ int runConvert(const ConvertArgs& a)
         const auto o = option(a.input, "--origin", [&] { return parseDoubleTriple(a.origin, "origin"); });
         r.origin = openvdb::Vec3d(o[0], o[1], o[2]);
     }
+    r.world = option(a.input, "--world", [&] { return parseWorldConvention(a.world); });
+    if (!a.frame.empty()) r.select.frame = option(a.input, "--frame", [&] { return parseUnsigned(a.frame, "frame"); });
+    if (!a.channel.empty())
+        r.select.channel = option(a.input, "--channel", [&] { return parseUnsigned(a.channel, "channel"); });
     opt.grid.name = a.name;
     opt.grid.background = float(a.background);
     opt.grid.tolerance = float(a.tolerance);
     if (a.nonFinite == "error") opt.grid.nonFinite = NonFinitePolicy::Error;
     else if (a.nonFinite == "zero") opt.grid.nonFinite = NonFinitePolicy::Zero;
     else if (a.nonFinite == "background") opt.grid.nonFinite = NonFinitePolicy::Background;
-    else throw Error(a.input, "--non-finite: unknown policy '" + a.nonFinite + "': expected error, zero or background");
+    else throw Error(a.input, "--nan: unknown policy '" + a.nonFinite + "': expected error, zero or background");
     opt.coefficients = a.coefficients;
     opt.coeff.relTolerance = a.coeffTolerance;
 
@@ -79,10 +83,11 @@ int runConvert(const ConvertArgs& a)
 Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
-    CLI::App* c = app.add_subcommand("convert", "Convert a raw or .npy volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, or raw with --dims and --type)")->required();
+    CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
+    c->add_option("input", args->input, "Input volume (.npy, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, or raw with --dims and --type)")->required();
     c->add_option("output", args->output, "Output .vdb file (written atomically; never the input)")->required();
-    c->add_option("--format", args->format, "Input format raw|npy (default: from the file name)");
+    c->add_option("--format", args->format,
+                  "Input format raw|npy|nrrd|nifti|metaimage (default: from the file name)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
     c->add_option("--endian", args->endian, "Raw: byte order little|big (default little)");
@@ -95,7 +100,12 @@ Action addConvert(CLI::App& app)
     c->add_option("--name", args->name, "Grid name (default density)");
     c->add_option("--background", args->background, "Background value (default 0)");
     c->add_option("--tolerance", args->tolerance, "Voxels within this of the background become inactive (default 0)");
-    c->add_option("--non-finite", args->nonFinite, "NaN/Inf samples: error|zero|background (default error)");
+    c->add_option("--nan,--non-finite", args->nonFinite, "NaN/Inf samples: error|zero|background (default error)");
+    c->add_option("--world", args->world,
+                  "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
+                  "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
+    c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
+    c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert");
     c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");

@@ -4,6 +4,7 @@
 
 #include <splinevdb/grid/DenseVolume.h>
 #include <splinevdb/read/ArrayLayout.h>
+#include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/read/RawReader.h>
 
 #include <openvdb/math/Vec3.h>
@@ -16,20 +17,38 @@
 
 namespace splinevdb {
 
+/// @brief World coordinate convention of the output grid.
+/// @details RAS: +x right, +y anterior, +z superior (NIfTI, 3D Slicer's internal space; the default).
+/// LPS: +x left, +y posterior, +z superior (DICOM, ITK, MetaImage, most NRRD). File: the file's own
+/// coordinates, unchanged. Inputs that state no convention (raw, npy) keep their coordinates whatever is chosen.
+enum class WorldConvention {
+    Ras, ///< right-anterior-superior (default)
+    Lps, ///< left-posterior-superior
+    File ///< whatever the file uses, unchanged
+};
+
+/// @brief Parses "ras|lps|file"; throws splinevdb::Error listing the valid names.
+WorldConvention parseWorldConvention(const std::string& name);
+/// @brief Name of a convention: "ras", "lps" or "file".
+const char* worldConventionName(WorldConvention w);
+
 /// @brief What readVolume() needs to know about an input file.
 struct ReadOptions {
-    std::string format;                                ///< "raw", "npy", or "" to choose from the file
+    std::string format;                                ///< "raw", "npy", "nrrd", "nifti", "metaimage", or "" to choose from the file
     std::optional<std::array<std::uint64_t, 3>> dims;  ///< raw only, required: samples along x, y, z
     std::optional<ScalarType> type;                    ///< raw only, required: element type
     std::optional<Endian> endian;                      ///< raw only: byte order (default little)
     std::optional<std::uint64_t> offset;               ///< raw only: header bytes to skip (default 0)
     Axes axes = Axes::ZYX;                             ///< array index order (raw and npy)
     std::optional<openvdb::Vec3d> spacing;             ///< voxel spacing (default 1,1,1)
-    std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0)
+    std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0 or the file's)
+    WorldConvention world = WorldConvention::Ras;      ///< world convention of the result (files that state theirs)
+    VolumeSelect select;                               ///< frame / channel of a 4-D input
 };
 
 /// @brief The format readVolume() would use for @a path: @a format if given, else from
-/// the extension (.npy; .raw .bin .dat .img), the .npy magic bytes, or "raw" when @a rawHint.
+/// the extension (.npy; .nrrd .nhdr; .nii .nii.gz .hdr; .mha .mhd; .raw .bin .dat .img), the magic bytes,
+/// or "raw" when @a rawHint.
 /// @throws splinevdb::Error when it cannot tell, or for an unknown format name.
 std::string volumeFormat(const std::string& path, const std::string& format, bool rawHint = false);
 

@@ -19,12 +19,17 @@ namespace splinevdb {
 namespace filemeta {
 constexpr const char* kVersion = "splinevdb_version";           ///< splinevdb version that wrote the file (string)
 constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input path as given (string)
-constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw" or "npy" (string)
+constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw", "npy", "nrrd", "nifti1", "nifti2", "metaimage" (string)
 constexpr const char* kSourceType = "splinevdb_source_type";    ///< element type in the input, e.g. "i16" (string)
 constexpr const char* kSourceDims = "splinevdb_source_dims";    ///< input dims x,y,z (vec3i)
 constexpr const char* kSourceAxes = "splinevdb_source_axes";    ///< axis order of the input array, "zyx" or "xyz" (string)
 constexpr const char* kValueMin = "splinevdb_value_min";        ///< smallest finite input value (double)
 constexpr const char* kValueMax = "splinevdb_value_max";        ///< largest finite input value (double)
+constexpr const char* kWorld = "splinevdb_world";              ///< world convention of the transform: "RAS", "LPS" or "file" (string)
+constexpr const char* kSourceSpace = "splinevdb_source_space";  ///< convention stated by the input file, "" if none (string)
+constexpr const char* kUnits = "splinevdb_units";              ///< world units, e.g. "mm" (string, when known)
+constexpr const char* kRescaleSlope = "splinevdb_rescale_slope";         ///< value = stored * slope + intercept was applied (double)
+constexpr const char* kRescaleIntercept = "splinevdb_rescale_intercept"; ///< intercept of the rescale applied (double)
 constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced"; ///< non-finite samples replaced (int64, only when > 0)
 } // namespace filemeta
 
@@ -41,6 +46,7 @@ struct ConvertResult {
     std::array<std::size_t, 3> dims{{0, 0, 0}}; ///< input dims x, y, z
     std::string sourceFormat;                   ///< "raw" or "npy"
     std::string sourceType;                     ///< element type of the input
+    std::string world;                          ///< world convention of the output: "RAS", "LPS" or "file"
     double minValue = 0.0;                      ///< smallest finite input value
     double maxValue = 0.0;                      ///< largest finite input value
     std::size_t nonFinite = 0;                  ///< non-finite samples in the input
