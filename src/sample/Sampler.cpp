@@ -195,6 +195,47 @@ void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r
     r.g[2] = hsum(load4(Z.d) * pp);
 }
 
+/// S = 6 (central differences of a cubic filter) in float: each row of 6 z taps
+/// is read as two 4-wide vectors; lanes 6 and 7 hold the next row's values (or
+/// the stencil's zero padding) and meet zero z weights, so they never contribute.
+struct V8 {
+    v4sf lo, hi;
+};
+inline V8 load8(const float* p) { return {load4(p), load4(p + 4)}; }
+inline V8 fma8(V8 acc, float w, V8 v) { return {acc.lo + w * v.lo, acc.hi + w * v.hi}; }
+inline float dot8(const V8& a, const V8& b) { return hsum(a.lo * b.lo) + hsum(a.hi * b.hi); }
+
+template <bool grad>
+void evaluate6f(const float* st, const AxisWeights<float> w[3], Result<float>& r)
+{
+    const AxisWeights<float>&X = w[0], &Y = w[1], &Z = w[2];
+    const v4sf zero = {0, 0, 0, 0};
+    V8 xa[6], xd[6];
+    for (int j = 0; j < 6; ++j) {
+        V8 a{zero, zero}, d{zero, zero};
+        for (int i = 0; i < 6; ++i) {
+            const V8 row = load8(st + (i * 6 + j) * 6);
+            a = fma8(a, X.a[i], row);
+            if (grad) d = fma8(d, X.d[i], row);
+        }
+        xa[j] = a;
+        xd[j] = d;
+    }
+    V8 aa{zero, zero}, dp{zero, zero}, pd{zero, zero};
+    for (int j = 0; j < 6; ++j) {
+        aa = fma8(aa, Y.a[j], xa[j]);
+        if (grad) { dp = fma8(dp, Y.a[j], xd[j]); pd = fma8(pd, Y.d[j], xa[j]); }
+    }
+    float za[8] = {0, 0, 0, 0, 0, 0, 0, 0}, zd[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (int k = 0; k < 6; ++k) { za[k] = Z.a[k]; zd[k] = Z.d[k]; }
+    const V8 vza = load8(za);
+    r.v = dot8(vza, aa);
+    if (!grad) return;
+    r.g[0] = dot8(vza, dp);
+    r.g[1] = dot8(vza, pd);
+    r.g[2] = dot8(load8(zd), aa);
+}
+
 using Accessor = openvdb::FloatGrid::ConstAccessor;
 
 [[noreturn]] void badPosition(const openvdb::Vec3d& p)
@@ -286,7 +327,7 @@ struct Sampler::Impl {
     Config config{Filter::Nearest, Gradient::None, 2, 0, true};
     openvdb::Coord cachedOrigin{std::numeric_limits<int>::min()};
     BlockCache blocks;
-    alignas(32) float stencil[kMaxS * kMaxS * kMaxS];
+    alignas(32) float stencil[kMaxS * kMaxS * kMaxS + 8] = {}; // + padding read by evaluate6f
 
     template <typename T> Result<T> eval(const openvdb::Vec3d& p, bool grad, bool hess);
 };
@@ -325,6 +366,7 @@ template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, boo
     } else if (c.sharedP) {
         if constexpr (std::is_same<T, float>::value) {
             if (c.S == 4) { evaluate4f<true, true>(stencil, w, r); return r; }
+            if (c.S == 6) { evaluate6f<true>(stencil, w, r); return r; }
         }
         if (c.S == 4) evaluate<4, T, true, true, false>(stencil, w, r);
         else if (c.S == 2) evaluate<2, T, true, true, false>(stencil, w, r);
