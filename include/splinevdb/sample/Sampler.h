@@ -12,7 +12,8 @@
 /// stencil lies in one leaf) and evaluates value and gradient from shared
 /// separable partial sums. A Sampler owns a ValueAccessor, so it is not
 /// thread-safe: give each thread (TBB task) its own copy; copies are cheap and
-/// get a fresh accessor.
+/// get a fresh accessor. It also caches pointers to the (up to 2x2x2) leaves
+/// around the last stencil, so the grids must not change while it reads them.
 #pragma once
 
 #include <splinevdb/sample/Filter.h>
