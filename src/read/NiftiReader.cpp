@@ -43,6 +43,20 @@ std::string unitsName(int code)
     }
 }
 
+/// "nifti2" when the header starts with sizeof_hdr 540 (either byte order, gzip or not), else "nifti1".
+std::string niftiVersion(const std::string& header)
+{
+    znzFile f = znzopen(header.c_str(), "rb", 1);
+    if (znz_isnull(f)) return "nifti1";
+    unsigned char b[4] = {0, 0, 0, 0};
+    const size_t got = znzread(b, 1, 4, f);
+    znzclose(f);
+    if (got != 4) return "nifti1";
+    const std::uint32_t le = b[0] | (b[1] << 8) | (b[2] << 16) | (std::uint32_t(b[3]) << 24);
+    const std::uint32_t be = b[3] | (b[2] << 8) | (b[1] << 16) | (std::uint32_t(b[0]) << 24);
+    return le == 540 || be == 540 ? "nifti2" : "nifti1";
+}
+
 } // namespace
 
 DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
@@ -97,8 +111,7 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
 
     DenseVolume vol;
     vol.sourceFile = path;
-    vol.sourceFormat = nim->nifti_type == NIFTI_FTYPE_NIFTI2_1 || nim->nifti_type == NIFTI_FTYPE_NIFTI2_2 ? "nifti2"
-                                                                                                       : "nifti1";
+    vol.sourceFormat = niftiVersion(nim->fname ? nim->fname : path);
     vol.sourceType = tname;
     vol.dims = {{std::size_t(d[1]), std::size_t(d[2]), std::size_t(d[3])}};
     vol.values.resize(vol.size());

@@ -1,0 +1,380 @@
+// NRRD, NIfTI and MetaImage readers: files written here (C++, numpy, nibabel) with known values and
+// geometry, real files from ../shared/data, world conventions, and bad inputs.
+#include <splinevdb/grid/GridFromDense.h>
+#include <splinevdb/read/MedicalReaders.h>
+#include <splinevdb/read/VolumeReader.h>
+#include <splinevdb/sample/Sampler.h>
+#include <splinevdb/util/Error.h>
+#include <splinevdb/write/GridFile.h>
+
+#include "TestSupport.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+#include <vector>
+
+using namespace splinevdb;
+
+namespace {
+
+constexpr int NX = 5, NY = 4, NZ = 3;
+int ramp(int i, int j, int k) { return i + 10 * j + 100 * k - 20; }
+
+std::vector<unsigned char> rampI16(bool big)
+{
+    std::vector<unsigned char> out;
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) {
+                const std::uint16_t v = std::uint16_t(std::int16_t(ramp(i, j, k)));
+                if (big) out.push_back(std::uint8_t(v >> 8)), out.push_back(std::uint8_t(v & 0xff));
+                else out.push_back(std::uint8_t(v & 0xff)), out.push_back(std::uint8_t(v >> 8));
+            }
+    return out;
+}
+
+void writeFile(const std::string& path, const std::string& head, const std::vector<unsigned char>& data = {})
+{
+    std::ofstream f(path, std::ios::binary);
+    f << head;
+    f.write(reinterpret_cast<const char*>(data.data()), std::streamsize(data.size()));
+}
+
+void expectRamp(const DenseVolume& v, double slope = 1.0, double inter = 0.0)
+{
+    ASSERT_EQ(v.dims[0], std::size_t(NX));
+    ASSERT_EQ(v.dims[1], std::size_t(NY));
+    ASSERT_EQ(v.dims[2], std::size_t(NZ));
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i)
+                ASSERT_NEAR(v.at(i, j, k), ramp(i, j, k) * slope + inter, 1e-4) << i << "," << j << "," << k;
+}
+
+void expectVec(const openvdb::Vec3d& a, const openvdb::Vec3d& b, double tol = 1e-9)
+{
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a[c], b[c], tol) << "component " << c << " of " << a << " vs " << b;
+}
+
+std::string expectError(const std::function<void()>& f)
+{
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    ADD_FAILURE() << "no splinevdb::Error thrown";
+    return "";
+}
+
+const std::string kNrrdOblique = "space: left-posterior-superior\n"
+                                 "space directions: (0,2,0) (-1.5,0,0) (0,0,3)\n"
+                                 "space origin: (10,20,30)\n";
+
+} // namespace
+
+// ----------------------------------------------------------------- NRRD
+
+TEST(Nrrd, AttachedRawWithSpaceDirectionsLpsToRas)
+{
+    const std::string dir = testsupport::tempDir("nrrd_raw");
+    const std::string head = "NRRD0004\ntype: short\ndimension: 3\nsizes: 5 4 3\nendian: big\nencoding: raw\n" + kNrrdOblique + "\n";
+    writeFile(dir + "/a.nrrd", head, rampI16(true));
+    ReadOptions o;
+    o.world = WorldConvention::File;
+    DenseVolume v = readVolume(dir + "/a.nrrd", o);
+    expectRamp(v);
+    EXPECT_EQ(v.sourceFormat, "nrrd");
+    EXPECT_EQ(v.sourceType, "i16");
+    EXPECT_EQ(v.space, "LPS");
+    expectVec(v.geometry.spacing, {2, 1.5, 3});
+    expectVec(v.geometry.origin, {10, 20, 30});
+    // world of voxel (1,1,1) in LPS: origin + (0,2,0) + (-1.5,0,0) + (0,0,3)
+    openvdb::math::Transform::Ptr t = makeTransform(v.geometry);
+    expectVec(t->indexToWorld(openvdb::Vec3d(1, 1, 1)), {8.5, 22, 33});
+
+    o.world = WorldConvention::Ras; // the default: x and y flip
+    v = readVolume(dir + "/a.nrrd", o);
+    EXPECT_EQ(v.space, "RAS");
+    EXPECT_EQ(v.fileSpace, "LPS");
+    expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)), {-8.5, -22, 33});
+}
+
+TEST(Nrrd, DetachedHeaderGzipAndBzip2)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy");
+    const std::string dir = testsupport::tempDir("nrrd_detached");
+    writeFile(dir + "/d.raw", "", rampI16(false));
+    for (const std::string enc : {"raw", "gzip", "bzip2"}) {
+        std::string data = "d.raw";
+        if (enc != "raw") {
+            data = "d." + enc;
+            const std::string mod = enc == "gzip" ? "gzip" : "bz2";
+            auto r = testsupport::run(py + " -c \"import " + mod + ";open('" + dir + "/" + data + "','wb').write(" + mod
+                                      + ".compress(open('" + dir + "/d.raw','rb').read()))\"");
+            ASSERT_EQ(r.exitCode, 0) << r.err;
+        }
+        writeFile(dir + "/h_" + enc + ".nhdr", "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 4 3\nendian: little\nencoding: "
+                                               + enc + "\nspacings: 0.5 0.25 2\ndata file: " + data + "\n");
+        ReadOptions o;
+        DenseVolume v = readVolume(dir + "/h_" + enc + ".nhdr", o);
+        expectRamp(v);
+        expectVec(v.geometry.spacing, {0.5, 0.25, 2});
+        EXPECT_EQ(v.space, ""); // no space field: coordinates kept
+    }
+}
+
+TEST(Nrrd, FourDNeedsAFrame)
+{
+    const std::string dir = testsupport::tempDir("nrrd_4d");
+    std::vector<unsigned char> two = rampI16(false);
+    std::vector<unsigned char> data;
+    // interleaved 2-vector per voxel (axis 0 is the vector axis): (ramp, 7)
+    for (std::size_t n = 0; n < two.size(); n += 2) {
+        data.push_back(two[n]), data.push_back(two[n + 1]);
+        data.push_back(7), data.push_back(0);
+    }
+    writeFile(dir + "/v.nrrd", "NRRD0004\ntype: short\ndimension: 4\nsizes: 2 5 4 3\nkinds: vector domain domain domain\n"
+                               "endian: little\nencoding: raw\nspace: right-anterior-superior\n"
+                               "space directions: none (1,0,0) (0,1,0) (0,0,1)\n\n", data);
+    const std::string msg = expectError([&] { readVolume(dir + "/v.nrrd", {}); });
+    EXPECT_NE(msg.find("v.nrrd"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("--channel"), std::string::npos) << msg;
+    ReadOptions o;
+    o.select.channel = 0;
+    expectRamp(readVolume(dir + "/v.nrrd", o));
+    o.select.channel = 1;
+    EXPECT_EQ(readVolume(dir + "/v.nrrd", o).at(2, 2, 2), 7.0f);
+    o.select.channel = 2;
+    EXPECT_NE(expectError([&] { readVolume(dir + "/v.nrrd", o); }).find("out of range"), std::string::npos);
+}
+
+TEST(Nrrd, BadInputsNameTheFile)
+{
+    const std::string dir = testsupport::tempDir("nrrd_bad");
+    std::vector<unsigned char> data = rampI16(false);
+    data.resize(data.size() / 2);
+    writeFile(dir + "/short.nrrd", "NRRD0004\ntype: short\ndimension: 3\nsizes: 5 4 3\nendian: little\nencoding: raw\n\n", data);
+    writeFile(dir + "/garbage.nrrd", "NRRD0004\ntype: short\ndimension: 3\nthis is not a field\nsizes: 5 4 3\nencoding: raw\n\n",
+              rampI16(false));
+    writeFile(dir + "/huge.nrrd", "NRRD0004\ntype: float\ndimension: 3\nsizes: 10000 10000 10000\nencoding: raw\n\n");
+    for (const std::string f : {"short.nrrd", "garbage.nrrd", "huge.nrrd"}) {
+        const std::string msg = expectError([&] { readVolume(dir + "/" + f, {}); });
+        EXPECT_NE(msg.find(f), std::string::npos) << msg;
+    }
+}
+
+// ----------------------------------------------------------------- NIfTI (nibabel)
+
+TEST(Nifti, NibabelFilesSformScalingEndiannessNifti2AndPairs)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,nibabel");
+    const std::string dir = testsupport::tempDir("nifti_nib");
+    std::ostringstream s;
+    s << "import numpy as np, nibabel as nib\n"
+         "i,j,k=np.meshgrid(np.arange(5),np.arange(4),np.arange(3),indexing='ij')\n"
+         "a=(i+10*j+100*k-20).astype('>i2')\n"
+         "sf=np.array([[0,-2,0,10],[1.5,0,0,20],[0,0,3,30],[0,0,0,1.]])\n"
+         "qf=np.diag([7.,7,7,1])\n"
+         "for name,cls,dt in [('be.nii',nib.Nifti1Image,'>i2'),('le.nii.gz',nib.Nifti1Image,'<i2'),"
+         "('n2.nii',nib.Nifti2Image,'<i2'),('pair.img',nib.Nifti1Pair,'>i2')]:\n"
+         "  img=cls(a.astype(dt),sf)\n"
+         "  img.set_qform(qf,code=1); img.set_sform(sf,code=2)\n"
+         "  img.header.set_slope_inter(0.5,3)\n"
+         "  img.header.set_xyzt_units('mm')\n"
+         "  nib.save(img,'" << dir << "/'+name)\n"
+         "q=nib.Nifti1Image(a.astype('<f4'),None); q.set_qform(np.diag([2.,3,4,1]),code=1); q.set_sform(None,code=0)\n"
+         "q.header.set_slope_inter(1,0); nib.save(q,'" << dir << "/qonly.nii')\n"
+         "t=nib.Nifti1Image(np.stack([a,a+1000],axis=3).astype('<i2'),sf); t.header.set_slope_inter(1,0); nib.save(t,'" << dir << "/t.nii')\n";
+    writeFile(dir + "/make.py", s.str());
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+
+    for (const std::string f : {"be.nii", "le.nii.gz", "n2.nii", "pair.img", "pair.hdr"}) {
+        SCOPED_TRACE(f);
+        ReadOptions o;
+        o.world = WorldConvention::File;
+        DenseVolume v = readVolume(dir + "/" + f, o);
+        expectRamp(v, 0.5, 3.0);
+        EXPECT_EQ(v.rescaleSlope, 0.5);
+        EXPECT_EQ(v.rescaleIntercept, 3.0);
+        EXPECT_EQ(v.sourceFormat, f == "n2.nii" ? "nifti2" : "nifti1");
+        EXPECT_EQ(v.space, "RAS");
+        EXPECT_EQ(v.units, "mm");
+        // sform wins over the (different) qform
+        expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)), {8, 21.5, 33});
+        o.world = WorldConvention::Lps;
+        v = readVolume(dir + "/" + f, o);
+        expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)), {-8, -21.5, 33});
+    }
+    DenseVolume q = readVolume(dir + "/qonly.nii", {});
+    expectRamp(q);
+    expectVec(q.geometry.spacing, {2, 3, 4});
+
+    const std::string msg = expectError([&] { readVolume(dir + "/t.nii", {}); });
+    EXPECT_NE(msg.find("--frame"), std::string::npos) << msg;
+    ReadOptions o;
+    o.select.frame = 1;
+    expectRamp(readVolume(dir + "/t.nii", o), 1.0, 1000.0);
+
+    // truncated
+    std::string bytes = testsupport::readFile(dir + "/be.nii");
+    writeFile(dir + "/cut.nii", bytes.substr(0, bytes.size() - 20));
+    const std::string cut = expectError([&] { readVolume(dir + "/cut.nii", {}); });
+    EXPECT_NE(cut.find("cut.nii"), std::string::npos) << cut;
+    writeFile(dir + "/garbage.nii", std::string(400, 'x'));
+    EXPECT_NE(expectError([&] { readVolume(dir + "/garbage.nii", {}); }).find("garbage.nii"), std::string::npos);
+}
+
+// ----------------------------------------------------------------- MetaImage
+
+TEST(MetaImage, LocalDetachedListCompressedAndMsb)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy");
+    const std::string dir = testsupport::tempDir("mha");
+    const std::string common = "ObjectType = Image\nNDims = 3\nDimSize = 5 4 3\nElementType = MET_SHORT\n"
+                               "ElementSpacing = 0.5 2 3\nOffset = 1 2 3\nTransformMatrix = 0 1 0 -1 0 0 0 0 1\n";
+    writeFile(dir + "/local.mha", common + "ElementDataFile = LOCAL\n", rampI16(false));
+    writeFile(dir + "/msb.mha", common + "BinaryDataByteOrderMSB = True\nElementDataFile = LOCAL\n", rampI16(true));
+    writeFile(dir + "/data.raw", "", rampI16(false));
+    writeFile(dir + "/det.mhd", common + "ElementDataFile = data.raw\n");
+    std::vector<unsigned char> all = rampI16(false);
+    std::string list;
+    for (int k = 0; k < NZ; ++k) {
+        const std::size_t n = std::size_t(NX * NY * 2);
+        writeFile(dir + "/s" + std::to_string(k) + ".raw", "",
+                  std::vector<unsigned char>(all.begin() + std::ptrdiff_t(k * n), all.begin() + std::ptrdiff_t((k + 1) * n)));
+        list += "s" + std::to_string(k) + ".raw\n";
+    }
+    writeFile(dir + "/list.mhd", common + "ElementDataFile = LIST\n" + list);
+    auto r = testsupport::run(py + " -c \"import zlib;open('" + dir + "/z.bin','wb').write(zlib.compress(open('" + dir
+                              + "/data.raw','rb').read()))\"");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    writeFile(dir + "/comp.mha", common + "CompressedData = True\nElementDataFile = LOCAL\n");
+    {
+        std::ofstream f(dir + "/comp.mha", std::ios::binary | std::ios::app);
+        f << testsupport::readFile(dir + "/z.bin");
+    }
+    for (const std::string f : {"local.mha", "msb.mha", "det.mhd", "list.mhd", "comp.mha"}) {
+        SCOPED_TRACE(f);
+        ReadOptions o;
+        o.world = WorldConvention::File;
+        DenseVolume v = readVolume(dir + "/" + f, o);
+        expectRamp(v);
+        EXPECT_EQ(v.space, "LPS");
+        expectVec(v.geometry.spacing, {0.5, 2, 3});
+        // axis i points along +y, axis j along -x
+        expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)), {1 - 2, 2 + 0.5, 3 + 3});
+    }
+
+    // bad inputs
+    writeFile(dir + "/lying.mha", "NDims = 3\nDimSize = 50 4 3\nElementType = MET_SHORT\nElementDataFile = LOCAL\n", rampI16(false));
+    writeFile(dir + "/garbage.mha", "NDims = 3\nthis line is garbage\nDimSize = 5 4 3\nElementType = MET_SHORT\nElementDataFile = LOCAL\n",
+              rampI16(false));
+    writeFile(dir + "/badz.mha", common + "CompressedData = True\nElementDataFile = LOCAL\n", rampI16(false));
+    writeFile(dir + "/huge.mha", "NDims = 3\nDimSize = 100000 100000 100000\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n");
+    writeFile(dir + "/nodata.mhd", common + "ElementDataFile = missing.raw\n");
+    for (const std::string f : {"lying.mha", "garbage.mha", "badz.mha", "huge.mha", "nodata.mhd"}) {
+        const std::string msg = expectError([&] { readVolume(dir + "/" + f, {}); });
+        EXPECT_TRUE(msg.find(f) != std::string::npos || msg.find("missing.raw") != std::string::npos) << msg;
+    }
+}
+
+// ----------------------------------------------------------------- real files, same world-space field
+
+namespace {
+
+/// Trilinear values of both files at the same world points (inside the first volume), in RAS.
+void expectSameWorldField(const std::string& a, const std::string& b, double tol, int points = 3000)
+{
+    initialize();
+    DenseVolume va = readVolume(a, {}), vb = readVolume(b, {});
+    EXPECT_EQ(va.space, "RAS");
+    EXPECT_EQ(vb.space, "RAS");
+    openvdb::FloatGrid::Ptr ga = gridFromDense(va), gb = gridFromDense(vb);
+    Sampler sa(*ga, nullptr, Filter::Trilinear, Gradient::None), sb(*gb, nullptr, Filter::Trilinear, Gradient::None);
+    std::mt19937 rng(7);
+    int compared = 0;
+    double maxDiff = 0.0;
+    for (int n = 0; n < points; ++n) {
+        openvdb::Vec3d idx(std::uniform_real_distribution<double>(1, double(va.dims[0]) - 2)(rng),
+                           std::uniform_real_distribution<double>(1, double(va.dims[1]) - 2)(rng),
+                           std::uniform_real_distribution<double>(1, double(va.dims[2]) - 2)(rng));
+        const openvdb::Vec3d w = ga->transform().indexToWorld(idx);
+        const openvdb::Vec3d ib = gb->transform().worldToIndex(w);
+        bool inside = true;
+        for (int c = 0; c < 3; ++c) inside = inside && ib[c] >= 0 && ib[c] <= double(vb.dims[c]) - 1;
+        if (!inside) continue;
+        const float x = sa.sampleWorld(w).value, y = sb.sampleWorld(w).value;
+        maxDiff = std::max(maxDiff, double(std::abs(x - y)));
+        ++compared;
+    }
+    EXPECT_GT(compared, points / 2);
+    EXPECT_LE(maxDiff, tol) << a << " vs " << b;
+}
+
+} // namespace
+
+TEST(RealFiles, FlairNrrdAndNiftiGiveTheSameWorldField)
+{
+    SPLINEVDB_REQUIRE_SHARED_DATA(data);
+    expectSameWorldField(data + "/FLAIR.nrrd", data + "/FLAIR.nii.gz", 1e-2);
+    DenseVolume v = readVolume(data + "/FLAIR.nrrd", {});
+    EXPECT_EQ(v.dims[0], 124u);
+    EXPECT_EQ(v.dims[1], 160u);
+    EXPECT_EQ(v.dims[2], 140u);
+    EXPECT_EQ(v.fileSpace, "LPS");
+}
+
+TEST(RealFiles, OrientRasAndLpsGiveTheSameWorldField)
+{
+    SPLINEVDB_REQUIRE_SHARED_DATA(data);
+    expectSameWorldField(data + "/orient_RAS.nii.gz", data + "/orient_LPS.nii.gz", 1e-3);
+    DenseVolume v = readVolume(data + "/orient_RAS.nii.gz", {});
+    EXPECT_NEAR(v.rescaleSlope, 0.363, 1e-3);
+    EXPECT_EQ(v.dims[0], 64u);
+    EXPECT_EQ(v.dims[1], 79u);
+    EXPECT_EQ(v.dims[2], 67u);
+}
+
+TEST(RealFiles, CompressedMetaImage)
+{
+    SPLINEVDB_REQUIRE_SHARED_DATA(data);
+    ReadOptions o;
+    o.world = WorldConvention::File;
+    DenseVolume v = readVolume(data + "/mr_compressed.mha", o);
+    EXPECT_EQ(v.dims[0], 64u);
+    EXPECT_EQ(v.dims[1], 64u);
+    EXPECT_EQ(v.dims[2], 37u);
+    EXPECT_EQ(v.sourceType, "i16");
+    expectVec(v.geometry.spacing, {3.4375, 3.4375, 3.8});
+    EXPECT_EQ(v.geometry.direction(1, 1), -1.0);
+    double lo = 1e30, hi = -1e30;
+    for (float x : v.values) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
+    EXPECT_LT(lo, hi);
+    EXPECT_GE(lo, -32768.0);
+}
+
+TEST(RealFiles, HeadCtRaw)
+{
+    SPLINEVDB_REQUIRE_SHARED_DATA(data);
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy");
+    const std::string dir = testsupport::tempDir("headsq");
+    auto r = testsupport::run(py + " -c \"import gzip;open('" + dir + "/h.raw','wb').write(gzip.open('" + data
+                              + "/headsq_int16.raw.gz').read())\"");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    ReadOptions o;
+    o.dims = std::array<std::uint64_t, 3>{{64, 64, 93}};
+    o.type = ScalarType::I16;
+    o.spacing = openvdb::Vec3d(3.2, 3.2, 1.5);
+    DenseVolume v = readVolume(dir + "/h.raw", o);
+    double lo = 1e30, hi = -1e30;
+    for (float x : v.values) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
+    EXPECT_EQ(lo, 0.0);
+    EXPECT_EQ(hi, 3926.0);
+}
