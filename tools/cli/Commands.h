@@ -19,6 +19,8 @@ Action addInfo(CLI::App& app);
 Action addSample(CLI::App& app);
 /// @brief Registers `render` on @a app.
 Action addRender(CLI::App& app);
+/// @brief Registers `bench` on @a app.
+Action addBench(CLI::App& app);
 
 /// @brief True when progress should be shown: stderr is a terminal and --quiet was not given.
 bool showProgress(bool quiet);

@@ -33,7 +33,8 @@ int main(int argc, char** argv)
         {"convert", splinevdb::cli::addConvert(app)},
         {"info", splinevdb::cli::addInfo(app)},
         {"sample", splinevdb::cli::addSample(app)},
-        {"render", splinevdb::cli::addRender(app)}};
+        {"render", splinevdb::cli::addRender(app)},
+        {"bench", splinevdb::cli::addBench(app)}};
 
     try {
         app.parse(argc, argv);
