@@ -5,7 +5,12 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/write/GridFile.h>
 
+#include <splinevdb/coeff/Prefilter.h>
+
 #include <openvdb/tools/Count.h>
+#include <openvdb/tools/LevelSetTracker.h>
+#include <openvdb/tools/Morphology.h>
+#include <openvdb/tree/LeafManager.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -17,6 +22,7 @@
 #include <iomanip>
 #include <mutex>
 #include <sstream>
+#include <unordered_set>
 
 namespace splinevdb {
 
@@ -41,6 +47,95 @@ openvdb::BBoxd activeWorldBox(const openvdb::FloatGrid& grid)
     return wb;
 }
 
+
+/// Region of interest for the coefficients: the data leaves whose values over the leaf
+/// dilated by the cubic stencil (plus one voxel) satisfy @a pred, and the data tiles whose
+/// value does, dilated by 3 voxels so that every sample of a candidate block reads only
+/// computed coefficients. Null when everything can matter (background interesting).
+openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const SkipMask::Predicate& pred,
+                                         std::size_t& candidates)
+{
+    candidates = 0;
+    const float bg = grid.background();
+    if (pred(bg, bg)) return nullptr;
+    std::vector<const openvdb::FloatTree::LeafNodeType*> leaves;
+    leaves.reserve(grid.tree().leafCount());
+    for (auto l = grid.tree().cbeginLeaf(); l; ++l) leaves.push_back(l.getLeaf());
+    std::vector<char> keep(leaves.size(), 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const openvdb::CoordBBox nb = leaves[i]->getNodeBoundingBox();
+            const ValueRange vr = storedRange(grid, openvdb::CoordBBox(nb.min().offsetBy(-2), nb.max().offsetBy(3)));
+            keep[i] = pred(vr.lo, vr.hi) ? 1 : 0;
+        }
+    });
+    auto region = openvdb::MaskGrid::create(false);
+    auto acc = region->getAccessor();
+    for (std::size_t i = 0; i < leaves.size(); ++i)
+        if (keep[i]) { acc.touchLeaf(leaves[i]->origin())->setValuesOn(); ++candidates; }
+    auto it = grid.tree().cbeginValueAll();
+    it.setMaxDepth(openvdb::FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; it; ++it) {
+        if (!pred(*it, *it)) continue;
+        openvdb::CoordBBox bb;
+        it.getBoundingBox(bb);
+        region->tree().fill(bb, true, true);
+    }
+    acc.clear();
+    openvdb::tools::dilateActiveValues(region->tree(), 3, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::EXPAND_TILES);
+    return region;
+}
+
+
+/// Leaves a build without region computes, estimated from each data leaf's active-voxel box
+/// dilated by the halo @a H (the leaves those boxes overlap; exact for full leaves).
+std::size_t fullBuildLeaves(const openvdb::FloatGrid& grid, int H)
+{
+    std::unordered_set<openvdb::Coord> seen;
+    for (auto l = grid.tree().cbeginLeaf(); l; ++l) {
+        if (l->isEmpty()) continue;
+        const openvdb::CoordBBox b = l->getNodeBoundingBox();
+        const openvdb::Coord lo = (b.min().offsetBy(-H)) & ~7, hi = b.max().offsetBy(H);
+        for (int x = lo.x(); x <= hi.x(); x += 8)
+            for (int y = lo.y(); y <= hi.y(); y += 8)
+                for (int z = lo.z(); z <= hi.z(); z += 8) seen.insert(openvdb::Coord(x, y, z));
+    }
+    return seen.size();
+}
+
+/// Makes the coefficient leaves that a region build dropped read as the data there (a
+/// copy of the data leaf, or the data's constant tile value) instead of the background,
+/// so that the skip mask and the reconstruction see no false crossings at the region's
+/// edge: a convex combination of data values outside the region stays in a range
+/// the mode cannot see. Returns the number of leaves so replaced.
+std::size_t fillDroppedLeaves(openvdb::FloatGrid& coeff, const openvdb::FloatGrid& data)
+{
+    using Int1 = openvdb::FloatTree::RootNodeType::ChildNodeType::ChildNodeType;
+    std::vector<Int1*> nodes;
+    coeff.tree().getNodes(nodes);
+    auto dacc = data.getConstAccessor();
+    std::vector<const openvdb::FloatTree::LeafNodeType*> copies;
+    std::size_t replaced = 0;
+    for (Int1* n : nodes) {
+        for (auto t = n->beginValueAll(); t; ++t) {
+            const openvdb::Coord o = t.getCoord();
+            if (const auto* dl = dacc.probeConstLeaf(o)) { copies.push_back(dl); ++replaced; }
+            else {
+                const float v = dacc.getValue(o);
+                if (*t != v) { t.setValue(v); ++replaced; }
+            }
+        }
+    }
+    auto cacc = coeff.getAccessor();
+    for (const auto* dl : copies) {
+        auto* leaf = cacc.touchLeaf(dl->origin());
+        leaf->buffer() = dl->buffer();
+        leaf->setValuesOff();
+    }
+    return replaced;
+}
+
 } // namespace
 
 std::string RenderStats::summary() const
@@ -52,7 +147,12 @@ std::string RenderStats::summary() const
     s << "\n";
     if (coefficientsFromFile) s << "coefficients: from the file (" << coefficientVoxels << " active voxels)\n";
     else if (coefficientsBuilt)
-        s << "coefficients: built in memory in " << coefficientSeconds << " s (" << coefficientVoxels << " active voxels)\n";
+    {
+        s << "coefficients: built in memory in " << coefficientSeconds << " s (" << coefficientVoxels
+          << " active voxels), " << coefficientLeaves << " leaves computed (a full build: ~" << coefficientLeavesTotal << ")";
+        if (coefficientRegion) s << " (region: " << regionBlocks << " data blocks the mode can see, dilated)";
+        s << "\n";
+    }
     else s << "coefficients: not needed by the filter\n";
     s << "skip mask: " << maskLeaves << " blocks of 8^3 + " << maskTiles << " node tiles, built in " << skipBuildSeconds
       << " s\n";
@@ -64,16 +164,39 @@ std::string RenderStats::summary() const
       << double(rays.jumped) / r << "\n";
     const double skipped = rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;
     s << "ray length skipped: " << std::setprecision(1) << 100.0 * skipped << "% of the length inside the field's bounds\n";
+    if (bandWidenedTo > 0)
+        s << "level set band widened from " << bandWidenedFrom << " to " << bandWidenedTo << " voxels (LevelSetTracker::resize) in "
+          << bandSeconds << " s\n";
     if (nonFinitePixels) s << "WARNING: " << nonFinitePixels << " non-finite pixels were zeroed\n";
     s << std::setprecision(3) << "total: " << totalSeconds << " s\n";
     return s.str();
 }
 
-RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients, const RenderOptions& opt,
+RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* coefficients, const RenderOptions& opt,
                    RenderStats* statsOut)
 {
     const auto tStart = std::chrono::steady_clock::now();
     RenderStats st;
+    // A narrow-band level set is a distance field only within its band: rebuild it wider so the
+    // prefilter and the stencil see true distances near the surface (coefficients then are the rebuilt grid's).
+    openvdb::FloatGrid::Ptr widened;
+    if (opt.levelSetHalfWidth > 0.0 && gridIn.getGridClass() == openvdb::GRID_LEVEL_SET && gridIn.hasUniformVoxels()) {
+        const double vox = gridIn.voxelSize()[0];
+        const double have = std::abs(double(gridIn.background())) / vox;
+        if (have < opt.levelSetHalfWidth - 1e-6) {
+            const auto t0 = std::chrono::steady_clock::now();
+            // Dilate and renormalise (LevelSetTracker::resize): the zero crossing is kept as stored, the
+            // new layers solve |grad| = 1 (a mesh rebuild would facet the surface instead).
+            widened = gridIn.deepCopy();
+            openvdb::tools::LevelSetTracker<openvdb::FloatGrid> tracker(*widened);
+            tracker.resize(openvdb::Index(std::ceil(opt.levelSetHalfWidth)));
+            st.bandWidenedFrom = have;
+            st.bandWidenedTo = opt.levelSetHalfWidth;
+            st.bandSeconds = since(t0);
+            coefficients = nullptr; // they belong to the narrow band
+        }
+    }
+    const openvdb::FloatGrid& grid = widened ? *widened : gridIn;
     st.gridName = grid.getName();
     if (!isValidPair(opt.filter, opt.gradient))
         throw Error(std::string("--gradient ") + gradientName(opt.gradient) + " is not defined for --filter "
@@ -89,6 +212,9 @@ RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coe
     const float vmax = grid.activeVoxelCount() ? mm.max() : grid.background();
     st.iso = opt.iso ? *opt.iso : (levelSet ? 0.0f : 0.5f * (vmin + vmax));
 
+    TransferFunction tf;
+    if (st.mode == RenderMode::Dvr) tf = TransferFunction::load(opt.tf).rescaled(vmin, vmax);
+
     openvdb::FloatGrid::Ptr built;
     const openvdb::FloatGrid* coeff = needsCoefficients(opt.filter) ? coefficients : nullptr;
     if (needsCoefficients(opt.filter)) {
@@ -96,7 +222,26 @@ RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coe
             const auto t0 = std::chrono::steady_clock::now();
             CoefficientOptions co;
             co.relTolerance = opt.coefficientTolerance;
+            // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
+            SkipMask::Predicate pred;
+            if (st.mode == RenderMode::Iso) {
+                const float iso = st.iso;
+                pred = [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
+            } else if (st.mode == RenderMode::Dvr) {
+                pred = [&tf](float lo, float hi) { return tf.maxOpacity(lo, hi) > 0.0f; };
+            }
+            openvdb::MaskGrid::Ptr region;
+            if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
+            co.region = region.get();
             built = buildCoefficients(grid, co);
+            st.coefficientLeaves = built->tree().leafCount();
+            if (region) {
+                fillDroppedLeaves(*built, grid);
+                st.coefficientRegion = true;
+                st.coefficientLeavesTotal = fullBuildLeaves(grid, coefficientHalo(co.relTolerance));
+            } else {
+                st.coefficientLeavesTotal = st.coefficientLeaves;
+            }
             coeff = built.get();
             st.coefficientSeconds = since(t0);
             st.coefficientsBuilt = true;
@@ -116,7 +261,7 @@ RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coe
     mo.twoSided = !levelSet;
     mo.shading = opt.shading;
     mo.wantNormal = opt.aovNormal;
-    if (st.mode == RenderMode::Dvr) mo.tf = TransferFunction::load(opt.tf).rescaled(vmin, vmax);
+    if (st.mode == RenderMode::Dvr) mo.tf = tf;
     mo.mipLo = vmin;
     mo.mipHi = vmax > vmin ? vmax : vmin + 1.0f;
 

@@ -21,9 +21,9 @@ namespace {
 struct RenderArgs {
     std::string in, out, grid, mode, iso, filter = "bspline-interp", gradient, camera = "persp", eye, lookat, up = "0,1,0",
                 res = "1024x1024", light, tf = "fog", aov;
-    double fov = 40.0, frame = 0.0, step = 0.5, coeffTolerance = 1e-6, ambient = 0.12;
+    double band = 0.0, fov = 40.0, frame = 0.0, step = 0.5, coeffTolerance = 1e-4, ambient = 0.12;
     int threads = 0;
-    bool stats = false, noSkip = false, quiet = false;
+    bool stats = false, fullCoeff = false, noSkip = false, quiet = false;
 };
 
 openvdb::Vec3d vec3(const std::string& text, const std::string& what)
@@ -71,6 +71,9 @@ int runRender(const RenderArgs& a)
     opt.threads = a.threads;
     opt.skip = !a.noSkip;
     opt.coefficientTolerance = a.coeffTolerance;
+    opt.coefficientRegion = !a.fullCoeff;
+    if (!(a.band >= 0.0 && a.band <= 64.0)) throw Error("--band must be in [0,64] voxels");
+    opt.levelSetHalfWidth = a.band;
 
     ImageWriteOptions wo;
     {
@@ -147,7 +150,12 @@ Action addRender(CLI::App& app)
     c->add_option("--threads", args->threads, "Worker threads (default: all cores)");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "
-                  "else build them with it (default 1e-6)");
+                  "else build them with it (default 1e-4: image differences below 8-bit steps)");
+    c->add_option("--band", args->band,
+                  "Level sets: rebuild a narrower band to this half-width in voxels before rendering, so the B-spline "
+                  "sees a true distance field (default 0 = as stored)");
+    c->add_flag("--full-coefficients", args->fullCoeff,
+                "Build coefficients everywhere instead of only near the blocks the mode can see");
     c->add_flag("--stats", args->stats, "Print rays/s, samples per ray, fraction skipped and phase times on stderr");
     c->add_flag("--no-skip", args->noSkip, "Plain stepping over the whole field (no empty-space skipping)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");

@@ -38,7 +38,9 @@ struct RenderOptions {
     bool skip = true;                               ///< empty-space skipping
     bool aovNormal = false;                         ///< fill RenderImage::normal
     bool aovDepth = false;                          ///< fill RenderImage::depth
-    double coefficientTolerance = 1e-6;             ///< relative tolerance of coefficients built in memory (and accepted from the file)
+    double coefficientTolerance = 1e-4;             ///< relative tolerance of coefficients built in memory (and accepted from the file); 1e-4 is far below 8-bit quantisation
+    double levelSetHalfWidth = 0.0;                 ///< level sets with a narrower band are rebuilt to this half-width in voxels (0 = never)
+    bool coefficientRegion = true;                  ///< build coefficients only near blocks the mode can see (iso band, non-zero opacity)
     int tileSize = 16;                              ///< pixel tile edge of a task
     std::function<void(double)> progress;           ///< called with the fraction done (from one thread at a time); may be empty
 };
@@ -52,6 +54,13 @@ struct RenderStats {
     bool coefficientsBuilt = false;    ///< coefficient grid built in memory
     double coefficientSeconds = 0.0;   ///< time to build coefficients
     std::size_t coefficientVoxels = 0; ///< active voxels of the coefficient grid used
+    std::size_t coefficientLeaves = 0;      ///< coefficient leaves computed
+    std::size_t coefficientLeavesTotal = 0; ///< leaves a build without region of interest computes
+    bool coefficientRegion = false;         ///< built for a region of interest
+    double bandWidenedFrom = 0.0;           ///< level set half-width before widening (voxels), 0 if not widened
+    double bandWidenedTo = 0.0;             ///< half-width after widening (voxels)
+    double bandSeconds = 0.0;               ///< time of the rebuild
+    std::size_t regionBlocks = 0;           ///< data blocks the mode can see (before dilation)
     double skipBuildSeconds = 0.0;     ///< time to build the skip mask
     std::size_t maskLeaves = 0;        ///< 8^3 blocks in the skip mask
     std::size_t maskTiles = 0;         ///< internal-node tiles in the skip mask
