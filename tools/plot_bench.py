@@ -5,6 +5,7 @@ usage: plot_bench.py DIR    reads DIR/{accuracy,speed,convergence,tolerance}.csv
   DIR/pareto.png       error vs ns/sample per method on Marschner-Lobb 41^3, Pareto front marked
   DIR/convergence.png  error vs h (log-log) with the fitted orders beside the theoretical ones
   DIR/tolerance.png    coefficient tolerance vs memory, active voxels and reconstruction error
+  DIR/fig5_labelled.png the seed's Fig. 5 panels (DIR/fig5_gradients.png, rendered by the bench) with titles
 """
 import csv
 import os
@@ -151,6 +152,27 @@ def plot_tolerance(d):
     plt.close(fig)
 
 
+def plot_fig5(d):
+    src = os.path.join(d, "fig5_gradients.png")
+    if not os.path.exists(src):
+        return False
+    img = plt.imread(src)
+    h, w = img.shape[:2]
+    n = 5
+    titles = ["central differences", "improved central (seed §5)", "analytic B-spline (eq. 4.11)",
+              "4 x |central - analytic|", "4 x |improved - analytic|"]
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.6))
+    for k, ax in enumerate(axes):
+        ax.imshow(img[:, k * w // n:(k + 1) * w // n])
+        ax.set_title(titles[k], fontsize=9)
+        ax.axis("off")
+    fig.suptitle("Stent CT iso surface, bspline-interp, three gradient estimators (same camera)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "fig5_labelled.png"), dpi=110)
+    plt.close(fig)
+    return True
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
@@ -158,7 +180,8 @@ def main():
     plot_pareto(d)
     plot_convergence(d)
     plot_tolerance(d)
-    print("plots: " + ", ".join(os.path.join(d, n) for n in ("pareto.png", "convergence.png", "tolerance.png")))
+    names = ["pareto.png", "convergence.png", "tolerance.png"] + (["fig5_labelled.png"] if plot_fig5(d) else [])
+    print("plots: " + ", ".join(os.path.join(d, n) for n in names))
 
 
 if __name__ == "__main__":

@@ -397,7 +397,7 @@ GradientComparison compareGradients(const openvdb::FloatGrid& grid, const openvd
         opt.gradient = parseGradient(g);
         opt.camera.width = opt.camera.height = size;
         opt.camera.lookat = c;
-        opt.camera.eye = c + Vec3d(1.0, 0.0, 0.0) * (0.8 * radius / std::sin(20.0 / kRadToDeg));
+        opt.camera.eye = c + Vec3d(1.0, 0.0, 0.0) * (0.65 * radius / std::sin(20.0 / kRadToDeg));
         opt.camera.up = Vec3d(0.0, 0.0, 1.0);
         RenderStats st;
         imgs.push_back(render(grid, coefficients, opt, &st));

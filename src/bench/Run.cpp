@@ -73,6 +73,7 @@ BenchResults runBench(const BenchOptions& opt)
 
     // Accuracy on the analytic fields, with memory and build time of their grids.
     std::vector<TestField> fields{marschnerLobb(41), marschnerLobb(81), sphereDistance(), bandLimited()};
+    if (!opt.quick) fields.insert(fields.begin() + 2, marschnerLobb(161));
     openvdb::FloatGrid::Ptr ml41, ml41Coeffs;
     for (const TestField& f : fields) {
         Phase ph(opt.progress, "bench: accuracy on " + f.name);
