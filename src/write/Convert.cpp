@@ -5,6 +5,7 @@
 #include <splinevdb/Version.h>
 
 #include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
@@ -12,6 +13,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <sstream>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -54,6 +57,76 @@ bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue)
     return true;
 }
 
+namespace {
+std::string num(double x)
+{
+    if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+    std::ostringstream s;
+    s.precision(10);
+    s << x;
+    return s.str();
+}
+} // namespace
+
+std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background)
+{
+    std::string desc;
+    auto add = [&](const std::string& d) { desc += (desc.empty() ? "" : "; ") + d; };
+    float* p = vol.values.data();
+    const std::size_t n = vol.values.size();
+    if (v.window && !v.normalize) throw Error(vol.sourceFile, "--window needs --normalize: expected both");
+    if (v.rescale) {
+        const double a = v.rescale->first, b = v.rescale->second;
+        if (!std::isfinite(a) || !std::isfinite(b) || a == 0.0)
+            throw Error(vol.sourceFile, "rescale " + num(a) + "," + num(b) + ": expected a finite non-zero slope and a finite intercept");
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 16), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t m = r.begin(); m != r.end(); ++m) p[m] = float(double(p[m]) * a + b);
+        });
+        add("rescale " + num(a) + "," + num(b));
+    }
+    std::vector<std::uint8_t> outside;
+    if (v.threshold) {
+        const double lo = v.threshold->first, hi = v.threshold->second;
+        if (std::isnan(lo) || std::isnan(hi) || !(lo <= hi))
+            throw Error(vol.sourceFile, "threshold " + num(lo) + "," + num(hi) + ": expected LO <= HI");
+        outside.assign(n, 0);
+        for (std::size_t m = 0; m < n; ++m) outside[m] = std::isfinite(p[m]) && (p[m] < lo || p[m] > hi);
+        add("threshold " + num(lo) + "," + num(hi));
+    }
+    double lo = 0.0, hi = 0.0;
+    bool haveRange = false;
+    if (v.normalize || v.invert) {
+        if (v.window) {
+            lo = v.window->first, hi = v.window->second, haveRange = true;
+            if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+                throw Error(vol.sourceFile, "window " + num(lo) + "," + num(hi) + ": expected finite LO < HI");
+        } else {
+            lo = std::numeric_limits<double>::infinity(), hi = -lo;
+            for (std::size_t m = 0; m < n; ++m)
+                if (std::isfinite(p[m]) && (outside.empty() || !outside[m]))
+                    lo = std::min(lo, double(p[m])), hi = std::max(hi, double(p[m]));
+            haveRange = lo <= hi;
+            if (!haveRange) throw Error(vol.sourceFile, "no finite sample to normalize or invert");
+        }
+    }
+    if (v.normalize) {
+        const double scale = hi > lo ? 1.0 / (hi - lo) : 0.0;
+        for (std::size_t m = 0; m < n; ++m)
+            if (std::isfinite(p[m])) p[m] = float(std::clamp((double(p[m]) - lo) * scale, 0.0, 1.0));
+        add("normalize " + num(lo) + "," + num(hi));
+    }
+    if (v.invert) {
+        const double sum = v.normalize ? 1.0 : lo + hi;
+        for (std::size_t m = 0; m < n; ++m)
+            if (std::isfinite(p[m])) p[m] = float(sum - double(p[m]));
+        add(v.normalize ? "invert 1-v" : "invert " + num(sum) + "-v");
+    }
+    for (std::size_t m = 0; m < outside.size(); ++m)
+        if (outside[m]) p[m] = background;
+    (void)haveRange;
+    return desc;
+}
+
 ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
                            openvdb::util::NullInterrupter* interrupter)
 {
@@ -71,10 +144,25 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     res.sourceType = vol.sourceType;
     res.world = vol.space.empty() ? "file" : vol.space;
     const bool hasRange = finiteRange(vol, res.minValue, res.maxValue);
+    const std::string transformDesc = applyValueOptions(vol, opt.values, opt.grid.background);
+
+    int compression = -1;
+    if (opt.output.compression == "blosc") {
+        if (!openvdb::io::Archive::hasBloscCompression())
+            throw Error(output, "this OpenVDB build has no blosc compression: expected --compression zip or none");
+        compression = int(openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
+    } else if (opt.output.compression == "zip") {
+        compression = int(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
+    } else if (opt.output.compression == "none") {
+        compression = int(openvdb::io::COMPRESS_NONE);
+    } else if (!opt.output.compression.empty()) {
+        throw Error(output, "unknown compression '" + opt.output.compression + "': expected blosc, zip or none");
+    }
 
     openvdb::FloatGrid::Ptr grid = gridFromDense(vol, opt.grid, interrupter);
     res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
     res.activeVoxels = grid->activeVoxelCount();
+    grid->setSaveFloatAsHalf(opt.output.half);
     { DenseVolume().values.swap(vol.values); } // release the dense copy before the coefficients
 
     openvdb::GridCPtrVec grids{grid};
@@ -109,12 +197,13 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         meta.insertMeta(filemeta::kValueMin, openvdb::DoubleMetadata(res.minValue));
         meta.insertMeta(filemeta::kValueMax, openvdb::DoubleMetadata(res.maxValue));
     }
+    if (!transformDesc.empty()) meta.insertMeta(filemeta::kValueTransform, openvdb::StringMetadata(transformDesc));
     if (res.nonFinite > 0) meta.insertMeta(filemeta::kNonFinite, openvdb::Int64Metadata(openvdb::Int64(res.nonFinite)));
 
     if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted before writing " + output);
     if (interrupter) interrupter->start(("writing " + output).c_str());
     try {
-        writeGridsAtomic(output, grids, meta);
+        writeGridsAtomic(output, grids, meta, compression);
     } catch (...) {
         if (interrupter) interrupter->end();
         throw;

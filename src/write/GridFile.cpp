@@ -128,8 +128,10 @@ class CheckedWriter : public openvdb::io::File
 {
 public:
     explicit CheckedWriter(const std::string& path) : openvdb::io::File(path) {}
-    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const
+    using openvdb::io::File::setCompression;
+    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta, int compression)
     {
+        if (compression >= 0) setCompression(std::uint32_t(compression));
         openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
     }
 };
@@ -184,7 +186,8 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
     throw Error(path, "no grid named '" + name + "'; the file holds " + describeGrids(grids));
 }
 
-void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta)
+void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
+                      int compression)
 {
     initialize();
     if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");
@@ -222,7 +225,7 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
         {
             std::ofstream os(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
             if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
-            CheckedWriter(tmp).writeTo(os, grids, fileMeta);
+            CheckedWriter(tmp).writeTo(os, grids, fileMeta, compression);
             os.flush();
             if (!os) throw Error(std::string("write failed (disk full or file size limit?): ") + std::strerror(errno));
             os.close();

@@ -7,6 +7,8 @@
 #include <splinevdb/write/Convert.h>
 
 #include <cstdio>
+#include <limits>
+#include <utility>
 #include <memory>
 
 namespace splinevdb {
@@ -17,6 +19,8 @@ namespace {
 struct ConvertArgs {
     std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
+    std::string threshold, rescale, window, compression;
+    bool normalize = false, invert = false, half = false;
     double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false;
 };
@@ -29,6 +33,17 @@ template <typename F> auto option(const std::string& input, const std::string& f
     } catch (const Error& e) {
         throw Error(input, flag + ": " + e.what());
     }
+}
+
+/// "A,B" (or "A" when @a optionalSecond, B = +inf) as two numbers.
+std::pair<double, double> parsePair(const std::string& text, const std::string& what, bool optionalSecond)
+{
+    const std::size_t comma = text.find(',');
+    if (comma == std::string::npos) {
+        if (!optionalSecond) throw Error("'" + text + "' is not two numbers: expected " + what);
+        return {parseDouble(text, what), std::numeric_limits<double>::infinity()};
+    }
+    return {parseDouble(text.substr(0, comma), what), parseDouble(text.substr(comma + 1), what)};
 }
 
 int runConvert(const ConvertArgs& a)
@@ -60,6 +75,16 @@ int runConvert(const ConvertArgs& a)
     else if (a.nonFinite == "zero") opt.grid.nonFinite = NonFinitePolicy::Zero;
     else if (a.nonFinite == "background") opt.grid.nonFinite = NonFinitePolicy::Background;
     else throw Error(a.input, "--nan: unknown policy '" + a.nonFinite + "': expected error, zero or background");
+    ValueOptions& v = opt.values;
+    if (!a.threshold.empty())
+        v.threshold = option(a.input, "--threshold", [&] { return parsePair(a.threshold, "LO[,HI]", true); });
+    if (!a.rescale.empty())
+        v.rescale = option(a.input, "--rescale", [&] { return parsePair(a.rescale, "SLOPE,INTERCEPT", false); });
+    if (!a.window.empty()) v.window = option(a.input, "--window", [&] { return parsePair(a.window, "LO,HI", false); });
+    v.normalize = a.normalize;
+    v.invert = a.invert;
+    opt.output.half = a.half;
+    opt.output.compression = a.compression;
     opt.coefficients = a.coefficients;
     opt.coeff.relTolerance = a.coeffTolerance;
 
@@ -106,6 +131,14 @@ Action addConvert(CLI::App& app)
                   "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
     c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
     c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert");
+    c->add_option("--threshold", args->threshold,
+                  "Keep values in [LO,HI] (HI optional: no upper bound); others become inactive background");
+    c->add_option("--rescale", args->rescale, "value = value * SLOPE + INTERCEPT (after the file's own scaling)");
+    c->add_flag("--normalize", args->normalize, "Map the data range (or --window) to [0,1], clamped");
+    c->add_option("--window", args->window, "With --normalize: the LO,HI mapped to 0 and 1");
+    c->add_flag("--invert", args->invert, "value = 1 - value when normalized, else min + max - value");
+    c->add_flag("--half", args->half, "Save the values as 16-bit half floats");
+    c->add_option("--compression", args->compression, "blosc|zip|none (default: blosc, OpenVDB's default)");
     c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");

@@ -11,7 +11,9 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <string>
+#include <utility>
 
 namespace splinevdb {
 
@@ -30,8 +32,24 @@ constexpr const char* kSourceSpace = "splinevdb_source_space";  ///< convention 
 constexpr const char* kUnits = "splinevdb_units";              ///< world units, e.g. "mm" (string, when known)
 constexpr const char* kRescaleSlope = "splinevdb_rescale_slope";         ///< value = stored * slope + intercept was applied (double)
 constexpr const char* kRescaleIntercept = "splinevdb_rescale_intercept"; ///< intercept of the rescale applied (double)
+constexpr const char* kValueTransform = "splinevdb_value_transform"; ///< options applied to the values, e.g. "threshold 10,inf; normalize 0,255" (string)
 constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced"; ///< non-finite samples replaced (int64, only when > 0)
 } // namespace filemeta
+
+/// @brief Value transforms applied after reading, in this order: rescale, threshold, normalize, invert.
+struct ValueOptions {
+    std::optional<std::pair<double, double>> rescale;   ///< value = value * first + second (after the file's own scaling)
+    std::optional<std::pair<double, double>> threshold; ///< keep [first, second] (second may be +inf); outside becomes inactive background
+    bool normalize = false;                             ///< map [lo, hi] (the window, or the data range) to [0, 1], clamped
+    std::optional<std::pair<double, double>> window;    ///< the [lo, hi] of normalize (requires normalize)
+    bool invert = false;                                ///< value = 1 - value when normalized, else min + max - value
+};
+
+/// @brief Output encoding of the grid values.
+struct OutputOptions {
+    bool half = false;          ///< save float values as 16-bit half floats
+    std::string compression;    ///< "blosc", "zip", "none", or "" for OpenVDB's default
+};
 
 /// @brief Everything `convert` needs besides the two paths.
 struct ConvertOptions {
@@ -39,6 +57,8 @@ struct ConvertOptions {
     GridOptions grid;          ///< grid name, background, tolerance, class, non-finite policy
     bool coefficients = false; ///< also store the sparse interpolating B-spline coefficient grid
     CoefficientOptions coeff;  ///< options of the coefficient grid
+    ValueOptions values;       ///< rescale, threshold, normalize, invert
+    OutputOptions output;      ///< half floats, compression
 };
 
 /// @brief What convertToVdb() produced.
@@ -57,6 +77,11 @@ struct ConvertResult {
 /// @brief Checks an output path before any work: it must end in .vdb, its directory must
 /// exist, and it must not be the input file. Throws splinevdb::Error naming the offending file.
 void checkOutputPath(const std::string& input, const std::string& output);
+
+/// @brief Applies @a v to @a vol in place; returns a description for the metadata ("" when nothing applied).
+/// @details Samples outside the threshold window become @a background (inactive in the grid).
+/// @throws splinevdb::Error naming @a vol's file for invalid windows or an option without its data range.
+std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background);
 
 /// @brief Smallest and largest finite value of @a vol (TBB-parallel); false when there is none.
 bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue);

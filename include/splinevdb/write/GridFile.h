@@ -32,7 +32,8 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
 
 /// @brief Writes @a grids to @a path through a temporary file beside it, renamed at the end.
 /// @details On any failure the temporary file is removed and an existing @a path is untouched.
+/// @param compression openvdb::io::COMPRESS_* flags, or -1 for OpenVDB's default (blosc when built with it, else zip).
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids,
-                      const openvdb::MetaMap& fileMeta = openvdb::MetaMap());
+                      const openvdb::MetaMap& fileMeta = openvdb::MetaMap(), int compression = -1);
 
 } // namespace splinevdb
