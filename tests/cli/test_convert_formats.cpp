@@ -1,0 +1,206 @@
+// `splinevdb convert` on NRRD, NIfTI and MetaImage inputs: world conventions, value options,
+// output read back by vdb_print and pyopenvdb, and failures that leave no output.
+#include "TestSupport.h"
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+#include <vector>
+
+namespace {
+
+std::string cli() { return "'" + testsupport::cliPath() + "'"; }
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+constexpr int NX = 5, NY = 4, NZ = 3;
+int ramp(int i, int j, int k) { return i + 10 * j + 100 * k - 20; }
+
+/// A 5x4x3 MET_SHORT ramp with spacing 0.5,2,3, offset 1,2,3, identity directions (LPS).
+void writeRampMha(const std::string& path)
+{
+    std::ofstream f(path, std::ios::binary);
+    f << "ObjectType = Image\nNDims = 3\nDimSize = 5 4 3\nElementType = MET_SHORT\nElementSpacing = 0.5 2 3\n"
+         "Offset = 1 2 3\nElementDataFile = LOCAL\n";
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) {
+                const auto v = std::int16_t(ramp(i, j, k));
+                f.write(reinterpret_cast<const char*>(&v), 2);
+            }
+}
+
+/// Values (4th column) printed by `sample` for @a points.
+std::vector<double> sampleValues(const std::string& vdb, const std::string& points, const std::string& extra)
+{
+    auto r = testsupport::run(cli() + " sample -q " + q(vdb) + " --filter trilinear --gradient none " + extra, points);
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    std::vector<double> v;
+    std::istringstream in(r.out);
+    std::string line;
+    while (std::getline(in, line)) {
+        std::istringstream ls(line);
+        double x, y, z, val;
+        if (ls >> x >> y >> z >> val) v.push_back(val);
+    }
+    return v;
+}
+
+std::string indexPoints()
+{
+    std::ostringstream s;
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) s << i << " " << j << " " << k << "\n";
+    return s.str();
+}
+
+} // namespace
+
+TEST(ConvertFormats, FlairNrrdAndNiftiSampleTheSameInWorldSpace)
+{
+    SPLINEVDB_REQUIRE_SHARED_DATA(data);
+    const std::string dir = testsupport::tempDir("cli_flair");
+    for (const std::string f : {"FLAIR.nrrd", "FLAIR.nii.gz"}) {
+        auto r = testsupport::run(cli() + " convert -q " + q(data + "/" + f) + " " + q(dir + "/" + f + ".vdb"));
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        r = testsupport::run(cli() + " info " + q(dir + "/" + f + ".vdb"));
+        EXPECT_NE(r.out.find("splinevdb_world: RAS"), std::string::npos) << r.out;
+    }
+    std::mt19937 rng(3);
+    std::ostringstream pts;
+    for (int n = 0; n < 500; ++n)
+        pts << std::uniform_real_distribution<double>(-50, 50)(rng) << " " << std::uniform_real_distribution<double>(-70, 50)(rng)
+            << " " << std::uniform_real_distribution<double>(-20, 50)(rng) << "\n";
+    const auto a = sampleValues(dir + "/FLAIR.nrrd.vdb", pts.str(), "--space world");
+    const auto b = sampleValues(dir + "/FLAIR.nii.gz.vdb", pts.str(), "--space world");
+    ASSERT_EQ(a.size(), 500u);
+    ASSERT_EQ(b.size(), 500u);
+    double sum = 0.0;
+    for (std::size_t n = 0; n < a.size(); ++n) {
+        EXPECT_NEAR(a[n], b[n], 1e-2) << "point " << n;
+        sum += a[n];
+    }
+    EXPECT_GT(sum / 500.0, 10.0); // the points hit the head, not only background
+}
+
+TEST(ConvertFormats, WorldConventionFlipsAndIsRecorded)
+{
+    const std::string dir = testsupport::tempDir("cli_world");
+    writeRampMha(dir + "/r.mha");
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/lps.vdb") + " --world lps");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/ras.vdb"));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(cli() + " info " + q(dir + "/lps.vdb"));
+    EXPECT_NE(r.out.find("splinevdb_world: LPS"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("splinevdb_source_format: metaimage"), std::string::npos) << r.out;
+    r = testsupport::run(cli() + " info " + q(dir + "/ras.vdb"));
+    EXPECT_NE(r.out.find("splinevdb_world: RAS"), std::string::npos) << r.out;
+    // voxel (2,1,1): LPS (1+1, 2+2, 3+3) = (2, 4, 6); RAS (-2, -4, 6)
+    EXPECT_EQ(sampleValues(dir + "/lps.vdb", "2 4 6\n", "--space world"), std::vector<double>{double(ramp(2, 1, 1))});
+    EXPECT_EQ(sampleValues(dir + "/ras.vdb", "-2 -4 6\n", "--space world"), std::vector<double>{double(ramp(2, 1, 1))});
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/x.vdb") + " --world up");
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.err.find("ras, lps or file"), std::string::npos) << r.err;
+}
+
+TEST(ConvertFormats, ValueOptions)
+{
+    const std::string dir = testsupport::tempDir("cli_values");
+    writeRampMha(dir + "/r.mha");
+    const double lo = -20, hi = ramp(4, 3, 2);
+    const std::vector<std::pair<std::string, std::function<double(double)>>> cases = {
+        {"--rescale 2,1", [](double v) { return 2 * v + 1; }},
+        {"--threshold 0,100 --background -5", [](double v) { return v >= 0 && v <= 100 ? v : -5; }},
+        {"--threshold 50", [](double v) { return v >= 50 ? v : 0; }},
+        {"--normalize", [=](double v) { return (v - lo) / (hi - lo); }},
+        {"--normalize --window 0,100", [](double v) { return std::min(1.0, std::max(0.0, v / 100)); }},
+        {"--normalize --invert", [=](double v) { return 1 - (v - lo) / (hi - lo); }},
+        {"--invert", [=](double v) { return lo + hi - v; }},
+        {"--half", [](double v) { return v; }},
+    };
+    for (const auto& c : cases) {
+        SCOPED_TRACE(c.first);
+        auto r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/o.vdb") + " " + c.first);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const auto v = sampleValues(dir + "/o.vdb", indexPoints(), "");
+        ASSERT_EQ(v.size(), std::size_t(NX * NY * NZ));
+        std::size_t n = 0;
+        for (int k = 0; k < NZ; ++k)
+            for (int j = 0; j < NY; ++j)
+                for (int i = 0; i < NX; ++i, ++n) EXPECT_NEAR(v[n], c.second(ramp(i, j, k)), 1e-5 * (1 + std::abs(v[n])));
+    }
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/o.vdb") + " --threshold 10");
+    ASSERT_EQ(r.exitCode, 0);
+    r = testsupport::run(cli() + " info " + q(dir + "/o.vdb"));
+    EXPECT_NE(r.out.find("splinevdb_value_transform: threshold 10,inf"), std::string::npos) << r.out;
+    for (const std::string bad : {"--window 0,1", "--rescale 0,1", "--threshold 5,1", "--rescale 1", "--compression lzma"}) {
+        r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/bad.vdb") + " " + bad);
+        EXPECT_NE(r.exitCode, 0) << bad;
+        EXPECT_FALSE(testsupport::exists(dir + "/bad.vdb")) << bad;
+    }
+}
+
+TEST(ConvertFormats, ReadBackByVdbPrintAndPyopenvdb)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,nibabel,pyopenvdb");
+    const std::string dir = testsupport::tempDir("cli_readback");
+    std::ofstream(dir + "/make.py") << "import numpy as np, nibabel as nib\n"
+                                       "a=np.zeros((6,5,4),'<f4'); a[2,3,1]=7.5; a[5,0,3]=-2\n"
+                                       "img=nib.Nifti1Image(a,np.array([[2.,0,0,10],[0,3,0,20],[0,0,4,30],[0,0,0,1]]))\n"
+                                       "nib.save(img,'" + dir + "/a.nii.gz')\n";
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/a.nii.gz") + " " + q(dir + "/a.vdb") + " --name mri");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+
+    r = testsupport::run("vdb_print -l " + q(dir + "/a.vdb"));
+    if (r.exitCode == 127) GTEST_SKIP() << "vdb_print is not installed";
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_NE(r.out.find("mri"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("splinevdb_source_format: nifti1"), std::string::npos) << r.out;
+
+    std::ofstream(dir + "/check.py") << "import pyopenvdb as vdb\n"
+                                        "g=vdb.read('" + dir + "/a.vdb','mri')\n"
+                                        "acc=g.getConstAccessor()\n"
+                                        "assert abs(acc.getValue((2,3,1))-7.5)<1e-6, acc.getValue((2,3,1))\n"
+                                        "assert abs(acc.getValue((5,0,3))+2)<1e-6\n"
+                                        "assert g.activeVoxelCount()==2, g.activeVoxelCount()\n"
+                                        "w=g.transform.indexToWorld((2,3,1))\n"
+                                        "assert max(abs(w[0]-14),abs(w[1]-29),abs(w[2]-34))<1e-9, w\n"
+                                        "m=vdb.readAllGridMetadata('" + dir + "/a.vdb')\n"
+                                        "print('ok')\n";
+    r = testsupport::run(py + " " + dir + "/check.py");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_NE(r.out.find("ok"), std::string::npos);
+}
+
+TEST(ConvertFormats, BadInputsFailCleanly)
+{
+    const std::string dir = testsupport::tempDir("cli_bad");
+    std::ofstream(dir + "/trunc.nrrd") << "NRRD0004\ntype: short\ndimension: 3\nsizes: 50 40 30\nencoding: raw\nendian: little\n\nshort";
+    std::ofstream(dir + "/lying.mha") << "NDims = 3\nDimSize = 50 40 30\nElementType = MET_SHORT\nElementDataFile = LOCAL\nxx";
+    std::ofstream(dir + "/garbage.mha") << "NDims = 3\n@@@ garbage\nElementDataFile = LOCAL\n";
+    std::ofstream(dir + "/huge.nrrd") << "NRRD0004\ntype: float\ndimension: 3\nsizes: 10000 10000 10000\nencoding: raw\n\n";
+    std::ofstream(dir + "/t4.mha") << "NDims = 4\nDimSize = 2 2 2 3\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n"
+                                   << std::string(24, 'a');
+    std::ofstream(dir + "/bad.nii") << std::string(352, '\0');
+    std::ofstream(dir + "/keep.vdb") << "existing";
+    for (const std::string f : {"trunc.nrrd", "lying.mha", "garbage.mha", "huge.nrrd", "t4.mha", "bad.nii"}) {
+        SCOPED_TRACE(f);
+        auto r = testsupport::run(cli() + " convert -q " + q(dir + "/" + f) + " " + q(dir + "/keep.vdb"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_NE(r.err.find(f), std::string::npos) << r.err;
+        EXPECT_EQ(testsupport::readFile(dir + "/keep.vdb"), "existing");
+        r = testsupport::run(cli() + " convert -q " + q(dir + "/" + f) + " " + q(dir + "/new.vdb"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_FALSE(testsupport::exists(dir + "/new.vdb"));
+    }
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/t4.mha") + " " + q(dir + "/new.vdb"));
+    EXPECT_NE(r.err.find("--frame"), std::string::npos) << r.err;
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/t4.mha") + " " + q(dir + "/f.vdb") + " --frame 2");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+}
