@@ -77,14 +77,15 @@ const char* worldConventionName(WorldConvention w)
 std::string volumeFormat(const std::string& path, const std::string& format, bool rawHint)
 {
     if (!format.empty()) {
-        if (format == "raw" || format == "npy" || format == "nrrd" || format == "nifti" || format == "metaimage")
+        if (format == "raw" || format == "npy" || format == "npz" || format == "nrrd" || format == "nifti" || format == "metaimage")
             return format;
         if (format == "mha" || format == "mhd") return "metaimage";
         if (format == "nii") return "nifti";
-        throw Error(path, "unknown input format '" + format + "': expected raw, npy, nrrd, nifti or metaimage");
+        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti or metaimage");
     }
     const std::string ext = lowerExtension(path);
     if (ext == ".npy") return "npy";
+    if (ext == ".npz") return "npz";
     if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
     if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
     if (ext == ".mha" || ext == ".mhd") return "metaimage";
@@ -96,9 +97,6 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (ext == ".raw" || ext == ".bin" || ext == ".dat" || ext == ".img") return "raw";
     if (hasNpyMagic(path)) return "npy";
     if (rawHint) return "raw";
-    if (ext == ".npz")
-        throw Error(path, ".npz archives are not supported: expected a .npy file; extract one array, "
-                          "e.g. np.save('a.npy', np.load(f)['name'])");
     if (ext == ".vdb") throw Error(path, "is already a VDB file: expected a raw or .npy input");
     throw Error(path, "cannot tell the input format from the name: expected .npy, .nrrd/.nhdr, .nii/.nii.gz/.hdr, "
                       ".mha/.mhd, or a raw file "
@@ -138,13 +136,14 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     }
     if (opt.select.frame || opt.select.channel)
         throw Error(path, "--frame and --channel apply to 4-D NRRD, NIfTI and MetaImage inputs only");
-    if (format == "npy") {
+    if (!opt.array.empty() && format != "npz") throw Error(path, "--array applies to .npz archives only");
+    if (format == "npy" || format == "npz") {
         if (rawGiven)
             throw Error(path, "dims, type, endian and offset describe raw files only: a .npy file carries its own "
                               "shape and dtype (leave them out)");
         NpyOptions n;
         n.axes = opt.axes;
-        vol = readNpy(path, n, interrupter);
+        vol = format == "npz" ? readNpz(path, opt.array, n, interrupter) : readNpy(path, n, interrupter);
     } else {
         if (!opt.dims || !opt.type) {
             const std::string what = !opt.dims && !opt.type ? "its dims and element type" : !opt.dims ? "its dims" : "its element type";

@@ -227,7 +227,7 @@ TEST(ReadVolume, DispatchesOnExtensionMagicOrHint)
     EXPECT_EQ(volumeFormat(dir + "/a.weird", "npy"), "npy");
     EXPECT_TRUE(contains(errorOf([&] { volumeFormat(dir + "/a.weird", ""); }), "cannot tell"));
     EXPECT_TRUE(contains(errorOf([&] { volumeFormat(dir + "/a.raw", "dicomx"); }), "unknown input format"));
-    EXPECT_TRUE(contains(errorOf([&] { volumeFormat(dir + "/a.npz", ""); }), ".npz"));
+    EXPECT_EQ(volumeFormat(dir + "/a.npz", ""), "npz");
 
     ReadOptions missing;
     missing.dims = opt.dims;

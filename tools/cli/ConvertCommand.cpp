@@ -19,7 +19,7 @@ namespace {
 struct ConvertArgs {
     std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
-    std::string threshold, rescale, window, compression;
+    std::string threshold, rescale, window, compression, array;
     bool normalize = false, invert = false, half = false;
     double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false;
@@ -68,6 +68,7 @@ int runConvert(const ConvertArgs& a)
     if (!a.frame.empty()) r.select.frame = option(a.input, "--frame", [&] { return parseUnsigned(a.frame, "frame"); });
     if (!a.channel.empty())
         r.select.channel = option(a.input, "--channel", [&] { return parseUnsigned(a.channel, "channel"); });
+    r.array = a.array;
     opt.grid.name = a.name;
     opt.grid.background = float(a.background);
     opt.grid.tolerance = float(a.tolerance);
@@ -109,10 +110,10 @@ Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, or raw with --dims and --type)")->required();
+    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, or raw with --dims and --type)")->required();
     c->add_option("output", args->output, "Output .vdb file (written atomically; never the input)")->required();
     c->add_option("--format", args->format,
-                  "Input format raw|npy|nrrd|nifti|metaimage (default: from the file name)");
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage (default: from the file name)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
     c->add_option("--endian", args->endian, "Raw: byte order little|big (default little)");
@@ -129,6 +130,7 @@ Action addConvert(CLI::App& app)
     c->add_option("--world", args->world,
                   "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
                   "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
+    c->add_option("--array", args->array, ".npz input: the array to convert (default: the only one)");
     c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
     c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert");
     c->add_option("--threshold", args->threshold,

@@ -46,4 +46,13 @@ struct NpyOptions {
 DenseVolume readNpy(const std::string& path, const NpyOptions& opt = {},
                     openvdb::util::NullInterrupter* interrupter = nullptr);
 
+/// @brief Names of the arrays in a .npz archive (member names without ".npy").
+/// @throws splinevdb::Error naming the file when it is not a readable zip archive.
+std::vector<std::string> listNpz(const std::string& path);
+
+/// @brief Reads array @a array (or the only one when empty) of a .npz archive (stored or deflated members).
+/// @throws splinevdb::Error naming the file (and the member) for missing arrays, corrupt archives or .npy errors.
+DenseVolume readNpz(const std::string& path, const std::string& array, const NpyOptions& opt = {},
+                    openvdb::util::NullInterrupter* interrupter = nullptr);
+
 } // namespace splinevdb

@@ -34,7 +34,7 @@ const char* worldConventionName(WorldConvention w);
 
 /// @brief What readVolume() needs to know about an input file.
 struct ReadOptions {
-    std::string format;                                ///< "raw", "npy", "nrrd", "nifti", "metaimage", or "" to choose from the file
+    std::string format;                                ///< "raw", "npy", "npz", "nrrd", "nifti", "metaimage", or "" to choose from the file
     std::optional<std::array<std::uint64_t, 3>> dims;  ///< raw only, required: samples along x, y, z
     std::optional<ScalarType> type;                    ///< raw only, required: element type
     std::optional<Endian> endian;                      ///< raw only: byte order (default little)
@@ -44,6 +44,7 @@ struct ReadOptions {
     std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0 or the file's)
     WorldConvention world = WorldConvention::Ras;      ///< world convention of the result (files that state theirs)
     VolumeSelect select;                               ///< frame / channel of a 4-D input
+    std::string array;                                 ///< .npz: the array to read ("" = the only one)
 };
 
 /// @brief The format readVolume() would use for @a path: @a format if given, else from
