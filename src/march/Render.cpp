@@ -22,7 +22,6 @@
 #include <iomanip>
 #include <mutex>
 #include <sstream>
-#include <unordered_set>
 
 namespace splinevdb {
 
@@ -49,7 +48,7 @@ openvdb::BBoxd activeWorldBox(const openvdb::FloatGrid& grid)
 
 
 /// Region of interest for the coefficients: the data leaves whose values over the leaf
-/// dilated by the cubic stencil (plus one voxel) satisfy @a pred, and the data tiles whose
+/// dilated by the cubic stencil (plus one voxel), widened by half their extent, satisfy @a pred, and the data tiles whose
 /// value does, dilated by 3 voxels so that every sample of a candidate block reads only
 /// computed coefficients. Null when everything can matter (background interesting).
 openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const SkipMask::Predicate& pred,
@@ -66,7 +65,10 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const S
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const openvdb::CoordBBox nb = leaves[i]->getNodeBoundingBox();
             const ValueRange vr = storedRange(grid, openvdb::CoordBBox(nb.min().offsetBy(-2), nb.max().offsetBy(3)));
-            keep[i] = pred(vr.lo, vr.hi) ? 1 : 0;
+            // The interpolating spline overshoots its data near sharp edges (the coefficients ring):
+            // widen the data range by half its extent on either side before asking the mode.
+            const float h = 0.5f * (vr.hi - vr.lo);
+            keep[i] = pred(vr.lo - h, vr.hi + h) ? 1 : 0;
         }
     });
     auto region = openvdb::MaskGrid::create(false);
@@ -88,20 +90,13 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const S
 }
 
 
-/// Leaves a build without region computes, estimated from each data leaf's active-voxel box
-/// dilated by the halo @a H (the leaves those boxes overlap; exact for full leaves).
+/// Leaves a build without region computes: the data topology dilated by the halo @a H (box distance).
 std::size_t fullBuildLeaves(const openvdb::FloatGrid& grid, int H)
 {
-    std::unordered_set<openvdb::Coord> seen;
-    for (auto l = grid.tree().cbeginLeaf(); l; ++l) {
-        if (l->isEmpty()) continue;
-        const openvdb::CoordBBox b = l->getNodeBoundingBox();
-        const openvdb::Coord lo = (b.min().offsetBy(-H)) & ~7, hi = b.max().offsetBy(H);
-        for (int x = lo.x(); x <= hi.x(); x += 8)
-            for (int y = lo.y(); y <= hi.y(); y += 8)
-                for (int z = lo.z(); z <= hi.z(); z += 8) seen.insert(openvdb::Coord(x, y, z));
-    }
-    return seen.size();
+    openvdb::MaskGrid full(false);
+    full.tree().topologyUnion(grid.tree());
+    openvdb::tools::dilateActiveValues(full.tree(), H, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::EXPAND_TILES);
+    return full.tree().leafCount();
 }
 
 /// Makes the coefficient leaves that a region build dropped read as the data there (a
@@ -149,7 +144,8 @@ std::string RenderStats::summary() const
     else if (coefficientsBuilt)
     {
         s << "coefficients: built in memory in " << coefficientSeconds << " s (" << coefficientVoxels
-          << " active voxels), " << coefficientLeaves << " leaves computed (a full build: ~" << coefficientLeavesTotal << ")";
+          << " active voxels), " << coefficientLeaves << " leaves computed";
+        if (coefficientLeavesTotal) s << " of " << coefficientLeavesTotal << " a full build computes";
         if (coefficientRegion) s << " (region: " << regionBlocks << " data blocks the mode can see, dilated)";
         s << "\n";
     }
@@ -220,6 +216,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     if (needsCoefficients(opt.filter)) {
         if (!coeff) {
             const auto t0 = std::chrono::steady_clock::now();
+            double countSeconds = 0.0;
             CoefficientOptions co;
             co.relTolerance = opt.coefficientTolerance;
             // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
@@ -238,12 +235,16 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             if (region) {
                 fillDroppedLeaves(*built, grid);
                 st.coefficientRegion = true;
-                st.coefficientLeavesTotal = fullBuildLeaves(grid, coefficientHalo(co.relTolerance));
+                if (opt.countFullBuild) { // statistics only: not part of the build time
+                    const auto tc = std::chrono::steady_clock::now();
+                    st.coefficientLeavesTotal = fullBuildLeaves(grid, coefficientHalo(co.relTolerance));
+                    countSeconds = since(tc);
+                }
             } else {
                 st.coefficientLeavesTotal = st.coefficientLeaves;
             }
             coeff = built.get();
-            st.coefficientSeconds = since(t0);
+            st.coefficientSeconds = since(t0) - countSeconds;
             st.coefficientsBuilt = true;
         } else {
             st.coefficientsFromFile = true;

@@ -72,6 +72,7 @@ int runRender(const RenderArgs& a)
     opt.skip = !a.noSkip;
     opt.coefficientTolerance = a.coeffTolerance;
     opt.coefficientRegion = !a.fullCoeff;
+    opt.countFullBuild = a.stats;
     if (!(a.band >= 0.0 && a.band <= 64.0)) throw Error("--band must be in [0,64] voxels");
     opt.levelSetHalfWidth = a.band;
 

@@ -40,6 +40,7 @@ struct RenderOptions {
     bool aovDepth = false;                          ///< fill RenderImage::depth
     double coefficientTolerance = 1e-4;             ///< relative tolerance of coefficients built in memory (and accepted from the file); 1e-4 is far below 8-bit quantisation
     double levelSetHalfWidth = 0.0;                 ///< level sets with a narrower band are rebuilt to this half-width in voxels (0 = never)
+    bool countFullBuild = false;                    ///< also count the leaves a full build computes (RenderStats::coefficientLeavesTotal; costs a topology dilation)
     bool coefficientRegion = true;                  ///< build coefficients only near blocks the mode can see (iso band, non-zero opacity)
     int tileSize = 16;                              ///< pixel tile edge of a task
     std::function<void(double)> progress;           ///< called with the fraction done (from one thread at a time); may be empty
@@ -55,7 +56,7 @@ struct RenderStats {
     double coefficientSeconds = 0.0;   ///< time to build coefficients
     std::size_t coefficientVoxels = 0; ///< active voxels of the coefficient grid used
     std::size_t coefficientLeaves = 0;      ///< coefficient leaves computed
-    std::size_t coefficientLeavesTotal = 0; ///< leaves a build without region of interest computes
+    std::size_t coefficientLeavesTotal = 0; ///< leaves a build without region of interest computes (0 = not counted)
     bool coefficientRegion = false;         ///< built for a region of interest
     double bandWidenedFrom = 0.0;           ///< level set half-width before widening (voxels), 0 if not widened
     double bandWidenedTo = 0.0;             ///< half-width after widening (voxels)
