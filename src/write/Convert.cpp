@@ -4,6 +4,9 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/Version.h>
 
+#include <openvdb/tools/LevelSetRebuild.h>
+#include <openvdb/tools/ValueTransformer.h>
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -67,6 +70,13 @@ std::string num(double x)
     return s.str();
 }
 } // namespace
+
+double defaultLevelSetBand(double relTolerance)
+{
+    // Coefficients of the interpolating cubic B-spline decay like (sqrt(3) - 2)^n.
+    const double halo = std::ceil(std::log(relTolerance) / std::log(2.0 - std::sqrt(3.0)));
+    return 2.0 + std::max(1.0, halo);
+}
 
 std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background)
 {
@@ -159,7 +169,33 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         throw Error(output, "unknown compression '" + opt.output.compression + "': expected blosc, zip or none");
     }
 
-    openvdb::FloatGrid::Ptr grid = gridFromDense(vol, opt.grid, interrupter);
+    const bool levelSet = opt.grid.gridClass == openvdb::GRID_LEVEL_SET;
+    if (levelSet && !opt.iso) throw Error(input, "--class levelset needs --iso V: expected the isovalue of the surface");
+    if (!levelSet && (opt.iso || opt.band)) throw Error(input, "--iso and --band apply to --class levelset only");
+    const double band = opt.band.value_or(defaultLevelSetBand(opt.coeff.relTolerance));
+    if (levelSet && !(band >= 1.0 && band <= 1000.0))
+        throw Error(input, "--band " + num(band) + ": expected a half width between 1 and 1000 voxels");
+    GridOptions gopt = opt.grid;
+    if (levelSet) gopt.gridClass = openvdb::GRID_FOG_VOLUME;
+    openvdb::FloatGrid::Ptr grid = gridFromDense(vol, gopt, interrupter);
+    if (levelSet) {
+        // Level sets are negative inside; inside here is where the values exceed the isovalue.
+        openvdb::FloatGrid::Ptr neg = grid->deepCopy();
+        openvdb::tools::foreach(neg->beginValueAll(), [](const openvdb::FloatGrid::ValueAllIter& it) { it.setValue(-*it); });
+        neg->tree().root().setBackground(-grid->background(), /*updateChildNodes=*/false);
+        openvdb::FloatGrid::Ptr ls;
+        try {
+            ls = openvdb::tools::levelSetRebuild(*neg, float(-*opt.iso), float(band), float(band), &grid->transform());
+        } catch (const std::exception& e) {
+            throw Error(input, std::string("cannot build the level set: ") + e.what());
+        }
+        if (!ls || ls->activeVoxelCount() == 0)
+            throw Error(input, "the isovalue " + num(*opt.iso) + " gives no surface: expected a value between "
+                                   + num(res.minValue) + " and " + num(res.maxValue));
+        ls->setName(opt.grid.name);
+        ls->setGridClass(openvdb::GRID_LEVEL_SET);
+        grid = ls;
+    }
     res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
     res.activeVoxels = grid->activeVoxelCount();
     grid->setSaveFloatAsHalf(opt.output.half);
@@ -196,6 +232,10 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (hasRange) {
         meta.insertMeta(filemeta::kValueMin, openvdb::DoubleMetadata(res.minValue));
         meta.insertMeta(filemeta::kValueMax, openvdb::DoubleMetadata(res.maxValue));
+    }
+    if (levelSet) {
+        meta.insertMeta(filemeta::kIso, openvdb::DoubleMetadata(*opt.iso));
+        meta.insertMeta(filemeta::kBand, openvdb::DoubleMetadata(band));
     }
     if (!transformDesc.empty()) meta.insertMeta(filemeta::kValueTransform, openvdb::StringMetadata(transformDesc));
     if (res.nonFinite > 0) meta.insertMeta(filemeta::kNonFinite, openvdb::Int64Metadata(openvdb::Int64(res.nonFinite)));

@@ -204,3 +204,40 @@ TEST(ConvertFormats, BadInputsFailCleanly)
     r = testsupport::run(cli() + " convert -q " + q(dir + "/t4.mha") + " " + q(dir + "/f.vdb") + " --frame 2");
     EXPECT_EQ(r.exitCode, 0) << r.err;
 }
+
+TEST(ConvertFormats, LevelSetOfAnIsosurface)
+{
+    const std::string dir = testsupport::tempDir("cli_levelset");
+    const int n = 40;
+    {
+        std::ofstream f(dir + "/ball.raw", std::ios::binary);
+        for (int k = 0; k < n; ++k)
+            for (int j = 0; j < n; ++j)
+                for (int i = 0; i < n; ++i) {
+                    const float v = 100.0f - 10.0f * float(std::sqrt(double((i - 20) * (i - 20) + (j - 20) * (j - 20) + (k - 20) * (k - 20))));
+                    f.write(reinterpret_cast<const char*>(&v), 4); // 0 at radius 10, larger inside
+                }
+    }
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/ball.raw") + " " + q(dir + "/ls.vdb")
+                              + " --dims 40,40,40 --type f32 --spacing 0.5,0.5,0.5 --class levelset --iso 0");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(cli() + " info " + q(dir + "/ls.vdb"));
+    EXPECT_NE(r.out.find("level set"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("splinevdb_levelset_iso: 0"), std::string::npos) << r.out;
+    // signed distance in world units (0.5 per voxel): centre at world (10,10,10), radius 5
+    const auto v = sampleValues(dir + "/ls.vdb", "10 10 10\n15 10 10\n10 13 10\n10 10 17\n", "--space world");
+    ASSERT_EQ(v.size(), 4u);
+    EXPECT_NEAR(v[0], -5.0, 0.1);
+    EXPECT_NEAR(v[1], 0.0, 0.1);
+    EXPECT_NEAR(v[2], -2.0, 0.1);
+    EXPECT_NEAR(v[3], 2.0, 0.1);
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/ball.raw") + " " + q(dir + "/no.vdb")
+                         + " --dims 40,40,40 --type f32 --class levelset");
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.err.find("--iso"), std::string::npos) << r.err;
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/ball.raw") + " " + q(dir + "/no.vdb")
+                         + " --dims 40,40,40 --type f32 --class levelset --iso 1000");
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.err.find("no surface"), std::string::npos) << r.err;
+    EXPECT_FALSE(testsupport::exists(dir + "/no.vdb"));
+}

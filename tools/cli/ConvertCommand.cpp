@@ -19,7 +19,7 @@ namespace {
 struct ConvertArgs {
     std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
-    std::string threshold, rescale, window, compression, array;
+    std::string threshold, rescale, window, compression, array, gridClass = "fog", iso, band;
     bool normalize = false, invert = false, half = false;
     double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false;
@@ -69,6 +69,10 @@ int runConvert(const ConvertArgs& a)
     if (!a.channel.empty())
         r.select.channel = option(a.input, "--channel", [&] { return parseUnsigned(a.channel, "channel"); });
     r.array = a.array;
+    if (a.gridClass == "levelset") opt.grid.gridClass = openvdb::GRID_LEVEL_SET;
+    else if (a.gridClass != "fog") throw Error(a.input, "--class: unknown class '" + a.gridClass + "': expected fog or levelset");
+    if (!a.iso.empty()) opt.iso = option(a.input, "--iso", [&] { return parseDouble(a.iso, "isovalue"); });
+    if (!a.band.empty()) opt.band = option(a.input, "--band", [&] { return parseDouble(a.band, "band"); });
     opt.grid.name = a.name;
     opt.grid.background = float(a.background);
     opt.grid.tolerance = float(a.tolerance);
@@ -133,6 +137,11 @@ Action addConvert(CLI::App& app)
     c->add_option("--array", args->array, ".npz input: the array to convert (default: the only one)");
     c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
     c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert");
+    c->add_option("--class", args->gridClass,
+                  "fog (the values; default) or levelset (narrow-band signed distance to the --iso surface)");
+    c->add_option("--iso", args->iso, "--class levelset: isovalue V; inside (negative) is where values exceed V");
+    c->add_option("--band", args->band,
+                  "--class levelset: half width in voxels (default 2 + the coefficient halo of --coeff-tolerance)");
     c->add_option("--threshold", args->threshold,
                   "Keep values in [LO,HI] (HI optional: no upper bound); others become inactive background");
     c->add_option("--rescale", args->rescale, "value = value * SLOPE + INTERCEPT (after the file's own scaling)");

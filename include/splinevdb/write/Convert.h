@@ -33,6 +33,8 @@ constexpr const char* kUnits = "splinevdb_units";              ///< world units,
 constexpr const char* kRescaleSlope = "splinevdb_rescale_slope";         ///< value = stored * slope + intercept was applied (double)
 constexpr const char* kRescaleIntercept = "splinevdb_rescale_intercept"; ///< intercept of the rescale applied (double)
 constexpr const char* kValueTransform = "splinevdb_value_transform"; ///< options applied to the values, e.g. "threshold 10,inf; normalize 0,255" (string)
+constexpr const char* kIso = "splinevdb_levelset_iso";        ///< isovalue the level set was built from (double)
+constexpr const char* kBand = "splinevdb_levelset_band";      ///< level set half width in voxels (double)
 constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced"; ///< non-finite samples replaced (int64, only when > 0)
 } // namespace filemeta
 
@@ -58,6 +60,8 @@ struct ConvertOptions {
     bool coefficients = false; ///< also store the sparse interpolating B-spline coefficient grid
     CoefficientOptions coeff;  ///< options of the coefficient grid
     ValueOptions values;       ///< rescale, threshold, normalize, invert
+    std::optional<double> iso; ///< with grid.gridClass == GRID_LEVEL_SET: the isovalue whose surface becomes the level set (inside: values above it)
+    std::optional<double> band; ///< level set half width in voxels (default: 2 for the cubic stencil + the coefficient halo)
     OutputOptions output;      ///< half floats, compression
 };
 
@@ -82,6 +86,9 @@ void checkOutputPath(const std::string& input, const std::string& output);
 /// @details Samples outside the threshold window become @a background (inactive in the grid).
 /// @throws splinevdb::Error naming @a vol's file for invalid windows or an option without its data range.
 std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background);
+
+/// @brief Default level set half width: 2 voxels for a cubic stencil plus the B-spline coefficient halo of @a relTolerance.
+double defaultLevelSetBand(double relTolerance);
 
 /// @brief Smallest and largest finite value of @a vol (TBB-parallel); false when there is none.
 bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue);
