@@ -4,8 +4,11 @@
 #include <splinevdb/bench/Bench.h>
 #include <splinevdb/sample/Sampler.h>
 
+#include "TestSupport.h"
+
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -142,5 +145,30 @@ TEST(BenchNumbers, FloatAgreesWithDouble)
     for (const auto& p : measurePrecision(*grid, *c, allMethods(), 2000)) {
         EXPECT_LT(p.valueMax, 1e-5) << methodName(p.method);
         EXPECT_LT(p.gradientMax, 1e-5) << methodName(p.method);
+    }
+}
+
+// The subcommand end to end: Markdown on stdout, the CSV files, quiet when not on a terminal,
+// and the plots when /usr/bin/python3 has matplotlib. Nothing is timed.
+TEST(BenchCli, QuickWritesTableCsvAndPlots)
+{
+    const std::string cli = testsupport::cliPath();
+    if (cli.empty()) GTEST_SKIP() << "the CLI is not built";
+    const std::string dir = testsupport::tempDir("bench_cli");
+    const std::string py = testsupport::systemPython("matplotlib");
+    const auto r = testsupport::run(cli + " bench --quick --no-ct --out " + dir + "/out"
+                                    + (py.empty() ? std::string(" --no-plots") : std::string()));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_NE(r.out.find("| filter | gradient | value RMS"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("| bspline-interp | analytic |"), std::string::npos);
+    EXPECT_EQ(r.err.find('%'), std::string::npos) << "progress printed although stderr is not a terminal: " << r.err;
+    for (const char* f : {"accuracy.csv", "speed.csv", "precision.csv", "grids.csv", "convergence.csv", "tolerance.csv"})
+        EXPECT_TRUE(testsupport::exists(dir + "/out/" + f)) << f;
+    // One accuracy row per field x valid pair, plus the header.
+    const std::string acc = testsupport::readFile(dir + "/out/accuracy.csv");
+    EXPECT_EQ(std::count(acc.begin(), acc.end(), '\n'), std::ptrdiff_t(1 + 4 * allMethods().size()));
+    if (!py.empty()) {
+        for (const char* f : {"pareto.png", "convergence.png", "tolerance.png"})
+            EXPECT_TRUE(testsupport::exists(dir + "/out/" + f)) << f;
     }
 }
