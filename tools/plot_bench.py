@@ -45,10 +45,12 @@ def scatter_with_front(ax, rows, xkey, ykey, label_of, title, xlabel, ylabel):
         ax.scatter(pts[i][0], pts[i][1], color=COLORS.get(r["filter"], "k"),
                    marker=MARKERS.get(r.get("gradient", "none"), "o"), s=70 if i in front else 35,
                    edgecolors="k" if i in front else "none", zorder=3)
-        ax.annotate(label_of(r), pts[i], textcoords="offset points", xytext=(4, 3), fontsize=6.5)
+        if i in front or len(rows) <= 8:  # colour = filter, marker = gradient identify the others
+            ax.annotate(label_of(r), pts[i], textcoords="offset points", xytext=(5, 4), fontsize=7.5,
+                        fontweight="bold" if i in front else "normal")
     fx = [pts[i][0] for i in front]
     fy = [pts[i][1] for i in front]
-    ax.step(fx, fy, where="post", color="k", lw=1.2, ls="--", label="Pareto front", zorder=2)
+    ax.step(fx, fy, where="post", color="k", lw=1.2, ls="--", label="Pareto front (outlined, labelled)", zorder=2)
     ax.set_yscale("log")
     ax.set_title(title, fontsize=10)
     ax.set_xlabel(xlabel)
