@@ -5,7 +5,7 @@
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/grid/GridFromDense.h>
 #include <splinevdb/march/Render.h>
-#include <splinevdb/read/NpyReader.h>
+#include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/write/GridFile.h>
@@ -433,9 +433,9 @@ GradientComparison compareGradients(const openvdb::FloatGrid& grid, const openvd
     return out;
 }
 
-openvdb::FloatGrid::Ptr loadNpyVolume(const std::string& path)
+openvdb::FloatGrid::Ptr loadVolume(const std::string& path)
 {
-    DenseVolume vol = readNpy(path);
+    DenseVolume vol = readVolume(path, ReadOptions{});
     GridOptions go;
     go.tolerance = 1e-3f;
     return gridFromDense(vol, go);

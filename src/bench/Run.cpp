@@ -113,9 +113,9 @@ BenchResults runBench(const BenchOptions& opt)
     // Real volumes: speed, memory and build time.
     std::vector<std::pair<std::string, openvdb::FloatGrid::Ptr>> real;
     openvdb::FloatGrid::Ptr ct;
-    if (!opt.ctNpy.empty()) {
-        ct = loadNpyVolume(opt.ctNpy);
-        real.emplace_back(std::filesystem::path(opt.ctNpy).filename().string(), ct);
+    if (!opt.ctFile.empty()) {
+        ct = loadVolume(opt.ctFile);
+        real.emplace_back(std::filesystem::path(opt.ctFile).filename().string(), ct);
     }
     for (const std::string& path : opt.dataFiles) {
         auto grids = readGrids(path);
@@ -138,7 +138,7 @@ BenchResults runBench(const BenchOptions& opt)
         std::filesystem::create_directories(opt.outDir);
         r.figure5 = compareGradients(*ct, ctCoeffs.get(), opt.ctIso, opt.quick ? 256 : 512,
                                      (std::filesystem::path(opt.outDir) / "fig5_gradients.png").string());
-        r.figure5.note = "iso " + fmt("%g", opt.ctIso) + " of " + std::filesystem::path(opt.ctNpy).filename().string()
+        r.figure5.note = "iso " + fmt("%g", opt.ctIso) + " of " + std::filesystem::path(opt.ctFile).filename().string()
                          + ", bspline-interp";
     } else {
         r.figure5.note = "no CT given: Fig. 5 not rendered";

@@ -30,17 +30,12 @@ std::string shellQuote(const std::string& s)
     return q + "'";
 }
 
-/// The stent CT of Debian's python3-imageio as a .npy in @a dir (via /usr/bin/python3); empty if unavailable.
-std::string extractStent(const std::string& python, const std::string& dir)
+/// The stent CT of Debian's python3-imageio (int16 256x128x128), read by the library's .npz reader; empty if absent.
+std::string defaultCt()
 {
-    const std::string npy = (std::filesystem::path(dir) / "stent.npy").string();
-    if (std::filesystem::exists(npy)) return npy;
-    const std::string cmd = shellQuote(python)
-                            + " -c \"import os,sys,numpy as np,imageio;"
-                              "p=os.path.join(os.path.dirname(imageio.__file__),'resources','images','stent.npz');"
-                              "np.save(sys.argv[1],np.load(p)['arr_0'])\" "
-                            + shellQuote(npy) + " >/dev/null 2>&1";
-    return std::system(cmd.c_str()) == 0 && std::filesystem::exists(npy) ? npy : std::string();
+    const char* p = "/usr/lib/python3/dist-packages/imageio/resources/images/stent.npz";
+    std::error_code ec;
+    return std::filesystem::exists(p, ec) ? std::string(p) : std::string();
 }
 
 /// tools/plot_bench.py: $SPLINEVDB_PLOT_SCRIPT, beside this source file, near the executable, or under the working directory.
@@ -75,10 +70,10 @@ int runBench(const BenchArgs& a)
     opt.dataFiles = a.data;
     opt.ctIso = float(a.ctIso);
     opt.progress = &pr;
-    if (!a.ct.empty()) opt.ctNpy = a.ct;
-    else if (!a.noCt) opt.ctNpy = extractStent(a.python, a.out);
-    if (opt.ctNpy.empty() && !a.noCt)
-        std::cerr << "splinevdb bench: no CT (python3-imageio's stent.npz not found): Fig. 5 skipped\n";
+    if (!a.ct.empty()) opt.ctFile = a.ct;
+    else if (!a.noCt) opt.ctFile = defaultCt();
+    if (opt.ctFile.empty() && !a.noCt)
+        std::cerr << "splinevdb bench: no CT (python3-imageio's stent.npz not found; see --ct): Fig. 5 skipped\n";
 
     const bench::BenchResults r = bench::runBench(opt);
     bench::writeCsv(r, a.out);
@@ -114,7 +109,7 @@ Action addBench(CLI::App& app)
     c->add_option("--out", args->out, "Output directory for CSV files and plots")->capture_default_str();
     c->add_option("--data", args->data, "Extra .vdb files measured for speed, memory and build time")
         ->check(CLI::ExistingFile);
-    c->add_option("--ct", args->ct, "Dense CT as .npy (zyx) for the Fig. 5 comparison "
+    c->add_option("--ct", args->ct, "Dense CT (npz, npy, nrrd, nifti, mha) for the Fig. 5 comparison "
                                     "(default: python3-imageio's stent.npz)")
         ->check(CLI::ExistingFile);
     c->add_option("--ct-iso", args->ctIso, "Iso value of the CT surface")->capture_default_str();

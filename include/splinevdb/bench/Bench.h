@@ -139,7 +139,7 @@ struct BenchOptions {
     bool quick = false;                       ///< fewer points, smaller images, fewer series (under a minute)
     std::vector<std::string> dataFiles;       ///< extra .vdb files measured for speed, memory and build time
     std::string outDir = "bench-out";         ///< where images go (CSV: writeCsv())
-    std::string ctNpy;                        ///< dense CT (.npy, zyx) for Fig. 5; empty: none
+    std::string ctFile;                       ///< dense CT for Fig. 5 (any format readVolume() reads: npz, npy, nrrd, ...); empty: none
     float ctIso = 600.0f;                     ///< iso value of the CT surface
     openvdb::util::NullInterrupter* progress = nullptr; ///< progress and cancel (may be null)
 };
@@ -180,8 +180,9 @@ std::vector<ToleranceRow> measureTolerance(const openvdb::FloatGrid& grid, const
 /// analytic gradients (same camera, @a size^2 pixels) and writes them side by side plus a difference image to @a png.
 GradientComparison compareGradients(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients, float iso,
                                     int size, const std::string& png);
-/// @brief Reads a .npy CT (zyx) into a FloatGrid with the library's reader (air within 1e-3 of 0 inactive).
-openvdb::FloatGrid::Ptr loadNpyVolume(const std::string& path);
+/// @brief Reads a dense volume with readVolume() (npz, npy, nrrd, nifti, metaimage; default options) into a
+/// FloatGrid with gridFromDense() (samples within 1e-3 of 0 inactive).
+openvdb::FloatGrid::Ptr loadVolume(const std::string& path);
 
 /// @brief Runs every measurement; throws splinevdb::Error when interrupted.
 BenchResults runBench(const BenchOptions& opt);
