@@ -4,6 +4,9 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/Version.h>
 
+#include "../read/ArrayDecode.h"
+
+#include <openvdb/tools/Dense.h>
 #include <openvdb/tools/LevelSetRebuild.h>
 #include <openvdb/tools/ValueTransformer.h>
 
@@ -12,6 +15,10 @@
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
@@ -137,6 +144,129 @@ std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float bac
     return desc;
 }
 
+/// Raw x-fastest input whose value options need no global pass: converted slab by slab.
+bool canStream(const std::string& input, const ConvertOptions& opt)
+{
+    const ReadOptions& r = opt.read;
+    const bool rawGiven = r.dims || r.type || r.endian || r.offset;
+    std::string format;
+    try {
+        format = volumeFormat(input, r.format, rawGiven);
+    } catch (const Error&) {
+        return false; // readVolume reports it
+    }
+    if (format != "raw" || !r.dims || !r.type || r.axes != Axes::ZYX || r.select.frame || r.select.channel) return false;
+    const ValueOptions& v = opt.values;
+    if (v.normalize && !v.window) return false;
+    if (v.invert && !(v.normalize && v.window)) return false;
+    return true;
+}
+
+/// Reads a raw file in z slabs of a few MB, each decoded, transformed and copied into the grid,
+/// so peak memory is the grid plus one slab. Fills @a meta (no values) and the range of @a res.
+openvdb::FloatGrid::Ptr streamRawToGrid(const std::string& input, const ConvertOptions& opt, const GridOptions& gopt,
+                                        DenseVolume& meta, ConvertResult& res, bool& hasRange, std::string& desc,
+                                        openvdb::util::NullInterrupter* interrupter)
+{
+    const ReadOptions& r = opt.read;
+    const std::array<std::uint64_t, 3> d = *r.dims;
+    const ScalarType type = *r.type;
+    const std::size_t esize = scalarTypeSize(type);
+    const std::uint64_t count = checkedSampleCount(input, d, esize);
+    const std::uint64_t offset = r.offset.value_or(0);
+    const std::uint64_t size = detail::fileSize(input);
+    if (size < offset || size - offset < count * esize) {
+        readVolume(input, r); // throws the raw reader's size message before allocating
+        throw Error(input, "file too small for its dims and type");
+    }
+    constexpr std::uint64_t maxDim = std::uint64_t(std::numeric_limits<std::int32_t>::max());
+    if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
+        throw Error(input, "dims " + detail::dimsText(d) + " do not fit VDB index coordinates");
+    if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance) || gopt.tolerance < 0.0f || gopt.name.empty())
+        throw Error(input, "invalid background, tolerance or grid name");
+
+    meta.sourceFile = input;
+    meta.sourceFormat = "raw";
+    meta.sourceType = scalarTypeName(type);
+    meta.dims = {{std::size_t(d[0]), std::size_t(d[1]), std::size_t(d[2])}};
+    if (r.spacing) meta.geometry.spacing = *r.spacing;
+    if (r.origin) meta.geometry.origin = *r.origin;
+    openvdb::math::Transform::Ptr xform;
+    try {
+        xform = makeTransform(meta.geometry);
+    } catch (const Error& e) {
+        throw Error(input, e.what());
+    }
+    auto grid = openvdb::FloatGrid::create(gopt.background);
+    grid->setName(gopt.name);
+    grid->setGridClass(gopt.gridClass);
+    grid->setTransform(xform);
+
+    const std::size_t nx = meta.dims[0], ny = meta.dims[1], nz = meta.dims[2];
+    const std::size_t leaf = openvdb::FloatTree::LeafNodeType::DIM;
+    const std::size_t sliceBytes = nx * ny * sizeof(float);
+    std::size_t slab = std::max<std::size_t>(1, (std::size_t(16) << 20) / std::max<std::size_t>(1, sliceBytes)) / leaf * leaf;
+    slab = std::max(slab, leaf);
+
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(input.c_str(), "rb"), &std::fclose);
+    if (!file) throw Error(input, std::string("cannot open for reading: ") + std::strerror(errno));
+    if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0) throw Error(input, "cannot seek to the data");
+
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    std::size_t nonFinite = 0;
+    std::array<std::size_t, 3> first{{0, 0, 0}};
+    std::vector<unsigned char> bytes;
+    DenseVolume part;
+    part.sourceFile = input;
+    if (interrupter) interrupter->start(("streaming " + input).c_str());
+    for (std::size_t k0 = 0; k0 < nz; k0 += slab) {
+        if (interrupter && interrupter->wasInterrupted(int(100 * k0 / nz))) {
+            interrupter->end();
+            throw Error(input, "interrupted while reading");
+        }
+        const std::size_t nk = std::min(slab, nz - k0), n = nx * ny * nk;
+        bytes.resize(n * esize);
+        if (std::fread(bytes.data(), esize, n, file.get()) != n)
+            throw Error(input, "read failed at slice " + std::to_string(k0) + ": the file ended early or is unreadable");
+        part.dims = {{nx, ny, nk}};
+        part.values.resize(n);
+        detail::decodeBuffer(input, bytes.data(), n, type, r.endian.value_or(Endian::Little), part.values.data());
+        double plo, phi;
+        if (finiteRange(part, plo, phi)) lo = std::min(lo, plo), hi = std::max(hi, phi);
+        const NonFiniteReport nf = findNonFinite(part);
+        if (nf.count > 0) {
+            if (nonFinite == 0) first = {{nf.first[0], nf.first[1], nf.first[2] + k0}};
+            nonFinite += nf.count;
+            if (gopt.nonFinite != NonFinitePolicy::Error) {
+                const float sub = gopt.nonFinite == NonFinitePolicy::Zero ? 0.0f : gopt.background;
+                for (float& x : part.values)
+                    if (!std::isfinite(x)) x = sub;
+            }
+        }
+        if (nonFinite > 0 && gopt.nonFinite == NonFinitePolicy::Error) continue; // keep counting, build nothing
+        const std::string d0 = applyValueOptions(part, opt.values, gopt.background);
+        if (k0 == 0) desc = d0;
+        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)), openvdb::Coord(int(nx - 1), int(ny - 1), int(k0 + nk - 1)));
+        openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, part.values.data());
+        openvdb::tools::copyFromDense(dense, *grid, gopt.tolerance);
+    }
+    if (interrupter) {
+        interrupter->wasInterrupted(100);
+        interrupter->end();
+    }
+    if (nonFinite > 0 && gopt.nonFinite == NonFinitePolicy::Error) {
+        std::ostringstream s;
+        s << nonFinite << " non-finite sample" << (nonFinite == 1 ? "" : "s") << " (NaN or Inf), the first at voxel ("
+          << first[0] << "," << first[1] << "," << first[2]
+          << "): expected finite values (replace them with the zero or background policy)";
+        throw Error(input, s.str());
+    }
+    res.nonFinite = nonFinite;
+    hasRange = lo <= hi;
+    if (hasRange) res.minValue = lo, res.maxValue = hi;
+    return grid;
+}
+
 ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
                            openvdb::util::NullInterrupter* interrupter)
 {
@@ -145,16 +275,6 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (opt.coefficients && !(opt.coeff.relTolerance > 0.0 && opt.coeff.relTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeff.relTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
-
-    DenseVolume vol = readVolume(input, opt.read, interrupter);
-
-    ConvertResult res;
-    res.dims = vol.dims;
-    res.sourceFormat = vol.sourceFormat;
-    res.sourceType = vol.sourceType;
-    res.world = vol.space.empty() ? "file" : vol.space;
-    const bool hasRange = finiteRange(vol, res.minValue, res.maxValue);
-    const std::string transformDesc = applyValueOptions(vol, opt.values, opt.grid.background);
 
     int compression = -1;
     if (opt.output.compression == "blosc") {
@@ -168,7 +288,6 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     } else if (!opt.output.compression.empty()) {
         throw Error(output, "unknown compression '" + opt.output.compression + "': expected blosc, zip or none");
     }
-
     const bool levelSet = opt.grid.gridClass == openvdb::GRID_LEVEL_SET;
     if (levelSet && !opt.iso) throw Error(input, "--class levelset needs --iso V: expected the isovalue of the surface");
     if (!levelSet && (opt.iso || opt.band)) throw Error(input, "--iso and --band apply to --class levelset only");
@@ -177,7 +296,27 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         throw Error(input, "--band " + num(band) + ": expected a half width between 1 and 1000 voxels");
     GridOptions gopt = opt.grid;
     if (levelSet) gopt.gridClass = openvdb::GRID_FOG_VOLUME;
-    openvdb::FloatGrid::Ptr grid = gridFromDense(vol, gopt, interrupter);
+
+    ConvertResult res;
+    DenseVolume vol; // its values are released (or never held, when streamed) before the coefficients
+    bool hasRange = false;
+    std::string transformDesc;
+    openvdb::FloatGrid::Ptr grid;
+    if (canStream(input, opt)) {
+        grid = streamRawToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
+    } else {
+        vol = readVolume(input, opt.read, interrupter);
+        hasRange = finiteRange(vol, res.minValue, res.maxValue);
+        transformDesc = applyValueOptions(vol, opt.values, opt.grid.background);
+        grid = gridFromDense(vol, gopt, interrupter);
+        res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
+        { DenseVolume().values.swap(vol.values); } // release the dense copy
+    }
+    res.dims = vol.dims;
+    res.sourceFormat = vol.sourceFormat;
+    res.sourceType = vol.sourceType;
+    res.world = vol.space.empty() ? "file" : vol.space;
+
     if (levelSet) {
         // Level sets are negative inside; inside here is where the values exceed the isovalue.
         openvdb::FloatGrid::Ptr neg = grid->deepCopy();
@@ -196,10 +335,8 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         ls->setGridClass(openvdb::GRID_LEVEL_SET);
         grid = ls;
     }
-    res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
     res.activeVoxels = grid->activeVoxelCount();
     grid->setSaveFloatAsHalf(opt.output.half);
-    { DenseVolume().values.swap(vol.values); } // release the dense copy before the coefficients
 
     openvdb::GridCPtrVec grids{grid};
     if (opt.coefficients) {
