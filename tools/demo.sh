@@ -46,17 +46,42 @@ for g in central improved-central analytic; do
   "$svdb" sample "$out/volume.vdb" --filter bspline-interp --gradient "$g" --points "$out/points.txt"
 done | tee "$out/samples.txt"
 
-# ---- pictures
+# ---- pictures (render section)
+# Stent CT: air 0, soft tissue ~100-300, contrast-filled graft lumen and bone ~400-1000, metal 2000.
+# Iso 500 is the stent graft's wall and wires; seen from the front (-y) with z up; the camera
+# frames the blocks the mode can see. The generated fallback volume uses the default camera.
 if "$svdb" render --help >/dev/null 2>&1; then
-  "$svdb" render "$out/volume.vdb" "$out/iso.png" --mode iso --iso 600 --res 512x512 --quiet
-  "$svdb" render "$out/volume.vdb" "$out/dvr.png" --mode dvr --tf ct-bone --res 512x512 --quiet
-  for g in central improved-central analytic; do
-    "$svdb" render "$out/volume.vdb" "$out/iso_$g.png" --mode iso --iso 600 --gradient "$g" --res 400x400 --quiet
-  done
-  if command -v oiiotool >/dev/null; then
-    oiiotool "$out/iso_central.png" "$out/iso_improved-central.png" "$out/iso_analytic.png" --mosaic 3x1 -o "$out/gradients_side_by_side.png"
+  if grep -q stent "$out/input.txt"; then
+    iso=500
+    view=(--eye 64,-330,128 --up 0,0,1)
+    zoom=(--eye 64,-330,128 --lookat 60,64,175 --fov 14 --up 0,0,1)   # the upper stent, for the gradient comparison
+    res=480x800
+  else
+    iso=0.5; view=(); zoom=(); res=640x640
   fi
-  echo "demo: pictures in $out: iso.png dvr.png gradients_side_by_side.png (central | improved-central | analytic)"
+  common=(--coeff-tolerance 1e-3 --quiet)   # reuses the coefficients stored by convert
+  "$svdb" render "$out/volume.vdb" "$out/iso.png" --mode iso --iso "$iso" --res "$res" "${view[@]}" "${common[@]}"
+  "$svdb" render "$out/volume.vdb" "$out/dvr.png" --mode dvr --tf ct-skin-bone --res "$res" "${view[@]}" "${common[@]}"
+  for g in central improved-central analytic; do
+    "$svdb" render "$out/volume.vdb" "$out/iso_$g.png" --mode iso --iso "$iso" --gradient "$g" --res 480x480 \
+      "${zoom[@]}" "${common[@]}"
+  done
+  # central | improved-central | analytic | |analytic - central| (x3, black = equal)
+  "$py" - "$out" <<'PY'
+import os, sys, numpy as np, imageio
+out = sys.argv[1]
+ims = [imageio.imread(os.path.join(out, f"iso_{g}.png"))[:, :, :3].astype(float)
+       for g in ("central", "improved-central", "analytic")]
+d = np.abs(ims[2] - ims[0]).mean(axis=-1)
+s = np.clip(3.0 * d, 0, 255)
+diff = np.stack([np.clip(2.0 * s, 0, 255), np.clip(1.2 * s, 0, 255), 0.3 * s], axis=-1)
+imageio.imwrite(os.path.join(out, "difference_analytic_central.png"), diff.astype(np.uint8))
+gap = np.full((ims[0].shape[0], 8, 3), 40.0)
+row = np.concatenate([ims[0], gap, ims[1], gap, ims[2], gap, diff], axis=1)
+imageio.imwrite(os.path.join(out, "gradients_side_by_side.png"), row.astype(np.uint8))
+print(f"demo: |analytic - central| shading difference: mean {d.mean():.2f}, 99th percentile {np.percentile(d, 99):.0f} (8-bit levels)")
+PY
+  echo "demo: pictures in $out: iso.png dvr.png gradients_side_by_side.png (central | improved-central | analytic | difference x3)"
 else
   echo "demo: this build has no render subcommand; see $out for the converted volume and samples"
 fi

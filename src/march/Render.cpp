@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <iomanip>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -46,6 +47,25 @@ openvdb::BBoxd activeWorldBox(const openvdb::FloatGrid& grid)
     return wb;
 }
 
+
+/// World AABB of an inclusive index box (voxel extents).
+openvdb::BBoxd indexToWorldBox(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& ib)
+{
+    openvdb::BBoxd wb;
+    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5), hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
+    for (int c = 0; c < 8; ++c) {
+        const openvdb::Vec3d p((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]);
+        wb.expand(grid.indexToWorld(p));
+    }
+    return wb;
+}
+
+/// The skip predicate of a mode (as the RayMarcher builds it), for framing.
+SkipMask::Predicate framePredicate(RenderMode mode, float iso, const TransferFunction& tf)
+{
+    if (mode == RenderMode::Iso) return [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
+    return [&tf](float lo, float hi) { return tf.maxOpacity(lo, hi) > 0.0f; };
+}
 
 /// Region of interest for the coefficients: the data leaves whose values over the leaf
 /// dilated by the cubic stencil (plus one voxel), widened by half their extent, satisfy @a pred, and the data tiles whose
@@ -273,7 +293,21 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
         st.maskTiles = sm->tileCount();
     }
 
-    const Camera cam(opt.camera, activeWorldBox(grid));
+    // Framing: the blocks the mode can see (the skip predicate's mask), else the active bounding box.
+    openvdb::BBoxd frameBox = activeWorldBox(grid);
+    if (opt.frameVisible && st.mode != RenderMode::Mip) {
+        std::unique_ptr<SkipMask> own;
+        const SkipMask* sm = marcher.skipMask();
+        if (!sm) {
+            own.reset(new SkipMask(sampler.stencilGrid(), opt.filter, framePredicate(st.mode, st.iso, mo.tf)));
+            sm = own.get();
+        }
+        if (!sm->backgroundInteresting()) {
+            const openvdb::CoordBBox ib = sm->mask()->evalActiveVoxelBoundingBox();
+            if (!ib.empty()) frameBox = indexToWorldBox(grid, ib);
+        }
+    }
+    const Camera cam(opt.camera, frameBox);
     RenderImage img;
     img.resize(cam.width(), cam.height(), opt.aovNormal, opt.aovDepth);
 

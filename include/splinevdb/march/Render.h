@@ -30,7 +30,8 @@ struct RenderOptions {
     std::optional<float> iso;                       ///< default: 0 for level sets, mid value range otherwise
     Filter filter = Filter::BSplineInterp;          ///< value reconstruction
     Gradient gradient = Gradient::Analytic;         ///< gradient estimator for shading
-    CameraOptions camera;                           ///< camera (unset fields frame the active bounding box)
+    CameraOptions camera;                           ///< camera (unset fields frame the visible blocks, see frameVisible)
+    bool frameVisible = true;                       ///< frame the blocks the mode can see (iso band, non-zero opacity) instead of the whole active bounding box
     ShadingOptions shading;                         ///< lighting
     std::string tf = "fog";                         ///< transfer function preset or file (Dvr)
     double step = 0.5;                              ///< march step in voxels
