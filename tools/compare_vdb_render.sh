@@ -9,11 +9,11 @@ mkdir -p "$work"
 vdb_tool -quiet -sphere d=256 r=1 -write "$work/sphere256.vdb" >/dev/null
 cam_vr="-translate 0,0,3 -lookat 0,0,0 -up 0,1,0 -fov 40 -res 1024x1024"
 cam_sv="--eye 0,0,3 --lookat 0,0,0 --up 0,1,0 --fov 40 --res 1024x1024"
-t0=$(date +%s.%N)
-vdb_render "$work/sphere256.vdb" "$work/vdb_render.exr" $cam_vr -shader diffuse
-t1=$(date +%s.%N)
-"$bin" render "$work/sphere256.vdb" "$work/splinevdb.png" $cam_sv --stats -q
-t2=$(date +%s.%N)
-echo "vdb_render (diffuse):                     $(echo "$t1 - $t0" | bc) s"
-echo "splinevdb render (bspline-interp+analytic): $(echo "$t2 - $t1" | bc) s"
+# The machine may be shared: wall and CPU (user+sys) times of each whole process, from this one run.
+tf='%e s wall, %U+%S s CPU'
+vr=$( { /usr/bin/time -f "$tf" vdb_render "$work/sphere256.vdb" "$work/vdb_render.exr" $cam_vr -shader diffuse >/dev/null; } 2>&1 | tail -1)
+sv=$( { /usr/bin/time -f "$tf" "$bin" render "$work/sphere256.vdb" "$work/splinevdb.png" $cam_sv --stats -q; } 2>&1 | tee "$work/splinevdb_stats.txt" | tail -1)
+grep -E '^(coefficients|rays|total)' "$work/splinevdb_stats.txt" | sed 's/^/  splinevdb: /'
+echo "vdb_render (diffuse):                       $vr"
+echo "splinevdb render (bspline-interp+analytic): $sv"
 echo "images in $work"
