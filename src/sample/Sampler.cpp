@@ -324,19 +324,26 @@ struct BlockCache {
 struct Sampler::Impl {
     explicit Impl(const openvdb::FloatGrid& grid) : acc(grid.getConstAccessor()) {}
     Accessor acc;
-    Config config{Filter::Nearest, Gradient::None, 2, 0, true};
+    void configure(Filter f, Gradient g)
+    {
+        config = makeConfig(f, g);
+        valueConfig = makeConfig(f, Gradient::None); // values alone read the narrower stencil
+        hessConfig = makeConfig(f, Gradient::Analytic);
+    }
+    Config config{Filter::Nearest, Gradient::None, 2, 0, true}, valueConfig = config, hessConfig = config;
     openvdb::Coord cachedOrigin{std::numeric_limits<int>::min()};
+    int cachedS = 0;
     BlockCache blocks;
     alignas(32) float stencil[kMaxS * kMaxS * kMaxS + 8] = {}; // + padding read by evaluate6f
 
-    template <typename T> Result<T> eval(const openvdb::Vec3d& p, bool grad, bool hess);
+    template <typename T> Result<T> eval(const Config& c, const openvdb::Vec3d& p, bool grad, bool hess);
 };
 
-template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, bool grad, bool hess)
+template <typename T>
+Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool grad, bool hess)
 {
     constexpr double kLimit = double(std::numeric_limits<int>::max() - 16);
     if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) badPosition(p);
-    const Config& c = config;
     AxisWeights<T> w[3];
     openvdb::Coord o;
     for (int a = 0; a < 3; ++a) {
@@ -344,11 +351,12 @@ template <typename T> Result<T> Sampler::Impl::eval(const openvdb::Vec3d& p, boo
         o[a] = int(fl) - c.lead;
         axisWeights<T>(c, T(p[a] - fl), hess, w[a]);
     }
-    if (o != cachedOrigin) {
+    if (o != cachedOrigin || c.S != cachedS) {
         if (c.S == 4) blocks.gather<4>(acc, o, stencil);
         else if (c.S == 2) blocks.gather<2>(acc, o, stencil);
         else blocks.gather<6>(acc, o, stencil);
         cachedOrigin = o;
+        cachedS = c.S;
     }
     Result<T> r;
     // compile-time variants: the inner loops carry no flags
@@ -396,34 +404,35 @@ Sampler::Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coeff
         mGrid = coefficients;
     }
     mImpl = new Impl(*mGrid);
-    mImpl->config = makeConfig(f, g);
+    mImpl->configure(f, g);
 }
 
 Sampler::Sampler(const Sampler& o)
     : mData(o.mData), mGrid(o.mGrid), mFilter(o.mFilter), mGradient(o.mGradient), mPrecision(o.mPrecision),
       mImpl(new Impl(*o.mGrid))
 {
-    mImpl->config = o.mImpl->config;
+    mImpl->configure(mFilter, mGradient);
 }
 
 Sampler::~Sampler() { delete mImpl; }
 
 float Sampler::value(const openvdb::Vec3d& p)
 {
-    if (mPrecision == Precision::Double) return float(mImpl->eval<double>(p, false, false).v);
-    return mImpl->eval<float>(p, false, false).v;
+    if (mPrecision == Precision::Double) return float(mImpl->eval<double>(mImpl->valueConfig, p, false, false).v);
+    return mImpl->eval<float>(mImpl->valueConfig, p, false, false).v;
 }
 
 Sample Sampler::sample(const openvdb::Vec3d& p)
 {
     const bool grad = mGradient != Gradient::None;
+    const Config& c = mImpl->config;
     Sample s;
     if (mPrecision == Precision::Double) {
-        const auto r = mImpl->eval<double>(p, grad, false);
+        const auto r = mImpl->eval<double>(c, p, grad, false);
         s.value = float(r.v);
         s.gradient = openvdb::Vec3f(float(r.g[0]), float(r.g[1]), float(r.g[2]));
     } else {
-        const auto r = mImpl->eval<float>(p, grad, false);
+        const auto r = mImpl->eval<float>(c, p, grad, false);
         s.value = r.v;
         s.gradient = openvdb::Vec3f(r.g[0], r.g[1], r.g[2]);
     }
@@ -441,11 +450,7 @@ SampleHessian Sampler::sampleHessian(const openvdb::Vec3d& p)
 {
     if (!hasHessian(mFilter))
         throw Error(std::string("filter '") + filterName(mFilter) + "' has no second derivatives");
-    // The Hessian is always the analytic one of the filter, whatever the gradient estimator.
-    const Config saved = mImpl->config;
-    const Config analytic = makeConfig(mFilter, Gradient::Analytic);
-    if (analytic.S != saved.S) mImpl->cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min());
-    mImpl->config = analytic;
+    // The Hessian (and the gradient returned with it) is always the analytic one of the filter.
     SampleHessian s;
     auto fill = [&](const auto& r) {
         s.value = float(r.v);
@@ -454,15 +459,8 @@ SampleHessian Sampler::sampleHessian(const openvdb::Vec3d& p)
                                    float(r.h[3]), float(r.h[1]), float(r.h[5]),
                                    float(r.h[4]), float(r.h[5]), float(r.h[2]));
     };
-    try {
-        if (mPrecision == Precision::Double) fill(mImpl->eval<double>(p, true, true));
-        else fill(mImpl->eval<float>(p, true, true));
-    } catch (...) {
-        mImpl->config = saved;
-        throw;
-    }
-    mImpl->config = saved;
-    if (analytic.S != saved.S) mImpl->cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min());
+    if (mPrecision == Precision::Double) fill(mImpl->eval<double>(mImpl->hessConfig, p, true, true));
+    else fill(mImpl->eval<float>(mImpl->hessConfig, p, true, true));
     return s;
 }
 
