@@ -77,15 +77,21 @@ const char* worldConventionName(WorldConvention w)
 std::string volumeFormat(const std::string& path, const std::string& format, bool rawHint)
 {
     if (!format.empty()) {
-        if (format == "raw" || format == "npy" || format == "npz" || format == "nrrd" || format == "nifti" || format == "metaimage")
+        if (format == "raw" || format == "npy" || format == "npz" || format == "nrrd" || format == "nifti" || format == "metaimage"
+            || format == "tiff")
             return format;
         if (format == "mha" || format == "mhd") return "metaimage";
         if (format == "nii") return "nifti";
-        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti or metaimage");
+        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage or tiff");
     }
     const std::string ext = lowerExtension(path);
     if (ext == ".npy") return "npy";
     if (ext == ".npz") return "npz";
+    if (ext == ".tif" || ext == ".tiff" || path.find_first_of("*?[") != std::string::npos) return "tiff";
+    {
+        std::error_code ec;
+        if (std::filesystem::is_directory(path, ec)) return "tiff";
+    }
     if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
     if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
     if (ext == ".mha" || ext == ".mhd") return "metaimage";
@@ -132,6 +138,14 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
             throw Error(path, std::string("invalid geometry in the header: ") + e.what());
         }
         applyWorld(vol, opt.world);
+        return vol;
+    }
+    if (format == "tiff") {
+        if (rawGiven) throw Error(path, "dims, type, endian and offset describe raw files only: leave them out for TIFF");
+        if (!opt.spacing)
+            throw Error(path, "a TIFF stack states no slice spacing: expected --spacing sx,sy,sz");
+        vol = readTiffStack(path, opt.select, interrupter);
+        vol.geometry = geometry;
         return vol;
     }
     if (opt.select.frame || opt.select.channel)

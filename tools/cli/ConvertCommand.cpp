@@ -114,10 +114,10 @@ Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, or raw with --dims and --type)")->required();
+    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, or raw with --dims and --type)")->required();
     c->add_option("output", args->output, "Output .vdb file (written atomically; never the input)")->required();
     c->add_option("--format", args->format,
-                  "Input format raw|npy|npz|nrrd|nifti|metaimage (default: from the file name)");
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff (default: from the file name; a directory or glob is a TIFF stack)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
     c->add_option("--endian", args->endian, "Raw: byte order little|big (default little)");

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace splinevdb {
 
@@ -35,6 +36,16 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel = {},
 /// @brief Reads a MetaImage file (.mha, or .mhd with ElementDataFile = LOCAL, a file name or LIST; zlib-compressed or not).
 /// @throws splinevdb::Error naming the file.
 DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel = {},
+                          openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// @brief The slice files of a TIFF stack in natural sort order ("s2" before "s10"): @a path itself,
+/// the .tif/.tiff files of a directory, or the files matching a glob pattern.
+std::vector<std::string> tiffStackFiles(const std::string& path);
+
+/// @brief Reads a TIFF stack (a multi-page file, a directory or a glob of slices) via OpenImageIO; page n is z = n.
+/// @details TIFF states no slice spacing: geometry is the default; readVolume() requires --spacing.
+/// @throws splinevdb::Error naming the file: unreadable pages, slices of different sizes or channel counts.
+DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel = {},
                           openvdb::util::NullInterrupter* interrupter = nullptr);
 
 /// @brief Throws splinevdb::Error naming @a path when @a count float samples would not fit in this machine's memory.
