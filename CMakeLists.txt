@@ -61,7 +61,13 @@ find_path(NIFTI_INCLUDE_DIR nifti/nifti2_io.h REQUIRED)
 find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
 find_library(ZNZ_LIBRARY znz REQUIRED)
 target_include_directories(splinevdb PRIVATE ${TEEM_INCLUDE_DIR} ${NIFTI_INCLUDE_DIR} ${NIFTI_INCLUDE_DIR}/nifti)
-target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY})
+find_path(GDCM_INCLUDE_DIR gdcmImageReader.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
+find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
+find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
+find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
+target_include_directories(splinevdb PRIVATE ${GDCM_INCLUDE_DIR})
+target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY}
+  ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI

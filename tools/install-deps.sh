@@ -20,7 +20,7 @@ PKGS=(
   libopenvdb-tools
   # python reference (scipy is the external reference for spline values), plots
   python3 python3-numpy python3-scipy python3-matplotlib python3-openvdb python3-openimageio
-  python3-imageio python3-nibabel
+  python3-imageio python3-nibabel python3-pydicom
 )
 if ! dpkg-query -W -f='${Status}\n' "${PKGS[@]}" 2>/dev/null | grep -qv '^install ok installed$' \
    && [ "$(dpkg-query -W -f='${Status}\n' "${PKGS[@]}" 2>/dev/null | wc -l)" -eq "${#PKGS[@]}" ]; then

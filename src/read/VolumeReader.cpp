@@ -78,11 +78,11 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
 {
     if (!format.empty()) {
         if (format == "raw" || format == "npy" || format == "npz" || format == "nrrd" || format == "nifti" || format == "metaimage"
-            || format == "tiff")
+            || format == "tiff" || format == "dicom")
             return format;
         if (format == "mha" || format == "mhd") return "metaimage";
         if (format == "nii") return "nifti";
-        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage or tiff");
+        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage, tiff or dicom");
     }
     const std::string ext = lowerExtension(path);
     if (ext == ".npy") return "npy";
@@ -90,7 +90,12 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (ext == ".tif" || ext == ".tiff" || path.find_first_of("*?[") != std::string::npos) return "tiff";
     {
         std::error_code ec;
-        if (std::filesystem::is_directory(path, ec)) return "tiff";
+        if (std::filesystem::is_directory(path, ec)) {
+            for (const auto& e : std::filesystem::directory_iterator(path, ec))
+                if (e.is_regular_file() && (lowerExtension(e.path().string()) == ".tif" || lowerExtension(e.path().string()) == ".tiff"))
+                    return "tiff";
+            return "dicom";
+        }
     }
     if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
     if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
@@ -122,13 +127,18 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
         throw Error(path, e.what());
     }
     DenseVolume vol;
-    const bool header = format == "nrrd" || format == "nifti" || format == "metaimage";
+    if (!opt.series.empty() && format != "dicom") throw Error(path, "--series applies to DICOM directories only");
+    const bool header = format == "nrrd" || format == "nifti" || format == "metaimage" || format == "dicom";
     if (header) {
         if (rawGiven)
             throw Error(path, "dims, type, endian and offset describe raw files only: a " + format
                                   + " file carries its own (leave them out)");
         if (format == "nrrd") vol = readNrrd(path, opt.select, interrupter);
         else if (format == "nifti") vol = readNifti(path, opt.select, interrupter);
+        else if (format == "dicom") {
+            if (opt.select.frame || opt.select.channel) throw Error(path, "--frame and --channel do not apply to DICOM series");
+            vol = readDicomSeries(path, opt.series, interrupter);
+        }
         else vol = readMetaImage(path, opt.select, interrupter);
         if (opt.spacing) vol.geometry.spacing = *opt.spacing;
         if (opt.origin) vol.geometry.origin = *opt.origin;

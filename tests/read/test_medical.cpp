@@ -475,3 +475,94 @@ TEST(Tiff, SlicesOfDifferentSizesAreRefused)
     writeFile(dir + "/junk.tif", "not a tiff at all");
     EXPECT_NE(expectError([&] { readVolume(dir + "/junk.tif", o); }).find("junk.tif"), std::string::npos);
 }
+
+// ----------------------------------------------------------------- DICOM series (pydicom-written from its CT_small)
+
+namespace {
+
+/// Writes @a n slices of pydicom's CT_small.dcm into @a dir, slice k at z = 5 + 2.5k with pixel values
+/// raw + 10k, rescale 2x - 100, in shuffled file order; @a extra is Python run on each dataset `ds` (k known).
+bool writeDicomSeries(const std::string& py, const std::string& dir, int n, const std::string& extra = "")
+{
+    std::ostringstream s;
+    s << "import pydicom, os, numpy as np\n"
+         "from pydicom.data import get_testdata_file\n"
+         "src=pydicom.dcmread(get_testdata_file('CT_small.dcm'))\n"
+         "os.makedirs('" << dir << "', exist_ok=True)\n"
+         "uid=pydicom.uid.generate_uid()\n"
+         "ks=list(range(" << n << "))\n"
+         "for k in ks[1::2]+ks[0::2]:\n"
+         "  ds=pydicom.dcmread(get_testdata_file('CT_small.dcm'))\n"
+         "  ds.SeriesInstanceUID=uid; ds.SOPInstanceUID=pydicom.uid.generate_uid(); ds.InstanceNumber=k+1\n"
+         "  ds.ImageOrientationPatient=[1,0,0,0,1,0]\n"
+         "  ds.ImagePositionPatient=[-10.0,-20.0,5+2.5*k]\n"
+         "  ds.RescaleSlope=2; ds.RescaleIntercept=-100\n"
+         "  a=src.pixel_array.astype(np.int16)+10*k; ds.PixelData=a.tobytes()\n"
+         << extra <<
+         "  ds.save_as('" << dir << "/img%02d.dcm' % (7*k % 10))\n";
+    std::ofstream(dir + ".py") << s.str();
+    auto r = testsupport::run(py + " " + dir + ".py");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return r.exitCode == 0;
+}
+
+} // namespace
+
+TEST(Dicom, SeriesSortedAlongTheNormalWithRescale)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,pydicom");
+    const std::string dir = testsupport::tempDir("dicom");
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/s", 5));
+    auto r = testsupport::run(py + " -c \"import pydicom;from pydicom.data import get_testdata_file as g;"
+                                   "import numpy as np;a=pydicom.dcmread(g('CT_small.dcm')).pixel_array;print(int(a[3,7]))\"");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const double raw37 = std::stod(r.out); // pixel row 3, column 7 = voxel (7,3)
+    ReadOptions o;
+    o.world = WorldConvention::File;
+    DenseVolume v = readVolume(dir + "/s", o);
+    EXPECT_EQ(v.sourceFormat, "dicom");
+    ASSERT_EQ(v.dims[0], 128u);
+    ASSERT_EQ(v.dims[1], 128u);
+    ASSERT_EQ(v.dims[2], 5u);
+    for (int k = 0; k < 5; ++k) EXPECT_EQ(v.at(7, 3, k), float(2 * (raw37 + 10 * k) - 100)) << "slice " << k;
+    EXPECT_NEAR(v.geometry.spacing[2], 2.5, 1e-9);
+    expectVec(v.geometry.origin, {-10, -20, 5});
+    EXPECT_EQ(v.space, "LPS");
+    o.world = WorldConvention::Ras;
+    expectVec(readVolume(dir + "/s", o).geometry.origin, {10, 20, 5});
+
+    // missing slice
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/gap", 5));
+    std::filesystem::remove(dir + "/gap/img01.dcm"); // k = 3
+    EXPECT_NE(expectError([&] { readVolume(dir + "/gap", {}); }).find("missing"), std::string::npos);
+    // gantry tilt: x shifts with z
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/tilt", 5, "  ds.ImagePositionPatient=[-10.0+1.0*k,-20.0,5+2.5*k]\n"));
+    EXPECT_NE(expectError([&] { readVolume(dir + "/tilt", {}); }).find("gantry tilt"), std::string::npos);
+    // two series in one directory
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/two", 3));
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/two2", 2));
+    for (const auto& e : std::filesystem::directory_iterator(dir + "/two2"))
+        std::filesystem::copy_file(e.path(), dir + "/two/b_" + e.path().filename().string());
+    const std::string several = expectError([&] { readVolume(dir + "/two", {}); });
+    EXPECT_NE(several.find("--series"), std::string::npos) << several;
+    const auto list = listDicomSeries(dir + "/two");
+    ASSERT_EQ(list.size(), 2u);
+    ReadOptions pick;
+    pick.series = list[0].first;
+    EXPECT_EQ(readVolume(dir + "/two", pick).dims[2], list[0].second);
+}
+
+TEST(Dicom, PydicomCtSmallAsASingleSlice)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "pydicom");
+    auto r = testsupport::run(py + " -c \"from pydicom.data import get_testdata_file as g;print(g('CT_small.dcm'))\"");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const std::string dir = testsupport::tempDir("dicom_one");
+    std::filesystem::copy_file(r.out.substr(0, r.out.find('\n')), dir + "/ct.dcm");
+    DenseVolume v = readVolume(dir, {});
+    EXPECT_EQ(v.dims[0], 128u);
+    EXPECT_EQ(v.dims[2], 1u);
+    double lo = 1e30, hi = -1e30;
+    for (float x : v.values) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
+    EXPECT_LT(lo, hi);
+}

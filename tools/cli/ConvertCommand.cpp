@@ -19,6 +19,8 @@ namespace {
 struct ConvertArgs {
     std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
+    std::string series;
+    bool listSeries = false;
     std::string threshold, rescale, window, compression, array, gridClass = "fog", iso, band;
     bool normalize = false, invert = false, half = false;
     double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
@@ -48,6 +50,11 @@ std::pair<double, double> parsePair(const std::string& text, const std::string& 
 
 int runConvert(const ConvertArgs& a)
 {
+    if (a.listSeries) {
+        for (const auto& s : listDicomSeries(a.input)) std::printf("%s\t%zu files\n", s.first.c_str(), s.second);
+        return 0;
+    }
+    if (a.output.empty()) throw Error(a.input, "no output file: expected convert IN OUT.vdb");
     ConvertOptions opt;
     ReadOptions& r = opt.read;
     r.format = a.format;
@@ -69,6 +76,7 @@ int runConvert(const ConvertArgs& a)
     if (!a.channel.empty())
         r.select.channel = option(a.input, "--channel", [&] { return parseUnsigned(a.channel, "channel"); });
     r.array = a.array;
+    r.series = a.series;
     if (a.gridClass == "levelset") opt.grid.gridClass = openvdb::GRID_LEVEL_SET;
     else if (a.gridClass != "fog") throw Error(a.input, "--class: unknown class '" + a.gridClass + "': expected fog or levelset");
     if (!a.iso.empty()) opt.iso = option(a.input, "--iso", [&] { return parseDouble(a.iso, "isovalue"); });
@@ -115,7 +123,7 @@ Action addConvert(CLI::App& app)
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
     c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, or raw with --dims and --type)")->required();
-    c->add_option("output", args->output, "Output .vdb file (written atomically; never the input)")->required();
+    c->add_option("output", args->output, "Output .vdb file (written atomically; never the input; not with --list-series)");
     c->add_option("--format", args->format,
                   "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff (default: from the file name; a directory or glob is a TIFF stack)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
@@ -135,6 +143,8 @@ Action addConvert(CLI::App& app)
                   "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
                   "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
     c->add_option("--array", args->array, ".npz input: the array to convert (default: the only one)");
+    c->add_option("--series", args->series, "DICOM directory: the series instance UID to convert");
+    c->add_flag("--list-series", args->listSeries, "DICOM directory: list its series (UID, file count) and exit");
     c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
     c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert");
     c->add_option("--class", args->gridClass,

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace splinevdb {
@@ -47,6 +48,16 @@ std::vector<std::string> tiffStackFiles(const std::string& path);
 /// @throws splinevdb::Error naming the file: unreadable pages, slices of different sizes or channel counts.
 DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel = {},
                           openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// @brief Series instance UIDs of the DICOM files in directory @a dir, with their file counts.
+std::vector<std::pair<std::string, std::size_t>> listDicomSeries(const std::string& dir);
+
+/// @brief Reads one DICOM series of directory @a dir via GDCM: slices sorted along the normal,
+/// spacing from the positions, rescale slope/intercept applied (CT in HU), LPS geometry.
+/// @param seriesUid the series to read; "" when the directory holds one series.
+/// @throws splinevdb::Error for several series without a UID, missing/duplicate/inconsistent slices, gantry tilt.
+DenseVolume readDicomSeries(const std::string& dir, const std::string& seriesUid = "",
+                            openvdb::util::NullInterrupter* interrupter = nullptr);
 
 /// @brief Throws splinevdb::Error naming @a path when @a count float samples would not fit in this machine's memory.
 void checkVolumeFitsMemory(const std::string& path, std::uint64_t count, const std::string& dimsText);

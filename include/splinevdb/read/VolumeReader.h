@@ -45,6 +45,7 @@ struct ReadOptions {
     WorldConvention world = WorldConvention::Ras;      ///< world convention of the result (files that state theirs)
     VolumeSelect select;                               ///< frame / channel of a 4-D input
     std::string array;                                 ///< .npz: the array to read ("" = the only one)
+    std::string series;                                ///< DICOM: the series instance UID ("" = the only series)
 };
 
 /// @brief The format readVolume() would use for @a path: @a format if given, else from
