@@ -566,3 +566,40 @@ TEST(Dicom, PydicomCtSmallAsASingleSlice)
     for (float x : v.values) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
     EXPECT_LT(lo, hi);
 }
+
+TEST(Nifti, NibabelTestDataBigEndianNifti2And4D)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,nibabel");
+    const std::string dir = testsupport::tempDir("nifti_nibdata");
+    std::ostringstream s;
+    s << "import nibabel as nib, numpy as np, os\n"
+         "d=os.path.join(os.path.dirname(nib.__file__),'tests','data')\n"
+         "for f,fr in [('anatomical.nii',None),('example4d.nii.gz',1),('example_nifti2.nii.gz',1)]:\n"
+         "  i=nib.load(os.path.join(d,f)); a=np.asanyarray(i.dataobj).astype('f4')\n"
+         "  if fr is not None: a=a[...,fr]\n"
+         "  open('" << dir << "/'+f+'.ref','wb').write(a.flatten(order='F').tobytes())\n"
+         "  w=i.affine@np.array([1,2,3,1.])\n"
+         "  open('" << dir << "/'+f+'.txt','w').write('%s\\n%.12g %.12g %.12g\\n' % (os.path.join(d,f),w[0],w[1],w[2]))\n";
+    writeFile(dir + "/make.py", s.str());
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    for (const std::string f : {"anatomical.nii", "example4d.nii.gz", "example_nifti2.nii.gz"}) {
+        SCOPED_TRACE(f);
+        std::istringstream txt(testsupport::readFile(dir + "/" + f + ".txt"));
+        std::string path;
+        openvdb::Vec3d w;
+        txt >> path >> w[0] >> w[1] >> w[2];
+        ReadOptions o;
+        o.world = WorldConvention::File;
+        if (f != "anatomical.nii") {
+            EXPECT_NE(expectError([&] { readVolume(path, o); }).find("--frame"), std::string::npos);
+            o.select.frame = 1;
+        }
+        DenseVolume v = readVolume(path, o);
+        const std::string ref = testsupport::readFile(dir + "/" + f + ".ref");
+        ASSERT_EQ(ref.size(), v.values.size() * 4);
+        EXPECT_EQ(std::memcmp(ref.data(), v.values.data(), ref.size()), 0);
+        expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 2, 3)), w, 1e-4);
+        EXPECT_EQ(v.sourceFormat, f == "example_nifti2.nii.gz" ? "nifti2" : "nifti1");
+    }
+}
