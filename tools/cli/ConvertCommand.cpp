@@ -164,6 +164,10 @@ Action addConvert(CLI::App& app)
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
+    // OUT is required except with --list-series: a missing OUT is a usage error (exit 2).
+    c->parse_complete_callback([args] {
+        if (!args->listSeries && args->output.empty()) throw CLI::RequiredError("output");
+    });
     return [args] { return runConvert(*args); };
 }
 
