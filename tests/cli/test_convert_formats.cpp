@@ -241,3 +241,26 @@ TEST(ConvertFormats, LevelSetOfAnIsosurface)
     EXPECT_NE(r.err.find("no surface"), std::string::npos) << r.err;
     EXPECT_FALSE(testsupport::exists(dir + "/no.vdb"));
 }
+
+TEST(ConvertFormats, NanPolicyAndItsAlias)
+{
+    const std::string dir = testsupport::tempDir("cli_nan");
+    {
+        std::ofstream f(dir + "/n.mha", std::ios::binary);
+        f << "NDims = 3\nDimSize = 2 2 2\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n";
+        const float v[8] = {1, 2, 3, NAN, 5, 6, 7, 8};
+        f.write(reinterpret_cast<const char*>(v), sizeof(v));
+    }
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/n.mha") + " " + q(dir + "/o.vdb"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.err.find("1 non-finite sample"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("(1,1,0)"), std::string::npos) << r.err;
+    EXPECT_FALSE(testsupport::exists(dir + "/o.vdb"));
+    for (const std::string flag : {"--nan zero", "--non-finite zero"}) {
+        r = testsupport::run(cli() + " convert -q " + q(dir + "/n.mha") + " " + q(dir + "/o.vdb") + " " + flag);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(sampleValues(dir + "/o.vdb", "1 1 0\n0 1 0\n", ""), (std::vector<double>{0.0, 3.0}));
+    }
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/n.mha") + " " + q(dir + "/o.vdb") + " --nan --background 4");
+    EXPECT_NE(r.exitCode, 0);
+}
