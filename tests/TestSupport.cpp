@@ -1,5 +1,7 @@
 #include "TestSupport.h"
 
+#include <splinevdb/util/Error.h>
+
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -59,6 +61,16 @@ std::string readFile(const std::string& path)
 }
 
 bool exists(const std::string& path) { return fs::exists(path); }
+
+std::string errorOf(const std::function<void()>& f)
+{
+    try {
+        f();
+    } catch (const splinevdb::Error& e) {
+        return e.what();
+    }
+    return "(no error)";
+}
 
 RunResult run(const std::string& command, const std::string& stdinText)
 {

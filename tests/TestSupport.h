@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <string>
 
 namespace testsupport {
@@ -22,6 +23,11 @@ std::string systemPython(const std::string& modules);
 struct RunResult { int exitCode = -1; std::string out; std::string err; };
 /// Runs @a command with /bin/sh, capturing stdout and stderr.
 RunResult run(const std::string& command, const std::string& stdinText = "");
+
+/// The message of the splinevdb::Error that @a f throws, or "(no error)".
+std::string errorOf(const std::function<void()>& f);
+/// True if @a s contains @a part.
+inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 /// Reads a whole file ("" if missing).
 std::string readFile(const std::string& path);

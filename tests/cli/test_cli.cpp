@@ -61,7 +61,7 @@ std::vector<std::vector<double>> rows(const std::string& out)
     return r;
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using testsupport::contains;
 
 /// stderr is one line "splinevdb: ...".
 void expectOneLineError(const testsupport::RunResult& r, const std::string& mustContain)

@@ -74,17 +74,8 @@ void expectRamp(const DenseVolume& v, double bias, std::size_t nz = NZ)
                 ASSERT_EQ(v.at(i, j, k), float(ramp(i, j, k) + bias)) << "voxel " << i << "," << j << "," << k;
 }
 
-std::string errorOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using testsupport::contains;
+using testsupport::errorOf;
 
 NpyOptions axes(Axes a)
 {

@@ -60,17 +60,8 @@ void expectRamp(const DenseVolume& v, std::size_t nx, std::size_t ny, std::size_
                 ASSERT_EQ(v.at(i, j, k), float(double(i + 10 * j + 100 * k) + bias)) << i << "," << j << "," << k;
 }
 
-std::string errorOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using testsupport::contains;
+using testsupport::errorOf;
 
 } // namespace
 

@@ -32,17 +32,8 @@ openvdb::FloatGrid::Ptr rampGrid(const std::string& name, int n = 12)
     return g;
 }
 
-std::string errorOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using testsupport::contains;
+using testsupport::errorOf;
 
 /// Names in @a dir that look like our temporary files.
 std::vector<std::string> tempFiles(const std::string& dir)
