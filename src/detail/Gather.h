@@ -1,4 +1,5 @@
-// Private: copies a box of a FloatGrid's values (active or not, tiles included)
+// Private (used by the sparse coefficient build; the Sampler has its own
+// leaf-block cache): copies a box of a FloatGrid's values (active or not, tiles included)
 // into a dense array, z fastest: out[(x*ny + y)*nz + z] for x in [0,nx), ...
 // The box is cut at leaf boundaries; each piece is copied from its leaf buffer
 // with one probe, or filled with the tile value when there is no leaf.
@@ -12,8 +13,7 @@
 namespace splinevdb {
 namespace detail {
 
-/// @a MaxRun > 0 promises nz <= MaxRun, so the z runs are short fixed-bound loops (sampler stencils).
-template <int MaxRun = 0, typename AccessorT>
+template <typename AccessorT>
 inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz, float* out)
 {
     using LeafT = openvdb::FloatTree::LeafNodeType;
@@ -33,12 +33,7 @@ inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, i
                         for (int y = y0; y < y1; ++y) {
                             float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]);
                             const float* src = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog) + (z0 & kMask);
-                            if constexpr (MaxRun > 0) {
-                                for (int z = 0; z < MaxRun; ++z)
-                                    if (std::size_t(z) < run) dst[z] = src[z];
-                            } else {
-                                std::memcpy(dst, src, sizeof(float) * run);
-                            }
+                            std::memcpy(dst, src, sizeof(float) * run);
                         }
                 } else {
                     const float v = acc.getValue(c); // tile or background: constant over this piece
