@@ -541,25 +541,39 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             }
             prevF = f;
             if (!done && slopeAcc) {
-                // |f| / (max |df/dt| in this block) is a distance without a zero: skip the lattice
-                // points it covers, but only within the current 8^3 block (its slope bound).
-                const openvdb::Coord ip = openvdb::Coord::floor(p);
-                const openvdb::Vec3f g = slopeAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
-                if (g[0] >= 0.0f) {
+                // |f| minus the sum over the blocks ahead of (slope bound of the block) x (length in it)
+                // stays positive: no zero there, skip the lattice points it covers. Walks up to a few
+                // 8^3 blocks along the ray; stops at the first block without a bound.
+                double rem = std::abs(double(f)) * (1.0 - 1e-4) - 1e-5 * S.bgAbs;
+                double tc = 0.0;  // distance from p already proven zero-free
+                double gap = 0.0; // from tc to q, charged to q's block
+                openvdb::Vec3d q = p;
+                for (int blk = 0; blk < 8 && rem > 0.0; ++blk) {
+                    const openvdb::Coord ip = openvdb::Coord::floor(q);
+                    const openvdb::Vec3f g = slopeAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
+                    if (!(g[0] >= 0.0f)) break;
                     const double lr = g[0] * adi[0] + g[1] * adi[1] + g[2] * adi[2];
-                    const double a = std::abs(double(f)) * (1.0 - 1e-4) - 1e-5 * S.bgAbs;
-                    if (a > 0.0 && lr > 0.0) {
-                        double texit = std::numeric_limits<double>::max();
-                        for (int ax = 0; ax < 3; ++ax) {
-                            const double o = double(ip[ax] & ~7);
-                            const double te = di[ax] > 0 ? (o + 8.0 - p[ax]) / di[ax] : (o - p[ax]) / di[ax];
-                            texit = std::min(texit, te);
-                        }
-                        const double reach = std::min(a / lr, texit * (1.0 - 1e-9));
-                        const std::int64_t n = std::int64_t(std::floor(reach / dt));
-                        if (n >= 1) jumpTo = k + n;
+                    double texit = std::numeric_limits<double>::max(); // from q to this block's exit
+                    for (int ax = 0; ax < 3; ++ax) {
+                        const double o = double(ip[ax] & ~7);
+                        const double te = di[ax] > 0 ? (o + 8.0 - q[ax]) / di[ax] : (o - q[ax]) / di[ax];
+                        texit = std::min(texit, te);
                     }
+                    const double seg = std::max(texit, 0.0) + gap;
+                    if (lr * seg < rem) {
+                        rem -= lr * seg;
+                        tc += seg;
+                        // Step just past the exit face into the next block (its bound covers the gap).
+                        gap = 1e-6 * dt;
+                        q = p + di * (tc + gap);
+                        continue;
+                    }
+                    tc += (lr > 0.0 ? rem / lr : seg) * (1.0 - 1e-9);
+                    rem = 0.0;
+                    break;
                 }
+                const std::int64_t n = std::int64_t(std::floor(tc * (1.0 - 1e-9) / dt));
+                if (n >= 1) jumpTo = k + n;
             }
             break;
         }
