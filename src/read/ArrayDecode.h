@@ -3,10 +3,14 @@
 
 #include <splinevdb/read/ArrayLayout.h>
 
+#include <splinevdb/read/MedicalReaders.h>
+#include <splinevdb/read/VolumeReader.h>
+
 #include <openvdb/util/NullInterrupter.h>
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +34,26 @@ std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, Sc
 /// F64 values beyond the float range throw Error naming @a path and the element number.
 void decodeBuffer(const std::string& path, const unsigned char* src, std::size_t count, ScalarType type,
                   Endian endian, float* dst);
+
+/// @brief An uncompressed block of scalar samples in one file, x fastest, at a byte offset.
+struct RawPayload {
+    std::string file;             ///< the file holding the samples
+    std::uint64_t offset = 0;     ///< byte offset of the first sample
+    ScalarType type = ScalarType::U8; ///< element type in the file
+    Endian endian = Endian::Little;   ///< byte order in the file
+};
+
+/// @brief readNrrd() without the data: the header's volume (no values) and, when the samples are
+/// one raw-encoded x-fastest block of 3-D scalars, where they lie.
+DenseVolume readNrrdHeader(const std::string& path, const VolumeSelect& sel, std::optional<RawPayload>& payload);
+
+/// @brief readMetaImage() without the data: the header's volume (no values) and, when the samples are
+/// one uncompressed single-channel block (LOCAL or one data file), where they lie.
+DenseVolume readMetaImageHeader(const std::string& path, const VolumeSelect& sel, std::optional<RawPayload>& payload);
+
+/// @brief When readVolume(@a path, @a opt) would read one uncompressed x-fastest block (raw, NRRD, MetaImage),
+/// fills @a meta with the volume it would return, without values, and returns the block; otherwise nullopt.
+std::optional<RawPayload> streamableVolume(const std::string& path, const ReadOptions& opt, DenseVolume& meta);
 
 } // namespace detail
 } // namespace splinevdb

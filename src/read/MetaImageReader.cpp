@@ -93,9 +93,8 @@ std::string inflateAll(const std::string& path, const std::string& packed, std::
     return out;
 }
 
-} // namespace
-
-DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
+                              openvdb::util::NullInterrupter* interrupter, std::optional<detail::RawPayload>* payload)
 {
     const std::uint64_t size = detail::fileSize(path);
     std::ifstream in(path, std::ios::binary);
@@ -231,8 +230,13 @@ DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel, open
                 } else if (hs > 0) offset = std::uint64_t(hs);
             }
         }
+        if (payload) {
+            *payload = std::nullopt;
+            if (!compressed && files.size() == 1 && ndims <= 3 && channels == 1)
+                *payload = detail::RawPayload{files[0], offset, type, msb ? Endian::Big : Endian::Little};
+        }
         const std::uint64_t perFile = expected / files.size();
-        for (std::size_t f = 0; f < files.size(); ++f) {
+        for (std::size_t f = 0; !payload && f < files.size(); ++f) {
             const std::string& file = files[f];
             const std::uint64_t fsize = detail::fileSize(file);
             const std::uint64_t want = files.size() == 1 ? expected : perFile;
@@ -247,7 +251,7 @@ DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel, open
                 bytes += readBytes(file, offset, want);
             }
         }
-        if (bytes.size() < expected)
+        if (!payload && bytes.size() < expected)
             throw Error(path, "the data files hold " + std::to_string(bytes.size()) + " bytes, expected "
                                   + std::to_string(expected));
     } catch (...) {
@@ -261,14 +265,16 @@ DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel, open
     vol.sourceFormat = "metaimage";
     vol.sourceType = scalarTypeName(type);
     vol.dims = {{std::size_t(n[0]), std::size_t(n[1]), std::size_t(n[2])}};
-    vol.values.resize(vol.size());
-    const unsigned char* src = reinterpret_cast<const unsigned char*>(bytes.data()) + frame * vol.size() * channels * esize;
-    const Endian endian = msb ? Endian::Big : Endian::Little;
-    if (channels == 1) {
-        detail::decodeBuffer(path, src, vol.size(), type, endian, vol.values.data());
-    } else {
-        for (std::size_t v = 0; v < vol.size(); ++v)
-            detail::decodeBuffer(path, src + (v * channels + channel) * esize, 1, type, endian, &vol.values[v]);
+    if (!payload) {
+        vol.values.resize(vol.size());
+        const unsigned char* src = reinterpret_cast<const unsigned char*>(bytes.data()) + frame * vol.size() * channels * esize;
+        const Endian endian = msb ? Endian::Big : Endian::Little;
+        if (channels == 1) {
+            detail::decodeBuffer(path, src, vol.size(), type, endian, vol.values.data());
+        } else {
+            for (std::size_t v = 0; v < vol.size(); ++v)
+                detail::decodeBuffer(path, src + (v * channels + channel) * esize, 1, type, endian, &vol.values[v]);
+        }
     }
 
     VolumeGeometry& g = vol.geometry;
@@ -298,6 +304,19 @@ DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel, open
     vol.space = "LPS"; // ITK / MetaIO physical space
     vol.units = "mm";
     return vol;
+}
+
+} // namespace
+
+DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+{
+    return readMetaImageImpl(path, sel, interrupter, nullptr);
+}
+
+DenseVolume detail::readMetaImageHeader(const std::string& path, const VolumeSelect& sel,
+                                        std::optional<detail::RawPayload>& payload)
+{
+    return readMetaImageImpl(path, sel, nullptr, &payload);
 }
 
 } // namespace splinevdb

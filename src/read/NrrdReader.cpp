@@ -11,9 +11,13 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <unistd.h>
 #include <vector>
+
+namespace fs = std::filesystem;
 
 namespace splinevdb {
 
@@ -72,9 +76,66 @@ std::string spaceName(int space)
 
 bool isTimeKind(int kind) { return kind == nrrdKindTime; }
 
-} // namespace
+/// Byte offset just past the blank line that ends an attached NRRD header.
+std::uint64_t attachedDataStart(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.empty() || line == "\r") return std::uint64_t(in.tellg());
+        if (in.tellg() > std::streamoff(1) << 24) break;
+    }
+    throw Error(path, "the NRRD header has no blank line before the data");
+}
 
-DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+/// Byte offset after @a lines lines from @a offset of @a path.
+std::uint64_t skipLines(const std::string& path, std::uint64_t offset, int lines)
+{
+    std::ifstream in(path, std::ios::binary);
+    in.seekg(std::streamoff(offset));
+    std::string line;
+    for (int n = 0; n < lines; ++n)
+        if (!std::getline(in, line)) throw Error(path, "the data file ends within its 'line skip'");
+    return std::uint64_t(in.tellg());
+}
+
+/// The streamable block of a raw-encoded NRRD, or nullopt.
+std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd& hdr, const NrrdIoState& nio,
+                                             const std::string& tname)
+{
+    if (nio.encoding != nrrdEncodingRaw || nio.dataFNFormat || nio.dataFNArr->len > 1) return std::nullopt;
+    if (tname == "i64" || tname == "u64" || tname == "f64") return std::nullopt; // f64 overflow maps to NaN in readNrrd
+    detail::RawPayload p;
+    p.type = parseScalarType(tname);
+    const std::size_t esize = scalarTypeSize(p.type);
+    if (esize > 1 && nio.endian != airEndianLittle && nio.endian != airEndianBig) return std::nullopt;
+    p.endian = nio.endian == airEndianBig ? Endian::Big : Endian::Little;
+    std::uint64_t base = 0;
+    if (nio.dataFNArr->len == 1) {
+        fs::path f = nio.dataFN[0];
+        if (f.is_relative()) f = fs::path(path).parent_path() / f;
+        p.file = f.string();
+    } else {
+        p.file = path;
+        base = attachedDataStart(path);
+    }
+    base = skipLines(p.file, base, nio.lineSkip);
+    std::uint64_t bytes = esize;
+    for (unsigned a = 0; a < hdr.dim; ++a) bytes *= hdr.axis[a].size;
+    if (nio.byteSkip == -1) {
+        const std::uint64_t size = detail::fileSize(p.file);
+        if (size < bytes) return std::nullopt; // readNrrd reports it
+        p.offset = size - bytes;
+    } else if (nio.byteSkip >= 0) {
+        p.offset = base + std::uint64_t(nio.byteSkip);
+    } else {
+        return std::nullopt;
+    }
+    return p;
+}
+
+DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
+                         std::optional<detail::RawPayload>* payload)
 {
     detail::fileSize(path); // exists, is a file
     std::unique_ptr<Nrrd, NrrdDeleter> nrrd(nrrdNew());
@@ -140,39 +201,49 @@ DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::
         throw Error(path, "is a 3-D volume (sizes " + sizes + "): --frame and --channel apply to 4-D inputs only");
     }
 
-    // Now the data.
-    if (interrupter) interrupter->start(("reading " + path).c_str());
-    std::unique_ptr<Nrrd, NrrdDeleter> data(nrrdNew());
-    if (nrrdLoad(data.get(), path.c_str(), nullptr)) {
-        if (interrupter) interrupter->end();
-        throw Error(path, "cannot read the NRRD data: " + biffText());
-    }
-    if (interrupter) interrupter->end();
-
     DenseVolume vol;
     vol.sourceFile = path;
     vol.sourceFormat = "nrrd";
     vol.sourceType = tname;
-    std::array<std::uint64_t, 3> n{{1, 1, 1}}, stride{{0, 0, 0}};
-    std::vector<std::uint64_t> axisStride(dim);
-    std::uint64_t s = 1;
-    for (unsigned a = 0; a < dim; ++a) axisStride[a] = s, s *= data->axis[a].size;
-    for (std::size_t c = 0; c < spatial.size(); ++c) n[c] = data->axis[spatial[c]].size, stride[c] = axisStride[spatial[c]];
-    const std::uint64_t base = extra.empty() ? 0 : pick * axisStride[extra[0]];
-    for (int c = 0; c < 3; ++c) vol.dims[c] = std::size_t(n[c]);
-    vol.values.resize(vol.size());
+    const Nrrd* hdr = nrrd.get();
+    if (payload) {
+        *payload = std::nullopt;
+        bool inOrder = extra.empty();
+        for (std::size_t c = 0; c < spatial.size(); ++c) inOrder = inOrder && spatial[c] == c;
+        if (inOrder) *payload = rawPayload(path, *hdr, *nio, tname);
+        for (std::size_t c = 0; c < spatial.size(); ++c) vol.dims[c] = std::size_t(hdr->axis[spatial[c]].size);
+        for (std::size_t c = spatial.size(); c < 3; ++c) vol.dims[c] = 1;
+    } else {
+        // Now the data.
+        if (interrupter) interrupter->start(("reading " + path).c_str());
+        std::unique_ptr<Nrrd, NrrdDeleter> data(nrrdNew());
+        if (nrrdLoad(data.get(), path.c_str(), nullptr)) {
+            if (interrupter) interrupter->end();
+            throw Error(path, "cannot read the NRRD data: " + biffText());
+        }
+        if (interrupter) interrupter->end();
 
-    double (*lookup)(const void*, size_t) = nrrdDLookup[data->type];
-    const void* ptr = data->data;
-    const bool isF64 = data->type == nrrdTypeDouble;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vol.dims[2]), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t k = r.begin(); k != r.end(); ++k)
-            for (std::size_t j = 0; j < vol.dims[1]; ++j)
-                for (std::size_t i = 0; i < vol.dims[0]; ++i) {
-                    const double v = lookup(ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
-                    vol.at(i, j, k) = (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
-                }
-    });
+        std::array<std::uint64_t, 3> n{{1, 1, 1}}, stride{{0, 0, 0}};
+        std::vector<std::uint64_t> axisStride(dim);
+        std::uint64_t s = 1;
+        for (unsigned a = 0; a < dim; ++a) axisStride[a] = s, s *= data->axis[a].size;
+        for (std::size_t c = 0; c < spatial.size(); ++c) n[c] = data->axis[spatial[c]].size, stride[c] = axisStride[spatial[c]];
+        const std::uint64_t base = extra.empty() ? 0 : pick * axisStride[extra[0]];
+        for (int c = 0; c < 3; ++c) vol.dims[c] = std::size_t(n[c]);
+        vol.values.resize(vol.size());
+
+        double (*lookup)(const void*, size_t) = nrrdDLookup[data->type];
+        const void* ptr = data->data;
+        const bool isF64 = data->type == nrrdTypeDouble;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vol.dims[2]), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k)
+                for (std::size_t j = 0; j < vol.dims[1]; ++j)
+                    for (std::size_t i = 0; i < vol.dims[0]; ++i) {
+                        const double v = lookup(ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
+                        vol.at(i, j, k) = (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
+                    }
+        });
+    }
 
     // Geometry: world = origin + sum_c dir_c * index_c.
     VolumeGeometry& g = vol.geometry;
@@ -187,7 +258,7 @@ DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::
                 g.spacing[2] = 1.0;
                 continue;
             }
-            const double* d = data->axis[spatial[c]].spaceDirection;
+            const double* d = hdr->axis[spatial[c]].spaceDirection;
             const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
             if (!(len > 0.0) || !std::isfinite(len))
                 throw Error(path, "NRRD space direction of axis " + std::to_string(spatial[c])
@@ -195,12 +266,12 @@ DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::
             g.spacing[c] = len;
             for (int r = 0; r < 3; ++r) g.direction(r, c) = d[r] / len;
         }
-        for (int r = 0; r < 3; ++r) g.origin[r] = std::isfinite(data->spaceOrigin[r]) ? data->spaceOrigin[r] : 0.0;
-        vol.space = spaceName(data->space);
-        if (data->spaceUnits[0] && data->spaceUnits[0][0]) vol.units = data->spaceUnits[0];
+        for (int r = 0; r < 3; ++r) g.origin[r] = std::isfinite(hdr->spaceOrigin[r]) ? hdr->spaceOrigin[r] : 0.0;
+        vol.space = spaceName(hdr->space);
+        if (hdr->spaceUnits[0] && hdr->spaceUnits[0][0]) vol.units = hdr->spaceUnits[0];
     } else {
         for (std::size_t c = 0; c < spatial.size(); ++c) {
-            const auto& ax = data->axis[spatial[c]];
+            const auto& ax = hdr->axis[spatial[c]];
             g.spacing[c] = std::isfinite(ax.spacing) && ax.spacing != 0.0 ? std::abs(ax.spacing) : 1.0;
             if (std::isfinite(ax.spacing) && ax.spacing < 0.0) g.direction(c, c) = -1.0;
             g.origin[c] = std::isfinite(ax.min) ? ax.min : 0.0;
@@ -208,6 +279,19 @@ DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::
         }
     }
     return vol;
+}
+
+} // namespace
+
+DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+{
+    return readNrrdImpl(path, sel, interrupter, nullptr);
+}
+
+DenseVolume detail::readNrrdHeader(const std::string& path, const VolumeSelect& sel,
+                                   std::optional<detail::RawPayload>& payload)
+{
+    return readNrrdImpl(path, sel, nullptr, &payload);
 }
 
 } // namespace splinevdb

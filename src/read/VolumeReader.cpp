@@ -1,4 +1,6 @@
 // Format dispatch for dense volume inputs.
+#include "ArrayDecode.h"
+
 #include <splinevdb/read/NpyReader.h>
 #include <splinevdb/read/RawReader.h>
 #include <splinevdb/read/VolumeReader.h>
@@ -185,6 +187,56 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     }
     vol.geometry = geometry;
     return vol;
+}
+
+std::optional<detail::RawPayload> detail::streamableVolume(const std::string& path, const ReadOptions& opt, DenseVolume& meta)
+{
+    const bool rawGiven = opt.dims || opt.type || opt.endian || opt.offset;
+    std::string format;
+    try {
+        format = volumeFormat(path, opt.format, rawGiven);
+    } catch (const Error&) {
+        return std::nullopt; // readVolume reports it
+    }
+    if (!opt.series.empty() || !opt.array.empty()) return std::nullopt;
+    VolumeGeometry geometry;
+    if (opt.spacing) geometry.spacing = *opt.spacing;
+    if (opt.origin) geometry.origin = *opt.origin;
+    try {
+        makeTransform(geometry);
+    } catch (const Error&) {
+        return std::nullopt;
+    }
+    DenseVolume vol;
+    std::optional<RawPayload> payload;
+    if (format == "raw") {
+        if (!opt.dims || !opt.type || opt.axes != Axes::ZYX || opt.select.frame || opt.select.channel) return std::nullopt;
+        const std::array<std::uint64_t, 3> d = *opt.dims;
+        checkedSampleCount(path, d, scalarTypeSize(*opt.type));
+        vol.sourceFile = path;
+        vol.sourceFormat = "raw";
+        vol.sourceType = scalarTypeName(*opt.type);
+        vol.dims = {{std::size_t(d[0]), std::size_t(d[1]), std::size_t(d[2])}};
+        vol.geometry = geometry;
+        payload = RawPayload{path, opt.offset.value_or(0), *opt.type, opt.endian.value_or(Endian::Little)};
+    } else if (format == "nrrd" || format == "metaimage") {
+        if (rawGiven) return std::nullopt;
+        vol = format == "nrrd" ? readNrrdHeader(path, opt.select, payload) : readMetaImageHeader(path, opt.select, payload);
+        if (!payload) return std::nullopt;
+        // As readVolume does for header formats.
+        if (opt.spacing) vol.geometry.spacing = *opt.spacing;
+        if (opt.origin) vol.geometry.origin = *opt.origin;
+        try {
+            makeTransform(vol.geometry);
+        } catch (const Error&) {
+            return std::nullopt;
+        }
+        applyWorld(vol, opt.world);
+    } else {
+        return std::nullopt;
+    }
+    meta = std::move(vol);
+    return payload;
 }
 
 } // namespace splinevdb

@@ -144,40 +144,33 @@ std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float bac
     return desc;
 }
 
-/// Raw x-fastest input whose value options need no global pass: converted slab by slab.
-bool canStream(const std::string& input, const ConvertOptions& opt)
+namespace {
+
+/// Value options that need no global pass over the samples, so each slab can be transformed alone.
+bool valuesStreamable(const ValueOptions& v)
 {
-    const ReadOptions& r = opt.read;
-    const bool rawGiven = r.dims || r.type || r.endian || r.offset;
-    std::string format;
-    try {
-        format = volumeFormat(input, r.format, rawGiven);
-    } catch (const Error&) {
-        return false; // readVolume reports it
-    }
-    if (format != "raw" || !r.dims || !r.type || r.axes != Axes::ZYX || r.select.frame || r.select.channel) return false;
-    const ValueOptions& v = opt.values;
     if (v.normalize && !v.window) return false;
     if (v.invert && !(v.normalize && v.window)) return false;
     return true;
 }
 
-/// Reads a raw file in z slabs of a few MB, each decoded, transformed and copied into the grid,
-/// so peak memory is the grid plus one slab. Fills @a meta (no values) and the range of @a res.
-openvdb::FloatGrid::Ptr streamRawToGrid(const std::string& input, const ConvertOptions& opt, const GridOptions& gopt,
-                                        DenseVolume& meta, ConvertResult& res, bool& hasRange, std::string& desc,
-                                        openvdb::util::NullInterrupter* interrupter)
+/// Reads the x-fastest block @a p in z slabs of a few MB, each decoded, transformed and copied into the grid,
+/// so peak memory is the grid plus one slab. @a meta is the volume (no values) readVolume would give;
+/// fills the range of @a res.
+openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::RawPayload& p, const ConvertOptions& opt,
+                                     const GridOptions& gopt, const DenseVolume& meta, ConvertResult& res,
+                                     bool& hasRange, std::string& desc, openvdb::util::NullInterrupter* interrupter)
 {
-    const ReadOptions& r = opt.read;
-    const std::array<std::uint64_t, 3> d = *r.dims;
-    const ScalarType type = *r.type;
+    const std::array<std::uint64_t, 3> d{{meta.dims[0], meta.dims[1], meta.dims[2]}};
+    const ScalarType type = p.type;
     const std::size_t esize = scalarTypeSize(type);
     const std::uint64_t count = checkedSampleCount(input, d, esize);
-    const std::uint64_t offset = r.offset.value_or(0);
-    const std::uint64_t size = detail::fileSize(input);
+    const std::uint64_t offset = p.offset;
+    const std::uint64_t size = detail::fileSize(p.file);
     if (size < offset || size - offset < count * esize) {
-        readVolume(input, r); // throws the raw reader's size message before allocating
-        throw Error(input, "file too small for its dims and type");
+        readVolume(input, opt.read); // throws the reader's own size message
+        throw Error(p.file, "holds " + std::to_string(size > offset ? size - offset : 0) + " data bytes, expected "
+                                + std::to_string(count * esize) + ": the file is truncated or the header is wrong");
     }
     constexpr std::uint64_t maxDim = std::uint64_t(std::numeric_limits<std::int32_t>::max());
     if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
@@ -185,12 +178,6 @@ openvdb::FloatGrid::Ptr streamRawToGrid(const std::string& input, const ConvertO
     if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance) || gopt.tolerance < 0.0f || gopt.name.empty())
         throw Error(input, "invalid background, tolerance or grid name");
 
-    meta.sourceFile = input;
-    meta.sourceFormat = "raw";
-    meta.sourceType = scalarTypeName(type);
-    meta.dims = {{std::size_t(d[0]), std::size_t(d[1]), std::size_t(d[2])}};
-    if (r.spacing) meta.geometry.spacing = *r.spacing;
-    if (r.origin) meta.geometry.origin = *r.origin;
     openvdb::math::Transform::Ptr xform;
     try {
         xform = makeTransform(meta.geometry);
@@ -208,9 +195,9 @@ openvdb::FloatGrid::Ptr streamRawToGrid(const std::string& input, const ConvertO
     std::size_t slab = std::max<std::size_t>(1, (std::size_t(16) << 20) / std::max<std::size_t>(1, sliceBytes)) / leaf * leaf;
     slab = std::max(slab, leaf);
 
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(input.c_str(), "rb"), &std::fclose);
-    if (!file) throw Error(input, std::string("cannot open for reading: ") + std::strerror(errno));
-    if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0) throw Error(input, "cannot seek to the data");
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(p.file.c_str(), "rb"), &std::fclose);
+    if (!file) throw Error(p.file, std::string("cannot open for reading: ") + std::strerror(errno));
+    if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0) throw Error(p.file, "cannot seek to the data");
 
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     std::size_t nonFinite = 0;
@@ -227,10 +214,10 @@ openvdb::FloatGrid::Ptr streamRawToGrid(const std::string& input, const ConvertO
         const std::size_t nk = std::min(slab, nz - k0), n = nx * ny * nk;
         bytes.resize(n * esize);
         if (std::fread(bytes.data(), esize, n, file.get()) != n)
-            throw Error(input, "read failed at slice " + std::to_string(k0) + ": the file ended early or is unreadable");
+            throw Error(p.file, "read failed at slice " + std::to_string(k0) + ": the file ended early or is unreadable");
         part.dims = {{nx, ny, nk}};
         part.values.resize(n);
-        detail::decodeBuffer(input, bytes.data(), n, type, r.endian.value_or(Endian::Little), part.values.data());
+        detail::decodeBuffer(input, bytes.data(), n, type, p.endian, part.values.data());
         double plo, phi;
         if (finiteRange(part, plo, phi)) lo = std::min(lo, plo), hi = std::max(hi, phi);
         const NonFiniteReport nf = findNonFinite(part);
@@ -267,6 +254,8 @@ openvdb::FloatGrid::Ptr streamRawToGrid(const std::string& input, const ConvertO
     return grid;
 }
 
+} // namespace
+
 ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
                            openvdb::util::NullInterrupter* interrupter)
 {
@@ -302,8 +291,10 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     bool hasRange = false;
     std::string transformDesc;
     openvdb::FloatGrid::Ptr grid;
-    if (canStream(input, opt)) {
-        grid = streamRawToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
+    std::optional<detail::RawPayload> payload;
+    if (valuesStreamable(opt.values)) payload = detail::streamableVolume(input, opt.read, vol);
+    if (payload) {
+        grid = streamToGrid(input, *payload, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
     } else {
         vol = readVolume(input, opt.read, interrupter);
         hasRange = finiteRange(vol, res.minValue, res.maxValue);

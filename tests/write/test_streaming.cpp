@@ -1,14 +1,20 @@
-// Raw inputs convert slab by slab: the streamed grid equals the in-memory conversion of the same data.
+// Raw, uncompressed NRRD and MetaImage inputs convert slab by slab: the streamed grid equals the in-memory conversion.
+#include <splinevdb/grid/GridFromDense.h>
+#include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/write/Convert.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>
 
 #include "TestSupport.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 using namespace splinevdb;
@@ -106,4 +112,124 @@ TEST(Streaming, NonFiniteInALaterSlabNamesItsVoxel)
     EXPECT_FALSE(testsupport::exists(dir + "/out.vdb"));
     o.grid.nonFinite = NonFinitePolicy::Zero;
     EXPECT_EQ(convertToVdb(dir + "/v.raw", dir + "/out.vdb", o).nonFinite, 1u);
+}
+
+// Uncompressed NRRD and MetaImage stream their raw payload the same way.
+namespace {
+
+struct Recorder : openvdb::util::NullInterrupter {
+    std::vector<std::string> names;
+    void start(const char* name) override { names.emplace_back(name ? name : ""); }
+};
+
+std::int16_t value16(int i, int j, int k) { return std::int16_t(std::lround(value(i, j, k)) - 7 * ((i + j + k) % 3 == 0)); }
+
+template <typename T> void putSamples(std::ofstream& f, bool bigEndian)
+{
+    std::vector<char> bytes;
+    bytes.reserve(std::size_t(NX) * NY * NZ * sizeof(T));
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) {
+                const T v = std::is_same<T, float>::value ? T(value(i, j, k)) : T(value16(i, j, k));
+                char b[sizeof(T)];
+                std::memcpy(b, &v, sizeof(T));
+                if (bigEndian) std::reverse(b, b + sizeof(T));
+                bytes.insert(bytes.end(), b, b + sizeof(T));
+            }
+    f.write(bytes.data(), std::streamsize(bytes.size()));
+}
+
+/// Writes the four layouts; returns their paths.
+std::vector<std::string> writeHeaderFiles(const std::string& dir)
+{
+    const std::string sizes = std::to_string(NX) + " " + std::to_string(NY) + " " + std::to_string(NZ);
+    {
+        std::ofstream f(dir + "/attached.nrrd", std::ios::binary);
+        f << "NRRD0004\n# attached raw, big endian\ntype: short\ndimension: 3\nspace: left-posterior-superior\n"
+          << "sizes: " << sizes << "\nspace directions: (0.9,0,0) (0,0.8,0.1) (0,0,1.5)\n"
+          << "space origin: (-10,20,30.5)\nspace units: \"mm\" \"mm\" \"mm\"\nendian: big\nencoding: raw\n\n";
+        putSamples<std::int16_t>(f, true);
+    }
+    {
+        std::ofstream h(dir + "/detached.nhdr", std::ios::binary);
+        h << "NRRD0004\ntype: float\ndimension: 3\nsizes: " << sizes << "\nspacings: 0.5 0.7 2\naxis mins: 1 2 3\n"
+          << "endian: little\nencoding: raw\nline skip: 1\nbyte skip: 16\ndata file: detached.data\n";
+        std::ofstream f(dir + "/detached.data", std::ios::binary);
+        f << "a text line\n" << std::string(16, 'x');
+        putSamples<float>(f, false);
+    }
+    {
+        std::ofstream f(dir + "/local.mha", std::ios::binary);
+        f << "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n"
+          << "TransformMatrix = 0 1 0 -1 0 0 0 0 1\nOffset = 5 -6 7\nElementSpacing = 0.6 0.6 1.25\n"
+          << "DimSize = " << sizes << "\nElementType = MET_SHORT\nElementDataFile = LOCAL\n";
+        putSamples<std::int16_t>(f, false);
+    }
+    {
+        std::ofstream h(dir + "/detached.mhd", std::ios::binary);
+        h << "ObjectType = Image\nNDims = 3\nElementByteOrderMSB = True\nHeaderSize = 32\nElementSpacing = 1 2 3\n"
+          << "DimSize = " << sizes << "\nElementType = MET_FLOAT\nElementDataFile = detached.img\n";
+        std::ofstream f(dir + "/detached.img", std::ios::binary);
+        f << std::string(32, '\0');
+        putSamples<float>(f, true);
+    }
+    return {dir + "/attached.nrrd", dir + "/detached.nhdr", dir + "/local.mha", dir + "/detached.mhd"};
+}
+
+} // namespace
+
+TEST(Streaming, UncompressedNrrdAndMetaImageEqualTheInMemoryConversion)
+{
+    const std::string dir = testsupport::tempDir("streaming_headers");
+    for (const std::string& path : writeHeaderFiles(dir)) {
+        for (const std::string variant : {"plain", "world file, spacing, background"}) {
+            SCOPED_TRACE(path + " " + variant);
+            ConvertOptions o;
+            if (variant != "plain") {
+                o.read.world = WorldConvention::File;
+                o.read.spacing = openvdb::Vec3d(0.25, 0.5, 4.0);
+                o.grid.background = 3.0f;
+                o.grid.tolerance = 0.5f;
+            }
+            Recorder rec;
+            const ConvertResult a = convertToVdb(path, dir + "/out.vdb", o, &rec);
+            ASSERT_FALSE(rec.names.empty());
+            EXPECT_EQ(rec.names[0], "streaming " + path);
+
+            // The in-memory conversion of the same file.
+            const DenseVolume vol = readVolume(path, o.read);
+            const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, o.grid);
+            const openvdb::FloatGrid::Ptr got = grid(dir + "/out.vdb");
+            EXPECT_EQ(a.dims, vol.dims);
+            EXPECT_EQ(a.sourceFormat, vol.sourceFormat);
+            EXPECT_EQ(a.sourceType, vol.sourceType);
+            EXPECT_EQ(a.world, vol.space.empty() ? "file" : vol.space);
+            EXPECT_EQ(got->transform(), ref->transform());
+            EXPECT_EQ(got->background(), ref->background());
+            EXPECT_GT(a.activeVoxels, 100000u);
+            EXPECT_EQ(a.activeVoxels, ref->activeVoxelCount());
+            auto acc = ref->getConstAccessor();
+            for (auto it = got->cbeginValueOn(); it; ++it) {
+                ASSERT_TRUE(acc.isValueOn(it.getCoord())) << it.getCoord();
+                ASSERT_EQ(*it, acc.getValue(it.getCoord())) << it.getCoord();
+            }
+            const VdbFileContents file = readVdbFile(dir + "/out.vdb");
+            EXPECT_EQ(file.metadata->metaValue<std::string>(filemeta::kSourceSpace), vol.fileSpace);
+            const auto units = file.metadata->getMetadata<openvdb::StringMetadata>(filemeta::kUnits);
+            EXPECT_EQ(units ? units->value() : std::string(), vol.units);
+        }
+    }
+}
+
+TEST(Streaming, TruncatedPayloadGivesTheReadersError)
+{
+    const std::string dir = testsupport::tempDir("streaming_truncated");
+    const std::vector<std::string> paths = writeHeaderFiles(dir);
+    std::filesystem::resize_file(dir + "/detached.img", 1000);
+    const std::string viaConvert = testsupport::errorOf([&] { convertToVdb(paths[3], dir + "/out.vdb", ConvertOptions()); });
+    const std::string viaRead = testsupport::errorOf([&] { readVolume(paths[3], ReadOptions()); });
+    EXPECT_FALSE(viaRead.empty());
+    EXPECT_EQ(viaConvert, viaRead);
+    EXPECT_FALSE(testsupport::exists(dir + "/out.vdb"));
 }
