@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -54,6 +55,11 @@ DenseVolume readMetaImageHeader(const std::string& path, const VolumeSelect& sel
 /// @brief When readVolume(@a path, @a opt) would read one uncompressed x-fastest block (raw, NRRD, MetaImage),
 /// fills @a meta with the volume it would return, without values, and returns the block; otherwise nullopt.
 std::optional<RawPayload> streamableVolume(const std::string& path, const ReadOptions& opt, DenseVolume& meta);
+
+/// @brief Reads a TIFF stack as readTiffStack() does, handing each slice (nx*ny floats, x fastest) and its z to @a slice
+/// instead of keeping it; fills @a vol's provenance and dims (nx, ny as soon as the first page is open).
+void readTiffSlices(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
+                    DenseVolume& vol, const std::function<void(const float*, std::size_t)>& slice);
 
 } // namespace detail
 } // namespace splinevdb

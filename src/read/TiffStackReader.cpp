@@ -1,4 +1,6 @@
 // TIFF stacks via OpenImageIO: one multi-page file, or a directory / glob of slices in natural order.
+#include "ArrayDecode.h"
+
 #include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/util/Error.h>
 
@@ -86,16 +88,17 @@ std::vector<std::string> tiffStackFiles(const std::string& path)
     return files;
 }
 
-DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+void detail::readTiffSlices(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
+                            DenseVolume& vol, const std::function<void(const float*, std::size_t)>& slice)
 {
     if (sel.frame) throw Error(path, "--frame does not apply to TIFF stacks");
     const std::vector<std::string> files = tiffStackFiles(path);
-    DenseVolume vol;
     vol.sourceFile = path;
     vol.sourceFormat = "tiff";
     std::size_t nx = 0, ny = 0, nz = 0;
     int channels = 0;
     std::vector<unsigned char> raw;
+    std::vector<float> values;
     if (interrupter) interrupter->start(("reading " + path).c_str());
     struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
     for (std::size_t f = 0; f < files.size(); ++f) {
@@ -109,6 +112,7 @@ DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel, open
             if (spec.depth > 1) throw Error(file, "is a volume TIFF (depth > 1): expected 2-D pages");
             if (nz == 0) {
                 nx = std::size_t(spec.width), ny = std::size_t(spec.height), channels = spec.nchannels;
+                vol.dims = {{nx, ny, 0}};
                 vol.sourceType = typeName(spec.format);
                 if (channels > 1 && !sel.channel)
                     throw Error(file, "has " + std::to_string(channels)
@@ -129,9 +133,8 @@ DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel, open
             raw.resize(nx * ny * native.size());
             if (!in->read_image(sub, 0, c, c + 1, native, raw.data()))
                 throw Error(file, "cannot read page " + std::to_string(sub) + ": " + in->geterror());
-            const std::size_t base = vol.values.size();
-            vol.values.resize(base + nx * ny);
-            float* dst = vol.values.data() + base;
+            values.resize(nx * ny);
+            float* dst = values.data();
             if (!OIIO::convert_pixel_values(native, raw.data(), OIIO::TypeDesc::FLOAT, dst, int(nx * ny)))
                 throw Error(file, std::string("cannot convert pixel type ") + native.c_str() + " to float");
             if (native.basetype != OIIO::TypeDesc::FLOAT && native.basetype != OIIO::TypeDesc::HALF
@@ -150,10 +153,19 @@ DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel, open
                     }
                 }
             }
+            slice(dst, nz);
             ++nz;
         }
     }
     vol.dims = {{nx, ny, nz}};
+}
+
+DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+{
+    DenseVolume vol;
+    detail::readTiffSlices(path, sel, interrupter, vol, [&vol](const float* v, std::size_t) {
+        vol.values.insert(vol.values.end(), v, v + vol.dims[0] * vol.dims[1]);
+    });
     return vol;
 }
 

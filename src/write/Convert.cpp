@@ -154,9 +154,96 @@ bool valuesStreamable(const ValueOptions& v)
     return true;
 }
 
-/// Reads the x-fastest block @a p in z slabs of a few MB, each decoded, transformed and copied into the grid,
-/// so peak memory is the grid plus one slab. @a meta is the volume (no values) readVolume would give;
-/// fills the range of @a res.
+/// Builds the grid from z slabs handed to it in order: each is checked for non-finite samples,
+/// transformed by the value options and copied into the grid, so peak memory is the grid plus one slab.
+class SlabSink {
+public:
+    SlabSink(const std::string& input, const VolumeGeometry& geometry, const ConvertOptions& opt, const GridOptions& gopt)
+        : mInput(input), mOpt(opt), mGopt(gopt)
+    {
+        if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance) || gopt.tolerance < 0.0f || gopt.name.empty())
+            throw Error(input, "invalid background, tolerance or grid name");
+        openvdb::math::Transform::Ptr xform;
+        try {
+            xform = makeTransform(geometry);
+        } catch (const Error& e) {
+            throw Error(input, e.what());
+        }
+        mGrid = openvdb::FloatGrid::create(gopt.background);
+        mGrid->setName(gopt.name);
+        mGrid->setGridClass(gopt.gridClass);
+        mGrid->setTransform(xform);
+        mPart.sourceFile = input;
+    }
+
+    /// Slices to hand over at once for slices of @a nx * @a ny samples: about 16 MB, a multiple of the leaf size.
+    static std::size_t slabSlices(std::size_t nx, std::size_t ny)
+    {
+        const std::size_t leaf = openvdb::FloatTree::LeafNodeType::DIM;
+        const std::size_t sliceBytes = nx * ny * sizeof(float);
+        const std::size_t slab = std::max<std::size_t>(1, (std::size_t(16) << 20) / std::max<std::size_t>(1, sliceBytes)) / leaf * leaf;
+        return std::max(slab, leaf);
+    }
+
+    /// The slab buffer to fill: mPart.values of nx*ny*nk samples.
+    DenseVolume& part() { return mPart; }
+
+    /// Adds mPart (dims nx, ny, nk) as slices k0 .. k0+nk-1.
+    void add(std::size_t k0)
+    {
+        DenseVolume& part = mPart;
+        const std::size_t nx = part.dims[0], ny = part.dims[1], nk = part.dims[2];
+        double plo, phi;
+        if (finiteRange(part, plo, phi)) mLo = std::min(mLo, plo), mHi = std::max(mHi, phi);
+        const NonFiniteReport nf = findNonFinite(part);
+        if (nf.count > 0) {
+            if (mNonFinite == 0) mFirst = {{nf.first[0], nf.first[1], nf.first[2] + k0}};
+            mNonFinite += nf.count;
+            if (mGopt.nonFinite != NonFinitePolicy::Error) {
+                const float sub = mGopt.nonFinite == NonFinitePolicy::Zero ? 0.0f : mGopt.background;
+                for (float& x : part.values)
+                    if (!std::isfinite(x)) x = sub;
+            }
+        }
+        if (mNonFinite > 0 && mGopt.nonFinite == NonFinitePolicy::Error) return; // keep counting, build nothing
+        const std::string d0 = applyValueOptions(part, mOpt.values, mGopt.background);
+        if (k0 == 0) mDesc = d0;
+        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)), openvdb::Coord(int(nx - 1), int(ny - 1), int(k0 + nk - 1)));
+        openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, part.values.data());
+        openvdb::tools::copyFromDense(dense, *mGrid, mGopt.tolerance);
+    }
+
+    /// The grid, after the non-finite policy; fills the range and count of @a res.
+    openvdb::FloatGrid::Ptr finish(ConvertResult& res, bool& hasRange, std::string& desc)
+    {
+        if (mNonFinite > 0 && mGopt.nonFinite == NonFinitePolicy::Error) {
+            std::ostringstream s;
+            s << mNonFinite << " non-finite sample" << (mNonFinite == 1 ? "" : "s") << " (NaN or Inf), the first at voxel ("
+              << mFirst[0] << "," << mFirst[1] << "," << mFirst[2]
+              << "): expected finite values (replace them with the zero or background policy)";
+            throw Error(mInput, s.str());
+        }
+        res.nonFinite = mNonFinite;
+        hasRange = mLo <= mHi;
+        if (hasRange) res.minValue = mLo, res.maxValue = mHi;
+        desc = mDesc;
+        return mGrid;
+    }
+
+private:
+    std::string mInput;
+    const ConvertOptions& mOpt;
+    const GridOptions& mGopt;
+    openvdb::FloatGrid::Ptr mGrid;
+    DenseVolume mPart;
+    double mLo = std::numeric_limits<double>::infinity(), mHi = -std::numeric_limits<double>::infinity();
+    std::size_t mNonFinite = 0;
+    std::array<std::size_t, 3> mFirst{{0, 0, 0}};
+    std::string mDesc;
+};
+
+/// Reads the x-fastest block @a p in z slabs of a few MB into the grid. @a meta is the volume (no values)
+/// readVolume would give; fills the range of @a res.
 openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::RawPayload& p, const ConvertOptions& opt,
                                      const GridOptions& gopt, const DenseVolume& meta, ConvertResult& res,
                                      bool& hasRange, std::string& desc, openvdb::util::NullInterrupter* interrupter)
@@ -175,36 +262,15 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
     constexpr std::uint64_t maxDim = std::uint64_t(std::numeric_limits<std::int32_t>::max());
     if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
         throw Error(input, "dims " + detail::dimsText(d) + " do not fit VDB index coordinates");
-    if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance) || gopt.tolerance < 0.0f || gopt.name.empty())
-        throw Error(input, "invalid background, tolerance or grid name");
-
-    openvdb::math::Transform::Ptr xform;
-    try {
-        xform = makeTransform(meta.geometry);
-    } catch (const Error& e) {
-        throw Error(input, e.what());
-    }
-    auto grid = openvdb::FloatGrid::create(gopt.background);
-    grid->setName(gopt.name);
-    grid->setGridClass(gopt.gridClass);
-    grid->setTransform(xform);
+    SlabSink sink(input, meta.geometry, opt, gopt);
 
     const std::size_t nx = meta.dims[0], ny = meta.dims[1], nz = meta.dims[2];
-    const std::size_t leaf = openvdb::FloatTree::LeafNodeType::DIM;
-    const std::size_t sliceBytes = nx * ny * sizeof(float);
-    std::size_t slab = std::max<std::size_t>(1, (std::size_t(16) << 20) / std::max<std::size_t>(1, sliceBytes)) / leaf * leaf;
-    slab = std::max(slab, leaf);
-
+    const std::size_t slab = SlabSink::slabSlices(nx, ny);
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(p.file.c_str(), "rb"), &std::fclose);
     if (!file) throw Error(p.file, std::string("cannot open for reading: ") + std::strerror(errno));
     if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0) throw Error(p.file, "cannot seek to the data");
 
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    std::size_t nonFinite = 0;
-    std::array<std::size_t, 3> first{{0, 0, 0}};
     std::vector<unsigned char> bytes;
-    DenseVolume part;
-    part.sourceFile = input;
     if (interrupter) interrupter->start(("streaming " + input).c_str());
     for (std::size_t k0 = 0; k0 < nz; k0 += slab) {
         if (interrupter && interrupter->wasInterrupted(int(100 * k0 / nz))) {
@@ -215,43 +281,65 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
         bytes.resize(n * esize);
         if (std::fread(bytes.data(), esize, n, file.get()) != n)
             throw Error(p.file, "read failed at slice " + std::to_string(k0) + ": the file ended early or is unreadable");
+        DenseVolume& part = sink.part();
         part.dims = {{nx, ny, nk}};
         part.values.resize(n);
         detail::decodeBuffer(input, bytes.data(), n, type, p.endian, part.values.data());
-        double plo, phi;
-        if (finiteRange(part, plo, phi)) lo = std::min(lo, plo), hi = std::max(hi, phi);
-        const NonFiniteReport nf = findNonFinite(part);
-        if (nf.count > 0) {
-            if (nonFinite == 0) first = {{nf.first[0], nf.first[1], nf.first[2] + k0}};
-            nonFinite += nf.count;
-            if (gopt.nonFinite != NonFinitePolicy::Error) {
-                const float sub = gopt.nonFinite == NonFinitePolicy::Zero ? 0.0f : gopt.background;
-                for (float& x : part.values)
-                    if (!std::isfinite(x)) x = sub;
-            }
-        }
-        if (nonFinite > 0 && gopt.nonFinite == NonFinitePolicy::Error) continue; // keep counting, build nothing
-        const std::string d0 = applyValueOptions(part, opt.values, gopt.background);
-        if (k0 == 0) desc = d0;
-        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)), openvdb::Coord(int(nx - 1), int(ny - 1), int(k0 + nk - 1)));
-        openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, part.values.data());
-        openvdb::tools::copyFromDense(dense, *grid, gopt.tolerance);
+        sink.add(k0);
     }
     if (interrupter) {
         interrupter->wasInterrupted(100);
         interrupter->end();
     }
-    if (nonFinite > 0 && gopt.nonFinite == NonFinitePolicy::Error) {
-        std::ostringstream s;
-        s << nonFinite << " non-finite sample" << (nonFinite == 1 ? "" : "s") << " (NaN or Inf), the first at voxel ("
-          << first[0] << "," << first[1] << "," << first[2]
-          << "): expected finite values (replace them with the zero or background policy)";
-        throw Error(input, s.str());
+    return sink.finish(res, hasRange, desc);
+}
+
+/// Whether readVolume would read @a input as a TIFF stack without complaint about the options.
+bool tiffStreamable(const std::string& input, const ReadOptions& r)
+{
+    const bool rawGiven = r.dims || r.type || r.endian || r.offset;
+    try {
+        if (volumeFormat(input, r.format, rawGiven) != "tiff") return false;
+    } catch (const Error&) {
+        return false;
     }
-    res.nonFinite = nonFinite;
-    hasRange = lo <= hi;
-    if (hasRange) res.minValue = lo, res.maxValue = hi;
-    return grid;
+    return !rawGiven && r.spacing && r.series.empty();
+}
+
+/// Reads a TIFF stack slice by slice, handing slabs of a few MB to the grid.
+openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const ConvertOptions& opt, const GridOptions& gopt,
+                                         DenseVolume& meta, ConvertResult& res, bool& hasRange, std::string& desc,
+                                         openvdb::util::NullInterrupter* interrupter)
+{
+    const ReadOptions& r = opt.read;
+    VolumeGeometry geometry;
+    if (r.spacing) geometry.spacing = *r.spacing;
+    if (r.origin) geometry.origin = *r.origin;
+    SlabSink sink(input, geometry, opt, gopt);
+    std::size_t k0 = 0, slab = 0;
+    auto flush = [&] {
+        if (sink.part().dims[2] == 0) return;
+        sink.add(k0);
+        k0 += sink.part().dims[2];
+        sink.part().dims[2] = 0;
+        sink.part().values.clear();
+    };
+    if (interrupter) interrupter->start(("streaming " + input).c_str());
+    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    detail::readTiffSlices(input, r.select, nullptr, meta, [&](const float* v, std::size_t z) {
+        if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted while reading");
+        DenseVolume& part = sink.part();
+        const std::size_t nx = meta.dims[0], ny = meta.dims[1];
+        if (slab == 0) slab = SlabSink::slabSlices(nx, ny), part.dims = {{nx, ny, 0}};
+        part.values.insert(part.values.end(), v, v + nx * ny);
+        ++part.dims[2];
+        if (part.dims[2] == slab) flush();
+        (void)z;
+    });
+    flush();
+    meta.geometry = geometry;
+    if (meta.dims[2] == 0) gridFromDense(meta, gopt); // throws the in-memory path's message for an empty stack
+    return sink.finish(res, hasRange, desc);
 }
 
 } // namespace
@@ -295,6 +383,8 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (valuesStreamable(opt.values)) payload = detail::streamableVolume(input, opt.read, vol);
     if (payload) {
         grid = streamToGrid(input, *payload, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
+    } else if (valuesStreamable(opt.values) && tiffStreamable(input, opt.read)) {
+        grid = streamTiffToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
     } else {
         vol = readVolume(input, opt.read, interrupter);
         hasRange = finiteRange(vol, res.minValue, res.maxValue);

@@ -233,3 +233,50 @@ TEST(Streaming, TruncatedPayloadGivesTheReadersError)
     EXPECT_EQ(viaConvert, viaRead);
     EXPECT_FALSE(testsupport::exists(dir + "/out.vdb"));
 }
+
+TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,OpenImageIO");
+    const std::string dir = testsupport::tempDir("streaming_tiff");
+    // 512 x 300 slices: 24-slice slabs, so 40 slices make two of them.
+    std::ofstream(dir + "/make.py")
+        << "import OpenImageIO as oiio, numpy as np, os\n"
+           "d='" << dir << "'\nos.makedirs(d+'/s', exist_ok=True)\n"
+           "j,i=np.meshgrid(np.arange(300),np.arange(512),indexing='ij')\n"
+           "for k in range(40):\n"
+           "  r=np.sqrt((i-256.0)**2+(j-150.0)**2+((k-20)*6.0)**2)\n"
+           "  a=np.where(r<120,np.round(1000-5*r),0).astype('uint16')\n"
+           "  o=oiio.ImageOutput.create('x.tif'); o.open(d+'/s/z%d.tif'%k,oiio.ImageSpec(512,300,1,'uint16'))\n"
+           "  o.write_image(np.ascontiguousarray(a.reshape(300,512,1))); o.close()\n";
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    for (const std::string variant : {"plain", "values"}) {
+        SCOPED_TRACE(variant);
+        ConvertOptions o;
+        o.read.spacing = openvdb::Vec3d(0.5, 0.5, 3.0);
+        o.read.origin = openvdb::Vec3d(1, 2, 3);
+        if (variant == "values") {
+            o.values.rescale = std::make_pair(0.5, 1.0);
+            o.values.threshold = std::make_pair(50.0, 400.0);
+            o.grid.background = -1.0f;
+        }
+        Recorder rec;
+        const ConvertResult a = convertToVdb(dir + "/s", dir + "/out.vdb", o, &rec);
+        ASSERT_FALSE(rec.names.empty());
+        EXPECT_EQ(rec.names[0], "streaming " + dir + "/s");
+        DenseVolume vol = readVolume(dir + "/s", o.read);
+        EXPECT_EQ(a.dims, (std::array<std::size_t, 3>{{512, 300, 40}}));
+        EXPECT_EQ(a.sourceType, "u16");
+        applyValueOptions(vol, o.values, o.grid.background);
+        const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, o.grid);
+        const openvdb::FloatGrid::Ptr got = grid(dir + "/out.vdb");
+        EXPECT_EQ(got->transform(), ref->transform());
+        EXPECT_GT(a.activeVoxels, 100000u);
+        EXPECT_EQ(a.activeVoxels, ref->activeVoxelCount());
+        auto acc = ref->getConstAccessor();
+        for (auto it = got->cbeginValueOn(); it; ++it) {
+            ASSERT_TRUE(acc.isValueOn(it.getCoord())) << it.getCoord();
+            ASSERT_EQ(*it, acc.getValue(it.getCoord())) << it.getCoord();
+        }
+    }
+}
