@@ -8,7 +8,7 @@ find_program(SPLINEVDB_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PAT
 file(GLOB TEST_MODULE_DIRS LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(mod ${TEST_MODULE_DIRS})
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${mod} AND NOT mod STREQUAL "bench" AND NOT mod STREQUAL "data"
-     AND NOT mod STREQUAL "consumer")
+     AND NOT mod STREQUAL "consumer" AND NOT mod STREQUAL "fuzz")
     file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/*.cpp)
     if(srcs)
       add_executable(test_${mod} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/TestSupport.cpp)

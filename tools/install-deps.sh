@@ -7,6 +7,8 @@ export DEBIAN_FRONTEND=noninteractive
 PKGS=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config git
+  # clang + its runtimes: libFuzzer targets (tools/fuzz.sh)
+  clang libclang-rt-14-dev
   # core: OpenVDB 10 (its FindOpenVDB needs boost-iostreams), TBB, GLM, CLI11
   libopenvdb-dev libboost-iostreams-dev libtbb-dev libblosc-dev zlib1g-dev
   libglm-dev libcli11-dev

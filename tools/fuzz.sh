@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of tests/fuzz with clang (-DSPLINEVDB_FUZZ=ON: ASan + UBSan +
+# coverage on the whole library), writes small valid seed files, and runs every target for a
+# bounded time. Crashes are saved in $build/artifacts and make the script fail.
+# Usage: tools/fuzz.sh [seconds per target, default 20] [target names...]
+#   build directory: $SPLINEVDB_FUZZ_BUILD_DIR or ./build-fuzz
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+bash "$root/tools/install-deps.sh"
+build=${SPLINEVDB_FUZZ_BUILD_DIR:-$root/build-fuzz}
+secs=${1:-20}
+shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_npy_header fuzz_npz fuzz_metaimage fuzz_nrrd fuzz_nifti
+                                     fuzz_transfer_function fuzz_vdb)
+export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
+CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DSPLINEVDB_FUZZ=ON -DSPLINEVDB_BUILD_TESTS=OFF -DSPLINEVDB_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
+
+seeds=$build/seeds
+mkdir -p "$seeds" "$build/artifacts" "$build/corpus"
+/usr/bin/python3 - "$seeds" <<'PY'
+import io, os, sys, gzip, zipfile
+import numpy as np
+d = sys.argv[1]
+def put(sub, name, data):
+    os.makedirs(os.path.join(d, sub), exist_ok=True)
+    with open(os.path.join(d, sub, name), "wb") as f:
+        f.write(data)
+a = np.arange(24, dtype="<f4").reshape(2, 3, 4)
+b = io.BytesIO(); np.save(b, a); put("fuzz_npy_header", "f4.npy", b.getvalue())
+b = io.BytesIO(); np.save(b, np.asfortranarray(a.astype(">i2"))); put("fuzz_npy_header", "i2f.npy", b.getvalue())
+for comp in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+    b = io.BytesIO()
+    with zipfile.ZipFile(b, "w", comp) as z:
+        x = io.BytesIO(); np.save(x, a); z.writestr("vol.npy", x.getvalue())
+    put("fuzz_npz", "vol%d.npz" % comp, b.getvalue())
+raw = a.tobytes()
+put("fuzz_metaimage", "local.mha", b"ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nElementSpacing = 1 1 2\n"
+    b"Offset = 0 0 0\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n" + raw)
+put("fuzz_metaimage", "zlib.mha", b"ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nCompressedData = True\n"
+    b"ElementType = MET_SHORT\nBinaryDataByteOrderMSB = False\nElementDataFile = LOCAL\n"
+    + __import__("zlib").compress(a.astype("<i2").tobytes()))
+put("fuzz_nrrd", "raw.nrrd", b"NRRD0004\ntype: float\ndimension: 3\nsizes: 4 3 2\nspace: left-posterior-superior\n"
+    b"space directions: (1,0,0) (0,1,0) (0,0,2)\nspace origin: (0,0,0)\nendian: little\nencoding: raw\n\n" + raw)
+put("fuzz_nrrd", "gz.nrrd", b"NRRD0004\ntype: short\ndimension: 3\nsizes: 4 3 2\nendian: little\nencoding: gzip\n\n"
+    + gzip.compress(a.astype("<i2").tobytes()))
+put("fuzz_nrrd", "ascii.nrrd", b"NRRD0001\ntype: float\ndimension: 3\nsizes: 2 2 1\nencoding: ascii\n\n1 2 3 4\n")
+try:
+    import nibabel as nib
+    img = nib.Nifti1Image(a.transpose(2, 1, 0).copy(), np.diag([1, 1, 2, 1]))
+    put("fuzz_nifti", "n1.nii", img.to_bytes())
+    img2 = nib.Nifti2Image(a.astype(np.int16).transpose(2, 1, 0).copy(), np.eye(4))
+    put("fuzz_nifti", "n2.nii", img2.to_bytes())
+except Exception as e:
+    print("fuzz: no nibabel seeds:", e)
+put("fuzz_transfer_function", "tf.csv", b"# value,r,g,b,a\nvalue,r,g,b,a\n0,0,0,0,0\n0.5,1,0.5,0,0.2\n1,1,1,1,1\n")
+put("fuzz_transfer_function", "pv.json", b'[{"Name":"x","RGBPoints":[0,0,0,0, 1,1,1,1],"Points":[0,0,0.5,0, 1,1,0.5,0]}]')
+try:
+    import openvdb as vdb
+    g = vdb.FloatGrid(); g.name = "density"
+    acc = g.getAccessor(); acc.setValueOn((0, 0, 0), 1.0); acc.setValueOn((9, -3, 2), 2.5)
+    p = os.path.join(d, "fuzz_vdb"); os.makedirs(p, exist_ok=True)
+    vdb.write(os.path.join(p, "float.vdb"), grids=[g])
+    h = vdb.Vec3SGrid(); h.name = "v"; h.getAccessor().setValueOn((1, 2, 3), (1, 2, 3))
+    vdb.write(os.path.join(p, "vec.vdb"), grids=[h, g])
+except Exception as e:
+    print("fuzz: no openvdb seeds:", e)
+PY
+
+failed=0
+for t in "${targets[@]}"; do
+  mkdir -p "$build/corpus/$t" "$seeds/$t"
+  log=$build/$t.log
+  if "$build/tests/fuzz/$t" "$build/corpus/$t" "$seeds/$t" -max_total_time="$secs" -timeout=20 \
+       -rss_limit_mb=2560 -malloc_limit_mb=2048 -max_len=65536 -print_final_stats=1 \
+       -artifact_prefix="$build/artifacts/$t-" >"$log" 2>&1; then
+    status=ok
+  else
+    status=FAILED; failed=$((failed + 1))
+  fi
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  echo "fuzz: $t: $status, ${execs:-?} executions in ${secs} s (log $log)"
+  [ "$status" = ok ] || grep -m3 -E 'ERROR: (AddressSanitizer|libFuzzer)|runtime error|SUMMARY' "$log" || true
+done
+echo "fuzz: $(( ${#targets[@]} - failed )) passed, $failed failed"
+[ "$failed" -eq 0 ]
