@@ -61,5 +61,9 @@ std::optional<RawPayload> streamableVolume(const std::string& path, const ReadOp
 void readTiffSlices(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
                     DenseVolume& vol, const std::function<void(const float*, std::size_t)>& slice);
 
+/// @brief Sets the geometry of TIFF stack @a vol as readVolume() does: @a given when ReadOptions::spacing is set,
+/// else the pages' x/y spacing with ReadOptions::sliceSpacing as z. @throws splinevdb::Error without tags.
+void tiffGeometry(DenseVolume& vol, const ReadOptions& opt, const VolumeGeometry& given);
+
 } // namespace detail
 } // namespace splinevdb

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -113,6 +114,16 @@ void detail::readTiffSlices(const std::string& path, const VolumeSelect& sel, op
             if (nz == 0) {
                 nx = std::size_t(spec.width), ny = std::size_t(spec.height), channels = spec.nchannels;
                 vol.dims = {{nx, ny, 0}};
+                // XResolution/YResolution are pixels per ResolutionUnit: a spacing only for inch or cm.
+                const float xr = spec.get_float_attribute("XResolution", 0.0f);
+                const float yr = spec.get_float_attribute("YResolution", 0.0f);
+                const std::string unit = spec.get_string_attribute("ResolutionUnit");
+                const double mm = unit == "in" || unit == "inch" ? 25.4 : unit == "cm" ? 10.0 : 0.0;
+                if (mm > 0.0 && xr > 0.0f && yr > 0.0f && std::isfinite(xr) && std::isfinite(yr)) {
+                    vol.geometry.spacing[0] = mm / double(xr);
+                    vol.geometry.spacing[1] = mm / double(yr);
+                    vol.units = "mm";
+                }
                 vol.sourceType = typeName(spec.format);
                 if (channels > 1 && !sel.channel)
                     throw Error(file, "has " + std::to_string(channels)

@@ -63,6 +63,27 @@ void applyWorld(DenseVolume& vol, WorldConvention world)
 
 } // namespace
 
+void detail::tiffGeometry(DenseVolume& vol, const ReadOptions& opt, const VolumeGeometry& given)
+{
+    if (opt.spacing) {
+        vol.geometry = given;
+        vol.units.clear();
+        return;
+    }
+    if (vol.units.empty())
+        throw Error(vol.sourceFile, "--spacing " + std::to_string(*opt.sliceSpacing)
+                                        + " gives the slice spacing only, and the pages have no resolution tags "
+                                          "(XResolution/YResolution in inch or cm): expected --spacing sx,sy,sz");
+    VolumeGeometry g = given;
+    g.spacing = openvdb::Vec3d(vol.geometry.spacing[0], vol.geometry.spacing[1], *opt.sliceSpacing);
+    try {
+        makeTransform(g);
+    } catch (const Error& e) {
+        throw Error(vol.sourceFile, e.what());
+    }
+    vol.geometry = g;
+}
+
 WorldConvention parseWorldConvention(const std::string& name)
 {
     if (name == "ras") return WorldConvention::Ras;
@@ -123,6 +144,9 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     VolumeGeometry geometry;
     if (opt.spacing) geometry.spacing = *opt.spacing;
     if (opt.origin) geometry.origin = *opt.origin;
+    if (opt.sliceSpacing && (format != "tiff" || opt.spacing))
+        throw Error(path, "a single --spacing value applies to TIFF stacks with resolution tags only: expected --spacing sx,sy,sz");
+    if (opt.sliceSpacing) geometry.spacing[2] = *opt.sliceSpacing;
     try {
         makeTransform(geometry); // validate the geometry before reading a possibly large file
     } catch (const Error& e) {
@@ -154,10 +178,11 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     }
     if (format == "tiff") {
         if (rawGiven) throw Error(path, "dims, type, endian and offset describe raw files only: leave them out for TIFF");
-        if (!opt.spacing)
-            throw Error(path, "a TIFF stack states no slice spacing: expected --spacing sx,sy,sz");
+        if (!opt.spacing && !opt.sliceSpacing)
+            throw Error(path, "a TIFF stack states no slice spacing: expected --spacing sx,sy,sz "
+                              "(or --spacing SZ when its pages carry resolution tags)");
         vol = readTiffStack(path, opt.select, interrupter);
-        vol.geometry = geometry;
+        detail::tiffGeometry(vol, opt, geometry);
         return vol;
     }
     if (opt.select.frame || opt.select.channel)

@@ -185,6 +185,9 @@ public:
         return std::max(slab, leaf);
     }
 
+    /// Replaces the grid's transform (TIFF: the x/y spacing of the pages is known after the first one).
+    void setGeometry(const VolumeGeometry& geometry) { mGrid->setTransform(makeTransform(geometry)); }
+
     /// The slab buffer to fill: mPart.values of nx*ny*nk samples.
     DenseVolume& part() { return mPart; }
 
@@ -303,7 +306,7 @@ bool tiffStreamable(const std::string& input, const ReadOptions& r)
     } catch (const Error&) {
         return false;
     }
-    return !rawGiven && r.spacing && r.series.empty();
+    return !rawGiven && (r.spacing || r.sliceSpacing) && !(r.spacing && r.sliceSpacing) && r.series.empty();
 }
 
 /// Reads a TIFF stack slice by slice, handing slabs of a few MB to the grid.
@@ -314,8 +317,9 @@ openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const Convert
     const ReadOptions& r = opt.read;
     VolumeGeometry geometry;
     if (r.spacing) geometry.spacing = *r.spacing;
+    if (r.sliceSpacing) geometry.spacing[2] = *r.sliceSpacing;
     if (r.origin) geometry.origin = *r.origin;
-    SlabSink sink(input, geometry, opt, gopt);
+    SlabSink sink(input, geometry, opt, gopt); // validates what is known before reading
     std::size_t k0 = 0, slab = 0;
     auto flush = [&] {
         if (sink.part().dims[2] == 0) return;
@@ -337,7 +341,8 @@ openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const Convert
         (void)z;
     });
     flush();
-    meta.geometry = geometry;
+    detail::tiffGeometry(meta, r, geometry);
+    sink.setGeometry(meta.geometry);
     if (meta.dims[2] == 0) gridFromDense(meta, gopt); // throws the in-memory path's message for an empty stack
     return sink.finish(res, hasRange, desc);
 }

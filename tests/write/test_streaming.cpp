@@ -280,3 +280,44 @@ TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
         }
     }
 }
+
+TEST(Streaming, TiffResolutionTagsGiveTheSliceSpacingXY)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,OpenImageIO");
+    const std::string dir = testsupport::tempDir("streaming_tiff_tags");
+    std::ofstream(dir + "/make.py")
+        << "import OpenImageIO as oiio, numpy as np\n"
+           "d='" << dir << "'\n"
+           "for name,unit in [('cm.tif','cm'),('none.tif','none'),('bare.tif','')]:\n"
+           "  s=oiio.ImageSpec(6,5,1,'uint8')\n"
+           "  if unit: s.attribute('XResolution',40.0); s.attribute('YResolution',40.0); s.attribute('ResolutionUnit',unit)\n"
+           "  o=oiio.ImageOutput.create('x.tif'); o.open(d+'/'+name,s); o.write_image(np.full((5,6,1),7,'uint8')); o.close()\n";
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    ReadOptions o;
+    o.sliceSpacing = 2.5;
+    const DenseVolume v = readVolume(dir + "/cm.tif", o);
+    EXPECT_DOUBLE_EQ(v.geometry.spacing[0], 0.25); // 40 pixels per cm
+    EXPECT_DOUBLE_EQ(v.geometry.spacing[1], 0.25);
+    EXPECT_DOUBLE_EQ(v.geometry.spacing[2], 2.5);
+    EXPECT_EQ(v.units, "mm");
+    ConvertOptions c;
+    c.read = o;
+    convertToVdb(dir + "/cm.tif", dir + "/cm.vdb", c);
+    EXPECT_EQ(grid(dir + "/cm.vdb")->transform(), *makeTransform(v.geometry));
+    EXPECT_EQ(readVdbFile(dir + "/cm.vdb").metadata->metaValue<std::string>(filemeta::kUnits), "mm");
+    for (const char* name : {"none.tif", "bare.tif"}) {
+        const std::string msg = testsupport::errorOf([&] { readVolume(dir + "/" + name, o); });
+        EXPECT_TRUE(testsupport::contains(msg, "no resolution tags")) << msg;
+        EXPECT_TRUE(testsupport::contains(testsupport::errorOf([&] { convertToVdb(dir + "/" + name, dir + "/x.vdb", c); }),
+                                          "no resolution tags"));
+    }
+    EXPECT_FALSE(testsupport::exists(dir + "/x.vdb"));
+    o.spacing = openvdb::Vec3d(1, 2, 3); // three values: the tags are ignored
+    o.sliceSpacing.reset();
+    const DenseVolume w = readVolume(dir + "/cm.tif", o);
+    EXPECT_DOUBLE_EQ(w.geometry.spacing[0], 1.0);
+    EXPECT_TRUE(w.units.empty());
+    const std::string msg = testsupport::errorOf([&] { readVolume(dir + "/none.tif", ReadOptions()); });
+    EXPECT_TRUE(testsupport::contains(msg, "--spacing SZ")) << msg;
+}

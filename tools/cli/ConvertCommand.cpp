@@ -63,7 +63,9 @@ int runConvert(const ConvertArgs& a)
     if (!a.endian.empty()) r.endian = option(a.input, "--endian", [&] { return parseEndian(a.endian); });
     if (!a.offset.empty()) r.offset = option(a.input, "--offset", [&] { return parseUnsigned(a.offset, "offset"); });
     r.axes = option(a.input, "--axes", [&] { return parseAxes(a.axes); });
-    if (!a.spacing.empty()) {
+    if (!a.spacing.empty() && a.spacing.find(',') == std::string::npos) {
+        r.sliceSpacing = option(a.input, "--spacing", [&] { return parseDouble(a.spacing, "spacing"); });
+    } else if (!a.spacing.empty()) {
         const auto s = option(a.input, "--spacing", [&] { return parseDoubleTriple(a.spacing, "spacing"); });
         r.spacing = openvdb::Vec3d(s[0], s[1], s[2]);
     }
@@ -133,7 +135,7 @@ Action addConvert(CLI::App& app)
     c->add_option("--axes", args->axes,
                   "Array index order: zyx = shape (nz,ny,nx), x fastest (default; raw, SimpleITK); "
                   "xyz = indexed [x][y][z] (nibabel, pyopenvdb)");
-    c->add_option("--spacing", args->spacing, "Voxel spacing sx,sy,sz (world = origin + index * spacing)");
+    c->add_option("--spacing", args->spacing, "Voxel spacing sx,sy,sz (world = origin + index * spacing); SZ alone for a TIFF stack whose resolution tags give x,y");
     c->add_option("--origin", args->origin, "World position ox,oy,oz of the centre of voxel (0,0,0)");
     c->add_option("--name", args->name, "Grid name (default density)");
     c->add_option("--background", args->background, "Background value (default 0)");

@@ -44,7 +44,9 @@ DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel = {},
 std::vector<std::string> tiffStackFiles(const std::string& path);
 
 /// @brief Reads a TIFF stack (a multi-page file, a directory or a glob of slices) via OpenImageIO; page n is z = n.
-/// @details TIFF states no slice spacing: geometry is the default; readVolume() requires --spacing.
+/// @details TIFF states no slice spacing: the geometry's z spacing is 1, its x and y spacing come from
+/// XResolution/YResolution when ResolutionUnit is inch or cm (units "mm"), else 1; readVolume() requires
+/// ReadOptions::spacing, or ReadOptions::sliceSpacing with those tags.
 /// @throws splinevdb::Error naming the file: unreadable pages, slices of different sizes or channel counts.
 DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel = {},
                           openvdb::util::NullInterrupter* interrupter = nullptr);

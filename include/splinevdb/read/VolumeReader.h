@@ -41,6 +41,7 @@ struct ReadOptions {
     std::optional<std::uint64_t> offset;               ///< raw only: header bytes to skip (default 0)
     Axes axes = Axes::ZYX;                             ///< array index order (raw and npy)
     std::optional<openvdb::Vec3d> spacing;             ///< voxel spacing (default 1,1,1)
+    std::optional<double> sliceSpacing;                ///< TIFF stacks: z spacing, x and y from the pages' resolution tags
     std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0 or the file's)
     WorldConvention world = WorldConvention::Ras;      ///< world convention of the result (files that state theirs)
     VolumeSelect select;                               ///< frame / channel of a 4-D input
