@@ -16,6 +16,8 @@ PKGS=(
   libopenimageio-dev openimageio-tools
   # medical formats
   libteem-dev libnifti2-dev libniftiio-dev libgdcm-dev
+  # ITK's example images (MetaImage and NRRD with detached data; 6 MB) for reader tests
+  insighttoolkit5-examples
   # tests and benchmarks
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   # OpenVDB command-line tools (vdb_print, vdb_render, vdb_tool) for comparison tests

@@ -177,8 +177,9 @@ DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openv
     if (spatial.size() + (dim == 2 ? 1 : 0) != 3 || extra.size() > 1)
         throw Error(path, "NRRD with " + std::to_string(spatial.size()) + " spatial axes (sizes " + sizes
                               + "): expected 3 spatial axes and at most one frame or channel axis");
-    if (sdim != 0 && sdim != 3)
-        throw Error(path, "NRRD space dimension " + std::to_string(sdim) + " is not supported: expected a 3-D space");
+    if (sdim != 0 && sdim != 3 && !(sdim == 2 && spatial.size() == 2))
+        throw Error(path, "NRRD space dimension " + std::to_string(sdim)
+                              + " is not supported: expected a 3-D space (or a 2-D space for a 2-D image)");
 
     std::uint64_t pick = 0;
     if (!extra.empty()) {
@@ -247,7 +248,19 @@ DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openv
 
     // Geometry: world = origin + sum_c dir_c * index_c.
     VolumeGeometry& g = vol.geometry;
-    if (sdim == 3) {
+    if (sdim == 2) { // 2-D image in a 2-D space: the plane z = 0, unit normal +z
+        for (std::size_t c = 0; c < 2; ++c) {
+            const double* d = hdr->axis[spatial[c]].spaceDirection;
+            const double len = std::hypot(d[0], d[1]);
+            if (!std::isfinite(len) || len == 0.0)
+                throw Error(path, "NRRD space direction of axis " + std::to_string(spatial[c]) + " is zero or not finite");
+            g.spacing[c] = len;
+            for (int r = 0; r < 2; ++r) g.direction(r, int(c)) = d[r] / len;
+            g.direction(2, int(c)) = 0.0;
+        }
+        for (int r = 0; r < 2; ++r) g.origin[r] = std::isfinite(hdr->spaceOrigin[r]) ? hdr->spaceOrigin[r] : 0.0;
+        if (hdr->spaceUnits[0] && hdr->spaceUnits[0][0]) vol.units = hdr->spaceUnits[0];
+    } else if (sdim == 3) {
         for (std::size_t c = 0; c < 3; ++c) {
             if (c >= spatial.size()) { // 2-D image: a unit normal to the slice
                 openvdb::Vec3d a(g.direction(0, 0), g.direction(1, 0), g.direction(2, 0));
