@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace splinevdb {
 
@@ -70,10 +71,13 @@ void detail::tiffGeometry(DenseVolume& vol, const ReadOptions& opt, const Volume
         vol.units.clear();
         return;
     }
-    if (vol.units.empty())
-        throw Error(vol.sourceFile, "--spacing " + std::to_string(*opt.sliceSpacing)
+    if (vol.units.empty()) {
+        std::ostringstream z;
+        z << *opt.sliceSpacing;
+        throw Error(vol.sourceFile, "--spacing " + z.str()
                                         + " gives the slice spacing only, and the pages have no resolution tags "
                                           "(XResolution/YResolution in inch or cm): expected --spacing sx,sy,sz");
+    }
     VolumeGeometry g = given;
     g.spacing = openvdb::Vec3d(vol.geometry.spacing[0], vol.geometry.spacing[1], *opt.sliceSpacing);
     try {
