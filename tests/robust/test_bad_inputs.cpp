@@ -1,0 +1,327 @@
+// The bad-input catalogue (issue 6): malformed inputs of every format, generated here, each run
+// through the CLI. Each must give a non-zero exit (not a signal, not the 20 s `timeout`), a single
+// "splinevdb: ..." line on stderr naming the file, no output file, and an existing output untouched.
+//
+// Cases already covered elsewhere are not repeated here:
+//   tests/cli/test_cli.cpp            Cli.BadInputsFailCleanly (truncated raw, raw dims overflowing,
+//                                     missing file, unknown --type, info of a non-VDB, write failures)
+//   tests/cli/test_convert_formats.cpp ConvertFormats.BadInputsFailCleanly (truncated NRRD, MHA lying
+//                                     about its size, MHA garbage line, huge NRRD, 4-D MHA, zeroed NIfTI)
+//   tests/read/test_npy.cpp           NpyReader.RejectsWithClearMessages (library-level .npy errors)
+//   tests/read/test_medical.cpp       Nrrd.BadInputsNameTheFile, Tiff.SlicesOfDifferentSizesAreRefused
+//   tests/write/test_grid_file.cpp    GridFile.ReadErrorsNameTheFile
+//   tests/march/test_render_cli.cpp   RenderCli.BadInputsFailWithOneLineAndNoOutput (junk .vdb, bad options)
+// Not here: DICOM slices of mismatched size (no DICOM writer in the test dependencies) and a points
+// grid (python3-openvdb cannot write point data grids; OpenVDB's C++ points API would be needed).
+#include "TestSupport.h"
+
+#include <zlib.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using testsupport::contains;
+
+namespace {
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+std::string cli() { return "timeout 20 '" + testsupport::cliPath() + "'"; }
+
+void put(const std::string& path, const std::string& bytes)
+{
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+std::string floats(std::size_t n)
+{
+    std::string s(n * 4, '\0');
+    for (std::size_t i = 0; i < n; ++i) {
+        const float v = float(i);
+        std::memcpy(&s[i * 4], &v, 4);
+    }
+    return s;
+}
+
+/// zlib (gzip = true: gzip wrapper) compression of @a data.
+std::string deflate(const std::string& data, bool gzip)
+{
+    z_stream z{};
+    EXPECT_EQ(deflateInit2(&z, 6, Z_DEFLATED, gzip ? 31 : 15, 8, Z_DEFAULT_STRATEGY), Z_OK);
+    std::string out(deflateBound(&z, data.size()) + 64, '\0');
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
+    z.avail_in = static_cast<uInt>(data.size());
+    z.next_out = reinterpret_cast<Bytef*>(&out[0]);
+    z.avail_out = static_cast<uInt>(out.size());
+    EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+    out.resize(z.total_out);
+    deflateEnd(&z);
+    return out;
+}
+
+std::string npy(const std::string& dict, const std::string& data, const std::string& magic = "\x93NUMPY\x01\x00")
+{
+    std::string h = dict;
+    while ((magic.size() + 2 + h.size() + 1) % 64) h += ' ';
+    h += '\n';
+    std::string s = magic;
+    s += char(h.size() & 0xff);
+    s += char(h.size() >> 8);
+    return s + h + data;
+}
+
+/// A NIfTI-1 single file (.nii): float32 volume nx*ny*nz, vox_offset 352, @a data after the header.
+std::string nifti1(int nx, int ny, int nz, const std::string& data, float voxOffset = 352.0f,
+                   std::int16_t datatype = 16, std::int16_t bitpix = 32)
+{
+    std::string h(352, '\0');
+    auto i32 = [&](int off, std::int32_t v) { std::memcpy(&h[off], &v, 4); };
+    auto i16 = [&](int off, std::int16_t v) { std::memcpy(&h[off], &v, 2); };
+    auto f32 = [&](int off, float v) { std::memcpy(&h[off], &v, 4); };
+    i32(0, 348);
+    const std::int16_t dim[8] = {3, std::int16_t(nx), std::int16_t(ny), std::int16_t(nz), 1, 1, 1, 1};
+    for (int k = 0; k < 8; ++k) i16(40 + 2 * k, dim[k]);
+    i16(70, datatype);
+    i16(72, bitpix);
+    for (int k = 0; k < 8; ++k) f32(76 + 4 * k, 1.0f);
+    f32(108, voxOffset);
+    f32(112, 1.0f);
+    std::memcpy(&h[344], "n+1\0", 4);
+    return h + data;
+}
+
+std::string mha(const std::string& dims, const std::string& extra, const std::string& data,
+                const std::string& type = "MET_FLOAT", const std::string& dataFile = "LOCAL")
+{
+    return "ObjectType = Image\nNDims = 3\nDimSize = " + dims + "\n" + extra + "ElementType = " + type +
+           "\nElementDataFile = " + dataFile + "\n" + data;
+}
+
+std::string nrrd(const std::string& sizes, const std::string& extra, const std::string& data,
+                 const std::string& type = "float", const std::string& encoding = "raw")
+{
+    return "NRRD0004\ntype: " + type + "\ndimension: 3\nsizes: " + sizes + "\n" + extra +
+           "endian: little\nencoding: " + encoding + "\n\n" + data;
+}
+
+/// Runs @a command (whose input is @a file) and checks the failure contract; @a out is the output it
+/// would write ("" for commands that write none).
+void expectCleanFailure(const std::string& command, const std::string& file, const std::string& out)
+{
+    SCOPED_TRACE(command);
+    const auto r = testsupport::run(command);
+    EXPECT_NE(r.exitCode, 0) << r.err;
+    EXPECT_NE(r.exitCode, 124) << "took more than 20 s";
+    EXPECT_LT(r.exitCode, 124) << "killed by a signal or crashed: " << r.err;
+    EXPECT_EQ(r.err.rfind("splinevdb: ", 0), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_TRUE(contains(r.err, fs::path(file).filename().string())) << "error does not name the file: " << r.err;
+    if (!out.empty()) EXPECT_FALSE(testsupport::exists(out)) << "an output was written";
+}
+
+/// A small valid .vdb made by the CLI from a raw ramp (float grid "density").
+std::string validVdb(const std::string& dir)
+{
+    put(dir + "/ramp.raw", floats(8 * 8 * 8));
+    const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/ramp.raw") + " " + q(dir + "/valid.vdb") +
+                                    " --dims 8,8,8 --type f32");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return dir + "/valid.vdb";
+}
+
+} // namespace
+
+void volumeCases();
+TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert) { volumeCases(); }
+TEST(BadInputs, DISABLED_KnownFailuresVolumeFiles) { volumeCases(); }
+void volumeCases()
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_volumes");
+    const std::string d24 = floats(24);
+    const std::string u64max = "18446744073709551615";
+    const std::string big = "4294967296 4294967296 4294967296"; // each fits, the product overflows 64 bits
+    struct Case { std::string name, bytes; };
+    const std::string validNii = nifti1(4, 3, 2, d24);
+    const std::vector<Case> cases = {
+        // .npy
+        {"npy_bad_magic.npy", "\x93NUMPX\x01\x00" + npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4), }", d24).substr(8)},
+        {"npy_header_cut.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4), }", "").substr(0, 30)},
+        {"npy_header_len_lies.npy", std::string("\x93NUMPY\x01\x00\xff\xff", 10) + "{'descr': '<f4'}"},
+        {"npy_not_a_dict.npy", npy("garbage garbage", d24)},
+        {"npy_unknown_dtype.npy", npy("{'descr': '<q7', 'fortran_order': False, 'shape': (2, 3, 4), }", d24)},
+        {"npy_negative_shape.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (-2, 3, 4), }", d24)},
+        {"npy_zero_shape.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (0, 3, 4), }", "")},
+        {"npy_overflow_shape.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296, 4294967296), }", d24)},
+        {"npy_huge_dim.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (" + u64max + "9, 3, 4), }", d24)},
+        {"npy_data_cut.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4), }", d24.substr(0, 10))},
+        {"npy_version9.npy", npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4), }", d24, std::string("\x93NUMPY\x09\x00", 8))},
+        {"npy_empty.npy", ""},
+        // .npz
+        {"npz_not_zip.npz", "this is not a zip archive at all\n"},
+        {"npz_local_header_only.npz", std::string("PK\x03\x04\x14\x00\x00\x00\x00\x00", 10) + std::string(40, '\x7f')},
+        // NRRD
+        {"nrrd_gzip_cut.nrrd", nrrd("4 3 2", "", deflate(d24, true).substr(0, 20), "float", "gzip")},
+        {"nrrd_gzip_garbage.nrrd", nrrd("4 3 2", "", "\x1f\x8b\x08\x00garbage-not-deflate", "float", "gzip")},
+        {"nrrd_garbage_line.nrrd", "NRRD0004\n@@@@ garbage line\x01\x02\ntype: float\ndimension: 3\nsizes: 4 3 2\nencoding: raw\n\n" + d24},
+        {"nrrd_unknown_type.nrrd", nrrd("4 3 2", "", d24, "quaternion")},
+        {"nrrd_negative_size.nrrd", nrrd("-4 3 2", "", d24)},
+        {"nrrd_zero_size.nrrd", nrrd("4 0 2", "", "")},
+        {"nrrd_overflow.nrrd", nrrd(big, "", d24)},
+        {"nrrd_missing_data_file.nhdr", "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 3 2\nencoding: raw\ndata file: nothere.raw\n"},
+        // MetaImage
+        {"mha_zlib_cut.mha", mha("4 3 2", "CompressedData = True\n", deflate(d24, false).substr(0, 12))},
+        {"mha_zlib_garbage.mha", mha("4 3 2", "CompressedData = True\n", "xx not zlib at all xx")},
+        {"mha_compressed_size_lies.mha", mha("4 3 2", "CompressedData = True\nCompressedDataSize = 999999999\n", deflate(d24, false))},
+        {"mha_unknown_type.mha", mha("4 3 2", "", d24, "MET_QUATERNION")},
+        {"mha_negative_dims.mha", mha("-4 3 2", "", d24)},
+        {"mha_zero_dims.mha", mha("4 0 2", "", "")},
+        {"mha_overflow.mha", mha(big, "", d24)},
+        {"mha_missing_data_file.mhd", mha("4 3 2", "", "", "MET_FLOAT", "nothere.raw")},
+        {"mha_ndims_lies.mha", "NDims = 3\nDimSize = 4 3\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n" + d24},
+        // NIfTI
+        {"nii_vox_offset_huge.nii", nifti1(4, 3, 2, d24, 1.0e9f)},
+        {"nii_vox_offset_negative.nii", nifti1(4, 3, 2, d24, -352.0f)},
+        {"nii_vox_offset_nan.nii", nifti1(4, 3, 2, d24, std::numeric_limits<float>::quiet_NaN())},
+        {"nii_data_cut.nii", nifti1(40, 30, 20, d24)},
+        {"nii_negative_dim.nii", nifti1(-4, 3, 2, d24)},
+        {"nii_zero_dim.nii", nifti1(4, 0, 2, d24)},
+        {"nii_unknown_datatype.nii", nifti1(4, 3, 2, d24, 352.0f, 12345, 32)},
+        {"nii_header_cut.nii", validNii.substr(0, 200)},
+        {"nii_gz_cut.nii.gz", deflate(validNii, true).substr(0, 60)},
+    };
+    put(dir + "/keep.vdb", "existing");
+    // Known failures (found by this catalogue, not fixed yet; see the issue 6 report): run with
+    // --gtest_also_run_disabled_tests via BadInputs.DISABLED_KnownFailures.
+    static const std::vector<std::string> known = {"mha_compressed_size_lies.mha", "mha_missing_data_file.mhd", "nii_negative_dim.nii", "nii_vox_offset_huge.nii", "nii_vox_offset_negative.nii", "nii_unknown_datatype.nii", "nii_vox_offset_nan.nii", "nii_zero_dim.nii", "nii_data_cut.nii", "nii_gz_cut.nii.gz", "nii_header_cut.nii", "mha_ndims_lies.mha", "mha_negative_dims.mha", "mha_overflow.mha", "mha_unknown_type.mha", "mha_zero_dims.mha"};
+    const bool runKnown = contains(::testing::UnitTest::GetInstance()->current_test_info()->name(), "Known");
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.name);
+        const bool isKnown = std::find(known.begin(), known.end(), c.name) != known.end();
+        if (isKnown != runKnown) continue;
+        std::remove((dir + "/new.vdb").c_str());
+        put(dir + "/" + c.name, c.bytes);
+        const std::string in = q(dir + "/" + c.name);
+        expectCleanFailure(cli() + " convert -q " + in + " " + q(dir + "/new.vdb"), c.name, dir + "/new.vdb");
+        const auto r = testsupport::run(cli() + " convert -q " + in + " " + q(dir + "/keep.vdb"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_EQ(testsupport::readFile(dir + "/keep.vdb"), "existing") << "an existing output was changed";
+    }
+    for (const auto& e : fs::directory_iterator(dir))
+        EXPECT_FALSE(contains(e.path().filename().string(), ".tmp-")) << "temporary file left: " << e.path();
+}
+
+TEST(BadInputs, NpzCutShort)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy");
+    const std::string dir = testsupport::tempDir("bad_inputs_npz");
+    const auto r = testsupport::run(py + " -c \"import numpy as np; np.savez_compressed('" + dir +
+                                    "/ok.npz', vol=np.arange(4096, dtype='<f4').reshape(16,16,16))\"");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const std::string ok = testsupport::readFile(dir + "/ok.npz");
+    ASSERT_GT(ok.size(), 200u);
+    // cut in the deflate stream (central directory gone) and just before the end record
+    std::string bad = ok;
+    bad[60] ^= 0x55; bad[61] ^= 0x55; bad[62] ^= 0x55; // a corrupted deflate stream, directory intact
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"npz_cut_in_data.npz", ok.substr(0, ok.size() / 2)},
+        {"npz_cut_in_directory.npz", ok.substr(0, ok.size() - 10)},
+        {"npz_corrupt_deflate.npz", bad},
+    };
+    for (const auto& [name, bytes] : cases) {
+        put(dir + "/" + name, bytes);
+        expectCleanFailure(cli() + " convert -q " + q(dir + "/" + name) + " " + q(dir + "/new.vdb"), name,
+                           dir + "/new.vdb");
+    }
+}
+
+TEST(BadInputs, VdbFilesFailCleanlyThroughInfoAndRender)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_vdb");
+    const std::string ok = testsupport::readFile(validVdb(dir));
+    ASSERT_GT(ok.size(), 100u);
+    std::vector<std::pair<std::string, std::string>> cases = {
+        {"vdb_cut_half.vdb", ok.substr(0, ok.size() / 2)},
+        {"vdb_cut_header.vdb", ok.substr(0, 20)},
+        {"vdb_cut_last_bytes.vdb", ok.substr(0, ok.size() - 8)},
+        {"vdb_empty.vdb", ""},
+    };
+    std::string flipped = ok;
+    for (std::size_t i = ok.size() / 3; i < ok.size() / 3 + 16; ++i) flipped[i] = char(0xff);
+    cases.push_back({"vdb_corrupt_middle.vdb", flipped});
+    for (const auto& [name, bytes] : cases) {
+        put(dir + "/" + name, bytes);
+        const std::string in = q(dir + "/" + name);
+        if (name != "vdb_corrupt_middle.vdb") // a corrupt voxel buffer may still be a loadable file for info
+            expectCleanFailure(cli() + " info " + in, name, "");
+        expectCleanFailure(cli() + " render -q " + in + " " + q(dir + "/out.png") + " --res 16x16", name,
+                           dir + "/out.png");
+        expectCleanFailure(cli() + " sample " + in + " < /dev/null", name, "");
+    }
+}
+
+TEST(BadInputs, VdbOfAnotherGridType)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "openvdb");
+    const std::string dir = testsupport::tempDir("bad_inputs_vdbtype");
+    const std::string script =
+        "import openvdb as vdb\n"
+        "v = vdb.Vec3SGrid(); v.name = 'vel'; v.getAccessor().setValueOn((1, 2, 3), (1, 2, 3))\n"
+        "vdb.write('" + dir + "/vec3.vdb', grids=[v])\n"
+        "b = vdb.BoolGrid(); b.name = 'mask'; b.getAccessor().setValueOn((1, 2, 3), True)\n"
+        "vdb.write('" + dir + "/bool.vdb', grids=[b])\n";
+    put(dir + "/make.py", script);
+    const auto r = testsupport::run(py + " " + q(dir + "/make.py"));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    for (const std::string name : {"vec3.vdb", "bool.vdb"}) {
+        const std::string in = q(dir + "/" + name);
+        expectCleanFailure(cli() + " render -q " + in + " " + q(dir + "/out.png") + " --res 16x16", name,
+                           dir + "/out.png");
+        expectCleanFailure(cli() + " sample " + in + " < /dev/null", name, "");
+    }
+}
+
+TEST(BadInputs, TransferFunctionFilesWithNonsense)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_tf");
+    const std::string vdb = validVdb(dir);
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"tf_words.csv", "hello,world\nfoo,bar\n"},
+        {"tf_out_of_range.csv", "0,2,0,0,0.5\n1,1,1,1,1\n"},
+        {"tf_negative_alpha.csv", "0,0,0,0,-0.5\n1,1,1,1,1\n"},
+        {"tf_nan.csv", "nan,0,0,0,1\n1,1,1,1,1\n"},
+        {"tf_inf.csv", "0,0,0,0,0\ninf,1,1,1,1\n"},
+        {"tf_short_line.csv", "0,0,0,0,0\n1,1,1\n"},
+        {"tf_empty.csv", ""},
+        {"tf_binary.csv", std::string("\x00\x01\x02\xff\xfe,\x00\n", 8)},
+        {"tf_broken.json", "{ \"RGBPoints\": [0, 0, 0"},
+        {"tf_odd_count.json", "[{\"RGBPoints\": [0, 0, 0, 0, 1]}]"},
+        {"tf_strings.json", "[{\"RGBPoints\": [\"a\", \"b\", \"c\", \"d\"]}]"},
+        {"tf_not_a_colormap.json", "[1, 2, 3]"},
+    };
+    for (const auto& [name, bytes] : cases) {
+        put(dir + "/" + name, bytes);
+        expectCleanFailure(cli() + " render -q " + q(vdb) + " " + q(dir + "/out.png") + " --res 16x16 --mode dvr --tf " +
+                               q(dir + "/" + name),
+                           name, dir + "/out.png");
+    }
+}
+
+// Known crash found by this catalogue (not fixed yet): 100000 nested '[' overflow the stack of the
+// recursive ParaView JSON parser (src/shade/TransferFunction.cpp); the CLI dies with SIGSEGV (exit 139).
+TEST(BadInputs, DISABLED_KnownCrashDeeplyNestedJson)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_tf_deep");
+    const std::string vdb = validVdb(dir);
+    put(dir + "/tf_deep.json", std::string(100000, '['));
+    expectCleanFailure(cli() + " render -q " + q(vdb) + " " + q(dir + "/out.png") + " --res 16x16 --mode dvr --tf " +
+                           q(dir + "/tf_deep.json"),
+                       "tf_deep.json", dir + "/out.png");
+}
