@@ -200,7 +200,7 @@ void volumeCases()
     put(dir + "/keep.vdb", "existing");
     // Known failures (found by this catalogue, not fixed yet; see the issue 6 report): run with
     // --gtest_also_run_disabled_tests via BadInputs.DISABLED_KnownFailures.
-    static const std::vector<std::string> known = {"mha_compressed_size_lies.mha", "mha_missing_data_file.mhd", "nii_negative_dim.nii", "nii_vox_offset_huge.nii", "nii_vox_offset_negative.nii", "nii_unknown_datatype.nii", "nii_vox_offset_nan.nii", "nii_zero_dim.nii", "nii_data_cut.nii", "nii_gz_cut.nii.gz", "nii_header_cut.nii", "mha_ndims_lies.mha", "mha_negative_dims.mha", "mha_overflow.mha", "mha_unknown_type.mha", "mha_zero_dims.mha"};
+    static const std::vector<std::string> known = {"mha_compressed_size_lies.mha", "mha_missing_data_file.mhd", "nii_negative_dim.nii", "nii_vox_offset_huge.nii", "nii_vox_offset_negative.nii", "nii_unknown_datatype.nii", "nii_vox_offset_nan.nii", "nii_zero_dim.nii", "nii_data_cut.nii", "nii_gz_cut.nii.gz", "nii_header_cut.nii"};
     const bool runKnown = contains(::testing::UnitTest::GetInstance()->current_test_info()->name(), "Known");
     for (const Case& c : cases) {
         SCOPED_TRACE(c.name);
