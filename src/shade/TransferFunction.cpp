@@ -85,10 +85,20 @@ private:
     {
         if (!consume(c)) fail(std::string("expected '") + c + "'");
     }
+    /// Nesting limit: a colour map is two levels deep; a hostile file must not
+    /// exhaust the stack through the recursion.
+    static constexpr int kMaxDepth = 64;
+    struct DepthGuard {
+        int& d;
+        explicit DepthGuard(int& depth) : d(depth) { ++d; }
+        ~DepthGuard() { --d; }
+    };
     JValue value()
     {
         ws();
         if (mPos >= mText.size()) fail("unexpected end of file");
+        const DepthGuard guard(mDepth);
+        if (mDepth > kMaxDepth) fail("nested deeper than " + std::to_string(kMaxDepth) + " levels");
         JValue v;
         v.line = mLine;
         const char c = mText[mPos];
@@ -146,6 +156,7 @@ private:
     std::string mFile;
     std::size_t mPos = 0;
     int mLine = 1;
+    int mDepth = 0;
 };
 
 std::vector<double> numbers(const JValue& v, const std::string& file, const char* key)

@@ -124,7 +124,9 @@ void expectCleanFailure(const std::string& command, const std::string& file, con
     EXPECT_EQ(r.err.rfind("splinevdb: ", 0), 0u) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_TRUE(contains(r.err, fs::path(file).filename().string())) << "error does not name the file: " << r.err;
-    if (!out.empty()) EXPECT_FALSE(testsupport::exists(out)) << "an output was written";
+    if (!out.empty()) {
+        EXPECT_FALSE(testsupport::exists(out)) << "an output was written";
+    }
 }
 
 /// A small valid .vdb made by the CLI from a raw ramp (float grid "density").
@@ -316,7 +318,7 @@ TEST(BadInputs, TransferFunctionFilesWithNonsense)
 
 // Known crash found by this catalogue (not fixed yet): 100000 nested '[' overflow the stack of the
 // recursive ParaView JSON parser (src/shade/TransferFunction.cpp); the CLI dies with SIGSEGV (exit 139).
-TEST(BadInputs, DISABLED_KnownCrashDeeplyNestedJson)
+TEST(BadInputs, DeeplyNestedJsonIsRefused)
 {
     const std::string dir = testsupport::tempDir("bad_inputs_tf_deep");
     const std::string vdb = validVdb(dir);
