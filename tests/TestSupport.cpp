@@ -62,6 +62,17 @@ std::string readFile(const std::string& path)
 
 bool exists(const std::string& path) { return fs::exists(path); }
 
+std::vector<std::string> dataLines(const std::string& path)
+{
+    std::ifstream in(path);
+    EXPECT_TRUE(in.good()) << "cannot open " << path;
+    std::vector<std::string> lines;
+    std::string l;
+    while (std::getline(in, l))
+        if (!l.empty() && l[0] != '#') lines.push_back(l);
+    return lines;
+}
+
 std::string errorOf(const std::function<void()>& f)
 {
     try {

@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace testsupport {
 
@@ -28,6 +29,9 @@ RunResult run(const std::string& command, const std::string& stdinText = "");
 std::string errorOf(const std::function<void()>& f);
 /// True if @a s contains @a part.
 inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+/// Non-comment (#), non-empty lines of a text file; a missing file is a test failure.
+std::vector<std::string> dataLines(const std::string& path);
 
 /// Reads a whole file ("" if missing).
 std::string readFile(const std::string& path);

@@ -38,18 +38,7 @@ using namespace splinevdb;
 namespace {
 
 std::string scipyDir() { return testsupport::testDataDir() + "/scipy"; }
-
-/// Non-comment, non-empty lines of a reference file.
-std::vector<std::string> dataLines(const std::string& path)
-{
-    std::ifstream in(path);
-    EXPECT_TRUE(in.good()) << "cannot open " << path;
-    std::vector<std::string> lines;
-    std::string l;
-    while (std::getline(in, l))
-        if (!l.empty() && l[0] != '#') lines.push_back(l);
-    return lines;
-}
+using testsupport::dataLines;
 
 struct LineCase {
     std::string mode;

@@ -53,17 +53,7 @@ constexpr double kValueTol = 1e-6;    // relative to R
 constexpr double kGradientTol = 4e-6; // relative to R
 
 std::string scipyDir() { return testsupport::testDataDir() + "/scipy"; }
-
-std::vector<std::string> dataLines(const std::string& path)
-{
-    std::ifstream in(path);
-    EXPECT_TRUE(in.good()) << "cannot open " << path;
-    std::vector<std::string> lines;
-    std::string l;
-    while (std::getline(in, l))
-        if (!l.empty() && l[0] != '#') lines.push_back(l);
-    return lines;
-}
+using testsupport::dataLines;
 
 struct RefPoint {
     openvdb::Vec3d p;
