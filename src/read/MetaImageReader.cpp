@@ -230,6 +230,15 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
                 } else if (hs > 0) offset = std::uint64_t(hs);
             }
         }
+        // A missing or unreadable data file is reported against the header that names it.
+        for (const std::string& file : files) {
+            if (file == path) continue;
+            try {
+                detail::fileSize(file);
+            } catch (const Error& e) {
+                throw Error(path, "ElementDataFile " + file + (e.what() + e.file().size()));
+            }
+        }
         if (payload) {
             *payload = std::nullopt;
             if (!compressed && files.size() == 1 && ndims <= 3 && channels == 1)
@@ -241,7 +250,17 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
             const std::uint64_t fsize = detail::fileSize(file);
             const std::uint64_t want = files.size() == 1 ? expected : perFile;
             if (compressed) {
-                std::string packed = readBytes(file, offset, fsize);
+                std::uint64_t packedLen = fsize;
+                if (kv.count("CompressedDataSize") && files.size() == 1) {
+                    const double cs = numbers(path, "CompressedDataSize", kv["CompressedDataSize"], 1)[0];
+                    const std::uint64_t avail = fsize > offset ? fsize - offset : 0;
+                    if (!(cs > 0) || cs > double(avail))
+                        throw Error(path, "CompressedDataSize = " + kv["CompressedDataSize"] + " but the file holds "
+                                              + std::to_string(avail) + " bytes after the header: expected a size in [1, "
+                                              + std::to_string(avail) + "] (the file is truncated or the header is wrong)");
+                    packedLen = std::uint64_t(cs);
+                }
+                std::string packed = readBytes(file, offset, packedLen);
                 bytes += inflateAll(file, packed, want);
             } else {
                 if (fsize < offset + want)

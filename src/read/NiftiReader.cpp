@@ -6,7 +6,12 @@
 
 #include <nifti/nifti2_io.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 
@@ -57,14 +62,166 @@ std::string niftiVersion(const std::string& header)
     return le == 540 || be == 540 ? "nifti2" : "nifti1";
 }
 
+/// Captures what libnifti prints on stderr (it reports errors there even at debug level 0) so that
+/// the failure reaches the user as one line; text() returns the captured message, trimmed.
+class StderrCapture
+{
+public:
+    StderrCapture()
+    {
+        std::fflush(stderr);
+        mFile = std::tmpfile();
+        if (!mFile) return;
+        mSaved = dup(2);
+        if (mSaved < 0 || dup2(fileno(mFile), 2) < 0) {
+            if (mSaved >= 0) close(mSaved);
+            mSaved = -1;
+        }
+    }
+    ~StderrCapture()
+    {
+        restore();
+        if (mFile) std::fclose(mFile);
+    }
+    StderrCapture(const StderrCapture&) = delete;
+    StderrCapture& operator=(const StderrCapture&) = delete;
+    /// Restores stderr and returns what was written meanwhile ("" if nothing), as one line.
+    std::string text()
+    {
+        restore();
+        std::string s;
+        if (!mFile) return s;
+        std::rewind(mFile);
+        char buf[512];
+        std::size_t n;
+        while ((n = std::fread(buf, 1, sizeof(buf), mFile)) > 0 && s.size() < 4096) s.append(buf, n);
+        std::string out;
+        for (char c : s) {
+            if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+            if (c == ' ' && (out.empty() || out.back() == ' ')) continue;
+            out += c;
+        }
+        while (!out.empty() && out.back() == ' ') out.pop_back();
+        if (out.rfind("** ERROR: ", 0) == 0) out = out.substr(10);
+        return out;
+    }
+private:
+    void restore()
+    {
+        if (mSaved < 0) return;
+        std::fflush(stderr);
+        dup2(mSaved, 2);
+        close(mSaved);
+        mSaved = -1;
+    }
+    std::FILE* mFile = nullptr;
+    int mSaved = -1;
+};
+
+std::string withDetail(const std::string& msg, const std::string& detail)
+{
+    return detail.empty() ? msg : msg + " (libnifti: " + detail + ")";
+}
+
+template <typename T>
+T field(const unsigned char* h, std::size_t off, bool swap)
+{
+    unsigned char b[sizeof(T)];
+    std::memcpy(b, h + off, sizeof(T));
+    if (swap) std::reverse(b, b + sizeof(T));
+    T v;
+    std::memcpy(&v, b, sizeof(T));
+    return v;
+}
+
+std::string numberText(double v)
+{
+    char b[64];
+    std::snprintf(b, sizeof(b), "%.10g", v);
+    return b;
+}
+
+/// Checks the fixed header fields libnifti trusts or reports only on stderr: sizeof_hdr, dim, datatype
+/// and vox_offset against the file's size. Throws Error naming @a path.
+void checkHeader(const std::string& path)
+{
+    std::unique_ptr<char, decltype(&std::free)> hdrName(nifti_findhdrname(path.c_str()), &std::free);
+    if (!hdrName) throw Error(path, "no NIfTI header found: expected a .nii, .nii.gz or .hdr/.img file");
+    const std::string hname = hdrName.get();
+    znzFile f = znzopen(hname.c_str(), "rb", nifti_is_gzfile(hname.c_str()));
+    if (znz_isnull(f)) throw Error(hname, "cannot open the NIfTI header");
+    unsigned char h[540];
+    std::memset(h, 0, sizeof(h));
+    const std::size_t got = znzread(h, 1, sizeof(h), f);
+    znzclose(f);
+    if (got < 4) throw Error(hname, "the NIfTI header is cut short: " + std::to_string(got) + " bytes, expected 348 (NIfTI-1) or 540 (NIfTI-2)");
+    const std::int32_t le = field<std::int32_t>(h, 0, false), be = field<std::int32_t>(h, 0, true);
+    const bool v2 = le == 540 || be == 540;
+    const bool swap = v2 ? be == 540 : be == 348;
+    if (le != 348 && be != 348 && !v2)
+        throw Error(hname, "not a NIfTI file: sizeof_hdr is " + std::to_string(le)
+                               + ", expected 348 (NIfTI-1) or 540 (NIfTI-2)");
+    const std::size_t hsize = v2 ? 540 : 348;
+    if (got < hsize)
+        throw Error(hname, "the NIfTI header is cut short: " + std::to_string(got) + " bytes, expected " + std::to_string(hsize));
+    std::int64_t dim[8];
+    for (int k = 0; k < 8; ++k)
+        dim[k] = v2 ? field<std::int64_t>(h, 16 + 8 * k, swap) : field<std::int16_t>(h, 40 + 2 * k, swap);
+    const int datatype = v2 ? field<std::int16_t>(h, 12, swap) : field<std::int16_t>(h, 70, swap);
+    const double voxOffset = v2 ? double(field<std::int64_t>(h, 168, swap)) : double(field<float>(h, 108, swap));
+    const std::string magic(reinterpret_cast<const char*>(h + (v2 ? 4 : 344)), 3);
+    if (dim[0] < 1 || dim[0] > 7)
+        throw Error(hname, "NIfTI dim[0] is " + std::to_string(dim[0]) + ": expected the number of dimensions, 1 to 7");
+    std::uint64_t voxels = 1;
+    for (int k = 1; k <= dim[0]; ++k) {
+        if (dim[k] < 1)
+            throw Error(hname, "NIfTI dim[" + std::to_string(k) + "] is " + std::to_string(dim[k]) + ": expected a size >= 1");
+        if (voxels > (std::uint64_t(1) << 62) / std::uint64_t(dim[k]))
+            throw Error(hname, "NIfTI dims overflow 64 bits: the header is corrupt");
+        voxels *= std::uint64_t(dim[k]);
+    }
+    ScalarType t;
+    std::string tname;
+    if (!niftiType(datatype, t, tname))
+        throw Error(hname, "NIfTI datatype " + std::to_string(datatype) + " ('" + nifti_datatype_string(datatype)
+                               + "') is not supported: expected a scalar integer or float type");
+    const bool single = magic == "n+1" || magic == "n+2";
+    if (!std::isfinite(voxOffset) || voxOffset < 0 || (single && voxOffset < double(hsize)))
+        throw Error(hname, "NIfTI vox_offset is " + numberText(voxOffset) + ": expected a finite byte offset >= "
+                               + std::to_string(single ? hsize : 0) + (single ? " (the header size)" : ""));
+    // Uncompressed data: the voxels must fit between vox_offset and the end of the data file.
+    std::unique_ptr<char, decltype(&std::free)> imgName(
+        nifti_findimgname(path.c_str(), single ? (v2 ? NIFTI_FTYPE_NIFTI2_1 : NIFTI_FTYPE_NIFTI1_1)
+                                               : (v2 ? NIFTI_FTYPE_NIFTI2_2 : NIFTI_FTYPE_NIFTI1_2)),
+        &std::free);
+    const std::string iname = single ? hname : (imgName ? std::string(imgName.get()) : std::string());
+    if (iname.empty()) throw Error(hname, "the NIfTI image file (.img) that goes with this header is missing");
+    if (!nifti_is_gzfile(iname.c_str())) {
+        const std::uint64_t size = detail::fileSize(iname);
+        const std::uint64_t need = voxels * std::uint64_t(scalarTypeSize(t));
+        if (double(size) < voxOffset + double(need))
+            throw Error(iname, "holds " + std::to_string(size) + " bytes but NIfTI vox_offset " + numberText(voxOffset)
+                                   + " plus " + std::to_string(need) + " bytes of voxels ("
+                                   + std::to_string(voxels) + " of " + tname + ") need "
+                                   + numberText(voxOffset + double(need)) + ": the file is truncated or the header is wrong");
+    }
+}
+
 } // namespace
 
 DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
 {
     detail::fileSize(path);
     nifti_set_debug_level(0);
-    std::unique_ptr<nifti_image, NiftiDeleter> nim(nifti_image_read(path.c_str(), 0));
-    if (!nim) throw Error(path, "cannot read the NIfTI header: not a NIfTI-1/NIfTI-2 file, or a corrupt header");
+    checkHeader(path);
+    std::unique_ptr<nifti_image, NiftiDeleter> nim;
+    {
+        StderrCapture capture;
+        nim.reset(nifti_image_read(path.c_str(), 0));
+        if (!nim)
+            throw Error(path, withDetail("cannot read the NIfTI header: not a NIfTI-1/NIfTI-2 file, or a corrupt header",
+                                         capture.text()));
+    }
     const int ndim = int(nim->dim[0]);
     ScalarType type;
     std::string tname;
@@ -103,11 +260,14 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
 
     // Data (libnifti2 swaps to the host byte order and decompresses .gz).
     if (interrupter) interrupter->start(("reading " + path).c_str());
+    StderrCapture capture;
     const int rc = nifti_image_load(nim.get());
+    const std::string detail = capture.text();
     if (interrupter) interrupter->end();
     if (rc != 0 || !nim->data)
-        throw Error(path, "cannot read the NIfTI data: the file is truncated or its data is unreadable (expected "
-                              + std::to_string(total * std::uint64_t(nim->nbyper)) + " bytes of voxels)");
+        throw Error(path, withDetail("cannot read the NIfTI data: the file is truncated or its data is unreadable (expected "
+                                         + std::to_string(total * std::uint64_t(nim->nbyper)) + " bytes of voxels)",
+                                     detail));
 
     DenseVolume vol;
     vol.sourceFile = path;

@@ -141,10 +141,7 @@ std::string validVdb(const std::string& dir)
 
 } // namespace
 
-void volumeCases();
-TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert) { volumeCases(); }
-TEST(BadInputs, DISABLED_KnownFailuresVolumeFiles) { volumeCases(); }
-void volumeCases()
+TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
 {
     const std::string dir = testsupport::tempDir("bad_inputs_volumes");
     const std::string d24 = floats(24);
@@ -200,14 +197,8 @@ void volumeCases()
         {"nii_gz_cut.nii.gz", deflate(validNii, true).substr(0, 60)},
     };
     put(dir + "/keep.vdb", "existing");
-    // Known failures (found by this catalogue, not fixed yet; see the issue 6 report): run with
-    // --gtest_also_run_disabled_tests via BadInputs.DISABLED_KnownFailures.
-    static const std::vector<std::string> known = {"mha_compressed_size_lies.mha", "mha_missing_data_file.mhd", "nii_negative_dim.nii", "nii_vox_offset_huge.nii", "nii_vox_offset_negative.nii", "nii_unknown_datatype.nii", "nii_vox_offset_nan.nii", "nii_zero_dim.nii", "nii_data_cut.nii", "nii_gz_cut.nii.gz", "nii_header_cut.nii"};
-    const bool runKnown = contains(::testing::UnitTest::GetInstance()->current_test_info()->name(), "Known");
     for (const Case& c : cases) {
         SCOPED_TRACE(c.name);
-        const bool isKnown = std::find(known.begin(), known.end(), c.name) != known.end();
-        if (isKnown != runKnown) continue;
         std::remove((dir + "/new.vdb").c_str());
         put(dir + "/" + c.name, c.bytes);
         const std::string in = q(dir + "/" + c.name);
@@ -316,8 +307,8 @@ TEST(BadInputs, TransferFunctionFilesWithNonsense)
     }
 }
 
-// Known crash found by this catalogue (not fixed yet): 100000 nested '[' overflow the stack of the
-// recursive ParaView JSON parser (src/shade/TransferFunction.cpp); the CLI dies with SIGSEGV (exit 139).
+// Found by this catalogue: 100000 nested '[' overflowed the stack of the recursive ParaView JSON
+// parser (src/shade/TransferFunction.cpp) and the CLI died with SIGSEGV; it now has a nesting limit.
 TEST(BadInputs, DeeplyNestedJsonIsRefused)
 {
     const std::string dir = testsupport::tempDir("bad_inputs_tf_deep");
