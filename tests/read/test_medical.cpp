@@ -567,6 +567,55 @@ TEST(Dicom, PydicomCtSmallAsASingleSlice)
     EXPECT_LT(lo, hi);
 }
 
+TEST(Dicom, PydicomDicomdirSeries)
+{
+    // pydicom's dicomdirtests: real scanner series of 16x16 thumbnails. CT5N is a regular 5-slice
+    // stack; CT2 misses slices (gaps of 202.5 mm against 67.5 mm); MR700 is a radial localizer (each
+    // slice at another orientation); MR2 holds three 3-plane localizer series.
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,pydicom");
+    const std::string dir = testsupport::tempDir("dicom_dirtests");
+    std::ostringstream s;
+    s << "import pydicom, os, glob, numpy as np\n"
+         "import pydicom.data\n"
+         "d=os.path.join(os.path.dirname(pydicom.data.__file__),'test_files','dicomdirtests')\n"
+         "fs=[pydicom.dcmread(f) for f in glob.glob(os.path.join(d,'98892001','CT5N','*'))]\n"
+         "n=np.cross(np.array(fs[0].ImageOrientationPatient[:3],float),np.array(fs[0].ImageOrientationPatient[3:],float))\n"
+         "fs.sort(key=lambda x: float(np.dot(n,np.array(x.ImagePositionPatient,float))))\n"
+         "a=np.stack([f.pixel_array*float(f.get('RescaleSlope',1))+float(f.get('RescaleIntercept',0)) for f in fs]).astype('f4')\n"
+         "open('" << dir << "/ct5n.ref','wb').write(a.tobytes())\n"
+         "p=[np.array(f.ImagePositionPatient,float) for f in fs]\n"
+         "print(d); print(a.shape[2],a.shape[1],a.shape[0]); print(np.linalg.norm(p[-1]-p[0])/(len(p)-1)); print(*p[0])\n";
+    writeFile(dir + "/make.py", s.str());
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::istringstream out(r.out);
+    std::string root;
+    std::size_t nx, ny, nz;
+    double dz;
+    openvdb::Vec3d p0;
+    out >> root >> nx >> ny >> nz >> dz >> p0[0] >> p0[1] >> p0[2];
+    ReadOptions o;
+    o.world = WorldConvention::File;
+    DenseVolume v = readVolume(root + "/98892001/CT5N", o);
+    ASSERT_EQ(v.dims[0], nx);
+    ASSERT_EQ(v.dims[1], ny);
+    ASSERT_EQ(v.dims[2], nz);
+    EXPECT_NEAR(v.geometry.spacing[2], dz, 1e-6);
+    expectVec(v.geometry.origin, {p0[0], p0[1], p0[2]}, 1e-6);
+    const std::string ref = testsupport::readFile(dir + "/ct5n.ref");
+    ASSERT_EQ(ref.size(), v.values.size() * 4);
+    std::vector<float> want(v.values.size());
+    std::memcpy(want.data(), ref.data(), ref.size());
+    for (std::size_t i = 0; i < want.size(); ++i) ASSERT_EQ(v.values[i], want[i]) << "voxel " << i;
+
+    EXPECT_NE(expectError([&] { readVolume(root + "/77654033/CT2", o); }).find("slice gap"), std::string::npos);
+    EXPECT_NE(expectError([&] { readVolume(root + "/98892003/MR700", o); }).find("ImageOrientationPatient"),
+              std::string::npos);
+    const std::string several = expectError([&] { readVolume(root + "/98892003/MR2", o); });
+    EXPECT_NE(several.find("3 DICOM series"), std::string::npos) << several;
+    EXPECT_EQ(listDicomSeries(root + "/98892003/MR2").size(), 3u);
+}
+
 TEST(Nifti, NibabelTestDataBigEndianNifti2And4D)
 {
     SPLINEVDB_REQUIRE_PYTHON(py, "numpy,nibabel");
