@@ -58,7 +58,7 @@ except Exception as e:
 put("fuzz_transfer_function", "tf.csv", b"# value,r,g,b,a\nvalue,r,g,b,a\n0,0,0,0,0\n0.5,1,0.5,0,0.2\n1,1,1,1,1\n")
 put("fuzz_transfer_function", "pv.json", b'[{"Name":"x","RGBPoints":[0,0,0,0, 1,1,1,1],"Points":[0,0,0.5,0, 1,1,0.5,0]}]')
 try:
-    import openvdb as vdb
+    import pyopenvdb as vdb
     g = vdb.FloatGrid(); g.name = "density"
     acc = g.getAccessor(); acc.setValueOn((0, 0, 0), 1.0); acc.setValueOn((9, -3, 2), 2.5)
     p = os.path.join(d, "fuzz_vdb"); os.makedirs(p, exist_ok=True)

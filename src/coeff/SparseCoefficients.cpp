@@ -18,6 +18,7 @@
 #include <openvdb/tree/LeafManager.h>
 
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
 #include <atomic>
@@ -101,12 +102,46 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     const float b = data.background();
 
     if (interrupter) interrupter->start("B-spline coefficients");
-    // Topology: the data's, with its active voxels dilated by H (box distance).
+    // Topology: the data's, with its active voxels dilated by H (box distance). With a region of
+    // interest only the region's leaves that have data within H are made (all voxels active): the
+    // coefficients elsewhere are never read, so the whole data is not dilated.
     openvdb::FloatGrid::Ptr out = data.deepCopy();
     out->setName(coefficientGridName(data.getName()));
     out->setGridClass(openvdb::GRID_UNKNOWN);
-    openvdb::tools::dilateActiveValues(out->tree(), H, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                       openvdb::tools::EXPAND_TILES);
+    if (!opt.region) {
+        openvdb::tools::dilateActiveValues(out->tree(), H, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                           openvdb::tools::EXPAND_TILES);
+    } else {
+        constexpr int kLeaf = int(openvdb::FloatTree::LeafNodeType::DIM);
+        const int R = (H + kLeaf - 1) / kLeaf; // neighbour leaves within reach of the halo
+        std::vector<openvdb::Coord> want;
+        for (auto l = opt.region->tree().cbeginLeaf(); l; ++l) want.push_back(l->origin());
+        for (auto t = opt.region->tree().cbeginValueOn(); t; ++t) {
+            if (t.isVoxelValue()) continue;
+            openvdb::CoordBBox bb;
+            t.getBoundingBox(bb);
+            for (int x = bb.min().x(); x <= bb.max().x(); x += kLeaf)
+                for (int y = bb.min().y(); y <= bb.max().y(); y += kLeaf)
+                    for (int z = bb.min().z(); z <= bb.max().z(); z += kLeaf) want.emplace_back(x, y, z);
+        }
+        std::vector<char> near(want.size(), 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, want.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+            auto acc = data.getConstAccessor();
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                bool any = false;
+                for (int a = -R; a <= R && !any; ++a)
+                    for (int c = -R; c <= R && !any; ++c)
+                        for (int e = -R; e <= R && !any; ++e) {
+                            const openvdb::Coord q = want[i].offsetBy(a * kLeaf, c * kLeaf, e * kLeaf);
+                            any = acc.probeConstLeaf(q) != nullptr || acc.getValue(q) != b;
+                        }
+                near[i] = any ? 1 : 0;
+            }
+        });
+        openvdb::tree::ValueAccessor<openvdb::FloatTree> oacc(out->tree());
+        for (std::size_t i = 0; i < want.size(); ++i)
+            if (near[i]) oacc.touchLeaf(want[i])->setValuesOn();
+    }
 
     constexpr int kDim = int(openvdb::FloatTree::LeafNodeType::DIM);
     const int B = kDim + 2 * H; // block edge

@@ -40,6 +40,7 @@ void RayStats::add(const RayStats& o)
     refineSamples += o.refineSamples;
     spans += o.spans;
     jumped += o.jumped;
+    quiet += o.quiet;
     lengthInBounds += o.lengthInBounds;
     lengthMarched += o.lengthMarched;
 }
@@ -130,12 +131,19 @@ struct Bound {
     float lo, hi;
 };
 
+Bound widened(const MinMax& stored, double widen);
+
 Bound boundOf(const FloatTree& tree, Filter f, double widen, const CoordBBox& floorBox)
 {
     const auto s = valueSupport(f);
     CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
+    return widened(rangeTree(tree, box), widen);
+}
+
+Bound widened(const MinMax& stored, double widen)
+{
     Bound b;
-    b.stored = rangeTree(tree, box);
+    b.stored = stored;
     double lo = b.stored.lo, hi = b.stored.hi;
     if (widen > 1.0) {
         const double m = 0.5 * (lo + hi), h = 0.5 * (hi - lo) * widen;
@@ -245,7 +253,56 @@ openvdb::Vec3f slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const C
 }
 } // namespace
 
+namespace {
+/// Sub-cell bounds of the marked block with floor box @a leafBox (see SkipMask::SubCells).
+SkipMask::SubCells subCellsOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const CoordBBox& leafBox,
+                              const SkipMask::Predicate& interesting, float reference)
+{
+    const auto s = valueSupport(f);
+    const int w = s.second - s.first; // extra floor positions a sub-cell's stencil reaches
+    const CoordBBox box(leafBox.min().offsetBy(s.first), leafBox.max().offsetBy(s.second));
+    const openvdb::Coord dim = box.dim();
+    const int ny = dim.y(), nz = dim.z();
+    std::vector<float> v(std::size_t(dim.x()) * ny * nz);
+    std::size_t i = 0;
+    for (int x = box.min().x(); x <= box.max().x(); ++x)
+        for (int y = box.min().y(); y <= box.max().y(); ++y)
+            for (int z = box.min().z(); z <= box.max().z(); ++z) v[i++] = acc.getValue(Coord(x, y, z));
+    SkipMask::SubCells out;
+    out.interesting = 0;
+    for (int sx = 0; sx < 4; ++sx)
+        for (int sy = 0; sy < 4; ++sy)
+            for (int sz = 0; sz < 4; ++sz) {
+                const int bit = (sx << 4) | (sy << 2) | sz;
+                const int x0 = 2 * sx, y0 = 2 * sy, z0 = 2 * sz; // in v: floor x0 + s.first ...
+                const int x1 = x0 + 1 + w, y1 = y0 + 1 + w, z1 = z0 + 1 + w;
+                MinMax m;
+                for (int x = x0; x <= x1; ++x)
+                    for (int y = y0; y <= y1; ++y) {
+                        const float* row = &v[(std::size_t(x) * ny + y) * nz];
+                        for (int z = z0; z <= z1; ++z) m.add(row[z]);
+                    }
+                const Bound b = widened(m, widen);
+                if (interesting(b.lo, b.hi)) out.interesting |= std::uint64_t(1) << bit;
+                else if (b.hi < reference) out.below |= std::uint64_t(1) << bit;
+            }
+    return out;
+}
+} // namespace
+
 SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes)
+{
+    build(stencilGrid, f, interesting, withSlopes, nullptr);
+}
+
+SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
+                   float reference)
+{
+    build(stencilGrid, f, interesting, withSlopes, &reference);
+}
+
+void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
+                     const float* reference)
 {
     const auto t0 = std::chrono::steady_clock::now();
     const FloatTree& tree = stencilGrid.tree();
@@ -300,6 +357,7 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
     struct Local {
         std::vector<Coord> leaves, tiles;
         std::vector<openvdb::Vec3f> slopes;
+        std::vector<SubCells> subs;
         std::size_t evaluated = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -317,13 +375,21 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
                 ++L.evaluated;
                 if (interesting(b0.lo, b0.hi)) L.leaves.push_back(c0);
             }
-            if (slopes) {
+            if (slopes || reference) {
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
-                for (std::size_t j = before; j < L.leaves.size(); ++j)
-                    L.slopes.push_back(slopeOf(sacc, f, clipped(L.leaves[j], int(LeafT::DIM))));
+                for (std::size_t j = before; j < L.leaves.size(); ++j) {
+                    const CoordBBox lb = clipped(L.leaves[j], int(LeafT::DIM));
+                    if (slopes) L.slopes.push_back(slopeOf(sacc, f, lb));
+                    // Sub-cells over the whole block (not clipped to the bounds): the marcher may
+                    // sample a floor position just outside, on the far face of the bounds.
+                    if (reference)
+                        L.subs.push_back(subCellsOf(sacc, f, widen, CoordBBox(L.leaves[j], L.leaves[j].offsetBy(7)),
+                                                    interesting, *reference));
+                }
             }
-            // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves.
-            if (L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES) && r1.volume() == Int1T::NUM_VOXELS) {
+            // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
+            // (unless sub-cells are wanted: they need the blocks).
+            if (!reference && L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES) && r1.volume() == Int1T::NUM_VOXELS) {
                 L.leaves.resize(before);
                 if (slopes) L.slopes.resize(before);
                 L.tiles.push_back(level1[i]);
@@ -332,8 +398,19 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
     });
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mt);
     if (slopes) mSlopes = openvdb::Vec3fGrid::create(openvdb::Vec3f(-1.0f));
+    if (reference) mSubIndex = openvdb::Int32Grid::create(-1);
     for (const Local& L : locals) {
         evaluated += L.evaluated;
+        if (reference) {
+            auto ia = mSubIndex->getAccessor();
+            for (std::size_t j = 0; j < L.leaves.size(); ++j) {
+                const SubCells& sc = L.subs[j];
+                if (sc.interesting == ~std::uint64_t(0)) continue; // nothing to skip: leave it unknown
+                ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), int(mSub.size()));
+                mSub.push_back(sc);
+                mQuietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
+            }
+        }
         if (slopes) {
             auto sa = mSlopes->getAccessor();
             for (std::size_t j = 0; j < L.leaves.size(); ++j)
@@ -381,11 +458,14 @@ struct RayMarcher::Impl {
     {
         if (shared->master) inter.reset(new Intersector(*shared->master));
         if (shared->skip && shared->skip->slopes()) slopeAcc.reset(new openvdb::Vec3fGrid::ConstAccessor(shared->skip->slopes()->getConstAccessor()));
+        if (shared->skip && shared->skip->subCellIndex())
+            subAcc.reset(new openvdb::Int32Grid::ConstAccessor(shared->skip->subCellIndex()->getConstAccessor()));
     }
     std::shared_ptr<const Shared> shared;
     Sampler sampler;
     std::unique_ptr<Intersector> inter;
     std::unique_ptr<openvdb::Vec3fGrid::ConstAccessor> slopeAcc; // iso: per-block slope bounds
+    std::unique_ptr<openvdb::Int32Grid::ConstAccessor> subAcc;   // per-block sub-cell bounds
 };
 
 RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
@@ -428,7 +508,8 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     }
     }
     if (opt.skip) {
-        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso));
+        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
+                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
             s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
@@ -498,7 +579,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     float T = 1.0f;
     std::int64_t last = -2;
     std::int64_t jumpTo = -1; // iso: lattice points below this are proven sign-constant (not evaluated)
+    bool prevExact = true;    // iso: prevF was evaluated (false: only its sign is known, from a sub-cell bound)
     auto* slopeAcc = mImpl->slopeAcc.get();
+    auto* subAcc = mImpl->subAcc.get();
+    const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
     const openvdb::Vec3d adi(std::abs(di[0]), std::abs(di[1]), std::abs(di[2]));
 
     auto shadeHit = [&](double th) {
@@ -536,10 +620,15 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         case RenderMode::Iso: {
             const float f = smp.value(p) - O.iso;
             if (contiguous && ((f < 0.0f) != (prevF < 0.0f))) {
+                if (!prevExact) { // the bracket's start was only known by its sign
+                    prevF = smp.value(posAt(tAt(k - 1))) - O.iso;
+                    ++st.refineSamples;
+                }
                 shadeHit(refine(tAt(k - 1), prevF, t, f));
                 done = true;
             }
             prevF = f;
+            prevExact = true;
             if (!done && slopeAcc) {
                 // |f| minus the sum over the blocks ahead of (slope bound of the block) x (length in it)
                 // stays positive: no zero there, skip the lattice points it covers. Walks up to a few
@@ -615,6 +704,29 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         kb = std::min(kb, K);
         for (std::int64_t k = ka; k <= kb && !done; ++k) {
             if (k < jumpTo) { ++st.jumped; continue; }
+            if (subAcc) {
+                // A sub-cell whose bound is not interesting: DVR/MIP samples there add nothing; an iso
+                // sample's sign is the bound's side (the bound holds every value read there).
+                const openvdb::Coord ip = openvdb::Coord::floor(posAt(tAt(k)));
+                const int idx = subAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
+                if (idx >= 0) {
+                    const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+                    const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];
+                    if (!((sc.interesting >> bit) & 1)) {
+                        if (O.mode != RenderMode::Iso) { ++st.quiet; continue; }
+                        const bool neg = (sc.below >> bit) & 1;
+                        const bool contiguous = (k == last + 1);
+                        if (!contiguous || neg == (prevF < 0.0f)) {
+                            ++st.quiet;
+                            last = k;
+                            prevF = neg ? -1.0f : 1.0f;
+                            prevExact = false;
+                            continue;
+                        }
+                        // the sign changes here: evaluate it (process() brackets and refines)
+                    }
+                }
+            }
             process(k);
         }
     };

@@ -11,9 +11,13 @@
 //   tests/read/test_medical.cpp       Nrrd.BadInputsNameTheFile, Tiff.SlicesOfDifferentSizesAreRefused
 //   tests/write/test_grid_file.cpp    GridFile.ReadErrorsNameTheFile
 //   tests/march/test_render_cli.cpp   RenderCli.BadInputsFailWithOneLineAndNoOutput (junk .vdb, bad options)
-// Not here: DICOM slices of mismatched size (no DICOM writer in the test dependencies) and a points
-// grid (python3-openvdb cannot write point data grids; OpenVDB's C++ points API would be needed).
+// Not here: DICOM slices of mismatched size (no DICOM writer in the test dependencies; slices of
+// different sizes are refused for TIFF stacks in tests/read). The points grid is written with
+// OpenVDB's C++ points API (python3-openvdb cannot write point data grids).
 #include "TestSupport.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/points/PointConversion.h>
 
 #include <zlib.h>
 
@@ -262,10 +266,10 @@ TEST(BadInputs, VdbFilesFailCleanlyThroughInfoAndRender)
 
 TEST(BadInputs, VdbOfAnotherGridType)
 {
-    SPLINEVDB_REQUIRE_PYTHON(py, "openvdb");
+    SPLINEVDB_REQUIRE_PYTHON(py, "pyopenvdb");
     const std::string dir = testsupport::tempDir("bad_inputs_vdbtype");
     const std::string script =
-        "import openvdb as vdb\n"
+        "import pyopenvdb as vdb\n"
         "v = vdb.Vec3SGrid(); v.name = 'vel'; v.getAccessor().setValueOn((1, 2, 3), (1, 2, 3))\n"
         "vdb.write('" + dir + "/vec3.vdb', grids=[v])\n"
         "b = vdb.BoolGrid(); b.name = 'mask'; b.getAccessor().setValueOn((1, 2, 3), True)\n"
@@ -279,6 +283,28 @@ TEST(BadInputs, VdbOfAnotherGridType)
                            dir + "/out.png");
         expectCleanFailure(cli() + " sample " + in + " < /dev/null", name, "");
     }
+}
+
+TEST(BadInputs, PointsGridIsRefused)
+{
+    openvdb::initialize();
+    const std::string dir = testsupport::tempDir("bad_inputs_points");
+    const std::vector<openvdb::Vec3R> pos = {{0, 0, 0}, {1, 2, 3}, {-4.5, 0.25, 7}};
+    const openvdb::points::PointAttributeVector<openvdb::Vec3R> wrapper(pos);
+    auto xf = openvdb::math::Transform::createLinearTransform(0.5);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrapper, *xf);
+    auto points = openvdb::points::createPointDataGrid<openvdb::points::NullCodec, openvdb::points::PointDataGrid>(
+        *index, wrapper, *xf);
+    points->setName("points");
+    openvdb::io::File(dir + "/points.vdb").write({points});
+    const std::string in = q(dir + "/points.vdb");
+    expectCleanFailure(cli() + " render -q " + in + " " + q(dir + "/out.png") + " --res 16x16", "points.vdb",
+                       dir + "/out.png");
+    expectCleanFailure(cli() + " sample " + in + " < /dev/null", "points.vdb", "");
+    // info describes any grid: it must not crash on point data either.
+    const auto r = testsupport::run(cli() + " info " + in);
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(contains(r.out, "points")) << r.out;
 }
 
 TEST(BadInputs, TransferFunctionFilesWithNonsense)

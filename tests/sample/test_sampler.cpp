@@ -23,7 +23,7 @@ namespace {
 double smooth(int i, int j, int k) { return std::sin(0.3 * i) * std::cos(0.2 * j) + 0.05 * k * k - 0.1 * i * k; }
 double noise(int i, int j, int k)
 {
-    unsigned h = unsigned(i * 73856093) ^ unsigned(j * 19349663) ^ unsigned(k * 83492791);
+    unsigned h = (unsigned(i) * 73856093u) ^ (unsigned(j) * 19349663u) ^ (unsigned(k) * 83492791u);
     h = (h ^ (h >> 13)) * 1274126177u;
     return double(h & 0xffff) / 65535.0 - 0.5;
 }

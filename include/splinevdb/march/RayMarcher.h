@@ -32,6 +32,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace splinevdb {
 
@@ -97,11 +98,34 @@ public:
     openvdb::Vec3fGrid::ConstPtr slopes() const { return mSlopes; }
     /// @brief Like the other constructor; with @a withSlopes (and a filter with convex derivative weights) also builds slopes().
     SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes);
+    /// @brief Like the other constructors; also bounds the 2^3-voxel sub-cells of every marked block
+    /// (see subCells()), recording for the uninteresting ones whether their bound lies below @a reference.
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
+             float reference);
+
+    /// @brief The 4x4x4 sub-cells of 2^3 floor positions inside one marked 8^3 block.
+    /// @details Bit (sx << 4) | (sy << 2) | sz stands for the floor positions origin + 2 * (sx, sy, sz) + {0,1}^3.
+    struct SubCells {
+        std::uint64_t interesting = ~std::uint64_t(0); ///< the sub-cell's value bound satisfies the predicate
+        std::uint64_t below = 0;                       ///< not interesting and its bound lies below the reference
+    };
+    /// @brief Index into subCellList() of each marked block, one voxel per block at (origin >> 3);
+    /// background -1 (no sub-cell bounds: treat as all interesting). Null unless built.
+    openvdb::Int32Grid::ConstPtr subCellIndex() const { return mSubIndex; }
+    /// @brief Sub-cell bounds of the marked blocks, indexed through subCellIndex().
+    const std::vector<SubCells>& subCellList() const { return mSub; }
+    /// @brief Number of marked blocks' sub-cells whose bound is not interesting.
+    std::size_t quietSubCells() const { return mQuietSubCells; }
 
 private:
+    void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
+               const float* reference);
     openvdb::CoordBBox mBounds;
     openvdb::BoolGrid::Ptr mMask;
     openvdb::Vec3fGrid::Ptr mSlopes;
+    openvdb::Int32Grid::Ptr mSubIndex;
+    std::vector<SubCells> mSub;
+    std::size_t mQuietSubCells = 0;
     bool mBackgroundInteresting = false;
     std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
     double mBuildSeconds = 0.0;
@@ -139,6 +163,7 @@ struct RayStats {
     std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
     std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
     std::uint64_t jumped = 0;        ///< iso lattice samples proven sign-constant by the slope bound and not evaluated
+    std::uint64_t quiet = 0;         ///< lattice samples in sub-cells whose bound is not interesting, not evaluated
     double lengthInBounds = 0.0;     ///< world ray length inside bounds()
     double lengthMarched = 0.0;      ///< world ray length inside spans (equal to lengthInBounds without skipping)
     /// @brief Adds @a o to this.

@@ -66,6 +66,7 @@ struct RenderStats {
     double skipBuildSeconds = 0.0;     ///< time to build the skip mask
     std::size_t maskLeaves = 0;        ///< 8^3 blocks in the skip mask
     std::size_t maskTiles = 0;         ///< internal-node tiles in the skip mask
+    std::size_t maskQuietSubCells = 0; ///< 2^3 sub-cells of the skip mask's blocks whose bound is not interesting
     double renderSeconds = 0.0;        ///< time tracing rays
     double totalSeconds = 0.0;         ///< whole render() call
     std::size_t nonFinitePixels = 0;   ///< pixel channels that were not finite and were zeroed (a bug if non-zero)
