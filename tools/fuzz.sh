@@ -69,6 +69,8 @@ except Exception as e:
     print("fuzz: no openvdb seeds:", e)
 PY
 
+# Third-party leaks on the libraries' own error paths (see the file for each); everything else fails.
+export LSAN_OPTIONS="suppressions=$root/tests/fuzz/lsan.supp:print_suppressions=0"
 failed=0
 for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$seeds/$t"

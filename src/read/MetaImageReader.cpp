@@ -132,7 +132,15 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
         if (it == kv.end()) throw Error(path, std::string("the header has no ") + key + ": expected one");
         return it->second;
     };
-    const int ndims = int(numbers(path, "NDims", need("NDims"), 1)[0]);
+    // A whole number in [lo, hi] (checked before any cast: a header may hold 1e300 or nan).
+    auto integer = [&](const char* key, const std::string& value, double lo, double hi) {
+        const double v = numbers(path, key, value, 1)[0];
+        if (!(v >= lo && v <= hi) || v != std::floor(v))
+            throw Error(path, std::string(key) + " = " + value + ": expected a whole number from " + std::to_string(std::int64_t(lo))
+                                  + " to " + std::to_string(std::int64_t(hi)));
+        return v;
+    };
+    const int ndims = int(integer("NDims", need("NDims"), 1, 16));
     if (ndims < 2 || ndims > 4)
         throw Error(path, "NDims = " + std::to_string(ndims) + " is not supported: expected 2, 3 or 4");
     const std::vector<double> dimSize = numbers(path, "DimSize", need("DimSize"), std::size_t(ndims));
@@ -145,8 +153,8 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
         sizes += (a ? " x " : "") + std::to_string(n[a]);
     }
     const std::uint64_t channels = kv.count("ElementNumberOfChannels")
-                                       ? std::uint64_t(numbers(path, "ElementNumberOfChannels",
-                                                               kv["ElementNumberOfChannels"], 1)[0])
+                                       ? std::uint64_t(integer("ElementNumberOfChannels",
+                                                               kv["ElementNumberOfChannels"], 1, 65536))
                                        : 1;
     if (channels < 1) throw Error(path, "ElementNumberOfChannels must be at least 1");
 
@@ -208,7 +216,7 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
             files.push_back(path);
             offset = headerEnd;
             if (kv.count("HeaderSize")) {
-                const double hs = numbers(path, "HeaderSize", kv["HeaderSize"], 1)[0];
+                const double hs = integer("HeaderSize", kv["HeaderSize"], -1, 1e18);
                 if (hs == -1 && !compressed) offset = size >= expected ? size - expected : 0;
                 else if (hs > 0) offset += std::uint64_t(hs);
             }
@@ -223,7 +231,7 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
                 throw Error(path, "ElementDataFile = " + dataFile + ": file-name patterns are not supported: expected LOCAL, a file name or LIST");
             files.push_back((dir / dataFile).string());
             if (kv.count("HeaderSize")) {
-                const double hs = numbers(path, "HeaderSize", kv["HeaderSize"], 1)[0];
+                const double hs = integer("HeaderSize", kv["HeaderSize"], -1, 1e18);
                 if (hs == -1 && !compressed) {
                     const std::uint64_t s = detail::fileSize(files[0]);
                     offset = s >= expected ? s - expected : 0;

@@ -165,6 +165,41 @@ TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
     EXPECT_FALSE(none.bounds().empty());
 }
 
+TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
+{
+    // For every filter: samples at random points of the 2^3 sub-cells the mask calls quiet never
+    // satisfy the predicate, and lie on the recorded side of the reference value.
+    auto g = fogBlob(false);
+    auto c = buildCoefficients(*g);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(0.0, 2.0);
+    const float iso = 0.3f;
+    for (Filter f : allFilters()) {
+        SCOPED_TRACE(filterName(f));
+        Sampler s(*g, c.get(), f, Gradient::None);
+        const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, false, iso);
+        ASSERT_TRUE(m.subCellIndex());
+        EXPECT_GT(m.quietSubCells(), 0u);
+        std::size_t checked = 0;
+        for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+            const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
+            const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+            for (int bit = 0; bit < 64; ++bit) {
+                if ((sc.interesting >> bit) & 1) continue;
+                const bool below = (sc.below >> bit) & 1;
+                const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3), o.z() + 2 * (bit & 3));
+                for (int n = 0; n < 4; ++n) {
+                    const float v = s.value(cell + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999);
+                    ASSERT_EQ(v < iso, below) << "sub-cell " << bit << " of block " << o << ": value " << v;
+                    ASSERT_NE(v, iso);
+                    ++checked;
+                }
+            }
+        }
+        EXPECT_GT(checked, 100u);
+    }
+}
+
 TEST(Render, SkipMatchesNoSkipOnSeveralScenes)
 {
     std::vector<Scene> scenes;

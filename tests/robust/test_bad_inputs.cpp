@@ -189,6 +189,10 @@ TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
         {"mha_overflow.mha", mha(big, "", d24)},
         {"mha_missing_data_file.mhd", mha("4 3 2", "", "", "MET_FLOAT", "nothere.raw")},
         {"mha_ndims_lies.mha", "NDims = 3\nDimSize = 4 3\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n" + d24},
+        // found by fuzz_metaimage: values far outside int were cast before being checked
+        {"mha_ndims_huge.mha", "NDims = 2.22222e+108\nDimSize = 4 3 2\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n" + d24},
+        {"mha_channels_nan.mha", mha("4 3 2", "ElementNumberOfChannels = nan\n", d24)},
+        {"mha_header_size_huge.mha", mha("4 3 2", "HeaderSize = 1e300\n", d24)},
         // NIfTI
         {"nii_vox_offset_huge.nii", nifti1(4, 3, 2, d24, 1.0e9f)},
         {"nii_vox_offset_negative.nii", nifti1(4, 3, 2, d24, -352.0f)},
