@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -62,19 +63,26 @@ public:
     }
     [[noreturn]] void truncated(const std::string& what) const
     {
+        if (mEnd < mSize)
+            throw Error(mPath, "corrupt VDB file: " + what + " extends past its section's end (byte "
+                        + std::to_string(mEnd) + " of the " + std::to_string(mSize) + "-byte file)");
         throw Error(mPath, "truncated or corrupt VDB file: " + what + " extends past the end of the "
                     + std::to_string(mSize) + "-byte file");
     }
+    /// Reads may not pass byte @a end (at most the file size) until the next limit().
+    void limit(std::uint64_t end) { mEnd = std::min(end, mSize); }
+    std::uint64_t pos() const { return mPos; }
 
 private:
     void need(std::uint64_t n, const char* what) const
     {
-        if (n > mSize || mPos > mSize - n) truncated(what);
+        if (n > mEnd || mPos > mEnd - n) truncated(what);
     }
     const std::string& mPath;
     std::uint64_t mSize;
     std::ifstream mIn;
     std::uint64_t mPos = 0;
+    std::uint64_t mEnd = mSize;
 };
 
 /// Checks that @a path is a regular file with the OpenVDB magic number and, for the
@@ -93,10 +101,22 @@ void checkVdbStructure(const std::string& path)
     if (size < 8 || in.read<std::int64_t>("the magic number") != openvdb::OPENVDB_MAGIC)
         throw Error(path, "not a VDB file (no OpenVDB header): expected a .vdb file written by OpenVDB");
     const std::uint32_t version = in.read<std::uint32_t>("the file version");
-    if (version < 222) return; // older layouts: leave the checks to OpenVDB
+    // OpenVDB 10 reads file versions from 220 on (OpenVDB 2.x and later) without checking the
+    // range: a garbage version sends it through legacy layouts with garbage sizes (found by
+    // fuzz_vdb: 20 GB and 80 s for a 390-byte file).
+    if (version < 220)
+        throw Error(path, "VDB file format version " + std::to_string(version)
+                              + " is not supported: expected 220 to " + std::to_string(openvdb::OPENVDB_FILE_VERSION)
+                              + " (files written by OpenVDB 2.0 or later)");
+    if (version > openvdb::OPENVDB_FILE_VERSION)
+        throw Error(path, "VDB file format version " + std::to_string(version) + " is newer than this OpenVDB ("
+                              + std::to_string(openvdb::OPENVDB_FILE_VERSION)
+                              + ") reads: expected a file written by OpenVDB " + openvdb::getLibraryAbiVersionString()
+                              + " or older, or a corrupt header");
     in.read<std::uint32_t>("the library version");
     in.read<std::uint32_t>("the library version");
     const bool hasOffsets = in.read<std::uint8_t>("the header") != 0;
+    if (version < 222) in.read<std::uint8_t>("the compression flag"); // versions 220 and 221
     in.skip(36, "the file UUID");
     const std::int32_t metaCount = in.read<std::int32_t>("the file metadata");
     if (metaCount < 0) in.truncated("the file metadata count");
@@ -112,12 +132,29 @@ void checkVdbStructure(const std::string& path)
         const std::string what = "grid " + std::to_string(g + 1) + " of " + std::to_string(gridCount);
         in.skipString(what.c_str());
         in.skipString(what.c_str());
-        in.skipString(what.c_str()); // instance parent name (file version >= 216)
+        const std::uint32_t parentLen = in.read<std::uint32_t>(what.c_str()); // instance parent name (version >= 216)
+        in.skip(parentLen, what.c_str());
         const std::int64_t gridPos = in.read<std::int64_t>(what.c_str());
-        const std::int64_t blockPos = in.read<std::int64_t>(what.c_str());
+        std::int64_t blockPos = in.read<std::int64_t>(what.c_str());
         const std::int64_t endPos = in.read<std::int64_t>(what.c_str());
+        if (parentLen > 0 && blockPos == 0) blockPos = endPos; // an instance: metadata and transform only
         if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || std::uint64_t(endPos) > size)
             in.truncated(what + " (bytes " + std::to_string(gridPos) + " to " + std::to_string(endPos) + ")");
+        const std::uint64_t next = in.pos();
+        // The grid's own metadata (read by OpenVDB before anything else of the grid) within its range.
+        in.seek(std::uint64_t(gridPos), what.c_str());
+        in.limit(std::uint64_t(blockPos));
+        if (version >= 222) in.read<std::uint32_t>((what + " compression").c_str());
+        const std::int32_t gridMeta = in.read<std::int32_t>((what + " metadata").c_str());
+        if (gridMeta < 0) in.truncated(what + " metadata count");
+        for (std::int32_t m = 0; m < gridMeta; ++m) {
+            in.skipString((what + " metadata name").c_str());
+            in.skipString((what + " metadata type").c_str());
+            in.skipString((what + " metadata value").c_str());
+        }
+        in.skipString((what + " transform type").c_str());
+        in.limit(size);
+        in.seek(next, what.c_str());
         in.seek(std::uint64_t(endPos), what.c_str());
     }
 }

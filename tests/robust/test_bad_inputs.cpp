@@ -257,6 +257,24 @@ TEST(BadInputs, VdbFilesFailCleanlyThroughInfoAndRender)
     std::string flipped = ok;
     for (std::size_t i = ok.size() / 3; i < ok.size() / 3 + 16; ++i) flipped[i] = char(0xff);
     cases.push_back({"vdb_corrupt_middle.vdb", flipped});
+    // Found by fuzz_vdb: file version 0 sent OpenVDB through legacy layouts (20 GB, 80 s); a
+    // version from the future; a grid metadata string claiming 4 GiB.
+    auto withVersion = [&](std::uint32_t v) {
+        std::string b = ok;
+        std::memcpy(&b[8], &v, 4);
+        return b;
+    };
+    cases.push_back({"vdb_version_0.vdb", withVersion(0)});
+    cases.push_back({"vdb_version_future.vdb", withVersion(4233511936u)});
+    {
+        // The first grid's metadata starts at its gridPos: count (int32), then the first name's length.
+        std::string b = ok;
+        const std::size_t name = b.find("class"); // first grid metadata name, preceded by its uint32 length
+        ASSERT_NE(name, std::string::npos);
+        const std::uint32_t huge = 0xfffffff0u;
+        std::memcpy(&b[name - 4], &huge, 4);
+        cases.push_back({"vdb_grid_meta_string_huge.vdb", b});
+    }
     for (const auto& [name, bytes] : cases) {
         put(dir + "/" + name, bytes);
         const std::string in = q(dir + "/" + name);
