@@ -596,15 +596,28 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     };
 
     auto refine = [&](double a, float fa, double b, float fb) {
-        // Bracketed root: alternate regula falsi and bisection so the bracket always shrinks.
+        // Bracketed root by the Illinois variant of regula falsi (the bracket closes from both
+        // sides, superlinearly). Stops when the bracket is within the tolerance, or when the
+        // last point's first-order distance to the root |f| / (secant slope) is below a quarter of it.
+        double ga = fa, gb = fb; // weighted end values (Illinois halves the end that stays)
+        int side = 0;
         for (int it = 0; it < 64 && (b - a) > S.refineTol; ++it) {
-            double m = (it % 2 == 0 && fb != fa) ? a - double(fa) * (b - a) / double(fb - fa) : 0.5 * (a + b);
+            double m = gb != ga ? a - ga * (b - a) / (gb - ga) : 0.5 * (a + b);
             if (!(m > a && m < b)) m = 0.5 * (a + b);
             const float fm = smp.value(posAt(m)) - O.iso;
             ++st.refineSamples;
             if (fm == 0.0f) return m;
-            if ((fm < 0.0f) == (fa < 0.0f)) { a = m; fa = fm; }
-            else { b = m; fb = fm; }
+            const double slope = std::abs(double(fb) - double(fa)) / (b - a);
+            if ((fm < 0.0f) == (fa < 0.0f)) {
+                a = m; fa = fm; ga = fm;
+                if (side == -1) gb *= 0.5;
+                side = -1;
+            } else {
+                b = m; fb = fm; gb = fm;
+                if (side == 1) ga *= 0.5;
+                side = 1;
+            }
+            if (slope > 0.0 && std::abs(double(fm)) < 0.25 * S.refineTol * slope) return m;
         }
         const double m = fb != fa ? a - double(fa) * (b - a) / double(fb - fa) : 0.5 * (a + b);
         return std::min(std::max(m, a), b);

@@ -55,6 +55,18 @@ public:
         mPos += n;
     }
     void skipString(const char* what) { skip(read<std::uint32_t>(what), what); }
+    /// A length-prefixed string of at most @a maxLen bytes (longer ones are skipped and read as "").
+    std::string readString(const char* what, std::uint32_t maxLen)
+    {
+        const std::uint32_t n = read<std::uint32_t>(what);
+        if (n > maxLen) { skip(n, what); return std::string(); }
+        need(n, what);
+        std::string str(n, '\0');
+        mIn.read(&str[0], std::streamsize(n));
+        if (!mIn) truncated(what);
+        mPos += n;
+        return str;
+    }
     void seek(std::uint64_t pos, const char* what)
     {
         if (pos > mSize) truncated(what);
@@ -85,6 +97,29 @@ private:
     std::uint64_t mEnd = mSize;
 };
 
+/// Bytes of one value of the standard tree types (as the root node stores its background and
+/// tiles); 0 for types not checked here.
+std::size_t treeValueSize(const std::string& gridType)
+{
+    static const std::pair<const char*, std::size_t> table[] = {
+        {"Tree_float_5_4_3", 4}, {"Tree_double_5_4_3", 8}, {"Tree_int32_5_4_3", 4}, {"Tree_int64_5_4_3", 8},
+        {"Tree_bool_5_4_3", 1}, {"Tree_vec3s_5_4_3", 12}, {"Tree_vec3d_5_4_3", 24}, {"Tree_vec3i_5_4_3", 12},
+        {"Tree_ptdataidx32_5_4_3", 4}, {"Tree_ptdataidx64_5_4_3", 8}};
+    for (const auto& [name, bytes] : table)
+        if (gridType == name) return bytes;
+    return 0;
+}
+
+/// Bytes a map of @a type stores after its name (file versions >= 219); -1 for maps not sized here.
+std::int64_t mapSize(const std::string& type)
+{
+    if (type == "AffineMap" || type == "UnitaryMap") return 16 * 8;            // Mat4d
+    if (type == "ScaleMap" || type == "UniformScaleMap") return 5 * 24;        // five Vec3d
+    if (type == "ScaleTranslateMap" || type == "UniformScaleTranslateMap") return 6 * 24;
+    if (type == "TranslationMap") return 24;
+    return -1; // NonlinearFrustumMap (nests a second map) and unknown maps: left to OpenVDB
+}
+
 /// Checks that @a path is a regular file with the OpenVDB magic number and, for the
 /// seekable format OpenVDB writes (file version >= 222), that the header, the file
 /// metadata and every grid's byte range lie within the file. OpenVDB itself does not
@@ -111,7 +146,7 @@ void checkVdbStructure(const std::string& path)
     if (version > openvdb::OPENVDB_FILE_VERSION)
         throw Error(path, "VDB file format version " + std::to_string(version) + " is newer than this OpenVDB ("
                               + std::to_string(openvdb::OPENVDB_FILE_VERSION)
-                              + ") reads: expected a file written by OpenVDB " + openvdb::getLibraryAbiVersionString()
+                              + ") reads: expected a file written by OpenVDB " + openvdb::getLibraryVersionString()
                               + " or older, or a corrupt header");
     in.read<std::uint32_t>("the library version");
     in.read<std::uint32_t>("the library version");
@@ -131,7 +166,10 @@ void checkVdbStructure(const std::string& path)
     for (std::int32_t g = 0; g < gridCount; ++g) {
         const std::string what = "grid " + std::to_string(g + 1) + " of " + std::to_string(gridCount);
         in.skipString(what.c_str());
-        in.skipString(what.c_str());
+        std::string gridType = in.readString(what.c_str(), 256);
+        const std::string halfSuffix = "_HalfFloat";
+        if (gridType.size() > halfSuffix.size() && gridType.compare(gridType.size() - halfSuffix.size(), halfSuffix.size(), halfSuffix) == 0)
+            gridType.resize(gridType.size() - halfSuffix.size());
         const std::uint32_t parentLen = in.read<std::uint32_t>(what.c_str()); // instance parent name (version >= 216)
         in.skip(parentLen, what.c_str());
         const std::int64_t gridPos = in.read<std::int64_t>(what.c_str());
@@ -152,7 +190,21 @@ void checkVdbStructure(const std::string& path)
             in.skipString((what + " metadata type").c_str());
             in.skipString((what + " metadata value").c_str());
         }
-        in.skipString((what + " transform type").c_str());
+        const std::string mapType = in.readString((what + " transform type").c_str(), 64);
+        // The root of the tree: the counts of its tiles and children must fit the grid's section
+        // (OpenVDB loops over them and inserts each before it notices the stream ended).
+        const std::size_t valueSize = treeValueSize(gridType);
+        const std::int64_t mapBytes = mapSize(mapType);
+        if (valueSize > 0 && mapBytes >= 0 && parentLen == 0) { // an instance stores no tree
+            in.skip(std::uint64_t(mapBytes), (what + " transform").c_str());
+            in.read<std::int32_t>((what + " tree").c_str()); // buffer count
+            in.skip(valueSize, (what + " background").c_str());
+            const std::uint64_t tiles = in.read<std::uint32_t>((what + " root").c_str());
+            const std::uint64_t children = in.read<std::uint32_t>((what + " root").c_str());
+            // A tile: origin + value + active flag; a child: origin + two node masks of 4096 bytes.
+            in.skip(tiles * (12 + valueSize + 1) + children * (12 + 8192),
+                    (what + " root (" + std::to_string(tiles) + " tiles, " + std::to_string(children) + " children)").c_str());
+        }
         in.limit(size);
         in.seek(next, what.c_str());
         in.seek(std::uint64_t(endPos), what.c_str());
