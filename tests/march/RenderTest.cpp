@@ -419,7 +419,7 @@ TEST(RayMarcher, IsoRefinementAccuracyOnABSplineLevelSet)
     RayMarcher m(s, mo);
     std::mt19937 rng(5);
     std::normal_distribution<double> n(0.0, 1.0);
-    double worst = 0.0;
+    double worst = 0.0, worstRoot = 0.0;
     for (int i = 0; i < 300; ++i) {
         openvdb::Vec3d eye(n(rng), n(rng), n(rng));
         eye *= 60.0 / eye.length();
@@ -429,10 +429,16 @@ TEST(RayMarcher, IsoRefinementAccuracyOnABSplineLevelSet)
         d.normalize();
         const RayResult res = m.trace(eye, d);
         ASSERT_TRUE(std::isfinite(res.depth));
-        const openvdb::Vec3d hit = eye + d * double(res.depth) - openvdb::Vec3d(0.3, -0.2, 0.1);
+        const openvdb::Vec3d hitW = eye + d * double(res.depth);
+        const openvdb::Vec3d hit = hitW - openvdb::Vec3d(0.3, -0.2, 0.1);
         worst = std::max(worst, std::abs(hit.length() - r) / h);
+        // The refinement itself: the hit is within 1e-4 voxel of the reconstruction's zero
+        // (first-order distance |f| / |grad f| in index units).
+        const Sample at = s.sample(g->transform().worldToIndex(hitW));
+        worstRoot = std::max(worstRoot, std::abs(double(at.value)) / double(at.gradient.length()));
     }
     EXPECT_LT(worst, 1e-3) << "worst distance to the analytic sphere, in voxels";
+    EXPECT_LT(worstRoot, 1e-4) << "worst distance to the reconstructed surface, in voxels";
 }
 
 TEST(RayMarcher, ThinShellIsNotMissed)
