@@ -134,6 +134,45 @@ std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd
     return p;
 }
 
+/// Before teem allocates the voxels: the data must be able to hold them (raw, hex and ascii need a
+/// least number of bytes, gzip expands at most 1032:1). bzip2 and file-name patterns are not bounded.
+void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uint64_t total, std::size_t esize,
+                       const std::string& sizes)
+{
+    if (nio.dataFNFormat) return;
+    std::uint64_t avail = 0;
+    std::string where;
+    if (nio.dataFNArr->len >= 1) {
+        for (unsigned i = 0; i < nio.dataFNArr->len; ++i) {
+            fs::path f = nio.dataFN[i];
+            if (f.is_relative()) f = fs::path(path).parent_path() / f;
+            std::error_code ec;
+            if (!fs::is_regular_file(f, ec))
+                throw Error(path, "data file " + f.string() + " does not exist: expected the file the header names");
+            avail += std::uint64_t(fs::file_size(f, ec));
+        }
+        where = nio.dataFNArr->len == 1 ? "the data file" : "the data files";
+    } else {
+        const std::uint64_t start = attachedDataStart(path);
+        const std::uint64_t size = detail::fileSize(path);
+        avail = size > start ? size - start : 0;
+        where = "the data after the header";
+    }
+    const std::uint64_t need = total * esize; // total <= 2^62 / ... checked by the caller
+    auto fail = [&](const std::string& why) {
+        throw Error(path, where + " holds " + std::to_string(avail) + " bytes: " + why + " (sizes " + sizes
+                              + "): the file is truncated or the header is wrong");
+    };
+    if (nio.encoding == nrrdEncodingRaw && avail < need)
+        fail("expected at least " + std::to_string(need) + " bytes of raw voxels");
+    if (nio.encoding == nrrdEncodingHex && avail / 2 < need)
+        fail("expected at least " + std::to_string(2 * need) + " hex digits");
+    if (nio.encoding == nrrdEncodingAscii && avail < total)
+        fail("expected at least one character per value, " + std::to_string(total) + " values");
+    if (nio.encoding == nrrdEncodingGzip && avail < (need - std::min<std::uint64_t>(need, 4096)) / 1032)
+        fail(std::to_string(need) + " bytes of voxels cannot come from so little gzip data (deflate expands at most 1032:1)");
+}
+
 DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
                          std::optional<detail::RawPayload>* payload)
 {
@@ -162,6 +201,7 @@ DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openv
         sizes += (a ? " x " : "") + std::to_string(n);
     }
     checkVolumeFitsMemory(path, total, sizes);
+    checkNrrdDataSize(path, *nio, total, scalarTypeSize(parseScalarType(tname)), sizes);
 
     // Which axes are spatial.
     const unsigned sdim = nrrd->spaceDim;

@@ -178,6 +178,9 @@ TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
         {"nrrd_negative_size.nrrd", nrrd("-4 3 2", "", d24)},
         {"nrrd_zero_size.nrrd", nrrd("4 0 2", "", "")},
         {"nrrd_overflow.nrrd", nrrd(big, "", d24)},
+        // found by fuzz_nrrd: teem allocated the voxels (13 GB) before noticing 8 bytes of data
+        {"nrrd_ascii_claims_billions.nrrd", "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 811884612 1\nencoding: ascii\n\n1 2 3 4\n"},
+        {"nrrd_gzip_claims_gigabytes.nrrd", nrrd("1024 1024 1024", "", deflate(d24, true), "float", "gzip")},
         {"nrrd_missing_data_file.nhdr", "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 3 2\nencoding: raw\ndata file: nothere.raw\n"},
         // MetaImage
         {"mha_zlib_cut.mha", mha("4 3 2", "CompressedData = True\n", deflate(d24, false).substr(0, 12))},
