@@ -179,6 +179,13 @@ CoordBBox floorBounds(const openvdb::FloatGrid& g, Filter f)
     return CoordBBox(nodes.min().offsetBy(-s.second), nodes.max().offsetBy(-s.first));
 }
 
+/// floor of a position known to lie well inside int range, without a libm call.
+inline openvdb::Coord floorCoord(const openvdb::Vec3d& p)
+{
+    auto f = [](double x) { const int i = int(x); return i - (x < double(i) ? 1 : 0); };
+    return openvdb::Coord(f(p[0]), f(p[1]), f(p[2]));
+}
+
 double seconds(std::chrono::steady_clock::time_point t0)
 {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -651,7 +658,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                 double gap = 0.0; // from tc to q, charged to q's block
                 openvdb::Vec3d q = p;
                 for (int blk = 0; blk < 8 && rem > 0.0; ++blk) {
-                    const openvdb::Coord ip = openvdb::Coord::floor(q);
+                    const openvdb::Coord ip = floorCoord(q);
                     const openvdb::Vec3f g = slopeAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
                     if (!(g[0] >= 0.0f)) break;
                     const double lr = g[0] * adi[0] + g[1] * adi[1] + g[2] * adi[2];
@@ -720,7 +727,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             if (subAcc) {
                 // A sub-cell whose bound is not interesting: DVR/MIP samples there add nothing; an iso
                 // sample's sign is the bound's side (the bound holds every value read there).
-                const openvdb::Coord ip = openvdb::Coord::floor(posAt(tAt(k)));
+                const openvdb::Coord ip = floorCoord(posAt(tAt(k)));
                 const int idx = subAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
                 if (idx >= 0) {
                     const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);

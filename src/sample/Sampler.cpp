@@ -347,8 +347,11 @@ Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool gra
     AxisWeights<T> w[3];
     openvdb::Coord o;
     for (int a = 0; a < 3; ++a) {
-        const double fl = std::floor(p[a]);
-        o[a] = int(fl) - c.lead;
+        // floor without a libm call (portable builds have no roundsd): |p| < INT_MAX was checked
+        const int i = int(p[a]);
+        const int fi = i - (p[a] < double(i) ? 1 : 0);
+        const double fl = double(fi);
+        o[a] = fi - c.lead;
         axisWeights<T>(c, T(p[a] - fl), hess, w[a]);
     }
     if (o != cachedOrigin || c.S != cachedS) {
