@@ -495,6 +495,51 @@ TEST(Render, NoNaNWithZeroGradientsAndGrazingRays)
     }
 }
 
+TEST(Render, StepSizesImageShapesAndEyesOnNodeBoundaries)
+{
+    // Issue 6's ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
+    // internal-node corners and inside a leaf. Every image is finite, skip equals no-skip, and the
+    // sphere covers the same pixels at every step (it is solid: the sign change is never stepped over).
+    auto g = sphere(20.0f);
+    RenderOptions base = small(24);
+    RenderStats st;
+    const double cover = coverage(render(*g, nullptr, base, &st));
+    ASSERT_GT(cover, 0.1);
+    for (double step : {0.01, 0.1, 1.0, 2.0, 4.0}) {
+        Scene sc{"step " + std::to_string(step), g, base};
+        sc.opt.step = step;
+        expectSkipMatchesNoSkip(sc);
+        EXPECT_NEAR(coverage(render(*g, nullptr, sc.opt, &st)), cover, 0.02) << "step " << step;
+    }
+    RenderOptions one = base;
+    one.camera.width = one.camera.height = 1;
+    RenderImage px = render(*g, nullptr, one, &st);
+    ASSERT_EQ(px.rgba.size(), 4u);
+    EXPECT_EQ(px.rgba[3], 1.0f) << "the centre ray hits the sphere";
+    // A 4096x1 strip: orthographic 60 units wide (perspective would spread a vertical --fov over
+    // an 89.99-degree horizontal half-angle); the 40-unit sphere covers 2/3 of it.
+    RenderOptions wide = base;
+    wide.camera.width = 4096;
+    wide.camera.height = 1;
+    wide.camera.projection = Projection::Orthographic;
+    wide.camera.frameWidth = 60.0;
+    px = render(*g, nullptr, wide, &st);
+    EXPECT_TRUE(allFinite(px));
+    EXPECT_NEAR(coverage(px), 40.0 / 60.0, 0.01);
+    wide.skip = false;
+    EXPECT_LE(maxDiff(px, render(*g, nullptr, wide, &st)), 1e-6);
+    // Eyes (index = world here) on a leaf corner, an internal-node corner (inside the sphere: the
+    // ray sees its inside) and inside a leaf, looking along axes and diagonals.
+    for (const openvdb::Vec3d eye : {openvdb::Vec3d(8, 0, -16), openvdb::Vec3d(0, 0, 0), openvdb::Vec3d(3.3, -2.1, 1.7),
+                                     openvdb::Vec3d(128, 0, 0), openvdb::Vec3d(0, -128, 0)}) {
+        Scene sc{"eye", g, base};
+        sc.opt.camera.eye = eye;
+        sc.opt.camera.lookat = eye.length() > 50 ? openvdb::Vec3d(0.0) : eye + openvdb::Vec3d(1, 1, 1);
+        sc.opt.camera.fovY = 90;
+        expectSkipMatchesNoSkip(sc, false);
+    }
+}
+
 TEST(Render, GridSelectionSkipsCoefficientGridsAndReusesThem)
 {
     auto g = sphere(8.0f);
