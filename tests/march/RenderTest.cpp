@@ -495,6 +495,51 @@ TEST(Render, NoNaNWithZeroGradientsAndGrazingRays)
     }
 }
 
+TEST(Render, CoefficientRegionGivesTheFullBuildsImage)
+{
+    // Modelling only what the mode can see must not change the picture: coefficients built for the
+    // region of interest render like coefficients built everywhere.
+    std::vector<Scene> scenes;
+    scenes.push_back({"sphere iso", sphere(20.0f), small(48)});
+    {
+        Scene s{"fog dvr", fogBlob(true), small(48)};
+        s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
+        s.opt.camera.eye = openvdb::Vec3d(10, 20, 90);
+        scenes.push_back(s);
+        s.name = "fog dvr ct-bone";
+        s.opt.tf = "ct-bone";
+        scenes.push_back(s);
+        s.name = "fog iso 0.5";
+        s.opt = small(48);
+        s.opt.mode = RenderMode::Iso;
+        s.opt.iso = 0.5f;
+        scenes.push_back(s);
+        s.name = "fog iso 0.05 (near the background)";
+        s.opt.iso = 0.05f;
+        scenes.push_back(s);
+    }
+    for (Scene& s : scenes) {
+        SCOPED_TRACE(s.name);
+        // One camera for both (default framing follows the skip mask, which the builds may differ in).
+        if (!s.opt.camera.eye) {
+            s.opt.camera.eye = openvdb::Vec3d(30, 40, 80);
+            s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
+        }
+        RenderOptions a = s.opt, b = s.opt;
+        a.coefficientRegion = true;
+        b.coefficientRegion = false;
+        RenderStats sa, sb;
+        const RenderImage ia = render(*s.grid, nullptr, a, &sa);
+        const RenderImage ib = render(*s.grid, nullptr, b, &sb);
+        // Identical on the fog scenes; on the sphere one pixel of 2304 differs by 1.3e-6 in colour
+        // (same hit depth): the builds agree to float rounding, far below 8-bit quantisation (2e-3).
+        EXPECT_LE(maxDiff(ia, ib), 1e-5);
+        EXPECT_GT(coverage(ia), 0.001);
+        EXPECT_TRUE(sa.coefficientRegion);
+        EXPECT_LE(sa.coefficientLeaves, sb.coefficientLeaves);
+    }
+}
+
 TEST(Render, StepSizesImageShapesAndEyesOnNodeBoundaries)
 {
     // Issue 6's ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
