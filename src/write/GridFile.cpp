@@ -84,6 +84,7 @@ public:
     /// Reads may not pass byte @a end (at most the file size) until the next limit().
     void limit(std::uint64_t end) { mEnd = std::min(end, mSize); }
     std::uint64_t pos() const { return mPos; }
+    const std::string& path() const { return mPath; }
 
 private:
     void need(std::uint64_t n, const char* what) const
@@ -118,6 +119,35 @@ std::int64_t mapSize(const std::string& type)
     if (type == "ScaleTranslateMap" || type == "UniformScaleTranslateMap") return 6 * 24;
     if (type == "TranslationMap") return 24;
     return -1; // NonlinearFrustumMap (nests a second map) and unknown maps: left to OpenVDB
+}
+
+/// Bytes OpenVDB's typed metadata of @a type reads whatever size the file declares
+/// (TypedMetadata::readValue ignores it); 0 for variable-size and unknown types, which read the
+/// declared size.
+std::uint32_t metadataValueSize(const std::string& type)
+{
+    static const std::pair<const char*, std::uint32_t> table[] = {
+        {"bool", 1}, {"int32", 4}, {"int64", 8}, {"float", 4}, {"double", 8}, {"vec2i", 8}, {"vec2s", 8},
+        {"vec2d", 16}, {"vec3i", 12}, {"vec3s", 12}, {"vec3d", 24}, {"vec4i", 16}, {"vec4s", 16}, {"vec4d", 32},
+        {"mat4s", 64}, {"mat4d", 128}};
+    for (const auto& [name, bytes] : table)
+        if (type == name) return bytes;
+    return 0;
+}
+
+/// One metadata item (name, type, declared value size + value) within the scanner's limit; a
+/// fixed-size type must declare its own size, or OpenVDB reads the rest of the stream misaligned
+/// (found by fuzz_vdb: a vec3i retyped vec2i led to 1.7 GB string allocations).
+void checkMetadataItem(HeaderScanner& in, const std::string& what)
+{
+    const std::string name = in.readString((what + " name").c_str(), 4096);
+    const std::string type = in.readString((what + " type").c_str(), 256);
+    const std::uint32_t size = in.read<std::uint32_t>((what + " value").c_str());
+    const std::uint32_t want = metadataValueSize(type);
+    if (want != 0 && size != want)
+        throw Error(in.path(), "corrupt VDB file: " + what + " '" + name + "' of type " + type + " declares "
+                                   + std::to_string(size) + " bytes, expected " + std::to_string(want));
+    in.skip(size, (what + " value").c_str());
 }
 
 /// Checks that @a path is a regular file with the OpenVDB magic number and, for the
@@ -156,9 +186,7 @@ void checkVdbStructure(const std::string& path)
     const std::int32_t metaCount = in.read<std::int32_t>("the file metadata");
     if (metaCount < 0) in.truncated("the file metadata count");
     for (std::int32_t m = 0; m < metaCount; ++m) {
-        in.skipString("a file metadata name");
-        in.skipString("a file metadata type");
-        in.skipString("a file metadata value");
+        checkMetadataItem(in, "file metadata");
     }
     const std::int32_t gridCount = in.read<std::int32_t>("the grid count");
     if (gridCount < 0) in.truncated("the grid count");
@@ -186,9 +214,7 @@ void checkVdbStructure(const std::string& path)
         const std::int32_t gridMeta = in.read<std::int32_t>((what + " metadata").c_str());
         if (gridMeta < 0) in.truncated(what + " metadata count");
         for (std::int32_t m = 0; m < gridMeta; ++m) {
-            in.skipString((what + " metadata name").c_str());
-            in.skipString((what + " metadata type").c_str());
-            in.skipString((what + " metadata value").c_str());
+            checkMetadataItem(in, what + " metadata");
         }
         const std::string mapType = in.readString((what + " transform type").c_str(), 64);
         // The root of the tree: the counts of its tiles and children must fit the grid's section

@@ -278,6 +278,15 @@ TEST(BadInputs, VdbFilesFailCleanlyThroughInfoAndRender)
         std::memcpy(&b[name - 4], &huge, 4);
         cases.push_back({"vdb_grid_meta_string_huge.vdb", b});
     }
+    {
+        // Found by fuzz_vdb: a vec3i retyped vec2i; OpenVDB reads 8 of the 12 declared bytes and the
+        // rest of the stream misaligned (1.7 GB strings, 5 GB and 19 s for a 19 KB file).
+        std::string b = ok;
+        const std::size_t t = b.find("vec3i");
+        ASSERT_NE(t, std::string::npos);
+        b[t + 3] = '2';
+        cases.push_back({"vdb_meta_type_confused.vdb", b});
+    }
     for (const auto& [name, bytes] : cases) {
         put(dir + "/" + name, bytes);
         const std::string in = q(dir + "/" + name);
