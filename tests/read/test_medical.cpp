@@ -538,6 +538,11 @@ TEST(Dicom, SeriesSortedAlongTheNormalWithRescale)
     // gantry tilt: x shifts with z
     ASSERT_TRUE(writeDicomSeries(py, dir + "/tilt", 5, "  ds.ImagePositionPatient=[-10.0+1.0*k,-20.0,5+2.5*k]\n"));
     EXPECT_NE(expectError([&] { readVolume(dir + "/tilt", {}); }).find("gantry tilt"), std::string::npos);
+    // one slice of another size (64 x 64 instead of 128 x 128)
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/mixed", 4,
+                                 "  if k == 2: ds.Rows=64; ds.Columns=64; ds.PixelData=a[::2, ::2].copy().tobytes()\n"));
+    const std::string mixed = expectError([&] { readVolume(dir + "/mixed", {}); });
+    EXPECT_NE(mixed.find("is 64 x 64: expected 128"), std::string::npos) << mixed;
     // two series in one directory
     ASSERT_TRUE(writeDicomSeries(py, dir + "/two", 3));
     ASSERT_TRUE(writeDicomSeries(py, dir + "/two2", 2));

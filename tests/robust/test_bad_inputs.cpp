@@ -11,9 +11,9 @@
 //   tests/read/test_medical.cpp       Nrrd.BadInputsNameTheFile, Tiff.SlicesOfDifferentSizesAreRefused
 //   tests/write/test_grid_file.cpp    GridFile.ReadErrorsNameTheFile
 //   tests/march/test_render_cli.cpp   RenderCli.BadInputsFailWithOneLineAndNoOutput (junk .vdb, bad options)
-// Not here: DICOM slices of mismatched size (no DICOM writer in the test dependencies; slices of
-// different sizes are refused for TIFF stacks in tests/read). The points grid is written with
-// OpenVDB's C++ points API (python3-openvdb cannot write point data grids).
+//   tests/read/test_medical.cpp       Dicom.SeriesSortedAlongTheNormalWithRescale (a DICOM slice of
+//                                     another size, missing slices, gantry tilt; written with pydicom)
+// The points grid is written with OpenVDB's C++ points API (python3-openvdb cannot write point data).
 #include "TestSupport.h"
 
 #include <openvdb/openvdb.h>
