@@ -4,6 +4,8 @@
 # bounded time. Crashes are saved in $build/artifacts and make the script fail.
 # Usage: tools/fuzz.sh [seconds per target, default 20] [target names...]
 #   build directory: $SPLINEVDB_FUZZ_BUILD_DIR or ./build-fuzz
+#   SPLINEVDB_FUZZ_SEED=N: libFuzzer's -seed (.ci/run sets 1, so that a run on a fresh corpus
+#   mutates the same way each time; unset, every run explores anew)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/tools/install-deps.sh"
@@ -80,6 +82,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$seeds/$t"
   log=$build/$t.log
   if "$build/tests/fuzz/$t" "$build/corpus/$t" "$seeds/$t" -max_total_time="$secs" -timeout=20 \
+       ${SPLINEVDB_FUZZ_SEED:+-seed="$SPLINEVDB_FUZZ_SEED"} \
        -rss_limit_mb=2560 -malloc_limit_mb=1048576 -max_len=65536 -print_final_stats=1 \
        -artifact_prefix="$build/artifacts/$t-" >"$log" 2>&1; then
     status=ok
