@@ -451,6 +451,7 @@ struct RayMarcher::Shared {
     std::unique_ptr<Intersector> master; // null when skipping is off or nothing is interesting
     CoordBBox bounds;                    // (min, min + dim) of the marched region
     openvdb::math::Transform::ConstPtr xform;
+    openvdb::math::MapBase::ConstPtr map; // xform's map, held once (baseMap() copies a shared_ptr)
     double voxel = 1.0;    // smallest voxel side, world units
     double dt = 0.5;       // lattice step, world units
     double refineTol = 1e-4;
@@ -484,6 +485,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     s->opt = opt;
     const openvdb::FloatGrid& sg = sampler.stencilGrid();
     s->xform = sampler.dataGrid().transformPtr();
+    s->map = s->xform->baseMap();
     const openvdb::Vec3d vs = s->xform->voxelSize();
     s->voxel = std::min({vs[0], vs[1], vs[2]});
     s->dt = opt.stepVoxels * s->voxel;
@@ -556,7 +558,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
 
     // Index-space ray whose parameter is the world distance along d.
     const openvdb::Vec3d oi = S.xform->worldToIndex(origin);
-    openvdb::Vec3d di = S.xform->baseMap()->applyInverseJacobian(d);
+    openvdb::Vec3d di = S.map->applyInverseJacobian(d);
     for (int a = 0; a < 3; ++a) // axis-parallel rays: a vanishing component keeps every division finite
         if (std::abs(di[a]) < 1e-15) di[a] = std::signbit(di[a]) ? -1e-15 : 1e-15;
 

@@ -324,6 +324,24 @@ struct BlockCache {
 struct Sampler::Impl {
     explicit Impl(const openvdb::FloatGrid& grid) : acc(grid.getConstAccessor()) {}
     Accessor acc;
+    // The data's index-to-world map, held once (Transform::baseMap() returns a shared_ptr by value:
+    // an atomic reference count per call, contended between threads). For a linear map the
+    // inverse transpose of the Jacobian is constant: ijt's columns are applyIJT of the unit vectors.
+    openvdb::math::MapBase::ConstPtr map;
+    bool linear = false;
+    openvdb::Mat3d ijt = openvdb::Mat3d::identity();
+    void setMap(const openvdb::math::Transform& xf)
+    {
+        map = xf.baseMap();
+        linear = map->isLinear();
+        if (linear)
+            for (int c = 0; c < 3; ++c) {
+                openvdb::Vec3d e(0.0);
+                e[c] = 1.0;
+                const openvdb::Vec3d col = map->applyIJT(e);
+                for (int r = 0; r < 3; ++r) ijt(r, c) = col[r];
+            }
+    }
     void configure(Filter f, Gradient g)
     {
         config = makeConfig(f, g);
@@ -408,6 +426,7 @@ Sampler::Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coeff
     }
     mImpl = new Impl(*mGrid);
     mImpl->configure(f, g);
+    mImpl->setMap(mData->transform());
 }
 
 Sampler::Sampler(const Sampler& o)
@@ -415,6 +434,7 @@ Sampler::Sampler(const Sampler& o)
       mImpl(new Impl(*o.mGrid))
 {
     mImpl->configure(mFilter, mGradient);
+    mImpl->setMap(mData->transform());
 }
 
 Sampler::~Sampler() { delete mImpl; }
@@ -477,12 +497,18 @@ SampleHessian Sampler::sampleHessianWorld(const openvdb::Vec3d& w)
 
 openvdb::Vec3d Sampler::gradientToWorld(const openvdb::Vec3d& g) const
 {
-    return mData->transform().baseMap()->applyIJT(g);
+    if (mImpl->linear) {
+        const openvdb::Mat3d& m = mImpl->ijt;
+        return openvdb::Vec3d(m(0, 0) * g[0] + m(0, 1) * g[1] + m(0, 2) * g[2],
+                              m(1, 0) * g[0] + m(1, 1) * g[1] + m(1, 2) * g[2],
+                              m(2, 0) * g[0] + m(2, 1) * g[1] + m(2, 2) * g[2]);
+    }
+    return mImpl->map->applyIJT(g);
 }
 
 openvdb::Mat3d Sampler::hessianToWorld(const openvdb::Mat3d& h) const
 {
-    return mData->transform().baseMap()->applyIJC(h);
+    return mImpl->map->applyIJC(h);
 }
 
 } // namespace splinevdb
