@@ -52,6 +52,13 @@ endif()
 # ---------------------------------------------------------------- library
 file(GLOB_RECURSE SPLINEVDB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 file(GLOB_RECURSE SPLINEVDB_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/splinevdb/*.h)
+# The OpenImageIO code lives in a plugin loaded on first use (src/detail/ImagePlugin.h): OpenImageIO
+# links about 260 shared libraries, 0.34 s at every process start.
+set(SPLINEVDB_IMAGE_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/write/ImageWriterOiio.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/TiffStackReaderOiio.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/ImagePluginEntry.cpp)
+list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_IMAGE_SOURCES})
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
 add_library(splinevdb::splinevdb ALIAS splinevdb)
 target_include_directories(splinevdb PUBLIC
@@ -61,7 +68,22 @@ target_include_directories(splinevdb PUBLIC
 target_compile_options(splinevdb PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb
   PUBLIC OpenVDB::openvdb TBB::tbb
-  PRIVATE OpenImageIO::OpenImageIO glm::glm ZLIB::ZLIB Threads::Threads)
+  PRIVATE glm::glm ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
+get_target_property(SPLINEVDB_LIBRARY_TYPE splinevdb TYPE)
+if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+  add_library(splinevdb_image MODULE ${SPLINEVDB_IMAGE_SOURCES})
+  set_target_properties(splinevdb_image PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_image
+    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
+  target_compile_options(splinevdb_image PRIVATE ${SPLINEVDB_WARNINGS})
+  target_include_directories(splinevdb_image PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(splinevdb_image PRIVATE splinevdb OpenImageIO::OpenImageIO)
+  # Whatever links the library gets the plugin built too.
+  add_custom_target(splinevdb_image_plugin ALL DEPENDS splinevdb_image)
+else()
+  target_sources(splinevdb PRIVATE ${SPLINEVDB_IMAGE_SOURCES})
+  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_IMAGE_BUILTIN)
+  target_link_libraries(splinevdb PRIVATE OpenImageIO::OpenImageIO)
+endif()
 # Medical formats. Debian's teem and NIfTI CMake configs are broken: find the files directly.
 find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
 find_library(TEEM_LIBRARY teem REQUIRED)
@@ -86,6 +108,9 @@ if(SPLINEVDB_CLI_SOURCES)
   target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
   target_link_libraries(splinevdb_cli PRIVATE splinevdb CLI11::CLI11 glm::glm)
   target_link_options(splinevdb_cli PRIVATE -Wl,--as-needed)
+  if(TARGET splinevdb_image)
+    add_dependencies(splinevdb_cli splinevdb_image)
+  endif()
 else()
   message(WARNING "tools/cli/*.cpp not found: the splinevdb CLI is not built")
 endif()
@@ -95,6 +120,9 @@ install(TARGETS splinevdb EXPORT splinevdbTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+if(TARGET splinevdb_image)
+  install(TARGETS splinevdb_image LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 if(TARGET splinevdb_cli)
   install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

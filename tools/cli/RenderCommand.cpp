@@ -35,6 +35,7 @@ openvdb::Vec3d vec3(const std::string& text, const std::string& what)
 int runRender(const RenderArgs& a)
 {
     const auto t0 = std::chrono::steady_clock::now();
+    preloadImageIO(); // OpenImageIO loads while the grid is read and traced
     RenderOptions opt;
     opt.gridName = a.grid;
     if (!a.mode.empty()) opt.mode = parseRenderMode(a.mode);

@@ -55,4 +55,9 @@ ImageChannels readImageChannels(const std::string& path);
 /// @throws splinevdb::Error naming the file.
 RenderImage readImageRGBA(const std::string& path);
 
+/// @brief Starts loading the image back end (OpenImageIO, a plugin of about 260 shared libraries)
+/// on a background thread, so that a later writeImage() of a long job does not wait for it.
+/// @details Returns at once; optional (image functions load it on first use in any case).
+void preloadImageIO();
+
 } // namespace splinevdb

@@ -1,13 +1,15 @@
 // A user's program: builds a grid, its B-spline coefficients, and checks that the
-// interpolating spline returns the data at a voxel centre.
+// interpolating spline returns the data at a voxel centre; with an argument, also writes a PNG
+// there (the installed OpenImageIO plugin must load from the install tree).
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/sample/Sampler.h>
+#include <splinevdb/write/ImageWriter.h>
 #include <splinevdb/Version.h>
 
 #include <cmath>
 #include <cstdio>
 
-int main()
+int main(int argc, char** argv)
 {
     openvdb::initialize();
     auto grid = openvdb::FloatGrid::create(0.0f);
@@ -21,5 +23,13 @@ int main()
     std::printf("splinevdb %s: value %g (expected 10)\n", SPLINEVDB_VERSION, v);
     if (std::abs(v - 10.0f) > 1e-4f) return 1;
     std::printf("interpolation ok\n");
+    if (argc > 1) {
+        splinevdb::RenderImage img;
+        img.resize(4, 3, false, false);
+        for (std::size_t i = 0; i < img.rgba.size(); ++i) img.rgba[i] = 0.5f;
+        splinevdb::writeImage(argv[1], img);
+        if (splinevdb::readImageRGBA(argv[1]).width != 4) return 1;
+        std::printf("image ok\n");
+    }
     return 0;
 }

@@ -1,0 +1,175 @@
+// TIFF stacks via OpenImageIO (built into the image plugin, see src/detail/ImagePlugin.h): one multi-page file, or a directory / glob of slices in natural order.
+#include "ArrayDecode.h"
+#include "../detail/ImagePlugin.h"
+
+#include <splinevdb/read/MedicalReaders.h>
+#include <splinevdb/util/Error.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <glob.h>
+
+namespace fs = std::filesystem;
+
+namespace splinevdb {
+
+namespace {
+
+/// "a2" < "a10": digit runs compare by value.
+bool naturalLess(const std::string& a, const std::string& b)
+{
+    std::size_t i = 0, j = 0;
+    while (i < a.size() && j < b.size()) {
+        if (std::isdigit((unsigned char)a[i]) && std::isdigit((unsigned char)b[j])) {
+            std::size_t i2 = i, j2 = j;
+            while (i2 < a.size() && std::isdigit((unsigned char)a[i2])) ++i2;
+            while (j2 < b.size() && std::isdigit((unsigned char)b[j2])) ++j2;
+            std::string x = a.substr(i, i2 - i), y = b.substr(j, j2 - j);
+            x.erase(0, std::min(x.find_first_not_of('0'), x.size()));
+            y.erase(0, std::min(y.find_first_not_of('0'), y.size()));
+            if (x.size() != y.size()) return x.size() < y.size();
+            if (x != y) return x < y;
+            i = i2, j = j2;
+        } else {
+            if (a[i] != b[j]) return a[i] < b[j];
+            ++i, ++j;
+        }
+    }
+    return a.size() - i < b.size() - j;
+}
+
+bool isTiffName(const std::string& p)
+{
+    std::string e = fs::path(p).extension().string();
+    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return e == ".tif" || e == ".tiff";
+}
+
+std::string typeName(const OIIO::TypeDesc& t)
+{
+    switch (t.basetype) {
+    case OIIO::TypeDesc::UINT8: return "u8";
+    case OIIO::TypeDesc::INT8: return "i8";
+    case OIIO::TypeDesc::UINT16: return "u16";
+    case OIIO::TypeDesc::INT16: return "i16";
+    case OIIO::TypeDesc::UINT32: return "u32";
+    case OIIO::TypeDesc::INT32: return "i32";
+    case OIIO::TypeDesc::HALF: return "f16";
+    case OIIO::TypeDesc::FLOAT: return "f32";
+    case OIIO::TypeDesc::DOUBLE: return "f64";
+    default: return t.c_str();
+    }
+}
+
+} // namespace
+
+std::vector<std::string> tiffStackFiles(const std::string& path)
+{
+    std::vector<std::string> files;
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) {
+        for (const auto& e : fs::directory_iterator(path, ec))
+            if (e.is_regular_file() && isTiffName(e.path().string())) files.push_back(e.path().string());
+        if (files.empty()) throw Error(path, "directory holds no .tif/.tiff files: expected a stack of TIFF slices");
+    } else if (path.find_first_of("*?[") != std::string::npos) {
+        glob_t g{};
+        if (::glob(path.c_str(), 0, nullptr, &g) == 0)
+            for (std::size_t n = 0; n < g.gl_pathc; ++n) files.push_back(g.gl_pathv[n]);
+        ::globfree(&g);
+        if (files.empty()) throw Error(path, "the pattern matches no file: expected TIFF slices");
+    } else {
+        files.push_back(path);
+    }
+    std::sort(files.begin(), files.end(), naturalLess);
+    return files;
+}
+
+void detail::oiioReadTiffSlices(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
+                            DenseVolume& vol, const std::function<void(const float*, std::size_t)>& slice)
+{
+    if (sel.frame) throw Error(path, "--frame does not apply to TIFF stacks");
+    const std::vector<std::string> files = tiffStackFiles(path);
+    vol.sourceFile = path;
+    vol.sourceFormat = "tiff";
+    std::size_t nx = 0, ny = 0, nz = 0;
+    int channels = 0;
+    std::vector<unsigned char> raw;
+    std::vector<float> values;
+    if (interrupter) interrupter->start(("reading " + path).c_str());
+    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    for (std::size_t f = 0; f < files.size(); ++f) {
+        const std::string& file = files[f];
+        auto in = OIIO::ImageInput::open(file);
+        if (!in) throw Error(file, "cannot read as an image: " + OIIO::geterror());
+        for (int sub = 0; in->seek_subimage(sub, 0); ++sub) {
+            if (interrupter && interrupter->wasInterrupted(int(100 * f / files.size())))
+                throw Error(path, "interrupted while reading");
+            const OIIO::ImageSpec& spec = in->spec();
+            if (spec.depth > 1) throw Error(file, "is a volume TIFF (depth > 1): expected 2-D pages");
+            if (nz == 0) {
+                nx = std::size_t(spec.width), ny = std::size_t(spec.height), channels = spec.nchannels;
+                vol.dims = {{nx, ny, 0}};
+                // XResolution/YResolution are pixels per ResolutionUnit: a spacing only for inch or cm.
+                const float xr = spec.get_float_attribute("XResolution", 0.0f);
+                const float yr = spec.get_float_attribute("YResolution", 0.0f);
+                const std::string unit = spec.get_string_attribute("ResolutionUnit");
+                const double mm = unit == "in" || unit == "inch" ? 25.4 : unit == "cm" ? 10.0 : 0.0;
+                if (mm > 0.0 && xr > 0.0f && yr > 0.0f && std::isfinite(xr) && std::isfinite(yr)) {
+                    vol.geometry.spacing[0] = mm / double(xr);
+                    vol.geometry.spacing[1] = mm / double(yr);
+                    vol.units = "mm";
+                }
+                vol.sourceType = typeName(spec.format);
+                if (channels > 1 && !sel.channel)
+                    throw Error(file, "has " + std::to_string(channels)
+                                          + " channels per pixel: expected --channel N to pick one, 0 <= N < "
+                                          + std::to_string(channels));
+                if (sel.channel && *sel.channel >= std::uint64_t(channels))
+                    throw Error(file, "channel " + std::to_string(*sel.channel) + " is out of range: expected 0 <= N < "
+                                          + std::to_string(channels));
+            } else if (std::size_t(spec.width) != nx || std::size_t(spec.height) != ny || spec.nchannels != channels) {
+                throw Error(file, "slice " + std::to_string(nz) + " is " + std::to_string(spec.width) + " x "
+                                      + std::to_string(spec.height) + " with " + std::to_string(spec.nchannels)
+                                      + " channel(s): expected " + std::to_string(nx) + " x " + std::to_string(ny)
+                                      + " with " + std::to_string(channels) + " like the first slice");
+            }
+            const int c = int(sel.channel.value_or(0));
+            // Read in the file's own type: OIIO would normalise integers to [0,1] when asked for float.
+            const OIIO::TypeDesc native = spec.format;
+            raw.resize(nx * ny * native.size());
+            if (!in->read_image(sub, 0, c, c + 1, native, raw.data()))
+                throw Error(file, "cannot read page " + std::to_string(sub) + ": " + in->geterror());
+            values.resize(nx * ny);
+            float* dst = values.data();
+            if (!OIIO::convert_pixel_values(native, raw.data(), OIIO::TypeDesc::FLOAT, dst, int(nx * ny)))
+                throw Error(file, std::string("cannot convert pixel type ") + native.c_str() + " to float");
+            if (native.basetype != OIIO::TypeDesc::FLOAT && native.basetype != OIIO::TypeDesc::HALF
+                && native.basetype != OIIO::TypeDesc::DOUBLE) {
+                // convert_pixel_values normalises integers too: undo it with a plain cast.
+                for (std::size_t n = 0; n < nx * ny; ++n) {
+                    const unsigned char* p = raw.data() + n * native.size();
+                    switch (native.basetype) {
+                    case OIIO::TypeDesc::UINT8: dst[n] = float(*p); break;
+                    case OIIO::TypeDesc::INT8: dst[n] = float(*reinterpret_cast<const std::int8_t*>(p)); break;
+                    case OIIO::TypeDesc::UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); dst[n] = float(v); break; }
+                    case OIIO::TypeDesc::INT16: { std::int16_t v; std::memcpy(&v, p, 2); dst[n] = float(v); break; }
+                    case OIIO::TypeDesc::UINT32: { std::uint32_t v; std::memcpy(&v, p, 4); dst[n] = float(v); break; }
+                    case OIIO::TypeDesc::INT32: { std::int32_t v; std::memcpy(&v, p, 4); dst[n] = float(v); break; }
+                    default: throw Error(file, std::string("pixel type ") + native.c_str() + " is not supported");
+                    }
+                }
+            }
+            slice(dst, nz);
+            ++nz;
+        }
+    }
+    vol.dims = {{nx, ny, nz}};
+}
+
+} // namespace splinevdb

@@ -1,0 +1,121 @@
+// The OpenImageIO side of ImageWriter.h, built into the image plugin (see src/detail/ImagePlugin.h).
+#include <splinevdb/write/ImageWriter.h>
+#include <splinevdb/util/Error.h>
+
+#include "../detail/ImagePlugin.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <unistd.h>
+
+namespace splinevdb {
+
+namespace fs = std::filesystem;
+
+void detail::oiioWriteImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt)
+{
+    const std::string ext = imageExtension(path);
+    const bool exr = ext == "exr";
+    if ((opt.normal || opt.depth) && !exr)
+        throw Error(path, "normal and depth AOVs need an EXR output (got '." + ext + "')");
+    if (opt.normal && img.normal.size() != img.rgba.size() / 4 * 3)
+        throw Error(path, "normal AOV requested but the image has no normals");
+    if (opt.depth && img.depth.size() != img.rgba.size() / 4)
+        throw Error(path, "depth AOV requested but the image has no depth");
+    if (img.width <= 0 || img.height <= 0 || img.rgba.size() != std::size_t(img.width) * img.height * 4)
+        throw Error(path, "empty or inconsistent image");
+
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out) throw Error(path, "unsupported image format '." + ext + "' (OpenImageIO: " + OIIO::geterror() + ")");
+
+    std::vector<std::string> names = {"R", "G", "B"};
+    if (opt.alpha) names.push_back("A");
+    if (opt.normal) { names.push_back("N.X"); names.push_back("N.Y"); names.push_back("N.Z"); }
+    if (opt.depth) names.push_back("Z");
+    const int nch = int(names.size());
+
+    OIIO::TypeDesc base = exr ? OIIO::TypeDesc::HALF : (ext == "tif" || ext == "tiff") ? OIIO::TypeDesc::UINT16
+                                                                                        : OIIO::TypeDesc::UINT8;
+    OIIO::ImageSpec spec(img.width, img.height, nch, base);
+    spec.channelnames = names;
+    spec.alpha_channel = opt.alpha ? 3 : -1;
+    spec.z_channel = opt.depth ? nch - 1 : -1;
+    if (exr) {
+        spec.channelformats.assign(nch, OIIO::TypeDesc::HALF);
+        for (int c = opt.alpha ? 4 : 3; c < nch; ++c) spec.channelformats[c] = OIIO::TypeDesc::FLOAT;
+        spec.attribute("compression", "zip");
+    }
+    spec.attribute("Software", "splinevdb render");
+
+    const std::size_t n = std::size_t(img.width) * img.height;
+    std::vector<float> buf(n * nch);
+    for (std::size_t i = 0; i < n; ++i) {
+        float* d = &buf[i * nch];
+        int c = 0;
+        for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
+            float v = img.rgba[4 * i + k];
+            if (!std::isfinite(v)) v = 0.0f;
+            d[c++] = exr ? v : std::min(std::max(v, 0.0f), 1.0f);
+        }
+        if (opt.normal) for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
+        if (opt.depth) d[c++] = img.depth[i];
+    }
+
+    const fs::path target(path);
+    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    const fs::path tmp = dir / ("." + target.stem().string() + ".tmp" + std::to_string(::getpid()) + "." + ext);
+    bool ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::FLOAT, buf.data());
+    std::string err = ok ? "" : out->geterror();
+    ok = out->close() && ok;
+    if (!ok) {
+        std::error_code ec;
+        fs::remove(tmp, ec);
+        throw Error(path, "cannot write image: " + (err.empty() ? out->geterror() : err));
+    }
+    std::error_code ec;
+    fs::rename(tmp, target, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        throw Error(path, "cannot rename the temporary image into place: " + ec.message());
+    }
+}
+
+ImageChannels detail::oiioReadImageChannels(const std::string& path)
+{
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) throw Error(path, "cannot read image: " + OIIO::geterror());
+    const OIIO::ImageSpec& spec = in->spec();
+    ImageChannels ch;
+    ch.width = spec.width;
+    ch.height = spec.height;
+    ch.names = spec.channelnames;
+    ch.data.resize(std::size_t(spec.width) * spec.height * spec.nchannels);
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, ch.data.data()))
+        throw Error(path, "cannot read image: " + in->geterror());
+    in->close();
+    return ch;
+}
+
+RenderImage detail::oiioReadImageRGBA(const std::string& path)
+{
+    const ImageChannels ch = detail::oiioReadImageChannels(path);
+    const std::size_t nch = ch.names.size();
+    RenderImage img;
+    img.resize(ch.width, ch.height, false, false);
+    int idx[4] = {-1, -1, -1, -1};
+    for (std::size_t c = 0; c < nch; ++c) {
+        const std::string& nm = ch.names[c];
+        if (nm == "R") idx[0] = int(c); else if (nm == "G") idx[1] = int(c); else if (nm == "B") idx[2] = int(c); else if (nm == "A") idx[3] = int(c);
+    }
+    for (std::size_t i = 0; i < std::size_t(ch.width) * ch.height; ++i)
+        for (int k = 0; k < 4; ++k) img.rgba[4 * i + k] = idx[k] >= 0 ? ch.data[i * nch + idx[k]] : (k == 3 ? 1.0f : 0.0f);
+    return img;
+}
+
+} // namespace splinevdb
