@@ -22,6 +22,8 @@ PKGS=(
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   # OpenVDB command-line tools (vdb_print, vdb_render, vdb_tool) for comparison tests
   libopenvdb-tools
+  # measurement scripts: /usr/bin/time (peak RSS, tools/compare_vdb_render.sh), bc (tools/compare_skip.sh)
+  time bc
   # python reference (scipy is the external reference for spline values), plots
   python3 python3-numpy python3-scipy python3-matplotlib python3-openvdb python3-openimageio
   python3-imageio python3-nibabel python3-pydicom
