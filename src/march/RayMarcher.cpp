@@ -632,11 +632,9 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         return std::min(std::max(m, a), b);
     };
 
-    auto process = [&](std::int64_t k) {
+    auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
         last = k;
-        const double t = tAt(k);
-        const openvdb::Vec3d p = posAt(t);
         ++st.samples;
         switch (O.mode) {
         case RenderMode::Iso: {
@@ -721,35 +719,40 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         }
     };
 
+    // True when the sub-cell holding lattice position p has a bound that is not interesting;
+    // @a below then tells on which side of the reference (the iso value) it lies.
+    auto quietAt = [&](const openvdb::Vec3d& p, bool& below) {
+        const openvdb::Coord ip = floorCoord(p);
+        const int idx = subAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
+        if (idx < 0) return false;
+        const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+        const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];
+        if ((sc.interesting >> bit) & 1) return false;
+        below = (sc.below >> bit) & 1;
+        return true;
+    };
+
     auto visit = [&](std::int64_t ka, std::int64_t kb) {
         ka = std::max<std::int64_t>({ka, 0, last + 1});
         kb = std::min(kb, K);
         for (std::int64_t k = ka; k <= kb && !done; ++k) {
             if (k < jumpTo) { ++st.jumped; continue; }
-            if (subAcc) {
-                // A sub-cell whose bound is not interesting: DVR/MIP samples there add nothing; an iso
-                // sample's sign is the bound's side (the bound holds every value read there).
-                const openvdb::Coord ip = floorCoord(posAt(tAt(k)));
-                const int idx = subAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
-                if (idx >= 0) {
-                    const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
-                    const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];
-                    if (!((sc.interesting >> bit) & 1)) {
-                        if (O.mode != RenderMode::Iso) { ++st.quiet; continue; }
-                        const bool neg = (sc.below >> bit) & 1;
-                        const bool contiguous = (k == last + 1);
-                        if (!contiguous || neg == (prevF < 0.0f)) {
-                            ++st.quiet;
-                            last = k;
-                            prevF = neg ? -1.0f : 1.0f;
-                            prevExact = false;
-                            continue;
-                        }
-                        // the sign changes here: evaluate it (process() brackets and refines)
-                    }
+            const double t = tAt(k);
+            const openvdb::Vec3d p = posAt(t);
+            bool below = false;
+            if (subAcc && quietAt(p, below)) {
+                // DVR/MIP samples there add nothing; an iso sample's sign is the bound's side (the
+                // bound holds every value read there), so only a sign change needs evaluating.
+                if (O.mode != RenderMode::Iso) { ++st.quiet; continue; }
+                if (k != last + 1 || below == (prevF < 0.0f)) {
+                    ++st.quiet;
+                    last = k;
+                    prevF = below ? -1.0f : 1.0f;
+                    prevExact = false;
+                    continue;
                 }
             }
-            process(k);
+            process(k, t, p);
         }
     };
 

@@ -48,20 +48,6 @@ std::string unitsName(int code)
     }
 }
 
-/// "nifti2" when the header starts with sizeof_hdr 540 (either byte order, gzip or not), else "nifti1".
-std::string niftiVersion(const std::string& header)
-{
-    znzFile f = znzopen(header.c_str(), "rb", 1);
-    if (znz_isnull(f)) return "nifti1";
-    unsigned char b[4] = {0, 0, 0, 0};
-    const size_t got = znzread(b, 1, 4, f);
-    znzclose(f);
-    if (got != 4) return "nifti1";
-    const std::uint32_t le = b[0] | (b[1] << 8) | (b[2] << 16) | (std::uint32_t(b[3]) << 24);
-    const std::uint32_t be = b[3] | (b[2] << 8) | (b[1] << 16) | (std::uint32_t(b[0]) << 24);
-    return le == 540 || be == 540 ? "nifti2" : "nifti1";
-}
-
 /// Captures what libnifti prints on stderr (it reports errors there even at debug level 0) so that
 /// the failure reaches the user as one line; text() returns the captured message, trimmed.
 class StderrCapture
@@ -142,8 +128,8 @@ std::string numberText(double v)
 }
 
 /// Checks the fixed header fields libnifti trusts or reports only on stderr: sizeof_hdr, dim, datatype
-/// and vox_offset against the file's size. Throws Error naming @a path.
-void checkHeader(const std::string& path)
+/// and vox_offset against the file's size. Throws Error naming @a path; returns "nifti1" or "nifti2".
+std::string checkHeader(const std::string& path)
 {
     std::unique_ptr<char, decltype(&std::free)> hdrName(nifti_findhdrname(path.c_str()), &std::free);
     if (!hdrName) throw Error(path, "no NIfTI header found: expected a .nii, .nii.gz or .hdr/.img file");
@@ -205,6 +191,7 @@ void checkHeader(const std::string& path)
                                    + std::to_string(voxels) + " of " + tname + ") need "
                                    + numberText(voxOffset + double(need)) + ": the file is truncated or the header is wrong");
     }
+    return v2 ? "nifti2" : "nifti1";
 }
 
 } // namespace
@@ -213,7 +200,7 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
 {
     detail::fileSize(path);
     nifti_set_debug_level(0);
-    checkHeader(path);
+    const std::string version = checkHeader(path);
     std::unique_ptr<nifti_image, NiftiDeleter> nim;
     {
         StderrCapture capture;
@@ -271,7 +258,7 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
 
     DenseVolume vol;
     vol.sourceFile = path;
-    vol.sourceFormat = niftiVersion(nim->fname ? nim->fname : path);
+    vol.sourceFormat = version;
     vol.sourceType = tname;
     vol.dims = {{std::size_t(d[1]), std::size_t(d[2]), std::size_t(d[3])}};
     vol.values.resize(vol.size());

@@ -99,6 +99,14 @@ std::uint64_t skipLines(const std::string& path, std::uint64_t offset, int lines
     return std::uint64_t(in.tellg());
 }
 
+/// Detached data file @a i of the header @a path (relative names are relative to the header).
+std::string dataFilePath(const std::string& path, const NrrdIoState& nio, unsigned i)
+{
+    fs::path f = nio.dataFN[i];
+    if (f.is_relative()) f = fs::path(path).parent_path() / f;
+    return f.string();
+}
+
 /// The streamable block of a raw-encoded NRRD, or nullopt.
 std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd& hdr, const NrrdIoState& nio,
                                              const std::string& tname)
@@ -112,9 +120,7 @@ std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd
     p.endian = nio.endian == airEndianBig ? Endian::Big : Endian::Little;
     std::uint64_t base = 0;
     if (nio.dataFNArr->len == 1) {
-        fs::path f = nio.dataFN[0];
-        if (f.is_relative()) f = fs::path(path).parent_path() / f;
-        p.file = f.string();
+        p.file = dataFilePath(path, nio, 0);
     } else {
         p.file = path;
         base = attachedDataStart(path);
@@ -144,8 +150,7 @@ void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uin
     std::string where;
     if (nio.dataFNArr->len >= 1) {
         for (unsigned i = 0; i < nio.dataFNArr->len; ++i) {
-            fs::path f = nio.dataFN[i];
-            if (f.is_relative()) f = fs::path(path).parent_path() / f;
+            const fs::path f = dataFilePath(path, nio, i);
             std::error_code ec;
             if (!fs::is_regular_file(f, ec))
                 throw Error(path, "data file " + f.string() + " does not exist: expected the file the header names");
