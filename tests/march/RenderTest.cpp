@@ -532,7 +532,7 @@ TEST(Render, CoefficientRegionGivesTheFullBuildsImage)
         const RenderImage ia = render(*s.grid, nullptr, a, &sa);
         const RenderImage ib = render(*s.grid, nullptr, b, &sb);
         // Identical on the fog scenes; on the sphere one pixel of 2304 differs by 1.3e-6 in colour
-        // (same hit depth): the builds agree to float rounding, far below 8-bit quantisation (2e-3).
+        // with the same hit depth (measured; the cause is not traced), far below 8-bit quantisation.
         EXPECT_LE(maxDiff(ia, ib), 1e-5);
         EXPECT_GT(coverage(ia), 0.001);
         EXPECT_TRUE(sa.coefficientRegion);
