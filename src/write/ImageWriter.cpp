@@ -45,15 +45,25 @@ RenderImage readImageRGBA(const std::string& path) { return detail::imagePlugin(
 
 void preloadImageIO()
 {
+    // Joined at exit, so that no thread is still inside dlopen while the process ends (a detached
+    // one made LeakSanitizer's exit-time check crash).
+    struct Loader {
+        std::thread thread;
+        ~Loader()
+        {
+            if (thread.joinable()) thread.join();
+        }
+    };
+    static Loader loader;
     static std::once_flag once;
     std::call_once(once, [] {
         // Errors are left for the first real use to report.
-        std::thread([] {
+        loader.thread = std::thread([] {
             try {
                 detail::imagePlugin();
             } catch (...) {
             }
-        }).detach();
+        });
     });
 }
 
