@@ -5,10 +5,6 @@
 # Usage: tools/fuzz.sh [seconds per target, default 20] [target names...]
 #   build directory: $SPLINEVDB_FUZZ_BUILD_DIR or ./build-fuzz
 #   SPLINEVDB_FUZZ_REPLAY="t1 t2": these targets only replay their seeds and corpus (-runs=0).
-#     .ci/run replays fuzz_vdb: exploring it reaches a heap-buffer-overflow inside OpenVDB 10
-#     itself (io::bloscFromStream reads the -numCompressedBytes an uncompressed block claims before
-#     comparing it with the destination's size), which splinevdb cannot guard against short of
-#     re-implementing OpenVDB's tree reader. Run tools/fuzz.sh by hand to explore it.
 #   SPLINEVDB_FUZZ_SEED=N: libFuzzer's -seed (.ci/run sets 1, so that a run on a fresh corpus
 #   mutates the same way each time; unset, every run explores anew)
 set -euo pipefail
@@ -72,6 +68,16 @@ try:
     vdb.write(os.path.join(p, "float.vdb"), grids=[g])
     h = vdb.Vec3SGrid(); h.name = "v"; h.getAccessor().setValueOn((1, 2, 3), (1, 2, 3))
     vdb.write(os.path.join(p, "vec.vdb"), grids=[h, g])
+    # The tree layouts the structure walk follows: half floats, bool leaves, a level set (mask-
+    # compressed +-background inactive values), tiles and two root children.
+    f = vdb.FloatGrid(); f.name = "half"; f.saveFloatAsHalf = True
+    f.fill((0, 0, 0), (15, 15, 15), 0.5); f.getAccessor().setValueOn((5000, 1, 2), 3.0)
+    f.getAccessor().setValueOff((20, 20, 20), -1.0)
+    vdb.write(os.path.join(p, "half.vdb"), grids=[f])
+    b = vdb.BoolGrid(); b.name = "mask"; b.getAccessor().setValueOn((3, 4, 5), True)
+    vdb.write(os.path.join(p, "bool.vdb"), grids=[b, g])
+    ls = vdb.createLevelSetSphere(radius=3.0, halfWidth=2.0); ls.name = "ls"
+    vdb.write(os.path.join(p, "ls.vdb"), grids=[ls])
 except Exception as e:
     print("fuzz: no openvdb seeds:", e)
 PY

@@ -3,6 +3,7 @@
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -67,8 +68,18 @@ GridSummary summarizeGrid(const openvdb::GridBase& grid)
     g.name = grid.getName();
     g.gridClass = openvdb::GridBase::gridClassToString(grid.getGridClass());
     g.valueType = grid.valueType();
-    g.activeVoxels = grid.activeVoxelCount();
-    g.bbox = grid.evalActiveVoxelBoundingBox();
+    g.treeLoaded = !grid[kMetaTreeNotLoaded];
+    if (g.treeLoaded) {
+        g.activeVoxels = grid.activeVoxelCount();
+        g.bbox = grid.evalActiveVoxelBoundingBox();
+    } else {
+        // The statistics io::File writes with every grid.
+        if (auto n = grid.getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT))
+            g.activeVoxels = openvdb::Index64(std::max<openvdb::Int64>(0, n->value()));
+        auto lo = grid.getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+        auto hi = grid.getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+        if (lo && hi) g.bbox = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
+    }
     if (g.activeVoxels == 0) g.bbox = openvdb::CoordBBox();
     const openvdb::math::Transform& xf = grid.transform();
     g.voxelSize = xf.voxelSize();
@@ -87,7 +98,8 @@ GridSummary summarizeGrid(const openvdb::GridBase& grid)
         const std::string& key = it->first;
         if (key == openvdb::GridBase::META_GRID_NAME || key == openvdb::GridBase::META_GRID_CLASS
             || key == openvdb::GridBase::META_FILE_BBOX_MIN || key == openvdb::GridBase::META_FILE_BBOX_MAX
-            || key == openvdb::GridBase::META_FILE_MEM_BYTES || key == openvdb::GridBase::META_FILE_VOXEL_COUNT)
+            || key == openvdb::GridBase::META_FILE_MEM_BYTES || key == openvdb::GridBase::META_FILE_VOXEL_COUNT
+            || key == kMetaTreeNotLoaded)
             continue;
         if (it->second) g.metadata.emplace_back(key, metadataText(*it->second));
     }
@@ -121,7 +133,8 @@ std::string formatSummary(const FileSummary& s)
         o << "grid " << n << ": " << g.name << "\n";
         o << "  class:          " << g.gridClass << "\n";
         o << "  value type:     " << g.valueType << "\n";
-        o << "  active voxels:  " << g.activeVoxels << "\n";
+        o << "  active voxels:  " << g.activeVoxels << (g.treeLoaded ? "" : " (from the file's statistics)") << "\n";
+        if (!g.treeLoaded) o << "  tree:           not read (splinevdb checks and reads only the standard tree types)\n";
         if (g.bbox.empty()) {
             o << "  active bbox:    empty\n";
             o << "  dims (x,y,z):   0 x 0 x 0\n";

@@ -287,6 +287,25 @@ TEST(BadInputs, VdbFilesFailCleanlyThroughInfoAndRender)
         b[t + 3] = '2';
         cases.push_back({"vdb_meta_type_confused.vdb", b});
     }
+    {
+        // Found by fuzz_vdb: a voxel block that claims to be stored uncompressed (negative size)
+        // with more bytes than its node holds; OpenVDB 10's bloscFromStream copied them past the
+        // node's buffer (a heap overflow that aborted the CLI). A blosc block: int64 size n, then
+        // blosc's header, whose cbytes (at +12 of the header) equals n.
+        std::string b = ok;
+        std::size_t at = std::string::npos;
+        for (std::size_t p = 0; p + 24 <= b.size() && at == std::string::npos; ++p) {
+            std::int64_t n;
+            std::uint32_t cbytes;
+            std::memcpy(&n, &b[p], 8);
+            std::memcpy(&cbytes, &b[p + 20], 4);
+            if (n >= 16 && n < 100000 && b[p + 8] == 2 && cbytes == n) at = p;
+        }
+        ASSERT_NE(at, std::string::npos) << "no blosc block in the valid file";
+        const std::int64_t lie = -(std::int64_t(1) << 20);
+        std::memcpy(&b[at], &lie, 8);
+        cases.push_back({"vdb_block_size_lie.vdb", b});
+    }
     for (const auto& [name, bytes] : cases) {
         put(dir + "/" + name, bytes);
         const std::string in = q(dir + "/" + name);

@@ -15,14 +15,22 @@ void initialize();
 /// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
 openvdb::GridPtrVec readGrids(const std::string& path);
 
+/// @brief Metadata key (string: the tree type) on grids whose trees readVdbFile did not read.
+/// @details Trees of types other than the standard float, double, int32, int64, vec3s, vec3d,
+/// vec3i, bool and mask trees (points, custom types) are not checked before reading, so they are
+/// not read: such grids hold their metadata and transform and an empty tree.
+constexpr const char* kMetaTreeNotLoaded = "splinevdb:tree_not_loaded";
+
 /// @brief The grids and the file-level metadata of a .vdb file.
 struct VdbFileContents {
-    openvdb::GridPtrVec grids;     ///< every grid, fully loaded
+    openvdb::GridPtrVec grids;     ///< every grid, fully loaded (except those marked kMetaTreeNotLoaded)
     openvdb::MetaMap::Ptr metadata; ///< file-level metadata (never null)
 };
 
 /// @brief Reads every grid and the file-level metadata of a .vdb file.
-/// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
+/// @details The file's layout is walked first (header, metadata, transforms, every tree node and
+/// voxel block's size), so a truncated or corrupt file is an error, never an overrun in OpenVDB.
+/// @throws splinevdb::Error naming the file when it is missing, not a VDB, truncated or corrupt.
 VdbFileContents readVdbFile(const std::string& path);
 
 /// @brief Returns grid @a name of @a grids as a FloatGrid, or the first FloatGrid when @a name is empty.

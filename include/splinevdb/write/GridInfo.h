@@ -33,6 +33,7 @@ struct GridSummary {
     bool isCoefficients = false;         ///< true for a splinevdb coefficient grid
     CoefficientInfo coefficients;        ///< its metadata, when isCoefficients
     MetadataList metadata;               ///< other grid metadata (name, class and file_* statistics excluded)
+    bool treeLoaded = true;              ///< false when the tree was not read (kMetaTreeNotLoaded); counts then come from the file's statistics
 };
 
 /// @brief Summary of a .vdb file.
