@@ -632,6 +632,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         return std::min(std::max(m, a), b);
     };
 
+    openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last slope-bound block looked up
+    openvdb::Vec3f slopeVal(-1.0f);
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
         last = k;
@@ -659,7 +661,12 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                 openvdb::Vec3d q = p;
                 for (int blk = 0; blk < 8 && rem > 0.0; ++blk) {
                     const openvdb::Coord ip = floorCoord(q);
-                    const openvdb::Vec3f g = slopeAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
+                    const openvdb::Coord sb(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
+                    if (sb != slopeBlock) {
+                        slopeBlock = sb;
+                        slopeVal = slopeAcc->getValue(sb);
+                    }
+                    const openvdb::Vec3f g = slopeVal;
                     if (!(g[0] >= 0.0f)) break;
                     const double lr = g[0] * adi[0] + g[1] * adi[1] + g[2] * adi[2];
                     double texit = std::numeric_limits<double>::max(); // from q to this block's exit
@@ -695,7 +702,9 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const float v = smp.value(p);
             const openvdb::Vec4f e = O.tf(v);
             if (!(e[3] > 0.0f)) break;
-            const float a = 1.0f - std::pow(1.0f - std::min(e[3], 0.999999f), S.stepVoxels);
+            // Opacity for the step: 1 - (1 - a)^step (the default half-voxel step is a square root).
+            const float keep = 1.0f - std::min(e[3], 0.999999f);
+            const float a = 1.0f - (S.stepVoxels == 0.5f ? std::sqrt(keep) : S.stepVoxels == 1.0f ? keep : std::pow(keep, S.stepVoxels));
             openvdb::Vec3f c(e[0], e[1], e[2]);
             openvdb::Vec3d n(0.0);
             if (smp.gradient() != Gradient::None) {
@@ -721,9 +730,17 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
 
     // True when the sub-cell holding lattice position p has a bound that is not interesting;
     // @a below then tells on which side of the reference (the iso value) it lies.
+    // Consecutive lattice points mostly share an 8^3 block: its sub-cell entry is looked up once.
+    openvdb::Coord lastBlock(std::numeric_limits<int>::min());
+    int lastIdx = -1;
     auto quietAt = [&](const openvdb::Vec3d& p, bool& below) {
         const openvdb::Coord ip = floorCoord(p);
-        const int idx = subAcc->getValue(openvdb::Coord(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3));
+        const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
+        if (blk != lastBlock) {
+            lastBlock = blk;
+            lastIdx = subAcc->getValue(blk);
+        }
+        const int idx = lastIdx;
         if (idx < 0) return false;
         const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
         const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];

@@ -51,6 +51,7 @@ void detail::oiioWriteImage(const std::string& path, const RenderImage& img, con
         for (int c = opt.alpha ? 4 : 3; c < nch; ++c) spec.channelformats[c] = OIIO::TypeDesc::FLOAT;
         spec.attribute("compression", "zip");
     }
+    if (ext == "png") spec.attribute("png:compressionLevel", 3); // zlib level: 6 (the default) took 2.5x longer for a 2% smaller file
     spec.attribute("Software", "splinevdb render");
 
     const std::size_t n = std::size_t(img.width) * img.height;
