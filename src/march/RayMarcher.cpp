@@ -688,7 +688,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     rem = 0.0;
                     break;
                 }
-                const std::int64_t n = std::int64_t(std::floor(tc * (1.0 - 1e-9) / dt));
+                const std::int64_t n = std::int64_t(tc * (1.0 - 1e-9) / dt); // tc >= 0: truncation is floor
                 if (n >= 1) jumpTo = k + n;
             }
             break;

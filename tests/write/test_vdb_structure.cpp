@@ -9,7 +9,6 @@
 
 #include <openvdb/io/Stream.h>
 #include <openvdb/points/PointConversion.h>
-#include <openvdb/tools/LevelSetSphere.h>
 
 #include <cstdint>
 #include <cstring>
@@ -121,9 +120,17 @@ TEST(VdbStructure, AcceptsEveryStandardTypeCompressionAndHalfFloat)
         auto m = openvdb::MaskGrid::create();
         m->setName("m");
         m->topologyUnion(*f);
-        // A level set: inactive values are +-background, the case mask compression stores as bits.
-        auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(6.0f, openvdb::Vec3f(1, 2, 3), 0.5f);
+        // Level-set-like: inactive values are +-background only, the case mask compression
+        // stores as a selection mask (or as -background alone in the leaves inside).
+        auto ls = openvdb::FloatGrid::create(1.5f);
         ls->setName("ls");
+        ls->setGridClass(openvdb::GRID_LEVEL_SET);
+        for (int i = 0; i < 24; ++i)
+            for (int j = 0; j < 24; ++j) {
+                ls->tree().setValueOn(openvdb::Coord(i, j, 10), float(i - j) * 0.05f);
+                ls->tree().setValueOff(openvdb::Coord(i, j, 12), i < j ? -1.5f : 1.5f);
+                ls->tree().setValueOff(openvdb::Coord(i, j, 30), -1.5f);
+            }
         const openvdb::GridBase::Ptr all[] = {f, d, i32, i64, v3s, v3d, v3i, b, m, ls};
         for (const auto& g : all) g->setSaveFloatAsHalf(half);
         // Two grids of one name: the second is stored as "f\x1e1".
