@@ -10,6 +10,11 @@ foreach(mod ${TEST_MODULE_DIRS})
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${mod} AND NOT mod STREQUAL "bench" AND NOT mod STREQUAL "data"
      AND NOT mod STREQUAL "consumer" AND NOT mod STREQUAL "fuzz")
     file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/*.cpp)
+    if(SPLINEVDB_SANITIZE)
+      # Nine grid types' trees take 7 minutes to compile under ASan (see the file's header); the
+      # walk it tests runs under ASan in test_vdb_structure.cpp and fuzz_vdb.
+      list(FILTER srcs EXCLUDE REGEX "/write/test_vdb_structure_types\\.cpp$")
+    endif()
     if(srcs)
       add_executable(test_${mod} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/TestSupport.cpp)
       target_include_directories(test_${mod} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -17,7 +17,10 @@
 #include "TestSupport.h"
 
 #include <openvdb/openvdb.h>
+#include <openvdb/io/Stream.h>
 #include <openvdb/points/PointConversion.h>
+#include <splinevdb/write/GridFile.h>
+#include <splinevdb/write/GridInfo.h>
 
 #include <zlib.h>
 
@@ -358,6 +361,59 @@ TEST(BadInputs, PointsGridIsRefused)
     const auto r = testsupport::run(cli() + " info " + in);
     EXPECT_EQ(r.exitCode, 0) << r.err;
     EXPECT_TRUE(contains(r.out, "points")) << r.out;
+}
+
+/// The library side of the points grid (readVdbFile, summarizeFile): point trees are not checked
+/// by the structure walk, so they are not read; the grid keeps its metadata and the file's
+/// statistics, and the float grid beside it loads. (Here rather than in tests/write, which the
+/// sanitizer build compiles: the points headers are heavy.)
+TEST(BadInputs, PointGridsKeepTheirMetadataAndTheirTreesAreNotRead)
+{
+    splinevdb::initialize();
+    const std::string dir = testsupport::tempDir("bad_inputs_points_lib");
+    const std::vector<openvdb::Vec3R> pos = {{0, 0, 0}, {1, 2, 3}, {-4.5, 0.25, 7}, {1.1, 2.1, 3.1}};
+    const openvdb::points::PointAttributeVector<openvdb::Vec3R> wrapper(pos);
+    auto xf = openvdb::math::Transform::createLinearTransform(0.5);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrapper, *xf);
+    auto points = openvdb::points::createPointDataGrid<openvdb::points::NullCodec, openvdb::points::PointDataGrid>(
+        *index, wrapper, *xf);
+    points->setName("points");
+    auto f = openvdb::FloatGrid::create(0.0f);
+    f->setName("density");
+    f->tree().setValue(openvdb::Coord(3, -4, 5), 2.5f);
+    f->tree().setValue(openvdb::Coord(300, 4, 5), -1.0f);
+    openvdb::io::File(dir + "/p.vdb").write({points, f});
+    const splinevdb::VdbFileContents got = splinevdb::readVdbFile(dir + "/p.vdb");
+    ASSERT_EQ(got.grids.size(), 2u);
+    EXPECT_TRUE(got.grids[0]->getMetadata<openvdb::StringMetadata>(splinevdb::kMetaTreeNotLoaded));
+    EXPECT_EQ(got.grids[0]->getName(), "points");
+    EXPECT_EQ(got.grids[0]->transform(), *xf);
+    EXPECT_EQ(got.grids[0]->activeVoxelCount(), 0u);
+    auto back = openvdb::gridPtrCast<openvdb::FloatGrid>(got.grids[1]);
+    ASSERT_TRUE(back);
+    EXPECT_EQ(back->activeVoxelCount(), 2u);
+    EXPECT_EQ(back->tree().getValue(openvdb::Coord(3, -4, 5)), 2.5f);
+    const splinevdb::FileSummary s = splinevdb::summarizeFile(dir + "/p.vdb");
+    ASSERT_EQ(s.grids.size(), 2u);
+    EXPECT_FALSE(s.grids[0].treeLoaded);
+    EXPECT_EQ(s.grids[0].activeVoxels, points->activeVoxelCount());
+    EXPECT_EQ(s.grids[0].bbox, points->evalActiveVoxelBoundingBox());
+    EXPECT_TRUE(s.grids[1].treeLoaded);
+    EXPECT_TRUE(s.grids[1].activeVoxels == 2u);
+    const std::string text = splinevdb::formatSummary(s);
+    EXPECT_NE(text.find("not read"), std::string::npos) << text;
+    // A stream archive cannot be read grid by grid: such a file is refused, not read blindly.
+    {
+        std::ofstream os(dir + "/ps.vdb", std::ios::binary);
+        openvdb::io::Stream(os).write({points, f});
+    }
+    std::string m;
+    try {
+        splinevdb::readVdbFile(dir + "/ps.vdb");
+    } catch (const std::exception& e) {
+        m = e.what();
+    }
+    EXPECT_TRUE(m.find("ps.vdb") != std::string::npos && m.find("ptdataidx") != std::string::npos) << m;
 }
 
 TEST(BadInputs, TransferFunctionFilesWithNonsense)

@@ -1,19 +1,17 @@
 // The .vdb structure walk (src/write/VdbStructure.cpp) that readVdbFile runs before OpenVDB reads
-// a file: it must accept every layout OpenVDB writes (value types, half floats, compressions,
-// tiles, stream archives) and reject the corruptions OpenVDB 10 would overrun.
+// a file rejects the corruptions OpenVDB 10 would overrun, with errors that name the file and
+// the problem. (test_vdb_structure_types.cpp: it accepts every layout OpenVDB writes.)
 #include <splinevdb/util/Error.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/GridInfo.h>
 
 #include "TestSupport.h"
 
-#include <openvdb/io/Stream.h>
-#include <openvdb/points/PointConversion.h>
-
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 using namespace splinevdb;
 using testsupport::contains;
@@ -73,24 +71,6 @@ template <typename T> T at(const std::string& b, std::size_t pos)
 
 template <typename T> void put(std::string& b, std::size_t pos, T v) { std::memcpy(&b[pos], &v, sizeof(T)); }
 
-template <typename GridT> void expectSameGrid(const GridT& want, const openvdb::GridBase::Ptr& got, bool exact)
-{
-    auto g = openvdb::gridPtrCast<GridT>(got);
-    ASSERT_TRUE(g) << want.getName() << " came back as " << got->type();
-    EXPECT_EQ(g->activeVoxelCount(), want.activeVoxelCount()) << want.getName();
-    EXPECT_EQ(g->tree().leafCount(), want.tree().leafCount()) << want.getName();
-    EXPECT_TRUE(g->tree().hasSameTopology(want.tree())) << want.getName();
-    if (!exact) return;
-    auto acc = g->getConstAccessor();
-    for (auto it = want.cbeginValueAll(); it; ++it) {
-        if (!it.isVoxelValue()) continue;
-        if (!(acc.getValue(it.getCoord()) == *it)) {
-            ADD_FAILURE() << want.getName() << " differs at " << it.getCoord();
-            return;
-        }
-    }
-}
-
 /// The position of the first occurrence of @a needle in @a b, failing the test when absent.
 std::size_t find(const std::string& b, const std::string& needle, std::size_t from = 0)
 {
@@ -100,113 +80,6 @@ std::size_t find(const std::string& b, const std::string& needle, std::size_t fr
 }
 
 } // namespace
-
-TEST(VdbStructure, AcceptsEveryStandardTypeCompressionAndHalfFloat)
-{
-    initialize();
-    const std::string dir = testsupport::tempDir("vdbstructure_types");
-    using namespace openvdb::io;
-    const int compressions[] = {COMPRESS_NONE, COMPRESS_ZIP, COMPRESS_ZIP | COMPRESS_ACTIVE_MASK, COMPRESS_BLOSC,
-                                COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK};
-    for (const bool half : {false, true}) {
-        auto f = featureGrid<openvdb::FloatGrid>("f");
-        auto d = featureGrid<openvdb::DoubleGrid>("d");
-        auto i32 = featureGrid<openvdb::Int32Grid>("i32");
-        auto i64 = featureGrid<openvdb::Int64Grid>("i64");
-        auto v3s = featureGrid<openvdb::Vec3SGrid>("v3s");
-        auto v3d = featureGrid<openvdb::Vec3DGrid>("v3d");
-        auto v3i = featureGrid<openvdb::Vec3IGrid>("v3i");
-        auto b = featureGrid<openvdb::BoolGrid>("b");
-        auto m = openvdb::MaskGrid::create();
-        m->setName("m");
-        m->topologyUnion(*f);
-        // Level-set-like: inactive values are +-background only, the case mask compression
-        // stores as a selection mask (or as -background alone in the leaves inside).
-        auto ls = openvdb::FloatGrid::create(1.5f);
-        ls->setName("ls");
-        ls->setGridClass(openvdb::GRID_LEVEL_SET);
-        for (int i = 0; i < 24; ++i)
-            for (int j = 0; j < 24; ++j) {
-                ls->tree().setValueOn(openvdb::Coord(i, j, 10), float(i - j) * 0.05f);
-                ls->tree().setValueOff(openvdb::Coord(i, j, 12), i < j ? -1.5f : 1.5f);
-                ls->tree().setValueOff(openvdb::Coord(i, j, 30), -1.5f);
-            }
-        const openvdb::GridBase::Ptr all[] = {f, d, i32, i64, v3s, v3d, v3i, b, m, ls};
-        for (const auto& g : all) g->setSaveFloatAsHalf(half);
-        // Two grids of one name: the second is stored as "f\x1e1".
-        auto f2 = featureGrid<openvdb::FloatGrid>("f");
-        for (const int c : compressions) {
-            const std::string path = dir + "/c" + std::to_string(c) + (half ? "_half" : "") + ".vdb";
-            writeGridsAtomic(path, {f, d, i32, i64, v3s, v3d, v3i, b, m, ls, f2}, openvdb::MetaMap(), c);
-            SCOPED_TRACE(path);
-            VdbFileContents got;
-            ASSERT_NO_THROW(got = readVdbFile(path));
-            ASSERT_EQ(got.grids.size(), 11u);
-            expectSameGrid(*f, got.grids[0], !half);
-            expectSameGrid(*d, got.grids[1], !half);
-            expectSameGrid(*i32, got.grids[2], true);
-            expectSameGrid(*i64, got.grids[3], true);
-            expectSameGrid(*v3s, got.grids[4], !half);
-            expectSameGrid(*v3d, got.grids[5], !half);
-            expectSameGrid(*v3i, got.grids[6], true);
-            expectSameGrid(*b, got.grids[7], true);
-            expectSameGrid(*m, got.grids[8], true);
-            expectSameGrid(*ls, got.grids[9], !half);
-            expectSameGrid(*f2, got.grids[10], !half);
-        }
-    }
-}
-
-TEST(VdbStructure, AcceptsStreamArchivesWithoutGridOffsets)
-{
-    initialize();
-    const std::string dir = testsupport::tempDir("vdbstructure_stream");
-    auto f = featureGrid<openvdb::FloatGrid>("density");
-    auto v = featureGrid<openvdb::Vec3SGrid>("vel");
-    {
-        std::ofstream os(dir + "/s.vdb", std::ios::binary);
-        openvdb::io::Stream(os).write({f, v});
-    }
-    const VdbFileContents got = readVdbFile(dir + "/s.vdb");
-    ASSERT_EQ(got.grids.size(), 2u);
-    expectSameGrid(*f, got.grids[0], true);
-    expectSameGrid(*v, got.grids[1], true);
-}
-
-TEST(VdbStructure, PointGridsKeepTheirMetadataAndTheirTreesAreNotRead)
-{
-    initialize();
-    const std::string dir = testsupport::tempDir("vdbstructure_points");
-    const std::vector<openvdb::Vec3R> pos = {{0, 0, 0}, {1, 2, 3}, {-4.5, 0.25, 7}, {1.1, 2.1, 3.1}};
-    const openvdb::points::PointAttributeVector<openvdb::Vec3R> wrapper(pos);
-    auto xf = openvdb::math::Transform::createLinearTransform(0.5);
-    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrapper, *xf);
-    auto points = openvdb::points::createPointDataGrid<openvdb::points::NullCodec, openvdb::points::PointDataGrid>(
-        *index, wrapper, *xf);
-    points->setName("points");
-    auto f = featureGrid<openvdb::FloatGrid>("density");
-    openvdb::io::File(dir + "/p.vdb").write({points, f});
-    const VdbFileContents got = readVdbFile(dir + "/p.vdb");
-    ASSERT_EQ(got.grids.size(), 2u);
-    EXPECT_TRUE(got.grids[0]->getMetadata<openvdb::StringMetadata>(kMetaTreeNotLoaded));
-    EXPECT_EQ(got.grids[0]->getName(), "points");
-    EXPECT_EQ(got.grids[0]->transform(), *xf);
-    expectSameGrid(*f, got.grids[1], true);
-    const FileSummary s = summarizeFile(dir + "/p.vdb");
-    ASSERT_EQ(s.grids.size(), 2u);
-    EXPECT_FALSE(s.grids[0].treeLoaded);
-    EXPECT_EQ(s.grids[0].activeVoxels, points->activeVoxelCount());
-    EXPECT_EQ(s.grids[0].bbox, points->evalActiveVoxelBoundingBox());
-    EXPECT_TRUE(s.grids[1].treeLoaded);
-    EXPECT_TRUE(contains(formatSummary(s), "not read")) << formatSummary(s);
-    // A stream archive cannot be read grid by grid: such a file is refused, not read blindly.
-    {
-        std::ofstream os(dir + "/ps.vdb", std::ios::binary);
-        openvdb::io::Stream(os).write({points, f});
-    }
-    const std::string m = errorOf([&] { readVdbFile(dir + "/ps.vdb"); });
-    EXPECT_TRUE(contains(m, "ps.vdb") && contains(m, "ptdataidx")) << m;
-}
 
 /// Found by fuzz_vdb: a block whose negative ("stored uncompressed") size exceeds its node made
 /// OpenVDB 10's bloscFromStream and unzipFromStream copy past the node's buffer (a heap overflow).
