@@ -11,7 +11,7 @@ namespace splinevdb {
 /// @brief Initialises OpenVDB once (idempotent, thread-safe).
 void initialize();
 
-/// @brief Reads every grid of a .vdb file.
+/// @brief Reads every grid of a .vdb file, in file order.
 /// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
 openvdb::GridPtrVec readGrids(const std::string& path);
 
@@ -23,7 +23,7 @@ constexpr const char* kMetaTreeNotLoaded = "splinevdb:tree_not_loaded";
 
 /// @brief The grids and the file-level metadata of a .vdb file.
 struct VdbFileContents {
-    openvdb::GridPtrVec grids;     ///< every grid, fully loaded (except those marked kMetaTreeNotLoaded)
+    openvdb::GridPtrVec grids;     ///< every grid in file order, fully loaded (except those marked kMetaTreeNotLoaded)
     openvdb::MetaMap::Ptr metadata; ///< file-level metadata (never null)
 };
 
