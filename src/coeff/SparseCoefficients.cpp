@@ -150,14 +150,15 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     lineOpt.background = b;
 
     struct Scratch {
-        std::vector<float> block;
+        std::vector<float> block, zlines;
         std::vector<double> run, prev;
     };
     tbb::enumerable_thread_specific<Scratch> scratch([&] {
         Scratch s;
         s.block.resize(std::size_t(B) * B * B);
-        s.run.resize(std::size_t(B));
-        s.prev.resize(std::size_t(B));
+        s.zlines.resize(std::size_t(B) * 64);
+        s.run.resize(std::size_t(std::max(B, 64)));
+        s.prev.resize(std::size_t(std::max(B, 64)));
         return s;
     });
     tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> accessors(
@@ -188,25 +189,33 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
         const openvdb::Coord o = leaf.origin().offsetBy(-H);
         detail::gatherBox(acc, o, B, B, B, blk); // blk[(x*B + y)*B + z]
         const std::ptrdiff_t sx = std::ptrdiff_t(B) * B, sy = B;
+        // Each pass needs its output only from the centre on (index H): the anticausal recursion
+        // stops there (about a sixth of the filter's work).
+        const std::size_t lo = std::size_t(H);
         // x: every (y, z) line; B lines at once (z contiguous)
         for (int y = 0; y < B; ++y)
-            detail::filterLines(blk + y * sy, std::size_t(B), sx, std::size_t(B), lineOpt, s.run.data(), s.prev.data());
+            detail::filterLines(blk + y * sy, std::size_t(B), sx, std::size_t(B), lineOpt, s.run.data(), s.prev.data(), lo);
         // y: only the centre 8 x-slabs are needed
         for (int x = H; x < H + kDim; ++x)
-            detail::filterLines(blk + x * sx, std::size_t(B), sy, std::size_t(B), lineOpt, s.run.data(), s.prev.data());
-        // z: only the centre 8x8 lines
+            detail::filterLines(blk + x * sx, std::size_t(B), sy, std::size_t(B), lineOpt, s.run.data(), s.prev.data(), lo);
+        // z: only the centre 8x8 lines, transposed so that the 64 lines run side by side
+        // (zt[z*64 + x*8 + y]) instead of one at a time
+        float* zt = s.zlines.data();
+        for (int x = 0; x < kDim; ++x)
+            for (int y = 0; y < kDim; ++y) {
+                const float* line = blk + (x + H) * sx + (y + H) * sy;
+                for (int z = 0; z < B; ++z) zt[z * 64 + x * 8 + y] = line[z];
+            }
+        detail::filterLines(zt, std::size_t(B), 64, 64, lineOpt, s.run.data(), s.prev.data(), lo);
         bool ok = true;
         float* dst = leaf.buffer().data();
         for (int x = 0; x < kDim; ++x)
-            for (int y = 0; y < kDim; ++y) {
-                float* line = blk + (x + H) * sx + (y + H) * sy;
-                detail::filterLines(line, std::size_t(B), 1, 1, lineOpt, s.run.data(), s.prev.data());
+            for (int y = 0; y < kDim; ++y)
                 for (int z = 0; z < kDim; ++z) {
-                    const float v = line[H + z];
+                    const float v = zt[(z + H) * 64 + x * 8 + y];
                     ok &= std::isfinite(v);
                     dst[(x << 6) | (y << 3) | z] = v;
                 }
-            }
         if (!ok) finite = false;
         const std::size_t n = ++done;
         if (interrupter && (n % 64 == 0) && interrupter->wasInterrupted(int(100 * n / std::max<std::size_t>(1, leafCount))))

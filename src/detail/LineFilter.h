@@ -12,10 +12,11 @@ namespace splinevdb {
 namespace detail {
 
 /// Filters m parallel lines of length n. Element k of line l is base[l + k*s].
-/// run and prev are scratch arrays of m doubles.
+/// run and prev are scratch arrays of m doubles. Only elements k >= @a lo are needed: the
+/// anticausal pass, which runs from n-1 down, stops there (elements below keep their causal values).
 template <typename T>
 inline void filterLines(T* base, std::size_t n, std::ptrdiff_t s, std::size_t m, const PrefilterOptions& opt,
-                 double* run, double* prev)
+                 double* run, double* prev, std::size_t lo = 0)
 {
     const double z = kBSplinePole;
     const int H = causalHorizon(opt.tolerance);
@@ -98,7 +99,7 @@ inline void filterLines(T* base, std::size_t n, std::ptrdiff_t s, std::size_t m,
         T* p = at(n - 1);
         for (std::size_t l = 0; l < m; ++l) p[l] = T(b + 6.0 * run[l]);
     }
-    for (std::size_t k = n - 1; k-- > 0;) {
+    for (std::size_t k = n - 1; k-- > lo;) {
         T* p = at(k);
         for (std::size_t l = 0; l < m; ++l) {
             run[l] = z * (run[l] - double(p[l]));
