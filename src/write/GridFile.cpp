@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -78,11 +79,12 @@ VdbFileContents readVdbFile(const std::string& path)
         // Grid by grid in file order (getGrids() would order them by name). Trees of types the
         // walk does not know (points, custom) are not read: those grids keep only their metadata
         // and transform (which include the file's voxel count and bounding box statistics).
+        // A stored name held twice (only a corrupt file) could load the other grid's tree by name.
+        std::map<std::string, int> stored;
+        for (const auto& g : layout.grids) ++stored[g.storedName];
         for (const detail::VdbGridLayout& g : layout.grids) {
-            std::size_t same = 0;
-            for (const auto& o : layout.grids) same += o.storedName == g.storedName;
             const std::string name = openvdb::io::GridDescriptor::nameAsString(g.storedName);
-            if (g.treeChecked && same == 1) {
+            if (g.treeChecked && stored[g.storedName] == 1) {
                 out.grids.push_back(file.readGrid(name));
             } else {
                 out.grids.push_back(file.readGridMetadata(name));

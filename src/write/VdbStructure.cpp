@@ -57,6 +57,20 @@ private:
     std::uint64_t mSize;
 };
 
+/// The little-endian uint32 at @a p.
+std::uint32_t le32(const unsigned char* p)
+{
+    return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+}
+
+/// The sizes in a blosc frame's 16-byte header (version, versionlz, flags, typesize, then
+/// nbytes, blocksize and cbytes): blosc trusts them, so callers compare them with the block.
+struct BloscSizes {
+    std::uint32_t nbytes; ///< uncompressed bytes
+    std::uint32_t cbytes; ///< compressed bytes, header included
+};
+BloscSizes bloscSizes(const unsigned char* header) { return {le32(header + 4), le32(header + 12)}; }
+
 /// Reads little-endian integers, byte runs and length-prefixed strings from a mapped file,
 /// bounded by the current section's end (at most the file size).
 class Scanner
@@ -85,7 +99,8 @@ public:
         need(n, what);
         mPos += n;
     }
-    void skipString(const std::string& what) { skip(read<std::uint32_t>(what), what); }
+    /// Fails unless @a n more bytes lie within the section; the position stays.
+    void require(std::uint64_t n, const std::string& what) const { need(n, what); }
     /// A length-prefixed string of at most @a maxLen bytes (longer ones are skipped and read as "").
     std::string readString(const std::string& what, std::uint32_t maxLen)
     {
@@ -198,12 +213,9 @@ std::uint32_t metadataValueSize(const std::string& type)
 void checkDelayedLoad(Scanner& in, const unsigned char* p, std::uint32_t size, const std::string& what)
 {
     std::uint64_t at = 0;
-    auto u32 = [&](const unsigned char* q) {
-        return std::uint32_t(q[0]) | std::uint32_t(q[1]) << 8 | std::uint32_t(q[2]) << 16 | std::uint32_t(q[3]) << 24;
-    };
     auto word = [&]() {
         if (at + 4 > size) in.corrupt(what + " is shorter than its fields (" + std::to_string(size) + " bytes)");
-        const std::uint32_t v = u32(p + at);
+        const std::uint32_t v = le32(p + at);
         at += 4;
         return v;
     };
@@ -221,12 +233,11 @@ void checkDelayedLoad(Scanner& in, const unsigned char* p, std::uint32_t size, c
             return;
         }
         if (at + bytes > size) in.corrupt(what + " " + name + " extends past the metadata's " + std::to_string(size) + " bytes");
-        const unsigned char* h = p + at;
         // compression::bloscCompress pads inputs under 128 bytes to 128, and OpenVDB sizes the
         // array by the header's count.
-        const std::uint64_t nbytes = bytes >= 16 ? u32(h + 4) : 0;
-        const bool sized = nbytes == want || (want < 128 && nbytes == 128);
-        if (bytes < 16 || !sized || u32(h + 12) > bytes || u32(h + 12) < 16)
+        const BloscSizes b = bytes >= 16 ? bloscSizes(p + at) : BloscSizes{0, 0};
+        const bool sized = b.nbytes == want || (want < 128 && b.nbytes == 128);
+        if (bytes < 16 || !sized || b.cbytes > bytes || b.cbytes < 16)
             in.corrupt(what + " " + name + " is not a blosc block of " + std::to_string(want) + " bytes");
         at += bytes;
     };
@@ -311,11 +322,7 @@ public:
         // Checked up front: OpenVDB loops over the counts and inserts each before it notices the
         // stream ended.
         const std::uint64_t least = std::uint64_t(tiles) * (12 + mValueBytes + 1) + std::uint64_t(children) * (12 + 8192);
-        {
-            const std::uint64_t here = mIn.pos();
-            mIn.skip(least, mWhat + " root (" + std::to_string(tiles) + " tiles, " + std::to_string(children) + " children)");
-            mIn.seek(here, mWhat);
-        }
+        mIn.require(least, mWhat + " root (" + std::to_string(tiles) + " tiles, " + std::to_string(children) + " children)");
         std::vector<std::array<std::int32_t, 3>> keys;
         keys.reserve(std::size_t(tiles) + children);
         for (std::uint32_t t = 0; t < tiles; ++t) {
@@ -445,12 +452,9 @@ private:
         }
         const std::uint64_t size = std::uint64_t(n);
         if (blosc) {
-            // A blosc frame: version, versionlz, flags, typesize, then nbytes, blocksize and cbytes
-            // (uint32 each). Blosc trusts its header: cbytes may not exceed the block OpenVDB reads.
+            // cbytes may not exceed the block OpenVDB reads.
             if (size < 16) mIn.corrupt(what + " holds a " + std::to_string(size) + "-byte blosc block: expected at least its 16-byte header");
-            const unsigned char* h = mIn.bytes(size, what + " blosc block");
-            auto u32 = [h](int at) { return std::uint32_t(h[at]) | std::uint32_t(h[at + 1]) << 8 | std::uint32_t(h[at + 2]) << 16 | std::uint32_t(h[at + 3]) << 24; };
-            const std::uint32_t nbytes = u32(4), cbytes = u32(12);
+            const auto [nbytes, cbytes] = bloscSizes(mIn.bytes(size, what + " blosc block"));
             if (nbytes != bytes)
                 mIn.corrupt(what + " holds a blosc block of " + std::to_string(nbytes) + " bytes, expected "
                             + std::to_string(bytes));
@@ -549,12 +553,8 @@ VdbFileLayout checkVdbStructure(const std::string& path)
     for (std::int32_t m = 0; m < metaCount; ++m) checkMetadataItem(in, "file metadata");
     const std::int32_t gridCount = in.read<std::int32_t>("the grid count");
     if (gridCount < 0) in.truncated("the grid count");
-    {
-        // Each grid takes at least its descriptor's three offsets.
-        const std::uint64_t here = in.pos();
-        in.skip(std::uint64_t(gridCount) * 24, "the " + std::to_string(gridCount) + " grid descriptors");
-        in.seek(here, "the grid descriptors");
-    }
+    // Each grid takes at least its descriptor's three offsets.
+    in.require(std::uint64_t(gridCount) * 24, "the " + std::to_string(gridCount) + " grid descriptors");
     out.grids.reserve(std::size_t(gridCount));
     for (std::int32_t n = 0; n < gridCount; ++n) {
         const std::string what = "grid " + std::to_string(n + 1) + " of " + std::to_string(gridCount);
