@@ -6,6 +6,7 @@
 #include <splinevdb/write/GridInfo.h>
 
 #include "TestSupport.h"
+#include "VdbTestGrids.h"
 
 #include <cstdint>
 #include <cstring>
@@ -14,53 +15,18 @@
 #include <sstream>
 
 using namespace splinevdb;
+using vdbtestgrids::featureGrid;
 using testsupport::contains;
 using testsupport::errorOf;
 
 namespace {
 
-template <typename T> T valueFrom(std::uint32_t r)
+/// The error readVdbFile gives for a file of @a bytes written to @a path.
+std::string errorReading(const std::string& path, const std::string& bytes)
 {
-    if constexpr (std::is_same<T, bool>::value) return (r & 1) != 0;
-    else if constexpr (std::is_floating_point<T>::value) return T(double(r % 100000) / 997.0 - 50.0);
-    else if constexpr (std::is_integral<T>::value) return T(std::int32_t(r));
-    else {
-        using E = typename T::value_type;
-        return T(valueFrom<E>(r), valueFrom<E>(r * 2654435761u + 1), valueFrom<E>(r * 40503u + 7));
-    }
+    std::ofstream(path, std::ios::binary) << bytes;
+    return errorOf([&] { readVdbFile(path); });
 }
-
-/// A grid with the features the layout depends on: two root children (one at negative
-/// coordinates), a full leaf of noise, partly active leaves with inactive values that differ
-/// from the background (both signs, and others), and an active tile at the lower internal level.
-template <typename GridT> typename GridT::Ptr featureGrid(const std::string& name)
-{
-    using T = typename GridT::ValueType;
-    std::mt19937 rng(42);
-    auto grid = GridT::create(valueFrom<T>(7));
-    grid->setName(name);
-    auto acc = grid->getAccessor();
-    for (int k = 0; k < 8; ++k)
-        for (int j = 0; j < 8; ++j)
-            for (int i = 0; i < 8; ++i) acc.setValue(openvdb::Coord(i, j, k), valueFrom<T>(rng()));
-    for (int n = 0; n < 40; ++n) {
-        const openvdb::Coord c(8 + int(rng() % 16), int(rng() % 16), int(rng() % 16));
-        if (n % 3 == 0) acc.setValueOff(c, valueFrom<T>(rng()));
-        else acc.setValue(c, valueFrom<T>(rng()));
-    }
-    acc.setValue(openvdb::Coord(4100, 5, 5), valueFrom<T>(3));
-    acc.setValue(openvdb::Coord(-5000, -3, 20), valueFrom<T>(5));
-    grid->tree().addTile(/*level=*/1, openvdb::Coord(256, 0, 0), valueFrom<T>(9), /*active=*/true);
-    return grid;
-}
-
-std::string readBytes(const std::string& path)
-{
-    std::ifstream f(path, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-}
-
-void writeBytes(const std::string& path, const std::string& b) { std::ofstream(path, std::ios::binary) << b; }
 
 template <typename T> T at(const std::string& b, std::size_t pos)
 {
@@ -99,15 +65,14 @@ TEST(VdbStructure, RejectsStoredBlocksLargerThanTheirNode)
     const std::string path = dir + "/zip.vdb";
     writeGridsAtomic(path, {g}, openvdb::MetaMap(), openvdb::io::COMPRESS_ZIP);
     ASSERT_NO_THROW(readVdbFile(path));
-    std::string b = readBytes(path);
+    std::string b = testsupport::readFile(path);
     std::string needle(8, '\0');
     put<std::int64_t>(needle, 0, -2048);
     const std::size_t p = find(b, needle);
     ASSERT_NE(p, std::string::npos);
     for (const std::int64_t lie : {std::int64_t(-4096), std::int64_t(-1024), INT64_MIN}) {
         put<std::int64_t>(b, p, lie);
-        writeBytes(dir + "/bad.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/bad.vdb"); });
+        const std::string m = errorReading(dir + "/bad.vdb", b);
         EXPECT_TRUE(contains(m, "bad.vdb") && contains(m, "uncompressed bytes, expected 2048")) << m;
     }
 }
@@ -120,7 +85,7 @@ TEST(VdbStructure, RejectsBloscHeadersThatOverstateTheirBlock)
     const std::string path = dir + "/blosc.vdb";
     writeGridsAtomic(path, {g}, openvdb::MetaMap(), openvdb::io::COMPRESS_BLOSC);
     ASSERT_NO_THROW(readVdbFile(path));
-    const std::string good = readBytes(path);
+    const std::string good = testsupport::readFile(path);
     // The full leaf's block: int64 size n, then a blosc header with nbytes 2048 and cbytes n.
     std::size_t p = std::string::npos;
     for (std::size_t q = 0; q + 24 <= good.size(); ++q) {
@@ -135,22 +100,19 @@ TEST(VdbStructure, RejectsBloscHeadersThatOverstateTheirBlock)
     {
         std::string b = good;
         put<std::uint32_t>(b, p + 20, std::uint32_t(n + 64)); // cbytes past the block
-        writeBytes(dir + "/bad.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/bad.vdb"); });
+        const std::string m = errorReading(dir + "/bad.vdb", b);
         EXPECT_TRUE(contains(m, "blosc header claims")) << m;
     }
     {
         std::string b = good;
         put<std::uint32_t>(b, p + 12, 4096); // more bytes than the leaf holds
-        writeBytes(dir + "/bad.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/bad.vdb"); });
+        const std::string m = errorReading(dir + "/bad.vdb", b);
         EXPECT_TRUE(contains(m, "blosc block of 4096 bytes, expected 2048")) << m;
     }
     {
         std::string b = good;
         put<std::int64_t>(b, p, 8); // shorter than blosc's own header
-        writeBytes(dir + "/bad.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/bad.vdb"); });
+        const std::string m = errorReading(dir + "/bad.vdb", b);
         EXPECT_TRUE(contains(m, "8-byte blosc block")) << m;
     }
 }
@@ -165,7 +127,7 @@ TEST(VdbStructure, RejectsRepeatedAndMisalignedRootOrigins)
     g->tree().setValue(openvdb::Coord(4100, 5, 5), 2.0f);
     const std::string path = dir + "/two.vdb";
     writeGridsAtomic(path, {g}, openvdb::MetaMap(), openvdb::io::COMPRESS_NONE); // no block bytes to match the key
-    const std::string good = readBytes(path);
+    const std::string good = testsupport::readFile(path);
     std::string key(12, '\0');
     put<std::int32_t>(key, 0, 4096);
     const std::size_t p = find(good, key);
@@ -173,15 +135,13 @@ TEST(VdbStructure, RejectsRepeatedAndMisalignedRootOrigins)
     {
         std::string b = good;
         put<std::int32_t>(b, p, 0);
-        writeBytes(dir + "/dup.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/dup.vdb"); });
+        const std::string m = errorReading(dir + "/dup.vdb", b);
         EXPECT_TRUE(contains(m, "two nodes at origin (0, 0, 0)")) << m;
     }
     {
         std::string b = good;
         put<std::int32_t>(b, p, 4097);
-        writeBytes(dir + "/odd.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/odd.vdb"); });
+        const std::string m = errorReading(dir + "/odd.vdb", b);
         EXPECT_TRUE(contains(m, "(4097, 0, 0) is not a multiple of 4096")) << m;
     }
 }
@@ -194,15 +154,14 @@ TEST(VdbStructure, RejectsCorruptDelayedLoadAndHalfFloatMetadata)
     g->setSaveFloatAsHalf(true);
     const std::string path = dir + "/half.vdb";
     writeGridsAtomic(path, {g}, openvdb::MetaMap());
-    const std::string good = readBytes(path);
+    const std::string good = testsupport::readFile(path);
     {
         // io::DelayedLoadMetadata: type name, u32 size, then u32 leaf count.
         std::string b = good;
         const std::size_t p = find(b, "__delayedload");
         ASSERT_NE(p, std::string::npos);
         put<std::uint32_t>(b, p + 13 + 4, 0x7ffffff0u);
-        writeBytes(dir + "/dl.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/dl.vdb"); });
+        const std::string m = errorReading(dir + "/dl.vdb", b);
         EXPECT_TRUE(contains(m, "declares 2147483632 leaves")) << m;
     }
     {
@@ -213,8 +172,7 @@ TEST(VdbStructure, RejectsCorruptDelayedLoadAndHalfFloatMetadata)
         ASSERT_NE(p, std::string::npos);
         ASSERT_EQ(b.substr(p + name.size(), 8), std::string("\x04\0\0\0bool", 8));
         b[p + name.size() + 12] = 0;
-        writeBytes(dir + "/flag.vdb", b);
-        const std::string m = errorOf([&] { readVdbFile(dir + "/flag.vdb"); });
+        const std::string m = errorReading(dir + "/flag.vdb", b);
         EXPECT_TRUE(contains(m, "does not say half float")) << m;
     }
 }
