@@ -74,9 +74,10 @@ TEST(Extremes, OverflowIsAnErrorNotAnInfinity)
 TEST(Extremes, MixedMagnitudesStayFiniteAndBounded)
 {
     // 1e30 next to 1e-30 in one sparse grid. The coefficient tolerance is relative
-    // to the grid's data range, so near the huge values the tiny ones are exact only
-    // to tol * 1e30; beyond the reach of every block that sees a huge value (halo H
-    // plus a leaf) they come back exactly.
+    // to the grid's data range, so the tiny values are exact only to tol * 1e30. The
+    // coefficients are those of the whole line (the huge values' response decays as
+    // |z|^d with the distance d, and so does the float rounding of its cancellation in
+    // the reconstruction): at d voxels the error is below tol * 1e30 * |z|^(d - H).
     auto grid = openvdb::FloatGrid::create(0.0f);
     auto acc = grid->getAccessor();
     for (int i = 0; i < 60; ++i) acc.setValue(Coord(i, 0, 0), i < 5 ? 1e30f : 1e-30f);
@@ -90,8 +91,9 @@ TEST(Extremes, MixedMagnitudesStayFiniteAndBounded)
         ASSERT_TRUE(std::isfinite(r.value) && std::isfinite(r.gradient[0]) && std::isfinite(r.gradient[1]));
         const double err = std::abs(double(r.value) - acc.getValue(Coord(i, 0, 0)));
         EXPECT_LE(err, o.relTolerance * 1e30) << i;
-        if (i > 4 + H + 8 + 2) {
-            EXPECT_LE(err, 1e-6 * 1e-30) << i;
+        const int d = i - 4;
+        if (d > H) {
+            EXPECT_LE(err, o.relTolerance * 1e30 * std::pow(-kBSplinePole, d - H)) << i;
         }
     }
 }

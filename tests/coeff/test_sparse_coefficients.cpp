@@ -47,8 +47,9 @@ struct DenseComparison {
 /// Dense global transform (double) of a grid's field over box [lo, hi], the field
 /// continued by its background outside the box (the box must contain all of the
 /// field that differs from the background).
+/// Only coefficients inside @a only (when given) are compared.
 DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::FloatGrid& coeffs, const Coord& lo,
-                               const Coord& hi)
+                               const Coord& hi, const openvdb::CoordBBox* only = nullptr)
 {
     const Coord dim = hi - lo + Coord(1);
     std::vector<double> vol(std::size_t(dim.x()) * dim.y() * dim.z());
@@ -67,6 +68,7 @@ DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::Fl
         for (int j = 0; j < dim.y(); ++j)
             for (int i = 0; i < dim.x(); ++i) {
                 const double d = vol[i + std::size_t(dim.x()) * (j + std::size_t(dim.y()) * k)];
+                if (only && !only->isInside(lo.offsetBy(i, j, k))) continue;
                 r.maxError = std::max(r.maxError, std::abs(double(cacc.getValue(lo.offsetBy(i, j, k))) - d));
                 r.maxCoefficient = std::max(r.maxCoefficient, std::abs(d - data.background()));
             }
@@ -91,21 +93,47 @@ TEST(SparseCoefficients, EqualToGlobalDenseTransformWithinTolerance)
         const DenseComparison c = compareToDense(*data, *coeffs, Coord(3 - 9 - 40, -5 - 9 - 40, 10 - 9 - 40),
                                                  Coord(3 + 9 + 40, -5 + 9 + 40, 10 + 9 + 40));
         EXPECT_LE(c.maxError, c.allowed(tol, range)) << "tolerance " << tol << " halo " << H;
-        // and the halo is not wastefully wide: one voxel less would miss the tolerance
-        if (tol >= 1e-4) {
-            o.halo = H - 2;
-            auto thin = buildCoefficients(*data, o);
-            const DenseComparison t = compareToDense(*data, *thin, Coord(3 - 9 - 40, -5 - 9 - 40, 10 - 9 - 40),
-                                                     Coord(3 + 9 + 40, -5 + 9 + 40, 10 + 9 + 40));
-            EXPECT_GT(t.maxError, c.maxError) << "tolerance " << tol;
-            o.halo = 0;
-        }
         EXPECT_EQ(coeffs->background(), 0.3f);
         CoefficientInfo info;
         ASSERT_TRUE(coefficientInfo(*coeffs, info));
         EXPECT_EQ(info.halo, H);
         EXPECT_EQ(info.sourceGrid, data->getName());
         EXPECT_DOUBLE_EQ(info.relTolerance, tol);
+    }
+}
+
+TEST(SparseCoefficients, TheHaloMeetsTheToleranceWhereTheDataIsCut)
+{
+    // A full build filters every line through all of the data, so the halo matters where a
+    // region of interest cuts the lines short: the data continues beyond the region's blocks
+    // and only H voxels of it are read. The error there meets the tolerance, and a halo two
+    // voxels thinner does not: the halo is not wastefully wide. The data is the worst case
+    // for the cut, a checkerboard (the transform's response alternates in sign).
+    openvdb::initialize();
+    auto data = openvdb::FloatGrid::create(0.3f);
+    {
+        auto acc = data->getAccessor();
+        for (int i = -26; i <= 34; ++i)
+            for (int j = -26; j <= 34; ++j)
+                for (int k = -26; k <= 34; ++k) acc.setValue(Coord(i, j, k), 0.3f + (((i + j + k) & 1) ? -1.0f : 1.0f));
+    }
+    const double range = dataRange(*data);
+    const openvdb::CoordBBox leaf(Coord(0), Coord(7));
+    auto region = openvdb::MaskGrid::create();
+    region->tree().setValueOn(Coord(0));
+    const Coord lo(4 - 30 - 30), hi(4 + 30 + 30);
+    for (double tol : {1e-3, 1e-4}) {
+        CoefficientOptions o;
+        o.relTolerance = tol;
+        o.region = region.get();
+        auto part = buildCoefficients(*data, o);
+        ASSERT_EQ(part->tree().leafCount(), 1u);
+        const DenseComparison c = compareToDense(*data, *part, lo, hi, &leaf);
+        EXPECT_LE(c.maxError, c.allowed(tol, range)) << "tolerance " << tol;
+        o.halo = coefficientHalo(tol) - 2;
+        auto thin = buildCoefficients(*data, o);
+        const DenseComparison t = compareToDense(*data, *thin, lo, hi, &leaf);
+        EXPECT_GT(t.maxError, c.allowed(tol, range)) << "tolerance " << tol;
     }
 }
 

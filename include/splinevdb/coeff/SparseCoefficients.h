@@ -59,10 +59,12 @@ double dataRange(const openvdb::FloatGrid& grid);
 /// @details Topology: the active voxels of @a data (active tiles voxelized) dilated
 /// by H (box distance); inactive tiles (e.g. a level set's interior) stay tiles
 /// holding their value, which is their coefficient. Every voxel of an output leaf,
-/// active or not, holds its computed coefficient. Each leaf
-/// is computed from a block of the field with an H-voxel halo by the exact
-/// infinite-line recursion, so the result matches a global dense transform of
-/// the field embedded in its background within relTolerance * dataRange.
+/// active or not, holds its computed coefficient. The separable transform runs
+/// line by line through runs of consecutive output leaves (and the leaves within
+/// H of them), each line filtered by the exact recursion through its run plus H
+/// voxels of field beyond either end, so the result matches a global dense
+/// transform of the field embedded in its background within relTolerance *
+/// dataRange (a region of interest cuts lines short: there the halo sets the error).
 /// Background and transform are those of @a data; name from coefficientGridName();
 /// metadata as in CoefficientInfo. Throws splinevdb::Error on non-finite values.
 openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const CoefficientOptions& opt = {},
