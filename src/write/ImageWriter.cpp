@@ -3,6 +3,8 @@
 
 #include "../detail/ImagePlugin.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
@@ -57,6 +59,11 @@ void preloadImageIO()
     static Loader loader;
     static std::once_flag once;
     std::call_once(once, [] {
+        // TBB loads its helper libraries (tbbmalloc, tbbbind) with dlopen when its scheduler first
+        // runs, and dlopen holds the loader's lock for the whole of OpenImageIO's load (about 0.3 s
+        // of relocations in Debian's build): the first parallel loop would wait for it. Start the
+        // scheduler and its workers first.
+        tbb::parallel_for(0, 64, [](int) { std::this_thread::yield(); });
         // Errors are left for the first real use to report.
         loader.thread = std::thread([] {
             try {
