@@ -7,6 +7,8 @@
 
 #include <splinevdb/coeff/Prefilter.h>
 
+#include "../detail/Gather.h"
+
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/LevelSetTracker.h>
 #include <openvdb/tools/Morphology.h>
@@ -116,30 +118,47 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const S
     for (auto l = grid.tree().cbeginLeaf(); l; ++l) leaves.push_back(l.getLeaf());
     std::vector<char> keep(leaves.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<std::size_t>& r) {
+        auto dacc = grid.getConstAccessor();
+        constexpr int kBox = 8 + 2 + 3; // the leaf, 2 voxels before and 3 after
+        float box[kBox * kBox * kBox];
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const openvdb::CoordBBox nb = leaves[i]->getNodeBoundingBox();
-            const ValueRange vr = storedRange(grid, openvdb::CoordBBox(nb.min().offsetBy(-2), nb.max().offsetBy(3)));
+            detail::gatherBox(dacc, leaves[i]->origin().offsetBy(-2), kBox, kBox, kBox, box);
+            ValueRange vr;
+            vr.lo = *std::min_element(box, box + kBox * kBox * kBox);
+            vr.hi = *std::max_element(box, box + kBox * kBox * kBox);
             // The interpolating spline overshoots its data near sharp edges (the coefficients ring):
             // widen the data range by half its extent on either side before asking the mode.
             const float h = 0.5f * (vr.hi - vr.lo);
             keep[i] = pred(vr.lo - h, vr.hi + h) ? 1 : 0;
         }
     });
+    // Dilated by 3 voxels at leaf granularity: a kept block and its 26 neighbours, a tile's box
+    // grown by one block on every side (the boxes are block-aligned: 3 voxels reach the next block).
+    std::vector<openvdb::Coord> near;
+    near.reserve(27 * leaves.size());
+    for (std::size_t i = 0; i < leaves.size(); ++i) {
+        if (!keep[i]) continue;
+        ++candidates;
+        const openvdb::Coord o = leaves[i]->origin();
+        for (int a = -8; a <= 8; a += 8)
+            for (int b = -8; b <= 8; b += 8)
+                for (int c = -8; c <= 8; c += 8) near.push_back(o.offsetBy(a, b, c));
+    }
+    std::sort(near.begin(), near.end());
+    near.erase(std::unique(near.begin(), near.end()), near.end());
     auto region = openvdb::MaskGrid::create(false);
-    auto acc = region->getAccessor();
-    for (std::size_t i = 0; i < leaves.size(); ++i)
-        if (keep[i]) { acc.touchLeaf(leaves[i]->origin())->setValuesOn(); ++candidates; }
+    {
+        auto acc = region->getAccessor();
+        for (const openvdb::Coord& o : near) acc.touchLeaf(o)->setValuesOn();
+    }
     auto it = grid.tree().cbeginValueAll();
     it.setMaxDepth(openvdb::FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
     for (; it; ++it) {
         if (!pred(*it, *it)) continue;
         openvdb::CoordBBox bb;
         it.getBoundingBox(bb);
-        region->tree().fill(bb, true, true);
+        region->tree().fill(openvdb::CoordBBox(bb.min().offsetBy(-8), bb.max().offsetBy(8)), true, true);
     }
-    acc.clear();
-    openvdb::tools::dilateActiveValues(region->tree(), 3, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                       openvdb::tools::EXPAND_TILES);
     return region;
 }
 
