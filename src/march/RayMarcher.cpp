@@ -4,6 +4,8 @@
 
 #include <openvdb/tools/RayIntersector.h>
 
+#include "../detail/Gather.h"
+
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
@@ -97,6 +99,39 @@ template <typename NodeT> void rangeNode(const NodeT& node, const CoordBBox& box
                 if (node.isChildMaskOn(n)) rangeNode(*node.template probeConstNode<ChildT>(c), box, r);
                 else r.add(node.getValue(c));
             }
+}
+
+/// rangeTree() of a box through a cached accessor, one probe per leaf-sized piece (for the
+/// small boxes of blocks; the root-down walk of rangeTree costs more than the values).
+MinMax rangeBox(openvdb::FloatGrid::ConstAccessor& acc, const CoordBBox& box)
+{
+    MinMax r;
+    if (box.empty()) return r;
+    constexpr int kDim = int(LeafT::DIM), kMask = kDim - 1;
+    for (int x0 = box.min().x(); x0 <= box.max().x();) {
+        const int x1 = std::min(box.max().x(), (x0 & ~kMask) + kMask);
+        for (int y0 = box.min().y(); y0 <= box.max().y();) {
+            const int y1 = std::min(box.max().y(), (y0 & ~kMask) + kMask);
+            for (int z0 = box.min().z(); z0 <= box.max().z();) {
+                const int z1 = std::min(box.max().z(), (z0 & ~kMask) + kMask);
+                const Coord c(x0, y0, z0);
+                if (const LeafT* leaf = acc.probeConstLeaf(c)) {
+                    const float* data = leaf->buffer().data();
+                    for (int x = x0; x <= x1; ++x)
+                        for (int y = y0; y <= y1; ++y) {
+                            const openvdb::Index base = LeafT::coordToOffset(Coord(x, y, z0));
+                            for (int k = 0; k <= z1 - z0; ++k) r.add(data[base + k]);
+                        }
+                } else {
+                    r.add(acc.getValue(c)); // a tile or the background: constant over the piece
+                }
+                z0 = z1 + 1;
+            }
+            y0 = y1 + 1;
+        }
+        x0 = x1 + 1;
+    }
+    return r;
 }
 
 MinMax rangeTree(const FloatTree& tree, const CoordBBox& box)
@@ -241,10 +276,7 @@ openvdb::Vec3f slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const C
     const CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
     const openvdb::Coord dim = box.dim();
     std::vector<float> v(std::size_t(dim.x()) * dim.y() * dim.z());
-    std::size_t i = 0;
-    for (int x = box.min().x(); x <= box.max().x(); ++x)
-        for (int y = box.min().y(); y <= box.max().y(); ++y)
-            for (int z = box.min().z(); z <= box.max().z(); ++z) v[i++] = acc.getValue(Coord(x, y, z));
+    detail::gatherBox(acc, box.min(), dim.x(), dim.y(), dim.z(), v.data());
     const std::size_t sx = std::size_t(dim.y()) * dim.z(), sy = std::size_t(dim.z());
     float g[3] = {0.0f, 0.0f, 0.0f};
     for (int x = 0; x < dim.x(); ++x)
@@ -271,10 +303,7 @@ SkipMask::SubCells subCellsOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, 
     const openvdb::Coord dim = box.dim();
     const int ny = dim.y(), nz = dim.z();
     std::vector<float> v(std::size_t(dim.x()) * ny * nz);
-    std::size_t i = 0;
-    for (int x = box.min().x(); x <= box.max().x(); ++x)
-        for (int y = box.min().y(); y <= box.max().y(); ++y)
-            for (int z = box.min().z(); z <= box.max().z(); ++z) v[i++] = acc.getValue(Coord(x, y, z));
+    detail::gatherBox(acc, box.min(), dim.x(), ny, nz, v.data());
     SkipMask::SubCells out;
     out.interesting = 0;
     for (int sx = 0; sx < 4; ++sx)
@@ -377,8 +406,11 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
             if (!interesting(b1.lo, b1.hi)) continue;
             if (b1.stored.lo == b1.stored.hi) { L.tiles.push_back(level1[i]); continue; }
             const std::size_t before = L.leaves.size();
+            openvdb::FloatGrid::ConstAccessor bacc = stencilGrid.getConstAccessor();
+            const auto sup = valueSupport(f);
             for (const Coord& c0 : regionsOf(r1, int(LeafT::DIM))) {
-                const Bound b0 = boundOf(tree, f, widen, clipped(c0, int(LeafT::DIM)));
+                const CoordBBox fb0 = clipped(c0, int(LeafT::DIM));
+                const Bound b0 = widened(rangeBox(bacc, CoordBBox(fb0.min().offsetBy(sup.first), fb0.max().offsetBy(sup.second))), widen);
                 ++L.evaluated;
                 if (interesting(b0.lo, b0.hi)) L.leaves.push_back(c0);
             }
@@ -593,10 +625,11 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
     const openvdb::Vec3d adi(std::abs(di[0]), std::abs(di[1]), std::abs(di[2]));
+    const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
+    const double invDt = 1.0 / dt;
 
-    auto shadeHit = [&](double th) {
-        const Sample s = smp.sample(posAt(th));
-        const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
+    auto shadeHit = [&](double th, const openvdb::Vec3f& gradient) {
+        const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(gradient));
         const openvdb::Vec3d n = surfaceNormal(gw, O.normals, d, O.twoSided);
         const openvdb::Vec3f c = blinnPhong(O.shading.surfaceColor, n, d, O.shading);
         res.rgba = openvdb::Vec4f(c[0], c[1], c[2], 1.0f);
@@ -604,32 +637,46 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         res.depth = float(th);
     };
 
-    auto refine = [&](double a, float fa, double b, float fb) {
-        // Bracketed root by the Illinois variant of regula falsi (the bracket closes from both
-        // sides, superlinearly). Stops when the bracket is within the tolerance, or when the
-        // last point's first-order distance to the root |f| / (secant slope) is below a quarter of it.
-        double ga = fa, gb = fb; // weighted end values (Illinois halves the end that stays)
+    // Bracketed root of f - iso on [a, b] (signs of fa and fb differ), shaded. Newton's method
+    // on the ray with the filter's own gradient (each step's sample gives value and gradient,
+    // which the shading needs anyway), safeguarded by the bracket: a step that leaves it, or
+    // a derivative of the wrong sign, falls back to the Illinois variant of regula falsi.
+    // Stops when a Newton step is within the tolerance (the root is then far closer than
+    // that: the error squares) or the bracket is; the normal is the gradient at the last sample.
+    auto refineAndShade = [&](double a, float fa, double b, float fb) {
+        const bool grad = smp.gradient() != Gradient::None;
+        double ga = fa, gb = fb; // Illinois' weighted end values
         int side = 0;
-        for (int it = 0; it < 64 && (b - a) > S.refineTol; ++it) {
+        auto falsi = [&]() {
             double m = gb != ga ? a - ga * (b - a) / (gb - ga) : 0.5 * (a + b);
             if (!(m > a && m < b)) m = 0.5 * (a + b);
-            const float fm = smp.value(posAt(m)) - O.iso;
+            return m;
+        };
+        double x = falsi();
+        Sample sx;
+        for (int it = 0; it < 64; ++it) {
+            sx = grad ? smp.sample(posAt(x)) : Sample{smp.value(posAt(x)), openvdb::Vec3f(0.0f)};
             ++st.refineSamples;
-            if (fm == 0.0f) return m;
-            const double slope = std::abs(double(fb) - double(fa)) / (b - a);
-            if ((fm < 0.0f) == (fa < 0.0f)) {
-                a = m; fa = fm; ga = fm;
+            const float fx = sx.value - O.iso;
+            if (fx == 0.0f) break;
+            if ((fx < 0.0f) == (fa < 0.0f)) {
+                a = x; fa = fx; ga = fx;
                 if (side == -1) gb *= 0.5;
                 side = -1;
             } else {
-                b = m; fb = fm; gb = fm;
+                b = x; fb = fx; gb = fx;
                 if (side == 1) ga *= 0.5;
                 side = 1;
             }
-            if (slope > 0.0 && std::abs(double(fm)) < 0.25 * S.refineTol * slope) return m;
+            // derivative along the ray per unit t: index-space gradient . index-space direction
+            const double dfdt = double(sx.gradient[0]) * di[0] + double(sx.gradient[1]) * di[1] + double(sx.gradient[2]) * di[2];
+            const double xn = x - double(fx) / dfdt;
+            const bool newtonOk = grad && std::isfinite(xn) && xn >= a && xn <= b && ((fb > fa) == (dfdt > 0.0));
+            if (newtonOk && std::abs(xn - x) <= S.refineTol) { x = xn; break; }
+            if ((b - a) <= S.refineTol) { x = std::min(std::max(xn, a), b); if (!newtonOk) x = falsi(); break; }
+            x = newtonOk ? xn : falsi();
         }
-        const double m = fb != fa ? a - double(fa) * (b - a) / double(fb - fa) : 0.5 * (a + b);
-        return std::min(std::max(m, a), b);
+        shadeHit(x, sx.gradient);
     };
 
     openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last slope-bound block looked up
@@ -646,7 +693,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     prevF = smp.value(posAt(tAt(k - 1))) - O.iso;
                     ++st.refineSamples;
                 }
-                shadeHit(refine(tAt(k - 1), prevF, t, f));
+                refineAndShade(tAt(k - 1), prevF, t, f);
                 done = true;
             }
             prevF = f;
@@ -672,7 +719,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     double texit = std::numeric_limits<double>::max(); // from q to this block's exit
                     for (int ax = 0; ax < 3; ++ax) {
                         const double o = double(ip[ax] & ~7);
-                        const double te = di[ax] > 0 ? (o + 8.0 - q[ax]) / di[ax] : (o - q[ax]) / di[ax];
+                        const double te = (di[ax] > 0 ? o + 8.0 - q[ax] : o - q[ax]) * inv[ax];
                         texit = std::min(texit, te);
                     }
                     const double seg = std::max(texit, 0.0) + gap;
@@ -733,8 +780,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // Consecutive lattice points mostly share an 8^3 block: its sub-cell entry is looked up once.
     openvdb::Coord lastBlock(std::numeric_limits<int>::min());
     int lastIdx = -1;
-    auto quietAt = [&](const openvdb::Vec3d& p, bool& below) {
-        const openvdb::Coord ip = floorCoord(p);
+    auto quietAt = [&](const openvdb::Vec3d& p, bool& below, openvdb::Coord& ip) {
+        ip = floorCoord(p);
         const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
         if (blk != lastBlock) {
             lastBlock = blk;
@@ -749,6 +796,19 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         return true;
     };
 
+    // Last lattice index inside the 2^3 sub-cell with floor origin c (the even floor position
+    // per axis) when lattice point k lies in it: the bound of a sub-cell holds on its closed box
+    // [c, c + 2], so every lattice point before the ray's exit from it is quiet alike.
+    auto lastInSubCell = [&](std::int64_t k, const openvdb::Coord& ip) {
+        double te = std::numeric_limits<double>::max();
+        for (int a = 0; a < 3; ++a) {
+            const double c = double(ip[a] & ~1);
+            te = std::min(te, ((di[a] > 0 ? c + 2.0 : c) - oi[a]) * inv[a]);
+        }
+        const double kk = std::floor((te - t0) * invDt);
+        return kk > double(k) ? std::int64_t(std::min(kk, double(K))) : k;
+    };
+
     auto visit = [&](std::int64_t ka, std::int64_t kb) {
         ka = std::max<std::int64_t>({ka, 0, last + 1});
         kb = std::min(kb, K);
@@ -757,13 +817,22 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const double t = tAt(k);
             const openvdb::Vec3d p = posAt(t);
             bool below = false;
-            if (subAcc && quietAt(p, below)) {
+            openvdb::Coord ip;
+            if (subAcc && quietAt(p, below, ip)) {
                 // DVR/MIP samples there add nothing; an iso sample's sign is the bound's side (the
                 // bound holds every value read there), so only a sign change needs evaluating.
-                if (O.mode != RenderMode::Iso) { ++st.quiet; continue; }
+                // The rest of the sub-cell along the ray is skipped alike.
+                if (O.mode != RenderMode::Iso) {
+                    const std::int64_t ke = std::min(lastInSubCell(k, ip), kb);
+                    st.quiet += std::uint64_t(ke - k + 1);
+                    k = ke;
+                    continue;
+                }
                 if (k != last + 1 || below == (prevF < 0.0f)) {
-                    ++st.quiet;
-                    last = k;
+                    const std::int64_t ke = std::min(lastInSubCell(k, ip), kb);
+                    st.quiet += std::uint64_t(ke - k + 1);
+                    last = ke;
+                    k = ke;
                     prevF = below ? -1.0f : 1.0f;
                     prevExact = false;
                     continue;
