@@ -45,6 +45,8 @@ ImageChannels readImageChannels(const std::string& path) { return detail::imageP
 
 RenderImage readImageRGBA(const std::string& path) { return detail::imagePlugin().readImageRGBA(path); }
 
+void loadImageIO() { detail::imagePlugin(); }
+
 void preloadImageIO()
 {
     // Joined at exit, so that no thread is still inside dlopen while the process ends (a detached

@@ -35,7 +35,10 @@ openvdb::Vec3d vec3(const std::string& text, const std::string& what)
 int runRender(const RenderArgs& a)
 {
     const auto t0 = std::chrono::steady_clock::now();
-    preloadImageIO(); // OpenImageIO loads while the grid is read and traced
+    // OpenImageIO loads while the grid is read and traced; with --stats first, so that the
+    // phase times it prints are not shared with the load.
+    if (a.stats) loadImageIO();
+    else preloadImageIO();
     RenderOptions opt;
     opt.gridName = a.grid;
     if (!a.mode.empty()) opt.mode = parseRenderMode(a.mode);
@@ -158,7 +161,7 @@ Action addRender(CLI::App& app)
                   "sees a true distance field (default 0 = as stored)");
     c->add_flag("--full-coefficients", args->fullCoeff,
                 "Build coefficients everywhere instead of only near the blocks the mode can see");
-    c->add_flag("--stats", args->stats, "Print rays/s, samples per ray, fraction skipped and phase times on stderr");
+    c->add_flag("--stats", args->stats, "Print rays/s, samples per ray, fraction skipped and phase times on stderr (loads the image writer first, so that the phases are timed alone)");
     c->add_flag("--no-skip", args->noSkip, "Plain stepping over the whole field (no empty-space skipping)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
     return [args] { return runRender(*args); };

@@ -60,4 +60,9 @@ RenderImage readImageRGBA(const std::string& path);
 /// @details Returns at once; optional (image functions load it on first use in any case).
 void preloadImageIO();
 
+/// @brief Loads the image back end now, in the calling thread (a no-op once loaded).
+/// @details For measurements: its 0.3 s of CPU then does not share the cores with the work
+/// being timed. @throws splinevdb::Error when the plugin cannot be loaded.
+void loadImageIO();
+
 } // namespace splinevdb
