@@ -22,6 +22,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <atomic>
@@ -118,7 +119,7 @@ inline openvdb::Coord leafOrigin(int axis, int u, int v, int a)
 void runsAlong(std::vector<openvdb::Coord> cells, int axis, std::vector<Run>& runs, std::vector<std::size_t>& columns)
 {
     const int ua = axis == 0 ? 1 : 0, va = axis == 2 ? 1 : 2;
-    std::sort(cells.begin(), cells.end(), [&](const openvdb::Coord& p, const openvdb::Coord& q) {
+    tbb::parallel_sort(cells.begin(), cells.end(), [&](const openvdb::Coord& p, const openvdb::Coord& q) {
         if (p[va] != q[va]) return p[va] < q[va];
         if (p[ua] != q[ua]) return p[ua] < q[ua];
         return p[axis] < q[axis];
@@ -322,7 +323,7 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
         for (const openvdb::Coord& c : outCells)
             for (int dy = alongY ? -R : 0; dy <= (alongY ? R : 0); ++dy)
                 for (int dz = -R; dz <= R; ++dz) cells.push_back(c.offsetBy(0, dy, dz));
-        std::sort(cells.begin(), cells.end());
+        tbb::parallel_sort(cells.begin(), cells.end());
         cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
         return cells;
     };

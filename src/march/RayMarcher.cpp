@@ -681,6 +681,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
 
     openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last slope-bound block looked up
     openvdb::Vec3f slopeVal(-1.0f);
+    bool prevVisible = false; // DVR: the last sample had non-zero opacity
+    const bool sampleValueExact = smp.sampleValueIsValue();
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
         last = k;
@@ -735,7 +737,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     rem = 0.0;
                     break;
                 }
-                const std::int64_t n = std::int64_t(tc * (1.0 - 1e-9) / dt); // tc >= 0: truncation is floor
+                const std::int64_t n = std::int64_t(tc * (1.0 - 1e-9) * invDt); // tc >= 0: truncation is floor
                 if (n >= 1) jumpTo = k + n;
             }
             break;
@@ -746,16 +748,29 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             break;
         }
         case RenderMode::Dvr: {
-            const float v = smp.value(p);
+            // After a visible sample the next is likely visible too: then the value comes with
+            // the gradient from one evaluation (where that value is exactly value(p)).
+            const bool shaded = smp.gradient() != Gradient::None;
+            Sample s;
+            bool haveSample = false;
+            float v;
+            if (shaded && prevVisible && sampleValueExact) {
+                s = smp.sample(p);
+                v = s.value;
+                haveSample = true;
+            } else {
+                v = smp.value(p);
+            }
             const openvdb::Vec4f e = O.tf(v);
+            prevVisible = e[3] > 0.0f;
             if (!(e[3] > 0.0f)) break;
             // Opacity for the step: 1 - (1 - a)^step (the default half-voxel step is a square root).
             const float keep = 1.0f - std::min(e[3], 0.999999f);
             const float a = 1.0f - (S.stepVoxels == 0.5f ? std::sqrt(keep) : S.stepVoxels == 1.0f ? keep : std::pow(keep, S.stepVoxels));
             openvdb::Vec3f c(e[0], e[1], e[2]);
             openvdb::Vec3d n(0.0);
-            if (smp.gradient() != Gradient::None) {
-                const Sample s = smp.sample(p);
+            if (shaded) {
+                if (!haveSample) s = smp.sample(p);
                 const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
                 n = surfaceNormal(gw, O.normals, d, true);
                 const openvdb::Vec3f lit = blinnPhong(c, n, d, O.shading);
@@ -805,8 +820,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const double c = double(ip[a] & ~1);
             te = std::min(te, ((di[a] > 0 ? c + 2.0 : c) - oi[a]) * inv[a]);
         }
-        const double kk = std::floor((te - t0) * invDt);
-        return kk > double(k) ? std::int64_t(std::min(kk, double(K))) : k;
+        // te > t_k >= t0 here (up to rounding, which the comparison below absorbs): truncation is floor
+        const double kk = std::min((te - t0) * invDt, double(K));
+        const std::int64_t ke = kk > 0.0 ? std::int64_t(kk) : 0;
+        return ke > k ? ke : k;
     };
 
     auto visit = [&](std::int64_t ka, std::int64_t kb) {

@@ -17,6 +17,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <atomic>
@@ -144,7 +145,7 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const S
             for (int b = -8; b <= 8; b += 8)
                 for (int c = -8; c <= 8; c += 8) near.push_back(o.offsetBy(a, b, c));
     }
-    std::sort(near.begin(), near.end());
+    tbb::parallel_sort(near.begin(), near.end());
     near.erase(std::unique(near.begin(), near.end()), near.end());
     auto region = openvdb::MaskGrid::create(false);
     {

@@ -439,6 +439,12 @@ Sampler::Sampler(const Sampler& o)
 
 Sampler::~Sampler() { delete mImpl; }
 
+bool Sampler::sampleValueIsValue() const
+{
+    // The same frame: the value's partial sums are formed alike with or without the gradient's.
+    return mImpl->config.S == mImpl->valueConfig.S && mImpl->config.lead == mImpl->valueConfig.lead;
+}
+
 float Sampler::value(const openvdb::Vec3d& p)
 {
     if (mPrecision == Precision::Double) return float(mImpl->eval<double>(mImpl->valueConfig, p, false, false).v);

@@ -16,6 +16,26 @@ openvdb::Vec3d surfaceNormal(const openvdb::Vec3d& gradient, NormalConvention co
     return n;
 }
 
+namespace {
+/// x^e for x in [0, 1]: by squaring for a whole exponent up to 1024 (a few products, within a
+/// few ulps of std::pow, which is a library call per shaded sample), else std::pow.
+double powShininess(double x, float e)
+{
+    const double ed = double(e);
+    if (ed >= 0.0 && ed <= 1024.0 && ed == std::floor(ed)) {
+        unsigned n = unsigned(ed);
+        double r = 1.0, b = x;
+        while (n) {
+            if (n & 1u) r *= b;
+            b *= b;
+            n >>= 1;
+        }
+        return r;
+    }
+    return std::pow(x, ed);
+}
+} // namespace
+
 openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const openvdb::Vec3d& rayDir,
                           const ShadingOptions& opt)
 {
@@ -31,7 +51,7 @@ openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, c
         const double hl = h.length();
         if (hl > 1e-12) {
             const double ndh = std::max(0.0, n.dot(h / hl));
-            spec = std::pow(ndh, double(opt.shininess));
+            spec = powShininess(ndh, opt.shininess);
         }
     }
     const float d = float(opt.ambient + opt.diffuse * diff);

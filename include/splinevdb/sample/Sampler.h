@@ -73,6 +73,11 @@ public:
     /// @brief Value, gradient and Hessian in world space at world position @a w.
     SampleHessian sampleHessianWorld(const openvdb::Vec3d& w);
 
+    /// @brief True when sample(p).value is bit-for-bit value(p) (the gradient reads the value's own stencil).
+    /// @details Then a caller that wants the gradient of most samples can take the value from
+    /// sample() alone; false for central differences, whose frame is wider than the value's.
+    bool sampleValueIsValue() const;
+
     /// @brief Maps an index-space gradient to world space (inverse transpose Jacobian).
     openvdb::Vec3d gradientToWorld(const openvdb::Vec3d& g) const;
     /// @brief Maps an index-space Hessian to world space (J^-T H J^-1).
