@@ -131,6 +131,30 @@ TEST(Sampler, ConstantAndLinearReproduction)
     }
 }
 
+TEST(Sampler, SampleValueIsValueWhereItSaysSo)
+{
+    // The renderer takes a DVR sample's value from sample() when sampleValueIsValue(): it must
+    // then be value() bit for bit (skip and --no-skip images are compared for identity).
+    Fixture fx(noise, Coord(0, 0, 0), Coord(15, 15, 15));
+    const auto pts = fixtures::randomPoints(300, Vec3d(-2, -2, -2), Vec3d(17, 17, 17), 5);
+    for (Precision prec : {Precision::Float, Precision::Double})
+        for (Filter f : allFilters())
+            for (Gradient g : allGradients()) {
+                if (!isValidPair(f, g)) continue;
+                Sampler s = fx.sampler(f, g, prec);
+                // the gradient's frame is wider than the value's for central differences, and for
+                // improved-central (four taps) on the two-tap filters
+                const bool twoTaps = f == Filter::Nearest || f == Filter::Trilinear;
+                const bool same = g != Gradient::Central && !(g == Gradient::ImprovedCentral && twoTaps);
+                EXPECT_EQ(s.sampleValueIsValue(), same) << filterName(f) << " " << gradientName(g);
+                if (!s.sampleValueIsValue()) continue;
+                for (const auto& p : pts) {
+                    const float v = s.value(p);
+                    ASSERT_EQ(s.sample(p).value, v) << filterName(f) << " " << gradientName(g);
+                }
+            }
+}
+
 TEST(Sampler, CentralIsTheCentralDifferenceOfTheReconstruction)
 {
     Fixture fx(noise, Coord(0, 0, 0), Coord(15, 15, 15));

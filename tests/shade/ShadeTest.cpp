@@ -141,3 +141,20 @@ TEST(Shading, BlinnPhong)
     const auto fallback = blinnPhong(base, openvdb::Vec3d(0, 0, 1), ray, o);
     EXPECT_TRUE(std::isfinite(fallback[0]));
 }
+
+TEST(Shading, SpecularExponentsWholeAndFractional)
+{
+    // Whole exponents are computed by squaring, others by std::pow: both match the
+    // closed form ambient + diffuse cos + specular cos_h^e for a light at 60 degrees.
+    const openvdb::Vec3f base(1.0f);
+    const openvdb::Vec3d ray(0, 0, -1), n(0, 0, 1);
+    ShadingOptions o;
+    o.headlight = false;
+    o.lightDir = openvdb::Vec3d(std::sin(M_PI / 3), 0, std::cos(M_PI / 3));
+    const double cosH = std::cos(M_PI / 6); // the half vector is 30 degrees off the normal
+    for (float e : {0.0f, 1.0f, 7.0f, 40.0f, 128.0f, 1024.0f, 2.5f, 1500.0f}) {
+        o.shininess = e;
+        const double want = o.ambient + o.diffuse * 0.5 + o.specular * std::pow(cosH, double(e));
+        EXPECT_NEAR(blinnPhong(base, n, ray, o)[0], want, 1e-6) << "exponent " << e;
+    }
+}

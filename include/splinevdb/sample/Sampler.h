@@ -75,7 +75,8 @@ public:
 
     /// @brief True when sample(p).value is bit-for-bit value(p) (the gradient reads the value's own stencil).
     /// @details Then a caller that wants the gradient of most samples can take the value from
-    /// sample() alone; false for central differences, whose frame is wider than the value's.
+    /// sample() alone; false where the gradient's frame is wider than the value's (central
+    /// differences; improved-central on the two-tap filters).
     bool sampleValueIsValue() const;
 
     /// @brief Maps an index-space gradient to world space (inverse transpose Jacobian).
