@@ -682,6 +682,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last slope-bound block looked up
     openvdb::Vec3f slopeVal(-1.0f);
     bool prevVisible = false; // DVR: the last sample had non-zero opacity
+    double lastLr = 0.0;      // iso: slope bound along the ray of the last block walked
     const bool sampleValueExact = smp.sampleValueIsValue();
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
@@ -708,6 +709,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                 double tc = 0.0;  // distance from p already proven zero-free
                 double gap = 0.0; // from tc to q, charged to q's block
                 openvdb::Vec3d q = p;
+                // Most samples lie close to the surface, where no jump of two lattice steps can be
+                // proven: judged by the slope of the last block walked (a guess that only decides
+                // whether to walk; the walk alone proves), they skip the walk.
+                if (rem < 2.0 * dt * lastLr) rem = 0.0;
                 for (int blk = 0; blk < 8 && rem > 0.0; ++blk) {
                     const openvdb::Coord ip = floorCoord(q);
                     const openvdb::Coord sb(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
@@ -718,6 +723,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     const openvdb::Vec3f g = slopeVal;
                     if (!(g[0] >= 0.0f)) break;
                     const double lr = g[0] * adi[0] + g[1] * adi[1] + g[2] * adi[2];
+                    if (blk == 0) lastLr = lr;
                     double texit = std::numeric_limits<double>::max(); // from q to this block's exit
                     for (int ax = 0; ax < 3; ++ax) {
                         const double o = double(ip[ax] & ~7);

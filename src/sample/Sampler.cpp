@@ -46,12 +46,14 @@ struct Config {
     int S;          // frame taps
     int lead;       // origin = floor(x) - lead
     bool sharedP;   // p == a
+    bool bspline4;  // cubic B-spline with no gradient or the analytic one: the fast path
 };
 
 Config makeConfig(Filter f, Gradient g)
 {
-    Config c{f, g, frameTaps(f, g), 0, g != Gradient::ImprovedCentral};
+    Config c{f, g, frameTaps(f, g), 0, g != Gradient::ImprovedCentral, false};
     c.lead = c.S / 2 - 1;
+    c.bspline4 = (f == Filter::BSplineApprox || f == Filter::BSplineInterp) && (g == Gradient::None || g == Gradient::Analytic);
     return c;
 }
 
@@ -195,6 +197,30 @@ void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r
     r.g[2] = hsum(load4(Z.d) * pp);
 }
 
+/// evaluate4f<grad, true> with plain weight arrays (the B-spline fast path: value weights a,
+/// derivative weights d per axis) on the stencil's 16 z rows row[i*4 + j], read where they lie;
+/// the same operations in the same order as evaluate4f on a gathered stencil, so the same bits.
+template <bool grad>
+void evaluate4fBSpline(const float* const* row, const float a[3][4], const float d[3][4], Result<float>& r)
+{
+    v4sf xa[4], xd[4];
+    for (int j = 0; j < 4; ++j) {
+        const v4sf s0 = load4(row[0 * 4 + j]), s1 = load4(row[1 * 4 + j]),
+                   s2 = load4(row[2 * 4 + j]), s3 = load4(row[3 * 4 + j]);
+        xa[j] = a[0][0] * s0 + a[0][1] * s1 + a[0][2] * s2 + a[0][3] * s3;
+        if (grad) xd[j] = d[0][0] * s0 + d[0][1] * s1 + d[0][2] * s2 + d[0][3] * s3;
+    }
+    const v4sf aa = a[1][0] * xa[0] + a[1][1] * xa[1] + a[1][2] * xa[2] + a[1][3] * xa[3];
+    const v4sf za = load4(a[2]);
+    r.v = hsum(za * aa);
+    if (!grad) return;
+    const v4sf dp = a[1][0] * xd[0] + a[1][1] * xd[1] + a[1][2] * xd[2] + a[1][3] * xd[3];
+    const v4sf pd = d[1][0] * xa[0] + d[1][1] * xa[1] + d[1][2] * xa[2] + d[1][3] * xa[3];
+    r.g[0] = hsum(za * dp);
+    r.g[1] = hsum(za * pd);
+    r.g[2] = hsum(load4(d[2]) * aa);
+}
+
 /// S = 6 (central differences of a cubic filter) in float: each row of 6 z taps
 /// is read as two 4-wide vectors; lanes 6 and 7 hold the next row's values (or
 /// the stencil's zero padding) and meet zero z weights, so they never contribute.
@@ -284,6 +310,40 @@ struct BlockCache {
         valid[slot] = true;
     }
 
+    /// Pointers to the 16 z rows of the 4^3 stencil at origin o, row[i*4 + j] (i along x):
+    /// into the leaf buffers (or tile rows) where a row lies in one block, else into
+    /// @a spill, where the rows that cross a z block boundary are copied.
+    template <typename AccT> void rows4(AccT& acc, const openvdb::Coord& o, const float** row, float* spill)
+    {
+        constexpr int S = 4;
+        const openvdb::Coord b(o.x() & ~kMask, o.y() & ~kMask, o.z() & ~kMask);
+        if (b != base) reset(b);
+        const int lx0 = o.x() & kMask, ly0 = o.y() & kMask, lz = o.z() & kMask;
+        const int nz0 = std::min(S, kDim - lz);
+        const bool splitX = lx0 + S > kDim, splitY = ly0 + S > kDim, splitZ = nz0 < S;
+        for (int sx = 0; sx <= int(splitX); ++sx)
+            for (int sy = 0; sy <= int(splitY); ++sy)
+                for (int sz = 0; sz <= int(splitZ); ++sz) {
+                    const int slot = (sx << 2) | (sy << 1) | sz;
+                    if (!valid[slot]) fetch(acc, slot);
+                }
+        for (int i = 0; i < S; ++i) {
+            const int xi = lx0 + i, sX = (xi >> kLog) << 2, oX = (xi & kMask) << (2 * kLog);
+            for (int j = 0; j < S; ++j) {
+                const int yj = ly0 + j, slot = sX | ((yj >> kLog) << 1), xy = oX | ((yj & kMask) << kLog);
+                const float* p0 = data[slot] + (xy & xyMask[slot]) + lz;
+                if (!splitZ) {
+                    row[i * S + j] = p0;
+                } else {
+                    float* dst = spill + (i * S + j) * S;
+                    const float* p1 = data[slot | 1] + (xy & xyMask[slot | 1]);
+                    for (int k = 0; k < S; ++k) dst[k] = k < nz0 ? p0[k] : p1[k - nz0];
+                    row[i * S + j] = dst;
+                }
+            }
+        }
+    }
+
     /// Copies the S^3 stencil at origin o into st[(i*S + j)*S + k] (z fastest, as in a leaf).
     template <int S, typename AccT> void gather(AccT& acc, const openvdb::Coord& o, float* st)
     {
@@ -348,11 +408,13 @@ struct Sampler::Impl {
         valueConfig = makeConfig(f, Gradient::None); // values alone read the narrower stencil
         hessConfig = makeConfig(f, Gradient::Analytic);
     }
-    Config config{Filter::Nearest, Gradient::None, 2, 0, true}, valueConfig = config, hessConfig = config;
+    Config config{Filter::Nearest, Gradient::None, 2, 0, true, false}, valueConfig = config, hessConfig = config;
     openvdb::Coord cachedOrigin{std::numeric_limits<int>::min()};
     int cachedS = 0;
     BlockCache blocks;
     alignas(32) float stencil[kMaxS * kMaxS * kMaxS + 8] = {}; // + padding read by evaluate6f
+    const float* rows[16] = {};                                  // fast path: the stencil's z rows
+    openvdb::Coord rowsOrigin{std::numeric_limits<int>::min()};
 
     template <typename T> Result<T> eval(const Config& c, const openvdb::Vec3d& p, bool grad, bool hess);
 };
@@ -362,6 +424,31 @@ Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool gra
 {
     constexpr double kLimit = double(std::numeric_limits<int>::max() - 16);
     if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) badPosition(p);
+    if constexpr (std::is_same<T, float>::value) {
+        if (c.bspline4 && !hess) {
+            // The hot path of the renderer: four B-spline weights per axis straight into plain
+            // arrays (no zeroed 6-tap frames), the same arithmetic as the general path.
+            alignas(16) float a[3][4], d[3][4];
+            openvdb::Coord o;
+            for (int ax = 0; ax < 3; ++ax) {
+                const int i = int(p[ax]);
+                const int fi = i - (p[ax] < double(i) ? 1 : 0);
+                o[ax] = fi - 1;
+                const float t = float(p[ax] - double(fi));
+                kernels::bsplineWeights(t, a[ax]);
+                if (grad) kernels::bsplineDerivWeights(t, d[ax]);
+            }
+            if (o != rowsOrigin) {
+                blocks.rows4(acc, o, rows, stencil);
+                rowsOrigin = o;
+                cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min()); // stencil[] now holds spilled rows
+            }
+            Result<float> r;
+            if (grad) evaluate4fBSpline<true>(rows, a, d, r);
+            else evaluate4fBSpline<false>(rows, a, d, r);
+            return r;
+        }
+    }
     AxisWeights<T> w[3];
     openvdb::Coord o;
     for (int a = 0; a < 3; ++a) {
@@ -378,6 +465,7 @@ Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool gra
         else blocks.gather<6>(acc, o, stencil);
         cachedOrigin = o;
         cachedS = c.S;
+        rowsOrigin = openvdb::Coord(std::numeric_limits<int>::min()); // the fast path's rows may point into stencil[]
     }
     Result<T> r;
     // compile-time variants: the inner loops carry no flags
