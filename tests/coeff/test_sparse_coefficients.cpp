@@ -102,6 +102,27 @@ TEST(SparseCoefficients, EqualToGlobalDenseTransformWithinTolerance)
     }
 }
 
+TEST(SparseCoefficients, SeparateBlobsGiveSeveralRunsPerLine)
+{
+    // Blobs apart along x, y and z (gaps of several leaves): lines through the output carry
+    // several runs each, and slabs and columns hold runs of different lengths. Every
+    // coefficient still equals the global dense transform within the tolerance.
+    openvdb::initialize();
+    auto data = blob(Coord(0, 0, 0), 6, -0.2f, 11);
+    for (const Coord& c : {Coord(70, 3, -2), Coord(-4, 66, 5), Coord(2, -5, 71), Coord(64, 60, 0)}) {
+        auto other = blob(c, 5, -0.2f, unsigned(c.x() + c.y() + c.z()));
+        auto acc = data->getAccessor();
+        for (auto v = other->cbeginValueOn(); v; ++v) acc.setValue(v.getCoord(), *v);
+    }
+    const double range = dataRange(*data);
+    CoefficientOptions o;
+    o.relTolerance = 1e-5;
+    auto coeffs = buildCoefficients(*data, o);
+    const DenseComparison c = compareToDense(*data, *coeffs, Coord(-30), Coord(100));
+    EXPECT_LE(c.maxError, c.allowed(o.relTolerance, range));
+    EXPECT_GT(c.maxCoefficient, 0.5); // the comparison saw the blobs
+}
+
 TEST(SparseCoefficients, TheHaloMeetsTheToleranceWhereTheDataIsCut)
 {
     // A full build filters every line through all of the data, so the halo matters where a
