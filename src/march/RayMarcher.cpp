@@ -304,20 +304,41 @@ SkipMask::SubCells subCellsOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, 
     const int ny = dim.y(), nz = dim.z();
     std::vector<float> v(std::size_t(dim.x()) * ny * nz);
     detail::gatherBox(acc, box.min(), dim.x(), ny, nz, v.data());
+    // Separable window ranges: over z (a sub-cell's 2 + w values), then y, then x.
+    const int W = 2 + w, nx = dim.x();
+    std::vector<MinMax> mz(std::size_t(nx) * ny * 4), my(std::size_t(nx) * 4 * 4);
+    for (int x = 0; x < nx; ++x)
+        for (int y = 0; y < ny; ++y) {
+            const float* row = &v[(std::size_t(x) * ny + y) * nz];
+            for (int sz = 0; sz < 4; ++sz) {
+                MinMax m;
+                for (int z = 2 * sz; z < 2 * sz + W; ++z) m.add(row[z]);
+                mz[(std::size_t(x) * ny + y) * 4 + sz] = m;
+            }
+        }
+    for (int x = 0; x < nx; ++x)
+        for (int sy = 0; sy < 4; ++sy)
+            for (int sz = 0; sz < 4; ++sz) {
+                MinMax m;
+                for (int y = 2 * sy; y < 2 * sy + W; ++y) {
+                    const MinMax& q = mz[(std::size_t(x) * ny + y) * 4 + sz];
+                    m.add(q.lo);
+                    m.add(q.hi);
+                }
+                my[(std::size_t(x) * 4 + sy) * 4 + sz] = m;
+            }
     SkipMask::SubCells out;
     out.interesting = 0;
     for (int sx = 0; sx < 4; ++sx)
         for (int sy = 0; sy < 4; ++sy)
             for (int sz = 0; sz < 4; ++sz) {
                 const int bit = (sx << 4) | (sy << 2) | sz;
-                const int x0 = 2 * sx, y0 = 2 * sy, z0 = 2 * sz; // in v: floor x0 + s.first ...
-                const int x1 = x0 + 1 + w, y1 = y0 + 1 + w, z1 = z0 + 1 + w;
                 MinMax m;
-                for (int x = x0; x <= x1; ++x)
-                    for (int y = y0; y <= y1; ++y) {
-                        const float* row = &v[(std::size_t(x) * ny + y) * nz];
-                        for (int z = z0; z <= z1; ++z) m.add(row[z]);
-                    }
+                for (int x = 2 * sx; x < 2 * sx + W; ++x) {
+                    const MinMax& q = my[(std::size_t(x) * 4 + sy) * 4 + sz];
+                    m.add(q.lo);
+                    m.add(q.hi);
+                }
                 const Bound b = widened(m, widen);
                 if (interesting(b.lo, b.hi)) out.interesting |= std::uint64_t(1) << bit;
                 else if (b.hi < reference) out.below |= std::uint64_t(1) << bit;
@@ -394,6 +415,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         std::vector<Coord> leaves, tiles;
         std::vector<openvdb::Vec3f> slopes;
         std::vector<SubCells> subs;
+        std::vector<std::pair<Coord, bool>> quiet; // unmarked blocks whose whole bound is not interesting: (origin, below)
         std::size_t evaluated = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -412,7 +434,17 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
                 const CoordBBox fb0 = clipped(c0, int(LeafT::DIM));
                 const Bound b0 = widened(rangeBox(bacc, CoordBBox(fb0.min().offsetBy(sup.first), fb0.max().offsetBy(sup.second))), widen);
                 ++L.evaluated;
-                if (interesting(b0.lo, b0.hi)) L.leaves.push_back(c0);
+                if (interesting(b0.lo, b0.hi)) {
+                    L.leaves.push_back(c0);
+                } else if (reference) {
+                    // Quiet as a whole, with its side of the reference, over the whole block (the
+                    // marcher samples next to the bounds too, as for sub-cells).
+                    Bound bf = b0;
+                    const CoordBBox whole(c0, c0.offsetBy(int(LeafT::DIM) - 1));
+                    if (fb0 != whole)
+                        bf = widened(rangeBox(bacc, CoordBBox(whole.min().offsetBy(sup.first), whole.max().offsetBy(sup.second))), widen);
+                    if (!interesting(bf.lo, bf.hi)) L.quiet.emplace_back(c0, bf.hi < *reference);
+                }
             }
             if (slopes || reference) {
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
@@ -449,6 +481,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
                 mSub.push_back(sc);
                 mQuietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
             }
+            for (const auto& q : L.quiet)
+                ia.setValue(Coord(q.first.x() >> 3, q.first.y() >> 3, q.first.z() >> 3), q.second ? kQuietBlockBelow : kQuietBlockAbove);
         }
         if (slopes) {
             auto sa = mSlopes->getAccessor();
@@ -801,7 +835,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // Consecutive lattice points mostly share an 8^3 block: its sub-cell entry is looked up once.
     openvdb::Coord lastBlock(std::numeric_limits<int>::min());
     int lastIdx = -1;
-    auto quietAt = [&](const openvdb::Vec3d& p, bool& below, openvdb::Coord& ip) {
+    // @a cell gets the size of the quiet cell: a 2^3 sub-cell, or a whole quiet 8^3 block.
+    auto quietAt = [&](const openvdb::Vec3d& p, bool& below, openvdb::Coord& ip, int& cell) {
         ip = floorCoord(p);
         const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
         if (blk != lastBlock) {
@@ -809,7 +844,13 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             lastIdx = subAcc->getValue(blk);
         }
         const int idx = lastIdx;
+        if (idx == SkipMask::kQuietBlockAbove || idx == SkipMask::kQuietBlockBelow) {
+            below = idx == SkipMask::kQuietBlockBelow;
+            cell = 8;
+            return true;
+        }
         if (idx < 0) return false;
+        cell = 2;
         const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
         const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];
         if ((sc.interesting >> bit) & 1) return false;
@@ -817,14 +858,14 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         return true;
     };
 
-    // Last lattice index inside the 2^3 sub-cell with floor origin c (the even floor position
-    // per axis) when lattice point k lies in it: the bound of a sub-cell holds on its closed box
-    // [c, c + 2], so every lattice point before the ray's exit from it is quiet alike.
-    auto lastInSubCell = [&](std::int64_t k, const openvdb::Coord& ip) {
+    // Last lattice index inside the quiet cell (a 2^3 sub-cell or an 8^3 block, floor origin c)
+    // when lattice point k lies in it: the cell's bound holds on its closed box [c, c + cell],
+    // so every lattice point before the ray's exit from it is quiet alike.
+    auto lastInSubCell = [&](std::int64_t k, const openvdb::Coord& ip, int cell) {
         double te = std::numeric_limits<double>::max();
         for (int a = 0; a < 3; ++a) {
-            const double c = double(ip[a] & ~1);
-            te = std::min(te, ((di[a] > 0 ? c + 2.0 : c) - oi[a]) * inv[a]);
+            const double c = double(ip[a] & ~(cell - 1));
+            te = std::min(te, ((di[a] > 0 ? c + double(cell) : c) - oi[a]) * inv[a]);
         }
         // te > t_k >= t0 here (up to rounding, which the comparison below absorbs): truncation is floor
         const double kk = std::min((te - t0) * invDt, double(K));
@@ -841,18 +882,19 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const openvdb::Vec3d p = posAt(t);
             bool below = false;
             openvdb::Coord ip;
-            if (subAcc && quietAt(p, below, ip)) {
+            int cell = 2;
+            if (subAcc && quietAt(p, below, ip, cell)) {
                 // DVR/MIP samples there add nothing; an iso sample's sign is the bound's side (the
                 // bound holds every value read there), so only a sign change needs evaluating.
                 // The rest of the sub-cell along the ray is skipped alike.
                 if (O.mode != RenderMode::Iso) {
-                    const std::int64_t ke = std::min(lastInSubCell(k, ip), kb);
+                    const std::int64_t ke = std::min(lastInSubCell(k, ip, cell), kb);
                     st.quiet += std::uint64_t(ke - k + 1);
                     k = ke;
                     continue;
                 }
                 if (k != last + 1 || below == (prevF < 0.0f)) {
-                    const std::int64_t ke = std::min(lastInSubCell(k, ip), kb);
+                    const std::int64_t ke = std::min(lastInSubCell(k, ip, cell), kb);
                     st.quiet += std::uint64_t(ke - k + 1);
                     last = ke;
                     k = ke;

@@ -167,8 +167,8 @@ TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
 
 TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
 {
-    // For every filter: samples at random points of the 2^3 sub-cells the mask calls quiet never
-    // satisfy the predicate, and lie on the recorded side of the reference value.
+    // For every filter: samples at random points of the 2^3 sub-cells and of the whole 8^3 blocks
+    // the mask calls quiet never satisfy the predicate, and lie on the recorded side of the reference value.
     auto g = fogBlob(false);
     auto c = buildCoefficients(*g);
     std::mt19937 rng(11);
@@ -180,10 +180,22 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
         const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, false, iso);
         ASSERT_TRUE(m.subCellIndex());
         EXPECT_GT(m.quietSubCells(), 0u);
-        std::size_t checked = 0;
+        std::size_t checked = 0, quietBlocks = 0;
+        std::uniform_real_distribution<double> u8(0.0, 8.0);
         for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
-            const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
             const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+            if (*it == SkipMask::kQuietBlockAbove || *it == SkipMask::kQuietBlockBelow) {
+                const bool below = *it == SkipMask::kQuietBlockBelow;
+                for (int n = 0; n < 8; ++n) {
+                    const float v = s.value(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
+                    ASSERT_EQ(v < iso, below) << "quiet block " << o << ": value " << v;
+                    ASSERT_NE(v, iso);
+                }
+                ++quietBlocks;
+                continue;
+            }
+            ASSERT_GE(*it, 0);
+            const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
             for (int bit = 0; bit < 64; ++bit) {
                 if ((sc.interesting >> bit) & 1) continue;
                 const bool below = (sc.below >> bit) & 1;
@@ -197,6 +209,7 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
             }
         }
         EXPECT_GT(checked, 100u);
+        EXPECT_GT(quietBlocks, 10u);
     }
 }
 

@@ -110,8 +110,13 @@ public:
         std::uint64_t below = 0;                       ///< not interesting and its bound lies below the reference
     };
     /// @brief Index into subCellList() of each marked block, one voxel per block at (origin >> 3);
-    /// background -1 (no sub-cell bounds: treat as all interesting). Null unless built.
+    /// kQuietBlockAbove / kQuietBlockBelow for unmarked blocks of the evaluated regions whose whole
+    /// bound is not interesting; background -1 (no bounds: treat as all interesting). Null unless built.
     openvdb::Int32Grid::ConstPtr subCellIndex() const { return mSubIndex; }
+    /// @brief subCellIndex() value of an unmarked block whose bound lies above the reference.
+    static constexpr int kQuietBlockAbove = -2;
+    /// @brief subCellIndex() value of an unmarked block whose bound lies below the reference.
+    static constexpr int kQuietBlockBelow = -3;
     /// @brief Sub-cell bounds of the marked blocks, indexed through subCellIndex().
     const std::vector<SubCells>& subCellList() const { return mSub; }
     /// @brief Number of marked blocks' sub-cells whose bound is not interesting.
