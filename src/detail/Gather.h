@@ -1,23 +1,26 @@
-// Private (used by the sparse coefficient build; the Sampler has its own
-// leaf-block cache): copies a box of a FloatGrid's values (active or not, tiles included)
-// into a dense array, z fastest: out[(x*ny + y)*nz + z] for x in [0,nx), ...
-// The box is cut at leaf boundaries; each piece is copied from its leaf buffer
-// with one probe, or filled with the tile value when there is no leaf.
+// Private (used by the sparse coefficient build, the renderer's ranges and the skip mask; the
+// Sampler has its own leaf-block cache): walks a box of a FloatGrid's values (active or not,
+// tiles included) piece by piece, a piece being the part of the box inside one leaf-sized
+// block: one probe per piece, the leaf buffer when there is a leaf, else the constant value.
 #pragma once
 
 #include <openvdb/openvdb.h>
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 
 namespace splinevdb {
 namespace detail {
 
-template <typename AccessorT>
-inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz, float* out)
+/// Calls fn(data, value, x0, x1, y0, y1, z0, z1) for each piece of the box [o, o + (nx, ny, nz)):
+/// the piece covers [x0, x1) x [y0, y1) x [z0, z1); @a data is its leaf's buffer (indexed by
+/// LeafNode offset), or null when there is no leaf and @a value holds the tile or background value.
+template <typename AccessorT, typename Fn>
+inline void forEachLeafPiece(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz, Fn&& fn)
 {
     using LeafT = openvdb::FloatTree::LeafNodeType;
-    constexpr int kDim = int(LeafT::DIM), kMask = kDim - 1, kLog = int(LeafT::LOG2DIM);
+    constexpr int kDim = int(LeafT::DIM), kMask = kDim - 1;
     const int n[3] = {nx, ny, nz};
     for (int x0 = o[0]; x0 < o[0] + n[0];) {
         const int x1 = std::min(o[0] + n[0], (x0 & ~kMask) + kDim);
@@ -26,29 +29,51 @@ inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, i
             for (int z0 = o[2]; z0 < o[2] + n[2];) {
                 const int z1 = std::min(o[2] + n[2], (z0 & ~kMask) + kDim);
                 const openvdb::Coord c(x0, y0, z0);
-                const std::size_t run = std::size_t(z1 - z0);
-                if (const LeafT* leaf = acc.probeConstLeaf(c)) {
-                    const float* buf = leaf->buffer().data();
-                    for (int x = x0; x < x1; ++x)
-                        for (int y = y0; y < y1; ++y) {
-                            float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]);
-                            const float* src = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog) + (z0 & kMask);
-                            std::memcpy(dst, src, sizeof(float) * run);
-                        }
-                } else {
-                    const float v = acc.getValue(c); // tile or background: constant over this piece
-                    for (int x = x0; x < x1; ++x)
-                        for (int y = y0; y < y1; ++y) {
-                            float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]);
-                            std::fill(dst, dst + run, v);
-                        }
-                }
+                if (const LeafT* leaf = acc.probeConstLeaf(c)) fn(leaf->buffer().data(), 0.0f, x0, x1, y0, y1, z0, z1);
+                else fn(static_cast<const float*>(nullptr), float(acc.getValue(c)), x0, x1, y0, y1, z0, z1);
                 z0 = z1;
             }
             y0 = y1;
         }
         x0 = x1;
     }
+}
+
+/// Copies the box [o, o + (nx, ny, nz)) into a dense array, z fastest: out[(x*ny + y)*nz + z].
+template <typename AccessorT>
+inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz, float* out)
+{
+    constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
+    constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
+    forEachLeafPiece(acc, o, nx, ny, nz, [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
+        const std::size_t run = std::size_t(z1 - z0);
+        for (int x = x0; x < x1; ++x)
+            for (int y = y0; y < y1; ++y) {
+                float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]);
+                if (buf) std::memcpy(dst, buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog) + (z0 & kMask), sizeof(float) * run);
+                else std::fill(dst, dst + run, v);
+            }
+    });
+}
+
+/// Smallest and largest value over the inclusive box @a box (lo > hi when it is empty).
+template <typename AccessorT>
+inline void rangeOfBox(AccessorT& acc, const openvdb::CoordBBox& box, float& lo, float& hi)
+{
+    lo = std::numeric_limits<float>::infinity();
+    hi = -std::numeric_limits<float>::infinity();
+    if (box.empty()) return;
+    constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
+    constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
+    const openvdb::Coord d = box.dim();
+    forEachLeafPiece(acc, box.min(), d.x(), d.y(), d.z(), [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
+        if (!buf) { lo = std::min(lo, v); hi = std::max(hi, v); return; }
+        for (int x = x0; x < x1; ++x)
+            for (int y = y0; y < y1; ++y) {
+                const float* row = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog);
+                for (int z = z0; z < z1; ++z) { lo = std::min(lo, row[z & kMask]); hi = std::max(hi, row[z & kMask]); }
+            }
+    });
 }
 
 } // namespace detail

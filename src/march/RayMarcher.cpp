@@ -101,36 +101,12 @@ template <typename NodeT> void rangeNode(const NodeT& node, const CoordBBox& box
             }
 }
 
-/// rangeTree() of a box through a cached accessor, one probe per leaf-sized piece (for the
-/// small boxes of blocks; the root-down walk of rangeTree costs more than the values).
+/// rangeTree() of a small box through a cached accessor: one probe per leaf-sized piece (the
+/// root-down walk of rangeTree costs more than the values for the boxes of blocks).
 MinMax rangeBox(openvdb::FloatGrid::ConstAccessor& acc, const CoordBBox& box)
 {
     MinMax r;
-    if (box.empty()) return r;
-    constexpr int kDim = int(LeafT::DIM), kMask = kDim - 1;
-    for (int x0 = box.min().x(); x0 <= box.max().x();) {
-        const int x1 = std::min(box.max().x(), (x0 & ~kMask) + kMask);
-        for (int y0 = box.min().y(); y0 <= box.max().y();) {
-            const int y1 = std::min(box.max().y(), (y0 & ~kMask) + kMask);
-            for (int z0 = box.min().z(); z0 <= box.max().z();) {
-                const int z1 = std::min(box.max().z(), (z0 & ~kMask) + kMask);
-                const Coord c(x0, y0, z0);
-                if (const LeafT* leaf = acc.probeConstLeaf(c)) {
-                    const float* data = leaf->buffer().data();
-                    for (int x = x0; x <= x1; ++x)
-                        for (int y = y0; y <= y1; ++y) {
-                            const openvdb::Index base = LeafT::coordToOffset(Coord(x, y, z0));
-                            for (int k = 0; k <= z1 - z0; ++k) r.add(data[base + k]);
-                        }
-                } else {
-                    r.add(acc.getValue(c)); // a tile or the background: constant over the piece
-                }
-                z0 = z1 + 1;
-            }
-            y0 = y1 + 1;
-        }
-        x0 = x1 + 1;
-    }
+    detail::rangeOfBox(acc, box, r.lo, r.hi);
     return r;
 }
 
@@ -230,7 +206,15 @@ double seconds(std::chrono::steady_clock::time_point t0)
 
 ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box)
 {
-    const MinMax m = rangeTree(grid.tree(), box);
+    // Boxes of a few blocks per axis through an accessor, larger ones down the tree.
+    const openvdb::Coord d = box.dim();
+    MinMax m;
+    if (!box.empty() && std::max({d.x(), d.y(), d.z()}) <= 32) {
+        openvdb::FloatGrid::ConstAccessor acc = grid.getConstAccessor();
+        m = rangeBox(acc, box);
+    } else {
+        m = rangeTree(grid.tree(), box);
+    }
     ValueRange r;
     r.lo = m.lo;
     r.hi = m.hi;
@@ -524,6 +508,8 @@ struct RayMarcher::Shared {
     float gradRef = 1.0f;  // DVR |grad| per voxel for full shading
     float stepVoxels = 0.5f;
     float bgAbs = 0.0f;    // |background| of the stencil grid, for rounding margins
+    bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
+    bool valueFromSample = false; // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
 };
 
 struct RayMarcher::Impl {
@@ -558,6 +544,8 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     s->stepVoxels = float(opt.stepVoxels);
     s->refineTol = opt.refineVoxels * s->voxel;
     s->bgAbs = std::abs(sg.background());
+    s->shaded = sampler.gradient() != Gradient::None;
+    s->valueFromSample = s->shaded && sampler.sampleValueIsValue();
     if (opt.mode == RenderMode::Dvr) {
         const auto& p = opt.tf.points();
         const float span = p.back().value - p.front().value;
@@ -678,7 +666,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // Stops when a Newton step is within the tolerance (the root is then far closer than
     // that: the error squares) or the bracket is; the normal is the gradient at the last sample.
     auto refineAndShade = [&](double a, float fa, double b, float fb) {
-        const bool grad = smp.gradient() != Gradient::None;
+        const bool grad = S.shaded;
         double ga = fa, gb = fb; // Illinois' weighted end values
         int side = 0;
         auto falsi = [&]() {
@@ -717,7 +705,6 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     openvdb::Vec3f slopeVal(-1.0f);
     bool prevVisible = false; // DVR: the last sample had non-zero opacity
     double lastLr = 0.0;      // iso: slope bound along the ray of the last block walked
-    const bool sampleValueExact = smp.sampleValueIsValue();
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
         last = k;
@@ -790,11 +777,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         case RenderMode::Dvr: {
             // After a visible sample the next is likely visible too: then the value comes with
             // the gradient from one evaluation (where that value is exactly value(p)).
-            const bool shaded = smp.gradient() != Gradient::None;
             Sample s;
             bool haveSample = false;
             float v;
-            if (shaded && prevVisible && sampleValueExact) {
+            if (S.valueFromSample && prevVisible) {
                 s = smp.sample(p);
                 v = s.value;
                 haveSample = true;
@@ -809,7 +795,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const float a = 1.0f - (S.stepVoxels == 0.5f ? std::sqrt(keep) : S.stepVoxels == 1.0f ? keep : std::pow(keep, S.stepVoxels));
             openvdb::Vec3f c(e[0], e[1], e[2]);
             openvdb::Vec3d n(0.0);
-            if (shaded) {
+            if (S.shaded) {
                 if (!haveSample) s = smp.sample(p);
                 const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
                 n = surfaceNormal(gw, O.normals, d, true);
@@ -861,7 +847,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // Last lattice index inside the quiet cell (a 2^3 sub-cell or an 8^3 block, floor origin c)
     // when lattice point k lies in it: the cell's bound holds on its closed box [c, c + cell],
     // so every lattice point before the ray's exit from it is quiet alike.
-    auto lastInSubCell = [&](std::int64_t k, const openvdb::Coord& ip, int cell) {
+    auto lastInQuietCell = [&](std::int64_t k, const openvdb::Coord& ip, int cell) {
         double te = std::numeric_limits<double>::max();
         for (int a = 0; a < 3; ++a) {
             const double c = double(ip[a] & ~(cell - 1));
@@ -886,20 +872,17 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             if (subAcc && quietAt(p, below, ip, cell)) {
                 // DVR/MIP samples there add nothing; an iso sample's sign is the bound's side (the
                 // bound holds every value read there), so only a sign change needs evaluating.
-                // The rest of the sub-cell along the ray is skipped alike.
-                if (O.mode != RenderMode::Iso) {
-                    const std::int64_t ke = std::min(lastInSubCell(k, ip, cell), kb);
+                // The rest of the cell along the ray is skipped alike.
+                const bool iso = O.mode == RenderMode::Iso;
+                if (!iso || k != last + 1 || below == (prevF < 0.0f)) {
+                    const std::int64_t ke = std::min(lastInQuietCell(k, ip, cell), kb);
                     st.quiet += std::uint64_t(ke - k + 1);
                     k = ke;
-                    continue;
-                }
-                if (k != last + 1 || below == (prevF < 0.0f)) {
-                    const std::int64_t ke = std::min(lastInSubCell(k, ip, cell), kb);
-                    st.quiet += std::uint64_t(ke - k + 1);
-                    last = ke;
-                    k = ke;
-                    prevF = below ? -1.0f : 1.0f;
-                    prevExact = false;
+                    if (iso) {
+                        last = ke;
+                        prevF = below ? -1.0f : 1.0f;
+                        prevExact = false;
+                    }
                     continue;
                 }
             }

@@ -7,8 +7,6 @@
 
 #include <splinevdb/coeff/Prefilter.h>
 
-#include "../detail/Gather.h"
-
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/LevelSetTracker.h>
 #include <openvdb/tools/Morphology.h>
@@ -119,14 +117,9 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const S
     for (auto l = grid.tree().cbeginLeaf(); l; ++l) leaves.push_back(l.getLeaf());
     std::vector<char> keep(leaves.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<std::size_t>& r) {
-        auto dacc = grid.getConstAccessor();
-        constexpr int kBox = 8 + 2 + 3; // the leaf, 2 voxels before and 3 after
-        float box[kBox * kBox * kBox];
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            detail::gatherBox(dacc, leaves[i]->origin().offsetBy(-2), kBox, kBox, kBox, box);
-            ValueRange vr;
-            vr.lo = *std::min_element(box, box + kBox * kBox * kBox);
-            vr.hi = *std::max_element(box, box + kBox * kBox * kBox);
+            const openvdb::CoordBBox nb = leaves[i]->getNodeBoundingBox();
+            const ValueRange vr = storedRange(grid, openvdb::CoordBBox(nb.min().offsetBy(-2), nb.max().offsetBy(3)));
             // The interpolating spline overshoots its data near sharp edges (the coefficients ring):
             // widen the data range by half its extent on either side before asking the mode.
             const float h = 0.5f * (vr.hi - vr.lo);
