@@ -310,17 +310,21 @@ struct BlockCache {
         valid[slot] = true;
     }
 
-    /// Pointers to the 16 z rows of the 4^3 stencil at origin o, row[i*4 + j] (i along x):
+    /// Pointers to the S*S z rows of the S^3 stencil at origin o, row[i*S + j] (i along x):
     /// into the leaf buffers (or tile rows) where a row lies in one block, else into
-    /// @a spill, where the rows that cross a z block boundary are copied.
-    template <typename AccT> void rows4(AccT& acc, const openvdb::Coord& o, const float** row, float* spill)
+    /// spill + (i*S + j)*S, where the rows that cross a z block boundary are copied.
+    /// @return true when rows were copied into @a spill (the stencil crosses a z block boundary).
+    /// Forced inline: it is the sampler's hot path, and as one function shared by the four
+    /// stencil sizes GCC left it out of line (tracing 4% slower).
+    template <int S, typename AccT> __attribute__((always_inline)) inline bool rows(AccT& acc, const openvdb::Coord& o, const float** row, float* spill)
     {
-        constexpr int S = 4;
+        static_assert(S <= kDim, "a stencil spans at most two blocks per axis");
         const openvdb::Coord b(o.x() & ~kMask, o.y() & ~kMask, o.z() & ~kMask);
         if (b != base) reset(b);
         const int lx0 = o.x() & kMask, ly0 = o.y() & kMask, lz = o.z() & kMask;
-        const int nz0 = std::min(S, kDim - lz);
+        const int nz0 = std::min(S, kDim - lz); // taps in the first z block
         const bool splitX = lx0 + S > kDim, splitY = ly0 + S > kDim, splitZ = nz0 < S;
+        // make sure every slot this stencil touches is fetched
         for (int sx = 0; sx <= int(splitX); ++sx)
             for (int sy = 0; sy <= int(splitY); ++sy)
                 for (int sz = 0; sz <= int(splitZ); ++sz) {
@@ -342,42 +346,15 @@ struct BlockCache {
                 }
             }
         }
+        return splitZ;
     }
 
     /// Copies the S^3 stencil at origin o into st[(i*S + j)*S + k] (z fastest, as in a leaf).
     template <int S, typename AccT> void gather(AccT& acc, const openvdb::Coord& o, float* st)
     {
-        static_assert(S <= kDim, "a stencil spans at most two blocks per axis");
-        const openvdb::Coord b(o.x() & ~kMask, o.y() & ~kMask, o.z() & ~kMask);
-        if (b != base) reset(b);
-        const int lx0 = o.x() & kMask, ly0 = o.y() & kMask, lz = o.z() & kMask;
-        const int nz0 = std::min(S, kDim - lz); // taps in the first z block
-        const bool splitX = lx0 + S > kDim, splitY = ly0 + S > kDim, splitZ = nz0 < S;
-        // make sure every slot this stencil touches is fetched
-        for (int sx = 0; sx <= int(splitX); ++sx)
-            for (int sy = 0; sy <= int(splitY); ++sy)
-                for (int sz = 0; sz <= int(splitZ); ++sz) {
-                    const int slot = (sx << 2) | (sy << 1) | sz;
-                    if (!valid[slot]) fetch(acc, slot);
-                }
-        int slotX[S], offX[S], slotY[S], offY[S];
-        for (int i = 0; i < S; ++i) {
-            const int xi = lx0 + i, yi = ly0 + i;
-            slotX[i] = (xi >> kLog) << 2; offX[i] = (xi & kMask) << (2 * kLog);
-            slotY[i] = (yi >> kLog) << 1; offY[i] = (yi & kMask) << kLog;
-        }
-        for (int i = 0; i < S; ++i)
-            for (int j = 0; j < S; ++j) {
-                const int slot = slotX[i] | slotY[j], xy = offX[i] | offY[j];
-                float* dst = st + (i * S + j) * S;
-                const float* p0 = data[slot] + (xy & xyMask[slot]) + lz;
-                if (!splitZ) {
-                    std::memcpy(dst, p0, sizeof(float) * S); // constant size: a few moves
-                } else {
-                    const float* p1 = data[slot | 1] + (xy & xyMask[slot | 1]);
-                    for (int k = 0; k < S; ++k) dst[k] = k < nz0 ? p0[k] : p1[k - nz0];
-                }
-            }
+        const float* row[S * S];
+        if (rows<S>(acc, o, row, st)) return; // every row was copied into place
+        for (int r = 0; r < S * S; ++r) std::memcpy(st + r * S, row[r], sizeof(float) * S); // constant size: a few moves
     }
 };
 
@@ -439,7 +416,7 @@ Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool gra
                 if (grad) kernels::bsplineDerivWeights(t, d[ax]);
             }
             if (o != rowsOrigin) {
-                blocks.rows4(acc, o, rows, stencil);
+                blocks.rows<4>(acc, o, rows, stencil);
                 rowsOrigin = o;
                 cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min()); // stencil[] now holds spilled rows
             }
