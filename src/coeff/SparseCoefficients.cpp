@@ -30,6 +30,7 @@
 #include <limits>
 #include <cmath>
 #include <sstream>
+#include <type_traits>
 #include <vector>
 
 namespace splinevdb {
@@ -137,15 +138,21 @@ void runsAlong(std::vector<openvdb::Coord> cells, int axis, std::vector<Run>& ru
     columns.push_back(runs.size());
 }
 
-/// Offset in a leaf buffer of line @a l (0..63) at position @a p (0..7) along @a axis. The 64
-/// lines of a leaf along x are indexed l = y*8 + z, along y l = x*8 + z, along z l = x*8 + y.
-inline int slabOffset(int axis, int p, int l)
+/// Moves the plane at position @a p (0..7) along @a axis of a leaf buffer to or from 64 line
+/// values, line[l] for the 64 lines of a leaf: along x l = y*8 + z, along y l = x*8 + z, along
+/// z l = x*8 + y. From the leaf into @a line, or (ToLeaf) from @a line into the leaf.
+template <bool ToLeaf>
+inline void movePlane(int axis, int p, std::conditional_t<ToLeaf, float*, const float*> leaf,
+                      std::conditional_t<ToLeaf, const float*, float*> line)
 {
-    const int hi = l >> 3, lo = l & 7;
+    auto move = [&](int leafAt, int lineAt, int count) {
+        if constexpr (ToLeaf) std::memcpy(leaf + leafAt, line + lineAt, sizeof(float) * std::size_t(count));
+        else std::memcpy(line + lineAt, leaf + leafAt, sizeof(float) * std::size_t(count));
+    };
     switch (axis) {
-    case 0: return (p << 6) | l;
-    case 1: return (hi << 6) | (p << 3) | lo;
-    default: return (hi << 6) | (lo << 3) | p;
+    case 0: move(p << 6, 0, 64); break;
+    case 1: for (int hi = 0; hi < 8; ++hi) move((hi << 6) | (p << 3), hi * 8, 8); break;
+    default: for (int l = 0; l < 64; ++l) move((l << 3) | p, l, 1); break;
     }
 }
 
@@ -166,13 +173,8 @@ void gatherRun(const SourceT& leafData, int axis, const Run& r, int H, float* bu
             data = leafData(leafOrigin(axis, r.u, r.v, li), tile);
         }
         float* dst = buf + std::size_t(x - start) * 64;
-        const int p = x & 7;
-        if (!data) { std::fill(dst, dst + 64, tile); continue; }
-        switch (axis) {
-        case 0: std::memcpy(dst, data + (p << 6), 64 * sizeof(float)); break;
-        case 1: for (int hi = 0; hi < 8; ++hi) std::memcpy(dst + hi * 8, data + (hi << 6) + (p << 3), 8 * sizeof(float)); break;
-        default: for (int l = 0; l < 64; ++l) dst[l] = data[(l << 3) | p]; break;
-        }
+        if (data) movePlane<false>(axis, x & 7, data, dst);
+        else std::fill(dst, dst + 64, tile);
     }
 }
 
@@ -186,11 +188,7 @@ bool scatterRun(const DestT& leafOut, int axis, const Run& r, int H, const float
         float* out = leafOut(leafOrigin(axis, r.u, r.v, a));
         for (int p = 0; p < kLeafDim; ++p) {
             const float* s = buf + std::size_t((a - r.a0) * kLeafDim + p + H) * 64;
-            switch (axis) {
-            case 0: std::memcpy(out + (p << 6), s, 64 * sizeof(float)); break;
-            case 1: for (int hi = 0; hi < 8; ++hi) std::memcpy(out + (hi << 6) + (p << 3), s + hi * 8, 8 * sizeof(float)); break;
-            default: for (int l = 0; l < 64; ++l) out[(l << 3) | p] = s[l]; break;
-            }
+            movePlane<true>(axis, p, out, s);
             if (checkFinite)
                 for (int l = 0; l < 64; ++l) ok &= std::isfinite(s[l]);
         }
@@ -427,7 +425,6 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
                 tile = dacc.getValue(o);
                 return nullptr;
             };
-            auto toSlab = [&](const openvdb::Coord& o) { return slot(o); };
             auto fromSlab = [&](const openvdb::Coord& o, float& tile) -> const float* {
                 tile = b; // outside Syz: never read by the runs built here
                 return slot(o);
@@ -436,7 +433,7 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
                 if (LeafT* l = oacc.probeLeaf(o)) return l->buffer().data();
                 return sacc.probeLeaf(o)->buffer().data();
             };
-            bool ok = filterColumns(s, 0, sl.x0, sl.x1, fromData, toSlab, false);
+            bool ok = filterColumns(s, 0, sl.x0, sl.x1, fromData, slot, false);
             ok &= filterColumns(s, 1, sl.y0, sl.y1, fromSlab, toOutput, false);
             if (!ok) finite = false;
             progress((sl.x1 - sl.x0) + (sl.y1 - sl.y0));
