@@ -2,10 +2,12 @@
 #include "Commands.h"
 
 #include <splinevdb/util/Error.h>
+#include <splinevdb/util/Heap.h>
 #include <splinevdb/util/Progress.h>
 #include <splinevdb/Version.h>
 
 #include <csignal>
+#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <utility>
@@ -23,6 +25,9 @@ int main(int argc, char** argv)
 {
     // A file size limit makes writes fail with EFBIG (reported, temporary file removed) instead of killing us.
     std::signal(SIGXFSZ, SIG_IGN);
+    // Tree builds touch their memory page by page: huge pages make that a fraction of the faults.
+    // SPLINEVDB_NO_HUGE_PAGES=1 keeps the default heap (for memory-tight or long-lived use).
+    if (!std::getenv("SPLINEVDB_NO_HUGE_PAGES")) splinevdb::useHugePageHeap();
     CLI::App app{"splinevdb " SPLINEVDB_VERSION
                  ": sparse volume data on OpenVDB with exact cubic B-spline reconstruction"};
     app.name("splinevdb");

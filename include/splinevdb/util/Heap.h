@@ -1,0 +1,30 @@
+/// @file Heap.h
+/// @brief Heap set-up for allocation-heavy work: one malloc arena backed by transparent huge pages.
+#pragma once
+
+#include <cstddef>
+
+namespace splinevdb {
+
+/// @brief What useHugePageHeap() set up.
+struct HeapSetup {
+    bool hugePages = false;  ///< a heap range is advised for transparent huge pages (MADV_HUGEPAGE)
+    std::size_t bytes = 0;   ///< size of that range (address space only: pages are touched as allocations use them)
+    const char* why = "";    ///< why not, when hugePages is false
+};
+
+/// @brief Makes glibc malloc serve this process from one arena whose heap is reserved ahead
+/// (@a reserveBytes of address space) and advised for transparent huge pages, and keeps
+/// freed memory for reuse instead of returning it to the system.
+///
+/// A tree build touches its memory once, leaf by leaf: with 4 KiB pages that is a page fault
+/// per 4 KiB, which costs more than the arithmetic on it (a 256^3 level-set render takes about
+/// 45 000 faults; with huge pages about 16 000). This is what glibc's
+/// `GLIBC_TUNABLES=glibc.malloc.hugetlb=1` does, set up from inside the process. Call it
+/// first in main(), before threads allocate (their arenas are made then); once per process.
+/// Does nothing (and says why) without glibc, without transparent huge pages (mode "never"),
+/// or when the heap cannot grow. The memory a process frees is not returned until it exits:
+/// meant for tools that run one job, not for long-lived processes.
+HeapSetup useHugePageHeap(std::size_t reserveBytes = std::size_t(1) << 30);
+
+} // namespace splinevdb

@@ -1,0 +1,64 @@
+#include <splinevdb/util/Heap.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#if defined(__GLIBC__) && defined(__linux__)
+#include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
+#endif
+
+namespace splinevdb {
+
+HeapSetup useHugePageHeap(std::size_t reserveBytes)
+{
+    HeapSetup out;
+#if defined(__GLIBC__) && defined(__linux__) && defined(MADV_HUGEPAGE) && defined(M_ARENA_MAX)
+    static bool called = false;
+    if (called) { out.why = "already called"; return out; }
+    called = true;
+    {
+        std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
+        std::string mode;
+        std::getline(f, mode);
+        if (!f || mode.find("[never]") != std::string::npos) { out.why = "transparent huge pages are off"; return out; }
+    }
+    constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
+    // One arena (the main one, grown by brk): the worker threads' allocations land in the
+    // advised range too. Blocks up to the largest mmap threshold glibc allows (32 MiB) come
+    // from the heap; freed memory stays for reuse (no trimming).
+    mallopt(M_ARENA_MAX, 1);
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, int(~0u >> 1));
+    // Grow the heap once by the reserve: the next extension adds M_TOP_PAD beyond the request.
+    mallopt(M_TOP_PAD, int(std::min<std::size_t>(reserveBytes, std::size_t(~0u >> 1))));
+    const struct mallinfo2 mi = mallinfo2();
+    void* p = std::malloc(mi.keepcost + (std::size_t(1) << 16)); // larger than the top chunk: extends the heap
+    void* end = sbrk(0);
+    mallopt(M_TOP_PAD, 0);
+    if (!p || end == reinterpret_cast<void*>(-1)) {
+        std::free(p);
+        out.why = "the heap could not grow";
+        return out;
+    }
+    // From the page holding the block (the kernel backs the 2 MiB-aligned spans inside the
+    // advised range with huge pages) to the new break.
+    const std::uintptr_t page = std::uintptr_t(sysconf(_SC_PAGESIZE));
+    const std::uintptr_t lo = reinterpret_cast<std::uintptr_t>(p) & ~(page - 1);
+    const std::uintptr_t hi = reinterpret_cast<std::uintptr_t>(end) & ~(page - 1);
+    std::free(p);
+    if (hi <= lo || hi - lo < kHuge) { out.why = "the heap did not grow by the reserve (mmap used instead)"; return out; }
+    if (madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE) != 0) { out.why = "madvise(MADV_HUGEPAGE) failed"; return out; }
+    out.hugePages = true;
+    out.bytes = std::size_t(hi - lo);
+#else
+    (void)reserveBytes;
+    out.why = "not built with glibc on Linux";
+#endif
+    return out;
+}
+
+} // namespace splinevdb

@@ -1,0 +1,83 @@
+// useHugePageHeap(): the heap's allocations land in a range advised for transparent huge pages.
+// Process-wide, so this module holds one test (ctest runs each test in its own process).
+#include <splinevdb/util/Heap.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+std::string thpMode()
+{
+    std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
+    std::string s;
+    std::getline(f, s);
+    return s;
+}
+
+/// VmFlags of the mapping holding @a p, from /proc/self/smaps ("" if none holds it).
+std::string vmFlagsOf(const void* p)
+{
+    const auto a = reinterpret_cast<std::uintptr_t>(p);
+    std::ifstream f("/proc/self/smaps");
+    std::string line;
+    bool inside = false;
+    while (std::getline(f, line)) {
+        unsigned long lo = 0, hi = 0;
+        if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
+            inside = a >= lo && a < hi;
+            continue;
+        }
+        if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+    }
+    return "";
+}
+
+} // namespace
+
+TEST(Heap, AllocationsLandInTheHugePageRange)
+{
+    const std::string mode = thpMode();
+    const splinevdb::HeapSetup s = splinevdb::useHugePageHeap(std::size_t(256) << 20);
+    if (mode.empty() || mode.find("[never]") != std::string::npos) {
+        EXPECT_FALSE(s.hugePages);
+        GTEST_SKIP() << "transparent huge pages are off here (" << mode << "): " << s.why;
+    }
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    if (!s.hugePages) GTEST_SKIP() << "the sanitizer's allocator replaces glibc malloc: " << s.why;
+#endif
+    ASSERT_TRUE(s.hugePages) << s.why;
+    EXPECT_GE(s.bytes, std::size_t(200) << 20);
+    // Blocks like a tree's leaves and a build's scratch, as threads and the main thread allocate them.
+    std::vector<std::unique_ptr<char[]>> blocks;
+    for (int i = 0; i < 64; ++i) {
+        blocks.emplace_back(new char[i % 2 ? 2048 : (1 << 20)]);
+        blocks.back()[0] = 1;
+    }
+    // A worker thread's blocks too (glibc would give it an arena of its own).
+    std::vector<std::unique_ptr<char[]>> fromThread;
+    std::thread([&]() {
+        for (int i = 0; i < 64; ++i) {
+            fromThread.emplace_back(new char[i % 2 ? 2048 : (256 << 10)]);
+            fromThread.back()[0] = 1;
+        }
+    }).join();
+    for (auto& b : fromThread) blocks.push_back(std::move(b));
+    for (std::size_t i = 0; i < blocks.size(); ++i) {
+        const std::string flags = vmFlagsOf(blocks[i].get());
+        ASSERT_FALSE(flags.empty()) << "no mapping holds a heap block";
+        EXPECT_NE(flags.find(" hg"), std::string::npos) << "heap block " << i << " at " << (void*)blocks[i].get() << " outside the advised range: " << flags;
+    }
+    // Once per process.
+    const splinevdb::HeapSetup again = splinevdb::useHugePageHeap();
+    EXPECT_FALSE(again.hugePages);
+    EXPECT_STREQ(again.why, "already called");
+}
