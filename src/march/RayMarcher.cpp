@@ -253,8 +253,8 @@ bool convexDerivative(Filter f)
     return f == Filter::BSplineApprox || f == Filter::BSplineInterp || f == Filter::Trilinear;
 }
 
-/// Per-axis max |v(p + e_a) - v(p)| over pairs inside the floor box dilated by the value stencil.
-openvdb::Vec3f slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const CoordBBox& floorBox)
+/// Per-axis least and greatest v(p + e_a) - v(p) over pairs inside the floor box dilated by the value stencil.
+void slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const CoordBBox& floorBox, SkipMask::SubCells& out)
 {
     const auto s = valueSupport(f);
     const CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
@@ -262,17 +262,30 @@ openvdb::Vec3f slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const C
     std::vector<float> v(std::size_t(dim.x()) * dim.y() * dim.z());
     detail::gatherBox(acc, box.min(), dim.x(), dim.y(), dim.z(), v.data());
     const std::size_t sx = std::size_t(dim.y()) * dim.z(), sy = std::size_t(dim.z());
-    float g[3] = {0.0f, 0.0f, 0.0f};
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    float lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
+    auto add = [&](int a, float d) {
+        lo[a] = std::min(lo[a], d);
+        hi[a] = std::max(hi[a], d);
+    };
     for (int x = 0; x < dim.x(); ++x)
         for (int y = 0; y < dim.y(); ++y)
             for (int z = 0; z < dim.z(); ++z) {
                 const std::size_t n = x * sx + y * sy + z;
-                if (x + 1 < dim.x()) g[0] = std::max(g[0], std::abs(v[n + sx] - v[n]));
-                if (y + 1 < dim.y()) g[1] = std::max(g[1], std::abs(v[n + sy] - v[n]));
-                if (z + 1 < dim.z()) g[2] = std::max(g[2], std::abs(v[n + 1] - v[n]));
+                if (x + 1 < dim.x()) add(0, v[n + sx] - v[n]);
+                if (y + 1 < dim.y()) add(1, v[n + sy] - v[n]);
+                if (z + 1 < dim.z()) add(2, v[n + 1] - v[n]);
             }
-    // Margin for float rounding of the differences and of the sampler's sums.
-    return openvdb::Vec3f(g[0], g[1], g[2]) * 1.0001f + openvdb::Vec3f(1e-30f);
+    // Margin for float rounding of the differences and of the sampler's sums: the sampler weighs
+    // the stencil values (not their differences) by derivative weights, so its rounding scales
+    // with the values, 64 taps x FLT_EPSILON x sum |w'| (<= 2) x max |v| < 1e-5 max |v|.
+    float vmax = 0.0f;
+    for (float x : v) vmax = std::max(vmax, std::abs(x));
+    const float e = 1e-5f * vmax + 1e-30f;
+    for (int a = 0; a < 3; ++a) {
+        out.slopeLo[a] = lo[a] - 1e-4f * std::abs(lo[a]) - e;
+        out.slopeHi[a] = hi[a] + 1e-4f * std::abs(hi[a]) + e;
+    }
 }
 } // namespace
 
@@ -331,9 +344,9 @@ SkipMask::SubCells subCellsOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, 
 }
 } // namespace
 
-SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes)
+SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
 {
-    build(stencilGrid, f, interesting, withSlopes, nullptr);
+    build(stencilGrid, f, interesting, false, nullptr);
 }
 
 SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
@@ -394,12 +407,12 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
     }
 
-    const bool slopes = withSlopes && convexDerivative(f);
+    const bool slopes = withSlopes && reference && convexDerivative(f);
     struct Local {
         std::vector<Coord> leaves, tiles;
-        std::vector<openvdb::Vec3f> slopes;
         std::vector<SubCells> subs;
         std::vector<std::pair<Coord, bool>> quiet; // unmarked blocks whose whole bound is not interesting: (origin, below)
+        std::vector<std::pair<CoordBBox, bool>> quietRegions; // block-index boxes of uninteresting 128^3 regions
         std::size_t evaluated = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -409,7 +422,17 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
             const CoordBBox r1 = clipped(level1[i], int(Int1T::DIM));
             const Bound b1 = boundOf(tree, f, widen, r1);
             ++L.evaluated;
-            if (!interesting(b1.lo, b1.hi)) continue;
+            if (!interesting(b1.lo, b1.hi)) {
+                // Its blocks are quiet alike, on the bound's side: the blocks wholly inside the
+                // bounded box (a floor position on the far face of the bounds lies outside it).
+                if (reference) {
+                    const Coord lo((r1.min().x() + 7) >> 3, (r1.min().y() + 7) >> 3, (r1.min().z() + 7) >> 3);
+                    const Coord hi(((r1.max().x() + 1) >> 3) - 1, ((r1.max().y() + 1) >> 3) - 1, ((r1.max().z() + 1) >> 3) - 1);
+                    const CoordBBox bb(lo, hi);
+                    if (!bb.empty()) L.quietRegions.emplace_back(bb, b1.hi < *reference);
+                }
+                continue;
+            }
             if (b1.stored.lo == b1.stored.hi) { L.tiles.push_back(level1[i]); continue; }
             const std::size_t before = L.leaves.size();
             openvdb::FloatGrid::ConstAccessor bacc = stencilGrid.getConstAccessor();
@@ -430,29 +453,25 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
                     if (!interesting(bf.lo, bf.hi)) L.quiet.emplace_back(c0, bf.hi < *reference);
                 }
             }
-            if (slopes || reference) {
+            if (reference) {
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
                 for (std::size_t j = before; j < L.leaves.size(); ++j) {
-                    const CoordBBox lb = clipped(L.leaves[j], int(LeafT::DIM));
-                    if (slopes) L.slopes.push_back(slopeOf(sacc, f, lb));
                     // Sub-cells over the whole block (not clipped to the bounds): the marcher may
                     // sample a floor position just outside, on the far face of the bounds.
-                    if (reference)
-                        L.subs.push_back(subCellsOf(sacc, f, widen, CoordBBox(L.leaves[j], L.leaves[j].offsetBy(7)),
-                                                    interesting, *reference));
+                    L.subs.push_back(subCellsOf(sacc, f, widen, CoordBBox(L.leaves[j], L.leaves[j].offsetBy(7)),
+                                                interesting, *reference));
+                    if (slopes) slopeOf(sacc, f, clipped(L.leaves[j], int(LeafT::DIM)), L.subs.back());
                 }
             }
             // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
             // (unless sub-cells are wanted: they need the blocks).
             if (!reference && L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES) && r1.volume() == Int1T::NUM_VOXELS) {
                 L.leaves.resize(before);
-                if (slopes) L.slopes.resize(before);
                 L.tiles.push_back(level1[i]);
             }
         }
     });
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mt);
-    if (slopes) mSlopes = openvdb::Vec3fGrid::create(openvdb::Vec3f(-1.0f));
     if (reference) mSubIndex = openvdb::Int32Grid::create(-1);
     for (const Local& L : locals) {
         evaluated += L.evaluated;
@@ -460,18 +479,15 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
             auto ia = mSubIndex->getAccessor();
             for (std::size_t j = 0; j < L.leaves.size(); ++j) {
                 const SubCells& sc = L.subs[j];
-                if (sc.interesting == ~std::uint64_t(0)) continue; // nothing to skip: leave it unknown
+                if (!slopes && sc.interesting == ~std::uint64_t(0)) continue; // nothing to skip: leave it unknown
                 ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), int(mSub.size()));
                 mSub.push_back(sc);
                 mQuietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
             }
             for (const auto& q : L.quiet)
                 ia.setValue(Coord(q.first.x() >> 3, q.first.y() >> 3, q.first.z() >> 3), q.second ? kQuietBlockBelow : kQuietBlockAbove);
-        }
-        if (slopes) {
-            auto sa = mSlopes->getAccessor();
-            for (std::size_t j = 0; j < L.leaves.size(); ++j)
-                sa.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), L.slopes[j]);
+            for (const auto& q : L.quietRegions)
+                mSubIndex->tree().sparseFill(q.first, q.second ? kQuietBlockBelow : kQuietBlockAbove, true);
         }
         for (const Coord& c : L.tiles) mt.addTile(2, c, true, true); // tile of a level-2 node, 128^3
         for (const Coord& c : L.leaves) {
@@ -510,6 +526,7 @@ struct RayMarcher::Shared {
     float bgAbs = 0.0f;    // |background| of the stencil grid, for rounding margins
     bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
     bool valueFromSample = false; // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
+    bool slopes = false;          // iso: the skip mask's blocks carry derivative bounds
 };
 
 struct RayMarcher::Impl {
@@ -517,14 +534,12 @@ struct RayMarcher::Impl {
         : shared(std::move(s)), sampler(smp)
     {
         if (shared->master) inter.reset(new Intersector(*shared->master));
-        if (shared->skip && shared->skip->slopes()) slopeAcc.reset(new openvdb::Vec3fGrid::ConstAccessor(shared->skip->slopes()->getConstAccessor()));
         if (shared->skip && shared->skip->subCellIndex())
             subAcc.reset(new openvdb::Int32Grid::ConstAccessor(shared->skip->subCellIndex()->getConstAccessor()));
     }
     std::shared_ptr<const Shared> shared;
     Sampler sampler;
     std::unique_ptr<Intersector> inter;
-    std::unique_ptr<openvdb::Vec3fGrid::ConstAccessor> slopeAcc; // iso: per-block slope bounds
     std::unique_ptr<openvdb::Int32Grid::ConstAccessor> subAcc;   // per-block sub-cell bounds
 };
 
@@ -574,6 +589,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
         s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
                                    opt.mode == RenderMode::Iso ? opt.iso : 0.0f));
         s->bounds = s->skip->bounds();
+        s->slopes = opt.mode == RenderMode::Iso && convexDerivative(sampler.filter()) && s->skip->subCellIndex();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
             s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
     } else {
@@ -643,7 +659,6 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     std::int64_t last = -2;
     std::int64_t jumpTo = -1; // iso: lattice points below this are proven sign-constant (not evaluated)
     bool prevExact = true;    // iso: prevF was evaluated (false: only its sign is known, from a sub-cell bound)
-    auto* slopeAcc = mImpl->slopeAcc.get();
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
     const openvdb::Vec3d adi(std::abs(di[0]), std::abs(di[1]), std::abs(di[2]));
@@ -702,7 +717,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     };
 
     openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last slope-bound block looked up
-    openvdb::Vec3f slopeVal(-1.0f);
+    int slopeIdx = -1;                                            // its subCellIndex() entry
     bool prevVisible = false; // DVR: the last sample had non-zero opacity
     double lastLr = 0.0;      // iso: slope bound along the ray of the last block walked
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
@@ -722,7 +737,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             }
             prevF = f;
             prevExact = true;
-            if (!done && slopeAcc) {
+            if (!done && S.slopes) {
+                const bool above = f > 0.0f;
                 // |f| minus the sum over the blocks ahead of (slope bound of the block) x (length in it)
                 // stays positive: no zero there, skip the lattice points it covers. Walks up to a few
                 // 8^3 blocks along the ray; stops at the first block without a bound.
@@ -739,11 +755,25 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     const openvdb::Coord sb(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
                     if (sb != slopeBlock) {
                         slopeBlock = sb;
-                        slopeVal = slopeAcc->getValue(sb);
+                        slopeIdx = subAcc->getValue(sb);
                     }
-                    const openvdb::Vec3f g = slopeVal;
-                    if (!(g[0] >= 0.0f)) break;
-                    const double lr = g[0] * adi[0] + g[1] * adi[1] + g[2] * adi[2];
+                    // Rate at which f can approach the iso value along the ray in this block: the
+                    // directional derivative lies in sum_a di_a [lo_a, hi_a].
+                    double lr = 0.0;
+                    if (slopeIdx >= 0) {
+                        const SkipMask::SubCells& sc = (*subList)[std::size_t(slopeIdx)];
+                        if (!sc.hasSlopes()) break;
+                        for (int ax = 0; ax < 3; ++ax) {
+                            const double lo = sc.slopeLo[ax], hi = sc.slopeHi[ax];
+                            lr += above ? -di[ax] * (di[ax] > 0 ? lo : hi) : di[ax] * (di[ax] > 0 ? hi : lo);
+                        }
+                        lr = std::max(lr, 0.0);
+                    } else if (slopeIdx == SkipMask::kQuietBlockAbove || slopeIdx == SkipMask::kQuietBlockBelow) {
+                        // quiet on f's side: no zero anywhere in it; on the other side: stop
+                        if ((slopeIdx == SkipMask::kQuietBlockBelow) == above) break;
+                    } else {
+                        break;
+                    }
                     if (blk == 0) lastLr = lr;
                     double texit = std::numeric_limits<double>::max(); // from q to this block's exit
                     for (int ax = 0; ax < 3; ++ax) {

@@ -213,6 +213,47 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
     }
 }
 
+TEST(SkipMask, SlopeBoundsHoldTheGradient)
+{
+    // For the filters whose derivative weights are convex: the analytic gradient at random points
+    // of every block with derivative bounds lies within them, on a level set and on a density blob.
+    const float iso = 0.3f;
+    const std::vector<openvdb::FloatGrid::Ptr> grids{sphere(40.0f), fogBlob(false)};
+    for (const auto& g : grids) {
+        auto c = buildCoefficients(*g);
+        std::mt19937 rng(5);
+        std::uniform_real_distribution<double> u8(0.0, 8.0);
+        for (Filter f : {Filter::BSplineInterp, Filter::BSplineApprox, Filter::Trilinear}) {
+            SCOPED_TRACE(std::string(filterName(f)) + " on " + g->getName());
+            ASSERT_TRUE(isValidPair(f, Gradient::Analytic));
+            Sampler s(*g, c.get(), f, Gradient::Analytic);
+            const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, true, iso);
+            ASSERT_TRUE(m.subCellIndex());
+            std::size_t blocks = 0, tight = 0;
+            for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+                if (*it < 0) continue;
+                const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
+                ASSERT_TRUE(sc.hasSlopes()) << "every marked block has derivative bounds";
+                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+                for (int n = 0; n < 16; ++n) {
+                    const Sample smp = s.sample(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
+                    for (int a = 0; a < 3; ++a) {
+                        ASSERT_GE(smp.gradient[a], sc.slopeLo[a]) << "block " << o << " axis " << a;
+                        ASSERT_LE(smp.gradient[a], sc.slopeHi[a]) << "block " << o << " axis " << a;
+                    }
+                }
+                // and they bound a distance field's slopes (1 per voxel, plus the prefilter's ringing
+                // at the clamp of the narrow band, up to about 2.3 here): not the data's whole range
+                if (g->getGridClass() == openvdb::GRID_LEVEL_SET)
+                    for (int a = 0; a < 3; ++a) tight += (sc.slopeLo[a] >= -2.5f && sc.slopeHi[a] <= 2.5f) ? 1 : 0;
+                ++blocks;
+            }
+            EXPECT_GT(blocks, 8u);
+            if (g->getGridClass() == openvdb::GRID_LEVEL_SET) EXPECT_EQ(tight, 3 * blocks);
+        }
+    }
+}
+
 TEST(Render, SkipMatchesNoSkipOnSeveralScenes)
 {
     std::vector<Scene> scenes;

@@ -74,8 +74,7 @@ public:
     /// @brief Decides from a block's value bound whether its samples can change the result.
     using Predicate = std::function<bool(float lo, float hi)>;
     /// @brief Builds the mask of the blocks of @a stencilGrid (read by filter @a f) that satisfy @a interesting (TBB-parallel).
-    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
-        : SkipMask(stencilGrid, f, interesting, false) {}
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting);
 
     /// @brief Index box (min, min + dim) of sample positions whose value can differ from the background; empty if none.
     const openvdb::CoordBBox& bounds() const { return mBounds; }
@@ -91,27 +90,31 @@ public:
     std::size_t boundsEvaluated() const { return mBoundsEvaluated; }
     /// @brief Wall time of the build in seconds.
     double buildSeconds() const { return mBuildSeconds; }
-    /// @brief Per-block bounds of |df/dx|, |df/dy|, |df/dz| (index units), one voxel per marked 8^3 block at
-    /// (origin >> 3); null unless requested. Background (-1) = unknown.
-    /// @details For the B-splines and trilinear the derivative along an axis is a convex combination of
-    /// first differences of the stencil values, so max |difference| over the block's stencil is a bound.
-    openvdb::Vec3fGrid::ConstPtr slopes() const { return mSlopes; }
-    /// @brief Like the other constructor; with @a withSlopes (and a filter with convex derivative weights) also builds slopes().
-    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes);
-    /// @brief Like the other constructors; also bounds the 2^3-voxel sub-cells of every marked block
-    /// (see subCells()), recording for the uninteresting ones whether their bound lies below @a reference.
+    /// @brief Like the other constructor; also bounds the 2^3-voxel sub-cells of every marked block
+    /// (see SubCells), recording for the uninteresting ones whether their bound lies below
+    /// @a reference, and with @a withSlopes (and a filter with convex derivative weights) bounds the
+    /// block's partial derivatives (SubCells::slopeLo, slopeHi).
     SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
              float reference);
 
     /// @brief The 4x4x4 sub-cells of 2^3 floor positions inside one marked 8^3 block.
     /// @details Bit (sx << 4) | (sy << 2) | sz stands for the floor positions origin + 2 * (sx, sy, sz) + {0,1}^3.
+    /// The derivative bounds: for the B-splines and trilinear the derivative along an axis is a
+    /// convex combination of first differences of the stencil values, so the least and greatest
+    /// difference over the block's stencil bound it; a directional derivative lies in the
+    /// interval sum of the axes' (index units, signed).
     struct SubCells {
         std::uint64_t interesting = ~std::uint64_t(0); ///< the sub-cell's value bound satisfies the predicate
         std::uint64_t below = 0;                       ///< not interesting and its bound lies below the reference
+        openvdb::Vec3f slopeLo{1.0f};  ///< least df/dx, df/dy, df/dz over the block (index units); above slopeHi = not built
+        openvdb::Vec3f slopeHi{-1.0f}; ///< greatest df/dx, df/dy, df/dz over the block (index units)
+        /// @brief True when the derivative bounds were built.
+        bool hasSlopes() const { return slopeLo[0] <= slopeHi[0]; }
     };
-    /// @brief Index into subCellList() of each marked block, one voxel per block at (origin >> 3);
+    /// @brief Index into subCellList() of each marked block (with slopes: of every marked block; without:
+    /// of those with a quiet sub-cell), one voxel per block at (origin >> 3);
     /// kQuietBlockAbove / kQuietBlockBelow for unmarked blocks of the evaluated regions whose whole
-    /// bound is not interesting; background -1 (no bounds: treat as all interesting). Null unless built.
+    /// bound is not interesting, and for the blocks wholly inside a 128^3 region whose bound is not; background -1 (no bounds: treat as all interesting). Null unless built.
     openvdb::Int32Grid::ConstPtr subCellIndex() const { return mSubIndex; }
     /// @brief subCellIndex() value of an unmarked block whose bound lies above the reference.
     static constexpr int kQuietBlockAbove = -2;
@@ -127,7 +130,6 @@ private:
                const float* reference);
     openvdb::CoordBBox mBounds;
     openvdb::BoolGrid::Ptr mMask;
-    openvdb::Vec3fGrid::Ptr mSlopes;
     openvdb::Int32Grid::Ptr mSubIndex;
     std::vector<SubCells> mSub;
     std::size_t mQuietSubCells = 0;
