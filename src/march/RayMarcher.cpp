@@ -253,60 +253,70 @@ bool convexDerivative(Filter f)
     return f == Filter::BSplineApprox || f == Filter::BSplineInterp || f == Filter::Trilinear;
 }
 
-/// Per-axis least and greatest v(p + e_a) - v(p) over pairs inside the floor box dilated by the value stencil.
-void slopeOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, const CoordBBox& floorBox, SkipMask::SubCells& out)
+/// Values of a block's floor box dilated by the value stencil, gathered once for its bounds:
+/// v[(x * ny + y) * nz + z] over the box [o, o + (nx, ny, nz)).
+struct BlockValues {
+    static constexpr int kMax = 8 + 8; // the widest value stencil adds well under 8 positions
+    float v[kMax * kMax * kMax];
+    int nx = 0, ny = 0, nz = 0;
+    openvdb::Coord o;
+    float at(int x, int y, int z) const { return v[(std::size_t(x) * ny + y) * nz + z]; }
+};
+
+/// Per-axis least and greatest v(p + e_a) - v(p) over pairs inside the floor box @a floorBox
+/// (within the block) dilated by the value stencil, into @a out.slopeLo / slopeHi.
+void slopeOf(const BlockValues& b, Filter f, const CoordBBox& floorBox, SkipMask::SubCells& out)
 {
     const auto s = valueSupport(f);
-    const CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
-    const openvdb::Coord dim = box.dim();
-    std::vector<float> v(std::size_t(dim.x()) * dim.y() * dim.z());
-    detail::gatherBox(acc, box.min(), dim.x(), dim.y(), dim.z(), v.data());
-    const std::size_t sx = std::size_t(dim.y()) * dim.z(), sy = std::size_t(dim.z());
+    const Coord lo0 = floorBox.min().offsetBy(s.first) - b.o, hi0 = floorBox.max().offsetBy(s.second) - b.o; // inclusive
     constexpr float inf = std::numeric_limits<float>::infinity();
     float lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
-    auto add = [&](int a, float d) {
-        lo[a] = std::min(lo[a], d);
-        hi[a] = std::max(hi[a], d);
-    };
-    for (int x = 0; x < dim.x(); ++x)
-        for (int y = 0; y < dim.y(); ++y)
-            for (int z = 0; z < dim.z(); ++z) {
-                const std::size_t n = x * sx + y * sy + z;
-                if (x + 1 < dim.x()) add(0, v[n + sx] - v[n]);
-                if (y + 1 < dim.y()) add(1, v[n + sy] - v[n]);
-                if (z + 1 < dim.z()) add(2, v[n + 1] - v[n]);
+    float vmax = 0.0f;
+    const std::size_t sx = std::size_t(b.ny) * b.nz, sy = std::size_t(b.nz);
+    const int z0 = lo0.z(), n = hi0.z() - lo0.z() + 1;
+    for (int x = lo0.x(); x <= hi0.x(); ++x)
+        for (int y = lo0.y(); y <= hi0.y(); ++y) {
+            const float* row = b.v + std::size_t(x) * sx + std::size_t(y) * sy + z0;
+            for (int k = 0; k < n; ++k) vmax = std::max(vmax, std::abs(row[k]));
+            for (int k = 0; k + 1 < n; ++k) {
+                const float d = row[k + 1] - row[k];
+                lo[2] = std::min(lo[2], d);
+                hi[2] = std::max(hi[2], d);
             }
+            if (y < hi0.y())
+                for (int k = 0; k < n; ++k) {
+                    const float d = row[k + sy] - row[k];
+                    lo[1] = std::min(lo[1], d);
+                    hi[1] = std::max(hi[1], d);
+                }
+            if (x < hi0.x())
+                for (int k = 0; k < n; ++k) {
+                    const float d = row[k + sx] - row[k];
+                    lo[0] = std::min(lo[0], d);
+                    hi[0] = std::max(hi[0], d);
+                }
+        }
     // Margin for float rounding of the differences and of the sampler's sums: the sampler weighs
     // the stencil values (not their differences) by derivative weights, so its rounding scales
     // with the values, 64 taps x FLT_EPSILON x sum |w'| (<= 2) x max |v| < 1e-5 max |v|.
-    float vmax = 0.0f;
-    for (float x : v) vmax = std::max(vmax, std::abs(x));
     const float e = 1e-5f * vmax + 1e-30f;
     for (int a = 0; a < 3; ++a) {
         out.slopeLo[a] = lo[a] - 1e-4f * std::abs(lo[a]) - e;
         out.slopeHi[a] = hi[a] + 1e-4f * std::abs(hi[a]) + e;
     }
 }
-} // namespace
 
-namespace {
-/// Sub-cell bounds of the marked block with floor box @a leafBox (see SkipMask::SubCells).
-SkipMask::SubCells subCellsOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const CoordBBox& leafBox,
-                              const SkipMask::Predicate& interesting, float reference)
+/// Sub-cell bounds of a marked block from its values over the whole block dilated by the value
+/// stencil (see SkipMask::SubCells).
+SkipMask::SubCells subCellsOf(const BlockValues& b, double widen, const SkipMask::Predicate& interesting, float reference)
 {
-    const auto s = valueSupport(f);
-    const int w = s.second - s.first; // extra floor positions a sub-cell's stencil reaches
-    const CoordBBox box(leafBox.min().offsetBy(s.first), leafBox.max().offsetBy(s.second));
-    const openvdb::Coord dim = box.dim();
-    const int ny = dim.y(), nz = dim.z();
-    std::vector<float> v(std::size_t(dim.x()) * ny * nz);
-    detail::gatherBox(acc, box.min(), dim.x(), ny, nz, v.data());
-    // Separable window ranges: over z (a sub-cell's 2 + w values), then y, then x.
-    const int W = 2 + w, nx = dim.x();
-    std::vector<MinMax> mz(std::size_t(nx) * ny * 4), my(std::size_t(nx) * 4 * 4);
+    const int nx = b.nx, ny = b.ny, nz = b.nz;
+    const int W = nz - 8 + 2; // a sub-cell's 2 floor positions plus the stencil's reach
+    // Separable window ranges: over z (a sub-cell's W values), then y, then x.
+    MinMax mz[BlockValues::kMax * BlockValues::kMax * 4], my[BlockValues::kMax * 4 * 4];
     for (int x = 0; x < nx; ++x)
         for (int y = 0; y < ny; ++y) {
-            const float* row = &v[(std::size_t(x) * ny + y) * nz];
+            const float* row = &b.v[(std::size_t(x) * ny + y) * nz];
             for (int sz = 0; sz < 4; ++sz) {
                 MinMax m;
                 for (int z = 2 * sz; z < 2 * sz + W; ++z) m.add(row[z]);
@@ -336,10 +346,26 @@ SkipMask::SubCells subCellsOf(openvdb::FloatGrid::ConstAccessor& acc, Filter f, 
                     m.add(q.lo);
                     m.add(q.hi);
                 }
-                const Bound b = widened(m, widen);
-                if (interesting(b.lo, b.hi)) out.interesting |= std::uint64_t(1) << bit;
-                else if (b.hi < reference) out.below |= std::uint64_t(1) << bit;
+                const Bound bd = widened(m, widen);
+                if (interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
+                else if (bd.hi < reference) out.below |= std::uint64_t(1) << bit;
             }
+    return out;
+}
+
+/// Sub-cells over the whole block at @a origin (not clipped to the bounds: the marcher may sample
+/// a floor position just outside, on the far face of the bounds) and, with @a slopes, the derivative
+/// bounds over its floor positions inside @a clippedBox, from one gather of the block's values.
+SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const Coord& origin,
+                               const CoordBBox& clippedBox, const SkipMask::Predicate& interesting, float reference,
+                               bool slopes, BlockValues& b)
+{
+    const auto s = valueSupport(f);
+    b.o = origin.offsetBy(s.first);
+    b.nx = b.ny = b.nz = 8 + s.second - s.first;
+    detail::gatherBox(acc, b.o, b.nx, b.ny, b.nz, b.v);
+    SkipMask::SubCells out = subCellsOf(b, widen, interesting, reference);
+    if (slopes) slopeOf(b, f, clippedBox, out);
     return out;
 }
 } // namespace
@@ -400,10 +426,15 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     std::vector<Coord> level1;
     for (const Coord& c2 : regionsOf(fb, int(Int2T::DIM))) {
         const CoordBBox r2 = clipped(c2, int(Int2T::DIM));
-        const Bound b2 = boundOf(tree, f, widen, r2);
-        ++evaluated;
-        if (!interesting(b2.lo, b2.hi)) continue;
-        if (b2.stored.lo == b2.stored.hi) { mt.addTile(3, c2, true, true); continue; } // root tile, 4096^3
+        // A root tile is bounded here (cheaply: its value and the faces of its neighbours); a node's
+        // level-1 regions are bounded in parallel below (the node's own bound would read all of
+        // its values on one thread, and prune only a node without an interesting value).
+        if (!tree.root().template probeConstNode<Int2T>(c2)) {
+            const Bound b2 = boundOf(tree, f, widen, r2);
+            ++evaluated;
+            if (!interesting(b2.lo, b2.hi)) continue;
+            if (b2.stored.lo == b2.stored.hi) { mt.addTile(3, c2, true, true); continue; } // root tile, 4096^3
+        }
         for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
     }
 
@@ -413,6 +444,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         std::vector<SubCells> subs;
         std::vector<std::pair<Coord, bool>> quiet; // unmarked blocks whose whole bound is not interesting: (origin, below)
         std::vector<std::pair<CoordBBox, bool>> quietRegions; // block-index boxes of uninteresting 128^3 regions
+        std::unique_ptr<BlockValues> values{new BlockValues}; // a block's values, gathered for its bounds
         std::size_t evaluated = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -456,11 +488,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
             if (reference) {
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
                 for (std::size_t j = before; j < L.leaves.size(); ++j) {
-                    // Sub-cells over the whole block (not clipped to the bounds): the marcher may
-                    // sample a floor position just outside, on the far face of the bounds.
-                    L.subs.push_back(subCellsOf(sacc, f, widen, CoordBBox(L.leaves[j], L.leaves[j].offsetBy(7)),
-                                                interesting, *reference));
-                    if (slopes) slopeOf(sacc, f, clipped(L.leaves[j], int(LeafT::DIM)), L.subs.back());
+                    L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], clipped(L.leaves[j], int(LeafT::DIM)),
+                                                 interesting, *reference, slopes, *L.values));
                 }
             }
             // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
