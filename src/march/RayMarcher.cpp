@@ -263,33 +263,30 @@ struct BlockValues {
     float at(int x, int y, int z) const { return v[(std::size_t(x) * ny + y) * nz + z]; }
 };
 
-/// Per-axis least and greatest v(p + e_a) - v(p) over pairs inside the floor box @a floorBox
-/// (within the block) dilated by the value stencil, into @a out.slopeLo / slopeHi.
-void slopeOf(const BlockValues& b, Filter f, const CoordBBox& floorBox, SkipMask::SubCells& out)
+/// Per-axis least and greatest v(p + e_a) - v(p) over the pairs inside the local box
+/// [l, l + n) of @a b (a floor box dilated by the value stencil), with a margin for rounding.
+SkipMask::SlopeBox slopeOf(const BlockValues& b, const Coord& l, int n)
 {
-    const auto s = valueSupport(f);
-    const Coord lo0 = floorBox.min().offsetBy(s.first) - b.o, hi0 = floorBox.max().offsetBy(s.second) - b.o; // inclusive
     constexpr float inf = std::numeric_limits<float>::infinity();
     float lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
     float vmax = 0.0f;
     const std::size_t sx = std::size_t(b.ny) * b.nz, sy = std::size_t(b.nz);
-    const int z0 = lo0.z(), n = hi0.z() - lo0.z() + 1;
-    for (int x = lo0.x(); x <= hi0.x(); ++x)
-        for (int y = lo0.y(); y <= hi0.y(); ++y) {
-            const float* row = b.v + std::size_t(x) * sx + std::size_t(y) * sy + z0;
+    for (int x = l.x(); x < l.x() + n; ++x)
+        for (int y = l.y(); y < l.y() + n; ++y) {
+            const float* row = b.v + std::size_t(x) * sx + std::size_t(y) * sy + l.z();
             for (int k = 0; k < n; ++k) vmax = std::max(vmax, std::abs(row[k]));
             for (int k = 0; k + 1 < n; ++k) {
                 const float d = row[k + 1] - row[k];
                 lo[2] = std::min(lo[2], d);
                 hi[2] = std::max(hi[2], d);
             }
-            if (y < hi0.y())
+            if (y + 1 < l.y() + n)
                 for (int k = 0; k < n; ++k) {
                     const float d = row[k + sy] - row[k];
                     lo[1] = std::min(lo[1], d);
                     hi[1] = std::max(hi[1], d);
                 }
-            if (x < hi0.x())
+            if (x + 1 < l.x() + n)
                 for (int k = 0; k < n; ++k) {
                     const float d = row[k + sx] - row[k];
                     lo[0] = std::min(lo[0], d);
@@ -300,10 +297,12 @@ void slopeOf(const BlockValues& b, Filter f, const CoordBBox& floorBox, SkipMask
     // the stencil values (not their differences) by derivative weights, so its rounding scales
     // with the values, 64 taps x FLT_EPSILON x sum |w'| (<= 2) x max |v| < 1e-5 max |v|.
     const float e = 1e-5f * vmax + 1e-30f;
+    SkipMask::SlopeBox out;
     for (int a = 0; a < 3; ++a) {
-        out.slopeLo[a] = lo[a] - 1e-4f * std::abs(lo[a]) - e;
-        out.slopeHi[a] = hi[a] + 1e-4f * std::abs(hi[a]) + e;
+        out.lo[a] = lo[a] - 1e-4f * std::abs(lo[a]) - e;
+        out.hi[a] = hi[a] + 1e-4f * std::abs(hi[a]) + e;
     }
+    return out;
 }
 
 /// Sub-cell bounds of a marked block from its values over the whole block dilated by the value
@@ -354,18 +353,24 @@ SkipMask::SubCells subCellsOf(const BlockValues& b, double widen, const SkipMask
 }
 
 /// Sub-cells over the whole block at @a origin (not clipped to the bounds: the marcher may sample
-/// a floor position just outside, on the far face of the bounds) and, with @a slopes, the derivative
-/// bounds over its floor positions inside @a clippedBox, from one gather of the block's values.
+/// a floor position just outside, on the far face of the bounds) from one gather of the block's
+/// values; with @a slopes, the derivative bounds of its interesting sub-cells appended to @a boxes.
 SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const Coord& origin,
-                               const CoordBBox& clippedBox, const SkipMask::Predicate& interesting, float reference,
-                               bool slopes, BlockValues& b)
+                               const SkipMask::Predicate& interesting, float reference, bool slopes, BlockValues& b,
+                               std::vector<SkipMask::SlopeBox>& boxes)
 {
     const auto s = valueSupport(f);
     b.o = origin.offsetBy(s.first);
     b.nx = b.ny = b.nz = 8 + s.second - s.first;
     detail::gatherBox(acc, b.o, b.nx, b.ny, b.nz, b.v);
     SkipMask::SubCells out = subCellsOf(b, widen, interesting, reference);
-    if (slopes) slopeOf(b, f, clippedBox, out);
+    if (slopes) {
+        out.slopes = std::uint32_t(boxes.size()); // local to the thread's list until merged
+        const int W = 2 + s.second - s.first;     // a sub-cell's floor positions dilated by the stencil
+        for (int bit = 0; bit < 64; ++bit)
+            if ((out.interesting >> bit) & 1)
+                boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
+    }
     return out;
 }
 } // namespace
@@ -445,6 +450,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         std::vector<std::pair<Coord, bool>> quiet; // unmarked blocks whose whole bound is not interesting: (origin, below)
         std::vector<std::pair<CoordBBox, bool>> quietRegions; // block-index boxes of uninteresting 128^3 regions
         std::unique_ptr<BlockValues> values{new BlockValues}; // a block's values, gathered for its bounds
+        std::vector<SlopeBox> slopeBoxes;                     // of the interesting sub-cells of subs
         std::size_t evaluated = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -488,8 +494,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
             if (reference) {
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
                 for (std::size_t j = before; j < L.leaves.size(); ++j) {
-                    L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], clipped(L.leaves[j], int(LeafT::DIM)),
-                                                 interesting, *reference, slopes, *L.values));
+                    L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference, slopes, *L.values,
+                                                 L.slopeBoxes));
                 }
             }
             // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
@@ -507,14 +513,16 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         if (reference) {
             auto ia = mSubIndex->getAccessor();
             for (std::size_t j = 0; j < L.leaves.size(); ++j) {
-                const SubCells& sc = L.subs[j];
+                SubCells sc = L.subs[j];
                 if (!slopes && sc.interesting == ~std::uint64_t(0)) continue; // nothing to skip: leave it unknown
                 ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), int(mSub.size()));
+                if (slopes) sc.slopes += std::uint32_t(mSlopeBoxes.size());
                 mSub.push_back(sc);
                 mQuietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
             }
             for (const auto& q : L.quiet)
                 ia.setValue(Coord(q.first.x() >> 3, q.first.y() >> 3, q.first.z() >> 3), q.second ? kQuietBlockBelow : kQuietBlockAbove);
+            mSlopeBoxes.insert(mSlopeBoxes.end(), L.slopeBoxes.begin(), L.slopeBoxes.end());
             for (const auto& q : L.quietRegions)
                 mSubIndex->tree().sparseFill(q.first, q.second ? kQuietBlockBelow : kQuietBlockAbove, true);
         }
@@ -690,6 +698,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     bool prevExact = true;    // iso: prevF was evaluated (false: only its sign is known, from a sub-cell bound)
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
+    const std::vector<SkipMask::SlopeBox>* slopeList = subAcc ? &S.skip->slopeList() : nullptr;
     const openvdb::Vec3d adi(std::abs(di[0]), std::abs(di[1]), std::abs(di[2]));
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
     const double invDt = 1.0 / dt;
@@ -768,53 +777,69 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             prevExact = true;
             if (!done && S.slopes) {
                 const bool above = f > 0.0f;
-                // |f| minus the sum over the blocks ahead of (slope bound of the block) x (length in it)
+                // |f| minus the sum over the cells ahead of (approach-rate bound of the cell) x (length in it)
                 // stays positive: no zero there, skip the lattice points it covers. Walks up to a few
-                // 8^3 blocks along the ray; stops at the first block without a bound.
+                // dozen cells along the ray (interesting 2^3 sub-cells with their derivative bounds,
+                // quiet ones, quiet 8^3 blocks); stops at the first cell without a bound.
                 double rem = std::abs(double(f)) * (1.0 - 1e-4) - 1e-5 * S.bgAbs;
                 double tc = 0.0;  // distance from p already proven zero-free
-                double gap = 0.0; // from tc to q, charged to q's block
+                double gap = 0.0; // from tc to q, charged to q's cell
                 openvdb::Vec3d q = p;
                 // Most samples lie close to the surface, where no jump of two lattice steps can be
-                // proven: judged by the slope of the last block walked (a guess that only decides
-                // whether to walk; the walk alone proves), they skip the walk.
+                // proven: judged by the rate of the last cell a walk started in (a guess that only
+                // decides whether to walk; the walk alone proves), they skip the walk.
                 if (rem < 2.0 * dt * lastLr) rem = 0.0;
-                for (int blk = 0; blk < 8 && rem > 0.0; ++blk) {
+                for (int step = 0; step < 32 && rem > 0.0; ++step) {
                     const openvdb::Coord ip = floorCoord(q);
                     const openvdb::Coord sb(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
                     if (sb != slopeBlock) {
                         slopeBlock = sb;
                         slopeIdx = subAcc->getValue(sb);
                     }
-                    // Rate at which f can approach the iso value along the ray in this block: the
+                    // Rate at which f can approach the iso value along the ray in this cell: the
                     // directional derivative lies in sum_a di_a [lo_a, hi_a].
                     double lr = 0.0;
+                    int cell = 2;
+                    bool quiet = false; // a quiet cell on f's side: no zero in it, but f may come close at its exit
                     if (slopeIdx >= 0) {
                         const SkipMask::SubCells& sc = (*subList)[std::size_t(slopeIdx)];
-                        if (!sc.hasSlopes()) break;
-                        for (int ax = 0; ax < 3; ++ax) {
-                            const double lo = sc.slopeLo[ax], hi = sc.slopeHi[ax];
-                            lr += above ? -di[ax] * (di[ax] > 0 ? lo : hi) : di[ax] * (di[ax] > 0 ? hi : lo);
+                        const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+                        if ((sc.interesting >> bit) & 1) {
+                            if (sc.slopes == SkipMask::SubCells::kNoSlopes) break;
+                            const SkipMask::SlopeBox& bx = (*slopeList)[sc.slopeIndex(bit)];
+                            for (int ax = 0; ax < 3; ++ax) {
+                                const double lo = bx.lo[ax], hi = bx.hi[ax];
+                                lr += above ? -di[ax] * (di[ax] > 0 ? lo : hi) : di[ax] * (di[ax] > 0 ? hi : lo);
+                            }
+                            lr = std::max(lr, 0.0);
+                        } else if ((((sc.below >> bit) & 1) != 0) == above) {
+                            break; // quiet on the other side of the iso value
+                        } else {
+                            quiet = true;
                         }
-                        lr = std::max(lr, 0.0);
                     } else if (slopeIdx == SkipMask::kQuietBlockAbove || slopeIdx == SkipMask::kQuietBlockBelow) {
-                        // quiet on f's side: no zero anywhere in it; on the other side: stop
                         if ((slopeIdx == SkipMask::kQuietBlockBelow) == above) break;
+                        cell = 8;
+                        quiet = true;
                     } else {
                         break;
                     }
-                    if (blk == 0) lastLr = lr;
-                    double texit = std::numeric_limits<double>::max(); // from q to this block's exit
+                    if (step == 0) lastLr = lr;
+                    double texit = std::numeric_limits<double>::max(); // from q to this cell's exit
                     for (int ax = 0; ax < 3; ++ax) {
-                        const double o = double(ip[ax] & ~7);
-                        const double te = (di[ax] > 0 ? o + 8.0 - q[ax] : o - q[ax]) * inv[ax];
+                        const double o = double(ip[ax] & ~(cell - 1));
+                        const double te = (di[ax] > 0 ? o + double(cell) - q[ax] : o - q[ax]) * inv[ax];
                         texit = std::min(texit, te);
                     }
                     const double seg = std::max(texit, 0.0) + gap;
+                    if (quiet) { // zero-free to its exit; beyond, what is left of |f| is not known
+                        tc += seg * (1.0 - 1e-9);
+                        break;
+                    }
                     if (lr * seg < rem) {
                         rem -= lr * seg;
                         tc += seg;
-                        // Step just past the exit face into the next block (its bound covers the gap).
+                        // Step just past the exit face into the next cell (its bound covers the gap).
                         gap = 1e-6 * dt;
                         q = p + di * (tc + gap);
                         continue;

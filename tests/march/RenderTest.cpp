@@ -216,40 +216,46 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
 TEST(SkipMask, SlopeBoundsHoldTheGradient)
 {
     // For the filters whose derivative weights are convex: the analytic gradient at random points
-    // of every block with derivative bounds lies within them, on a level set and on a density blob.
+    // of every interesting sub-cell lies within its derivative bounds, on a level set and on a density blob.
     const float iso = 0.3f;
     const std::vector<openvdb::FloatGrid::Ptr> grids{sphere(40.0f), fogBlob(false)};
     for (const auto& g : grids) {
         auto c = buildCoefficients(*g);
         std::mt19937 rng(5);
-        std::uniform_real_distribution<double> u8(0.0, 8.0);
+        std::uniform_real_distribution<double> u2(0.0, 2.0);
         for (Filter f : {Filter::BSplineInterp, Filter::BSplineApprox, Filter::Trilinear}) {
             SCOPED_TRACE(std::string(filterName(f)) + " on " + g->getName());
             ASSERT_TRUE(isValidPair(f, Gradient::Analytic));
             Sampler s(*g, c.get(), f, Gradient::Analytic);
             const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, true, iso);
             ASSERT_TRUE(m.subCellIndex());
-            std::size_t blocks = 0, tight = 0;
+            std::size_t cells = 0, tight = 0;
             for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
                 if (*it < 0) continue;
                 const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
-                ASSERT_TRUE(sc.hasSlopes()) << "every marked block has derivative bounds";
+                ASSERT_NE(sc.slopes, SkipMask::SubCells::kNoSlopes) << "every marked block has derivative bounds";
                 const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-                for (int n = 0; n < 16; ++n) {
-                    const Sample smp = s.sample(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
-                    for (int a = 0; a < 3; ++a) {
-                        ASSERT_GE(smp.gradient[a], sc.slopeLo[a]) << "block " << o << " axis " << a;
-                        ASSERT_LE(smp.gradient[a], sc.slopeHi[a]) << "block " << o << " axis " << a;
+                for (int bit = 0; bit < 64; ++bit) {
+                    if (!((sc.interesting >> bit) & 1)) continue;
+                    ASSERT_LT(sc.slopeIndex(bit), m.slopeList().size());
+                    const SkipMask::SlopeBox& bx = m.slopeList()[sc.slopeIndex(bit)];
+                    const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3), o.z() + 2 * (bit & 3));
+                    for (int n = 0; n < 4; ++n) {
+                        const Sample smp = s.sample(cell + openvdb::Vec3d(u2(rng), u2(rng), u2(rng)) * 0.99999);
+                        for (int a = 0; a < 3; ++a) {
+                            ASSERT_GE(smp.gradient[a], bx.lo[a]) << "sub-cell " << bit << " of block " << o << " axis " << a;
+                            ASSERT_LE(smp.gradient[a], bx.hi[a]) << "sub-cell " << bit << " of block " << o << " axis " << a;
+                        }
                     }
+                    // and they bound a distance field's slopes closely (1 per voxel; the prefilter's
+                    // ringing at the clamp of the narrow band adds up to about 1.3 here)
+                    if (g->getGridClass() == openvdb::GRID_LEVEL_SET)
+                        for (int a = 0; a < 3; ++a) tight += (bx.lo[a] >= -2.5f && bx.hi[a] <= 2.5f) ? 1 : 0;
+                    ++cells;
                 }
-                // and they bound a distance field's slopes (1 per voxel, plus the prefilter's ringing
-                // at the clamp of the narrow band, up to about 2.3 here): not the data's whole range
-                if (g->getGridClass() == openvdb::GRID_LEVEL_SET)
-                    for (int a = 0; a < 3; ++a) tight += (sc.slopeLo[a] >= -2.5f && sc.slopeHi[a] <= 2.5f) ? 1 : 0;
-                ++blocks;
             }
-            EXPECT_GT(blocks, 8u);
-            if (g->getGridClass() == openvdb::GRID_LEVEL_SET) EXPECT_EQ(tight, 3 * blocks);
+            EXPECT_GT(cells, 64u);
+            if (g->getGridClass() == openvdb::GRID_LEVEL_SET) EXPECT_EQ(tight, 3 * cells);
         }
     }
 }
@@ -403,6 +409,46 @@ TEST(Camera, RaysAndErrors)
     o.fovY = 40;
     o.width = 0;
     EXPECT_THROW(Camera(o, box), Error);
+}
+
+TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
+{
+    // Oblique and grazing rays from all around: the jumps the skip mask proves (quiet cells, slope
+    // walks through sub-cells and blocks) land on the same first crossing as plain stepping.
+    constexpr int kRays = 20000;
+    struct RayScene {
+        openvdb::FloatGrid::Ptr grid;
+        float iso, aim; // rays aim at points within aim of the centre
+    };
+    // (the sphere of vdb_tool -sphere d=256, where a walk once crossed a quiet sub-cell and kept the
+    // budget of |f| it started with: 72 of 750k hit rays were wrong)
+    const std::vector<RayScene> scenes{{sphere(125.0f), 0.0f, 130.0f}, {fogBlob(false), 0.3f, 12.0f}};
+    for (const RayScene& sc : scenes) {
+        SCOPED_TRACE(sc.grid->getName());
+        auto c = buildCoefficients(*sc.grid);
+        Sampler s(*sc.grid, c.get(), Filter::BSplineInterp, Gradient::Analytic);
+        MarchOptions mo;
+        mo.iso = sc.iso;
+        mo.wantNormal = true;
+        RayMarcher skipping(s, mo);
+        mo.skip = false;
+        RayMarcher plain(s, mo);
+        std::mt19937 rng(3);
+        std::normal_distribution<double> nd;
+        std::uniform_real_distribution<double> u(-sc.aim, sc.aim);
+        std::size_t hits = 0;
+        for (int n = 0; n < kRays; ++n) {
+            openvdb::Vec3d o(nd(rng), nd(rng), nd(rng));
+            o *= 3.0 * sc.aim / o.length();
+            const openvdb::Vec3d d = openvdb::Vec3d(u(rng), u(rng), u(rng)) - o;
+            const RayResult a = skipping.trace(o, d), b = plain.trace(o, d);
+            ASSERT_EQ(a.depth, b.depth) << "ray " << n << " from " << o << " along " << d;
+            ASSERT_EQ(a.rgba, b.rgba) << "ray " << n;
+            hits += std::isfinite(b.depth) ? 1 : 0;
+        }
+        EXPECT_GT(hits, std::size_t(kRays / 8));
+        EXPECT_LT(hits, std::size_t(kRays - kRays / 100)) << "some rays miss (grazing ones among them)";
+    }
 }
 
 TEST(RayMarcher, AxisAlignedRaysHitTheSphere)

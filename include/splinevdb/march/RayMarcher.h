@@ -93,23 +93,33 @@ public:
     /// @brief Like the other constructor; also bounds the 2^3-voxel sub-cells of every marked block
     /// (see SubCells), recording for the uninteresting ones whether their bound lies below
     /// @a reference, and with @a withSlopes (and a filter with convex derivative weights) bounds the
-    /// block's partial derivatives (SubCells::slopeLo, slopeHi).
+    /// partial derivatives over each interesting sub-cell (SlopeBox).
     SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
              float reference);
 
+    /// @brief Bounds of the index-space partial derivatives df/dx, df/dy, df/dz over a set of floor positions.
+    /// @details For the B-splines and trilinear the derivative along an axis is a convex combination
+    /// of first differences of the stencil values, so the least and greatest difference over the
+    /// positions' stencils bound it (plus float rounding); a directional derivative then lies in
+    /// the interval sum over the axes.
+    struct SlopeBox {
+        openvdb::Vec3f lo{0.0f}; ///< least df/dx, df/dy, df/dz (index units)
+        openvdb::Vec3f hi{0.0f}; ///< greatest df/dx, df/dy, df/dz (index units)
+    };
     /// @brief The 4x4x4 sub-cells of 2^3 floor positions inside one marked 8^3 block.
     /// @details Bit (sx << 4) | (sy << 2) | sz stands for the floor positions origin + 2 * (sx, sy, sz) + {0,1}^3.
-    /// The derivative bounds: for the B-splines and trilinear the derivative along an axis is a
-    /// convex combination of first differences of the stencil values, so the least and greatest
-    /// difference over the block's stencil bound it; a directional derivative lies in the
-    /// interval sum of the axes' (index units, signed).
     struct SubCells {
+        /// @brief slopes value of a block without derivative bounds.
+        static constexpr std::uint32_t kNoSlopes = ~std::uint32_t(0);
         std::uint64_t interesting = ~std::uint64_t(0); ///< the sub-cell's value bound satisfies the predicate
         std::uint64_t below = 0;                       ///< not interesting and its bound lies below the reference
-        openvdb::Vec3f slopeLo{1.0f};  ///< least df/dx, df/dy, df/dz over the block (index units); above slopeHi = not built
-        openvdb::Vec3f slopeHi{-1.0f}; ///< greatest df/dx, df/dy, df/dz over the block (index units)
-        /// @brief True when the derivative bounds were built.
-        bool hasSlopes() const { return slopeLo[0] <= slopeHi[0]; }
+        /// Index in slopeList() of the SlopeBox of the first interesting sub-cell; the others follow in bit order.
+        std::uint32_t slopes = kNoSlopes;
+        /// @brief Index in slopeList() of interesting sub-cell @a bit's SlopeBox (with slopes built).
+        std::uint32_t slopeIndex(int bit) const
+        {
+            return slopes + std::uint32_t(__builtin_popcountll(interesting & ((std::uint64_t(1) << bit) - 1)));
+        }
     };
     /// @brief Index into subCellList() of each marked block (with slopes: of every marked block; without:
     /// of those with a quiet sub-cell), one voxel per block at (origin >> 3);
@@ -122,6 +132,8 @@ public:
     static constexpr int kQuietBlockBelow = -3;
     /// @brief Sub-cell bounds of the marked blocks, indexed through subCellIndex().
     const std::vector<SubCells>& subCellList() const { return mSub; }
+    /// @brief Derivative bounds of the interesting sub-cells, indexed through SubCells::slopeIndex().
+    const std::vector<SlopeBox>& slopeList() const { return mSlopeBoxes; }
     /// @brief Number of marked blocks' sub-cells whose bound is not interesting.
     std::size_t quietSubCells() const { return mQuietSubCells; }
 
@@ -132,6 +144,7 @@ private:
     openvdb::BoolGrid::Ptr mMask;
     openvdb::Int32Grid::Ptr mSubIndex;
     std::vector<SubCells> mSub;
+    std::vector<SlopeBox> mSlopeBoxes;
     std::size_t mQuietSubCells = 0;
     bool mBackgroundInteresting = false;
     std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
