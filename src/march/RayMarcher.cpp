@@ -190,6 +190,19 @@ CoordBBox floorBounds(const openvdb::FloatGrid& g, Filter f)
     return CoordBBox(nodes.min().offsetBy(-s.second), nodes.max().offsetBy(-s.first));
 }
 
+/// Sub-cell bits (SkipMask::SubCells) of each 4^3 quadrant of a block, quadrant (qx << 2) | (qy << 1) | qz.
+constexpr std::uint64_t quadrantMask(int q)
+{
+    std::uint64_t m = 0;
+    for (int d = 0; d < 8; ++d) {
+        const int sx = 2 * ((q >> 2) & 1) + ((d >> 2) & 1), sy = 2 * ((q >> 1) & 1) + ((d >> 1) & 1), sz = 2 * (q & 1) + (d & 1);
+        m |= std::uint64_t(1) << ((sx << 4) | (sy << 2) | sz);
+    }
+    return m;
+}
+constexpr std::uint64_t kQuadrant[8] = {quadrantMask(0), quadrantMask(1), quadrantMask(2), quadrantMask(3),
+                                        quadrantMask(4), quadrantMask(5), quadrantMask(6), quadrantMask(7)};
+
 /// floor of a position known to lie well inside int range, without a libm call.
 inline openvdb::Coord floorCoord(const openvdb::Vec3d& p)
 {
@@ -905,7 +918,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // Consecutive lattice points mostly share an 8^3 block: its sub-cell entry is looked up once.
     openvdb::Coord lastBlock(std::numeric_limits<int>::min());
     int lastIdx = -1;
-    // @a cell gets the size of the quiet cell: a 2^3 sub-cell, or a whole quiet 8^3 block.
+    // @a cell gets the size of the quiet cell: a 2^3 sub-cell, a 4^3 quadrant of them, or a whole quiet 8^3 block.
     auto quietAt = [&](const openvdb::Vec3d& p, bool& below, openvdb::Coord& ip, int& cell) {
         ip = floorCoord(p);
         const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
@@ -925,10 +938,13 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];
         if ((sc.interesting >> bit) & 1) return false;
         below = (sc.below >> bit) & 1;
+        // The 4^3 quadrant of the block around it, when all of its 8 sub-cells are quiet on the same side.
+        const std::uint64_t quad = kQuadrant[((bit >> 3) & 4) | ((bit >> 2) & 2) | ((bit >> 1) & 1)];
+        if (!(sc.interesting & quad) && (sc.below & quad) == (below ? quad : 0)) cell = 4;
         return true;
     };
 
-    // Last lattice index inside the quiet cell (a 2^3 sub-cell or an 8^3 block, floor origin c)
+    // Last lattice index inside the quiet cell (a 2^3 sub-cell, a 4^3 quadrant or an 8^3 block, floor origin c)
     // when lattice point k lies in it: the cell's bound holds on its closed box [c, c + cell],
     // so every lattice point before the ray's exit from it is quiet alike.
     auto lastInQuietCell = [&](std::int64_t k, const openvdb::Coord& ip, int cell) {
