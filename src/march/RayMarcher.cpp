@@ -716,10 +716,11 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
     const double invDt = 1.0 / dt;
 
+    const LightFrame frame = lightFrame(d, O.shading); // light and half vectors of this ray
     auto shadeHit = [&](double th, const openvdb::Vec3f& gradient) {
         const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(gradient));
         const openvdb::Vec3d n = surfaceNormal(gw, O.normals, d, O.twoSided);
-        const openvdb::Vec3f c = blinnPhong(O.shading.surfaceColor, n, d, O.shading);
+        const openvdb::Vec3f c = blinnPhong(O.shading.surfaceColor, n, frame, O.shading);
         res.rgba = openvdb::Vec4f(c[0], c[1], c[2], 1.0f);
         res.normal = openvdb::Vec3f(n);
         res.depth = float(th);
@@ -896,7 +897,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                 if (!haveSample) s = smp.sample(p);
                 const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
                 n = surfaceNormal(gw, O.normals, d, true);
-                const openvdb::Vec3f lit = blinnPhong(c, n, d, O.shading);
+                const openvdb::Vec3f lit = blinnPhong(c, n, frame, O.shading);
                 float w = s.gradient.length() / S.gradRef;
                 w = std::isfinite(w) ? std::min(std::max(w, 0.0f), 1.0f) : 0.0f;
                 c = c * (1.0f - w) + lit * w;

@@ -36,23 +36,27 @@ double powShininess(double x, float e)
 }
 } // namespace
 
-openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const openvdb::Vec3d& rayDir,
-                          const ShadingOptions& opt)
+LightFrame lightFrame(const openvdb::Vec3d& rayDir, const ShadingOptions& opt)
 {
+    LightFrame f;
     const openvdb::Vec3d v = -rayDir; // toward the eye
     openvdb::Vec3d l = opt.headlight ? v : opt.lightDir;
     const double ll = l.length();
-    l = ll > 0.0 && std::isfinite(ll) ? l / ll : v;
-    const double ndl = n.dot(l);
+    f.light = ll > 0.0 && std::isfinite(ll) ? l / ll : v;
+    const openvdb::Vec3d h = f.light + v;
+    const double hl = h.length();
+    if (hl > 1e-12) f.half = h / hl;
+    return f;
+}
+
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const LightFrame& frame,
+                          const ShadingOptions& opt)
+{
+    const double ndl = n.dot(frame.light);
     double diff = 0.0, spec = 0.0;
     if (ndl > 0.0) {
         diff = ndl;
-        openvdb::Vec3d h = l + v;
-        const double hl = h.length();
-        if (hl > 1e-12) {
-            const double ndh = std::max(0.0, n.dot(h / hl));
-            spec = powShininess(ndh, opt.shininess);
-        }
+        if (frame.half != openvdb::Vec3d(0.0)) spec = powShininess(std::max(0.0, n.dot(frame.half)), opt.shininess);
     }
     const float d = float(opt.ambient + opt.diffuse * diff);
     const float s = float(opt.specular * spec);
@@ -60,6 +64,12 @@ openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, c
     for (int i = 0; i < 3; ++i)
         if (!std::isfinite(c[i])) c[i] = 0.0f;
     return c;
+}
+
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const openvdb::Vec3d& rayDir,
+                          const ShadingOptions& opt)
+{
+    return blinnPhong(base, n, lightFrame(rayDir, opt), opt);
 }
 
 } // namespace splinevdb

@@ -255,7 +255,9 @@ TEST(SkipMask, SlopeBoundsHoldTheGradient)
                 }
             }
             EXPECT_GT(cells, 64u);
-            if (g->getGridClass() == openvdb::GRID_LEVEL_SET) EXPECT_EQ(tight, 3 * cells);
+            if (g->getGridClass() == openvdb::GRID_LEVEL_SET) {
+                EXPECT_EQ(tight, 3 * cells);
+            }
         }
     }
 }

@@ -41,4 +41,17 @@ openvdb::Vec3d surfaceNormal(const openvdb::Vec3d& gradient, NormalConvention co
 openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const openvdb::Vec3d& rayDir,
                           const ShadingOptions& opt);
 
+/// @brief The unit light and half vectors of one view ray, for shading many samples along it.
+struct LightFrame {
+    openvdb::Vec3d light{0.0};   ///< unit direction toward the light
+    openvdb::Vec3d half{0.0};    ///< unit half vector between light and eye (zero when they are opposite)
+};
+
+/// @brief The LightFrame of unit ray direction @a rayDir under @a opt.
+LightFrame lightFrame(const openvdb::Vec3d& rayDir, const ShadingOptions& opt);
+
+/// @brief blinnPhong() with the ray's light and half vectors computed once (the same result).
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const LightFrame& frame,
+                          const ShadingOptions& opt);
+
 } // namespace splinevdb
