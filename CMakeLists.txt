@@ -59,6 +59,12 @@ set(SPLINEVDB_IMAGE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/TiffStackReaderOiio.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/ImagePluginEntry.cpp)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_IMAGE_SOURCES})
+# The GDCM code too (src/detail/DicomPlugin.h): GDCM, OpenSSL and its dictionaries cost about
+# 30 ms at every process start.
+set(SPLINEVDB_DICOM_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomReaderGdcm.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/DicomPluginEntry.cpp)
+list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_DICOM_SOURCES})
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
 add_library(splinevdb::splinevdb ALIAS splinevdb)
 target_include_directories(splinevdb PUBLIC
@@ -95,9 +101,22 @@ find_path(GDCM_INCLUDE_DIR gdcmImageReader.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
 find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
 find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
 find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
-target_include_directories(splinevdb PRIVATE ${GDCM_INCLUDE_DIR})
-target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY}
-  ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})
+target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY})
+set(SPLINEVDB_GDCM_LIBRARIES ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})
+if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+  add_library(splinevdb_dicom MODULE ${SPLINEVDB_DICOM_SOURCES})
+  set_target_properties(splinevdb_dicom PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_dicom
+    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
+  target_compile_options(splinevdb_dicom PRIVATE ${SPLINEVDB_WARNINGS})
+  target_include_directories(splinevdb_dicom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${GDCM_INCLUDE_DIR})
+  target_link_libraries(splinevdb_dicom PRIVATE splinevdb ${SPLINEVDB_GDCM_LIBRARIES})
+  add_custom_target(splinevdb_dicom_plugin ALL DEPENDS splinevdb_dicom)
+else()
+  target_sources(splinevdb PRIVATE ${SPLINEVDB_DICOM_SOURCES})
+  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_DICOM_BUILTIN)
+  target_include_directories(splinevdb PRIVATE ${GDCM_INCLUDE_DIR})
+  target_link_libraries(splinevdb PRIVATE ${SPLINEVDB_GDCM_LIBRARIES})
+endif()
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI
@@ -108,6 +127,9 @@ if(SPLINEVDB_CLI_SOURCES)
   target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
   target_link_libraries(splinevdb_cli PRIVATE splinevdb CLI11::CLI11 glm::glm)
   target_link_options(splinevdb_cli PRIVATE -Wl,--as-needed)
+  if(TARGET splinevdb_dicom)
+    add_dependencies(splinevdb_cli splinevdb_dicom)
+  endif()
   if(TARGET splinevdb_image)
     add_dependencies(splinevdb_cli splinevdb_image)
   endif()
@@ -120,6 +142,9 @@ install(TARGETS splinevdb EXPORT splinevdbTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+if(TARGET splinevdb_dicom)
+  install(TARGETS splinevdb_dicom LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 if(TARGET splinevdb_image)
   install(TARGETS splinevdb_image LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endif()

@@ -1,0 +1,35 @@
+// Loads plugin modules next to the library (see PluginLoader.h).
+#include "PluginLoader.h"
+
+#include <splinevdb/util/Error.h>
+
+#include <dlfcn.h>
+
+#include <filesystem>
+
+namespace splinevdb {
+namespace detail {
+
+const void* loadPluginEntry(const char* file, const char* entry, const std::string& what)
+{
+    // Next to this library (build tree and install tree alike), else the loader's search path.
+    std::string path = file;
+    Dl_info info;
+    if (dladdr(reinterpret_cast<void*>(&loadPluginEntry), &info) && info.dli_fname)
+        path = (std::filesystem::path(info.dli_fname).parent_path() / file).string();
+    void* h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) h = dlopen(file, RTLD_NOW | RTLD_LOCAL);
+    if (!h) {
+        const char* e = dlerror();
+        throw Error(path, "cannot load splinevdb's " + what + ": " + (e ? e : "unknown error")
+                              + ": expected it next to libsplinevdb.so");
+    }
+    using Entry = const void* (*)();
+    auto fn = reinterpret_cast<Entry>(dlsym(h, entry));
+    const void* p = fn ? fn() : nullptr;
+    if (!p) throw Error(path, std::string("is not a splinevdb plugin: it has no ") + entry + "()");
+    return p;
+}
+
+} // namespace detail
+} // namespace splinevdb
