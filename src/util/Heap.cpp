@@ -16,7 +16,7 @@ namespace splinevdb {
 HeapSetup useHugePageHeap(std::size_t reserveBytes)
 {
     HeapSetup out;
-#if defined(__GLIBC__) && defined(__linux__) && defined(MADV_HUGEPAGE) && defined(M_ARENA_MAX)
+#if defined(__GLIBC__) && defined(__linux__) && defined(MADV_HUGEPAGE) && defined(M_TOP_PAD)
     static bool called = false;
     if (called) { out.why = "already called"; return out; }
     called = true;
@@ -27,10 +27,10 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
         if (!f || mode.find("[never]") != std::string::npos) { out.why = "transparent huge pages are off"; return out; }
     }
     constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
-    // One arena (the main one, grown by brk): the worker threads' allocations land in the
-    // advised range too. Blocks up to the largest mmap threshold glibc allows (32 MiB) come
-    // from the heap; freed memory stays for reuse (no trimming).
-    mallopt(M_ARENA_MAX, 1);
+    // The main arena (grown by brk) gets the advised range; threads that allocate while it is
+    // busy get arenas of their own, as usual (one arena for all made a 2-core render no faster,
+    // and would serialise many-core builds on its lock). Blocks up to the largest mmap
+    // threshold glibc allows (32 MiB) come from the heap; freed memory stays for reuse (no trimming).
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, int(~0u >> 1));
     // Grow the heap once by the reserve: the next extension adds M_TOP_PAD beyond the request.
@@ -38,7 +38,7 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
     const struct mallinfo2 mi = mallinfo2();
     void* p = std::malloc(mi.keepcost + (std::size_t(1) << 16)); // larger than the top chunk: extends the heap
     void* end = sbrk(0);
-    mallopt(M_TOP_PAD, 0);
+    mallopt(M_TOP_PAD, 128 * 1024); // glibc's default again (mallopt(3))
     if (!p || end == reinterpret_cast<void*>(-1)) {
         std::free(p);
         out.why = "the heap could not grow";

@@ -13,15 +13,15 @@ struct HeapSetup {
     const char* why = "";    ///< why not, when hugePages is false
 };
 
-/// @brief Makes glibc malloc serve this process from one arena whose heap is reserved ahead
-/// (@a reserveBytes of address space) and advised for transparent huge pages, and keeps
-/// freed memory for reuse instead of returning it to the system.
+/// @brief Makes glibc malloc's main heap reserved ahead (@a reserveBytes of address space) and
+/// advised for transparent huge pages, and keeps freed memory for reuse instead of returning
+/// it to the system.
 ///
 /// A tree build touches its memory once, leaf by leaf: with 4 KiB pages that is a page fault
 /// per 4 KiB, which costs more than the arithmetic on it (a 256^3 level-set render takes about
-/// 45 000 faults; with huge pages about 16 000). This is what glibc's
-/// `GLIBC_TUNABLES=glibc.malloc.hugetlb=1` does, set up from inside the process. Call it
-/// first in main(), before threads allocate (their arenas are made then); once per process.
+/// 45 000 faults; with the main heap on huge pages about 16 000). It is the main-heap part of
+/// glibc's `GLIBC_TUNABLES=glibc.malloc.hugetlb=1`, set up from inside the process; threads'
+/// own arenas keep 4 KiB pages. Call it first in main(); once per process.
 /// Does nothing (and says why) without glibc, without transparent huge pages (mode "never"),
 /// or when the heap cannot grow. The memory a process frees is not returned until it exits:
 /// meant for tools that run one job, not for long-lived processes.
