@@ -712,7 +712,6 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
     const std::vector<SkipMask::SlopeBox>* slopeList = subAcc ? &S.skip->slopeList() : nullptr;
-    const openvdb::Vec3d adi(std::abs(di[0]), std::abs(di[1]), std::abs(di[2]));
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
     const double invDt = 1.0 / dt;
 
@@ -768,10 +767,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         shadeHit(x, sx.gradient);
     };
 
-    openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last slope-bound block looked up
+    openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last block the slope walk looked up
     int slopeIdx = -1;                                            // its subCellIndex() entry
     bool prevVisible = false; // DVR: the last sample had non-zero opacity
-    double lastLr = 0.0;      // iso: slope bound along the ray of the last block walked
+    double lastLr = 0.0;      // iso: approach-rate bound of the cell the last walk started in
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
         last = k;
