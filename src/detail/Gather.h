@@ -6,6 +6,10 @@
 
 #include <openvdb/openvdb.h>
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
 #include <cstring>
 #include <limits>
@@ -66,14 +70,34 @@ inline void rangeOfBox(AccessorT& acc, const openvdb::CoordBBox& box, float& lo,
     constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
     constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
     const openvdb::Coord d = box.dim();
+#ifdef __SSE2__
+    // Whole leaf rows (8 values) two vectors at a time: min(v, lo) keeps lo for a NaN v, as std::min(lo, v) does.
+    __m128 vlo = _mm_set1_ps(lo), vhi = _mm_set1_ps(hi);
+#endif
     forEachLeafPiece(acc, box.min(), d.x(), d.y(), d.z(), [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
         if (!buf) { lo = std::min(lo, v); hi = std::max(hi, v); return; }
         for (int x = x0; x < x1; ++x)
             for (int y = y0; y < y1; ++y) {
                 const float* row = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog);
+#ifdef __SSE2__
+                if (z1 - z0 == kMask + 1) {
+                    const __m128 a = _mm_loadu_ps(row), b = _mm_loadu_ps(row + 4);
+                    vlo = _mm_min_ps(a, vlo);
+                    vlo = _mm_min_ps(b, vlo);
+                    vhi = _mm_max_ps(a, vhi);
+                    vhi = _mm_max_ps(b, vhi);
+                    continue;
+                }
+#endif
                 for (int z = z0; z < z1; ++z) { lo = std::min(lo, row[z & kMask]); hi = std::max(hi, row[z & kMask]); }
             }
     });
+#ifdef __SSE2__
+    alignas(16) float l4[4], h4[4];
+    _mm_store_ps(l4, vlo);
+    _mm_store_ps(h4, vhi);
+    for (int i = 0; i < 4; ++i) { lo = std::min(lo, l4[i]); hi = std::max(hi, h4[i]); }
+#endif
 }
 
 } // namespace detail
