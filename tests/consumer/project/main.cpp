@@ -1,13 +1,17 @@
 // A user's program: builds a grid, its B-spline coefficients, and checks that the
 // interpolating spline returns the data at a voxel centre; with an argument, also writes a PNG
-// there (the installed OpenImageIO plugin must load from the install tree).
+// there (the installed OpenImageIO plugin must load from the install tree); with a second, lists
+// the DICOM series of that directory (the installed GDCM plugin must load too).
 #include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/read/MedicalReaders.h>
+#include <splinevdb/util/Error.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/write/ImageWriter.h>
 #include <splinevdb/Version.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 int main(int argc, char** argv)
 {
@@ -30,6 +34,18 @@ int main(int argc, char** argv)
         splinevdb::writeImage(argv[1], img);
         if (splinevdb::readImageRGBA(argv[1]).width != 4) return 1;
         std::printf("image ok\n");
+    }
+    if (argc > 2) {
+        // An empty directory: GDCM's reader (in the plugin) says it holds no DICOM files.
+        try {
+            splinevdb::listDicomSeries(argv[2]);
+        } catch (const splinevdb::Error& e) {
+            if (!std::strstr(e.what(), "holds no DICOM image files")) {
+                std::printf("DICOM reader failed: %s\n", e.what());
+                return 1;
+            }
+            std::printf("dicom ok\n");
+        }
     }
     return 0;
 }
