@@ -203,6 +203,12 @@ constexpr std::uint64_t quadrantMask(int q)
 constexpr std::uint64_t kQuadrant[8] = {quadrantMask(0), quadrantMask(1), quadrantMask(2), quadrantMask(3),
                                         quadrantMask(4), quadrantMask(5), quadrantMask(6), quadrantMask(7)};
 
+/// Bit of SkipMask::SubCells for floor position @a ip (of its 8^3 block).
+inline int subCellBit(const openvdb::Coord& ip)
+{
+    return (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+}
+
 /// floor of a position known to lie well inside int range, without a libm call.
 inline openvdb::Coord floorCoord(const openvdb::Vec3d& p)
 {
@@ -273,7 +279,6 @@ struct BlockValues {
     float v[kMax * kMax * kMax];
     int nx = 0, ny = 0, nz = 0;
     openvdb::Coord o;
-    float at(int x, int y, int z) const { return v[(std::size_t(x) * ny + y) * nz + z]; }
 };
 
 /// Per-axis least and greatest v(p + e_a) - v(p) over the pairs inside the local box
@@ -457,6 +462,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     }
 
     const bool slopes = withSlopes && reference && convexDerivative(f);
+    mHasSlopes = slopes;
     struct Local {
         std::vector<Coord> leaves, tiles;
         std::vector<SubCells> subs;
@@ -576,7 +582,6 @@ struct RayMarcher::Shared {
     float bgAbs = 0.0f;    // |background| of the stencil grid, for rounding margins
     bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
     bool valueFromSample = false; // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
-    bool slopes = false;          // iso: the skip mask's blocks carry derivative bounds
 };
 
 struct RayMarcher::Impl {
@@ -639,7 +644,6 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
         s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
                                    opt.mode == RenderMode::Iso ? opt.iso : 0.0f));
         s->bounds = s->skip->bounds();
-        s->slopes = opt.mode == RenderMode::Iso && convexDerivative(sampler.filter()) && s->skip->subCellIndex();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
             s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
     } else {
@@ -712,8 +716,19 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
     const std::vector<SkipMask::SlopeBox>* slopeList = subAcc ? &S.skip->slopeList() : nullptr;
+    const bool slopes = subAcc && S.skip->hasSlopes(); // iso: the skip mask's sub-cells carry derivative bounds
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
     const double invDt = 1.0 / dt;
+    // Ray parameter from the point @a from to the exit of the aligned cell of side @a cell that
+    // holds floor position @a ip.
+    auto cellExit = [&](const openvdb::Vec3d& from, const openvdb::Coord& ip, int cell) {
+        double te = std::numeric_limits<double>::max();
+        for (int a = 0; a < 3; ++a) {
+            const double c = double(ip[a] & ~(cell - 1));
+            te = std::min(te, ((di[a] > 0 ? c + double(cell) : c) - from[a]) * inv[a]);
+        }
+        return te;
+    };
 
     const LightFrame frame = lightFrame(d, O.shading); // light and half vectors of this ray
     auto shadeHit = [&](double th, const openvdb::Vec3f& gradient) {
@@ -788,7 +803,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             }
             prevF = f;
             prevExact = true;
-            if (!done && S.slopes) {
+            if (!done && slopes) {
                 const bool above = f > 0.0f;
                 // |f| minus the sum over the cells ahead of (approach-rate bound of the cell) x (length in it)
                 // stays positive: no zero there, skip the lattice points it covers. Walks up to a few
@@ -816,7 +831,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     bool quiet = false; // a quiet cell on f's side: no zero in it, but f may come close at its exit
                     if (slopeIdx >= 0) {
                         const SkipMask::SubCells& sc = (*subList)[std::size_t(slopeIdx)];
-                        const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+                        const int bit = subCellBit(ip);
                         if ((sc.interesting >> bit) & 1) {
                             if (sc.slopes == SkipMask::SubCells::kNoSlopes) break;
                             const SkipMask::SlopeBox& bx = (*slopeList)[sc.slopeIndex(bit)];
@@ -838,13 +853,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                         break;
                     }
                     if (step == 0) lastLr = lr;
-                    double texit = std::numeric_limits<double>::max(); // from q to this cell's exit
-                    for (int ax = 0; ax < 3; ++ax) {
-                        const double o = double(ip[ax] & ~(cell - 1));
-                        const double te = (di[ax] > 0 ? o + double(cell) - q[ax] : o - q[ax]) * inv[ax];
-                        texit = std::min(texit, te);
-                    }
-                    const double seg = std::max(texit, 0.0) + gap;
+                    const double seg = std::max(cellExit(q, ip, cell), 0.0) + gap; // to this cell's exit
                     if (quiet) { // zero-free to its exit; beyond, what is left of |f| is not known
                         tc += seg * (1.0 - 1e-9);
                         break;
@@ -934,7 +943,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         }
         if (idx < 0) return false;
         cell = 2;
-        const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+        const int bit = subCellBit(ip);
         const SkipMask::SubCells& sc = (*subList)[std::size_t(idx)];
         if ((sc.interesting >> bit) & 1) return false;
         below = (sc.below >> bit) & 1;
@@ -948,11 +957,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // when lattice point k lies in it: the cell's bound holds on its closed box [c, c + cell],
     // so every lattice point before the ray's exit from it is quiet alike.
     auto lastInQuietCell = [&](std::int64_t k, const openvdb::Coord& ip, int cell) {
-        double te = std::numeric_limits<double>::max();
-        for (int a = 0; a < 3; ++a) {
-            const double c = double(ip[a] & ~(cell - 1));
-            te = std::min(te, ((di[a] > 0 ? c + double(cell) : c) - oi[a]) * inv[a]);
-        }
+        const double te = cellExit(oi, ip, cell);
         // te > t_k >= t0 here (up to rounding, which the comparison below absorbs): truncation is floor
         const double kk = std::min((te - t0) * invDt, double(K));
         const std::int64_t ke = kk > 0.0 ? std::int64_t(kk) : 0;

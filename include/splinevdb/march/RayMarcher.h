@@ -132,6 +132,8 @@ public:
     static constexpr int kQuietBlockBelow = -3;
     /// @brief Sub-cell bounds of the marked blocks, indexed through subCellIndex().
     const std::vector<SubCells>& subCellList() const { return mSub; }
+    /// @brief True when the interesting sub-cells carry derivative bounds (slopeList()).
+    bool hasSlopes() const { return mHasSlopes; }
     /// @brief Derivative bounds of the interesting sub-cells, indexed through SubCells::slopeIndex().
     const std::vector<SlopeBox>& slopeList() const { return mSlopeBoxes; }
     /// @brief Number of marked blocks' sub-cells whose bound is not interesting.
@@ -147,6 +149,7 @@ private:
     std::vector<SlopeBox> mSlopeBoxes;
     std::size_t mQuietSubCells = 0;
     bool mBackgroundInteresting = false;
+    bool mHasSlopes = false;
     std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
     double mBuildSeconds = 0.0;
 };
