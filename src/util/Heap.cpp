@@ -1,5 +1,6 @@
 #include <splinevdb/util/Heap.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
@@ -27,8 +28,8 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
         if (!f || mode.find("[never]") != std::string::npos) { out.why = "transparent huge pages are off"; return out; }
     }
     constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
-    // The main arena (grown by brk) gets the advised range; threads that allocate while it is
-    // busy get arenas of their own, as usual (one arena for all made a 2-core render no faster,
+    // The main arena (grown by brk) gets the advised range; other threads get arenas of their
+    // own, as glibc gives them (one arena for all made a 2-core render no faster,
     // and would serialise many-core builds on its lock). Blocks up to the largest mmap
     // threshold glibc allows (32 MiB) come from the heap; freed memory stays for reuse (no trimming).
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
