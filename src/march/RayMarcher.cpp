@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 namespace splinevdb {
 
@@ -370,12 +371,102 @@ SkipMask::SubCells subCellsOf(const BlockValues& b, double widen, const SkipMask
     return out;
 }
 
+/// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
+/// its interesting sub-cells @a cells, from the block's values dilated by the value stencil;
+/// @a quiet counts the positions found not interesting.
+SkipMask::VoxelBits voxelBitsOf(const BlockValues& b, std::uint64_t cells, double widen,
+                                const SkipMask::Predicate& interesting, std::size_t& quiet)
+{
+    constexpr int K = BlockValues::kMax;
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    const int n = b.nz;
+    const int W = n - 8 + 1; // one floor position plus the stencil's reach
+    // Separable window ranges over z, then y, then x, eight z positions at a time in two 4-wide
+    // vectors; the selects are MinMax::add's std::min(lo, v) / std::max(hi, v), so NaNs are skipped alike.
+    typedef float v4 __attribute__((vector_size(16)));
+    auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
+    auto lo4 = [](v4 l, v4 v) { return v < l ? v : l; };
+    auto hi4 = [](v4 h, v4 v) { return h < v ? v : h; };
+    const v4 pinf = {inf, inf, inf, inf}, ninf = -pinf;
+    struct Row { v4 l[2], h[2]; };
+    Row zr[K][K], yr[K][8], vr[8][8];
+    for (int x = 0; x < n; ++x)
+        for (int y = 0; y < n; ++y) {
+            const float* row = &b.v[(std::size_t(x) * n + y) * n];
+            Row r{{pinf, pinf}, {ninf, ninf}};
+            for (int w = 0; w < W; ++w)
+                for (int q = 0; q < 2; ++q) {
+                    const v4 v = load(row + w + 4 * q);
+                    r.l[q] = lo4(r.l[q], v);
+                    r.h[q] = hi4(r.h[q], v);
+                }
+            zr[x][y] = r;
+        }
+    for (int x = 0; x < n; ++x)
+        for (int y0 = 0; y0 < 8; ++y0) {
+            Row r{{pinf, pinf}, {ninf, ninf}};
+            for (int w = 0; w < W; ++w)
+                for (int q = 0; q < 2; ++q) {
+                    r.l[q] = lo4(r.l[q], zr[x][y0 + w].l[q]);
+                    r.h[q] = hi4(r.h[q], zr[x][y0 + w].h[q]);
+                }
+            yr[x][y0] = r;
+        }
+    for (int x0 = 0; x0 < 8; ++x0)
+        for (int y0 = 0; y0 < 8; ++y0) {
+            Row r{{pinf, pinf}, {ninf, ninf}};
+            for (int w = 0; w < W; ++w)
+                for (int q = 0; q < 2; ++q) {
+                    r.l[q] = lo4(r.l[q], yr[x0 + w][y0].l[q]);
+                    r.h[q] = hi4(r.h[q], yr[x0 + w][y0].h[q]);
+                }
+            vr[x0][y0] = r;
+        }
+    auto vlo = [&](int x, int y, int z) { return vr[x][y].l[z >> 2][z & 3]; };
+    auto vhi = [&](int x, int y, int z) { return vr[x][y].h[z >> 2][z & 3]; };
+    SkipMask::VoxelBits out;
+    for (int bit = 0; bit < 64; ++bit) {
+        if (!((cells >> bit) & 1)) continue;
+        const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
+        // The union of the sub-cell's 8 position windows is its own (interesting) window: a
+        // position whose range is that union is interesting without asking.
+        MinMax all;
+        for (int d = 0; d < 8; ++d) {
+            all.add(vlo(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
+            all.add(vhi(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
+        }
+        for (int d = 0; d < 8; ++d) {
+            const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
+            MinMax m;
+            m.lo = vlo(x0, y0, z0);
+            m.hi = vhi(x0, y0, z0);
+            bool on = m.lo == all.lo && m.hi == all.hi;
+            if (!on) {
+                const Bound bd = widened(m, widen);
+                on = interesting(bd.lo, bd.hi);
+            }
+            if (on) out.interesting[x0] |= std::uint64_t(1) << ((y0 << 3) | z0);
+            else ++quiet;
+        }
+    }
+    return out;
+}
+
+bool allOn(const SkipMask::VoxelBits& v)
+{
+    for (std::uint64_t w : v.interesting)
+        if (w != ~std::uint64_t(0)) return false;
+    return true;
+}
+
 /// Sub-cells over the whole block at @a origin (not clipped to the bounds: the marcher may sample
 /// a floor position just outside, on the far face of the bounds) from one gather of the block's
-/// values; with @a slopes, the derivative bounds of its interesting sub-cells appended to @a boxes.
+/// values; with @a slopes, the derivative bounds of its interesting sub-cells appended to @a boxes;
+/// with @a voxels, its per-position bounds appended to @a voxelBits (@a quietVoxels counts the quiet ones).
 SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const Coord& origin,
                                const SkipMask::Predicate& interesting, float reference, bool slopes, BlockValues& b,
-                               std::vector<SkipMask::SlopeBox>& boxes)
+                               std::vector<SkipMask::SlopeBox>& boxes, bool voxels,
+                               std::vector<SkipMask::VoxelBits>& voxelBits, std::size_t& quietVoxels)
 {
     const auto s = valueSupport(f);
     b.o = origin.offsetBy(s.first);
@@ -389,23 +480,24 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
             if ((out.interesting >> bit) & 1)
                 boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
     }
+    if (voxels) voxelBits.push_back(voxelBitsOf(b, out.interesting, widen, interesting, quietVoxels));
     return out;
 }
 } // namespace
 
 SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
 {
-    build(stencilGrid, f, interesting, false, nullptr);
+    build(stencilGrid, f, interesting, false, nullptr, false);
 }
 
 SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-                   float reference)
+                   float reference, bool withVoxels)
 {
-    build(stencilGrid, f, interesting, withSlopes, &reference);
+    build(stencilGrid, f, interesting, withSlopes, &reference, withVoxels);
 }
 
 void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-                     const float* reference)
+                     const float* reference, bool withVoxels)
 {
     const auto t0 = std::chrono::steady_clock::now();
     const FloatTree& tree = stencilGrid.tree();
@@ -463,6 +555,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
 
     const bool slopes = withSlopes && reference && convexDerivative(f);
     mHasSlopes = slopes;
+    const bool voxels = withVoxels && reference;
+    mHasVoxels = voxels;
     struct Local {
         std::vector<Coord> leaves, tiles;
         std::vector<SubCells> subs;
@@ -470,7 +564,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         std::vector<std::pair<CoordBBox, bool>> quietRegions; // block-index boxes of uninteresting 128^3 regions
         std::unique_ptr<BlockValues> values{new BlockValues}; // a block's values, gathered for its bounds
         std::vector<SlopeBox> slopeBoxes;                     // of the interesting sub-cells of subs
-        std::size_t evaluated = 0;
+        std::vector<VoxelBits> voxelBits;                     // of the blocks of subs, with voxels
+        std::size_t evaluated = 0, quietVoxels = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, level1.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -514,7 +609,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
                 for (std::size_t j = before; j < L.leaves.size(); ++j) {
                     L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference, slopes, *L.values,
-                                                 L.slopeBoxes));
+                                                 L.slopeBoxes, voxels, L.voxelBits, L.quietVoxels));
                 }
             }
             // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
@@ -529,14 +624,17 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     if (reference) mSubIndex = openvdb::Int32Grid::create(-1);
     for (const Local& L : locals) {
         evaluated += L.evaluated;
+        mQuietVoxels += L.quietVoxels;
         if (reference) {
             auto ia = mSubIndex->getAccessor();
             for (std::size_t j = 0; j < L.leaves.size(); ++j) {
                 SubCells sc = L.subs[j];
-                if (!slopes && sc.interesting == ~std::uint64_t(0)) continue; // nothing to skip: leave it unknown
+                if (!slopes && sc.interesting == ~std::uint64_t(0) && !(voxels && !allOn(L.voxelBits[j])))
+                    continue; // nothing to skip: leave it unknown
                 ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), int(mSub.size()));
                 if (slopes) sc.slopes += std::uint32_t(mSlopeBoxes.size());
                 mSub.push_back(sc);
+                if (voxels) mVoxelBits.push_back(L.voxelBits[j]);
                 mQuietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
             }
             for (const auto& q : L.quiet)
@@ -641,8 +739,10 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     }
     }
     if (opt.skip) {
+        // Per-position bounds serve DVR and MIP, whose samples in a quiet position add nothing (an iso
+        // sample's sign matters, and near the surface a position's bound holds the iso value anyway).
         s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
-                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f));
+                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f, opt.mode != RenderMode::Iso));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
             s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
@@ -717,6 +817,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
     const std::vector<SkipMask::SlopeBox>* slopeList = subAcc ? &S.skip->slopeList() : nullptr;
     const bool slopes = subAcc && S.skip->hasSlopes(); // iso: the skip mask's sub-cells carry derivative bounds
+    // DVR, MIP: per-position bounds inside the interesting sub-cells
+    const std::vector<SkipMask::VoxelBits>* voxList = subAcc && S.skip->hasVoxels() ? &S.skip->voxelList() : nullptr;
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
     const double invDt = 1.0 / dt;
     // Ray parameter from the point @a from to the exit of the aligned cell of side @a cell that
@@ -990,6 +1092,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     }
                     continue;
                 }
+            } else if (voxList && lastIdx >= 0 && !(*voxList)[std::size_t(lastIdx)].at(ip)) {
+                // DVR/MIP: this sample's own stencil cannot reach a value that adds anything.
+                ++st.quiet;
+                continue;
             }
             process(k, t, p);
         }

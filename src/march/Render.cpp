@@ -218,13 +218,15 @@ std::string RenderStats::summary() const
     }
     else s << "coefficients: not needed by the filter\n";
     s << "skip mask: " << maskLeaves << " blocks of 8^3 + " << maskTiles << " node tiles (" << maskQuietSubCells
-      << " of their 2^3 sub-cells quiet), built in " << skipBuildSeconds << " s\n";
+      << " of their 2^3 sub-cells quiet";
+    if (maskQuietVoxels) s << ", and " << maskQuietVoxels << " single positions in the others";
+    s << "), built in " << skipBuildSeconds << " s\n";
     const double r = double(std::max<std::uint64_t>(rays.rays, 1));
     s << "rays: " << rays.rays << " in " << renderSeconds << " s = " << std::setprecision(0)
       << (renderSeconds > 0 ? double(rays.rays) / renderSeconds : 0.0) << " rays/s" << std::setprecision(2)
       << ", samples/ray " << double(rays.samples) / r << " (+" << double(rays.refineSamples) / r << " refinement)"
       << ", spans/ray " << double(rays.spans) / r << "; not evaluated/ray: " << double(rays.quiet) / r
-      << " in quiet sub-cells, " << double(rays.jumped) / r << " proven sign-constant by the slope bound (iso)\n";
+      << " in quiet sub-cells or positions, " << double(rays.jumped) / r << " proven sign-constant by the slope bound (iso)\n";
     const double skipped = rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;
     s << "ray length skipped: " << std::setprecision(1) << 100.0 * skipped << "% of the length inside the field's bounds\n";
     if (bandWidenedTo > 0)
@@ -340,6 +342,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
         st.maskLeaves = sm->leafCount();
         st.maskTiles = sm->tileCount();
         st.maskQuietSubCells = sm->quietSubCells();
+        st.maskQuietVoxels = sm->quietVoxels();
     }
 
     // Framing: the blocks the mode can see (the skip predicate's mask), else the active bounding box.

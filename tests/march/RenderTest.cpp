@@ -213,6 +213,54 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
     }
 }
 
+TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
+{
+    // For every filter: samples at random points whose floor is a position the per-position bounds
+    // call quiet never satisfy the predicate (a DVR-like threshold), and a position the bounds keep
+    // in a quiet sub-cell does not occur.
+    auto g = fogBlob(false);
+    auto c = buildCoefficients(*g);
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const float t = 0.3f;
+    const SkipMask::Predicate pred = [t](float, float hi) { return hi > t; };
+    for (Filter f : allFilters()) {
+        SCOPED_TRACE(filterName(f));
+        Sampler s(*g, c.get(), f, Gradient::None);
+        const SkipMask m(s.stencilGrid(), f, pred, false, 0.0f, true);
+        ASSERT_TRUE(m.hasVoxels());
+        ASSERT_EQ(m.voxelList().size(), m.subCellList().size());
+        EXPECT_GT(m.quietVoxels(), 0u);
+        std::size_t checked = 0, kept = 0;
+        for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+            if (*it < 0) continue;
+            const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+            const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
+            const SkipMask::VoxelBits& vb = m.voxelList()[std::size_t(*it)];
+            for (int x = 0; x < 8; ++x)
+                for (int y = 0; y < 8; ++y)
+                    for (int z = 0; z < 8; ++z) {
+                        const openvdb::Coord ip = o.offsetBy(x, y, z);
+                        const int bit = ((x >> 1) << 4) | ((y >> 1) << 2) | (z >> 1);
+                        if (vb.at(ip)) {
+                            ASSERT_TRUE((sc.interesting >> bit) & 1) << "position " << ip << " kept in a quiet sub-cell";
+                            ++kept;
+                            continue;
+                        }
+                        if (!((sc.interesting >> bit) & 1)) continue; // quiet with its sub-cell (tested above)
+                        for (int n = 0; n < 3; ++n) {
+                            const openvdb::Vec3d p = ip.asVec3d() + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999;
+                            const float v = s.value(p);
+                            ASSERT_FALSE(pred(v, v)) << "quiet position " << ip << ": value " << v << " at " << p;
+                            ++checked;
+                        }
+                    }
+        }
+        EXPECT_GT(checked, 300u);
+        EXPECT_GT(kept, 100u);
+    }
+}
+
 TEST(SkipMask, SlopeBoundsHoldTheGradient)
 {
     // For the filters whose derivative weights are convex: the analytic gradient at random points
@@ -298,6 +346,9 @@ TEST(Render, SkipMatchesNoSkipOnSeveralScenes)
         Scene s{"fog dvr", fogBlob(true), small()};
         s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
         s.opt.camera.eye = openvdb::Vec3d(10, 20, 90);
+        scenes.push_back(s);
+        s.name = "fog dvr mitchell";
+        s.opt.filter = Filter::Mitchell;
         scenes.push_back(s);
         s.name = "fog dvr bspline-approx improved-central";
         s.opt.filter = Filter::BSplineApprox;

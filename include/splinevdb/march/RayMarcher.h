@@ -12,7 +12,9 @@
 /// opacity; can exceed the MIP window) form a BoolGrid mask, built top-down
 /// (4096^3 and 128^3 regions become tiles or are pruned whole), and OpenVDB's
 /// VolumeRayIntersector (hierarchical DDA) returns the spans of each ray through
-/// it, skipping whole internal nodes and tiles.
+/// it, skipping whole internal nodes and tiles. Inside a marked block, 2^3 sub-cells, and
+/// for DVR and MIP single floor positions, carry their own bounds (SkipMask::SubCells,
+/// SkipMask::VoxelBits), so that samples there whose bound cannot matter are not evaluated.
 ///
 /// Identical images. Samples lie on one lattice t_k = t_in + k * step along each
 /// ray (t_in = entry into the region where the field differs from background);
@@ -92,10 +94,11 @@ public:
     double buildSeconds() const { return mBuildSeconds; }
     /// @brief Like the other constructor; also bounds the 2^3-voxel sub-cells of every marked block
     /// (see SubCells), recording for the uninteresting ones whether their bound lies below
-    /// @a reference, and with @a withSlopes (and a filter with convex derivative weights) bounds the
-    /// partial derivatives over each interesting sub-cell (SlopeBox).
+    /// @a reference, with @a withSlopes (and a filter with convex derivative weights) bounds the
+    /// partial derivatives over each interesting sub-cell (SlopeBox), and with @a withVoxels bounds
+    /// each floor position of the interesting sub-cells alone (VoxelBits).
     SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-             float reference);
+             float reference, bool withVoxels = false);
 
     /// @brief Bounds of the index-space partial derivatives df/dx, df/dy, df/dz over a set of floor positions.
     /// @details For the B-splines and trilinear the derivative along an axis is a convex combination
@@ -121,6 +124,19 @@ public:
             return slopes + std::uint32_t(__builtin_popcountll(interesting & ((std::uint64_t(1) << bit) - 1)));
         }
     };
+    /// @brief Which floor positions of a marked 8^3 block have an interesting value bound.
+    /// @details The bound of one floor position c is over the stencil the filter reads for samples
+    /// whose floor is c (4^3 values for the cubic filters), so it holds for those samples only, not
+    /// on the closed voxel [c, c + 1]. Bit ((y & 7) << 3) | (z & 7) of word x & 7 stands for the
+    /// position (x, y, z); positions outside the interesting sub-cells are 0 (quiet as their sub-cell).
+    struct VoxelBits {
+        std::uint64_t interesting[8] = {0, 0, 0, 0, 0, 0, 0, 0}; ///< per x row of the block: 8 y x 8 z bits
+        /// @brief True when floor position @a ip (inside this block) has an interesting bound.
+        bool at(const openvdb::Coord& ip) const
+        {
+            return (interesting[ip.x() & 7] >> (((ip.y() & 7) << 3) | (ip.z() & 7))) & 1;
+        }
+    };
     /// @brief Index into subCellList() of each marked block (with slopes: of every marked block; without:
     /// of those with a quiet sub-cell), one voxel per block at (origin >> 3);
     /// kQuietBlockAbove / kQuietBlockBelow for unmarked blocks of the evaluated regions whose whole
@@ -138,16 +154,24 @@ public:
     const std::vector<SlopeBox>& slopeList() const { return mSlopeBoxes; }
     /// @brief Number of marked blocks' sub-cells whose bound is not interesting.
     std::size_t quietSubCells() const { return mQuietSubCells; }
+    /// @brief True when the marked blocks carry per-position bounds (voxelList()).
+    bool hasVoxels() const { return mHasVoxels; }
+    /// @brief Per-position bounds of the marked blocks, indexed like subCellList().
+    const std::vector<VoxelBits>& voxelList() const { return mVoxelBits; }
+    /// @brief Number of floor positions of interesting sub-cells whose own bound is not interesting.
+    std::size_t quietVoxels() const { return mQuietVoxels; }
 
 private:
     void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-               const float* reference);
+               const float* reference, bool withVoxels);
     openvdb::CoordBBox mBounds;
     openvdb::BoolGrid::Ptr mMask;
     openvdb::Int32Grid::Ptr mSubIndex;
     std::vector<SubCells> mSub;
     std::vector<SlopeBox> mSlopeBoxes;
-    std::size_t mQuietSubCells = 0;
+    std::vector<VoxelBits> mVoxelBits;
+    std::size_t mQuietSubCells = 0, mQuietVoxels = 0;
+    bool mHasVoxels = false;
     bool mBackgroundInteresting = false;
     bool mHasSlopes = false;
     std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
@@ -186,7 +210,7 @@ struct RayStats {
     std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
     std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
     std::uint64_t jumped = 0;        ///< iso lattice samples proven sign-constant by the slope bound and not evaluated
-    std::uint64_t quiet = 0;         ///< lattice samples in sub-cells whose bound is not interesting, not evaluated
+    std::uint64_t quiet = 0;         ///< lattice samples in sub-cells (DVR, MIP: or positions) whose bound is not interesting, not evaluated
     double lengthInBounds = 0.0;     ///< world ray length inside bounds()
     double lengthMarched = 0.0;      ///< world ray length inside spans (equal to lengthInBounds without skipping)
     /// @brief Adds @a o to this.

@@ -67,6 +67,7 @@ struct RenderStats {
     std::size_t maskLeaves = 0;        ///< 8^3 blocks in the skip mask
     std::size_t maskTiles = 0;         ///< internal-node tiles in the skip mask
     std::size_t maskQuietSubCells = 0; ///< 2^3 sub-cells of the skip mask's blocks whose bound is not interesting
+    std::size_t maskQuietVoxels = 0;   ///< DVR/MIP: floor positions of interesting sub-cells whose own bound is not
     double renderSeconds = 0.0;        ///< time tracing rays
     double totalSeconds = 0.0;         ///< whole render() call
     std::size_t nonFinitePixels = 0;   ///< pixel channels that were not finite and were zeroed (a bug if non-zero)
