@@ -315,11 +315,36 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     }
     std::sort(outCells.begin(), outCells.end());
     const int R = (H + kLeafDim - 1) / kLeafDim;
+    // outCells dilated by R along z (and y), sorted: through a byte per leaf of their bounding box
+    // when that is small (a dense scan in sorted order), else by sorting the copies.
     auto dilated = [&](bool alongY) {
         std::vector<openvdb::Coord> cells;
-        cells.reserve(outCells.size() * std::size_t(2 * R + 1) * (alongY ? std::size_t(2 * R + 1) : 1));
+        if (outCells.empty()) return cells;
+        const int ry = alongY ? R : 0;
+        openvdb::CoordBBox bb;
+        for (const openvdb::Coord& c : outCells) bb.expand(c);
+        bb.min().offset(0, -ry, -R);
+        bb.max().offset(0, ry, R);
+        const openvdb::Coord d = bb.dim();
+        const std::uint64_t nx = std::uint64_t(d.x()), ny = std::uint64_t(d.y()), nz = std::uint64_t(d.z());
+        if (nx * ny * nz <= (std::uint64_t(1) << 24)) {
+            std::vector<unsigned char> on(std::size_t(nx * ny * nz), 0);
+            for (const openvdb::Coord& c : outCells) {
+                const openvdb::Coord l = c - bb.min();
+                for (int dy = -ry; dy <= ry; ++dy) {
+                    unsigned char* row = on.data() + (std::size_t(l.x()) * ny + std::size_t(l.y() + dy)) * nz + std::size_t(l.z());
+                    for (int dz = -R; dz <= R; ++dz) row[dz] = 1;
+                }
+            }
+            for (std::size_t i = 0; i < on.size(); ++i)
+                if (on[i])
+                    cells.emplace_back(bb.min().x() + int(i / (ny * nz)), bb.min().y() + int((i / nz) % ny),
+                                       bb.min().z() + int(i % nz));
+            return cells;
+        }
+        cells.reserve(outCells.size() * std::size_t(2 * R + 1) * std::size_t(2 * ry + 1));
         for (const openvdb::Coord& c : outCells)
-            for (int dy = alongY ? -R : 0; dy <= (alongY ? R : 0); ++dy)
+            for (int dy = -ry; dy <= ry; ++dy)
                 for (int dz = -R; dz <= R; ++dz) cells.push_back(c.offsetBy(0, dy, dz));
         tbb::parallel_sort(cells.begin(), cells.end());
         cells.erase(std::unique(cells.begin(), cells.end()), cells.end());

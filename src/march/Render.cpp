@@ -15,7 +15,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
-#include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <atomic>
@@ -128,22 +127,21 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const S
     });
     // Dilated by 3 voxels at leaf granularity: a kept block and its 26 neighbours, a tile's box
     // grown by one block on every side (the boxes are block-aligned: 3 voxels reach the next block).
-    std::vector<openvdb::Coord> near;
-    near.reserve(27 * leaves.size());
-    for (std::size_t i = 0; i < leaves.size(); ++i) {
-        if (!keep[i]) continue;
-        ++candidates;
-        const openvdb::Coord o = leaves[i]->origin();
-        for (int a = -8; a <= 8; a += 8)
-            for (int b = -8; b <= 8; b += 8)
-                for (int c = -8; c <= 8; c += 8) near.push_back(o.offsetBy(a, b, c));
-    }
-    tbb::parallel_sort(near.begin(), near.end());
-    near.erase(std::unique(near.begin(), near.end()), near.end());
+    // (The leaves come in tree order, so neighbours mostly share the accessor's cached nodes.)
     auto region = openvdb::MaskGrid::create(false);
     {
         auto acc = region->getAccessor();
-        for (const openvdb::Coord& o : near) acc.touchLeaf(o)->setValuesOn();
+        for (std::size_t i = 0; i < leaves.size(); ++i) {
+            if (!keep[i]) continue;
+            ++candidates;
+            const openvdb::Coord o = leaves[i]->origin();
+            for (int a = -8; a <= 8; a += 8)
+                for (int b = -8; b <= 8; b += 8)
+                    for (int c = -8; c <= 8; c += 8) {
+                        auto* leaf = acc.touchLeaf(o.offsetBy(a, b, c));
+                        if (!leaf->isValueMaskOn()) leaf->setValuesOn();
+                    }
+        }
     }
     auto it = grid.tree().cbeginValueAll();
     it.setMaxDepth(openvdb::FloatTree::ValueAllCIter::LEAF_DEPTH - 1);

@@ -194,6 +194,12 @@ TEST(SparseCoefficients, CostFollowsActiveVoxelsNotTheBoundingBox)
     EXPECT_EQ(cf->tree().leafCount(), 2 * cn->tree().leafCount());
     EXPECT_EQ(cf->activeVoxelCount(), 2 * cn->activeVoxelCount());
     EXPECT_LT(cf->memUsage(), 2.2 * cn->memUsage() + 1e6);
+    // The far pair's leaf bounding box is too large for the dense dilation bitmap, so its build
+    // takes the sorting path: the near blob's coefficients are the same bits either way.
+    auto facc = cf->getConstAccessor();
+    std::size_t compared = 0;
+    for (auto v = cn->cbeginValueOn(); v; ++v, ++compared) ASSERT_EQ(facc.getValue(v.getCoord()), *v) << v.getCoord();
+    EXPECT_EQ(compared, std::size_t(cn->activeVoxelCount()));
 }
 
 TEST(SparseCoefficients, InterpolatesTheDataThroughTheSampler)
