@@ -143,16 +143,21 @@ struct Bound {
     float lo, hi;
 };
 
-Bound widened(const MinMax& stored, double widen);
-
-Bound boundOf(const FloatTree& tree, Filter f, double widen, const CoordBBox& floorBox)
+/// std::nextafter(x, -inf) for a float, without the library call (the bounds of every block and position go through it).
+inline float nextDown(float x)
 {
-    const auto s = valueSupport(f);
-    CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
-    return widened(rangeTree(tree, box), widen);
+    if (!(x == x) || x == -std::numeric_limits<float>::infinity()) return x;
+    if (x == 0.0f) return -std::numeric_limits<float>::denorm_min();
+    std::uint32_t u;
+    std::memcpy(&u, &x, sizeof(u));
+    u = x > 0.0f ? u - 1 : u + 1;
+    std::memcpy(&x, &u, sizeof(x));
+    return x;
 }
+/// std::nextafter(x, +inf) for a float.
+inline float nextUp(float x) { return -nextDown(-x); }
 
-Bound widened(const MinMax& stored, double widen)
+inline Bound widened(const MinMax& stored, double widen)
 {
     Bound b;
     b.stored = stored;
@@ -166,9 +171,16 @@ Bound widened(const MinMax& stored, double widen)
     const double e = 1e-5 * widen * std::max(std::abs(lo), std::abs(hi));
     b.lo = float(lo - e);
     b.hi = float(hi + e);
-    if (double(b.lo) > lo - e) b.lo = std::nextafter(b.lo, -std::numeric_limits<float>::infinity());
-    if (double(b.hi) < hi + e) b.hi = std::nextafter(b.hi, std::numeric_limits<float>::infinity());
+    if (double(b.lo) > lo - e) b.lo = nextDown(b.lo);
+    if (double(b.hi) < hi + e) b.hi = nextUp(b.hi);
     return b;
+}
+
+Bound boundOf(const FloatTree& tree, Filter f, double widen, const CoordBBox& floorBox)
+{
+    const auto s = valueSupport(f);
+    CoordBBox box(floorBox.min().offsetBy(s.first), floorBox.max().offsetBy(s.second));
+    return widened(rangeTree(tree, box), widen);
 }
 
 /// Inclusive box of floor positions whose samples can read a value that is not the background.
@@ -729,7 +741,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     }
     case RenderMode::Dvr: {
         const TransferFunction* tf = &s->opt.tf;
-        pred = [tf](float lo, float hi) { return tf->maxOpacity(lo, hi) > 0.0f; };
+        pred = [tf](float lo, float hi) { return tf->mayBeVisible(lo, hi); };
         break;
     }
     case RenderMode::Mip: {

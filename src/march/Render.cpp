@@ -293,7 +293,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
                 const float iso = st.iso;
                 pred = [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
             } else if (st.mode == RenderMode::Dvr) {
-                pred = [&tf](float lo, float hi) { return tf.maxOpacity(lo, hi) > 0.0f; };
+                pred = [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
             }
             openvdb::MaskGrid::Ptr region;
             if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);

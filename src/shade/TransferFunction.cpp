@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -194,6 +195,31 @@ TransferFunction::TransferFunction(std::vector<TFPoint> points, bool normalized,
     for (std::size_t i = 0; i < mPoints.size(); ++i)
         checkPoint(mPoints[i], (mName.empty() ? std::string("transfer function") : mName) + " point " + std::to_string(i + 1));
     std::stable_sort(mPoints.begin(), mPoints.end(), [](const TFPoint& a, const TFPoint& b) { return a.value < b.value; });
+    // Where the opacity can be non-zero: the segments with a non-zero end, and the constant
+    // continuations beyond a first or last point of non-zero opacity (merged where they touch).
+    // Elsewhere both ends of the segment are 0, and so is every interpolated value.
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    auto hull = [this](float l, float r) {
+        if (!mVisible.empty() && mVisible.back().second >= l) mVisible.back().second = std::max(mVisible.back().second, r);
+        else mVisible.emplace_back(l, r);
+    };
+    if (!mPoints.empty()) {
+        if (mPoints.front().a > 0.0f) hull(-inf, mPoints.front().value);
+        for (std::size_t i = 0; i + 1 < mPoints.size(); ++i)
+            if (mPoints[i].a > 0.0f || mPoints[i + 1].a > 0.0f) hull(mPoints[i].value, mPoints[i + 1].value);
+        if (mPoints.back().a > 0.0f) hull(mPoints.back().value, inf);
+    }
+}
+
+bool TransferFunction::mayBeVisible(float lo, float hi) const
+{
+    if (!(lo <= hi)) {
+        if (lo != lo || hi != hi) return !mVisible.empty(); // NaN: no claim but "nothing visible at all"
+        std::swap(lo, hi);
+    }
+    for (const auto& iv : mVisible)
+        if (hi >= iv.first && lo <= iv.second) return true;
+    return false;
 }
 
 std::vector<std::string> TransferFunction::presetNames()

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <random>
 
 using namespace splinevdb;
 
@@ -109,6 +110,46 @@ TEST(TransferFunction, PresetsFilesAndUnknownNames)
     EXPECT_EQ(TransferFunction::load(dir + "/b.json").points().size(), 2u);
     e = errorOf([&] { TransferFunction::load(dir + "/c.csv"); });
     EXPECT_NE(e.find("c.csv: line 2"), std::string::npos) << e;
+}
+
+TEST(TransferFunction, MayBeVisibleHoldsEveryNonZeroOpacity)
+{
+    // mayBeVisible is a superset of maxOpacity > 0, and where it says no, every value has opacity 0;
+    // on every preset (rescaled) and a function with transparent gaps, opaque ends and a step.
+    std::vector<TransferFunction> tfs;
+    for (const auto& n : TransferFunction::presetNames()) tfs.push_back(TransferFunction::preset(n).rescaled(-50.0, 300.0));
+    tfs.push_back(TransferFunction::parseCsv("0,1,1,1,0.3\n10,1,1,1,0\n20,1,1,1,0\n30,1,1,1,0.5\n30,1,1,1,0\n40,1,1,1,0\n50,1,1,1,0.2\n", "gaps.csv"));
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> U(-80.0f, 330.0f), W(0.0f, 1.0f);
+    for (const auto& tf : tfs) {
+        SCOPED_TRACE(tf.name());
+        int no = 0, yes = 0;
+        for (int i = 0; i < 20000; ++i) {
+            float lo = U(rng), hi = lo + (i % 2 ? 0.5f : 30.0f) * W(rng);
+            if (i % 7 == 0) hi = lo;
+            const bool may = tf.mayBeVisible(lo, hi);
+            if (tf.maxOpacity(lo, hi) > 0.0f) {
+                ASSERT_TRUE(may) << "[" << lo << ", " << hi << "]";
+            }
+            if (may) { ++yes; continue; }
+            ++no;
+            for (int k = 0; k < 8; ++k) {
+                const float v = lo + (hi - lo) * W(rng);
+                ASSERT_EQ(tf(v)[3], 0.0f) << v << " in [" << lo << ", " << hi << "]";
+            }
+            ASSERT_EQ(tf(lo)[3], 0.0f);
+            ASSERT_EQ(tf(hi)[3], 0.0f);
+        }
+        EXPECT_GT(yes, 100);
+        EXPECT_GT(no, 100) << "it can say no";
+    }
+    const auto gaps = tfs.back();
+    EXPECT_TRUE(gaps.mayBeVisible(-1e30f, -1e29f)) << "opaque below the first point";
+    EXPECT_FALSE(gaps.mayBeVisible(10.5f, 19.5f)) << "a transparent gap";
+    EXPECT_TRUE(gaps.mayBeVisible(25.0f, 25.0f));
+    EXPECT_TRUE(gaps.mayBeVisible(1e30f, 1e30f)) << "opaque beyond the last point";
+    EXPECT_TRUE(gaps.mayBeVisible(std::nanf(""), 0.0f)) << "no claim for NaN";
+    EXPECT_FALSE(TransferFunction().mayBeVisible(0.0f, 1.0f)) << "empty: nothing visible";
 }
 
 TEST(Shading, NormalsConventionsAndDegenerateGradients)

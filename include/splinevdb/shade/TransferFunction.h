@@ -11,6 +11,7 @@
 #include <openvdb/Types.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace splinevdb {
@@ -54,6 +55,10 @@ public:
     openvdb::Vec4f operator()(float v) const;
     /// @brief Largest opacity over the closed value interval [@a lo, @a hi] (exact for the piecewise-linear function).
     float maxOpacity(float lo, float hi) const;
+    /// @brief False only when the opacity is zero on all of [@a lo, @a hi]: a test against closed
+    /// intervals holding every value of non-zero opacity (a superset of maxOpacity(lo, hi) > 0, in
+    /// a comparison or two; for skipping empty space).
+    bool mayBeVisible(float lo, float hi) const;
     /// @brief True when the points are on the normalised range [0,1].
     bool normalized() const { return mNormalized; }
     /// @brief A copy whose normalised points are mapped to [@a lo, @a hi] (no-op for absolute points).
@@ -67,6 +72,7 @@ public:
 
 private:
     std::vector<TFPoint> mPoints;
+    std::vector<std::pair<float, float>> mVisible; // disjoint closed intervals, ascending, holding all values of non-zero opacity
     bool mNormalized = false;
     std::string mName;
 };
