@@ -60,6 +60,31 @@ inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, i
     });
 }
 
+/// Folds the @a n values at @a p into [lo, hi] (NaNs skipped, as std::min(lo, v) / std::max(hi, v) do).
+inline void foldRange(const float* p, std::size_t n, float& lo, float& hi)
+{
+    std::size_t i = 0;
+#ifdef __SSE2__
+    if (n >= 8) {
+        __m128 l0 = _mm_set1_ps(lo), l1 = l0, h0 = _mm_set1_ps(hi), h1 = h0;
+        for (; i + 8 <= n; i += 8) {
+            const __m128 a = _mm_loadu_ps(p + i), b = _mm_loadu_ps(p + i + 4);
+            l0 = _mm_min_ps(a, l0);
+            l1 = _mm_min_ps(b, l1);
+            h0 = _mm_max_ps(a, h0);
+            h1 = _mm_max_ps(b, h1);
+        }
+        alignas(16) float l4[8], h4[8];
+        _mm_store_ps(l4, l0);
+        _mm_store_ps(l4 + 4, l1);
+        _mm_store_ps(h4, h0);
+        _mm_store_ps(h4 + 4, h1);
+        for (int k = 0; k < 8; ++k) { lo = std::min(lo, l4[k]); hi = std::max(hi, h4[k]); }
+    }
+#endif
+    for (; i < n; ++i) { lo = std::min(lo, p[i]); hi = std::max(hi, p[i]); }
+}
+
 /// Smallest and largest value over the inclusive box @a box (lo > hi when it is empty).
 template <typename AccessorT>
 inline void rangeOfBox(AccessorT& acc, const openvdb::CoordBBox& box, float& lo, float& hi)

@@ -73,9 +73,14 @@ struct MinMax {
 void rangeNode(const LeafT& leaf, const CoordBBox& box, MinMax& r)
 {
     CoordBBox b = leaf.getNodeBoundingBox();
+    const bool whole = box.isInside(b);
     b.intersect(box);
     if (b.empty()) return;
     const float* data = leaf.buffer().data();
+    if (whole) { // the common case of a region's own leaves: one vectorised pass
+        detail::foldRange(data, LeafT::SIZE, r.lo, r.hi);
+        return;
+    }
     for (int x = b.min().x(); x <= b.max().x(); ++x)
         for (int y = b.min().y(); y <= b.max().y(); ++y) {
             const openvdb::Index base = LeafT::coordToOffset(Coord(x, y, b.min().z()));
@@ -336,72 +341,45 @@ SkipMask::SlopeBox slopeOf(const BlockValues& b, const Coord& l, int n)
     return out;
 }
 
-/// Sub-cell bounds of a marked block from its values over the whole block dilated by the value
-/// stencil (see SkipMask::SubCells).
-SkipMask::SubCells subCellsOf(const BlockValues& b, double widen, const SkipMask::Predicate& interesting, float reference)
-{
-    const int nx = b.nx, ny = b.ny, nz = b.nz;
-    const int W = nz - 8 + 2; // a sub-cell's 2 floor positions plus the stencil's reach
-    // Separable window ranges: over z (a sub-cell's W values), then y, then x.
-    MinMax mz[BlockValues::kMax * BlockValues::kMax * 4], my[BlockValues::kMax * 4 * 4];
-    for (int x = 0; x < nx; ++x)
-        for (int y = 0; y < ny; ++y) {
-            const float* row = &b.v[(std::size_t(x) * ny + y) * nz];
-            for (int sz = 0; sz < 4; ++sz) {
-                MinMax m;
-                for (int z = 2 * sz; z < 2 * sz + W; ++z) m.add(row[z]);
-                mz[(std::size_t(x) * ny + y) * 4 + sz] = m;
-            }
+/// Value range of the stencil of each floor position of a block (the values a sample whose floor
+/// is that position reads): separable window ranges of a block's gathered values over z, then y,
+/// then x, eight z positions at a time in two 4-wide vectors. The selects are MinMax::add's
+/// std::min(lo, v) / std::max(hi, v), so NaNs are skipped alike.
+struct PositionRanges {
+    typedef float v4 __attribute__((vector_size(16)));
+    struct Row {
+        v4 l[2], h[2]; // lanes z = 0..3 and 4..7
+    };
+    Row r[8][8]; // [x][y]
+    float lo(int x, int y, int z) const { return r[x][y].l[z >> 2][z & 3]; }
+    float hi(int x, int y, int z) const { return r[x][y].h[z >> 2][z & 3]; }
+    /// Range over the 2^3 floor positions of sub-cell @a bit: the union of their stencils, which is
+    /// the stencil of the sub-cell.
+    MinMax subCell(int bit) const
+    {
+        const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
+        MinMax m;
+        for (int d = 0; d < 8; ++d) {
+            m.add(lo(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
+            m.add(hi(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
         }
-    for (int x = 0; x < nx; ++x)
-        for (int sy = 0; sy < 4; ++sy)
-            for (int sz = 0; sz < 4; ++sz) {
-                MinMax m;
-                for (int y = 2 * sy; y < 2 * sy + W; ++y) {
-                    const MinMax& q = mz[(std::size_t(x) * ny + y) * 4 + sz];
-                    m.add(q.lo);
-                    m.add(q.hi);
-                }
-                my[(std::size_t(x) * 4 + sy) * 4 + sz] = m;
-            }
-    SkipMask::SubCells out;
-    out.interesting = 0;
-    for (int sx = 0; sx < 4; ++sx)
-        for (int sy = 0; sy < 4; ++sy)
-            for (int sz = 0; sz < 4; ++sz) {
-                const int bit = (sx << 4) | (sy << 2) | sz;
-                MinMax m;
-                for (int x = 2 * sx; x < 2 * sx + W; ++x) {
-                    const MinMax& q = my[(std::size_t(x) * 4 + sy) * 4 + sz];
-                    m.add(q.lo);
-                    m.add(q.hi);
-                }
-                const Bound bd = widened(m, widen);
-                if (interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
-                else if (bd.hi < reference) out.below |= std::uint64_t(1) << bit;
-            }
-    return out;
-}
+        return m;
+    }
+};
 
-/// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
-/// its interesting sub-cells @a cells, from the block's values dilated by the value stencil;
-/// @a quiet counts the positions found not interesting.
-SkipMask::VoxelBits voxelBitsOf(const BlockValues& b, std::uint64_t cells, double widen,
-                                const SkipMask::Predicate& interesting, std::size_t& quiet)
+void positionRanges(const BlockValues& b, PositionRanges& out)
 {
+    using v4 = PositionRanges::v4;
+    using Row = PositionRanges::Row;
     constexpr int K = BlockValues::kMax;
     constexpr float inf = std::numeric_limits<float>::infinity();
     const int n = b.nz;
     const int W = n - 8 + 1; // one floor position plus the stencil's reach
-    // Separable window ranges over z, then y, then x, eight z positions at a time in two 4-wide
-    // vectors; the selects are MinMax::add's std::min(lo, v) / std::max(hi, v), so NaNs are skipped alike.
-    typedef float v4 __attribute__((vector_size(16)));
     auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
     auto lo4 = [](v4 l, v4 v) { return v < l ? v : l; };
     auto hi4 = [](v4 h, v4 v) { return h < v ? v : h; };
     const v4 pinf = {inf, inf, inf, inf}, ninf = -pinf;
-    struct Row { v4 l[2], h[2]; };
-    Row zr[K][K], yr[K][8], vr[8][8];
+    Row zr[K][K], yr[K][8];
     for (int x = 0; x < n; ++x)
         for (int y = 0; y < n; ++y) {
             const float* row = &b.v[(std::size_t(x) * n + y) * n];
@@ -432,26 +410,39 @@ SkipMask::VoxelBits voxelBitsOf(const BlockValues& b, std::uint64_t cells, doubl
                     r.l[q] = lo4(r.l[q], yr[x0 + w][y0].l[q]);
                     r.h[q] = hi4(r.h[q], yr[x0 + w][y0].h[q]);
                 }
-            vr[x0][y0] = r;
+            out.r[x0][y0] = r;
         }
-    auto vlo = [&](int x, int y, int z) { return vr[x][y].l[z >> 2][z & 3]; };
-    auto vhi = [&](int x, int y, int z) { return vr[x][y].h[z >> 2][z & 3]; };
+}
+
+/// Sub-cell bounds of a marked block (see SkipMask::SubCells) from its positions' ranges.
+SkipMask::SubCells subCellsOf(const PositionRanges& pr, double widen, const SkipMask::Predicate& interesting, float reference)
+{
+    SkipMask::SubCells out;
+    out.interesting = 0;
+    for (int bit = 0; bit < 64; ++bit) {
+        const Bound bd = widened(pr.subCell(bit), widen);
+        if (interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
+        else if (bd.hi < reference) out.below |= std::uint64_t(1) << bit;
+    }
+    return out;
+}
+
+/// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
+/// its interesting sub-cells @a cells; @a quiet counts the positions found not interesting.
+SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, std::uint64_t cells, double widen,
+                                const SkipMask::Predicate& interesting, std::size_t& quiet)
+{
     SkipMask::VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
         if (!((cells >> bit) & 1)) continue;
         const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
-        // The union of the sub-cell's 8 position windows is its own (interesting) window: a
-        // position whose range is that union is interesting without asking.
-        MinMax all;
-        for (int d = 0; d < 8; ++d) {
-            all.add(vlo(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
-            all.add(vhi(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
-        }
+        // A position whose range is the whole (interesting) sub-cell's is interesting without asking.
+        const MinMax all = pr.subCell(bit);
         for (int d = 0; d < 8; ++d) {
             const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
             MinMax m;
-            m.lo = vlo(x0, y0, z0);
-            m.hi = vhi(x0, y0, z0);
+            m.lo = pr.lo(x0, y0, z0);
+            m.hi = pr.hi(x0, y0, z0);
             bool on = m.lo == all.lo && m.hi == all.hi;
             if (!on) {
                 const Bound bd = widened(m, widen);
@@ -484,7 +475,9 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
     b.o = origin.offsetBy(s.first);
     b.nx = b.ny = b.nz = 8 + s.second - s.first;
     detail::gatherBox(acc, b.o, b.nx, b.ny, b.nz, b.v);
-    SkipMask::SubCells out = subCellsOf(b, widen, interesting, reference);
+    PositionRanges pr;
+    positionRanges(b, pr);
+    SkipMask::SubCells out = subCellsOf(pr, widen, interesting, reference);
     if (slopes) {
         out.slopes = std::uint32_t(boxes.size()); // local to the thread's list until merged
         const int W = 2 + s.second - s.first;     // a sub-cell's floor positions dilated by the stencil
@@ -492,7 +485,7 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
             if ((out.interesting >> bit) & 1)
                 boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
     }
-    if (voxels) voxelBits.push_back(voxelBitsOf(b, out.interesting, widen, interesting, quietVoxels));
+    if (voxels) voxelBits.push_back(voxelBitsOf(pr, out.interesting, widen, interesting, quietVoxels));
     return out;
 }
 } // namespace
