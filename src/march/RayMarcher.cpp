@@ -749,8 +749,14 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
         s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
                                    opt.mode == RenderMode::Iso ? opt.iso : 0.0f, opt.mode != RenderMode::Iso));
         s->bounds = s->skip->bounds();
-        if (!s->skip->mask()->tree().empty() && !s->bounds.empty())
-            s->master.reset(new Intersector(*s->skip->mask(), s->bounds));
+        if (!s->skip->mask()->tree().empty() && !s->bounds.empty()) {
+            // Rays are clipped to the marked blocks' box (every span lies in it), so that a ray
+            // that passes the field's bounds but no marked block costs one box test, not a walk.
+            CoordBBox box = s->skip->mask()->evalActiveVoxelBoundingBox();
+            box.max().offset(1); // (min, min + dim), as the intersector takes it
+            box.intersect(s->bounds);
+            if (!box.empty()) s->master.reset(new Intersector(*s->skip->mask(), box));
+        }
     } else {
         const CoordBBox fb = floorBounds(sg, sampler.filter());
         if (!fb.empty()) s->bounds = CoordBBox(fb.min(), fb.max().offsetBy(1));
