@@ -367,14 +367,16 @@ struct PositionRanges {
     }
 };
 
-void positionRanges(const BlockValues& b, PositionRanges& out)
+/// With @a off and @a W: the range of the window of W values starting @a off values into each
+/// position's stencil instead (the inner 2^3 of a cubic stencil: off 1, W 2).
+void positionRanges(const BlockValues& b, PositionRanges& out, int off = 0, int W = 0)
 {
     using v4 = PositionRanges::v4;
     using Row = PositionRanges::Row;
     constexpr int K = BlockValues::kMax;
     constexpr float inf = std::numeric_limits<float>::infinity();
     const int n = b.nz;
-    const int W = n - 8 + 1; // one floor position plus the stencil's reach
+    if (W <= 0) W = n - 8 + 1; // one floor position plus the stencil's reach
     auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
     auto lo4 = [](v4 l, v4 v) { return v < l ? v : l; };
     auto hi4 = [](v4 h, v4 v) { return h < v ? v : h; };
@@ -384,7 +386,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out)
         for (int y = 0; y < n; ++y) {
             const float* row = &b.v[(std::size_t(x) * n + y) * n];
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = 0; w < W; ++w)
+            for (int w = off; w < off + W; ++w)
                 for (int q = 0; q < 2; ++q) {
                     const v4 v = load(row + w + 4 * q);
                     r.l[q] = lo4(r.l[q], v);
@@ -395,7 +397,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out)
     for (int x = 0; x < n; ++x)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = 0; w < W; ++w)
+            for (int w = off; w < off + W; ++w)
                 for (int q = 0; q < 2; ++q) {
                     r.l[q] = lo4(r.l[q], zr[x][y0 + w].l[q]);
                     r.h[q] = hi4(r.h[q], zr[x][y0 + w].h[q]);
@@ -405,7 +407,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out)
     for (int x0 = 0; x0 < 8; ++x0)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = 0; w < W; ++w)
+            for (int w = off; w < off + W; ++w)
                 for (int q = 0; q < 2; ++q) {
                     r.l[q] = lo4(r.l[q], yr[x0 + w][y0].l[q]);
                     r.h[q] = hi4(r.h[q], yr[x0 + w][y0].h[q]);
@@ -427,10 +429,17 @@ SkipMask::SubCells subCellsOf(const PositionRanges& pr, double widen, const Skip
     return out;
 }
 
+/// Least weight of the inner 2^3 coefficients of a cubic B-spline stencil: per axis w1 + w2 =
+/// 1 - (1-t)^3/6 - t^3/6 >= 5/6 on [0, 1].
+constexpr double kInnerWeight = (5.0 / 6.0) * (5.0 / 6.0) * (5.0 / 6.0);
+
 /// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
 /// its interesting sub-cells @a cells; @a quiet counts the positions found not interesting.
-SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, std::uint64_t cells, double widen,
-                                const SkipMask::Predicate& interesting, std::size_t& quiet)
+/// With @a inner (the cubic B-splines: non-negative weights summing to 1, at least kInnerWeight on
+/// the inner 2^3), a sample lies within kInnerWeight * inner + (1 - kInnerWeight) * whole range
+/// of its stencil, a tighter bound than the whole range.
+SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* inner, std::uint64_t cells,
+                                double widen, const SkipMask::Predicate& interesting, std::size_t& quiet)
 {
     SkipMask::VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
@@ -443,9 +452,20 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, std::uint64_t cells, d
             MinMax m;
             m.lo = pr.lo(x0, y0, z0);
             m.hi = pr.hi(x0, y0, z0);
-            bool on = m.lo == all.lo && m.hi == all.hi;
+            bool on = !inner && m.lo == all.lo && m.hi == all.hi;
             if (!on) {
-                const Bound bd = widened(m, widen);
+                Bound bd = widened(m, widen);
+                if (inner && m.lo <= m.hi) {
+                    // The rounding margin stays the whole range's (the sums' rounding scales with
+                    // the stencil's largest value), and the tightened ends are rounded outward.
+                    const double a = kInnerWeight;
+                    const double lo = a * inner->lo(x0, y0, z0) + (1.0 - a) * m.lo - (double(m.lo) - bd.lo);
+                    const double hi = a * inner->hi(x0, y0, z0) + (1.0 - a) * m.hi + (double(bd.hi) - m.hi);
+                    bd.lo = float(lo);
+                    bd.hi = float(hi);
+                    if (double(bd.lo) > lo) bd.lo = nextDown(bd.lo);
+                    if (double(bd.hi) < hi) bd.hi = nextUp(bd.hi);
+                }
                 on = interesting(bd.lo, bd.hi);
             }
             if (on) out.interesting[x0] |= std::uint64_t(1) << ((y0 << 3) | z0);
@@ -485,7 +505,12 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
             if ((out.interesting >> bit) & 1)
                 boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
     }
-    if (voxels) voxelBits.push_back(voxelBitsOf(pr, out.interesting, widen, interesting, quietVoxels));
+    if (voxels) {
+        const bool cubic = (f == Filter::BSplineInterp || f == Filter::BSplineApprox) && b.nz == 8 + 3;
+        PositionRanges in;
+        if (cubic) positionRanges(b, in, 1, 2);
+        voxelBits.push_back(voxelBitsOf(pr, cubic ? &in : nullptr, out.interesting, widen, interesting, quietVoxels));
+    }
     return out;
 }
 } // namespace

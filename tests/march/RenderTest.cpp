@@ -215,49 +215,74 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
 
 TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
 {
-    // For every filter: samples at random points whose floor is a position the per-position bounds
-    // call quiet never satisfy the predicate (a DVR-like threshold), and a position the bounds keep
-    // in a quiet sub-cell does not occur.
-    auto g = fogBlob(false);
-    auto c = buildCoefficients(*g);
+    // For every filter: samples whose floor is a position the per-position bounds call quiet never
+    // satisfy the predicate (a DVR-like threshold), at random points and at the corners of the
+    // voxel (where a cubic stencil's outer coefficients weigh most), on a smooth blob, on sparse
+    // noise and on a block with holes; and a position the bounds keep in a quiet sub-cell does not occur.
+    auto noise = openvdb::FloatGrid::create(0.0f);
+    {
+        std::mt19937 rng(23);
+        std::uniform_real_distribution<float> U(0.0f, 1.0f);
+        auto acc = noise->getAccessor();
+        for (int i = -12; i < 12; ++i)
+            for (int j = -12; j < 12; ++j)
+                for (int k = -12; k < 12; ++k)
+                    if (U(rng) < 0.15f) acc.setValue(openvdb::Coord(i, j, k), U(rng));
+    }
+    // and ones with 2^3 holes of zeros: where the inner 2^3 of a cubic stencil is a hole, a corner
+    // sample is 1 - (5/6)^3 = 0.42, exactly the tightened bound of bspline-approx
+    auto holes = openvdb::FloatGrid::create(0.0f);
+    {
+        auto acc = holes->getAccessor();
+        for (int i = -12; i < 12; ++i)
+            for (int j = -12; j < 12; ++j)
+                for (int k = -12; k < 12; ++k)
+                    if (!((i + 20) % 5 < 2 && (j + 20) % 5 < 2 && (k + 20) % 5 < 2)) acc.setValue(openvdb::Coord(i, j, k), 1.0f);
+    }
+    const std::vector<openvdb::FloatGrid::Ptr> grids{fogBlob(false), noise, holes};
     std::mt19937 rng(17);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     const float t = 0.3f;
     const SkipMask::Predicate pred = [t](float, float hi) { return hi > t; };
-    for (Filter f : allFilters()) {
-        SCOPED_TRACE(filterName(f));
-        Sampler s(*g, c.get(), f, Gradient::None);
-        const SkipMask m(s.stencilGrid(), f, pred, false, 0.0f, true);
-        ASSERT_TRUE(m.hasVoxels());
-        ASSERT_EQ(m.voxelList().size(), m.subCellList().size());
-        EXPECT_GT(m.quietVoxels(), 0u);
-        std::size_t checked = 0, kept = 0;
-        for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
-            if (*it < 0) continue;
-            const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-            const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
-            const SkipMask::VoxelBits& vb = m.voxelList()[std::size_t(*it)];
-            for (int x = 0; x < 8; ++x)
-                for (int y = 0; y < 8; ++y)
-                    for (int z = 0; z < 8; ++z) {
-                        const openvdb::Coord ip = o.offsetBy(x, y, z);
-                        const int bit = ((x >> 1) << 4) | ((y >> 1) << 2) | (z >> 1);
-                        if (vb.at(ip)) {
-                            ASSERT_TRUE((sc.interesting >> bit) & 1) << "position " << ip << " kept in a quiet sub-cell";
-                            ++kept;
-                            continue;
+    for (const auto& g : grids) {
+        auto c = buildCoefficients(*g);
+        for (Filter f : allFilters()) {
+            SCOPED_TRACE(std::string(filterName(f)) + (g == noise ? " on noise" : g == holes ? " on holes" : " on the blob"));
+            Sampler s(*g, c.get(), f, Gradient::None);
+            const SkipMask m(s.stencilGrid(), f, pred, false, 0.0f, true);
+            ASSERT_TRUE(m.hasVoxels());
+            ASSERT_EQ(m.voxelList().size(), m.subCellList().size());
+            EXPECT_GT(m.quietVoxels(), 0u);
+            std::size_t checked = 0, kept = 0;
+            for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+                if (*it < 0) continue;
+                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+                const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
+                const SkipMask::VoxelBits& vb = m.voxelList()[std::size_t(*it)];
+                for (int x = 0; x < 8; ++x)
+                    for (int y = 0; y < 8; ++y)
+                        for (int z = 0; z < 8; ++z) {
+                            const openvdb::Coord ip = o.offsetBy(x, y, z);
+                            const int bit = ((x >> 1) << 4) | ((y >> 1) << 2) | (z >> 1);
+                            if (vb.at(ip)) {
+                                ASSERT_TRUE((sc.interesting >> bit) & 1) << "position " << ip << " kept in a quiet sub-cell";
+                                ++kept;
+                                continue;
+                            }
+                            if (!((sc.interesting >> bit) & 1)) continue; // quiet with its sub-cell (tested above)
+                            for (int n = 0; n < 11; ++n) {
+                                openvdb::Vec3d d(u(rng), u(rng), u(rng));
+                                if (n < 8) d = openvdb::Vec3d(n & 4 ? 1 : 0, n & 2 ? 1 : 0, n & 1 ? 1 : 0);
+                                const openvdb::Vec3d p = ip.asVec3d() + d * 0.99999;
+                                const float v = s.value(p);
+                                ASSERT_FALSE(pred(v, v)) << "quiet position " << ip << ": value " << v << " at " << p;
+                                ++checked;
+                            }
                         }
-                        if (!((sc.interesting >> bit) & 1)) continue; // quiet with its sub-cell (tested above)
-                        for (int n = 0; n < 3; ++n) {
-                            const openvdb::Vec3d p = ip.asVec3d() + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999;
-                            const float v = s.value(p);
-                            ASSERT_FALSE(pred(v, v)) << "quiet position " << ip << ": value " << v << " at " << p;
-                            ++checked;
-                        }
-                    }
+            }
+            EXPECT_GT(checked, 300u);
+            EXPECT_GT(kept, 100u);
         }
-        EXPECT_GT(checked, 300u);
-        EXPECT_GT(kept, 100u);
     }
 }
 
