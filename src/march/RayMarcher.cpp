@@ -367,16 +367,18 @@ struct PositionRanges {
     }
 };
 
-/// With @a off and @a W: the range of the window of W values starting @a off values into each
-/// position's stencil instead (the inner 2^3 of a cubic stencil: off 1, W 2).
-void positionRanges(const BlockValues& b, PositionRanges& out, int off = 0, int W = 0)
+/// With @a off and @a W (per axis x, y, z): the range of the window of W values starting off
+/// values into each position's stencil instead (the inner 2^3 of a cubic stencil: off 1, W 2).
+void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = nullptr, const int* W = nullptr)
 {
     using v4 = PositionRanges::v4;
     using Row = PositionRanges::Row;
     constexpr int K = BlockValues::kMax;
     constexpr float inf = std::numeric_limits<float>::infinity();
     const int n = b.nz;
-    if (W <= 0) W = n - 8 + 1; // one floor position plus the stencil's reach
+    const int whole[3] = {n - 8 + 1, n - 8 + 1, n - 8 + 1}, zero[3] = {0, 0, 0}; // one floor position plus the stencil's reach
+    if (!off) off = zero;
+    if (!W) W = whole;
     auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
     auto lo4 = [](v4 l, v4 v) { return v < l ? v : l; };
     auto hi4 = [](v4 h, v4 v) { return h < v ? v : h; };
@@ -386,7 +388,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, int off = 0, int 
         for (int y = 0; y < n; ++y) {
             const float* row = &b.v[(std::size_t(x) * n + y) * n];
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = off; w < off + W; ++w)
+            for (int w = off[2]; w < off[2] + W[2]; ++w)
                 for (int q = 0; q < 2; ++q) {
                     const v4 v = load(row + w + 4 * q);
                     r.l[q] = lo4(r.l[q], v);
@@ -397,7 +399,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, int off = 0, int 
     for (int x = 0; x < n; ++x)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = off; w < off + W; ++w)
+            for (int w = off[1]; w < off[1] + W[1]; ++w)
                 for (int q = 0; q < 2; ++q) {
                     r.l[q] = lo4(r.l[q], zr[x][y0 + w].l[q]);
                     r.h[q] = hi4(r.h[q], zr[x][y0 + w].h[q]);
@@ -407,7 +409,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, int off = 0, int 
     for (int x0 = 0; x0 < 8; ++x0)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = off; w < off + W; ++w)
+            for (int w = off[0]; w < off[0] + W[0]; ++w)
                 for (int q = 0; q < 2; ++q) {
                     r.l[q] = lo4(r.l[q], yr[x0 + w][y0].l[q]);
                     r.h[q] = hi4(r.h[q], yr[x0 + w][y0].h[q]);
@@ -432,13 +434,43 @@ SkipMask::SubCells subCellsOf(const PositionRanges& pr, double widen, const Skip
 /// Least weight of the inner 2^3 coefficients of a cubic B-spline stencil: per axis w1 + w2 =
 /// 1 - (1-t)^3/6 - t^3/6 >= 5/6 on [0, 1].
 constexpr double kInnerWeight = (5.0 / 6.0) * (5.0 / 6.0) * (5.0 / 6.0);
+/// Least weight of the coefficients with at most one outer index (the inner 2^3 and the 2x2 of each
+/// face): q2 q3 + q1 q3 + q1 q2 - 2 q1 q2 q3 for per-axis inner weights q, increasing in each, at q = 5/6.
+constexpr double kCrossWeight = 3.0 * (25.0 / 36.0) - 2.0 * kInnerWeight;
+
+/// Ranges of the inner 2^3 of each position's cubic stencil and of its cross (the inner 2^3 and
+/// the face 2x2s: at most one outer index).
+struct CubicRanges {
+    PositionRanges inner, face[3];
+    float crossLo(int x, int y, int z) const
+    {
+        return std::min(std::min(face[0].lo(x, y, z), face[1].lo(x, y, z)), face[2].lo(x, y, z));
+    }
+    float crossHi(int x, int y, int z) const
+    {
+        return std::max(std::max(face[0].hi(x, y, z), face[1].hi(x, y, z)), face[2].hi(x, y, z));
+    }
+};
+
+void cubicRanges(const BlockValues& b, CubicRanges& out)
+{
+    const int in[3] = {1, 1, 1}, two[3] = {2, 2, 2};
+    positionRanges(b, out.inner, in, two);
+    for (int a = 0; a < 3; ++a) {
+        int off[3] = {1, 1, 1}, W[3] = {2, 2, 2};
+        off[a] = 0;
+        W[a] = 4;
+        positionRanges(b, out.face[a], off, W);
+    }
+}
 
 /// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
 /// its interesting sub-cells @a cells; @a quiet counts the positions found not interesting.
-/// With @a inner (the cubic B-splines: non-negative weights summing to 1, at least kInnerWeight on
-/// the inner 2^3), a sample lies within kInnerWeight * inner + (1 - kInnerWeight) * whole range
-/// of its stencil, a tighter bound than the whole range.
-SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* inner, std::uint64_t cells,
+/// With @a cubic (the cubic B-splines: non-negative weights summing to 1, at least kInnerWeight on
+/// the inner 2^3 and kCrossWeight on the cross), a sample lies within kInnerWeight * inner +
+/// (kCrossWeight - kInnerWeight) * cross + (1 - kCrossWeight) * whole range of its stencil (each
+/// range holding the previous one), a tighter bound than the whole range.
+SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const CubicRanges* cubic, std::uint64_t cells,
                                 double widen, const SkipMask::Predicate& interesting, std::size_t& quiet)
 {
     SkipMask::VoxelBits out;
@@ -452,15 +484,17 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* 
             MinMax m;
             m.lo = pr.lo(x0, y0, z0);
             m.hi = pr.hi(x0, y0, z0);
-            bool on = !inner && m.lo == all.lo && m.hi == all.hi;
+            bool on = !cubic && m.lo == all.lo && m.hi == all.hi;
             if (!on) {
                 Bound bd = widened(m, widen);
-                if (inner && m.lo <= m.hi) {
+                if (cubic && m.lo <= m.hi) {
                     // The rounding margin stays the whole range's (the sums' rounding scales with
                     // the stencil's largest value), and the tightened ends are rounded outward.
-                    const double a = kInnerWeight;
-                    const double lo = a * inner->lo(x0, y0, z0) + (1.0 - a) * m.lo - (double(m.lo) - bd.lo);
-                    const double hi = a * inner->hi(x0, y0, z0) + (1.0 - a) * m.hi + (double(bd.hi) - m.hi);
+                    const double a = kInnerWeight, c = kCrossWeight - kInnerWeight, r = 1.0 - kCrossWeight;
+                    const double lo = a * cubic->inner.lo(x0, y0, z0) + c * cubic->crossLo(x0, y0, z0) + r * m.lo
+                                      - (double(m.lo) - bd.lo);
+                    const double hi = a * cubic->inner.hi(x0, y0, z0) + c * cubic->crossHi(x0, y0, z0) + r * m.hi
+                                      + (double(bd.hi) - m.hi);
                     bd.lo = float(lo);
                     bd.hi = float(hi);
                     if (double(bd.lo) > lo) bd.lo = nextDown(bd.lo);
@@ -507,9 +541,9 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
     }
     if (voxels) {
         const bool cubic = (f == Filter::BSplineInterp || f == Filter::BSplineApprox) && b.nz == 8 + 3;
-        PositionRanges in;
-        if (cubic) positionRanges(b, in, 1, 2);
-        voxelBits.push_back(voxelBitsOf(pr, cubic ? &in : nullptr, out.interesting, widen, interesting, quietVoxels));
+        CubicRanges cr;
+        if (cubic) cubicRanges(b, cr);
+        voxelBits.push_back(voxelBitsOf(pr, cubic ? &cr : nullptr, out.interesting, widen, interesting, quietVoxels));
     }
     return out;
 }

@@ -218,7 +218,8 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
     // For every filter: samples whose floor is a position the per-position bounds call quiet never
     // satisfy the predicate (a DVR-like threshold), at random points and at the corners of the
     // voxel (where a cubic stencil's outer coefficients weigh most), on a smooth blob, on sparse
-    // noise and on a block with holes; and a position the bounds keep in a quiet sub-cell does not occur.
+    // noise, on a block with holes and on one with holes shaped like the stencils' crosses; and a
+    // position the bounds keep in a quiet sub-cell does not occur.
     auto noise = openvdb::FloatGrid::create(0.0f);
     {
         std::mt19937 rng(23);
@@ -239,7 +240,18 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
                 for (int k = -12; k < 12; ++k)
                     if (!((i + 20) % 5 < 2 && (j + 20) % 5 < 2 && (k + 20) % 5 < 2)) acc.setValue(openvdb::Coord(i, j, k), 1.0f);
     }
-    const std::vector<openvdb::FloatGrid::Ptr> grids{fogBlob(false), noise, holes};
+    // and 10 where at least two of the indices are outer ones of the stencils at multiples of 6,
+    // 0 on their crosses: a corner sample there is 10 (1 - kCrossWeight) = 0.74, exactly the bound
+    auto crosses = openvdb::FloatGrid::create(0.0f);
+    {
+        auto acc = crosses->getAccessor();
+        auto outer = [](int i) { return (i + 60) % 6 >= 2; };
+        for (int i = -12; i < 12; ++i)
+            for (int j = -12; j < 12; ++j)
+                for (int k = -12; k < 12; ++k)
+                    if (int(outer(i)) + int(outer(j)) + int(outer(k)) >= 2) acc.setValue(openvdb::Coord(i, j, k), 10.0f);
+    }
+    const std::vector<openvdb::FloatGrid::Ptr> grids{fogBlob(false), noise, holes, crosses};
     std::mt19937 rng(17);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     const float t = 0.3f;
@@ -247,7 +259,7 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
     for (const auto& g : grids) {
         auto c = buildCoefficients(*g);
         for (Filter f : allFilters()) {
-            SCOPED_TRACE(std::string(filterName(f)) + (g == noise ? " on noise" : g == holes ? " on holes" : " on the blob"));
+            SCOPED_TRACE(std::string(filterName(f)) + (g == noise ? " on noise" : g == holes ? " on holes" : g == crosses ? " on crosses" : " on the blob"));
             Sampler s(*g, c.get(), f, Gradient::None);
             const SkipMask m(s.stencilGrid(), f, pred, false, 0.0f, true);
             ASSERT_TRUE(m.hasVoxels());
