@@ -473,6 +473,27 @@ void cubicRanges(const BlockValues& b, CubicRanges& out)
 SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const CubicRanges* cubic, std::uint64_t cells,
                                 double widen, const SkipMask::Predicate& interesting, std::size_t& quiet)
 {
+    // The cubic bounds of all 512 positions, eight z positions at a time in float: the rounding
+    // margin is 1.1e-5 of the stencil's largest magnitude (widened()'s 1e-5 for the sampler's sums,
+    // plus the few roundings of this combination, each under 1e-7 of it).
+    using v4 = PositionRanges::v4;
+    PositionRanges tight;
+    if (cubic) {
+        const float a = float(kInnerWeight), c = float(kCrossWeight - kInnerWeight), r = float(1.0 - kCrossWeight);
+        auto vmin = [](v4 x, v4 y) { return x < y ? x : y; };
+        auto vmax = [](v4 x, v4 y) { return x < y ? y : x; };
+        auto vabs = [](v4 x) { return x < -x ? -x : x; };
+        for (int x = 0; x < 8; ++x)
+            for (int y = 0; y < 8; ++y)
+                for (int q = 0; q < 2; ++q) {
+                    const auto& P = pr.r[x][y];
+                    const v4 clo = vmin(vmin(cubic->face[0].r[x][y].l[q], cubic->face[1].r[x][y].l[q]), cubic->face[2].r[x][y].l[q]);
+                    const v4 chi = vmax(vmax(cubic->face[0].r[x][y].h[q], cubic->face[1].r[x][y].h[q]), cubic->face[2].r[x][y].h[q]);
+                    const v4 e = 1.1e-5f * vmax(vabs(P.l[q]), vabs(P.h[q]));
+                    tight.r[x][y].l[q] = a * cubic->inner.r[x][y].l[q] + c * clo + r * P.l[q] - e;
+                    tight.r[x][y].h[q] = a * cubic->inner.r[x][y].h[q] + c * chi + r * P.h[q] + e;
+                }
+    }
     SkipMask::VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
         if (!((cells >> bit) & 1)) continue;
@@ -481,26 +502,20 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const CubicRanges* cub
         const MinMax all = pr.subCell(bit);
         for (int d = 0; d < 8; ++d) {
             const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
-            MinMax m;
-            m.lo = pr.lo(x0, y0, z0);
-            m.hi = pr.hi(x0, y0, z0);
-            bool on = !cubic && m.lo == all.lo && m.hi == all.hi;
-            if (!on) {
-                Bound bd = widened(m, widen);
-                if (cubic && m.lo <= m.hi) {
-                    // The rounding margin stays the whole range's (the sums' rounding scales with
-                    // the stencil's largest value), and the tightened ends are rounded outward.
-                    const double a = kInnerWeight, c = kCrossWeight - kInnerWeight, r = 1.0 - kCrossWeight;
-                    const double lo = a * cubic->inner.lo(x0, y0, z0) + c * cubic->crossLo(x0, y0, z0) + r * m.lo
-                                      - (double(m.lo) - bd.lo);
-                    const double hi = a * cubic->inner.hi(x0, y0, z0) + c * cubic->crossHi(x0, y0, z0) + r * m.hi
-                                      + (double(bd.hi) - m.hi);
-                    bd.lo = float(lo);
-                    bd.hi = float(hi);
-                    if (double(bd.lo) > lo) bd.lo = nextDown(bd.lo);
-                    if (double(bd.hi) < hi) bd.hi = nextUp(bd.hi);
+            bool on;
+            if (cubic) {
+                // (an empty stencil range stays empty: inf - inf is NaN, and so is the test's answer)
+                const float lo = tight.lo(x0, y0, z0), hi = tight.hi(x0, y0, z0);
+                on = !(pr.lo(x0, y0, z0) <= pr.hi(x0, y0, z0)) || !(lo <= hi) || interesting(lo, hi);
+            } else {
+                MinMax m;
+                m.lo = pr.lo(x0, y0, z0);
+                m.hi = pr.hi(x0, y0, z0);
+                on = m.lo == all.lo && m.hi == all.hi;
+                if (!on) {
+                    const Bound bd = widened(m, widen);
+                    on = interesting(bd.lo, bd.hi);
                 }
-                on = interesting(bd.lo, bd.hi);
             }
             if (on) out.interesting[x0] |= std::uint64_t(1) << ((y0 << 3) | z0);
             else ++quiet;
