@@ -419,13 +419,33 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
 }
 
 /// Sub-cell bounds of a marked block (see SkipMask::SubCells) from its positions' ranges.
-SkipMask::SubCells subCellsOf(const PositionRanges& pr, double widen, const SkipMask::Predicate& interesting, float reference)
+/// With @a tight (the cubic B-splines), a sub-cell's bound is the union of its positions' cubic
+/// bounds (tightRanges), which hold on its closed box as well: a sample on a far face is also the
+/// limit of the inner position's spline piece (continuity), up to rounding within the margin.
+SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, double widen,
+                              const SkipMask::Predicate& interesting, float reference)
 {
     SkipMask::SubCells out;
     out.interesting = 0;
     for (int bit = 0; bit < 64; ++bit) {
-        const Bound bd = widened(pr.subCell(bit), widen);
-        if (interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
+        Bound bd;
+        bool known = true;
+        if (tight) {
+            const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
+            MinMax m;
+            for (int d = 0; d < 8 && known; ++d) {
+                const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
+                const float lo = tight->lo(x0, y0, z0), hi = tight->hi(x0, y0, z0);
+                known = pr.lo(x0, y0, z0) <= pr.hi(x0, y0, z0) && lo <= hi; // else: NaN or empty, interesting
+                m.add(lo);
+                m.add(hi);
+            }
+            bd.lo = m.lo;
+            bd.hi = m.hi;
+        } else {
+            bd = widened(pr.subCell(bit), widen);
+        }
+        if (!known || interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
         else if (bd.hi < reference) out.below |= std::uint64_t(1) << bit;
     }
     return out;
@@ -464,21 +484,17 @@ void cubicRanges(const BlockValues& b, CubicRanges& out)
     }
 }
 
-/// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
-/// its interesting sub-cells @a cells; @a quiet counts the positions found not interesting.
-/// With @a cubic (the cubic B-splines: non-negative weights summing to 1, at least kInnerWeight on
-/// the inner 2^3 and kCrossWeight on the cross), a sample lies within kInnerWeight * inner +
-/// (kCrossWeight - kInnerWeight) * cross + (1 - kCrossWeight) * whole range of its stencil (each
-/// range holding the previous one), a tighter bound than the whole range.
-SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const CubicRanges* cubic, std::uint64_t cells,
-                                double widen, const SkipMask::Predicate& interesting, std::size_t& quiet)
+/// The cubic B-splines' bounds of all 512 positions of a block: with non-negative weights summing
+/// to 1, at least kInnerWeight on the inner 2^3 and kCrossWeight on the cross, a sample lies within
+/// kInnerWeight * inner + (kCrossWeight - kInnerWeight) * cross + (1 - kCrossWeight) * whole range
+/// of its stencil (each range holding the previous one), a tighter bound than the whole range.
+/// Eight z positions at a time in float: the rounding margin is 1.1e-5 of the stencil's largest
+/// magnitude (widened()'s 1e-5 for the sampler's sums, plus the few roundings of this
+/// combination, each under 1e-7 of it).
+void tightRanges(const PositionRanges& pr, const CubicRanges* cubic, PositionRanges& tight)
 {
-    // The cubic bounds of all 512 positions, eight z positions at a time in float: the rounding
-    // margin is 1.1e-5 of the stencil's largest magnitude (widened()'s 1e-5 for the sampler's sums,
-    // plus the few roundings of this combination, each under 1e-7 of it).
     using v4 = PositionRanges::v4;
-    PositionRanges tight;
-    if (cubic) {
+    {
         const float a = float(kInnerWeight), c = float(kCrossWeight - kInnerWeight), r = float(1.0 - kCrossWeight);
         auto vmin = [](v4 x, v4 y) { return x < y ? x : y; };
         auto vmax = [](v4 x, v4 y) { return x < y ? y : x; };
@@ -494,6 +510,14 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const CubicRanges* cub
                     tight.r[x][y].h[q] = a * cubic->inner.r[x][y].h[q] + c * chi + r * P.h[q] + e;
                 }
     }
+}
+
+/// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
+/// its interesting sub-cells @a cells, from @a tight (tightRanges) for the cubic B-splines, else
+/// from the stencil ranges @a pr; @a quiet counts the positions found not interesting.
+SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* tight, std::uint64_t cells,
+                                double widen, const SkipMask::Predicate& interesting, std::size_t& quiet)
+{
     SkipMask::VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
         if (!((cells >> bit) & 1)) continue;
@@ -503,9 +527,9 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const CubicRanges* cub
         for (int d = 0; d < 8; ++d) {
             const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
             bool on;
-            if (cubic) {
+            if (tight) {
                 // (an empty stencil range stays empty: inf - inf is NaN, and so is the test's answer)
-                const float lo = tight.lo(x0, y0, z0), hi = tight.hi(x0, y0, z0);
+                const float lo = tight->lo(x0, y0, z0), hi = tight->hi(x0, y0, z0);
                 on = !(pr.lo(x0, y0, z0) <= pr.hi(x0, y0, z0)) || !(lo <= hi) || interesting(lo, hi);
             } else {
                 MinMax m;
@@ -546,7 +570,15 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
     detail::gatherBox(acc, b.o, b.nx, b.ny, b.nz, b.v);
     PositionRanges pr;
     positionRanges(b, pr);
-    SkipMask::SubCells out = subCellsOf(pr, widen, interesting, reference);
+    // The cubic B-splines' tighter bounds (non-negative weights, most of them on the inner 2^3).
+    const bool cubic = (f == Filter::BSplineInterp || f == Filter::BSplineApprox) && b.nz == 8 + 3;
+    PositionRanges tight;
+    if (cubic) {
+        CubicRanges cr;
+        cubicRanges(b, cr);
+        tightRanges(pr, &cr, tight);
+    }
+    SkipMask::SubCells out = subCellsOf(pr, cubic ? &tight : nullptr, widen, interesting, reference);
     if (slopes) {
         out.slopes = std::uint32_t(boxes.size()); // local to the thread's list until merged
         const int W = 2 + s.second - s.first;     // a sub-cell's floor positions dilated by the stencil
@@ -554,12 +586,7 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
             if ((out.interesting >> bit) & 1)
                 boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
     }
-    if (voxels) {
-        const bool cubic = (f == Filter::BSplineInterp || f == Filter::BSplineApprox) && b.nz == 8 + 3;
-        CubicRanges cr;
-        if (cubic) cubicRanges(b, cr);
-        voxelBits.push_back(voxelBitsOf(pr, cubic ? &cr : nullptr, out.interesting, widen, interesting, quietVoxels));
-    }
+    if (voxels) voxelBits.push_back(voxelBitsOf(pr, cubic ? &tight : nullptr, out.interesting, widen, interesting, quietVoxels));
     return out;
 }
 } // namespace

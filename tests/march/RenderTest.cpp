@@ -47,6 +47,33 @@ openvdb::FloatGrid::Ptr fogBlob(bool withTile)
     return g;
 }
 
+/// Ones with 2^3 holes of zeros: where the inner 2^3 of a cubic stencil is a hole, a sample at a
+/// voxel corner is 1 - (5/6)^3 = 0.42, exactly the cubic bound of bspline-approx there.
+openvdb::FloatGrid::Ptr holesGrid()
+{
+    auto g = openvdb::FloatGrid::create(0.0f);
+    auto acc = g->getAccessor();
+    for (int i = -12; i < 12; ++i)
+        for (int j = -12; j < 12; ++j)
+            for (int k = -12; k < 12; ++k)
+                if (!((i + 20) % 5 < 2 && (j + 20) % 5 < 2 && (k + 20) % 5 < 2)) acc.setValue(openvdb::Coord(i, j, k), 1.0f);
+    return g;
+}
+
+/// 10 where at least two of the indices are outer ones of the stencils at multiples of 6, 0 on
+/// their crosses: a corner sample there is 10 (1 - kCrossWeight) = 0.74, exactly the cubic bound.
+openvdb::FloatGrid::Ptr crossesGrid()
+{
+    auto g = openvdb::FloatGrid::create(0.0f);
+    auto acc = g->getAccessor();
+    auto outer = [](int i) { return (i + 60) % 6 >= 2; };
+    for (int i = -12; i < 12; ++i)
+        for (int j = -12; j < 12; ++j)
+            for (int k = -12; k < 12; ++k)
+                if (int(outer(i)) + int(outer(j)) + int(outer(k)) >= 2) acc.setValue(openvdb::Coord(i, j, k), 10.0f);
+    return g;
+}
+
 bool allFinite(const RenderImage& img)
 {
     for (float v : img.rgba) { if (!std::isfinite(v)) return false; }
@@ -168,48 +195,56 @@ TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
 TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
 {
     // For every filter: samples at random points of the 2^3 sub-cells and of the whole 8^3 blocks
-    // the mask calls quiet never satisfy the predicate, and lie on the recorded side of the reference value.
-    auto g = fogBlob(false);
-    auto c = buildCoefficients(*g);
+    // the mask calls quiet, and at the 27 lattice points of a quiet sub-cell's closed box (the
+    // marcher skips to its exit), never satisfy the predicate, and lie on the recorded side of the
+    // reference value; on a smooth blob and on the grids where the cubic bounds are exact.
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(0.0, 2.0);
     const float iso = 0.3f;
-    for (Filter f : allFilters()) {
-        SCOPED_TRACE(filterName(f));
-        Sampler s(*g, c.get(), f, Gradient::None);
-        const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, false, iso);
-        ASSERT_TRUE(m.subCellIndex());
-        EXPECT_GT(m.quietSubCells(), 0u);
-        std::size_t checked = 0, quietBlocks = 0;
-        std::uniform_real_distribution<double> u8(0.0, 8.0);
-        for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
-            const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-            if (*it == SkipMask::kQuietBlockAbove || *it == SkipMask::kQuietBlockBelow) {
-                const bool below = *it == SkipMask::kQuietBlockBelow;
-                for (int n = 0; n < 8; ++n) {
-                    const float v = s.value(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
-                    ASSERT_EQ(v < iso, below) << "quiet block " << o << ": value " << v;
-                    ASSERT_NE(v, iso);
+    const std::vector<openvdb::FloatGrid::Ptr> grids{fogBlob(false), holesGrid(), crossesGrid()};
+    for (std::size_t gi = 0; gi < grids.size(); ++gi) {
+        auto c = buildCoefficients(*grids[gi]);
+        for (Filter f : allFilters()) {
+            SCOPED_TRACE(std::string(filterName(f)) + " on grid " + std::to_string(gi));
+            Sampler s(*grids[gi], c.get(), f, Gradient::None);
+            const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, false, iso);
+            ASSERT_TRUE(m.subCellIndex());
+            EXPECT_GT(m.quietSubCells(), 0u);
+            std::size_t checked = 0, quietBlocks = 0;
+            std::uniform_real_distribution<double> u8(0.0, 8.0);
+            for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+                if (*it == SkipMask::kQuietBlockAbove || *it == SkipMask::kQuietBlockBelow) {
+                    const bool below = *it == SkipMask::kQuietBlockBelow;
+                    for (int n = 0; n < 8; ++n) {
+                        const float v = s.value(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
+                        ASSERT_EQ(v < iso, below) << "quiet block " << o << ": value " << v;
+                        ASSERT_NE(v, iso);
+                    }
+                    ++quietBlocks;
+                    continue;
                 }
-                ++quietBlocks;
-                continue;
+                ASSERT_GE(*it, 0);
+                const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
+                for (int bit = 0; bit < 64; ++bit) {
+                    if ((sc.interesting >> bit) & 1) continue;
+                    const bool below = (sc.below >> bit) & 1;
+                    const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3), o.z() + 2 * (bit & 3));
+                    for (int n = 0; n < 4 + 27; ++n) {
+                        const openvdb::Vec3d p = n < 4 ? cell + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999
+                                                       : cell + openvdb::Vec3d((n - 4) / 9, (n - 4) / 3 % 3, (n - 4) % 3);
+                        const float v = s.value(p);
+                        ASSERT_EQ(v < iso, below) << "sub-cell " << bit << " of block " << o << ": value " << v << " at " << p;
+                        ASSERT_NE(v, iso);
+                        ++checked;
+                    }
+                }
             }
-            ASSERT_GE(*it, 0);
-            const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
-            for (int bit = 0; bit < 64; ++bit) {
-                if ((sc.interesting >> bit) & 1) continue;
-                const bool below = (sc.below >> bit) & 1;
-                const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3), o.z() + 2 * (bit & 3));
-                for (int n = 0; n < 4; ++n) {
-                    const float v = s.value(cell + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999);
-                    ASSERT_EQ(v < iso, below) << "sub-cell " << bit << " of block " << o << ": value " << v;
-                    ASSERT_NE(v, iso);
-                    ++checked;
-                }
+            EXPECT_GT(checked, 100u);
+            if (gi == 0) {
+                EXPECT_GT(quietBlocks, 10u);
             }
         }
-        EXPECT_GT(checked, 100u);
-        EXPECT_GT(quietBlocks, 10u);
     }
 }
 
@@ -230,27 +265,8 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
                 for (int k = -12; k < 12; ++k)
                     if (U(rng) < 0.15f) acc.setValue(openvdb::Coord(i, j, k), U(rng));
     }
-    // and ones with 2^3 holes of zeros: where the inner 2^3 of a cubic stencil is a hole, a corner
-    // sample is 1 - (5/6)^3 = 0.42, exactly the tightened bound of bspline-approx
-    auto holes = openvdb::FloatGrid::create(0.0f);
-    {
-        auto acc = holes->getAccessor();
-        for (int i = -12; i < 12; ++i)
-            for (int j = -12; j < 12; ++j)
-                for (int k = -12; k < 12; ++k)
-                    if (!((i + 20) % 5 < 2 && (j + 20) % 5 < 2 && (k + 20) % 5 < 2)) acc.setValue(openvdb::Coord(i, j, k), 1.0f);
-    }
-    // and 10 where at least two of the indices are outer ones of the stencils at multiples of 6,
-    // 0 on their crosses: a corner sample there is 10 (1 - kCrossWeight) = 0.74, exactly the bound
-    auto crosses = openvdb::FloatGrid::create(0.0f);
-    {
-        auto acc = crosses->getAccessor();
-        auto outer = [](int i) { return (i + 60) % 6 >= 2; };
-        for (int i = -12; i < 12; ++i)
-            for (int j = -12; j < 12; ++j)
-                for (int k = -12; k < 12; ++k)
-                    if (int(outer(i)) + int(outer(j)) + int(outer(k)) >= 2) acc.setValue(openvdb::Coord(i, j, k), 10.0f);
-    }
+    // and ones with 2^3 holes of zeros (holesGrid), and crosses (crossesGrid)
+    auto holes = holesGrid(), crosses = crossesGrid();
     const std::vector<openvdb::FloatGrid::Ptr> grids{fogBlob(false), noise, holes, crosses};
     std::mt19937 rng(17);
     std::uniform_real_distribution<double> u(0.0, 1.0);
