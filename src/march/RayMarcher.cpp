@@ -621,6 +621,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     }
     if (mBackgroundInteresting) {
         mMask->tree().fill(fb, true, true);
+        mCandidateBox = fb;
         mLeafCount = mMask->tree().leafCount();
         mTileCount = mMask->tree().activeTileCount();
         mBuildSeconds = seconds(t0);
@@ -671,6 +672,7 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         std::unique_ptr<BlockValues> values{new BlockValues}; // a block's values, gathered for its bounds
         std::vector<SlopeBox> slopeBoxes;                     // of the interesting sub-cells of subs
         std::vector<VoxelBits> voxelBits;                     // of the blocks of subs, with voxels
+        CoordBBox candidates;                                 // of the blocks left out as quiet throughout
         std::size_t evaluated = 0, quietVoxels = 0;
     };
     tbb::enumerable_thread_specific<Local> locals;
@@ -717,6 +719,24 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
                     L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference, slopes, *L.values,
                                                  L.slopeBoxes, voxels, L.voxelBits, L.quietVoxels));
                 }
+                // A block whose sub-cells are all quiet on one side is a quiet block: not marked,
+                // so that the hierarchical DDA passes it (it has no slope boxes to drop).
+                std::size_t w = before;
+                for (std::size_t j = before; j < L.leaves.size(); ++j) {
+                    const SubCells& sc = L.subs[j];
+                    if (sc.interesting == 0 && (sc.below == 0 || sc.below == ~std::uint64_t(0))) {
+                        L.quiet.emplace_back(L.leaves[j], sc.below != 0);
+                        L.candidates.expand(CoordBBox(L.leaves[j], L.leaves[j].offsetBy(int(LeafT::DIM) - 1)));
+                        continue;
+                    }
+                    L.leaves[w] = L.leaves[j];
+                    L.subs[w] = L.subs[j];
+                    if (voxels) L.voxelBits[w] = L.voxelBits[j];
+                    ++w;
+                }
+                L.leaves.resize(w);
+                L.subs.resize(w);
+                if (voxels) L.voxelBits.resize(w);
             }
             // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
             // (unless sub-cells are wanted: they need the blocks).
@@ -762,6 +782,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     auto ti = mt.cbeginValueOn();
     ti.setMaxDepth(openvdb::BoolTree::ValueOnCIter::LEAF_DEPTH - 2);
     for (; ti; ++ti) ++mTileCount;
+    mCandidateBox = mt.empty() ? CoordBBox() : mMask->evalActiveVoxelBoundingBox();
+    for (const Local& L : locals) mCandidateBox.expand(L.candidates);
     mBoundsEvaluated = evaluated;
     mBuildSeconds = seconds(t0);
 }

@@ -98,7 +98,7 @@ openvdb::BBoxd indexToWorldBox(const openvdb::FloatGrid& grid, const openvdb::Co
 SkipMask::Predicate framePredicate(RenderMode mode, float iso, const TransferFunction& tf)
 {
     if (mode == RenderMode::Iso) return [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
-    return [&tf](float lo, float hi) { return tf.maxOpacity(lo, hi) > 0.0f; };
+    return [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
 }
 
 /// Region of interest for the coefficients: the data leaves whose values over the leaf
@@ -353,7 +353,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             sm = own.get();
         }
         if (!sm->backgroundInteresting()) {
-            const openvdb::CoordBBox ib = sm->mask()->evalActiveVoxelBoundingBox();
+            const openvdb::CoordBBox ib = sm->candidateBox();
             if (!ib.empty()) frameBox = indexToWorldBox(grid, ib);
         }
     }

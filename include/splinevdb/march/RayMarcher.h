@@ -82,6 +82,10 @@ public:
     const openvdb::CoordBBox& bounds() const { return mBounds; }
     /// @brief Mask of interesting blocks (leaves fully on, tiles for whole interesting nodes); identity transform.
     openvdb::BoolGrid::ConstPtr mask() const { return mMask; }
+    /// @brief Index box (inclusive) of the blocks and tiles whose own bound satisfies the predicate,
+    /// including marked-looking blocks left out of mask() because all their sub-cells are quiet on one side.
+    /// @details It does not depend on whether sub-cells were bounded: the box to frame a view on.
+    const openvdb::CoordBBox& candidateBox() const { return mCandidateBox; }
     /// @brief True when the background value itself is interesting (then all of bounds() is marched).
     bool backgroundInteresting() const { return mBackgroundInteresting; }
     /// @brief Number of 8^3 blocks marked.
@@ -164,7 +168,7 @@ public:
 private:
     void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
                const float* reference, bool withVoxels);
-    openvdb::CoordBBox mBounds;
+    openvdb::CoordBBox mBounds, mCandidateBox;
     openvdb::BoolGrid::Ptr mMask;
     openvdb::Int32Grid::Ptr mSubIndex;
     std::vector<SubCells> mSub;
