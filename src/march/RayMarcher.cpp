@@ -516,7 +516,7 @@ void tightRanges(const PositionRanges& pr, const CubicRanges* cubic, PositionRan
 /// its interesting sub-cells @a cells, from @a tight (tightRanges) for the cubic B-splines, else
 /// from the stencil ranges @a pr; @a quiet counts the positions found not interesting.
 SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* tight, std::uint64_t cells,
-                                double widen, const SkipMask::Predicate& interesting, std::size_t& quiet)
+                                double widen, const SkipMask::Predicate& interesting, float reference, std::size_t& quiet)
 {
     SkipMask::VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
@@ -527,9 +527,11 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* 
         for (int d = 0; d < 8; ++d) {
             const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
             bool on;
+            float hi;
             if (tight) {
                 // (an empty stencil range stays empty: inf - inf is NaN, and so is the test's answer)
-                const float lo = tight->lo(x0, y0, z0), hi = tight->hi(x0, y0, z0);
+                const float lo = tight->lo(x0, y0, z0);
+                hi = tight->hi(x0, y0, z0);
                 on = !(pr.lo(x0, y0, z0) <= pr.hi(x0, y0, z0)) || !(lo <= hi) || interesting(lo, hi);
             } else {
                 MinMax m;
@@ -538,11 +540,16 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* 
                 on = m.lo == all.lo && m.hi == all.hi;
                 if (!on) {
                     const Bound bd = widened(m, widen);
+                    hi = bd.hi;
                     on = interesting(bd.lo, bd.hi);
                 }
             }
-            if (on) out.interesting[x0] |= std::uint64_t(1) << ((y0 << 3) | z0);
-            else ++quiet;
+            const std::uint64_t b = std::uint64_t(1) << ((y0 << 3) | z0);
+            if (on) out.interesting[x0] |= b;
+            else {
+                ++quiet;
+                if (hi < reference) out.below[x0] |= b;
+            }
         }
     }
     return out;
@@ -586,7 +593,8 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
             if ((out.interesting >> bit) & 1)
                 boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
     }
-    if (voxels) voxelBits.push_back(voxelBitsOf(pr, cubic ? &tight : nullptr, out.interesting, widen, interesting, quietVoxels));
+    if (voxels)
+        voxelBits.push_back(voxelBitsOf(pr, cubic ? &tight : nullptr, out.interesting, widen, interesting, reference, quietVoxels));
     return out;
 }
 } // namespace
@@ -867,10 +875,10 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     }
     }
     if (opt.skip) {
-        // Per-position bounds serve DVR and MIP, whose samples in a quiet position add nothing (an iso
-        // sample's sign matters, and near the surface a position's bound holds the iso value anyway).
+        // Per-position bounds: a DVR or MIP sample in a quiet position adds nothing, an iso sample's
+        // sign is its bound's side.
         s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
-                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f, opt.mode != RenderMode::Iso));
+                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty()) {
             // Rays are clipped to the marked blocks' box (every span lies in it), so that a ray
@@ -1227,9 +1235,20 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     continue;
                 }
             } else if (voxList && lastIdx >= 0 && !(*voxList)[std::size_t(lastIdx)].at(ip)) {
-                // DVR/MIP: this sample's own stencil cannot reach a value that adds anything.
-                ++st.quiet;
-                continue;
+                // This sample's own stencil cannot reach a value that adds anything (DVR/MIP), or
+                // (iso) its sign is the bound's side: evaluated only where that sign changes.
+                if (O.mode != RenderMode::Iso) {
+                    ++st.quiet;
+                    continue;
+                }
+                below = (*voxList)[std::size_t(lastIdx)].belowAt(ip);
+                if (k != last + 1 || below == (prevF < 0.0f)) {
+                    ++st.quiet;
+                    last = k;
+                    prevF = below ? -1.0f : 1.0f;
+                    prevExact = false;
+                    continue;
+                }
             }
             process(k, t, p);
         }

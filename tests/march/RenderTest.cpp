@@ -271,13 +271,18 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
     std::mt19937 rng(17);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     const float t = 0.3f;
-    const SkipMask::Predicate pred = [t](float, float hi) { return hi > t; };
+    // A DVR-like threshold, and an iso value whose side the quiet positions record.
+    const SkipMask::Predicate threshold = [t](float, float hi) { return hi > t; };
+    const SkipMask::Predicate crossing = [t](float lo, float hi) { return lo <= t && t <= hi; };
     for (const auto& g : grids) {
         auto c = buildCoefficients(*g);
         for (Filter f : allFilters()) {
-            SCOPED_TRACE(std::string(filterName(f)) + (g == noise ? " on noise" : g == holes ? " on holes" : g == crosses ? " on crosses" : " on the blob"));
+        for (int iso = 0; iso < 2; ++iso) {
+            SCOPED_TRACE(std::string(filterName(f)) + (g == noise ? " on noise" : g == holes ? " on holes" : g == crosses ? " on crosses" : " on the blob")
+                         + (iso ? ", iso" : ", threshold"));
+            const SkipMask::Predicate& pred = iso ? crossing : threshold;
             Sampler s(*g, c.get(), f, Gradient::None);
-            const SkipMask m(s.stencilGrid(), f, pred, false, 0.0f, true);
+            const SkipMask m(s.stencilGrid(), f, pred, false, t, true);
             ASSERT_TRUE(m.hasVoxels());
             ASSERT_EQ(m.voxelList().size(), m.subCellList().size());
             EXPECT_GT(m.quietVoxels(), 0u);
@@ -304,12 +309,14 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
                                 const openvdb::Vec3d p = ip.asVec3d() + d * 0.99999;
                                 const float v = s.value(p);
                                 ASSERT_FALSE(pred(v, v)) << "quiet position " << ip << ": value " << v << " at " << p;
+                                ASSERT_EQ(v < t, vb.belowAt(ip)) << "side of quiet position " << ip << ": value " << v;
                                 ++checked;
                             }
                         }
             }
             EXPECT_GT(checked, 300u);
             EXPECT_GT(kept, 100u);
+        }
         }
     }
 }

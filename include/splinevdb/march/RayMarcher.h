@@ -100,7 +100,7 @@ public:
     /// (see SubCells), recording for the uninteresting ones whether their bound lies below
     /// @a reference, with @a withSlopes (and a filter with convex derivative weights) bounds the
     /// partial derivatives over each interesting sub-cell (SlopeBox), and with @a withVoxels bounds
-    /// each floor position of the interesting sub-cells alone (VoxelBits).
+    /// each floor position of the interesting sub-cells alone (VoxelBits, with the side of @a reference).
     SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
              float reference, bool withVoxels = false);
 
@@ -135,10 +135,16 @@ public:
     /// position (x, y, z); positions outside the interesting sub-cells are 0 (quiet as their sub-cell).
     struct VoxelBits {
         std::uint64_t interesting[8] = {0, 0, 0, 0, 0, 0, 0, 0}; ///< per x row of the block: 8 y x 8 z bits
+        std::uint64_t below[8] = {0, 0, 0, 0, 0, 0, 0, 0}; ///< not interesting and the bound lies below the reference
         /// @brief True when floor position @a ip (inside this block) has an interesting bound.
         bool at(const openvdb::Coord& ip) const
         {
             return (interesting[ip.x() & 7] >> (((ip.y() & 7) << 3) | (ip.z() & 7))) & 1;
+        }
+        /// @brief True when floor position @a ip is quiet with its bound below the reference.
+        bool belowAt(const openvdb::Coord& ip) const
+        {
+            return (below[ip.x() & 7] >> (((ip.y() & 7) << 3) | (ip.z() & 7))) & 1;
         }
     };
     /// @brief Index into subCellList() of each marked block (with slopes: of every marked block; without:
