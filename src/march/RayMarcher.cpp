@@ -42,7 +42,6 @@ void RayStats::add(const RayStats& o)
     samples += o.samples;
     refineSamples += o.refineSamples;
     spans += o.spans;
-    jumped += o.jumped;
     quiet += o.quiet;
     lengthInBounds += o.lengthInBounds;
     lengthMarched += o.lengthMarched;
@@ -876,9 +875,9 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     }
     if (opt.skip) {
         // Per-position bounds: a DVR or MIP sample in a quiet position adds nothing, an iso sample's
-        // sign is its bound's side.
-        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso,
-                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
+        // sign is its bound's side. (No derivative bounds: with the positions' bounds a walk over
+        // them proved 0.1 lattice points per ray on the d=256 sphere and cost more than it saved.)
+        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, false, opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty()) {
             // Rays are clipped to the marked blocks' box (every span lies in it), so that a ray
@@ -953,12 +952,9 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     openvdb::Vec3f C(0.0f);
     float T = 1.0f;
     std::int64_t last = -2;
-    std::int64_t jumpTo = -1; // iso: lattice points below this are proven sign-constant (not evaluated)
     bool prevExact = true;    // iso: prevF was evaluated (false: only its sign is known, from a sub-cell bound)
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
-    const std::vector<SkipMask::SlopeBox>* slopeList = subAcc ? &S.skip->slopeList() : nullptr;
-    const bool slopes = subAcc && S.skip->hasSlopes(); // iso: the skip mask's sub-cells carry derivative bounds
     // DVR, MIP: per-position bounds inside the interesting sub-cells
     const std::vector<SkipMask::VoxelBits>* voxList = subAcc && S.skip->hasVoxels() ? &S.skip->voxelList() : nullptr;
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
@@ -1026,10 +1022,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         shadeHit(x, sx.gradient);
     };
 
-    openvdb::Coord slopeBlock(std::numeric_limits<int>::min()); // the last block the slope walk looked up
-    int slopeIdx = -1;                                            // its subCellIndex() entry
     bool prevVisible = false; // DVR: the last sample had non-zero opacity
-    double lastLr = 0.0;      // iso: approach-rate bound of the cell the last walk started in
     auto process = [&](std::int64_t k, double t, const openvdb::Vec3d& p) {
         const bool contiguous = (k == last + 1);
         last = k;
@@ -1047,76 +1040,6 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             }
             prevF = f;
             prevExact = true;
-            if (!done && slopes) {
-                const bool above = f > 0.0f;
-                // |f| minus the sum over the cells ahead of (approach-rate bound of the cell) x (length in it)
-                // stays positive: no zero there, skip the lattice points it covers. Walks up to a few
-                // dozen cells along the ray (interesting 2^3 sub-cells with their derivative bounds,
-                // quiet ones, quiet 8^3 blocks); stops at the first cell without a bound.
-                double rem = std::abs(double(f)) * (1.0 - 1e-4) - 1e-5 * S.bgAbs;
-                double tc = 0.0;  // distance from p already proven zero-free
-                double gap = 0.0; // from tc to q, charged to q's cell
-                openvdb::Vec3d q = p;
-                // Most samples lie close to the surface, where no jump of two lattice steps can be
-                // proven: judged by the rate of the last cell a walk started in (a guess that only
-                // decides whether to walk; the walk alone proves), they skip the walk.
-                if (rem < 2.0 * dt * lastLr) rem = 0.0;
-                for (int step = 0; step < 32 && rem > 0.0; ++step) {
-                    const openvdb::Coord ip = floorCoord(q);
-                    const openvdb::Coord sb(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
-                    if (sb != slopeBlock) {
-                        slopeBlock = sb;
-                        slopeIdx = subAcc->getValue(sb);
-                    }
-                    // Rate at which f can approach the iso value along the ray in this cell: the
-                    // directional derivative lies in sum_a di_a [lo_a, hi_a].
-                    double lr = 0.0;
-                    int cell = 2;
-                    bool quiet = false; // a quiet cell on f's side: no zero in it, but f may come close at its exit
-                    if (slopeIdx >= 0) {
-                        const SkipMask::SubCells& sc = (*subList)[std::size_t(slopeIdx)];
-                        const int bit = subCellBit(ip);
-                        if ((sc.interesting >> bit) & 1) {
-                            if (sc.slopes == SkipMask::SubCells::kNoSlopes) break;
-                            const SkipMask::SlopeBox& bx = (*slopeList)[sc.slopeIndex(bit)];
-                            for (int ax = 0; ax < 3; ++ax) {
-                                const double lo = bx.lo[ax], hi = bx.hi[ax];
-                                lr += above ? -di[ax] * (di[ax] > 0 ? lo : hi) : di[ax] * (di[ax] > 0 ? hi : lo);
-                            }
-                            lr = std::max(lr, 0.0);
-                        } else if ((((sc.below >> bit) & 1) != 0) == above) {
-                            break; // quiet on the other side of the iso value
-                        } else {
-                            quiet = true;
-                        }
-                    } else if (slopeIdx == SkipMask::kQuietBlockAbove || slopeIdx == SkipMask::kQuietBlockBelow) {
-                        if ((slopeIdx == SkipMask::kQuietBlockBelow) == above) break;
-                        cell = 8;
-                        quiet = true;
-                    } else {
-                        break;
-                    }
-                    if (step == 0) lastLr = lr;
-                    const double seg = std::max(cellExit(q, ip, cell), 0.0) + gap; // to this cell's exit
-                    if (quiet) { // zero-free to its exit; beyond, what is left of |f| is not known
-                        tc += seg * (1.0 - 1e-9);
-                        break;
-                    }
-                    if (lr * seg < rem) {
-                        rem -= lr * seg;
-                        tc += seg;
-                        // Step just past the exit face into the next cell (its bound covers the gap).
-                        gap = 1e-6 * dt;
-                        q = p + di * (tc + gap);
-                        continue;
-                    }
-                    tc += (lr > 0.0 ? rem / lr : seg) * (1.0 - 1e-9);
-                    rem = 0.0;
-                    break;
-                }
-                const std::int64_t n = std::int64_t(tc * (1.0 - 1e-9) * invDt); // tc >= 0: truncation is floor
-                if (n >= 1) jumpTo = k + n;
-            }
             break;
         }
         case RenderMode::Mip: {
@@ -1212,7 +1135,6 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         ka = std::max<std::int64_t>({ka, 0, last + 1});
         kb = std::min(kb, K);
         for (std::int64_t k = ka; k <= kb && !done; ++k) {
-            if (k < jumpTo) { ++st.jumped; continue; }
             const double t = tAt(k);
             const openvdb::Vec3d p = posAt(t);
             bool below = false;

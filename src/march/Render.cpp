@@ -224,7 +224,7 @@ std::string RenderStats::summary() const
       << (renderSeconds > 0 ? double(rays.rays) / renderSeconds : 0.0) << " rays/s" << std::setprecision(2)
       << ", samples/ray " << double(rays.samples) / r << " (+" << double(rays.refineSamples) / r << " refinement)"
       << ", spans/ray " << double(rays.spans) / r << "; not evaluated/ray: " << double(rays.quiet) / r
-      << " in quiet sub-cells or positions, " << double(rays.jumped) / r << " proven sign-constant by the slope bound (iso)\n";
+      << " in quiet sub-cells or positions\n";
     const double skipped = rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;
     s << "ray length skipped: " << std::setprecision(1) << 100.0 * skipped << "% of the length inside the field's bounds\n";
     if (bandWidenedTo > 0)

@@ -12,9 +12,11 @@
 /// opacity; can exceed the MIP window) form a BoolGrid mask, built top-down
 /// (4096^3 and 128^3 regions become tiles or are pruned whole), and OpenVDB's
 /// VolumeRayIntersector (hierarchical DDA) returns the spans of each ray through
-/// it, skipping whole internal nodes and tiles. Inside a marked block, 2^3 sub-cells, and
-/// for DVR and MIP single floor positions, carry their own bounds (SkipMask::SubCells,
-/// SkipMask::VoxelBits), so that samples there whose bound cannot matter are not evaluated.
+/// it, skipping whole internal nodes and tiles. Inside a marked block, 2^3 sub-cells and
+/// single floor positions carry their own bounds (SkipMask::SubCells, SkipMask::VoxelBits), so
+/// that samples there whose bound cannot matter are not evaluated (iso: their sign is the
+/// bound's side). For the cubic B-splines these bounds weigh the inner coefficients of a
+/// stencil by their least weight, (5/6)^3, and those with at most one outer index by 0.926.
 ///
 /// Identical images. Samples lie on one lattice t_k = t_in + k * step along each
 /// ray (t_in = entry into the region where the field differs from background);
@@ -219,7 +221,6 @@ struct RayStats {
     std::uint64_t samples = 0;       ///< lattice samples evaluated
     std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
     std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
-    std::uint64_t jumped = 0;        ///< iso lattice samples proven sign-constant by the slope bound and not evaluated
     std::uint64_t quiet = 0;         ///< lattice samples in sub-cells (DVR, MIP: or positions) whose bound is not interesting, not evaluated
     double lengthInBounds = 0.0;     ///< world ray length inside bounds()
     double lengthMarched = 0.0;      ///< world ray length inside spans (equal to lengthInBounds without skipping)
