@@ -321,6 +321,34 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
     }
 }
 
+TEST(SkipMask, CubicBoundsKeepTheirRoundingMargin)
+{
+    // On the grid with holes the cubic bound of a hole's position is exactly the value at its
+    // corner, 1 - (5/6)^3: with a DVR threshold one float step below the sampled corner value, the
+    // position must stay interesting (without the rounding margin its bound falls below the sample).
+    auto g = holesGrid();
+    Sampler s(*g, nullptr, Filter::BSplineApprox, Gradient::None);
+    const openvdb::Coord hole(0, 0, 0); // inner 2^3 = {0, 1}^3, a hole (i + 20) % 5 < 2
+    const float corner = s.value(hole.asVec3d());
+    EXPECT_NEAR(corner, 1.0 - 125.0 / 216.0, 1e-6);
+    const float t = std::nextafter(corner, 0.0f);
+    const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, false, t, true);
+    const openvdb::Coord blk(hole.x() >> 3, hole.y() >> 3, hole.z() >> 3);
+    const int idx = m.subCellIndex()->tree().getValue(blk);
+    ASSERT_TRUE(m.mask()->tree().isValueOn(hole)) << "the hole's block is marked";
+    ASSERT_GE(idx, -1) << "and not a quiet block";
+    if (idx >= 0) { // (-1: no bounds kept, every position interesting)
+        EXPECT_TRUE(m.voxelList()[std::size_t(idx)].at(hole)) << "the hole's position holds a sample above the threshold";
+        EXPECT_TRUE(m.subCellList()[std::size_t(idx)].interesting & 1) << "and so does its sub-cell";
+    }
+    // A threshold well above the corner value makes the position quiet: the bound is not loose.
+    const float t2 = corner + 1e-3f;
+    const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, false, t2, true);
+    const int idx2 = m2.subCellIndex()->tree().getValue(blk);
+    ASSERT_GE(idx2, 0);
+    EXPECT_FALSE(m2.voxelList()[std::size_t(idx2)].at(hole));
+}
+
 TEST(SkipMask, SlopeBoundsHoldTheGradient)
 {
     // For the filters whose derivative weights are convex: the analytic gradient at random points
