@@ -150,9 +150,9 @@ public:
         }
     };
     /// @brief Index into subCellList() of each marked block (with slopes: of every marked block; without:
-    /// of those with a quiet sub-cell), one voxel per block at (origin >> 3);
+    /// of those with a quiet sub-cell, or with voxels a quiet position), one voxel per block at (origin >> 3);
     /// kQuietBlockAbove / kQuietBlockBelow for unmarked blocks of the evaluated regions whose whole
-    /// bound is not interesting, and for the blocks wholly inside a 128^3 region whose bound is not; background -1 (no bounds: treat as all interesting). Null unless built.
+    /// bound is not interesting, for blocks whose sub-cells are all quiet on one side, and for the blocks wholly inside a 128^3 region whose bound is not; background -1 (no bounds: treat as all interesting). Null unless built.
     openvdb::Int32Grid::ConstPtr subCellIndex() const { return mSubIndex; }
     /// @brief subCellIndex() value of an unmarked block whose bound lies above the reference.
     static constexpr int kQuietBlockAbove = -2;
