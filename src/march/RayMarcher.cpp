@@ -955,7 +955,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     bool prevExact = true;    // iso: prevF was evaluated (false: only its sign is known, from a sub-cell bound)
     auto* subAcc = mImpl->subAcc.get();
     const std::vector<SkipMask::SubCells>* subList = subAcc ? &S.skip->subCellList() : nullptr;
-    // DVR, MIP: per-position bounds inside the interesting sub-cells
+    // per-position bounds inside the interesting sub-cells
     const std::vector<SkipMask::VoxelBits>* voxList = subAcc && S.skip->hasVoxels() ? &S.skip->voxelList() : nullptr;
     const openvdb::Vec3d inv(1.0 / di[0], 1.0 / di[1], 1.0 / di[2]);
     const double invDt = 1.0 / dt;
@@ -1131,6 +1131,9 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         return ke > k ? ke : k;
     };
 
+    // Quiet lattice points: DVR/MIP samples there add nothing; an iso sample's sign is the
+    // bound's side (the bound holds every value read there), so only a sign change needs evaluating.
+    const bool iso = O.mode == RenderMode::Iso;
     auto visit = [&](std::int64_t ka, std::int64_t kb) {
         ka = std::max<std::int64_t>({ka, 0, last + 1});
         kb = std::min(kb, K);
@@ -1139,38 +1142,25 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const openvdb::Vec3d p = posAt(t);
             bool below = false;
             openvdb::Coord ip;
-            int cell = 2;
-            if (subAcc && quietAt(p, below, ip, cell)) {
-                // DVR/MIP samples there add nothing; an iso sample's sign is the bound's side (the
-                // bound holds every value read there), so only a sign change needs evaluating.
-                // The rest of the cell along the ray is skipped alike.
-                const bool iso = O.mode == RenderMode::Iso;
-                if (!iso || k != last + 1 || below == (prevF < 0.0f)) {
-                    const std::int64_t ke = std::min(lastInQuietCell(k, ip, cell), kb);
-                    st.quiet += std::uint64_t(ke - k + 1);
-                    k = ke;
-                    if (iso) {
-                        last = ke;
-                        prevF = below ? -1.0f : 1.0f;
-                        prevExact = false;
-                    }
-                    continue;
+            int cell = 0; // side of the quiet cell holding p (8, 4 or 2; 1: only its floor position is quiet); 0: none
+            if (subAcc && !quietAt(p, below, ip, cell)) {
+                cell = 0;
+                if (voxList && lastIdx >= 0 && !(*voxList)[std::size_t(lastIdx)].at(ip)) {
+                    cell = 1;
+                    below = (*voxList)[std::size_t(lastIdx)].belowAt(ip);
                 }
-            } else if (voxList && lastIdx >= 0 && !(*voxList)[std::size_t(lastIdx)].at(ip)) {
-                // This sample's own stencil cannot reach a value that adds anything (DVR/MIP), or
-                // (iso) its sign is the bound's side: evaluated only where that sign changes.
-                if (O.mode != RenderMode::Iso) {
-                    ++st.quiet;
-                    continue;
-                }
-                below = (*voxList)[std::size_t(lastIdx)].belowAt(ip);
-                if (k != last + 1 || below == (prevF < 0.0f)) {
-                    ++st.quiet;
-                    last = k;
+            }
+            if (cell && (!iso || k != last + 1 || below == (prevF < 0.0f))) {
+                // The rest of a quiet cell along the ray is skipped alike.
+                const std::int64_t ke = cell == 1 ? k : std::min(lastInQuietCell(k, ip, cell), kb);
+                st.quiet += std::uint64_t(ke - k + 1);
+                k = ke;
+                if (iso) {
+                    last = ke;
                     prevF = below ? -1.0f : 1.0f;
                     prevExact = false;
-                    continue;
                 }
+                continue;
             }
             process(k, t, p);
         }
