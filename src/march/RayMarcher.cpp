@@ -350,17 +350,21 @@ struct PositionRanges {
         v4 l[2], h[2]; // lanes z = 0..3 and 4..7
     };
     Row r[8][8]; // [x][y]
-    float lo(int x, int y, int z) const { return r[x][y].l[z >> 2][z & 3]; }
-    float hi(int x, int y, int z) const { return r[x][y].h[z >> 2][z & 3]; }
+    float lo(const Coord& c) const { return r[c.x()][c.y()].l[c.z() >> 2][c.z() & 3]; }
+    float hi(const Coord& c) const { return r[c.x()][c.y()].h[c.z() >> 2][c.z() & 3]; }
+    /// Position @a d (0..7) of sub-cell @a bit (SkipMask::SubCells), in block coordinates.
+    static Coord position(int bit, int d)
+    {
+        return Coord(2 * (bit >> 4) + (d >> 2), 2 * ((bit >> 2) & 3) + ((d >> 1) & 1), 2 * (bit & 3) + (d & 1));
+    }
     /// Range over the 2^3 floor positions of sub-cell @a bit: the union of their stencils, which is
     /// the stencil of the sub-cell.
     MinMax subCell(int bit) const
     {
-        const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
         MinMax m;
         for (int d = 0; d < 8; ++d) {
-            m.add(lo(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
-            m.add(hi(sx + (d >> 2), sy + ((d >> 1) & 1), sz + (d & 1)));
+            m.add(lo(position(bit, d)));
+            m.add(hi(position(bit, d)));
         }
         return m;
     }
@@ -419,7 +423,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
 
 /// Sub-cell bounds of a marked block (see SkipMask::SubCells) from its positions' ranges.
 /// With @a tight (the cubic B-splines), a sub-cell's bound is the union of its positions' cubic
-/// bounds (tightRanges), which hold on its closed box as well: a sample on a far face is also the
+/// bounds (cubicBounds), which hold on its closed box as well: a sample on a far face is also the
 /// limit of the inner position's spline piece (continuity), up to rounding within the margin.
 SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, double widen,
                               const SkipMask::Predicate& interesting, float reference)
@@ -430,12 +434,11 @@ SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* ti
         Bound bd;
         bool known = true;
         if (tight) {
-            const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
             MinMax m;
             for (int d = 0; d < 8 && known; ++d) {
-                const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
-                const float lo = tight->lo(x0, y0, z0), hi = tight->hi(x0, y0, z0);
-                known = pr.lo(x0, y0, z0) <= pr.hi(x0, y0, z0) && lo <= hi; // else: NaN or empty, interesting
+                const Coord c = PositionRanges::position(bit, d);
+                const float lo = tight->lo(c), hi = tight->hi(c);
+                known = pr.lo(c) <= pr.hi(c) && lo <= hi; // else: NaN or empty, interesting
                 m.add(lo);
                 m.add(hi);
             }
@@ -457,62 +460,44 @@ constexpr double kInnerWeight = (5.0 / 6.0) * (5.0 / 6.0) * (5.0 / 6.0);
 /// face): q2 q3 + q1 q3 + q1 q2 - 2 q1 q2 q3 for per-axis inner weights q, increasing in each, at q = 5/6.
 constexpr double kCrossWeight = 3.0 * (25.0 / 36.0) - 2.0 * kInnerWeight;
 
-/// Ranges of the inner 2^3 of each position's cubic stencil and of its cross (the inner 2^3 and
-/// the face 2x2s: at most one outer index).
-struct CubicRanges {
-    PositionRanges inner, face[3];
-    float crossLo(int x, int y, int z) const
-    {
-        return std::min(std::min(face[0].lo(x, y, z), face[1].lo(x, y, z)), face[2].lo(x, y, z));
-    }
-    float crossHi(int x, int y, int z) const
-    {
-        return std::max(std::max(face[0].hi(x, y, z), face[1].hi(x, y, z)), face[2].hi(x, y, z));
-    }
-};
-
-void cubicRanges(const BlockValues& b, CubicRanges& out)
+/// The cubic B-splines' bounds of all 512 positions of a block (@a pr: their stencils' ranges):
+/// with non-negative weights summing to 1, at least kInnerWeight on the inner 2^3 and kCrossWeight
+/// on the cross (the inner 2^3 and the 2x2 of each face: at most one outer index), a sample lies
+/// within kInnerWeight * inner + (kCrossWeight - kInnerWeight) * cross + (1 - kCrossWeight) * whole
+/// range of its stencil (each range holding the previous one), a tighter bound than the whole range.
+/// Eight z positions at a time in float: the rounding margin is 1.1e-5 of the stencil's largest
+/// magnitude (widened()'s 1e-5 for the sampler's sums, plus the few roundings of this
+/// combination, each under 1e-7 of it).
+void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges& tight)
 {
+    using v4 = PositionRanges::v4;
+    PositionRanges inner, face[3];
     const int in[3] = {1, 1, 1}, two[3] = {2, 2, 2};
-    positionRanges(b, out.inner, in, two);
+    positionRanges(b, inner, in, two);
     for (int a = 0; a < 3; ++a) {
         int off[3] = {1, 1, 1}, W[3] = {2, 2, 2};
         off[a] = 0;
         W[a] = 4;
-        positionRanges(b, out.face[a], off, W);
+        positionRanges(b, face[a], off, W);
     }
-}
-
-/// The cubic B-splines' bounds of all 512 positions of a block: with non-negative weights summing
-/// to 1, at least kInnerWeight on the inner 2^3 and kCrossWeight on the cross, a sample lies within
-/// kInnerWeight * inner + (kCrossWeight - kInnerWeight) * cross + (1 - kCrossWeight) * whole range
-/// of its stencil (each range holding the previous one), a tighter bound than the whole range.
-/// Eight z positions at a time in float: the rounding margin is 1.1e-5 of the stencil's largest
-/// magnitude (widened()'s 1e-5 for the sampler's sums, plus the few roundings of this
-/// combination, each under 1e-7 of it).
-void tightRanges(const PositionRanges& pr, const CubicRanges* cubic, PositionRanges& tight)
-{
-    using v4 = PositionRanges::v4;
-    {
-        const float a = float(kInnerWeight), c = float(kCrossWeight - kInnerWeight), r = float(1.0 - kCrossWeight);
-        auto vmin = [](v4 x, v4 y) { return x < y ? x : y; };
-        auto vmax = [](v4 x, v4 y) { return x < y ? y : x; };
-        auto vabs = [](v4 x) { return x < -x ? -x : x; };
-        for (int x = 0; x < 8; ++x)
-            for (int y = 0; y < 8; ++y)
-                for (int q = 0; q < 2; ++q) {
-                    const auto& P = pr.r[x][y];
-                    const v4 clo = vmin(vmin(cubic->face[0].r[x][y].l[q], cubic->face[1].r[x][y].l[q]), cubic->face[2].r[x][y].l[q]);
-                    const v4 chi = vmax(vmax(cubic->face[0].r[x][y].h[q], cubic->face[1].r[x][y].h[q]), cubic->face[2].r[x][y].h[q]);
-                    const v4 e = 1.1e-5f * vmax(vabs(P.l[q]), vabs(P.h[q]));
-                    tight.r[x][y].l[q] = a * cubic->inner.r[x][y].l[q] + c * clo + r * P.l[q] - e;
-                    tight.r[x][y].h[q] = a * cubic->inner.r[x][y].h[q] + c * chi + r * P.h[q] + e;
-                }
-    }
+    const float a = float(kInnerWeight), c = float(kCrossWeight - kInnerWeight), r = float(1.0 - kCrossWeight);
+    auto vmin = [](v4 x, v4 y) { return x < y ? x : y; };
+    auto vmax = [](v4 x, v4 y) { return x < y ? y : x; };
+    auto vabs = [](v4 x) { return x < -x ? -x : x; };
+    for (int x = 0; x < 8; ++x)
+        for (int y = 0; y < 8; ++y)
+            for (int q = 0; q < 2; ++q) {
+                const auto& P = pr.r[x][y];
+                const v4 clo = vmin(vmin(face[0].r[x][y].l[q], face[1].r[x][y].l[q]), face[2].r[x][y].l[q]);
+                const v4 chi = vmax(vmax(face[0].r[x][y].h[q], face[1].r[x][y].h[q]), face[2].r[x][y].h[q]);
+                const v4 e = 1.1e-5f * vmax(vabs(P.l[q]), vabs(P.h[q]));
+                tight.r[x][y].l[q] = a * inner.r[x][y].l[q] + c * clo + r * P.l[q] - e;
+                tight.r[x][y].h[q] = a * inner.r[x][y].h[q] + c * chi + r * P.h[q] + e;
+            }
 }
 
 /// Per-position bounds (SkipMask::VoxelBits) of the floor positions of a marked block that lie in
-/// its interesting sub-cells @a cells, from @a tight (tightRanges) for the cubic B-splines, else
+/// its interesting sub-cells @a cells, from @a tight (cubicBounds) for the cubic B-splines, else
 /// from the stencil ranges @a pr; @a quiet counts the positions found not interesting.
 SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* tight, std::uint64_t cells,
                                 double widen, const SkipMask::Predicate& interesting, float reference, std::size_t& quiet)
@@ -520,22 +505,22 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* 
     SkipMask::VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
         if (!((cells >> bit) & 1)) continue;
-        const int sx = 2 * (bit >> 4), sy = 2 * ((bit >> 2) & 3), sz = 2 * (bit & 3);
-        // A position whose range is the whole (interesting) sub-cell's is interesting without asking.
-        const MinMax all = pr.subCell(bit);
+        // Without cubic bounds, a position whose range is the whole (interesting) sub-cell's is
+        // interesting without asking.
+        const MinMax all = tight ? MinMax() : pr.subCell(bit);
         for (int d = 0; d < 8; ++d) {
-            const int x0 = sx + (d >> 2), y0 = sy + ((d >> 1) & 1), z0 = sz + (d & 1);
+            const Coord c = PositionRanges::position(bit, d);
             bool on;
             float hi;
             if (tight) {
                 // (an empty stencil range stays empty: inf - inf is NaN, and so is the test's answer)
-                const float lo = tight->lo(x0, y0, z0);
-                hi = tight->hi(x0, y0, z0);
-                on = !(pr.lo(x0, y0, z0) <= pr.hi(x0, y0, z0)) || !(lo <= hi) || interesting(lo, hi);
+                const float lo = tight->lo(c);
+                hi = tight->hi(c);
+                on = !(pr.lo(c) <= pr.hi(c)) || !(lo <= hi) || interesting(lo, hi);
             } else {
                 MinMax m;
-                m.lo = pr.lo(x0, y0, z0);
-                m.hi = pr.hi(x0, y0, z0);
+                m.lo = pr.lo(c);
+                m.hi = pr.hi(c);
                 on = m.lo == all.lo && m.hi == all.hi;
                 if (!on) {
                     const Bound bd = widened(m, widen);
@@ -543,11 +528,11 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* 
                     on = interesting(bd.lo, bd.hi);
                 }
             }
-            const std::uint64_t b = std::uint64_t(1) << ((y0 << 3) | z0);
-            if (on) out.interesting[x0] |= b;
+            const std::uint64_t b = std::uint64_t(1) << ((c.y() << 3) | c.z());
+            if (on) out.interesting[c.x()] |= b;
             else {
                 ++quiet;
-                if (hi < reference) out.below[x0] |= b;
+                if (hi < reference) out.below[c.x()] |= b;
             }
         }
     }
@@ -577,13 +562,9 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
     PositionRanges pr;
     positionRanges(b, pr);
     // The cubic B-splines' tighter bounds (non-negative weights, most of them on the inner 2^3).
-    const bool cubic = (f == Filter::BSplineInterp || f == Filter::BSplineApprox) && b.nz == 8 + 3;
+    const bool cubic = isCubicBSpline(f) && b.nz == 8 + 3;
     PositionRanges tight;
-    if (cubic) {
-        CubicRanges cr;
-        cubicRanges(b, cr);
-        tightRanges(pr, &cr, tight);
-    }
+    if (cubic) cubicBounds(b, pr, tight);
     SkipMask::SubCells out = subCellsOf(pr, cubic ? &tight : nullptr, widen, interesting, reference);
     if (slopes) {
         out.slopes = std::uint32_t(boxes.size()); // local to the thread's list until merged

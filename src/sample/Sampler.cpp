@@ -53,7 +53,7 @@ Config makeConfig(Filter f, Gradient g)
 {
     Config c{f, g, frameTaps(f, g), 0, g != Gradient::ImprovedCentral, false};
     c.lead = c.S / 2 - 1;
-    c.bspline4 = (f == Filter::BSplineApprox || f == Filter::BSplineInterp) && (g == Gradient::None || g == Gradient::Analytic);
+    c.bspline4 = isCubicBSpline(f) && (g == Gradient::None || g == Gradient::Analytic);
     return c;
 }
 
