@@ -778,6 +778,16 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
 
 // ------------------------------------------------------------------ ray marcher
 
+SkipMask::Predicate visibleValues(RenderMode mode, float iso, const TransferFunction& tf, float mipLo)
+{
+    switch (mode) {
+    case RenderMode::Iso: return [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
+    case RenderMode::Dvr: return [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
+    case RenderMode::Mip: break;
+    }
+    return [mipLo](float, float hi) { return hi > mipLo; };
+}
+
 using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::BoolGrid>;
 using RayT = openvdb::math::Ray<double>;
 
@@ -836,24 +846,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
         s->gradRef = opt.gradientShadingScale > 0.0f ? opt.gradientShadingScale : std::max(0.05f * span, 1e-20f);
     }
 
-    SkipMask::Predicate pred;
-    switch (opt.mode) {
-    case RenderMode::Iso: {
-        const float iso = opt.iso;
-        pred = [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
-        break;
-    }
-    case RenderMode::Dvr: {
-        const TransferFunction* tf = &s->opt.tf;
-        pred = [tf](float lo, float hi) { return tf->mayBeVisible(lo, hi); };
-        break;
-    }
-    case RenderMode::Mip: {
-        const float lo0 = opt.mipLo;
-        pred = [lo0](float, float hi) { return hi > lo0; };
-        break;
-    }
-    }
+    const SkipMask::Predicate pred = visibleValues(opt.mode, opt.iso, s->opt.tf, opt.mipLo);
     if (opt.skip) {
         // Per-position bounds: a DVR or MIP sample in a quiet position adds nothing, an iso sample's
         // sign is its bound's side. (No derivative bounds: with the positions' bounds a walk over

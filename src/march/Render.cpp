@@ -94,13 +94,6 @@ openvdb::BBoxd indexToWorldBox(const openvdb::FloatGrid& grid, const openvdb::Co
     return wb;
 }
 
-/// The skip predicate of a mode (as the RayMarcher builds it), for framing.
-SkipMask::Predicate framePredicate(RenderMode mode, float iso, const TransferFunction& tf)
-{
-    if (mode == RenderMode::Iso) return [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
-    return [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
-}
-
 /// Region of interest for the coefficients: the data leaves whose values over the leaf
 /// dilated by the cubic stencil (plus one voxel), widened by half their extent, satisfy @a pred, and the data tiles whose
 /// value does, dilated by 3 voxels so that every sample of a candidate block reads only
@@ -289,12 +282,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             co.relTolerance = opt.coefficientTolerance;
             // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
             SkipMask::Predicate pred;
-            if (st.mode == RenderMode::Iso) {
-                const float iso = st.iso;
-                pred = [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
-            } else if (st.mode == RenderMode::Dvr) {
-                pred = [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
-            }
+            if (st.mode != RenderMode::Mip) pred = visibleValues(st.mode, st.iso, tf, 0.0f);
             openvdb::MaskGrid::Ptr region;
             if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
             co.region = region.get();
@@ -349,7 +337,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
         std::unique_ptr<SkipMask> own;
         const SkipMask* sm = marcher.skipMask();
         if (!sm) {
-            own.reset(new SkipMask(sampler.stencilGrid(), opt.filter, framePredicate(st.mode, st.iso, mo.tf)));
+            own.reset(new SkipMask(sampler.stencilGrid(), opt.filter, visibleValues(st.mode, st.iso, mo.tf, mo.mipLo)));
             sm = own.get();
         }
         if (!sm->backgroundInteresting()) {

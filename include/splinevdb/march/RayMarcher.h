@@ -190,6 +190,11 @@ private:
     double mBuildSeconds = 0.0;
 };
 
+/// @brief The value bounds [lo, hi] a mode can see: holding @a iso (Iso), mapping to non-zero
+/// opacity under @a tf (Dvr, TransferFunction::mayBeVisible), exceeding @a mipLo (Mip).
+/// @details The predicate refers to @a tf, which must outlive it.
+SkipMask::Predicate visibleValues(RenderMode mode, float iso, const TransferFunction& tf, float mipLo);
+
 /// @brief Options of a RayMarcher.
 struct MarchOptions {
     RenderMode mode = RenderMode::Iso;               ///< what to compute
