@@ -60,69 +60,85 @@ inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, i
     });
 }
 
+/// Running range [lo, hi] of float values, whole runs of 8 in SSE2 vectors where available.
+/// NaNs are skipped, as std::min(lo, v) / std::max(hi, v) skip them: min(v, lo) keeps lo for a NaN v.
+struct RangeFold {
+    float lo, hi;
+#ifdef __SSE2__
+    __m128 vlo, vhi;
+    RangeFold(float l, float h) : lo(l), hi(h), vlo(_mm_set1_ps(l)), vhi(_mm_set1_ps(h)) {}
+#else
+    RangeFold(float l, float h) : lo(l), hi(h) {}
+#endif
+    void add(float v)
+    {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+    }
+    /// The 8 values at @a p.
+    void add8(const float* p)
+    {
+#ifdef __SSE2__
+        const __m128 a = _mm_loadu_ps(p), b = _mm_loadu_ps(p + 4);
+        vlo = _mm_min_ps(a, vlo);
+        vlo = _mm_min_ps(b, vlo);
+        vhi = _mm_max_ps(a, vhi);
+        vhi = _mm_max_ps(b, vhi);
+#else
+        for (int i = 0; i < 8; ++i) add(p[i]);
+#endif
+    }
+    /// The range of everything added.
+    void result(float& l, float& h)
+    {
+#ifdef __SSE2__
+        alignas(16) float l4[4], h4[4];
+        _mm_store_ps(l4, vlo);
+        _mm_store_ps(h4, vhi);
+        for (int i = 0; i < 4; ++i) {
+            lo = std::min(lo, l4[i]);
+            hi = std::max(hi, h4[i]);
+        }
+        vlo = _mm_set1_ps(lo);
+        vhi = _mm_set1_ps(hi);
+#endif
+        l = lo;
+        h = hi;
+    }
+};
+
 /// Folds the @a n values at @a p into [lo, hi] (NaNs skipped, as std::min(lo, v) / std::max(hi, v) do).
 inline void foldRange(const float* p, std::size_t n, float& lo, float& hi)
 {
+    RangeFold f(lo, hi);
     std::size_t i = 0;
-#ifdef __SSE2__
-    if (n >= 8) {
-        __m128 l0 = _mm_set1_ps(lo), l1 = l0, h0 = _mm_set1_ps(hi), h1 = h0;
-        for (; i + 8 <= n; i += 8) {
-            const __m128 a = _mm_loadu_ps(p + i), b = _mm_loadu_ps(p + i + 4);
-            l0 = _mm_min_ps(a, l0);
-            l1 = _mm_min_ps(b, l1);
-            h0 = _mm_max_ps(a, h0);
-            h1 = _mm_max_ps(b, h1);
-        }
-        alignas(16) float l4[8], h4[8];
-        _mm_store_ps(l4, l0);
-        _mm_store_ps(l4 + 4, l1);
-        _mm_store_ps(h4, h0);
-        _mm_store_ps(h4 + 4, h1);
-        for (int k = 0; k < 8; ++k) { lo = std::min(lo, l4[k]); hi = std::max(hi, h4[k]); }
-    }
-#endif
-    for (; i < n; ++i) { lo = std::min(lo, p[i]); hi = std::max(hi, p[i]); }
+    for (; i + 8 <= n; i += 8) f.add8(p + i);
+    for (; i < n; ++i) f.add(p[i]);
+    f.result(lo, hi);
 }
 
 /// Smallest and largest value over the inclusive box @a box (lo > hi when it is empty).
 template <typename AccessorT>
 inline void rangeOfBox(AccessorT& acc, const openvdb::CoordBBox& box, float& lo, float& hi)
 {
-    lo = std::numeric_limits<float>::infinity();
-    hi = -std::numeric_limits<float>::infinity();
-    if (box.empty()) return;
-    constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
-    constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
-    const openvdb::Coord d = box.dim();
-#ifdef __SSE2__
-    // Whole leaf rows (8 values) two vectors at a time: min(v, lo) keeps lo for a NaN v, as std::min(lo, v) does.
-    __m128 vlo = _mm_set1_ps(lo), vhi = _mm_set1_ps(hi);
-#endif
-    forEachLeafPiece(acc, box.min(), d.x(), d.y(), d.z(), [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
-        if (!buf) { lo = std::min(lo, v); hi = std::max(hi, v); return; }
-        for (int x = x0; x < x1; ++x)
-            for (int y = y0; y < y1; ++y) {
-                const float* row = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog);
-#ifdef __SSE2__
-                if (z1 - z0 == kMask + 1) {
-                    const __m128 a = _mm_loadu_ps(row), b = _mm_loadu_ps(row + 4);
-                    vlo = _mm_min_ps(a, vlo);
-                    vlo = _mm_min_ps(b, vlo);
-                    vhi = _mm_max_ps(a, vhi);
-                    vhi = _mm_max_ps(b, vhi);
-                    continue;
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    RangeFold f(inf, -inf);
+    if (!box.empty()) {
+        constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
+        constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
+        const openvdb::Coord d = box.dim();
+        forEachLeafPiece(acc, box.min(), d.x(), d.y(), d.z(), [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
+            if (!buf) { f.add(v); return; }
+            for (int x = x0; x < x1; ++x)
+                for (int y = y0; y < y1; ++y) {
+                    const float* row = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog);
+                    if (z1 - z0 == kMask + 1) f.add8(row); // a whole leaf row
+                    else
+                        for (int z = z0; z < z1; ++z) f.add(row[z & kMask]);
                 }
-#endif
-                for (int z = z0; z < z1; ++z) { lo = std::min(lo, row[z & kMask]); hi = std::max(hi, row[z & kMask]); }
-            }
-    });
-#ifdef __SSE2__
-    alignas(16) float l4[4], h4[4];
-    _mm_store_ps(l4, vlo);
-    _mm_store_ps(h4, vhi);
-    for (int i = 0; i < 4; ++i) { lo = std::min(lo, l4[i]); hi = std::max(hi, h4[i]); }
-#endif
+        });
+    }
+    f.result(lo, hi);
 }
 
 } // namespace detail
