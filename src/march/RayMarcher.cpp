@@ -423,8 +423,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
 
 /// Sub-cell bounds of a marked block (see SkipMask::SubCells) from its positions' ranges.
 /// With @a tight (the cubic B-splines), a sub-cell's bound is the union of its positions' cubic
-/// bounds (cubicBounds), which hold on its closed box as well: a sample on a far face is also the
-/// limit of the inner position's spline piece (continuity), up to rounding within the margin.
+/// bounds (cubicBounds), which hold on their closed cells and so on the sub-cell's closed box.
 SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, double widen,
                               const SkipMask::Predicate& interesting, float reference)
 {
@@ -453,46 +452,86 @@ SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* ti
     return out;
 }
 
-/// Least weight of the inner 2^3 coefficients of a cubic B-spline stencil: per axis w1 + w2 =
-/// 1 - (1-t)^3/6 - t^3/6 >= 5/6 on [0, 1].
-constexpr double kInnerWeight = (5.0 / 6.0) * (5.0 / 6.0) * (5.0 / 6.0);
-/// Least weight of the coefficients with at most one outer index (the inner 2^3 and the 2x2 of each
-/// face): q2 q3 + q1 q3 + q1 q2 - 2 q1 q2 q3 for per-axis inner weights q, increasing in each, at q = 5/6.
-constexpr double kCrossWeight = 3.0 * (25.0 / 36.0) - 2.0 * kInnerWeight;
-
-/// The cubic B-splines' bounds of all 512 positions of a block (@a pr: their stencils' ranges):
-/// with non-negative weights summing to 1, at least kInnerWeight on the inner 2^3 and kCrossWeight
-/// on the cross (the inner 2^3 and the 2x2 of each face: at most one outer index), a sample lies
-/// within kInnerWeight * inner + (kCrossWeight - kInnerWeight) * cross + (1 - kCrossWeight) * whole
-/// range of its stencil (each range holding the previous one), a tighter bound than the whole range.
+/// The cubic B-splines' bounds of all 512 positions of a block, from the Bernstein (Bezier) form of
+/// each position's spline piece. On its cell [0, 1] a 1D cubic B-spline piece with coefficients
+/// c0..c3 is the cubic Bezier curve with control points (c0 + 4 c1 + c2)/6, (2 c1 + c2)/3,
+/// (c1 + 2 c2)/3 and (c1 + 4 c2 + c3)/6, so it lies within their least and greatest. Per axis on
+/// intervals: the z hulls of a position's 16 z lines bound each line's piece for every z of the
+/// cell; the y pieces of those bounds, whose weights are non-negative, are bounded by their own y
+/// hulls, and likewise in x. The bound holds on the closed cell and is exact at its corners (where
+/// the spline is a corner control point) and for data linear along each axis. It is never looser
+/// than the stencil's range (each control point is a convex combination of the stencil).
 /// Eight z positions at a time in float: the rounding margin is 1.1e-5 of the stencil's largest
-/// magnitude (widened()'s 1e-5 for the sampler's sums, plus the few roundings of this
-/// combination, each under 1e-7 of it).
+/// magnitude (widened()'s 1e-5 for the sampler's sums, plus the roundings of the three passes,
+/// each under 1e-7 of it). A block with a value that is not finite gets unbounded positions.
 void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges& tight)
 {
     using v4 = PositionRanges::v4;
-    PositionRanges inner, face[3];
-    const int in[3] = {1, 1, 1}, two[3] = {2, 2, 2};
-    positionRanges(b, inner, in, two);
-    for (int a = 0; a < 3; ++a) {
-        int off[3] = {1, 1, 1}, W[3] = {2, 2, 2};
-        off[a] = 0;
-        W[a] = 4;
-        positionRanges(b, face[a], off, W);
-    }
-    const float a = float(kInnerWeight), c = float(kCrossWeight - kInnerWeight), r = float(1.0 - kCrossWeight);
+    using Row = PositionRanges::Row;
+    constexpr int K = BlockValues::kMax;
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    const int n = b.nz; // 8 + 3
+    auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
     auto vmin = [](v4 x, v4 y) { return x < y ? x : y; };
     auto vmax = [](v4 x, v4 y) { return x < y ? y : x; };
     auto vabs = [](v4 x) { return x < -x ? -x : x; };
-    for (int x = 0; x < 8; ++x)
-        for (int y = 0; y < 8; ++y)
+    // Every value finite (a sum stays finite; an overflowing one only leaves the block unbounded).
+    {
+        v4 s = {0.0f, 0.0f, 0.0f, 0.0f};
+        const std::size_t N = std::size_t(n) * n * n;
+        std::size_t i = 0;
+        for (; i + 4 <= N; i += 4) s += load(&b.v[i]) * 0.0f;
+        float t = s[0] + s[1] + s[2] + s[3];
+        for (; i < N; ++i) t += b.v[i] * 0.0f;
+        if (t != 0.0f) { // NaN
+            const v4 pinf = {inf, inf, inf, inf};
+            for (int x = 0; x < 8; ++x)
+                for (int y = 0; y < 8; ++y)
+                    for (int q = 0; q < 2; ++q) {
+                        tight.r[x][y].l[q] = -pinf;
+                        tight.r[x][y].h[q] = pinf;
+                    }
+            return;
+        }
+    }
+    const float s6 = 1.0f / 6.0f, s3 = 1.0f / 3.0f;
+    // The hull of the Bezier control points of the pieces with coefficients c0..c3 (lane-wise).
+    auto hull = [&](v4 c0, v4 c1, v4 c2, v4 c3, v4& lo, v4& hi) {
+        const v4 b0 = (c0 + 4.0f * c1 + c2) * s6, b1 = (2.0f * c1 + c2) * s3;
+        const v4 b2 = (c1 + 2.0f * c2) * s3, b3 = (c1 + 4.0f * c2 + c3) * s6;
+        lo = vmin(vmin(b0, b1), vmin(b2, b3));
+        hi = vmax(vmax(b0, b1), vmax(b2, b3));
+    };
+    Row zr[K][K], yr[K][8];
+    for (int x = 0; x < n; ++x)
+        for (int y = 0; y < n; ++y) {
+            const float* row = &b.v[(std::size_t(x) * n + y) * n];
+            Row& r = zr[x][y];
+            for (int q = 0; q < 2; ++q)
+                hull(load(row + 4 * q), load(row + 4 * q + 1), load(row + 4 * q + 2), load(row + 4 * q + 3), r.l[q], r.h[q]);
+        }
+    for (int x = 0; x < n; ++x)
+        for (int y0 = 0; y0 < 8; ++y0) {
+            Row& r = yr[x][y0];
+            const Row* z = &zr[x][y0];
             for (int q = 0; q < 2; ++q) {
-                const auto& P = pr.r[x][y];
-                const v4 clo = vmin(vmin(face[0].r[x][y].l[q], face[1].r[x][y].l[q]), face[2].r[x][y].l[q]);
-                const v4 chi = vmax(vmax(face[0].r[x][y].h[q], face[1].r[x][y].h[q]), face[2].r[x][y].h[q]);
+                v4 lo, hi, d;
+                hull(z[0].l[q], z[1].l[q], z[2].l[q], z[3].l[q], lo, d);
+                hull(z[0].h[q], z[1].h[q], z[2].h[q], z[3].h[q], d, hi);
+                r.l[q] = lo;
+                r.h[q] = hi;
+            }
+        }
+    for (int x0 = 0; x0 < 8; ++x0)
+        for (int y0 = 0; y0 < 8; ++y0)
+            for (int q = 0; q < 2; ++q) {
+                v4 lo, hi, d;
+                hull(yr[x0][y0].l[q], yr[x0 + 1][y0].l[q], yr[x0 + 2][y0].l[q], yr[x0 + 3][y0].l[q], lo, d);
+                hull(yr[x0][y0].h[q], yr[x0 + 1][y0].h[q], yr[x0 + 2][y0].h[q], yr[x0 + 3][y0].h[q], d, hi);
+                const auto& P = pr.r[x0][y0];
                 const v4 e = 1.1e-5f * vmax(vabs(P.l[q]), vabs(P.h[q]));
-                tight.r[x][y].l[q] = a * inner.r[x][y].l[q] + c * clo + r * P.l[q] - e;
-                tight.r[x][y].h[q] = a * inner.r[x][y].h[q] + c * chi + r * P.h[q] + e;
+                tight.r[x0][y0].l[q] = lo - e;
+                tight.r[x0][y0].h[q] = hi + e;
             }
 }
 
@@ -561,7 +600,7 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
     detail::gatherBox(acc, b.o, b.nx, b.ny, b.nz, b.v);
     PositionRanges pr;
     positionRanges(b, pr);
-    // The cubic B-splines' tighter bounds (non-negative weights, most of them on the inner 2^3).
+    // The cubic B-splines' tighter bounds (the hulls of each position's Bezier control points).
     const bool cubic = isCubicBSpline(f) && b.nz == 8 + 3;
     PositionRanges tight;
     if (cubic) cubicBounds(b, pr, tight);

@@ -48,7 +48,8 @@ openvdb::FloatGrid::Ptr fogBlob(bool withTile)
 }
 
 /// Ones with 2^3 holes of zeros: where the inner 2^3 of a cubic stencil is a hole, a sample at a
-/// voxel corner is 1 - (5/6)^3 = 0.42, exactly the cubic bound of bspline-approx there.
+/// voxel corner is 1 - (5/6)^3 = 0.42, exactly the cubic bound of bspline-approx there (the
+/// corner's Bezier control point).
 openvdb::FloatGrid::Ptr holesGrid()
 {
     auto g = openvdb::FloatGrid::create(0.0f);
@@ -61,7 +62,8 @@ openvdb::FloatGrid::Ptr holesGrid()
 }
 
 /// 10 where at least two of the indices are outer ones of the stencils at multiples of 6, 0 on
-/// their crosses: a corner sample there is 10 (1 - kCrossWeight) = 0.74, exactly the cubic bound.
+/// their crosses: a corner sample there is 10 (3 (1/6)^2 (5/6) + (1/6)^3) = 0.74, exactly the
+/// cubic bound (the greatest Bezier control point of the position's piece is that corner's).
 openvdb::FloatGrid::Ptr crossesGrid()
 {
     auto g = openvdb::FloatGrid::create(0.0f);
@@ -324,29 +326,108 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
 TEST(SkipMask, CubicBoundsKeepTheirRoundingMargin)
 {
     // On the grid with holes the cubic bound of a hole's position is exactly the value at its
-    // corner, 1 - (5/6)^3: with a DVR threshold one float step below the sampled corner value, the
-    // position must stay interesting (without the rounding margin its bound falls below the sample).
-    auto g = holesGrid();
-    Sampler s(*g, nullptr, Filter::BSplineApprox, Gradient::None);
+    // corner, 1 - (5/6)^3 times the grid's scale: with a DVR threshold one float step below the
+    // sampled corner value, the position must stay interesting. The bound's float arithmetic
+    // differs from the sampler's, so for some scales it rounds below the sample: without the
+    // rounding margin the position then turns quiet. 64 scales of the grid, each value
+    // multiplied by the same float.
+    auto holes = holesGrid();
+    std::mt19937 rng(29);
+    std::uniform_real_distribution<float> U(0.1f, 100.0f);
     const openvdb::Coord hole(0, 0, 0); // inner 2^3 = {0, 1}^3, a hole (i + 20) % 5 < 2
-    const float corner = s.value(hole.asVec3d());
-    EXPECT_NEAR(corner, 1.0 - 125.0 / 216.0, 1e-6);
-    const float t = std::nextafter(corner, 0.0f);
-    const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, false, t, true);
     const openvdb::Coord blk(hole.x() >> 3, hole.y() >> 3, hole.z() >> 3);
-    const int idx = m.subCellIndex()->tree().getValue(blk);
-    ASSERT_TRUE(m.mask()->tree().isValueOn(hole)) << "the hole's block is marked";
-    ASSERT_GE(idx, -1) << "and not a quiet block";
-    if (idx >= 0) { // (-1: no bounds kept, every position interesting)
-        EXPECT_TRUE(m.voxelList()[std::size_t(idx)].at(hole)) << "the hole's position holds a sample above the threshold";
-        EXPECT_TRUE(m.subCellList()[std::size_t(idx)].interesting & 1) << "and so does its sub-cell";
+    for (int n = 0; n < 64; ++n) {
+        const float scale = n == 0 ? 1.0f : U(rng);
+        auto g = holes->deepCopy();
+        for (auto it = g->tree().beginValueOn(); it; ++it) it.setValue(*it * scale);
+        Sampler s(*g, nullptr, Filter::BSplineApprox, Gradient::None);
+        const float corner = s.value(hole.asVec3d());
+        SCOPED_TRACE("scale " + std::to_string(scale) + ", corner value " + std::to_string(corner));
+        EXPECT_NEAR(corner, scale * (1.0 - 125.0 / 216.0), 1e-6 * scale);
+        const float t = std::nextafter(corner, 0.0f);
+        const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, false, t, true);
+        const int idx = m.subCellIndex()->tree().getValue(blk);
+        ASSERT_TRUE(m.mask()->tree().isValueOn(hole)) << "the hole's block is marked";
+        ASSERT_GE(idx, -1) << "and not a quiet block";
+        if (idx >= 0) { // (-1: no bounds kept, every position interesting)
+            ASSERT_TRUE(m.voxelList()[std::size_t(idx)].at(hole)) << "the hole's position holds a sample above the threshold";
+            ASSERT_TRUE(m.subCellList()[std::size_t(idx)].interesting & 1) << "and so does its sub-cell";
+        }
+        // A threshold well above the corner value makes the position quiet: the bound is not loose.
+        const float t2 = corner * (1.0f + 1e-3f);
+        const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, false, t2, true);
+        const int idx2 = m2.subCellIndex()->tree().getValue(blk);
+        ASSERT_GE(idx2, 0);
+        EXPECT_FALSE(m2.voxelList()[std::size_t(idx2)].at(hole));
     }
-    // A threshold well above the corner value makes the position quiet: the bound is not loose.
-    const float t2 = corner + 1e-3f;
-    const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, false, t2, true);
-    const int idx2 = m2.subCellIndex()->tree().getValue(blk);
-    ASSERT_GE(idx2, 0);
-    EXPECT_FALSE(m2.voxelList()[std::size_t(idx2)].at(hole));
+}
+
+TEST(SkipMask, CubicBoundsAreExactForLinearData)
+{
+    // On data linear along each axis the cubic B-splines reproduce the line, and a position's
+    // bound (the hull of its piece's Bezier control points) is the cell's exact range, the
+    // values at its corners: a threshold just above a cell's greatest corner value makes the
+    // position quiet, one just below keeps it, and an iso value outside the cell's range
+    // makes it quiet on the right side. (The stencil's range is 1.5 voxel steps wider on
+    // each side; bounds built from the weights' least inner share were 0.42 steps wider.)
+    initialize();
+    const openvdb::Vec3d grad(0.25, 0.5, -0.125); // per voxel
+    const double f0 = 3.0;
+    auto f = [&](const openvdb::Vec3d& p) { return f0 + grad.dot(p); };
+    auto g = openvdb::FloatGrid::create(0.0f);
+    {
+        auto acc = g->getAccessor();
+        for (int i = -32; i < 32; ++i)
+            for (int j = -32; j < 32; ++j)
+                for (int k = -32; k < 32; ++k) acc.setValue(openvdb::Coord(i, j, k), float(f(openvdb::Vec3d(i, j, k))));
+    }
+    auto c = buildCoefficients(*g);
+    const double slope = std::abs(grad[0]) + std::abs(grad[1]) + std::abs(grad[2]); // a cell's range
+    for (Filter flt : {Filter::BSplineApprox, Filter::BSplineInterp}) {
+        Sampler s(*g, c.get(), flt, Gradient::None);
+        // Positions far from the data's edge (where the background breaks the line), against
+        // thresholds that cut through them.
+        for (const float t : {2.0f, 3.3f, 5.1f}) {
+            SCOPED_TRACE(std::string(filterName(flt)) + ", threshold " + std::to_string(t));
+            const float eps = 2e-3f; // rounding margin (1.1e-5 of the stencil's magnitude) plus the coefficients' tolerance
+            for (int iso = 0; iso < 2; ++iso) {
+                const SkipMask::Predicate pred = iso ? SkipMask::Predicate([t](float lo, float hi) { return lo <= t && t <= hi; })
+                                                     : SkipMask::Predicate([t](float, float hi) { return hi > t; });
+                const SkipMask m(s.stencilGrid(), flt, pred, false, t, true);
+                ASSERT_TRUE(m.hasVoxels());
+                std::size_t quietNear = 0, keptNear = 0;
+                for (int x = -16; x < 16; ++x)
+                    for (int y = -16; y < 16; ++y)
+                        for (int z = -16; z < 16; ++z) {
+                            const openvdb::Coord ip(x, y, z);
+                            // the cell's exact range: centre value -+ half the sum of |grad|
+                            const double mid = f(ip.asVec3d() + openvdb::Vec3d(0.5));
+                            const double cmin = mid - 0.5 * slope, cmax = mid + 0.5 * slope;
+                            // quiet: its block unmarked (a quiet block), its sub-cell quiet, or its position
+                            const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
+                            const int idx = m.subCellIndex()->tree().getValue(blk);
+                            bool quiet = idx == SkipMask::kQuietBlockAbove || idx == SkipMask::kQuietBlockBelow;
+                            if (idx >= 0) {
+                                const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+                                quiet = !((m.subCellList()[std::size_t(idx)].interesting >> bit) & 1)
+                                        || !m.voxelList()[std::size_t(idx)].at(ip);
+                            }
+                            const bool outside = iso ? (cmax < t - eps || cmin > t + eps) : cmax < t - eps;
+                            const bool inside = iso ? (cmin < t - eps && cmax > t + eps) : cmax > t + eps;
+                            if (outside) {
+                                ASSERT_TRUE(quiet) << "position " << ip << " with range [" << cmin << ", " << cmax << "] is marked";
+                                if (cmax > t - 0.5 * slope || (iso && cmin < t + 0.5 * slope)) ++quietNear;
+                            }
+                            if (inside) {
+                                ASSERT_FALSE(quiet) << "position " << ip << " with range [" << cmin << ", " << cmax << "] is quiet";
+                                ++keptNear;
+                            }
+                        }
+                EXPECT_GT(quietNear, 200u) << "positions within half a cell's range of the threshold";
+                EXPECT_GT(keptNear, 200u);
+            }
+        }
+    }
 }
 
 TEST(SkipMask, SlopeBoundsHoldTheGradient)

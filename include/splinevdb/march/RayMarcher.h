@@ -15,8 +15,8 @@
 /// it, skipping whole internal nodes and tiles. Inside a marked block, 2^3 sub-cells and
 /// single floor positions carry their own bounds (SkipMask::SubCells, SkipMask::VoxelBits), so
 /// that samples there whose bound cannot matter are not evaluated (iso: their sign is the
-/// bound's side). For the cubic B-splines these bounds weigh the inner coefficients of a
-/// stencil by their least weight, (5/6)^3, and those with at most one outer index by 0.926.
+/// bound's side). For the cubic B-splines a position's bound is the hull of its spline
+/// piece's Bezier control points (per axis, on intervals), exact at the cell's corners.
 ///
 /// Identical images. Samples lie on one lattice t_k = t_in + k * step along each
 /// ray (t_in = entry into the region where the field differs from background);

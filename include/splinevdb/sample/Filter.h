@@ -60,7 +60,7 @@ bool hasHessian(Filter f);
 inline bool needsCoefficients(Filter f) { return f == Filter::BSplineInterp; }
 /// @brief True for filters whose weights are non-negative, so values stay within the data range.
 inline bool isConvex(Filter f) { return f != Filter::CatmullRom && f != Filter::Mitchell; }
-/// @brief True for the cubic B-splines (4 non-negative weights per axis, at least 5/6 of them on the inner two).
+/// @brief True for the cubic B-splines (the uniform cubic B-spline kernel: 4 non-negative weights per axis).
 inline bool isCubicBSpline(Filter f) { return f == Filter::BSplineApprox || f == Filter::BSplineInterp; }
 
 } // namespace splinevdb
