@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <cstring>
 
 namespace splinevdb {
@@ -41,6 +42,7 @@ void RayStats::add(const RayStats& o)
     rays += o.rays;
     samples += o.samples;
     refineSamples += o.refineSamples;
+    visible += o.visible;
     spans += o.spans;
     quiet += o.quiet;
     lengthInBounds += o.lengthInBounds;
@@ -845,6 +847,8 @@ struct RayMarcher::Shared {
     float bgAbs = 0.0f;    // |background| of the stencil grid, for rounding margins
     bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
     bool valueFromSample = false; // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
+    bool gradientLinear = false;  // the grid's map is linear: DVR shades with a GradientShader of gradientMatrix
+    openvdb::Mat3d gradientMatrix = openvdb::Mat3d::identity();
 };
 
 struct RayMarcher::Impl {
@@ -879,6 +883,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     s->bgAbs = std::abs(sg.background());
     s->shaded = sampler.gradient() != Gradient::None;
     s->valueFromSample = s->shaded && sampler.sampleValueIsValue();
+    s->gradientLinear = sampler.gradientMatrix(s->gradientMatrix);
     if (opt.mode == RenderMode::Dvr) {
         const auto& p = opt.tf.points();
         const float span = p.back().value - p.front().value;
@@ -984,6 +989,10 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     };
 
     const LightFrame frame = lightFrame(d, O.shading); // light and half vectors of this ray
+    // DVR shading of many samples along the ray (float; the double pair for non-linear maps).
+    const bool fastShade = O.mode == RenderMode::Dvr && S.shaded && S.gradientLinear;
+    std::optional<GradientShader> shader;
+    if (fastShade) shader.emplace(d, frame, O.normals, S.gradientMatrix, O.shading);
     auto shadeHit = [&](double th, const openvdb::Vec3f& gradient) {
         const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(gradient));
         const openvdb::Vec3d n = surfaceNormal(gw, O.normals, d, O.twoSided);
@@ -1049,6 +1058,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
                     ++st.refineSamples;
                 }
                 refineAndShade(tAt(k - 1), prevF, t, f);
+                ++st.visible;
                 done = true;
             }
             prevF = f;
@@ -1076,16 +1086,15 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             const openvdb::Vec4f e = O.tf(v);
             prevVisible = e[3] > 0.0f;
             if (!(e[3] > 0.0f)) break;
+            ++st.visible;
             // Opacity for the step: 1 - (1 - a)^step (the default half-voxel step is a square root).
             const float keep = 1.0f - std::min(e[3], 0.999999f);
             const float a = 1.0f - (S.stepVoxels == 0.5f ? std::sqrt(keep) : S.stepVoxels == 1.0f ? keep : std::pow(keep, S.stepVoxels));
             openvdb::Vec3f c(e[0], e[1], e[2]);
-            openvdb::Vec3d n(0.0);
             if (S.shaded) {
                 if (!haveSample) s = smp.sample(p);
-                const openvdb::Vec3d gw = smp.gradientToWorld(openvdb::Vec3d(s.gradient));
-                n = surfaceNormal(gw, O.normals, d, true);
-                const openvdb::Vec3f lit = blinnPhong(c, n, frame, O.shading);
+                const openvdb::Vec3f lit = fastShade ? (*shader)(c, s.gradient)
+                                                     : blinnPhong(c, surfaceNormal(smp.gradientToWorld(openvdb::Vec3d(s.gradient)), O.normals, d, true), frame, O.shading);
                 float w = s.gradient.length() / S.gradRef;
                 w = std::isfinite(w) ? std::min(std::max(w, 0.0f), 1.0f) : 0.0f;
                 c = c * (1.0f - w) + lit * w;
@@ -1094,7 +1103,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
             T *= 1.0f - a;
             if (!std::isfinite(res.depth) && T <= 0.5f) {
                 res.depth = float(t);
-                res.normal = openvdb::Vec3f(n);
+                if (S.shaded) res.normal = openvdb::Vec3f(surfaceNormal(smp.gradientToWorld(openvdb::Vec3d(s.gradient)), O.normals, d, true));
             }
             if (1.0f - T >= float(O.earlyAlpha)) done = true;
             break;

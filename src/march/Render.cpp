@@ -215,7 +215,7 @@ std::string RenderStats::summary() const
     const double r = double(std::max<std::uint64_t>(rays.rays, 1));
     s << "rays: " << rays.rays << " in " << renderSeconds << " s = " << std::setprecision(0)
       << (renderSeconds > 0 ? double(rays.rays) / renderSeconds : 0.0) << " rays/s" << std::setprecision(2)
-      << ", samples/ray " << double(rays.samples) / r << " (+" << double(rays.refineSamples) / r << " refinement)"
+      << ", samples/ray " << double(rays.samples) / r << " (+" << double(rays.refineSamples) / r << " refinement; " << double(rays.visible) / r << " visible)"
       << ", spans/ray " << double(rays.spans) / r << "; not evaluated/ray: " << double(rays.quiet) / r
       << " in quiet sub-cells or positions\n";
     const double skipped = rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;

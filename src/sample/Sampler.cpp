@@ -577,6 +577,13 @@ openvdb::Vec3d Sampler::gradientToWorld(const openvdb::Vec3d& g) const
     return mImpl->map->applyIJT(g);
 }
 
+bool Sampler::gradientMatrix(openvdb::Mat3d& m) const
+{
+    if (!mImpl->linear) return false;
+    m = mImpl->ijt;
+    return true;
+}
+
 openvdb::Mat3d Sampler::hessianToWorld(const openvdb::Mat3d& h) const
 {
     return mImpl->map->applyIJC(h);

@@ -118,6 +118,11 @@ void expectSkipMatchesNoSkip(const Scene& s, bool expectSkipping = true)
     EXPECT_TRUE(allFinite(ia));
     EXPECT_EQ(sa.nonFinitePixels, 0u);
     EXPECT_GT(coverage(ia), 0.001) << "the scene renders something";
+    // The samples that add colour (non-zero opacity, iso hits) are all evaluated with skipping too.
+    EXPECT_EQ(sa.rays.visible, sb.rays.visible);
+    if (sa.mode != RenderMode::Mip) {
+        EXPECT_GT(sb.rays.visible, 0u);
+    }
     if (expectSkipping) {
         EXPECT_LT(sa.rays.samples, sb.rays.samples) << "skipping skipped samples";
     }

@@ -199,3 +199,57 @@ TEST(Shading, SpecularExponentsWholeAndFractional)
         EXPECT_NEAR(blinnPhong(base, n, ray, o)[0], want, 1e-6) << "exponent " << e;
     }
 }
+
+TEST(Shading, GradientShaderMatchesNormalAndBlinnPhong)
+{
+    // The float DVR shader against the double pair it replaces, surfaceNormal(m g, ..., true) +
+    // blinnPhong(): random gradients (over twelve orders of magnitude) through isotropic and
+    // anisotropic, rotated gradient matrices, both conventions, a headlight and a directional
+    // light, whole and fractional exponents; and the degenerate gradients (zero, tiny, NaN,
+    // infinite) give the colour of the normal facing the viewer.
+    std::mt19937 rng(31);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::uniform_real_distribution<double> e(-6.0, 6.0);
+    auto unit = [&]() {
+        openvdb::Vec3d v;
+        do v = openvdb::Vec3d(u(rng), u(rng), u(rng)); while (v.length() < 0.1);
+        return v / v.length();
+    };
+    const openvdb::Mat3d rot = openvdb::math::rotation<openvdb::Mat3d>(openvdb::Vec3d(1, 2, 3).unit(), 0.7);
+    const std::vector<openvdb::Mat3d> mats{openvdb::Mat3d::identity() * 2.0,
+                                           rot * openvdb::Mat3d(1.0, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 4.0)};
+    const openvdb::Vec3f base(0.9f, 0.5f, 0.2f);
+    std::size_t lit = 0, checked = 0;
+    for (const openvdb::Mat3d& m : mats)
+        for (NormalConvention conv : {NormalConvention::Gradient, NormalConvention::NegativeGradient})
+            for (int light = 0; light < 2; ++light)
+                for (float shin : {40.0f, 7.5f}) {
+                    ShadingOptions o;
+                    o.headlight = light == 0;
+                    o.lightDir = openvdb::Vec3d(0.3, -0.5, 0.8);
+                    o.shininess = shin;
+                    for (int n = 0; n < 500; ++n) {
+                        const openvdb::Vec3d d = unit();
+                        const GradientShader sh(d, conv, m, o);
+                        const LightFrame f = lightFrame(d, o);
+                        const openvdb::Vec3f g(unit() * std::pow(10.0, e(rng)));
+                        const openvdb::Vec3f want = blinnPhong(base, surfaceNormal(m * openvdb::Vec3d(g), conv, d, true), f, o);
+                        const openvdb::Vec3f got = sh(base, g);
+                        for (int c = 0; c < 3; ++c) ASSERT_NEAR(got[c], want[c], 1e-5) << "gradient " << g << ", ray " << d;
+                        if (want[0] > 0.9f * (o.ambient + 0.1f)) ++lit;
+                        ++checked;
+                        // degenerate gradients: the normal facing the viewer
+                        const openvdb::Vec3f facing = blinnPhong(base, -d, f, o);
+                        const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+                        for (const openvdb::Vec3f& z : {openvdb::Vec3f(0.0f), openvdb::Vec3f(1e-25f, 0.0f, 0.0f),
+                                                        openvdb::Vec3f(nan, 1.0f, 0.0f), openvdb::Vec3f(0.0f, inf, 0.0f)}) {
+                            const openvdb::Vec3f zc = sh(base, z);
+                            for (int c = 0; c < 3; ++c) {
+                                ASSERT_TRUE(std::isfinite(zc[c]));
+                                ASSERT_NEAR(zc[c], facing[c], 1e-5) << "gradient " << z;
+                            }
+                        }
+                    }
+                }
+    EXPECT_GT(lit, checked / 4) << "most samples see the light";
+}

@@ -225,6 +225,7 @@ struct RayStats {
     std::uint64_t rays = 0;          ///< rays traced
     std::uint64_t samples = 0;       ///< lattice samples evaluated
     std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
+    std::uint64_t visible = 0;       ///< lattice samples that added colour: DVR non-zero opacity, iso hits (refined), MIP none
     std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
     std::uint64_t quiet = 0;         ///< lattice samples in sub-cells (DVR, MIP: or positions) whose bound is not interesting, not evaluated
     double lengthInBounds = 0.0;     ///< world ray length inside bounds()

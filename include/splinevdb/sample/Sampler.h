@@ -81,6 +81,9 @@ public:
 
     /// @brief Maps an index-space gradient to world space (inverse transpose Jacobian).
     openvdb::Vec3d gradientToWorld(const openvdb::Vec3d& g) const;
+    /// @brief The constant matrix gradientToWorld() applies (world gradient = @a m * index
+    /// gradient) when the grid's map is linear; false (and @a m untouched) otherwise.
+    bool gradientMatrix(openvdb::Mat3d& m) const;
     /// @brief Maps an index-space Hessian to world space (J^-T H J^-1).
     openvdb::Mat3d hessianToWorld(const openvdb::Mat3d& h) const;
 
