@@ -6,12 +6,16 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <type_traits>
 #include <unistd.h>
 
 namespace splinevdb {
@@ -55,23 +59,44 @@ void detail::oiioWriteImage(const std::string& path, const RenderImage& img, con
     spec.attribute("Software", "splinevdb render");
 
     const std::size_t n = std::size_t(img.width) * img.height;
-    std::vector<float> buf(n * nch);
-    for (std::size_t i = 0; i < n; ++i) {
-        float* d = &buf[i * nch];
-        int c = 0;
-        for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
-            float v = img.rgba[4 * i + k];
-            if (!std::isfinite(v)) v = 0.0f;
-            d[c++] = exr ? v : std::min(std::max(v, 0.0f), 1.0f);
-        }
-        if (opt.normal) for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
-        if (opt.depth) d[c++] = img.depth[i];
-    }
+    // The pixels in the file's own type, converted in parallel (OpenImageIO would convert floats
+    // on one thread): an integer channel is round(255 or 65535 times the value clamped to [0, 1]),
+    // OpenImageIO's own float-to-integer conversion; EXR stays float (halved by OpenImageIO).
+    std::vector<float> fbuf;
+    std::vector<unsigned char> bbuf;
+    std::vector<unsigned short> sbuf;
+    if (exr) fbuf.resize(n * nch);
+    else if (base == OIIO::TypeDesc::UINT16) sbuf.resize(n * nch);
+    else bbuf.resize(n * nch);
+    auto fill = [&](auto* buf, float scale) {
+        using D = std::remove_pointer_t<decltype(buf)>;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                D* d = buf + i * nch;
+                int c = 0;
+                for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
+                    float v = img.rgba[4 * i + k];
+                    if (!std::isfinite(v)) v = 0.0f;
+                    if constexpr (std::is_same<D, float>::value) d[c++] = v;
+                    else d[c++] = D(std::min(std::max(v, 0.0f), 1.0f) * scale + 0.5f);
+                }
+                if constexpr (std::is_same<D, float>::value) {
+                    if (opt.normal) for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
+                    if (opt.depth) d[c++] = img.depth[i];
+                }
+            }
+        });
+    };
+    const void* pixels = nullptr;
+    OIIO::TypeDesc pixelType = base;
+    if (exr) { fill(fbuf.data(), 1.0f); pixels = fbuf.data(); pixelType = OIIO::TypeDesc::FLOAT; }
+    else if (!sbuf.empty()) { fill(sbuf.data(), 65535.0f); pixels = sbuf.data(); }
+    else { fill(bbuf.data(), 255.0f); pixels = bbuf.data(); }
 
     const fs::path target(path);
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     const fs::path tmp = dir / ("." + target.stem().string() + ".tmp" + std::to_string(::getpid()) + "." + ext);
-    bool ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::FLOAT, buf.data());
+    bool ok = out->open(tmp.string(), spec) && out->write_image(pixelType, pixels);
     std::string err = ok ? "" : out->geterror();
     ok = out->close() && ok;
     if (!ok) {
