@@ -55,7 +55,13 @@ void detail::oiioWriteImage(const std::string& path, const RenderImage& img, con
         for (int c = opt.alpha ? 4 : 3; c < nch; ++c) spec.channelformats[c] = OIIO::TypeDesc::FLOAT;
         spec.attribute("compression", "zip");
     }
-    if (ext == "png") spec.attribute("png:compressionLevel", 3); // zlib level: 6 (the default) took 2.5x longer for a 2% smaller file
+    if (ext == "png") {
+        // zlib level 3: 6 (the default) took 2.5x longer for a 2% smaller file. One row filter
+        // (Sub) instead of libpng's per-row choice among all five: 1.4-2.4x faster to write for
+        // files 6-10% larger (1024^2 renders of a sphere, smoke and a CT head).
+        spec.attribute("png:compressionLevel", 3);
+        spec.attribute("png:filter", 16); // PNG_FILTER_SUB
+    }
     spec.attribute("Software", "splinevdb render");
 
     const std::size_t n = std::size_t(img.width) * img.height;
