@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #if defined(__GLIBC__) && defined(__linux__)
 #include <malloc.h>
@@ -28,9 +29,17 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
         if (!f || mode.find("[never]") != std::string::npos) { out.why = "transparent huge pages are off"; return out; }
     }
     constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
-    // The main arena (grown by brk) gets the advised range; other threads get arenas of their
-    // own, as glibc gives them (one arena for all made a 2-core render no faster,
-    // and would serialise many-core builds on its lock). Blocks up to the largest mmap
+    // The main arena (grown by brk) gets the advised range. On up to kSharedArenaThreads
+    // hardware threads every thread allocates from it (M_ARENA_MAX 1): the threads' own arenas
+    // are mmap'd heaps on 4 KiB pages. A 2-core render of the 256^3 sphere took 14.1-16.3k page
+    // faults and 0.83-0.87 s with them, 5.6-6.0k faults and 0.77-0.84 s without (alternating
+    // runs; the smoke: 0.84-0.85 against 0.78-0.81 s). On more cores glibc's own arenas stay:
+    // the one arena's lock would serialise their allocations, and that was not measured here.
+    if (std::thread::hardware_concurrency() <= kSharedArenaThreads) {
+        mallopt(M_ARENA_MAX, 1);
+        out.sharedArena = true;
+    }
+    // Blocks up to the largest mmap
     // threshold glibc allows (32 MiB) come from the heap; freed memory stays for reuse (no trimming).
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, int(~0u >> 1));

@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -68,6 +69,22 @@ TEST(Heap, AllocationsLandInTheHugePageRange)
         const std::string flags = vmFlagsOf(blocks[i].get());
         ASSERT_FALSE(flags.empty()) << "no mapping holds a heap block";
         EXPECT_NE(flags.find(" hg"), std::string::npos) << "heap block " << i << " at " << (void*)blocks[i].get() << " outside the advised range: " << flags;
+    }
+    // With a shared arena, blocks another thread allocates land in the range as well.
+    if (s.sharedArena) {
+        std::vector<std::unique_ptr<char[]>> theirs;
+        std::thread([&] {
+            for (int i = 0; i < 16; ++i) {
+                theirs.emplace_back(new char[i % 2 ? 2048 : (1 << 20)]);
+                theirs.back()[0] = 1;
+            }
+        }).join();
+        for (std::size_t i = 0; i < theirs.size(); ++i) {
+            const std::string flags = vmFlagsOf(theirs[i].get());
+            EXPECT_NE(flags.find(" hg"), std::string::npos) << "another thread's block " << i << " outside the advised range: " << flags;
+        }
+    } else {
+        EXPECT_GT(std::thread::hardware_concurrency(), splinevdb::kSharedArenaThreads);
     }
     // Once per process.
     const splinevdb::HeapSetup again = splinevdb::useHugePageHeap();
