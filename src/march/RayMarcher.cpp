@@ -829,7 +829,10 @@ SkipMask::Predicate visibleValues(RenderMode mode, float iso, const TransferFunc
     return [mipLo](float, float hi) { return hi > mipLo; };
 }
 
-using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::BoolGrid>;
+// The hierarchical DDA starts at the 128^3 nodes (NodeLevel 1) instead of the 4096^3 ones: rays
+// are clipped to the marked blocks' box first, so the top level has few cells to cross, and each
+// span's walk descends one level less (sphere d=256 at 1024^2: tracing 0.405 -> 0.39 s).
+using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::BoolGrid, 1>;
 using RayT = openvdb::math::Ray<double>;
 
 struct RayMarcher::Shared {
