@@ -37,17 +37,8 @@ struct ShadingOptions {
 /// @brief Unit outward normal from a world-space gradient; @a rayDir is the unit view ray direction.
 /// @param twoSided flip the normal to face the viewer (isosurfaces of scalar fields).
 /// @details Zero, tiny or non-finite gradients return -rayDir.
-/// (Inline: the renderer calls it for every shaded DVR sample.)
-inline openvdb::Vec3d surfaceNormal(const openvdb::Vec3d& gradient, NormalConvention convention,
-                                    const openvdb::Vec3d& rayDir, bool twoSided)
-{
-    const double len = gradient.length();
-    if (!(len > 1e-30) || !std::isfinite(len)) return -rayDir;
-    openvdb::Vec3d n = gradient / len;
-    if (convention == NormalConvention::NegativeGradient) n = -n;
-    if (twoSided && n.dot(rayDir) > 0.0) n = -n;
-    return n;
-}
+openvdb::Vec3d surfaceNormal(const openvdb::Vec3d& gradient, NormalConvention convention,
+                             const openvdb::Vec3d& rayDir, bool twoSided);
 
 /// @brief Blinn-Phong colour of @a base lit with unit normal @a n seen along unit ray direction @a rayDir.
 /// @details Back-facing light gives only the ambient term; the result is finite and in [0, 1+specular].
@@ -85,23 +76,8 @@ inline T powShininess(T x, float e)
 } // namespace detail
 
 /// @brief blinnPhong() with the ray's light and half vectors computed once (the same result).
-/// (Inline: the renderer calls it for every shaded DVR sample.)
-inline openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const LightFrame& frame,
-                                 const ShadingOptions& opt)
-{
-    const double ndl = n.dot(frame.light);
-    double diff = 0.0, spec = 0.0;
-    if (ndl > 0.0) {
-        diff = ndl;
-        if (frame.half != openvdb::Vec3d(0.0)) spec = detail::powShininess<double>(std::max(0.0, n.dot(frame.half)), opt.shininess);
-    }
-    const float d = float(opt.ambient + opt.diffuse * diff);
-    const float s = float(opt.specular * spec);
-    openvdb::Vec3f c(base[0] * d + s, base[1] * d + s, base[2] * d + s);
-    for (int i = 0; i < 3; ++i)
-        if (!std::isfinite(c[i])) c[i] = 0.0f;
-    return c;
-}
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const LightFrame& frame,
+                          const ShadingOptions& opt);
 
 /// @brief Two-sided Blinn-Phong of many gradient samples along one ray, in float (the DVR
 /// shading): the model of surfaceNormal(M g, convention, rayDir, true) + blinnPhong(), with the
