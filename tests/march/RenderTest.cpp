@@ -373,8 +373,9 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
     // bound (the hull of its piece's Bezier control points) is the cell's exact range, the
     // values at its corners: a threshold just above a cell's greatest corner value makes the
     // position quiet, one just below keeps it, and an iso value outside the cell's range
-    // makes it quiet on the right side. (The stencil's range is 1.5 voxel steps wider on
-    // each side; bounds built from the weights' least inner share were 0.42 steps wider.)
+    // makes it quiet on the right side. (The stencil's range is wider on each side by
+    // sum |grad_a| = 0.875 here; bounds from the weights' least inner share were wider by
+    // 0.347 max |grad_a| + 0.074 sum |grad_a| = 0.24.)
     initialize();
     const openvdb::Vec3d grad(0.25, 0.5, -0.125); // per voxel
     const double f0 = 3.0;
