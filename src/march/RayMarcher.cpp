@@ -372,18 +372,14 @@ struct PositionRanges {
     }
 };
 
-/// With @a off and @a W (per axis x, y, z): the range of the window of W values starting off
-/// values into each position's stencil instead (the inner 2^3 of a cubic stencil: off 1, W 2).
-void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = nullptr, const int* W = nullptr)
+void positionRanges(const BlockValues& b, PositionRanges& out)
 {
     using v4 = PositionRanges::v4;
     using Row = PositionRanges::Row;
     constexpr int K = BlockValues::kMax;
     constexpr float inf = std::numeric_limits<float>::infinity();
     const int n = b.nz;
-    const int whole[3] = {n - 8 + 1, n - 8 + 1, n - 8 + 1}, zero[3] = {0, 0, 0}; // one floor position plus the stencil's reach
-    if (!off) off = zero;
-    if (!W) W = whole;
+    const int W = n - 8 + 1; // one floor position plus the stencil's reach
     auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
     auto lo4 = [](v4 l, v4 v) { return v < l ? v : l; };
     auto hi4 = [](v4 h, v4 v) { return h < v ? v : h; };
@@ -393,7 +389,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
         for (int y = 0; y < n; ++y) {
             const float* row = &b.v[(std::size_t(x) * n + y) * n];
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = off[2]; w < off[2] + W[2]; ++w)
+            for (int w = 0; w < W; ++w)
                 for (int q = 0; q < 2; ++q) {
                     const v4 v = load(row + w + 4 * q);
                     r.l[q] = lo4(r.l[q], v);
@@ -404,7 +400,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
     for (int x = 0; x < n; ++x)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = off[1]; w < off[1] + W[1]; ++w)
+            for (int w = 0; w < W; ++w)
                 for (int q = 0; q < 2; ++q) {
                     r.l[q] = lo4(r.l[q], zr[x][y0 + w].l[q]);
                     r.h[q] = hi4(r.h[q], zr[x][y0 + w].h[q]);
@@ -414,7 +410,7 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
     for (int x0 = 0; x0 < 8; ++x0)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row r{{pinf, pinf}, {ninf, ninf}};
-            for (int w = off[0]; w < off[0] + W[0]; ++w)
+            for (int w = 0; w < W; ++w)
                 for (int q = 0; q < 2; ++q) {
                     r.l[q] = lo4(r.l[q], yr[x0 + w][y0].l[q]);
                     r.h[q] = hi4(r.h[q], yr[x0 + w][y0].h[q]);
@@ -425,7 +421,8 @@ void positionRanges(const BlockValues& b, PositionRanges& out, const int* off = 
 
 /// Sub-cell bounds of a marked block (see SkipMask::SubCells) from its positions' ranges.
 /// With @a tight (the cubic B-splines), a sub-cell's bound is the union of its positions' cubic
-/// bounds (cubicBounds), which hold on their closed cells and so on the sub-cell's closed box.
+/// bounds (cubicBounds), which hold on their closed cells and so on the sub-cell's closed box;
+/// they are finite, or unbounded for a block with a value that is not finite, so need no NaN test.
 SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, double widen,
                               const SkipMask::Predicate& interesting, float reference)
 {
@@ -433,22 +430,19 @@ SkipMask::SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* ti
     out.interesting = 0;
     for (int bit = 0; bit < 64; ++bit) {
         Bound bd;
-        bool known = true;
         if (tight) {
             MinMax m;
-            for (int d = 0; d < 8 && known; ++d) {
+            for (int d = 0; d < 8; ++d) {
                 const Coord c = PositionRanges::position(bit, d);
-                const float lo = tight->lo(c), hi = tight->hi(c);
-                known = pr.lo(c) <= pr.hi(c) && lo <= hi; // else: NaN or empty, interesting
-                m.add(lo);
-                m.add(hi);
+                m.add(tight->lo(c));
+                m.add(tight->hi(c));
             }
             bd.lo = m.lo;
             bd.hi = m.hi;
         } else {
             bd = widened(pr.subCell(bit), widen);
         }
-        if (!known || interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
+        if (interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
         else if (bd.hi < reference) out.below |= std::uint64_t(1) << bit;
     }
     return out;
@@ -497,39 +491,40 @@ void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges&
         }
     }
     const float s6 = 1.0f / 6.0f, s3 = 1.0f / 3.0f;
-    // The hull of the Bezier control points of the pieces with coefficients c0..c3 (lane-wise).
-    auto hull = [&](v4 c0, v4 c1, v4 c2, v4 c3, v4& lo, v4& hi) {
-        const v4 b0 = (c0 + 4.0f * c1 + c2) * s6, b1 = (2.0f * c1 + c2) * s3;
-        const v4 b2 = (c1 + 2.0f * c2) * s3, b3 = (c1 + 4.0f * c2 + c3) * s6;
-        lo = vmin(vmin(b0, b1), vmin(b2, b3));
-        hi = vmax(vmax(b0, b1), vmax(b2, b3));
+    // The least and the greatest Bezier control point of the pieces with coefficients c0..c3 (lane-wise).
+    struct Ctrl {
+        v4 b[4];
     };
+    auto ctrl = [&](v4 c0, v4 c1, v4 c2, v4 c3) {
+        return Ctrl{{(c0 + 4.0f * c1 + c2) * s6, (2.0f * c1 + c2) * s3, (c1 + 2.0f * c2) * s3, (c1 + 4.0f * c2 + c3) * s6}};
+    };
+    auto lower = [&](const Ctrl& k) { return vmin(vmin(k.b[0], k.b[1]), vmin(k.b[2], k.b[3])); };
+    auto upper = [&](const Ctrl& k) { return vmax(vmax(k.b[0], k.b[1]), vmax(k.b[2], k.b[3])); };
     Row zr[K][K], yr[K][8];
     for (int x = 0; x < n; ++x)
         for (int y = 0; y < n; ++y) {
             const float* row = &b.v[(std::size_t(x) * n + y) * n];
             Row& r = zr[x][y];
-            for (int q = 0; q < 2; ++q)
-                hull(load(row + 4 * q), load(row + 4 * q + 1), load(row + 4 * q + 2), load(row + 4 * q + 3), r.l[q], r.h[q]);
+            for (int q = 0; q < 2; ++q) {
+                const Ctrl k = ctrl(load(row + 4 * q), load(row + 4 * q + 1), load(row + 4 * q + 2), load(row + 4 * q + 3));
+                r.l[q] = lower(k);
+                r.h[q] = upper(k);
+            }
         }
     for (int x = 0; x < n; ++x)
         for (int y0 = 0; y0 < 8; ++y0) {
             Row& r = yr[x][y0];
             const Row* z = &zr[x][y0];
             for (int q = 0; q < 2; ++q) {
-                v4 lo, hi, d;
-                hull(z[0].l[q], z[1].l[q], z[2].l[q], z[3].l[q], lo, d);
-                hull(z[0].h[q], z[1].h[q], z[2].h[q], z[3].h[q], d, hi);
-                r.l[q] = lo;
-                r.h[q] = hi;
+                r.l[q] = lower(ctrl(z[0].l[q], z[1].l[q], z[2].l[q], z[3].l[q]));
+                r.h[q] = upper(ctrl(z[0].h[q], z[1].h[q], z[2].h[q], z[3].h[q]));
             }
         }
     for (int x0 = 0; x0 < 8; ++x0)
         for (int y0 = 0; y0 < 8; ++y0)
             for (int q = 0; q < 2; ++q) {
-                v4 lo, hi, d;
-                hull(yr[x0][y0].l[q], yr[x0 + 1][y0].l[q], yr[x0 + 2][y0].l[q], yr[x0 + 3][y0].l[q], lo, d);
-                hull(yr[x0][y0].h[q], yr[x0 + 1][y0].h[q], yr[x0 + 2][y0].h[q], yr[x0 + 3][y0].h[q], d, hi);
+                const v4 lo = lower(ctrl(yr[x0][y0].l[q], yr[x0 + 1][y0].l[q], yr[x0 + 2][y0].l[q], yr[x0 + 3][y0].l[q]));
+                const v4 hi = upper(ctrl(yr[x0][y0].h[q], yr[x0 + 1][y0].h[q], yr[x0 + 2][y0].h[q], yr[x0 + 3][y0].h[q]));
                 const auto& P = pr.r[x0][y0];
                 const v4 e = 1.1e-5f * vmax(vabs(P.l[q]), vabs(P.h[q]));
                 tight.r[x0][y0].l[q] = lo - e;
@@ -554,10 +549,8 @@ SkipMask::VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* 
             bool on;
             float hi;
             if (tight) {
-                // (an empty stencil range stays empty: inf - inf is NaN, and so is the test's answer)
-                const float lo = tight->lo(c);
                 hi = tight->hi(c);
-                on = !(pr.lo(c) <= pr.hi(c)) || !(lo <= hi) || interesting(lo, hi);
+                on = interesting(tight->lo(c), hi);
             } else {
                 MinMax m;
                 m.lo = pr.lo(c);
