@@ -286,11 +286,6 @@ ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f, 
 // ------------------------------------------------------------------ skip mask
 
 namespace {
-bool convexDerivative(Filter f)
-{
-    return f == Filter::BSplineApprox || f == Filter::BSplineInterp || f == Filter::Trilinear;
-}
-
 /// Values of a block's floor box dilated by the value stencil, gathered once for its bounds:
 /// v[(x * ny + y) * nz + z] over the box [o, o + (nx, ny, nz)).
 struct BlockValues {
@@ -299,48 +294,6 @@ struct BlockValues {
     int nx = 0, ny = 0, nz = 0;
     openvdb::Coord o;
 };
-
-/// Per-axis least and greatest v(p + e_a) - v(p) over the pairs inside the local box
-/// [l, l + n) of @a b (a floor box dilated by the value stencil), with a margin for rounding.
-SkipMask::SlopeBox slopeOf(const BlockValues& b, const Coord& l, int n)
-{
-    constexpr float inf = std::numeric_limits<float>::infinity();
-    float lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
-    float vmax = 0.0f;
-    const std::size_t sx = std::size_t(b.ny) * b.nz, sy = std::size_t(b.nz);
-    for (int x = l.x(); x < l.x() + n; ++x)
-        for (int y = l.y(); y < l.y() + n; ++y) {
-            const float* row = b.v + std::size_t(x) * sx + std::size_t(y) * sy + l.z();
-            for (int k = 0; k < n; ++k) vmax = std::max(vmax, std::abs(row[k]));
-            for (int k = 0; k + 1 < n; ++k) {
-                const float d = row[k + 1] - row[k];
-                lo[2] = std::min(lo[2], d);
-                hi[2] = std::max(hi[2], d);
-            }
-            if (y + 1 < l.y() + n)
-                for (int k = 0; k < n; ++k) {
-                    const float d = row[k + sy] - row[k];
-                    lo[1] = std::min(lo[1], d);
-                    hi[1] = std::max(hi[1], d);
-                }
-            if (x + 1 < l.x() + n)
-                for (int k = 0; k < n; ++k) {
-                    const float d = row[k + sx] - row[k];
-                    lo[0] = std::min(lo[0], d);
-                    hi[0] = std::max(hi[0], d);
-                }
-        }
-    // Margin for float rounding of the differences and of the sampler's sums: the sampler weighs
-    // the stencil values (not their differences) by derivative weights, so its rounding scales
-    // with the values, 64 taps x FLT_EPSILON x sum |w'| (<= 2) x max |v| < 1e-5 max |v|.
-    const float e = 1e-5f * vmax + 1e-30f;
-    SkipMask::SlopeBox out;
-    for (int a = 0; a < 3; ++a) {
-        out.lo[a] = lo[a] - 1e-4f * std::abs(lo[a]) - e;
-        out.hi[a] = hi[a] + 1e-4f * std::abs(hi[a]) + e;
-    }
-    return out;
-}
 
 /// Value range of the stencil of each floor position of a block (the values a sample whose floor
 /// is that position reads): separable window ranges of a block's gathered values over z, then y,
@@ -582,11 +535,10 @@ bool allOn(const SkipMask::VoxelBits& v)
 
 /// Sub-cells over the whole block at @a origin (not clipped to the bounds: the marcher may sample
 /// a floor position just outside, on the far face of the bounds) from one gather of the block's
-/// values; with @a slopes, the derivative bounds of its interesting sub-cells appended to @a boxes;
+/// values;
 /// with @a voxels, its per-position bounds appended to @a voxelBits (@a quietVoxels counts the quiet ones).
 SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const Coord& origin,
-                               const SkipMask::Predicate& interesting, float reference, bool slopes, BlockValues& b,
-                               std::vector<SkipMask::SlopeBox>& boxes, bool voxels,
+                               const SkipMask::Predicate& interesting, float reference, BlockValues& b, bool voxels,
                                std::vector<SkipMask::VoxelBits>& voxelBits, std::size_t& quietVoxels)
 {
     const auto s = valueSupport(f);
@@ -600,13 +552,6 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
     PositionRanges tight;
     if (cubic) cubicBounds(b, pr, tight);
     SkipMask::SubCells out = subCellsOf(pr, cubic ? &tight : nullptr, widen, interesting, reference);
-    if (slopes) {
-        out.slopes = std::uint32_t(boxes.size()); // local to the thread's list until merged
-        const int W = 2 + s.second - s.first;     // a sub-cell's floor positions dilated by the stencil
-        for (int bit = 0; bit < 64; ++bit)
-            if ((out.interesting >> bit) & 1)
-                boxes.push_back(slopeOf(b, Coord(2 * (bit >> 4), 2 * ((bit >> 2) & 3), 2 * (bit & 3)), W));
-    }
     if (voxels)
         voxelBits.push_back(voxelBitsOf(pr, cubic ? &tight : nullptr, out.interesting, widen, interesting, reference, quietVoxels));
     return out;
@@ -615,17 +560,17 @@ SkipMask::SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f,
 
 SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting)
 {
-    build(stencilGrid, f, interesting, false, nullptr, false);
+    build(stencilGrid, f, interesting, nullptr, false);
 }
 
-SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-                   float reference, bool withVoxels)
+SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, float reference,
+                   bool withVoxels)
 {
-    build(stencilGrid, f, interesting, withSlopes, &reference, withVoxels);
+    build(stencilGrid, f, interesting, &reference, withVoxels);
 }
 
-void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-                     const float* reference, bool withVoxels)
+void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, const float* reference,
+                     bool withVoxels)
 {
     const auto t0 = std::chrono::steady_clock::now();
     const FloatTree& tree = stencilGrid.tree();
@@ -682,8 +627,6 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
     }
 
-    const bool slopes = withSlopes && reference && convexDerivative(f);
-    mHasSlopes = slopes;
     const bool voxels = withVoxels && reference;
     mHasVoxels = voxels;
     struct Local {
@@ -692,7 +635,6 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         std::vector<std::pair<Coord, bool>> quiet; // unmarked blocks whose whole bound is not interesting: (origin, below)
         std::vector<std::pair<CoordBBox, bool>> quietRegions; // block-index boxes of uninteresting 128^3 regions
         std::unique_ptr<BlockValues> values{new BlockValues}; // a block's values, gathered for its bounds
-        std::vector<SlopeBox> slopeBoxes;                     // of the interesting sub-cells of subs
         std::vector<VoxelBits> voxelBits;                     // of the blocks of subs, with voxels
         CoordBBox candidates;                                 // of the blocks left out as quiet throughout
         std::size_t evaluated = 0, quietVoxels = 0;
@@ -738,11 +680,11 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
             if (reference) {
                 openvdb::FloatGrid::ConstAccessor sacc = stencilGrid.getConstAccessor();
                 for (std::size_t j = before; j < L.leaves.size(); ++j) {
-                    L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference, slopes, *L.values,
-                                                 L.slopeBoxes, voxels, L.voxelBits, L.quietVoxels));
+                    L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference, *L.values, voxels,
+                                                 L.voxelBits, L.quietVoxels));
                 }
                 // A block whose sub-cells are all quiet on one side is a quiet block: not marked,
-                // so that the hierarchical DDA passes it (it has no slope boxes to drop).
+                // so that the hierarchical DDA passes it.
                 std::size_t w = before;
                 for (std::size_t j = before; j < L.leaves.size(); ++j) {
                     const SubCells& sc = L.subs[j];
@@ -776,18 +718,16 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         if (reference) {
             auto ia = mSubIndex->getAccessor();
             for (std::size_t j = 0; j < L.leaves.size(); ++j) {
-                SubCells sc = L.subs[j];
-                if (!slopes && sc.interesting == ~std::uint64_t(0) && !(voxels && !allOn(L.voxelBits[j])))
+                const SubCells& sc = L.subs[j];
+                if (sc.interesting == ~std::uint64_t(0) && (!voxels || allOn(L.voxelBits[j])))
                     continue; // nothing to skip: leave it unknown
                 ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), int(mSub.size()));
-                if (slopes) sc.slopes += std::uint32_t(mSlopeBoxes.size());
                 mSub.push_back(sc);
                 if (voxels) mVoxelBits.push_back(L.voxelBits[j]);
                 mQuietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
             }
             for (const auto& q : L.quiet)
                 ia.setValue(Coord(q.first.x() >> 3, q.first.y() >> 3, q.first.z() >> 3), q.second ? kQuietBlockBelow : kQuietBlockAbove);
-            mSlopeBoxes.insert(mSlopeBoxes.end(), L.slopeBoxes.begin(), L.slopeBoxes.end());
             for (const auto& q : L.quietRegions)
                 mSubIndex->tree().sparseFill(q.first, q.second ? kQuietBlockBelow : kQuietBlockAbove, true);
         }
@@ -891,7 +831,7 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
         // Per-position bounds: a DVR or MIP sample in a quiet position adds nothing, an iso sample's
         // sign is its bound's side. (No derivative bounds: with the positions' bounds a walk over
         // them proved 0.1 lattice points per ray on the d=256 sphere and cost more than it saved.)
-        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, false, opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
+        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty()) {
             // Rays are clipped to the marked blocks' box (every span lies in it), so that a ray

@@ -214,7 +214,7 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
         for (Filter f : allFilters()) {
             SCOPED_TRACE(std::string(filterName(f)) + " on grid " + std::to_string(gi));
             Sampler s(*grids[gi], c.get(), f, Gradient::None);
-            const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, false, iso);
+            const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, iso);
             ASSERT_TRUE(m.subCellIndex());
             EXPECT_GT(m.quietSubCells(), 0u);
             std::size_t checked = 0, quietBlocks = 0;
@@ -289,7 +289,7 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
                          + (iso ? ", iso" : ", threshold"));
             const SkipMask::Predicate& pred = iso ? crossing : threshold;
             Sampler s(*g, c.get(), f, Gradient::None);
-            const SkipMask m(s.stencilGrid(), f, pred, false, t, true);
+            const SkipMask m(s.stencilGrid(), f, pred, t, true);
             ASSERT_TRUE(m.hasVoxels());
             ASSERT_EQ(m.voxelList().size(), m.subCellList().size());
             EXPECT_GT(m.quietVoxels(), 0u);
@@ -350,7 +350,7 @@ TEST(SkipMask, CubicBoundsKeepTheirRoundingMargin)
         SCOPED_TRACE("scale " + std::to_string(scale) + ", corner value " + std::to_string(corner));
         EXPECT_NEAR(corner, scale * (1.0 - 125.0 / 216.0), 1e-6 * scale);
         const float t = std::nextafter(corner, 0.0f);
-        const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, false, t, true);
+        const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, t, true);
         const int idx = m.subCellIndex()->tree().getValue(blk);
         ASSERT_TRUE(m.mask()->tree().isValueOn(hole)) << "the hole's block is marked";
         ASSERT_GE(idx, -1) << "and not a quiet block";
@@ -360,7 +360,7 @@ TEST(SkipMask, CubicBoundsKeepTheirRoundingMargin)
         }
         // A threshold well above the corner value makes the position quiet: the bound is not loose.
         const float t2 = corner * (1.0f + 1e-3f);
-        const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, false, t2, true);
+        const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, t2, true);
         const int idx2 = m2.subCellIndex()->tree().getValue(blk);
         ASSERT_GE(idx2, 0);
         EXPECT_FALSE(m2.voxelList()[std::size_t(idx2)].at(hole));
@@ -399,7 +399,7 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
             for (int iso = 0; iso < 2; ++iso) {
                 const SkipMask::Predicate pred = iso ? SkipMask::Predicate([t](float lo, float hi) { return lo <= t && t <= hi; })
                                                      : SkipMask::Predicate([t](float, float hi) { return hi > t; });
-                const SkipMask m(s.stencilGrid(), flt, pred, false, t, true);
+                const SkipMask m(s.stencilGrid(), flt, pred, t, true);
                 ASSERT_TRUE(m.hasVoxels());
                 std::size_t quietNear = 0, keptNear = 0;
                 for (int x = -16; x < 16; ++x)
@@ -431,55 +431,6 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
                         }
                 EXPECT_GT(quietNear, 200u) << "positions within half a cell's range of the threshold";
                 EXPECT_GT(keptNear, 200u);
-            }
-        }
-    }
-}
-
-TEST(SkipMask, SlopeBoundsHoldTheGradient)
-{
-    // For the filters whose derivative weights are convex: the analytic gradient at random points
-    // of every interesting sub-cell lies within its derivative bounds, on a level set and on a density blob.
-    const float iso = 0.3f;
-    const std::vector<openvdb::FloatGrid::Ptr> grids{sphere(40.0f), fogBlob(false)};
-    for (const auto& g : grids) {
-        auto c = buildCoefficients(*g);
-        std::mt19937 rng(5);
-        std::uniform_real_distribution<double> u2(0.0, 2.0);
-        for (Filter f : {Filter::BSplineInterp, Filter::BSplineApprox, Filter::Trilinear}) {
-            SCOPED_TRACE(std::string(filterName(f)) + " on " + g->getName());
-            ASSERT_TRUE(isValidPair(f, Gradient::Analytic));
-            Sampler s(*g, c.get(), f, Gradient::Analytic);
-            const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, true, iso);
-            ASSERT_TRUE(m.subCellIndex());
-            std::size_t cells = 0, tight = 0;
-            for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
-                if (*it < 0) continue;
-                const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
-                ASSERT_NE(sc.slopes, SkipMask::SubCells::kNoSlopes) << "every marked block has derivative bounds";
-                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-                for (int bit = 0; bit < 64; ++bit) {
-                    if (!((sc.interesting >> bit) & 1)) continue;
-                    ASSERT_LT(sc.slopeIndex(bit), m.slopeList().size());
-                    const SkipMask::SlopeBox& bx = m.slopeList()[sc.slopeIndex(bit)];
-                    const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3), o.z() + 2 * (bit & 3));
-                    for (int n = 0; n < 4; ++n) {
-                        const Sample smp = s.sample(cell + openvdb::Vec3d(u2(rng), u2(rng), u2(rng)) * 0.99999);
-                        for (int a = 0; a < 3; ++a) {
-                            ASSERT_GE(smp.gradient[a], bx.lo[a]) << "sub-cell " << bit << " of block " << o << " axis " << a;
-                            ASSERT_LE(smp.gradient[a], bx.hi[a]) << "sub-cell " << bit << " of block " << o << " axis " << a;
-                        }
-                    }
-                    // and they bound a distance field's slopes closely (1 per voxel; the prefilter's
-                    // ringing at the clamp of the narrow band adds up to about 1.3 here)
-                    if (g->getGridClass() == openvdb::GRID_LEVEL_SET)
-                        for (int a = 0; a < 3; ++a) tight += (bx.lo[a] >= -2.5f && bx.hi[a] <= 2.5f) ? 1 : 0;
-                    ++cells;
-                }
-            }
-            EXPECT_GT(cells, 64u);
-            if (g->getGridClass() == openvdb::GRID_LEVEL_SET) {
-                EXPECT_EQ(tight, 3 * cells);
             }
         }
     }
@@ -641,8 +592,8 @@ TEST(Camera, RaysAndErrors)
 
 TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
 {
-    // Oblique and grazing rays from all around: the jumps the skip mask proves (quiet cells, slope
-    // walks through sub-cells and blocks) land on the same first crossing as plain stepping.
+    // Oblique and grazing rays from all around: the jumps the skip mask proves (quiet blocks,
+    // quadrants, sub-cells and positions) land on the same first crossing as plain stepping.
     constexpr int kRays = 20000;
     struct RayScene {
         openvdb::FloatGrid::Ptr grid;

@@ -100,35 +100,16 @@ public:
     double buildSeconds() const { return mBuildSeconds; }
     /// @brief Like the other constructor; also bounds the 2^3-voxel sub-cells of every marked block
     /// (see SubCells), recording for the uninteresting ones whether their bound lies below
-    /// @a reference, with @a withSlopes (and a filter with convex derivative weights) bounds the
-    /// partial derivatives over each interesting sub-cell (SlopeBox), and with @a withVoxels bounds
-    /// each floor position of the interesting sub-cells alone (VoxelBits, with the side of @a reference).
-    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-             float reference, bool withVoxels = false);
+    /// @a reference, and with @a withVoxels bounds each floor position of the interesting
+    /// sub-cells alone (VoxelBits, with the side of @a reference).
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, float reference,
+             bool withVoxels = false);
 
-    /// @brief Bounds of the index-space partial derivatives df/dx, df/dy, df/dz over a set of floor positions.
-    /// @details For the B-splines and trilinear the derivative along an axis is a convex combination
-    /// of first differences of the stencil values, so the least and greatest difference over the
-    /// positions' stencils bound it (plus float rounding); a directional derivative then lies in
-    /// the interval sum over the axes.
-    struct SlopeBox {
-        openvdb::Vec3f lo{0.0f}; ///< least df/dx, df/dy, df/dz (index units)
-        openvdb::Vec3f hi{0.0f}; ///< greatest df/dx, df/dy, df/dz (index units)
-    };
     /// @brief The 4x4x4 sub-cells of 2^3 floor positions inside one marked 8^3 block.
     /// @details Bit (sx << 4) | (sy << 2) | sz stands for the floor positions origin + 2 * (sx, sy, sz) + {0,1}^3.
     struct SubCells {
-        /// @brief slopes value of a block without derivative bounds.
-        static constexpr std::uint32_t kNoSlopes = ~std::uint32_t(0);
         std::uint64_t interesting = ~std::uint64_t(0); ///< the sub-cell's value bound satisfies the predicate
         std::uint64_t below = 0;                       ///< not interesting and its bound lies below the reference
-        /// Index in slopeList() of the SlopeBox of the first interesting sub-cell; the others follow in bit order.
-        std::uint32_t slopes = kNoSlopes;
-        /// @brief Index in slopeList() of interesting sub-cell @a bit's SlopeBox (with slopes built).
-        std::uint32_t slopeIndex(int bit) const
-        {
-            return slopes + std::uint32_t(__builtin_popcountll(interesting & ((std::uint64_t(1) << bit) - 1)));
-        }
     };
     /// @brief Which floor positions of a marked 8^3 block have an interesting value bound.
     /// @details The bound of one floor position c is over the stencil the filter reads for samples
@@ -149,8 +130,8 @@ public:
             return (below[ip.x() & 7] >> (((ip.y() & 7) << 3) | (ip.z() & 7))) & 1;
         }
     };
-    /// @brief Index into subCellList() of each marked block (with slopes: of every marked block; without:
-    /// of those with a quiet sub-cell, or with voxels a quiet position), one voxel per block at (origin >> 3);
+    /// @brief Index into subCellList() of each marked block with a quiet sub-cell (or, with voxels, a
+    /// quiet position), one voxel per block at (origin >> 3);
     /// kQuietBlockAbove / kQuietBlockBelow for unmarked blocks of the evaluated regions whose whole
     /// bound is not interesting, for blocks whose sub-cells are all quiet on one side, and for the blocks wholly inside a 128^3 region whose bound is not; background -1 (no bounds: treat as all interesting). Null unless built.
     openvdb::Int32Grid::ConstPtr subCellIndex() const { return mSubIndex; }
@@ -160,10 +141,6 @@ public:
     static constexpr int kQuietBlockBelow = -3;
     /// @brief Sub-cell bounds of the marked blocks, indexed through subCellIndex().
     const std::vector<SubCells>& subCellList() const { return mSub; }
-    /// @brief True when the interesting sub-cells carry derivative bounds (slopeList()).
-    bool hasSlopes() const { return mHasSlopes; }
-    /// @brief Derivative bounds of the interesting sub-cells, indexed through SubCells::slopeIndex().
-    const std::vector<SlopeBox>& slopeList() const { return mSlopeBoxes; }
     /// @brief Number of marked blocks' sub-cells whose bound is not interesting.
     std::size_t quietSubCells() const { return mQuietSubCells; }
     /// @brief True when the marked blocks carry per-position bounds (voxelList()).
@@ -174,18 +151,16 @@ public:
     std::size_t quietVoxels() const { return mQuietVoxels; }
 
 private:
-    void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, bool withSlopes,
-               const float* reference, bool withVoxels);
+    void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, const float* reference,
+               bool withVoxels);
     openvdb::CoordBBox mBounds, mCandidateBox;
     openvdb::BoolGrid::Ptr mMask;
     openvdb::Int32Grid::Ptr mSubIndex;
     std::vector<SubCells> mSub;
-    std::vector<SlopeBox> mSlopeBoxes;
     std::vector<VoxelBits> mVoxelBits;
     std::size_t mQuietSubCells = 0, mQuietVoxels = 0;
     bool mHasVoxels = false;
     bool mBackgroundInteresting = false;
-    bool mHasSlopes = false;
     std::size_t mLeafCount = 0, mTileCount = 0, mBoundsEvaluated = 0;
     double mBuildSeconds = 0.0;
 };
