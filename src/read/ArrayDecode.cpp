@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -57,6 +58,23 @@ namespace detail {
 std::string dimsText(const std::array<std::uint64_t, 3>& d)
 {
     return std::to_string(d[0]) + " x " + std::to_string(d[1]) + " x " + std::to_string(d[2]);
+}
+
+std::uint64_t deflateExpansionBound(std::uint64_t packed)
+{
+    constexpr std::uint64_t kRatio = 1032, kAllowance = 4096;
+    if (packed > (std::numeric_limits<std::uint64_t>::max() - kAllowance) / kRatio)
+        return std::numeric_limits<std::uint64_t>::max();
+    return packed * kRatio + kAllowance;
+}
+
+void checkDeflateCanHold(const std::string& path, std::uint64_t packed, std::uint64_t need, const std::string& what,
+                         const std::string& header)
+{
+    if (need > deflateExpansionBound(packed))
+        throw Error(path, what + " is " + std::to_string(packed) + " bytes, which deflate can expand to at most "
+                              + std::to_string(deflateExpansionBound(packed)) + " bytes, but " + header + " needs "
+                              + std::to_string(need) + ": the file is truncated or the header is wrong");
 }
 
 std::uint64_t fileSize(const std::string& path)

@@ -24,6 +24,16 @@ std::string dimsText(const std::array<std::uint64_t, 3>& d);
 /// Size of @a path in bytes; throws Error when it is missing, a directory or unreadable.
 std::uint64_t fileSize(const std::string& path);
 
+/// The most bytes a deflate (zlib, gzip) stream of @a packed bytes can expand to: deflate's
+/// largest ratio is 1032:1 (a 258-byte match coded in 2 bits), plus a small allowance for the
+/// stream's header and trailer.
+std::uint64_t deflateExpansionBound(std::uint64_t packed);
+
+/// Throws Error naming @a path unless @a packed bytes of deflate data can expand to @a need bytes;
+/// @a what says which data (e.g. "the zlib data after the header"), @a header what the size came from.
+void checkDeflateCanHold(const std::string& path, std::uint64_t packed, std::uint64_t need, const std::string& what,
+                         const std::string& header);
+
 /// Reads nx*ny*nz elements of @a type at byte @a offset of @a path and returns them as floats,
 /// x fastest. @a zFastest says the file holds them z fastest (index z + nz*(y + ny*x)).
 /// The caller has checked the counts and the file size.

@@ -70,26 +70,40 @@ std::string readBytes(const std::string& path, std::uint64_t offset, std::uint64
     return s;
 }
 
+/// Inflates @a packed into exactly @a expected bytes. The output grows with what the stream
+/// yields (doubling, from a few times the packed size), so a header that overstates the size
+/// costs no more memory than the data delivers.
 std::string inflateAll(const std::string& path, const std::string& packed, std::uint64_t expected)
 {
-    std::string out(std::size_t(expected), '\0');
+    detail::checkDeflateCanHold(path, packed.size(), expected, "the compressed data",
+                                "the header's DimSize and ElementType");
+    std::string out;
+    out.resize(std::size_t(std::min<std::uint64_t>(expected, 4 * std::uint64_t(packed.size()) + 65536)));
     z_stream zs{};
     if (inflateInit2(&zs, 15 + 32) != Z_OK) throw Error(path, "cannot start zlib");
     zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(packed.data()));
     zs.avail_in = uInt(packed.size());
-    zs.next_out = reinterpret_cast<Bytef*>(&out[0]);
-    zs.avail_out = uInt(out.size());
     int rc = Z_OK;
-    while (rc == Z_OK && zs.avail_out > 0) rc = inflate(&zs, Z_NO_FLUSH);
-    const std::uint64_t got = zs.total_out;
+    std::uint64_t got = 0;
+    while (rc == Z_OK && got < expected) {
+        if (got == out.size()) out.resize(std::size_t(std::min<std::uint64_t>(expected, 2 * std::uint64_t(out.size()))));
+        const std::uint64_t room = std::min<std::uint64_t>(out.size() - got, std::uint64_t(1) << 30);
+        zs.next_out = reinterpret_cast<Bytef*>(&out[std::size_t(got)]);
+        zs.avail_out = uInt(room);
+        rc = inflate(&zs, Z_NO_FLUSH);
+        got += room - zs.avail_out;
+        if (rc == Z_BUF_ERROR && zs.avail_in == 0) break; // input exhausted before the stream ended
+        if (rc == Z_BUF_ERROR) rc = Z_OK;
+    }
     const std::string msg = zs.msg ? zs.msg : "";
     inflateEnd(&zs);
-    if (rc != Z_OK && rc != Z_STREAM_END)
+    if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR)
         throw Error(path, "corrupt compressed data (zlib: " + (msg.empty() ? std::to_string(rc) : msg) + ") after "
                               + std::to_string(got) + " of " + std::to_string(expected) + " bytes");
     if (got < expected)
         throw Error(path, "compressed data holds " + std::to_string(got) + " bytes, expected " + std::to_string(expected)
                               + " for the DimSize and ElementType of the header (truncated?)");
+    out.resize(std::size_t(expected));
     return out;
 }
 

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <memory>
 
 namespace splinevdb {
@@ -182,9 +183,14 @@ std::string checkHeader(const std::string& path)
         &std::free);
     const std::string iname = single ? hname : (imgName ? std::string(imgName.get()) : std::string());
     if (iname.empty()) throw Error(hname, "the NIfTI image file (.img) that goes with this header is missing");
-    if (!nifti_is_gzfile(iname.c_str())) {
+    const std::uint64_t need = voxels > (std::uint64_t(1) << 60) ? std::numeric_limits<std::uint64_t>::max() / 2
+                                                                 : voxels * std::uint64_t(scalarTypeSize(t));
+    if (nifti_is_gzfile(iname.c_str())) {
+        // libnifti allocates the voxels before it inflates them: the gzip data must be able to hold them.
+        detail::checkDeflateCanHold(iname, detail::fileSize(iname), std::uint64_t(std::min(voxOffset, 4e18)) + need, "the gzip file",
+                                    "the NIfTI header's vox_offset, dims and datatype");
+    } else {
         const std::uint64_t size = detail::fileSize(iname);
-        const std::uint64_t need = voxels * std::uint64_t(scalarTypeSize(t));
         if (double(size) < voxOffset + double(need))
             throw Error(iname, "holds " + std::to_string(size) + " bytes but NIfTI vox_offset " + numberText(voxOffset)
                                    + " plus " + std::to_string(need) + " bytes of voxels ("
