@@ -17,7 +17,8 @@ foreach(mod ${TEST_MODULE_DIRS})
     endif()
     if(srcs)
       add_executable(test_${mod} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/TestSupport.cpp)
-      target_include_directories(test_${mod} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+      # src/ too: a private header is tested where its contract is not visible through the public API
+      target_include_directories(test_${mod} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
       target_compile_options(test_${mod} PRIVATE ${SPLINEVDB_WARNINGS})
       target_compile_definitions(test_${mod} PRIVATE
         SPLINEVDB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -15,8 +15,8 @@
 #include <splinevdb/util/Error.h>
 
 #include "../detail/LineFilter.h"
+#include "BoxDilation.h"
 
-#include <openvdb/tools/Morphology.h>
 #include <openvdb/tree/LeafManager.h>
 
 #include <tbb/enumerable_thread_specific.h>
@@ -210,6 +210,40 @@ void addLeaves(openvdb::FloatTree& tree, const std::vector<openvdb::Coord>& cell
     for (LeafT* l : made) acc.addLeaf(l);
 }
 
+/// The output topology of a full build: @a data's inactive tiles, its leaves, and its active
+/// voxels (active tiles voxelized) dilated by @a H in box distance, as leaves whose value masks
+/// are that set. Leaf values are left at the background: the passes overwrite every one.
+openvdb::FloatGrid::Ptr dilatedTopology(const openvdb::FloatGrid& data, int H)
+{
+    openvdb::FloatGrid::Ptr out = data.copyWithNewTree();
+    out->setTransform(data.transform().copy());
+    const float b = data.background();
+    auto tile = data.tree().cbeginValueOff();
+    tile.setMaxDepth(openvdb::FloatTree::ValueOffCIter::LEAF_DEPTH - 1);
+    for (; tile; ++tile) out->tree().addTile(tile.getLevel(), tile.getCoord(), *tile, false);
+
+    std::vector<detail::LeafMask> cells = detail::boxDilatedLeafMasks(data.tree(), H);
+    std::vector<detail::LeafMask> idle; // leaves of the data with no active voxel beyond the dilation
+    auto less = [](const detail::LeafMask& p, const openvdb::Coord& q) { return p.first < q; };
+    for (auto leaf = data.tree().cbeginLeaf(); leaf; ++leaf) {
+        const openvdb::Coord o = leaf->origin(), c(o.x() >> 3, o.y() >> 3, o.z() >> 3);
+        auto it = std::lower_bound(cells.begin(), cells.end(), c, less);
+        if (it == cells.end() || it->first != c) idle.emplace_back(c, openvdb::util::NodeMask<3>(false));
+    }
+    cells.insert(cells.end(), idle.begin(), idle.end());
+    std::vector<LeafT*> made(cells.size(), nullptr);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cells.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const openvdb::Coord& c = cells[i].first;
+            made[i] = new LeafT(openvdb::Coord(c.x() * kLeafDim, c.y() * kLeafDim, c.z() * kLeafDim), b, false);
+            made[i]->setValueMask(cells[i].second);
+        }
+    });
+    openvdb::tree::ValueAccessor<openvdb::FloatTree> acc(out->tree());
+    for (LeafT* l : made) acc.addLeaf(l);
+    return out;
+}
+
 } // namespace
 
 double dataRange(const openvdb::FloatGrid& grid) { return scanValues(grid).maxDev; }
@@ -231,13 +265,11 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     // Topology: the data's, with its active voxels dilated by H (box distance). With a region of
     // interest only the region's leaves that have data within H are made (all voxels active): the
     // coefficients elsewhere are never read, so the whole data is not dilated.
-    openvdb::FloatGrid::Ptr out = data.deepCopy();
-    out->setName(coefficientGridName(data.getName()));
-    out->setGridClass(openvdb::GRID_UNKNOWN);
+    openvdb::FloatGrid::Ptr out;
     if (!opt.region) {
-        openvdb::tools::dilateActiveValues(out->tree(), H, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                           openvdb::tools::EXPAND_TILES);
+        out = dilatedTopology(data, H);
     } else {
+        out = data.deepCopy();
         constexpr int kLeaf = int(openvdb::FloatTree::LeafNodeType::DIM);
         const int R = (H + kLeaf - 1) / kLeaf; // neighbour leaves within reach of the halo
         std::vector<openvdb::Coord> want;
@@ -278,6 +310,8 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
         oacc.clear();
         addLeaves(out->tree(), make, b, true);
     }
+    out->setName(coefficientGridName(data.getName()));
+    out->setGridClass(openvdb::GRID_UNKNOWN);
 
     PrefilterOptions lineOpt;
     lineOpt.boundary = Boundary::Constant;
