@@ -358,18 +358,20 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         throw Error("coefficient tolerance " + std::to_string(opt.coeff.relTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
 
-    int compression = -1;
-    if (opt.output.compression == "blosc") {
-        if (!openvdb::io::Archive::hasBloscCompression())
-            throw Error(output, "this OpenVDB build has no blosc compression: expected --compression zip or none");
-        compression = int(openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
-    } else if (opt.output.compression == "zip") {
-        compression = int(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
-    } else if (opt.output.compression == "none") {
-        compression = int(openvdb::io::COMPRESS_NONE);
-    } else if (!opt.output.compression.empty()) {
-        throw Error(output, "unknown compression '" + opt.output.compression + "': expected blosc, zip or none");
-    }
+    auto compressionFlags = [&](const std::string& name, const char* option) {
+        if (name.empty()) return -1;
+        if (name == "blosc") {
+            if (!openvdb::io::Archive::hasBloscCompression())
+                throw Error(output, std::string("this OpenVDB build has no blosc compression: expected ") + option
+                                        + " zip or none");
+            return int(openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
+        }
+        if (name == "zip") return int(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
+        if (name == "none") return int(openvdb::io::COMPRESS_NONE);
+        throw Error(output, "unknown compression '" + name + "' (" + option + "): expected blosc, zip or none");
+    };
+    const std::vector<int> compression{compressionFlags(opt.output.compression, "--compression"),
+                                       compressionFlags(opt.output.coefficientCompression, "--coeff-compression")};
     const bool levelSet = opt.grid.gridClass == openvdb::GRID_LEVEL_SET;
     if (levelSet && !opt.iso) throw Error(input, "--class levelset needs --iso V: expected the isovalue of the surface");
     if (!levelSet && (opt.iso || opt.band)) throw Error(input, "--iso and --band apply to --class levelset only");
@@ -380,6 +382,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (levelSet) gopt.gridClass = openvdb::GRID_FOG_VOLUME;
 
     ConvertResult res;
+    PhaseClock clock;
     DenseVolume vol; // its values are released (or never held, when streamed) before the coefficients
     bool hasRange = false;
     std::string transformDesc;
@@ -398,6 +401,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
         { DenseVolume().values.swap(vol.values); } // release the dense copy
     }
+    clock.lap("read + grid");
     res.dims = vol.dims;
     res.sourceFormat = vol.sourceFormat;
     res.sourceType = vol.sourceType;
@@ -420,6 +424,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         ls->setName(opt.grid.name);
         ls->setGridClass(openvdb::GRID_LEVEL_SET);
         grid = ls;
+        clock.lap("level set");
     }
     res.activeVoxels = grid->activeVoxelCount();
     grid->setSaveFloatAsHalf(opt.output.half);
@@ -435,6 +440,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         if (!coeff) throw Error(input, "cannot build the B-spline coefficients: interrupted");
         res.coefficientVoxels = coeff->activeVoxelCount();
         grids.push_back(coeff);
+        clock.lap("coefficients");
     }
 
     openvdb::MetaMap meta;
@@ -472,6 +478,8 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         throw;
     }
     if (interrupter) interrupter->end();
+    clock.lap("write");
+    res.phases = clock.times();
     return res;
 }
 

@@ -13,7 +13,9 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
+#include <vector>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -32,16 +34,49 @@ void initialize()
 namespace {
 
 /// io::File::write does not check its stream after writing (a full disk would leave a
-/// truncated file behind); this writes the same seekable archive to a stream we check.
+/// truncated file behind); this writes the same seekable archive to a stream we check. It is
+/// Archive::write with one difference: each grid may have its own compression (the format
+/// stores the flags per grid; Archive::write gives every grid the archive's). Trees shared
+/// between grids are written once per grid (no instancing).
 class CheckedWriter : public openvdb::io::File
 {
 public:
     explicit CheckedWriter(const std::string& path) : openvdb::io::File(path) {}
-    using openvdb::io::File::setCompression;
-    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta, int compression)
+    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta,
+                 const std::vector<int>& compression)
     {
-        if (compression >= 0) setCompression(std::uint32_t(compression));
-        openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
+        namespace io = openvdb::io;
+        const std::uint32_t fileDefault = this->compression();
+        auto flagsOf = [&](std::size_t i) {
+            const int c = i < compression.size() ? compression[i] : (compression.empty() ? -1 : compression.back());
+            return c >= 0 ? std::uint32_t(c) : fileDefault;
+        };
+        io::StreamMetadata::Ptr streamMeta(new io::StreamMetadata);
+        io::setStreamMetadataPtr(os, streamMeta, /*transfer=*/false);
+        setCompression(flagsOf(0));
+        io::setDataCompression(os, this->compression());
+        io::setWriteGridStatsMetadata(os, isGridStatsMetadataEnabled());
+        writeHeader(os, /*seekable=*/true);
+        meta.writeMeta(os);
+        const std::int32_t count = std::int32_t(grids.size());
+        os.write(reinterpret_cast<const char*>(&count), sizeof(count));
+        // Grid names as Archive::write makes them unique: a name held twice gets a suffix.
+        std::map<std::string, int> nameCount;
+        for (const auto& g : grids) ++nameCount[g->getName()];
+        std::set<std::string> used;
+        for (std::size_t i = 0; i < grids.size(); ++i) {
+            const openvdb::GridBase::ConstPtr& grid = grids[i];
+            std::string name = grid->getName();
+            if (name.empty() || nameCount[name] > 1) name = io::GridDescriptor::addSuffix(name, 0);
+            for (int n = 1; used.count(name); ++n) name = io::GridDescriptor::addSuffix(grid->getName(), n);
+            used.insert(name);
+            io::GridDescriptor gd(name, grid->type(), grid->saveFloatAsHalf());
+            setCompression(flagsOf(i));
+            io::setDataCompression(os, this->compression());
+            writeGrid(gd, grid, os, /*seekable=*/true);
+        }
+        io::StreamMetadata::Ptr none;
+        io::setStreamMetadataPtr(os, none, false);
     }
 };
 
@@ -125,6 +160,12 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
 
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
                       int compression)
+{
+    writeGridsAtomic(path, grids, fileMeta, std::vector<int>{compression});
+}
+
+void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
+                      const std::vector<int>& compression)
 {
     initialize();
     if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");

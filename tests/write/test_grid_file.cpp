@@ -89,6 +89,35 @@ TEST(GridFile, WritesAtomicallyAndReadsBack)
     EXPECT_TRUE(tempFiles(dir).empty());
 }
 
+TEST(GridFile, EachGridKeepsItsOwnCompression)
+{
+    const std::string dir = testsupport::tempDir("gridfile_per_grid_compression");
+    const std::string path = dir + "/c.vdb";
+    namespace io = openvdb::io;
+    const int blosc = int(io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK), none = int(io::COMPRESS_NONE);
+    writeGridsAtomic(path, {rampGrid("a"), rampGrid("b"), rampGrid("a")}, openvdb::MetaMap(), {blosc, none});
+    // OpenVDB's own reader: the flags each grid was written with, its values, unique names.
+    io::File file(path);
+    file.open();
+    const openvdb::GridPtrVecPtr grids = file.getGrids();
+    file.close();
+    ASSERT_EQ(grids->size(), 3u);
+    std::vector<std::string> flags, names;
+    for (const auto& g : *grids) {
+        flags.push_back(g->metaValue<std::string>(openvdb::GridBase::META_FILE_COMPRESSION));
+        names.push_back(g->getName());
+        EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().getValue(openvdb::Coord(3, 4, 5)), 543.0f);
+    }
+    EXPECT_EQ(flags[0], "blosc + active values");
+    EXPECT_EQ(flags[1], "none");
+    EXPECT_EQ(flags[2], "none") << "grids beyond the list take its last entry";
+    // Through the structure check too, in file order.
+    const VdbFileContents c = readVdbFile(path);
+    ASSERT_EQ(c.grids.size(), 3u);
+    EXPECT_EQ(c.grids[1]->getName(), "b");
+    EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[2])->activeVoxelCount(), 12u * 12u * 12u);
+}
+
 TEST(GridFile, ReadErrorsNameTheFile)
 {
     const std::string dir = testsupport::tempDir("gridfile_errors");

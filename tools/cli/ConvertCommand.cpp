@@ -6,6 +6,7 @@
 #include <splinevdb/util/Progress.h>
 #include <splinevdb/write/Convert.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <limits>
 #include <utility>
@@ -21,10 +22,10 @@ struct ConvertArgs {
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
     std::string series;
     bool listSeries = false;
-    std::string threshold, rescale, window, compression, array, gridClass = "fog", iso, band;
+    std::string threshold, rescale, window, compression, coeffCompression = "none", array, gridClass = "fog", iso, band;
     bool normalize = false, invert = false, half = false;
     double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
-    bool coefficients = false, quiet = false;
+    bool coefficients = false, quiet = false, stats = false;
 };
 
 /// Runs @a f, prefixing an error with the input file and the option name.
@@ -100,13 +101,21 @@ int runConvert(const ConvertArgs& a)
     v.invert = a.invert;
     opt.output.half = a.half;
     opt.output.compression = a.compression;
+    opt.output.coefficientCompression = a.coeffCompression;
     opt.coefficients = a.coefficients;
     opt.coeff.relTolerance = a.coeffTolerance;
 
     const bool progress = showProgress(a.quiet);
     ConsoleProgress::installInterruptHandler();
     ConsoleProgress reporter(progress);
+    runClock().lap("options");
     const ConvertResult res = convertToVdb(a.input, a.output, opt, &reporter);
+    {
+        const double whole = runClock().sinceLap();
+        runClock().times().append(res.phases);
+        runClock().lap("convert set-up");
+        runClock().times().list.back().second = std::max(0.0, whole - res.phases.total());
+    }
     if (progress) {
         std::fprintf(stderr, "splinevdb: wrote %s: grid '%s', %zu x %zu x %zu %s samples, %llu active voxels",
                      a.output.c_str(), a.name.c_str(), res.dims[0], res.dims[1], res.dims[2], res.sourceType.c_str(),
@@ -115,6 +124,7 @@ int runConvert(const ConvertArgs& a)
             std::fprintf(stderr, ", %llu coefficient voxels", static_cast<unsigned long long>(res.coefficientVoxels));
         std::fprintf(stderr, "\n");
     }
+    if (a.stats) printPhases("convert");
     return 0;
 }
 
@@ -162,9 +172,13 @@ Action addConvert(CLI::App& app)
     c->add_flag("--invert", args->invert, "value = 1 - value when normalized, else min + max - value");
     c->add_flag("--half", args->half, "Save the values as 16-bit half floats");
     c->add_option("--compression", args->compression, "blosc|zip|none (default: blosc, OpenVDB's default)");
+    c->add_option("--coeff-compression", args->coeffCompression,
+                  "blosc|zip|none for the coefficient grid (default none: coefficients are incompressible floats, "
+                  "blosc saves about 5% of their size for a slower write and read)");
     c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");
+    c->add_flag("--stats", args->stats, "Print the wall time of every phase of the process on stderr (they sum to its wall time)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
     // OUT is required except with --list-series: a missing OUT is a usage error (exit 2).
     c->parse_complete_callback([args] {

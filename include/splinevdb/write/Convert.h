@@ -5,6 +5,7 @@
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/grid/GridFromDense.h>
 #include <splinevdb/read/VolumeReader.h>
+#include <splinevdb/util/Phases.h>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/util/NullInterrupter.h>
@@ -51,6 +52,10 @@ struct ValueOptions {
 struct OutputOptions {
     bool half = false;          ///< save float values as 16-bit half floats
     std::string compression;    ///< "blosc", "zip", "none", or "" for OpenVDB's default
+    /// @brief Compression of the coefficient grid, by the same names. Coefficients are
+    /// incompressible floats (blosc saves about 5% of their size at several times the write
+    /// and read cost), so they are stored raw by default.
+    std::string coefficientCompression = "none";
 };
 
 /// @brief Everything `convert` needs besides the two paths.
@@ -76,6 +81,7 @@ struct ConvertResult {
     std::size_t nonFinite = 0;                  ///< non-finite samples in the input
     openvdb::Index64 activeVoxels = 0;          ///< active voxels of the data grid
     openvdb::Index64 coefficientVoxels = 0;     ///< active voxels of the coefficient grid (0 if none)
+    PhaseTimes phases;                          ///< wall time of each phase (read + grid, level set, coefficients, write)
 };
 
 /// @brief Checks an output path before any work: it must end in .vdb, its directory must

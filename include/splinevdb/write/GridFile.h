@@ -5,6 +5,7 @@
 #include <openvdb/openvdb.h>
 
 #include <string>
+#include <vector>
 
 namespace splinevdb {
 
@@ -43,5 +44,11 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
 /// @param compression openvdb::io::COMPRESS_* flags, or -1 for OpenVDB's default (blosc when built with it, else zip).
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids,
                       const openvdb::MetaMap& fileMeta = openvdb::MetaMap(), int compression = -1);
+
+/// @brief writeGridsAtomic() with a compression per grid: @a compression[i] for grid i (the last
+/// entry for grids beyond it; -1 for OpenVDB's default). The file format stores the flags per
+/// grid, so any OpenVDB reader reads the result.
+void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
+                      const std::vector<int>& compression);
 
 } // namespace splinevdb
