@@ -8,6 +8,7 @@
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
+#include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <memory>
@@ -23,7 +24,7 @@ struct RenderArgs {
                 res = "1024x1024", light, tf = "fog", aov;
     double band = 0.0, fov = 40.0, frame = 0.0, step = 0.5, coeffTolerance = 1e-4, ambient = 0.12;
     int threads = 0;
-    bool stats = false, fullCoeff = false, noSkip = false, quiet = false;
+    bool stats = false, countFull = false, fullCoeff = false, noSkip = false, quiet = false;
 };
 
 openvdb::Vec3d vec3(const std::string& text, const std::string& what)
@@ -34,11 +35,8 @@ openvdb::Vec3d vec3(const std::string& text, const std::string& what)
 
 int runRender(const RenderArgs& a)
 {
-    const auto t0 = std::chrono::steady_clock::now();
-    // OpenImageIO loads while the grid is read and traced; with --stats first, so that the
-    // phase times it prints are not shared with the load.
-    if (a.stats) loadImageIO();
-    else preloadImageIO();
+    // OpenImageIO loads on another thread while the grid is read and traced; the write waits for it.
+    preloadImageIO();
     RenderOptions opt;
     opt.gridName = a.grid;
     if (!a.mode.empty()) opt.mode = parseRenderMode(a.mode);
@@ -76,7 +74,7 @@ int runRender(const RenderArgs& a)
     opt.skip = !a.noSkip;
     opt.coefficientTolerance = a.coeffTolerance;
     opt.coefficientRegion = !a.fullCoeff;
-    opt.countFullBuild = a.stats;
+    opt.countFullBuild = a.countFull;
     if (!(a.band >= 0.0 && a.band <= 64.0)) throw Error("--band must be in [0,64] voxels");
     opt.levelSetHalfWidth = a.band;
 
@@ -98,8 +96,10 @@ int runRender(const RenderArgs& a)
     if ((wo.normal || wo.depth) && ext != "exr")
         throw Error(a.out, "--aov normal/depth need an EXR output");
 
-    const openvdb::GridPtrVec grids = readGrids(a.in);
-    const double loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    PhaseClock& clock = runClock();
+    clock.lap("options");
+    openvdb::GridPtrVec grids = readGrids(a.in);
+    clock.lap("read");
 
     ConsoleProgress progress(showProgress(a.quiet));
     progress.start("render");
@@ -113,11 +113,26 @@ int runRender(const RenderArgs& a)
         throw;
     }
     progress.end();
-    const auto tw = std::chrono::steady_clock::now();
+    {
+        // render()'s own phases, and what is left of its wall time (framing, set-up, its frees)
+        const double whole = clock.sinceLap();
+        const double parts = stats.bandSeconds + stats.coefficientSeconds + stats.skipBuildSeconds + stats.renderSeconds;
+        if (stats.bandSeconds > 0) clock.book("level set band", stats.bandSeconds);
+        if (stats.coefficientsBuilt) clock.book("coefficients", stats.coefficientSeconds);
+        clock.book("skip mask", stats.skipBuildSeconds);
+        clock.book("rays", stats.renderSeconds);
+        clock.lap("render set-up");
+        clock.times().list.back().second = std::max(0.0, whole - parts);
+    }
+    loadImageIO();
+    clock.lap("image library (wait)");
     writeImage(a.out, img, wo);
-    const double writeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();
+    clock.lap("write");
+    keepUntilExit(std::move(grids));
+    keepUntilExit(std::move(img));
     if (a.stats) {
-        std::cerr << stats.summary() << "load: " << loadSeconds << " s, write: " << writeSeconds << " s\n";
+        std::cerr << stats.summary();
+        printPhases("render");
     }
     return 0;
 }
@@ -161,7 +176,12 @@ Action addRender(CLI::App& app)
                   "sees a true distance field (default 0 = as stored)");
     c->add_flag("--full-coefficients", args->fullCoeff,
                 "Build coefficients everywhere instead of only near the blocks the mode can see");
-    c->add_flag("--stats", args->stats, "Print rays/s, samples per ray, fraction skipped and phase times on stderr (loads the image writer first, so that the phases are timed alone)");
+    c->add_flag("--stats", args->stats,
+                "Print rays/s, samples per ray, fraction skipped and the wall time of every phase of the process on "
+                "stderr (they sum to its wall time; measuring them costs nothing)");
+    c->add_flag("--count-full-build", args->countFull,
+                "With --stats: also count the leaves a coefficient build without region of interest would compute "
+                "(an extra topology dilation, not timed in the phases)");
     c->add_flag("--no-skip", args->noSkip, "Plain stepping over the whole field (no empty-space skipping)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
     return [args] { return runRender(*args); };

@@ -18,11 +18,42 @@ namespace cli {
 
 bool showProgress(bool quiet) { return !quiet && ConsoleProgress::stderrIsTerminal(); }
 
+PhaseClock& runClock()
+{
+    static PhaseClock* clock = new PhaseClock; // lives until _Exit
+    return *clock;
+}
+
+void printPhases(const char* title)
+{
+    PhaseTimes t = runClock().times();
+    runClock().lap("report");
+    t.add("report", runClock().times().list.back().second);
+    t.add("exit", 0.0);
+    std::cerr << title << " phases (wall clock; exit frees nothing):\n" << t.table();
+}
+
 } // namespace cli
 } // namespace splinevdb
 
+namespace {
+/// Flushes the standard streams and ends the process without running destructors: the trees a
+/// command still holds go back to the system with the address space, not leaf by leaf.
+[[noreturn]] void finish(int code)
+{
+    std::cout.flush();
+    std::cerr.flush();
+    std::fflush(nullptr);
+    std::_Exit(code);
+}
+} // namespace
+
 int main(int argc, char** argv)
 {
+    {
+        const double before = splinevdb::processSeconds();
+        splinevdb::cli::runClock().book("start (to main)", before > 0 ? before : 0.0);
+    }
     // A file size limit makes writes fail with EFBIG (reported, temporary file removed) instead of killing us.
     std::signal(SIGXFSZ, SIG_IGN);
     // Tree builds touch their memory page by page: huge pages make that a fraction of the faults.
@@ -52,7 +83,7 @@ int main(int argc, char** argv)
 
     try {
         for (const auto& kv : actions)
-            if (app.got_subcommand(kv.first)) return kv.second();
+            if (app.got_subcommand(kv.first)) finish(kv.second());
         std::cerr << "splinevdb: no subcommand given (run 'splinevdb --help' for usage)\n";
         return 2;
     } catch (const splinevdb::Error& e) {
@@ -60,5 +91,5 @@ int main(int argc, char** argv)
     } catch (const std::exception& e) {
         std::cerr << "splinevdb: " << e.what() << "\n";
     }
-    return 1;
+    finish(1);
 }
