@@ -244,6 +244,55 @@ openvdb::FloatGrid::Ptr dilatedTopology(const openvdb::FloatGrid& data, int H)
     return out;
 }
 
+/// The output topology of a region build: @a data's tiles, and every leaf of @a region (a leaf
+/// with an active voxel, or a leaf-sized piece of an active tile) that has data within @a H
+/// voxels (a data leaf, or a value other than the background, within ceil(H/8) leaves), all of
+/// its voxels active. Leaf values are left at the background: the passes overwrite every one.
+openvdb::FloatGrid::Ptr regionTopology(const openvdb::FloatGrid& data, const openvdb::MaskGrid& region, int H)
+{
+    openvdb::FloatGrid::Ptr out = data.copyWithNewTree();
+    out->setTransform(data.transform().copy());
+    const float b = data.background();
+    auto tile = data.tree().cbeginValueAll();
+    tile.setMaxDepth(openvdb::FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; tile; ++tile) out->tree().addTile(tile.getLevel(), tile.getCoord(), *tile, tile.isValueOn());
+
+    const int R = (H + kLeafDim - 1) / kLeafDim; // neighbour leaves within reach of the halo
+    std::vector<openvdb::Coord> want;
+    for (auto l = region.tree().cbeginLeaf(); l; ++l)
+        if (!l->isEmpty()) want.push_back(l->origin());
+    auto t = region.tree().cbeginValueOn();
+    t.setMaxDepth(openvdb::MaskTree::ValueOnCIter::LEAF_DEPTH - 1); // tiles only
+    for (; t; ++t) {
+        openvdb::CoordBBox bb;
+        t.getBoundingBox(bb);
+        for (int x = bb.min().x(); x <= bb.max().x(); x += kLeafDim)
+            for (int y = bb.min().y(); y <= bb.max().y(); y += kLeafDim)
+                for (int z = bb.min().z(); z <= bb.max().z(); z += kLeafDim) want.emplace_back(x, y, z);
+    }
+    std::vector<char> near(want.size(), 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, want.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+        auto acc = data.getConstAccessor();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            bool any = false;
+            for (int a = -R; a <= R && !any; ++a)
+                for (int c = -R; c <= R && !any; ++c)
+                    for (int e = -R; e <= R && !any; ++e) {
+                        const openvdb::Coord q = want[i].offsetBy(a * kLeafDim, c * kLeafDim, e * kLeafDim);
+                        any = acc.probeConstLeaf(q) != nullptr || acc.getValue(q) != b;
+                    }
+            near[i] = any ? 1 : 0;
+        }
+    });
+    std::vector<openvdb::Coord> make;
+    for (std::size_t i = 0; i < want.size(); ++i)
+        if (near[i]) make.emplace_back(want[i].x() >> 3, want[i].y() >> 3, want[i].z() >> 3);
+    tbb::parallel_sort(make.begin(), make.end());
+    make.erase(std::unique(make.begin(), make.end()), make.end());
+    addLeaves(out->tree(), make, b, true);
+    return out;
+}
+
 } // namespace
 
 double dataRange(const openvdb::FloatGrid& grid) { return scanValues(grid).maxDev; }
@@ -269,46 +318,7 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     if (!opt.region) {
         out = dilatedTopology(data, H);
     } else {
-        out = data.deepCopy();
-        constexpr int kLeaf = int(openvdb::FloatTree::LeafNodeType::DIM);
-        const int R = (H + kLeaf - 1) / kLeaf; // neighbour leaves within reach of the halo
-        std::vector<openvdb::Coord> want;
-        for (auto l = opt.region->tree().cbeginLeaf(); l; ++l) want.push_back(l->origin());
-        auto t = opt.region->tree().cbeginValueOn();
-        t.setMaxDepth(openvdb::MaskTree::ValueOnCIter::LEAF_DEPTH - 1); // tiles only
-        for (; t; ++t) {
-            openvdb::CoordBBox bb;
-            t.getBoundingBox(bb);
-            for (int x = bb.min().x(); x <= bb.max().x(); x += kLeaf)
-                for (int y = bb.min().y(); y <= bb.max().y(); y += kLeaf)
-                    for (int z = bb.min().z(); z <= bb.max().z(); z += kLeaf) want.emplace_back(x, y, z);
-        }
-        std::vector<char> near(want.size(), 0);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, want.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
-            auto acc = data.getConstAccessor();
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                bool any = false;
-                for (int a = -R; a <= R && !any; ++a)
-                    for (int c = -R; c <= R && !any; ++c)
-                        for (int e = -R; e <= R && !any; ++e) {
-                            const openvdb::Coord q = want[i].offsetBy(a * kLeaf, c * kLeaf, e * kLeaf);
-                            any = acc.probeConstLeaf(q) != nullptr || acc.getValue(q) != b;
-                        }
-                near[i] = any ? 1 : 0;
-            }
-        });
-        // Existing leaves are switched on; the rest are made (in parallel) all on.
-        std::vector<openvdb::Coord> make;
-        openvdb::tree::ValueAccessor<openvdb::FloatTree> oacc(out->tree());
-        for (std::size_t i = 0; i < want.size(); ++i) {
-            if (!near[i]) continue;
-            if (LeafT* l = oacc.probeLeaf(want[i])) l->setValuesOn();
-            else make.emplace_back(want[i].x() >> 3, want[i].y() >> 3, want[i].z() >> 3);
-        }
-        std::sort(make.begin(), make.end());
-        make.erase(std::unique(make.begin(), make.end()), make.end());
-        oacc.clear();
-        addLeaves(out->tree(), make, b, true);
+        out = regionTopology(data, *opt.region, H);
     }
     out->setName(coefficientGridName(data.getName()));
     out->setGridClass(openvdb::GRID_UNKNOWN);
@@ -316,19 +326,6 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     PrefilterOptions lineOpt;
     lineOpt.boundary = Boundary::Constant;
     lineOpt.background = b;
-
-    // Region of interest: drop the leaves it does not touch before computing anything.
-    if (opt.region) {
-        auto racc = opt.region->getConstAccessor();
-        std::vector<openvdb::Coord> drop;
-        for (auto leaf = out->tree().cbeginLeaf(); leaf; ++leaf) {
-            const openvdb::Coord org = leaf->origin();
-            const auto* rl = racc.probeConstLeaf(org);
-            const bool keep = rl ? !rl->isEmpty() : racc.isValueOn(org);
-            if (!keep) drop.push_back(org);
-        }
-        for (const auto& org : drop) out->tree().addTile(1, org, b, false);
-    }
 
     // The separable transform by runs of leaves: x, then y, then z. Each pass filters 64 lines
     // side by side through a run of consecutive leaves and H voxels beyond either end (the
