@@ -146,7 +146,53 @@ std::string validVdb(const std::string& dir)
     return dir + "/valid.vdb";
 }
 
+/// Decodes standard base64 (no line breaks).
+std::string base64(const std::string& text)
+{
+    static const std::string abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    unsigned bits = 0;
+    int have = 0;
+    for (char c : text) {
+        if (c == '=') break;
+        bits = (bits << 6) | unsigned(abc.find(c));
+        have += 6;
+        if (have >= 8) {
+            have -= 8;
+            out += char((bits >> have) & 0xFF);
+        }
+    }
+    return out;
+}
+
 } // namespace
+
+TEST(BadInputs, HeadersCannotAllocateMoreThanTheirCompressedDataHolds)
+{
+    // Each header claims gigabytes that its few bytes of deflate data cannot hold (deflate expands
+    // at most 1032:1): refused before anything of that size is allocated. Peak memory is measured.
+    const std::string dir = testsupport::tempDir("bad_inputs_deflate_bound");
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        // 212 bytes found by fuzz_metaimage: DimSize 947217720 x 3 x 2 of MET_SHORT, zlib, 11.4 GB
+        {"mha_zlib_claims_11GB.mha",
+         base64("T2JqZWN0VHlwZSA9IEltYWdlCk5EaW1zID0gMwpEaW1TaXplID0gMDAwMDAwMDAwMDAwMDA5NDcyMTc3MjAgMyAyCkNvbXByZXNz"
+                "ZWREYXRhID0gVHJ1ZQpFbGVtZW50VHlwZSA9IE1FVF9TSE9SVApNU0IgPSBGYWxzZQpFbGVtZW50RGF0YUZpbGUgPSBMT0NBTAp4"
+                "nD0gRmFsc2UKRWxlbWVudAp4nAXBhQGAIAADsFkYgAEi/3/qxmA0O5ktgtVmd4iS7HSpPYrq1Xy6HxIoARU=")},
+        {"mha_zlib_claims_4GB.mha", mha("1024 1024 1024", "CompressedData = True\n", deflate(floats(64), false))},
+        {"nii_gz_claims_4GB.nii.gz", deflate(nifti1(1024, 1024, 1024, floats(64)), true)},
+    };
+    for (const auto& [name, bytes] : cases) {
+        put(dir + "/" + name, bytes);
+        const std::string out = dir + "/new.vdb";
+        expectCleanFailure(cli() + " convert -q " + q(dir + "/" + name) + " " + q(out), name, out);
+        const auto r = testsupport::run("/usr/bin/time -f 'peak %M KB' " + cli() + " convert -q " +
+                                        q(dir + "/" + name) + " " + q(out));
+        EXPECT_TRUE(contains(r.err, "expand to at most")) << name << ": " << r.err;
+        const std::size_t at = r.err.rfind("peak ");
+        ASSERT_NE(at, std::string::npos) << r.err;
+        EXPECT_LT(std::stol(r.err.substr(at + 5)), 300000L) << name << " used more than 300 MB: " << r.err;
+    }
+}
 
 TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
 {
