@@ -15,6 +15,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <vector>
 
 namespace splinevdb {
 
@@ -251,29 +252,46 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
                               + std::to_string(nu) + " channel(s), expected 0 <= N < " + std::to_string(nu));
     pick = sel.frame.value_or(0) + nt * sel.channel.value_or(0);
 
-    // Data (libnifti2 swaps to the host byte order and decompresses .gz).
+    // Data: read here rather than by nifti_image_load, which replaces NaN and Inf floats by 0 and so would
+    // hide them from the non-finite policy. Only the chosen frame/channel is read; .gz data is inflated
+    // by znzlib as it is read.
     if (interrupter) interrupter->start(("reading " + path).c_str());
-    StderrCapture capture;
-    const int rc = nifti_image_load(nim.get());
-    const std::string detail = capture.text();
-    if (interrupter) interrupter->end();
-    if (rc != 0 || !nim->data)
-        throw Error(path, withDetail("cannot read the NIfTI data: the file is truncated or its data is unreadable (expected "
-                                         + std::to_string(total * std::uint64_t(nim->nbyper)) + " bytes of voxels)",
-                                     detail));
-
+    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
     DenseVolume vol;
     vol.sourceFile = path;
     vol.sourceFormat = version;
     vol.sourceType = tname;
     vol.dims = {{std::size_t(d[1]), std::size_t(d[2]), std::size_t(d[3])}};
-    vol.values.resize(vol.size());
     const std::size_t esize = scalarTypeSize(type);
-    const unsigned char* src = static_cast<const unsigned char*>(nim->data) + pick * vol.size() * esize;
+    const std::uint64_t bytes = std::uint64_t(vol.size()) * esize;
+    const std::string iname = nim->iname ? std::string(nim->iname) : path;
+    std::vector<unsigned char> raw(bytes);
+    {
+        znzFile f = znzopen(iname.c_str(), "rb", nifti_is_gzfile(iname.c_str()));
+        if (znz_isnull(f)) throw Error(iname, "cannot open the NIfTI image data for reading");
+        const std::uint64_t start = std::uint64_t(std::max<std::int64_t>(0, nim->iname_offset)) + pick * bytes;
+        const bool seeked = znzseek(f, long(start), SEEK_SET) >= 0;
+        std::uint64_t got = 0;
+        while (seeked && got < bytes) {
+            const std::size_t chunk = std::size_t(std::min<std::uint64_t>(bytes - got, std::uint64_t(1) << 26));
+            const std::size_t n = znzread(raw.data() + got, 1, chunk, f);
+            if (n == 0) break;
+            got += n;
+        }
+        znzclose(f);
+        if (got != bytes)
+            throw Error(iname, "cannot read the NIfTI data: the file is truncated or its data is unreadable (expected "
+                                   + std::to_string(bytes) + " bytes of voxels from byte " + std::to_string(start)
+                                   + ", read " + std::to_string(got) + ")");
+    }
+    vol.values.resize(vol.size());
     const std::uint16_t one = 1;
     unsigned char little;
     std::memcpy(&little, &one, 1);
-    detail::decodeBuffer(path, src, vol.size(), type, little ? Endian::Little : Endian::Big, vol.values.data());
+    const bool hostOrder = nim->byteorder == nifti_short_order(); // libnifti: the data's byte order
+    detail::decodeBuffer(path, raw.data(), vol.size(), type, (little != 0) == hostOrder ? Endian::Little : Endian::Big,
+                         vol.values.data());
+    { std::vector<unsigned char>().swap(raw); }
 
     // Values: scl_slope / scl_inter (slope 0 means no scaling).
     const double slope = nim->scl_slope, inter = nim->scl_inter;

@@ -21,10 +21,15 @@
 #include <openvdb/points/PointConversion.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/GridInfo.h>
+#include <splinevdb/write/Convert.h>
+#include <splinevdb/write/ImageWriter.h>
 
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <tuple>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -452,4 +457,88 @@ TEST(BadInputs, DeeplyNestedJsonIsRefused)
     expectCleanFailure(cli() + " render -q " + q(vdb) + " " + q(dir + "/out.png") + " --res 16x16 --mode dvr --tf " +
                            q(dir + "/tf_deep.json"),
                        "tf_deep.json", dir + "/out.png");
+}
+
+
+// ---- Cases found on real files (nibabel's test data, CT volumes) ------------------------------
+
+namespace {
+
+/// The first float grid of a .vdb file and the file's metadata.
+struct Converted {
+    openvdb::FloatGrid::Ptr grid;
+    openvdb::MetaMap::Ptr meta;
+};
+
+Converted readConverted(const std::string& path)
+{
+    splinevdb::VdbFileContents c = splinevdb::readVdbFile(path);
+    Converted out;
+    out.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids.at(0));
+    out.meta = c.metadata;
+    return out;
+}
+
+/// Float32 little-endian bytes of @a v.
+std::string floatBytes(const std::vector<float>& v)
+{
+    std::string s(v.size() * 4, '\0');
+    std::memcpy(&s[0], v.data(), s.size());
+    return s;
+}
+
+/// Number of "splinevdb: warning" lines in @a err.
+int warnings(const std::string& err)
+{
+    int n = 0;
+    for (std::size_t p = err.find("splinevdb: warning"); p != std::string::npos; p = err.find("splinevdb: warning", p + 1)) ++n;
+    return n;
+}
+
+} // namespace
+
+// libnifti's nifti_image_load replaces NaN and Inf floats by 0: the reader reads the data itself so
+// that the --nan policy sees them.
+TEST(BadInputs, NiftiNonFiniteValuesReachTheNanPolicy)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_nifti_nan");
+    std::vector<float> v(24);
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = float(i) + 1.0f;
+    v[5] = std::numeric_limits<float>::quiet_NaN();
+    v[7] = std::numeric_limits<float>::infinity();
+    const std::string nii = nifti1(4, 3, 2, floatBytes(v));
+    put(dir + "/nan.nii", nii);
+    put(dir + "/nan.nii.gz", deflate(nii, true));
+    for (const std::string name : {"nan.nii", "nan.nii.gz"}) {
+        SCOPED_TRACE(name);
+        std::remove((dir + "/out.vdb").c_str());
+        const std::string in = q(dir + "/" + name);
+        expectCleanFailure(cli() + " convert -q " + in + " " + q(dir + "/out.vdb"), name, dir + "/out.vdb");
+        auto r = testsupport::run(cli() + " convert -q " + in + " " + q(dir + "/out.vdb"));
+        EXPECT_TRUE(contains(r.err, "2 non-finite samples")) << r.err;
+        EXPECT_TRUE(contains(r.err, "(1,1,0)")) << r.err; // index 5 of a 4 x 3 x 2 volume
+        for (const std::string policy : {"zero", "background"}) {
+            r = testsupport::run(cli() + " convert -q " + in + " " + q(dir + "/out.vdb") + " --nan " + policy
+                                 + " --background 100");
+            ASSERT_EQ(r.exitCode, 0) << r.err;
+            const Converted c = readConverted(dir + "/out.vdb");
+            EXPECT_EQ(c.meta->metaValue<openvdb::Int64>(splinevdb::filemeta::kNonFinite), 2);
+            auto acc = c.grid->getConstAccessor();
+            const float want = policy == "zero" ? 0.0f : 100.0f;
+            EXPECT_EQ(acc.getValue(openvdb::Coord(1, 1, 0)), want);
+            EXPECT_EQ(acc.getValue(openvdb::Coord(3, 1, 0)), want);
+            EXPECT_EQ(acc.isValueOn(openvdb::Coord(1, 1, 0)), policy == "zero");
+            EXPECT_EQ(acc.getValue(openvdb::Coord(2, 1, 0)), 7.0f); // the finite neighbours are read as they are
+        }
+    }
+    // nibabel's test file with 153 NaN
+    const std::string real = "/usr/lib/python3/dist-packages/nibabel/tests/data/resampled_anat_moved.nii";
+    if (!fs::exists(real)) GTEST_SKIP() << real << " is absent (Debian package python3-nibabel): skipped";
+    auto r = testsupport::run(cli() + " convert -q " + q(real) + " " + q(dir + "/real.vdb"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_TRUE(contains(r.err, "153 non-finite samples")) << r.err;
+    EXPECT_FALSE(testsupport::exists(dir + "/real.vdb"));
+    r = testsupport::run(cli() + " convert -q " + q(real) + " " + q(dir + "/real.vdb") + " --nan background");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(readConverted(dir + "/real.vdb").meta->metaValue<openvdb::Int64>(splinevdb::filemeta::kNonFinite), 153);
 }
