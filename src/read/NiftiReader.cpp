@@ -1,4 +1,4 @@
-// NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) via libnifti2.
+// NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) and Analyze 7.5 (.hdr/.img) via libnifti2.
 #include "ArrayDecode.h"
 
 #include <splinevdb/read/MedicalReaders.h>
@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -130,8 +131,10 @@ std::string numberText(double v)
 }
 
 /// Checks the fixed header fields libnifti trusts or reports only on stderr: sizeof_hdr, dim, datatype
-/// and vox_offset against the file's size. Throws Error naming @a path; returns "nifti1" or "nifti2".
-std::string checkHeader(const std::string& path)
+/// and vox_offset against the file's size. Throws Error naming @a path; returns "nifti1", "nifti2" or, for a
+/// NIfTI-1-sized header without the NIfTI magic ("n+1"/"ni1"), "analyze" (Analyze 7.5), whose SPM
+/// `originator` (five 16-bit integers at byte 253, 1-based voxel indices) is copied to @a originator.
+std::string checkHeader(const std::string& path, std::array<std::int16_t, 3>& originator)
 {
     std::unique_ptr<char, decltype(&std::free)> hdrName(nifti_findhdrname(path.c_str()), &std::free);
     if (!hdrName) throw Error(path, "no NIfTI header found: expected a .nii, .nii.gz or .hdr/.img file");
@@ -198,7 +201,10 @@ std::string checkHeader(const std::string& path)
                                    + std::to_string(voxels) + " of " + tname + ") need "
                                    + numberText(voxOffset + double(need)) + ": the file is truncated or the header is wrong");
     }
-    return v2 ? "nifti2" : "nifti1";
+    if (v2) return "nifti2";
+    if (magic == "n+1" || magic == "ni1") return "nifti1";
+    for (int k = 0; k < 3; ++k) originator[std::size_t(k)] = field<std::int16_t>(h, std::size_t(253 + 2 * k), swap);
+    return "analyze";
 }
 
 } // namespace
@@ -207,7 +213,8 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
 {
     detail::fileSize(path);
     nifti_set_debug_level(0);
-    const std::string version = checkHeader(path);
+    std::array<std::int16_t, 3> originator{{0, 0, 0}};
+    const std::string version = checkHeader(path, originator);
     std::unique_ptr<nifti_image, NiftiDeleter> nim;
     {
         StderrCapture capture;
@@ -302,9 +309,25 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
     }
 
     // Geometry: sform if set, else qform, else pixdim (NIfTI-1 method 1). World is RAS.
+    // Analyze 7.5 (no NIfTI magic) is placed as nibabel and SPM place it: x flipped (radiological
+    // storage), voxel spacing pixdim, and the voxel at the SPM originator (1-based) at world 0 when that
+    // field is set and lies within (-dim, 2 dim) on every axis, else the volume's centre.
     nifti_dmat44 m;
     std::memset(&m, 0, sizeof(m));
-    if (nim->sform_code > 0) {
+    const bool analyze = version == "analyze";
+    if (analyze) {
+        const double zoom[3] = {nim->dx > 0 ? nim->dx : 1.0, nim->dy > 0 ? nim->dy : 1.0, nim->dz > 0 ? nim->dz : 1.0};
+        bool useOrigin = originator[0] != 0 || originator[1] != 0 || originator[2] != 0;
+        for (int a = 0; a < 3; ++a)
+            useOrigin = useOrigin && originator[std::size_t(a)] > -d[a + 1] && originator[std::size_t(a)] < 2 * d[a + 1];
+        for (int a = 0; a < 3; ++a) {
+            const double z = a == 0 ? -zoom[a] : zoom[a];
+            const double o = useOrigin ? double(originator[std::size_t(a)]) - 1.0 : (double(d[a + 1]) - 1.0) / 2.0;
+            m.m[a][a] = z;
+            m.m[a][3] = -o * z;
+        }
+        m.m[3][3] = 1.0;
+    } else if (nim->sform_code > 0) {
         m = nim->sto_xyz;
     } else if (nim->qform_code > 0) {
         m = nim->qto_xyz;
@@ -324,7 +347,7 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
         for (int r = 0; r < 3; ++r) g.direction(r, c) = m.m[r][c] / len;
         g.origin[c] = m.m[c][3];
     }
-    vol.space = (nim->sform_code > 0 || nim->qform_code > 0) ? "RAS" : "";
+    vol.space = (analyze || nim->sform_code > 0 || nim->qform_code > 0) ? "RAS" : "";
     vol.units = unitsName(nim->xyz_units);
     return vol;
 }

@@ -542,3 +542,68 @@ TEST(BadInputs, NiftiNonFiniteValuesReachTheNanPolicy)
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_EQ(readConverted(dir + "/real.vdb").meta->metaValue<openvdb::Int64>(splinevdb::filemeta::kNonFinite), 153);
 }
+
+// Analyze 7.5 (.hdr/.img without the NIfTI magic): labelled "analyze" and placed as nibabel places it
+// (x flipped, pixdim, the SPM originator or else the centre).
+TEST(BadInputs, AnalyzePairsArePlacedAsNibabelPlacesThem)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,nibabel");
+    const std::string dir = testsupport::tempDir("bad_inputs_analyze");
+    const std::string debian = "/usr/lib/python3/dist-packages/nibabel/tests/data/analyze.hdr";
+    std::ofstream(dir + "/make.py") <<
+        "import nibabel as nib, numpy as np, shutil, os, sys\n"
+        "d = sys.argv[1]\n"
+        "rng = np.random.default_rng(3)\n"
+        "a = rng.integers(-300, 300, size=(7, 6, 5)).astype(np.int16)\n"
+        "img = nib.AnalyzeImage(a, np.diag([1.5, 2.0, 3.0, 1.0]))\n"
+        "nib.save(img, d + '/plain.hdr')\n"
+        "s = nib.Spm99AnalyzeImage(a, None)\n"
+        "s.header.set_zooms((1.5, 2.0, 3.0))\n"
+        "s.header['origin'][:3] = [2, 5, 4]\n"
+        "nib.save(s, d + '/spm.img')\n"
+        "names = ['plain', 'spm']\n"
+        "if os.path.exists('" + debian + "'):\n"
+        "    shutil.copy('" + debian + "', d + '/debian.hdr')\n"
+        "    h = nib.load(d + '/debian.hdr').header\n"
+        "    n = int(np.prod(h.get_data_shape())) * h.get_data_dtype().itemsize\n"
+        "    open(d + '/debian.img', 'wb').write(rng.integers(0, 255, n, dtype=np.uint8).tobytes())\n"
+        "    names.append('debian')\n"
+        "for n in names:\n"
+        "    im = nib.load(d + '/' + n + '.hdr')\n"
+        // nibabel's proxy scales the Debian header's uint8 data by 1715.04 although the header's
+        // get_slope_inter() reports none (scl_slope NaN, no gl/cal range): compare its stored values.
+        "    v = (im.dataobj.get_unscaled() if n == 'debian' else np.asanyarray(im.dataobj)).reshape(im.shape[:3])\n"
+        "    A = im.affine\n"
+        "    print(n, ' '.join('%.9g' % x for x in A[:3, :].ravel()), '%.9g' % v[1, 2, 3], '%.9g' % v[-1, -1, -1])\n";
+    const auto made = testsupport::run(py + " " + q(dir + "/make.py") + " " + q(dir));
+    ASSERT_EQ(made.exitCode, 0) << made.err;
+    std::istringstream lines(made.out);
+    std::string name;
+    int files = 0;
+    while (lines >> name) {
+        SCOPED_TRACE(name);
+        double A[12], v123, vlast;
+        for (double& x : A) lines >> x;
+        lines >> v123 >> vlast;
+        ++files;
+        const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/" + name + ".hdr") + " " + q(dir + "/" + name + ".vdb"));
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const Converted c = readConverted(dir + "/" + name + ".vdb");
+        EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kSourceFormat), "analyze");
+        EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kWorld), "RAS");
+        const openvdb::Vec3i dims = c.meta->metaValue<openvdb::Vec3i>(splinevdb::filemeta::kSourceDims);
+        for (int corner = 0; corner < 8; ++corner) {
+            const openvdb::Vec3d ijk((corner & 1) ? dims[0] - 1 : 0, (corner & 2) ? dims[1] - 1 : 0, (corner & 4) ? dims[2] - 1 : 0);
+            const openvdb::Vec3d w = c.grid->indexToWorld(ijk);
+            for (int row = 0; row < 3; ++row) {
+                const double nib = A[4 * row] * ijk[0] + A[4 * row + 1] * ijk[1] + A[4 * row + 2] * ijk[2] + A[4 * row + 3];
+                EXPECT_NEAR(w[row], nib, 1e-4) << "voxel " << ijk << " axis " << row;
+            }
+        }
+        auto acc = c.grid->getConstAccessor();
+        EXPECT_EQ(acc.getValue(openvdb::Coord(1, 2, 3)), float(v123));
+        EXPECT_EQ(acc.getValue(openvdb::Coord(dims[0] - 1, dims[1] - 1, dims[2] - 1)), float(vlast));
+    }
+    EXPECT_GE(files, 2);
+    if (!fs::exists(debian)) GTEST_SKIP() << debian << " is absent (Debian package python3-nibabel): checked the generated pairs only";
+}

@@ -21,7 +21,7 @@ namespace splinevdb {
 namespace filemeta {
 constexpr const char* kVersion = "splinevdb_version";           ///< splinevdb version that wrote the file (string)
 constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input path as given (string)
-constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw", "npy", "nrrd", "nifti1", "nifti2", "metaimage" (string)
+constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw", "npy", "npz", "nrrd", "nifti1", "nifti2", "analyze", "metaimage", "tiff", "dicom" (string)
 constexpr const char* kSourceType = "splinevdb_source_type";    ///< element type in the input, e.g. "i16" (string)
 constexpr const char* kSourceDims = "splinevdb_source_dims";    ///< input dims x,y,z (vec3i)
 constexpr const char* kSourceAxes = "splinevdb_source_axes";    ///< axis order of the input array, "zyx" or "xyz" (string)
