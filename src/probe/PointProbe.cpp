@@ -23,7 +23,10 @@ Space parseSpace(const std::string& name)
     throw Error("unknown space '" + name + "': expected index or world");
 }
 
-std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sourceName)
+namespace {
+
+/// readPoints(), also giving the line each point came from in @a lines.
+std::vector<openvdb::Vec3d> readPointLines(std::istream& in, const std::string& sourceName, std::vector<std::size_t>& lines)
 {
     std::vector<openvdb::Vec3d> pts;
     std::string line;
@@ -60,9 +63,18 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sour
             throw Error(sourceName, "line " + std::to_string(lineNo) + ": found " + std::to_string(n)
                         + (n == 1 ? " number" : " numbers") + ": expected three numbers x y z");
         pts.emplace_back(v[0], v[1], v[2]);
+        lines.push_back(lineNo);
     }
     if (in.bad()) throw Error(sourceName, "read error after line " + std::to_string(lineNo));
     return pts;
+}
+
+} // namespace
+
+std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sourceName)
+{
+    std::vector<std::size_t> lines;
+    return readPointLines(in, sourceName, lines);
 }
 
 openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const std::string& name,
@@ -131,10 +143,25 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
         }
     }
 
-    const std::vector<openvdb::Vec3d> pts = readPoints(points, pointsName);
+    std::vector<std::size_t> lines;
+    const std::vector<openvdb::Vec3d> pts = readPointLines(points, pointsName, lines);
     rep.points = pts.size();
     Sampler sampler(*data, coeff.get(), opt.filter, opt.gradient, opt.precision);
-    const std::vector<Sample> samples = samplePoints(sampler, pts, opt.space);
+    std::vector<Sample> samples;
+    try {
+        samples = samplePoints(sampler, pts, opt.space);
+    } catch (const Error&) {
+        // Name the line of the first point that fails (the parallel pass does not say which one did).
+        Sampler s(sampler);
+        for (std::size_t n = 0; n < pts.size(); ++n) {
+            try {
+                opt.space == Space::Index ? s.sample(pts[n]) : s.sampleWorld(pts[n]);
+            } catch (const Error& e) {
+                throw Error(pointsName, "line " + std::to_string(lines[n]) + ": " + e.what());
+            }
+        }
+        throw;
+    }
     writeSamples(out, pts, samples);
     out.flush();
     if (!out) throw Error("cannot write the samples to the output");

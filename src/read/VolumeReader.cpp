@@ -136,9 +136,10 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (hasNpyMagic(path)) return "npy";
     if (rawHint) return "raw";
     if (ext == ".vdb") throw Error(path, "is already a VDB file: expected a raw or .npy input");
-    throw Error(path, "cannot tell the input format from the name: expected .npy, .nrrd/.nhdr, .nii/.nii.gz/.hdr, "
-                      ".mha/.mhd, or a raw file "
-                      "(.raw, .bin, .dat, .img, or any name when its dims and type are given)");
+    throw Error(path, "cannot tell the input format from the name: expected .npy, .npz, .nrrd/.nhdr, "
+                      ".nii/.nii.gz/.hdr/.img (NIfTI or Analyze), .mha/.mhd, .tif/.tiff (a stack: a directory or glob "
+                      "of slices), a directory of DICOM files, or a raw file "
+                      "(.raw, .bin, .dat, .img, or any name when its dims and type are given); --format names it");
 }
 
 DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb::util::NullInterrupter* interrupter)

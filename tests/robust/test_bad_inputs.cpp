@@ -607,3 +607,30 @@ TEST(BadInputs, AnalyzePairsArePlacedAsNibabelPlacesThem)
     EXPECT_GE(files, 2);
     if (!fs::exists(debian)) GTEST_SKIP() << debian << " is absent (Debian package python3-nibabel): checked the generated pairs only";
 }
+
+// The message for a name of no known format lists the formats, DICOM directories, .npz and TIFF included.
+TEST(BadInputs, UnknownFormatListsTheKnownOnes)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_format");
+    put(dir + "/volume.xyz", floats(24));
+    expectCleanFailure(cli() + " convert -q " + q(dir + "/volume.xyz") + " " + q(dir + "/out.vdb"), "volume.xyz",
+                       dir + "/out.vdb");
+    const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/volume.xyz") + " " + q(dir + "/out.vdb"));
+    for (const char* part : {".npy", ".npz", ".nrrd", ".nii", "Analyze", ".mha", ".tif", "DICOM", "raw", "--format"})
+        EXPECT_TRUE(contains(r.err, part)) << part << ": " << r.err;
+}
+
+// `sample`: a point outside the VDB index range is reported with its source and line, as a malformed line is.
+TEST(BadInputs, SamplePointOutOfRangeNamesTheLine)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_sample_range");
+    const std::string vdb = validVdb(dir);
+    auto r = testsupport::run(cli() + " sample " + q(vdb) + " --filter trilinear", "1 2 3\n# a comment\n\n4e12 0 0\n");
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_EQ(r.err.rfind("splinevdb: <stdin>: line 4: ", 0), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    put(dir + "/points.txt", "0 0 0\n1 1 1\n0 -3e15 0\n");
+    r = testsupport::run(cli() + " sample " + q(vdb) + " --space world --points " + q(dir + "/points.txt"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_EQ(r.err.rfind("splinevdb: " + dir + "/points.txt: line 3: ", 0), 0u) << r.err;
+}
