@@ -1,8 +1,12 @@
 // Console progress and clean cancellation.
 #include <splinevdb/util/Progress.h>
 
+#include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <thread>
 
 #include <unistd.h>
 
@@ -10,7 +14,7 @@ namespace splinevdb {
 
 namespace {
 volatile std::sig_atomic_t gInterrupted = 0;
-extern "C" void onInterruptSignal(int) { gInterrupted = 1; }
+extern "C" void onInterruptSignal(int sig) { gInterrupted = sig; }
 } // namespace
 
 ConsoleProgress::ConsoleProgress(bool enabled) : mEnabled(enabled) {}
@@ -23,11 +27,28 @@ void ConsoleProgress::installInterruptHandler()
     sa.sa_handler = onInterruptSignal;
     sigemptyset(&sa.sa_mask);
     sa.sa_flags = 0;
-    ::sigaction(SIGINT, &sa, nullptr);
-    ::sigaction(SIGTERM, &sa, nullptr);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+        struct sigaction old {};
+        // A signal ignored by whoever started us (nohup, a shell's background job) stays ignored.
+        if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+        ::sigaction(sig, &sa, nullptr);
+    }
 }
 
 bool ConsoleProgress::interruptRequested() { return gInterrupted != 0; }
+
+int ConsoleProgress::interruptSignal() { return int(gInterrupted); }
+
+void ConsoleProgress::pauseForTest(const char* phase)
+{
+    const char* want = std::getenv("SPLINEVDB_TEST_PAUSE");
+    if (!want || !phase || std::strcmp(want, phase) != 0) return;
+    std::fprintf(stderr, "splinevdb: paused at %s\n", phase);
+    std::fflush(stderr);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!interruptRequested() && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
 
 void ConsoleProgress::start(const char* name)
 {

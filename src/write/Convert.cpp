@@ -2,6 +2,7 @@
 #include <splinevdb/write/Convert.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>
+#include <splinevdb/util/Progress.h>
 #include <splinevdb/Version.h>
 
 #include "../read/ArrayDecode.h"
@@ -289,6 +290,7 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
         part.values.resize(n);
         detail::decodeBuffer(input, bytes.data(), n, type, p.endian, part.values.data());
         sink.add(k0);
+        if (k0 == 0) ConsoleProgress::pauseForTest("read");
     }
     if (interrupter) {
         interrupter->wasInterrupted(100);
@@ -398,6 +400,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
         { DenseVolume().values.swap(vol.values); } // release the dense copy
     }
+    ConsoleProgress::pauseForTest("build");
     res.dims = vol.dims;
     res.sourceFormat = vol.sourceFormat;
     res.sourceType = vol.sourceType;
@@ -466,7 +469,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted before writing " + output);
     if (interrupter) interrupter->start(("writing " + output).c_str());
     try {
-        writeGridsAtomic(output, grids, meta, compression);
+        writeGridsAtomic(output, grids, meta, compression, interrupter);
     } catch (...) {
         if (interrupter) interrupter->end();
         throw;

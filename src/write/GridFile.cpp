@@ -1,5 +1,6 @@
 // Reading .vdb files with errors that name the file, and writing them atomically.
 #include <splinevdb/write/GridFile.h>
+#include <splinevdb/util/Progress.h>
 #include <splinevdb/util/Error.h>
 #include "../detail/VdbStructure.h"
 
@@ -124,7 +125,7 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
 }
 
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
-                      int compression)
+                      int compression, openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
     if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");
@@ -177,6 +178,8 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
         ::close(rfd);
         if (!synced) throw Error(std::string("cannot flush the temporary file to disk: ") + std::strerror(syncErr));
         if (!sized) throw Error("the temporary file is empty after writing");
+        ConsoleProgress::pauseForTest("write");
+        if (interrupter && interrupter->wasInterrupted()) throw Error("interrupted: nothing written");
         if (std::rename(tmp.c_str(), path.c_str()) != 0)
             throw Error(std::string("cannot rename the temporary file into place: ") + std::strerror(errno));
     } catch (const Error& e) {

@@ -25,6 +25,9 @@ int main(int argc, char** argv)
 {
     // A file size limit makes writes fail with EFBIG (reported, temporary file removed) instead of killing us.
     std::signal(SIGXFSZ, SIG_IGN);
+    // SIGINT, SIGTERM and SIGHUP set a flag from here on, so that a signal during the argument parsing
+    // reaches convert (which stops cleanly); the commands that do not watch the flag get the default back.
+    splinevdb::ConsoleProgress::installInterruptHandler();
     // Tree builds touch their memory page by page: huge pages make that a fraction of the faults.
     // SPLINEVDB_NO_HUGE_PAGES=1 keeps the default heap (for memory-tight or long-lived use).
     if (!std::getenv("SPLINEVDB_NO_HUGE_PAGES")) splinevdb::useHugePageHeap();
@@ -50,15 +53,24 @@ int main(int argc, char** argv)
         return 2;
     }
 
+    if (!app.got_subcommand("convert") && !app.got_subcommand("bench")) {
+        for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+            struct sigaction now {};
+            if (::sigaction(sig, nullptr, &now) == 0 && now.sa_handler != SIG_IGN) std::signal(sig, SIG_DFL);
+        }
+        if (const int sig = splinevdb::ConsoleProgress::interruptSignal()) std::raise(sig);
+    }
     try {
         for (const auto& kv : actions)
             if (app.got_subcommand(kv.first)) return kv.second();
         std::cerr << "splinevdb: no subcommand given (run 'splinevdb --help' for usage)\n";
         return 2;
-    } catch (const splinevdb::Error& e) {
-        std::cerr << "splinevdb: " << e.what() << "\n";
     } catch (const std::exception& e) {
-        std::cerr << "splinevdb: " << e.what() << "\n";
+        // Stopped by SIGINT, SIGTERM or SIGHUP: said so, and the shell's exit status for a death by signal N, 128 + N.
+        const int sig = splinevdb::ConsoleProgress::interruptSignal();
+        const char* name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
+        std::cerr << "splinevdb: " << e.what() << (sig ? std::string(" (interrupted by ") + name + ")" : std::string()) << "\n";
+        if (sig) return 128 + sig;
     }
     return 1;
 }

@@ -10,7 +10,8 @@
 
 namespace splinevdb {
 
-/// @brief Prints "name NN%" on stderr when enabled; wasInterrupted() is true after SIGINT (see installInterruptHandler()).
+/// @brief Prints "name NN%" on stderr when enabled; wasInterrupted() is true after SIGINT, SIGTERM or SIGHUP
+/// (see installInterruptHandler()).
 class ConsoleProgress : public openvdb::util::NullInterrupter
 {
 public:
@@ -18,10 +19,18 @@ public:
     explicit ConsoleProgress(bool enabled);
     /// @brief True when stderr is a terminal.
     static bool stderrIsTerminal();
-    /// @brief Makes SIGINT/SIGTERM set a flag that wasInterrupted() reports, so work stops cleanly.
+    /// @brief Makes SIGINT, SIGTERM and SIGHUP set a flag that wasInterrupted() reports, so work stops cleanly
+    /// (a signal that is ignored when this is called stays ignored).
     static void installInterruptHandler();
-    /// @brief True after SIGINT/SIGTERM was received (with the handler installed).
+    /// @brief True after SIGINT, SIGTERM or SIGHUP was received (with the handler installed).
     static bool interruptRequested();
+    /// @brief The signal number received (the last one), 0 if none.
+    static int interruptSignal();
+    /// @brief Test hook: when the environment variable SPLINEVDB_TEST_PAUSE equals @a phase, prints
+    /// "splinevdb: paused at PHASE" on stderr and waits (at most 30 s) for an interrupt signal.
+    /// Phases: "read" (after the input's header), "build" (after the grid is built), "write" (the
+    /// temporary output file written, before it is renamed into place).
+    static void pauseForTest(const char* phase);
 
     /// @brief Starts reporting the operation @a name.
     void start(const char* name = nullptr) override;

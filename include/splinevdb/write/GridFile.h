@@ -3,6 +3,7 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <openvdb/util/NullInterrupter.h>
 
 #include <string>
 
@@ -39,9 +40,12 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
                                         const std::string& path);
 
 /// @brief Writes @a grids to @a path through a temporary file beside it, renamed at the end.
-/// @details On any failure the temporary file is removed and an existing @a path is untouched.
+/// @details On any failure the temporary file is removed and an existing @a path is untouched. When
+/// @a interrupter reports an interrupt after the temporary file is written (it is asked just before the
+/// rename), the temporary file is removed and splinevdb::Error is thrown: the rename is the commit point.
 /// @param compression openvdb::io::COMPRESS_* flags, or -1 for OpenVDB's default (blosc when built with it, else zip).
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids,
-                      const openvdb::MetaMap& fileMeta = openvdb::MetaMap(), int compression = -1);
+                      const openvdb::MetaMap& fileMeta = openvdb::MetaMap(), int compression = -1,
+                      openvdb::util::NullInterrupter* interrupter = nullptr);
 
 } // namespace splinevdb
