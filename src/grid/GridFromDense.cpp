@@ -70,6 +70,34 @@ NonFiniteReport findNonFinite(const DenseVolume& vol)
     return rep;
 }
 
+BackgroundChoice defaultBackground(double lo, std::vector<float> faces)
+{
+    BackgroundChoice c;
+    if (!(lo < 0.0) || !std::isfinite(lo)) {
+        c.value = 0.0f;
+        c.rule = "zero";
+        return c;
+    }
+    faces.erase(std::remove_if(faces.begin(), faces.end(), [](float v) { return !std::isfinite(v); }), faces.end());
+    std::sort(faces.begin(), faces.end());
+    float mode = 0.0f;
+    std::size_t best = 0;
+    for (std::size_t a = 0; a < faces.size();) {
+        std::size_t b = a;
+        while (b < faces.size() && faces[b] == faces[a]) ++b;
+        if (b - a > best) best = b - a, mode = faces[a];
+        a = b;
+    }
+    if (best > 0 && 4 * best >= faces.size()) {
+        c.value = mode;
+        c.rule = "boundary";
+    } else {
+        c.value = float(lo);
+        c.rule = "minimum";
+    }
+    return c;
+}
+
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& vol, const GridOptions& opt,
                                       openvdb::util::NullInterrupter* interrupter)
 {

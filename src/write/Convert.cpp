@@ -7,6 +7,7 @@
 
 #include "../read/ArrayDecode.h"
 
+#include <openvdb/tools/Count.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/LevelSetRebuild.h>
 #include <openvdb/tools/ValueTransformer.h>
@@ -86,7 +87,11 @@ double defaultLevelSetBand(double relTolerance)
     return 2.0 + std::max(1.0, halo);
 }
 
-std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background)
+namespace {
+
+/// applyValueOptions(); with @a marks, the samples that become the background (those marked on entry and
+/// those outside the threshold) are marked there instead of being set to @a background.
+std::string applyValues(DenseVolume& vol, const ValueOptions& v, float background, std::vector<std::uint8_t>* marks)
 {
     std::string desc;
     auto add = [&](const std::string& d) { desc += (desc.empty() ? "" : "; ") + d; };
@@ -102,13 +107,14 @@ std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float bac
         });
         add("rescale " + num(a) + "," + num(b));
     }
-    std::vector<std::uint8_t> outside;
+    std::vector<std::uint8_t> own;
+    std::vector<std::uint8_t>& outside = marks ? *marks : own;
     if (v.threshold) {
         const double lo = v.threshold->first, hi = v.threshold->second;
         if (std::isnan(lo) || std::isnan(hi) || !(lo <= hi))
             throw Error(vol.sourceFile, "threshold " + num(lo) + "," + num(hi) + ": expected LO <= HI");
-        outside.assign(n, 0);
-        for (std::size_t m = 0; m < n; ++m) outside[m] = std::isfinite(p[m]) && (p[m] < lo || p[m] > hi);
+        outside.resize(n, 0);
+        for (std::size_t m = 0; m < n; ++m) outside[m] |= std::isfinite(p[m]) && (p[m] < lo || p[m] > hi);
         add("threshold " + num(lo) + "," + num(hi));
     }
     double lo = 0.0, hi = 0.0;
@@ -139,10 +145,94 @@ std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float bac
             if (std::isfinite(p[m])) p[m] = float(sum - double(p[m]));
         add(v.normalize ? "invert 1-v" : "invert " + num(sum) + "-v");
     }
-    for (std::size_t m = 0; m < outside.size(); ++m)
-        if (outside[m]) p[m] = background;
+    if (!marks)
+        for (std::size_t m = 0; m < outside.size(); ++m)
+            if (outside[m]) p[m] = background;
     (void)haveRange;
     return desc;
+}
+
+/// Smallest finite value of @a vol that is not marked in @a marks (empty: none marked); +inf if none.
+double unmarkedMin(const DenseVolume& vol, const std::vector<std::uint8_t>& marks)
+{
+    double lo = std::numeric_limits<double>::infinity();
+    for (std::size_t m = 0; m < vol.values.size(); ++m)
+        if (std::isfinite(vol.values[m]) && (marks.empty() || !marks[m])) lo = std::min(lo, double(vol.values[m]));
+    return lo;
+}
+
+/// A copy of @a g (built with background 0 over the index box [0, dims)) with background @a b: voxels
+/// within @a tol of @a b and those on in @a marks become inactive @a b, every other voxel of the box
+/// (the inactive zeros included) is active with its value.
+openvdb::FloatGrid::Ptr withBackground(const openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims, float b,
+                                       float tol, const openvdb::MaskGrid* marks)
+{
+    using Leaf = openvdb::FloatTree::LeafNodeType;
+    openvdb::FloatGrid::Ptr out = openvdb::FloatGrid::create(b);
+    out->setName(g.getName());
+    out->setGridClass(g.getGridClass());
+    out->setTransform(g.transform().copy());
+    const int nx = int(dims[0]), ny = int(dims[1]), nz = int(dims[2]), D = int(Leaf::DIM);
+    std::vector<openvdb::Coord> origins;
+    for (int z = 0; z < nz; z += D)
+        for (int y = 0; y < ny; y += D)
+            for (int x = 0; x < nx; x += D) origins.emplace_back(x, y, z);
+    std::vector<std::unique_ptr<Leaf>> leaves(origins.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origins.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
+        auto acc = g.getConstAccessor();
+        std::unique_ptr<openvdb::MaskGrid::ConstAccessor> macc;
+        if (marks) macc.reset(new openvdb::MaskGrid::ConstAccessor(marks->getConstAccessor()));
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const openvdb::Coord o = origins[i];
+            std::unique_ptr<Leaf> leaf(new Leaf(o, b, false));
+            const Leaf* src = acc.probeConstLeaf(o);
+            for (openvdb::Index n = 0; n < Leaf::SIZE; ++n) {
+                const openvdb::Coord c = o + Leaf::offsetToLocalCoord(n);
+                if (c.x() >= nx || c.y() >= ny || c.z() >= nz) continue;
+                if (macc && macc->isValueOn(c)) continue;
+                const float v = src ? src->getValue(n) : acc.getValue(c);
+                if (!openvdb::math::isApproxEqual(v, b, tol)) leaf->setValueOn(n, v);
+            }
+            if (!leaf->isEmpty()) leaves[i] = std::move(leaf);
+        }
+    });
+    for (auto& l : leaves)
+        if (l) out->tree().addLeaf(l.release());
+    return out;
+}
+
+/// The values of @a g on the faces of the index box [0, dims), except those on in @a marks.
+std::vector<float> gridFaceValues(const openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims,
+                                  const openvdb::MaskGrid* marks)
+{
+    std::vector<float> faces;
+    auto acc = g.getConstAccessor();
+    std::unique_ptr<openvdb::MaskGrid::ConstAccessor> macc;
+    if (marks) macc.reset(new openvdb::MaskGrid::ConstAccessor(marks->getConstAccessor()));
+    forEachFaceVoxel(dims, [&](std::size_t i, std::size_t j, std::size_t k) {
+        const openvdb::Coord c{int(i), int(j), int(k)};
+        if (!(macc && macc->isValueOn(c))) faces.push_back(acc.getValue(c));
+    });
+    return faces;
+}
+
+/// The range of the values @a g holds anywhere: its active values and its background (and, for a level
+/// set, the negated background of its inside).
+void gridValueRange(const openvdb::FloatGrid& g, double& lo, double& hi)
+{
+    lo = hi = g.background();
+    if (g.getGridClass() == openvdb::GRID_LEVEL_SET) lo = std::min(lo, -hi), hi = std::max(hi, -lo);
+    if (g.activeVoxelCount() == 0) return;
+    const auto mm = openvdb::tools::minMax(g.tree());
+    lo = std::min(lo, double(mm.min()));
+    hi = std::max(hi, double(mm.max()));
+}
+
+} // namespace
+
+std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background)
+{
+    return applyValues(vol, v, background, nullptr);
 }
 
 namespace {
@@ -159,8 +249,11 @@ bool valuesStreamable(const ValueOptions& v)
 /// transformed by the value options and copied into the grid, so peak memory is the grid plus one slab.
 class SlabSink {
 public:
-    SlabSink(const std::string& input, const VolumeGeometry& geometry, const ConvertOptions& opt, const GridOptions& gopt)
-        : mInput(input), mOpt(opt), mGopt(gopt)
+    /// With @a autoBackground the grid is built with background 0 and finish() gives it the
+    /// defaultBackground() of the values as stored (gopt.background is then 0).
+    SlabSink(const std::string& input, const VolumeGeometry& geometry, const ConvertOptions& opt, const GridOptions& gopt,
+             bool autoBackground)
+        : mInput(input), mOpt(opt), mGopt(gopt), mAuto(autoBackground)
     {
         if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance) || gopt.tolerance < 0.0f || gopt.name.empty())
             throw Error(input, "invalid background, tolerance or grid name");
@@ -210,8 +303,30 @@ public:
             }
         }
         if (mNonFinite > 0 && mGopt.nonFinite == NonFinitePolicy::Error) return; // keep counting, build nothing
-        const std::string d0 = applyValueOptions(part, mOpt.values, mGopt.background);
+        std::vector<std::uint8_t> marks; // auto background: the samples that become the background
+        if (mAuto && nf.count > 0 && mGopt.nonFinite == NonFinitePolicy::Background) {
+            marks.assign(part.values.size(), 0);
+            for (std::size_t m = 0; m < part.values.size(); ++m)
+                if (!std::isfinite(part.values[m])) marks[m] = 1;
+        }
+        if (mAuto && nf.count > 0 && mGopt.nonFinite == NonFinitePolicy::Background)
+            for (float& x : part.values)
+                if (!std::isfinite(x)) x = 0.0f;
+        const std::string d0 = applyValues(part, mOpt.values, mGopt.background, mAuto ? &marks : nullptr);
         if (k0 == 0) mDesc = d0;
+        mDims = {{nx, ny, std::max(mDims[2], k0 + nk)}};
+        if (mAuto) {
+            mStoredLo = std::min(mStoredLo, unmarkedMin(part, marks));
+            if (!marks.empty()) {
+                if (!mMarks) mMarks = openvdb::MaskGrid::create(false);
+                auto macc = mMarks->getAccessor();
+                for (std::size_t m = 0; m < marks.size(); ++m) {
+                    if (!marks[m]) continue;
+                    part.values[m] = 0.0f;
+                    macc.setValueOn(openvdb::Coord(int(m % nx), int((m / nx) % ny), int(k0 + m / (nx * ny))));
+                }
+            }
+        }
         const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)), openvdb::Coord(int(nx - 1), int(ny - 1), int(k0 + nk - 1)));
         openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, part.values.data());
         openvdb::tools::copyFromDense(dense, *mGrid, mGopt.tolerance);
@@ -231,6 +346,13 @@ public:
         hasRange = mLo <= mHi;
         if (hasRange) res.minValue = mLo, res.maxValue = mHi;
         desc = mDesc;
+        if (mAuto) {
+            const BackgroundChoice c = defaultBackground(mStoredLo, gridFaceValues(*mGrid, mDims, mMarks.get()));
+            if (c.value != 0.0f) mGrid = withBackground(*mGrid, mDims, c.value, mGopt.tolerance, mMarks.get());
+            res.background = c.value;
+            res.backgroundRule = c.rule;
+        }
+        mMarks.reset();
         return mGrid;
     }
 
@@ -244,13 +366,18 @@ private:
     std::size_t mNonFinite = 0;
     std::array<std::size_t, 3> mFirst{{0, 0, 0}};
     std::string mDesc;
+    bool mAuto;
+    double mStoredLo = std::numeric_limits<double>::infinity();
+    std::array<std::size_t, 3> mDims{{0, 0, 0}};
+    openvdb::MaskGrid::Ptr mMarks;
 };
 
 /// Reads the x-fastest block @a p in z slabs of a few MB into the grid. @a meta is the volume (no values)
 /// readVolume would give; fills the range of @a res.
 openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::RawPayload& p, const ConvertOptions& opt,
                                      const GridOptions& gopt, const DenseVolume& meta, ConvertResult& res,
-                                     bool& hasRange, std::string& desc, openvdb::util::NullInterrupter* interrupter)
+                                     bool& hasRange, std::string& desc, bool autoBackground,
+                                     openvdb::util::NullInterrupter* interrupter)
 {
     const std::array<std::uint64_t, 3> d{{meta.dims[0], meta.dims[1], meta.dims[2]}};
     const ScalarType type = p.type;
@@ -266,7 +393,7 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
     constexpr std::uint64_t maxDim = std::uint64_t(std::numeric_limits<std::int32_t>::max());
     if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
         throw Error(input, "dims " + detail::dimsText(d) + " do not fit VDB index coordinates");
-    SlabSink sink(input, meta.geometry, opt, gopt);
+    SlabSink sink(input, meta.geometry, opt, gopt, autoBackground);
 
     const std::size_t nx = meta.dims[0], ny = meta.dims[1], nz = meta.dims[2];
     const std::size_t slab = SlabSink::slabSlices(nx, ny);
@@ -314,14 +441,14 @@ bool tiffStreamable(const std::string& input, const ReadOptions& r)
 /// Reads a TIFF stack slice by slice, handing slabs of a few MB to the grid.
 openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const ConvertOptions& opt, const GridOptions& gopt,
                                          DenseVolume& meta, ConvertResult& res, bool& hasRange, std::string& desc,
-                                         openvdb::util::NullInterrupter* interrupter)
+                                         bool autoBackground, openvdb::util::NullInterrupter* interrupter)
 {
     const ReadOptions& r = opt.read;
     VolumeGeometry geometry;
     if (r.spacing) geometry.spacing = *r.spacing;
     if (r.sliceSpacing) geometry.spacing[2] = *r.sliceSpacing;
     if (r.origin) geometry.origin = *r.origin;
-    SlabSink sink(input, geometry, opt, gopt); // validates what is known before reading
+    SlabSink sink(input, geometry, opt, gopt, autoBackground); // validates what is known before reading
     std::size_t k0 = 0, slab = 0;
     auto flush = [&] {
         if (sink.part().dims[2] == 0) return;
@@ -380,6 +507,12 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         throw Error(input, "--band " + num(band) + ": expected a half width between 1 and 1000 voxels");
     GridOptions gopt = opt.grid;
     if (levelSet) gopt.gridClass = openvdb::GRID_FOG_VOLUME;
+    if (opt.grid.background != 0.0f)
+        throw Error(input, "ConvertOptions::grid.background is not used by convertToVdb: expected ConvertOptions::background");
+    const bool autoBackground = !opt.background;
+    gopt.background = opt.background.value_or(0.0f);
+    if (!std::isfinite(gopt.background))
+        throw Error(input, "--background " + num(gopt.background) + ": expected a finite number");
 
     ConvertResult res;
     DenseVolume vol; // its values are released (or never held, when streamed) before the coefficients
@@ -388,14 +521,30 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     openvdb::FloatGrid::Ptr grid;
     std::optional<detail::RawPayload> payload;
     if (valuesStreamable(opt.values)) payload = detail::streamableVolume(input, opt.read, vol);
+    res.background = gopt.background;
+    res.backgroundRule = "given";
     if (payload) {
-        grid = streamToGrid(input, *payload, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
+        grid = streamToGrid(input, *payload, opt, gopt, vol, res, hasRange, transformDesc, autoBackground, interrupter);
     } else if (valuesStreamable(opt.values) && tiffStreamable(input, opt.read)) {
-        grid = streamTiffToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, interrupter);
+        grid = streamTiffToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, autoBackground, interrupter);
     } else {
         vol = readVolume(input, opt.read, interrupter);
+        ConsoleProgress::pauseForTest("read");
         hasRange = finiteRange(vol, res.minValue, res.maxValue);
-        transformDesc = applyValueOptions(vol, opt.values, opt.grid.background);
+        std::vector<std::uint8_t> marks; // auto background: the samples outside the threshold
+        transformDesc = applyValues(vol, opt.values, gopt.background, autoBackground ? &marks : nullptr);
+        if (autoBackground) {
+            std::vector<float> faces;
+            forEachFaceVoxel(vol.dims, [&](std::size_t i, std::size_t j, std::size_t k) {
+                const std::size_t m = vol.index(i, j, k);
+                if (marks.empty() || !marks[m]) faces.push_back(vol.values[m]);
+            });
+            const BackgroundChoice c = defaultBackground(unmarkedMin(vol, marks), std::move(faces));
+            for (std::size_t m = 0; m < marks.size(); ++m)
+                if (marks[m]) vol.values[m] = c.value;
+            gopt.background = res.background = c.value;
+            res.backgroundRule = c.rule;
+        }
         grid = gridFromDense(vol, gopt, interrupter);
         res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
         { DenseVolume().values.swap(vol.values); } // release the dense copy
@@ -425,6 +574,12 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         grid = ls;
     }
     res.activeVoxels = grid->activeVoxelCount();
+    gridValueRange(*grid, res.storedMin, res.storedMax);
+    if (res.nonFinite > 0)
+        transformDesc += std::string(transformDesc.empty() ? "" : "; ") + "non-finite "
+                         + (opt.grid.nonFinite == NonFinitePolicy::Zero ? "0" : "background");
+    if (levelSet)
+        transformDesc += std::string(transformDesc.empty() ? "" : "; ") + "levelset " + num(*opt.iso) + "," + num(band);
     grid->setSaveFloatAsHalf(opt.output.half);
 
     openvdb::GridCPtrVec grids{grid};
@@ -455,10 +610,14 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         meta.insertMeta(filemeta::kRescaleSlope, openvdb::DoubleMetadata(vol.rescaleSlope));
         meta.insertMeta(filemeta::kRescaleIntercept, openvdb::DoubleMetadata(vol.rescaleIntercept));
     }
+    meta.insertMeta(filemeta::kValueMin, openvdb::DoubleMetadata(res.storedMin));
+    meta.insertMeta(filemeta::kValueMax, openvdb::DoubleMetadata(res.storedMax));
     if (hasRange) {
-        meta.insertMeta(filemeta::kValueMin, openvdb::DoubleMetadata(res.minValue));
-        meta.insertMeta(filemeta::kValueMax, openvdb::DoubleMetadata(res.maxValue));
+        meta.insertMeta(filemeta::kSourceValueMin, openvdb::DoubleMetadata(res.minValue));
+        meta.insertMeta(filemeta::kSourceValueMax, openvdb::DoubleMetadata(res.maxValue));
     }
+    meta.insertMeta(filemeta::kBackground, openvdb::DoubleMetadata(grid->background()));
+    meta.insertMeta(filemeta::kBackgroundRule, openvdb::StringMetadata(res.backgroundRule));
     if (levelSet) {
         meta.insertMeta(filemeta::kIso, openvdb::DoubleMetadata(*opt.iso));
         meta.insertMeta(filemeta::kBand, openvdb::DoubleMetadata(band));

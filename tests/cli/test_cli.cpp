@@ -90,7 +90,10 @@ TEST(Cli, ConvertInfoSampleRoundTrip)
                               " --dims 7,6,5 --type i16");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_EQ(r.out, "");
-    EXPECT_EQ(r.err, "") << "no progress when stderr is not a terminal";
+    // No progress when stderr is not a terminal; the ramp goes down to -50, so convert chose (and
+    // reports) the background -50, its smallest value (no face value covers a quarter of the faces).
+    EXPECT_EQ(r.err, "splinevdb: " + dir + "/out.vdb: background -50 (the smallest value: the data go below 0; "
+                     "--background V sets it)\n");
 
     r = testsupport::run(cli() + " info " + q(dir + "/out.vdb"));
     ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -98,7 +101,8 @@ TEST(Cli, ConvertInfoSampleRoundTrip)
     EXPECT_TRUE(contains(r.out, "dims (x,y,z):   7 x 6 x 5")) << r.out;
     EXPECT_TRUE(contains(r.out, "value type:     float")) << r.out;
     EXPECT_TRUE(contains(r.out, "class:          fog volume")) << r.out;
-    EXPECT_TRUE(contains(r.out, "active voxels:  209")) << r.out; // 210 minus the voxel equal to 0
+    EXPECT_TRUE(contains(r.out, "active voxels:  209")) << r.out; // 210 minus the voxel equal to the background -50
+    EXPECT_TRUE(contains(r.out, "background:     -50")) << r.out;
     EXPECT_TRUE(contains(r.out, "splinevdb_source_type: i16")) << r.out;
     EXPECT_TRUE(contains(r.out, "splinevdb_value_min: -50")) << r.out;
     EXPECT_TRUE(contains(r.out, "splinevdb_value_max: 406")) << r.out;

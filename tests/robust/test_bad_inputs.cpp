@@ -634,3 +634,75 @@ TEST(BadInputs, SamplePointOutOfRangeNamesTheLine)
     EXPECT_NE(r.exitCode, 0);
     EXPECT_EQ(r.err.rfind("splinevdb: " + dir + "/points.txt: line 3: ", 0), 0u) << r.err;
 }
+
+// The metadata's value range is the range of the grid as stored (after --rescale, --threshold,
+// --normalize, --invert, and of a level set), the input's range is kept beside it, and the transform
+// chain names every step.
+TEST(BadInputs, MetadataValueRangeIsTheStoredGrids)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_meta_range");
+    std::vector<float> v(16 * 16 * 16);
+    for (int k = 0; k < 16; ++k)
+        for (int j = 0; j < 16; ++j)
+            for (int i = 0; i < 16; ++i) {
+                const double r = std::sqrt(double((i - 8) * (i - 8) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
+                v[std::size_t(i + 16 * (j + 16 * k))] = float(std::max(0.0, 200.0 - 25.0 * r)); // 0 .. 200
+            }
+    put(dir + "/ball.raw", floatBytes(v));
+    struct Case { std::string options; double lo, hi; std::string chain; };
+    const std::vector<Case> cases = {
+        {"", 0, 200, ""},
+        {"--rescale 2,10", 0, 410, "rescale 2,10"}, // 10 .. 410 and the background 0
+        {"--threshold 50,150", 0, 150, "threshold 50,150"}, // outside: the background 0
+        {"--normalize", 0, 1, "normalize 0,200"},
+        {"--invert", 0, 200, "invert 200-v"},
+        {"--rescale -1,0", -200, 0, "rescale -1,0"},
+        {"--class levelset --iso 100 --band 3", -3, 3, "levelset 100,3"},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.options);
+        const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/ball.raw") + " " + q(dir + "/out.vdb")
+                                        + " --dims 16,16,16 --type f32 " + c.options);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const Converted got = readConverted(dir + "/out.vdb");
+        const double lo = got.meta->metaValue<double>(splinevdb::filemeta::kValueMin);
+        const double hi = got.meta->metaValue<double>(splinevdb::filemeta::kValueMax);
+        EXPECT_NEAR(lo, c.lo, 1e-6);
+        EXPECT_NEAR(hi, c.hi, 1e-6);
+        // Against the grid itself: its active values and its background (level sets: +-background).
+        double glo = got.grid->background(), ghi = glo;
+        if (got.grid->getGridClass() == openvdb::GRID_LEVEL_SET) glo = -ghi;
+        for (auto it = got.grid->cbeginValueOn(); it; ++it) glo = std::min(glo, double(*it)), ghi = std::max(ghi, double(*it));
+        EXPECT_EQ(lo, glo);
+        EXPECT_EQ(hi, ghi);
+        EXPECT_EQ(got.meta->metaValue<double>(splinevdb::filemeta::kSourceValueMin), 0.0);
+        EXPECT_EQ(got.meta->metaValue<double>(splinevdb::filemeta::kSourceValueMax), 200.0);
+        const auto chain = got.meta->getMetadata<openvdb::StringMetadata>(splinevdb::filemeta::kValueTransform);
+        EXPECT_EQ(chain ? chain->value() : std::string(), c.chain);
+        EXPECT_EQ(got.meta->metaValue<double>(splinevdb::filemeta::kBackground), double(got.grid->background()));
+    }
+}
+
+// Data that do not go below 0 keep the background 0; data that do, without a dominant face value, get
+// their minimum.
+TEST(BadInputs, DefaultBackgroundRule)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_background_rule");
+    std::vector<float> pos(8 * 8 * 8), ramp(8 * 8 * 8);
+    for (std::size_t i = 0; i < pos.size(); ++i) pos[i] = float(i % 7), ramp[i] = float(i) - 100.0f;
+    put(dir + "/pos.raw", floatBytes(pos));
+    put(dir + "/ramp.raw", floatBytes(ramp));
+    for (const auto& [name, bg, rule] : {std::make_tuple(std::string("pos"), 0.0f, std::string("zero")),
+                                         std::make_tuple(std::string("ramp"), -100.0f, std::string("minimum"))}) {
+        SCOPED_TRACE(name);
+        const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/" + name + ".raw") + " " + q(dir + "/" + name + ".vdb")
+                                        + " --dims 8,8,8 --type f32");
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(r.err, "") << "-q";
+        const Converted c = readConverted(dir + "/" + name + ".vdb");
+        EXPECT_EQ(c.grid->background(), bg);
+        EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), rule);
+        EXPECT_EQ(c.grid->activeVoxelCount(), openvdb::Index64(std::count_if(
+            (name == "pos" ? pos : ramp).begin(), (name == "pos" ? pos : ramp).end(), [&](float x) { return x != bg; })));
+    }
+}

@@ -71,7 +71,7 @@ TEST(Streaming, RawSlabsEqualTheInMemoryConversion)
                 o->values.threshold = std::make_pair(20.0, 90.0);
                 o->values.normalize = true;
                 o->values.window = std::make_pair(0.0, 100.0);
-                o->grid.background = -1.0f;
+                o->background = -1.0f;
             }
         }
         const ConvertResult a = convertToVdb(dir + "/v.raw", dir + "/raw.vdb", raw);
@@ -189,7 +189,7 @@ TEST(Streaming, UncompressedNrrdAndMetaImageEqualTheInMemoryConversion)
             if (variant != "plain") {
                 o.read.world = WorldConvention::File;
                 o.read.spacing = openvdb::Vec3d(0.25, 0.5, 4.0);
-                o.grid.background = 3.0f;
+                o.background = 3.0f;
                 o.grid.tolerance = 0.5f;
             }
             Recorder rec;
@@ -199,7 +199,9 @@ TEST(Streaming, UncompressedNrrdAndMetaImageEqualTheInMemoryConversion)
 
             // The in-memory conversion of the same file.
             const DenseVolume vol = readVolume(path, o.read);
-            const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, o.grid);
+            GridOptions go = o.grid;
+            go.background = o.background.value_or(0.0f);
+            const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, go);
             const openvdb::FloatGrid::Ptr got = grid(dir + "/out.vdb");
             EXPECT_EQ(a.dims, vol.dims);
             EXPECT_EQ(a.sourceFormat, vol.sourceFormat);
@@ -258,7 +260,7 @@ TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
         if (variant == "values") {
             o.values.rescale = std::make_pair(0.5, 1.0);
             o.values.threshold = std::make_pair(50.0, 400.0);
-            o.grid.background = -1.0f;
+            o.background = -1.0f;
         }
         Recorder rec;
         const ConvertResult a = convertToVdb(dir + "/s", dir + "/out.vdb", o, &rec);
@@ -267,8 +269,10 @@ TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
         DenseVolume vol = readVolume(dir + "/s", o.read);
         EXPECT_EQ(a.dims, (std::array<std::size_t, 3>{{512, 300, 40}}));
         EXPECT_EQ(a.sourceType, "u16");
-        applyValueOptions(vol, o.values, o.grid.background);
-        const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, o.grid);
+        GridOptions go = o.grid;
+        go.background = o.background.value_or(0.0f);
+        applyValueOptions(vol, o.values, go.background);
+        const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, go);
         const openvdb::FloatGrid::Ptr got = grid(dir + "/out.vdb");
         EXPECT_EQ(got->transform(), ref->transform());
         EXPECT_GT(a.activeVoxels, 100000u);

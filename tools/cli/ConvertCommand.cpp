@@ -23,7 +23,8 @@ struct ConvertArgs {
     bool listSeries = false;
     std::string threshold, rescale, window, compression, array, gridClass = "fog", iso, band;
     bool normalize = false, invert = false, half = false;
-    double background = 0.0, tolerance = 0.0, coeffTolerance = 1e-6;
+    std::string background;
+    double tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false;
 };
 
@@ -84,7 +85,8 @@ int runConvert(const ConvertArgs& a)
     if (!a.iso.empty()) opt.iso = option(a.input, "--iso", [&] { return parseDouble(a.iso, "isovalue"); });
     if (!a.band.empty()) opt.band = option(a.input, "--band", [&] { return parseDouble(a.band, "band"); });
     opt.grid.name = a.name;
-    opt.grid.background = float(a.background);
+    if (!a.background.empty())
+        opt.background = float(option(a.input, "--background", [&] { return parseDouble(a.background, "background"); }));
     opt.grid.tolerance = float(a.tolerance);
     if (a.nonFinite == "error") opt.grid.nonFinite = NonFinitePolicy::Error;
     else if (a.nonFinite == "zero") opt.grid.nonFinite = NonFinitePolicy::Zero;
@@ -107,6 +109,11 @@ int runConvert(const ConvertArgs& a)
     ConsoleProgress::installInterruptHandler();
     ConsoleProgress reporter(progress);
     const ConvertResult res = convertToVdb(a.input, a.output, opt, &reporter);
+    if (!a.quiet && res.backgroundRule != "given" && res.background != 0.0f)
+        std::fprintf(stderr, "splinevdb: %s: background %.9g (%s; --background V sets it)\n", a.output.c_str(),
+                     double(res.background),
+                     res.backgroundRule == "boundary" ? "the most common value on the volume's faces"
+                                                      : "the smallest value: the data go below 0");
     if (progress) {
         std::fprintf(stderr, "splinevdb: wrote %s: grid '%s', %zu x %zu x %zu %s samples, %llu active voxels",
                      a.output.c_str(), a.name.c_str(), res.dims[0], res.dims[1], res.dims[2], res.sourceType.c_str(),
@@ -138,7 +145,9 @@ Action addConvert(CLI::App& app)
     c->add_option("--spacing", args->spacing, "Voxel spacing sx,sy,sz (world = origin + index * spacing); SZ alone for a TIFF stack whose resolution tags give x,y");
     c->add_option("--origin", args->origin, "World position ox,oy,oz of the centre of voxel (0,0,0)");
     c->add_option("--name", args->name, "Grid name (default density)");
-    c->add_option("--background", args->background, "Background value (default 0)");
+    c->add_option("--background", args->background,
+                  "Background value (default: 0 when no value is below 0, else the most common value on the "
+                  "volume's faces when it covers a quarter of them, else the smallest value)");
     c->add_option("--tolerance", args->tolerance, "Voxels within this of the background become inactive (default 0)");
     c->add_option("--nan,--non-finite", args->nonFinite, "NaN/Inf samples: error|zero|background (default error)");
     c->add_option("--world", args->world,

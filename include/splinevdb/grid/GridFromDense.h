@@ -7,7 +7,9 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/util/NullInterrupter.h>
 
+#include <array>
 #include <string>
+#include <vector>
 
 namespace splinevdb {
 
@@ -32,6 +34,39 @@ struct NonFiniteReport {
     std::size_t count = 0;        ///< number of NaN or Inf samples
     std::array<std::size_t, 3> first{{0, 0, 0}}; ///< index of the first one (x fastest order)
 };
+
+/// @brief The background a converted grid gets, and the rule that gave it.
+struct BackgroundChoice {
+    float value = 0.0f; ///< the background value
+    std::string rule;   ///< "given" (asked for), "zero", "boundary" or "minimum" (see defaultBackground())
+};
+
+/// @brief The background of a volume when none is asked for.
+/// @details @a lo is the smallest value the grid will store and @a faces the values on the volume's six
+/// boundary faces (non-finite entries are ignored). The rule, in order:
+/// - "zero": 0 when no value is below 0 (or there is none), as for densities, intensities and masks;
+/// - "boundary": else the most common value on the boundary faces, when it covers at least a quarter of
+///   them (CT's air or the padding outside the scanned field, the 0 around a signed field);
+/// - "minimum": else @a lo, the smallest value, so that the background lies below all the data.
+BackgroundChoice defaultBackground(double lo, std::vector<float> faces);
+
+/// @brief Calls @a f(i, j, k) for every voxel on the six boundary faces of a box of @a dims voxels, each once.
+template <typename F> void forEachFaceVoxel(const std::array<std::size_t, 3>& dims, F&& f)
+{
+    const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
+    if (nx == 0 || ny == 0 || nz == 0) return;
+    for (std::size_t k = 0; k < nz; ++k) {
+        const bool kFace = k == 0 || k + 1 == nz;
+        for (std::size_t j = 0; j < ny; ++j) {
+            if (kFace || j == 0 || j + 1 == ny) {
+                for (std::size_t i = 0; i < nx; ++i) f(i, j, k);
+            } else {
+                f(std::size_t(0), j, k);
+                if (nx > 1) f(nx - 1, j, k);
+            }
+        }
+    }
+}
 
 /// @brief Scans @a vol for NaN/Inf.
 NonFiniteReport findNonFinite(const DenseVolume& vol);
