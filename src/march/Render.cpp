@@ -265,9 +265,36 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
 
     // The data range (for the default iso value, the transfer function and MIP), only when needed.
     float vmin = grid.background(), vmax = grid.background();
-    const bool needRange = st.mode != RenderMode::Iso || (!opt.iso && !levelSet);
-    if (needRange && !activeRange(grid, vmin, vmax)) vmin = vmax = grid.background();
+    const bool haveActive = activeRange(grid, vmin, vmax);
+    if (!haveActive) vmin = vmax = grid.background();
     st.iso = opt.iso ? *opt.iso : (levelSet ? 0.0f : 0.5f * (vmin + vmax));
+    {
+        const float bg = grid.background();
+        auto text = [](double v) { std::ostringstream s; s << v; return s.str(); };
+        if (!levelSet && haveActive && bg > vmin && bg < vmax)
+            st.warnings.push_back("grid '" + st.gridName + "': its background " + text(bg)
+                                  + " lies inside its values' range [" + text(vmin) + ", " + text(vmax)
+                                  + "]: MIP cannot show values below it, DVR and iso see the inactive region as "
+                                  + text(bg) + " (convert with --background set to the value of the empty region, "
+                                  "e.g. air)");
+        float lo = std::min(vmin, bg), hi = std::max(vmax, bg);
+        if (levelSet) lo = std::min(lo, -std::abs(bg)), hi = std::max(hi, std::abs(bg)); // inside holds -|background|
+        if (st.mode == RenderMode::Iso && !(st.iso >= lo && st.iso <= hi))
+            st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
+                                  + " lies outside the values the grid holds [" + text(lo) + ", " + text(hi)
+                                  + "]: no surface, the image is empty");
+        else if (st.mode == RenderMode::Iso && (st.iso == lo || st.iso == hi) && lo < hi)
+            st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
+                                  + " is the grid's " + (st.iso == lo ? "smallest" : "largest")
+                                  + " value: the surface is degenerate and may not show");
+        if (!haveActive)
+            st.warnings.push_back("grid '" + st.gridName + "': no active voxels: the image is empty");
+        else if (st.mode != RenderMode::Iso && vmin == vmax)
+            st.warnings.push_back("grid '" + st.gridName + "': every active value is " + text(vmin) + ": "
+                                  + renderModeName(st.mode) + " maps the range [" + text(vmin) + ", " + text(vmax)
+                                  + "] and shows nothing but the filter's overshoot around the voxels "
+                                    "(render --mode iso, or give the grid more than one value)");
+    }
 
     TransferFunction tf;
     if (st.mode == RenderMode::Dvr) tf = TransferFunction::load(opt.tf).rescaled(vmin, vmax);
@@ -341,7 +368,10 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             sm = own.get();
         }
         if (!sm->backgroundInteresting()) {
-            const openvdb::CoordBBox ib = sm->candidateBox();
+            // The candidate blocks are whole, dilated blocks: clip them to the active box, as MIP frames it.
+            openvdb::CoordBBox ib = sm->candidateBox();
+            const openvdb::CoordBBox active = grid.evalActiveVoxelBoundingBox();
+            if (!active.empty()) ib.intersect(active);
             if (!ib.empty()) frameBox = indexToWorldBox(grid, ib);
         }
     }

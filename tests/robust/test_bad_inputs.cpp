@@ -683,6 +683,74 @@ TEST(BadInputs, MetadataValueRangeIsTheStoredGrids)
     }
 }
 
+// CT in Hounsfield units: the default background is the air/padding value of the volume's faces, not
+// 0 (water, inside CT's range), so MIP, DVR and an iso surface between air and tissue need no option;
+// a background inside the data's range makes render warn, once.
+TEST(BadInputs, CtInHounsfieldUnitsGetsItsAirAsBackground)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_ct_background");
+    const int n = 48;
+    std::vector<std::int16_t> ct(std::size_t(n) * n * n);
+    std::uint32_t seed = 1;
+    for (int k = 0; k < n; ++k)
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                seed = seed * 1664525u + 1013904223u;
+                const int noise = int(seed >> 28) - 8;
+                const double r = std::sqrt(double((i - 24) * (i - 24) + (j - 24) * (j - 24)));
+                const double b = std::sqrt(double((i - 24) * (i - 24) + (j - 24) * (j - 24) + (k - 24) * (k - 24)));
+                std::int16_t hu = -1024;                                    // outside the scanned field
+                if (r < 22) hu = std::int16_t(-1000 + noise);               // air
+                if (r < 16 && k > 4 && k < n - 5) hu = std::int16_t(40 + noise); // soft tissue
+                if (b < 6) hu = 1000;                                       // bone
+                ct[std::size_t(i + n * (j + n * k))] = hu;
+            }
+    std::string bytes(ct.size() * 2, '\0');
+    std::memcpy(&bytes[0], ct.data(), bytes.size());
+    put(dir + "/ct.raw", bytes);
+    const std::string conv = cli() + " convert " + q(dir + "/ct.raw") + " --dims 48,48,48 --type i16 ";
+    auto r = testsupport::run(conv + q(dir + "/ct.vdb"));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(contains(r.err, "background -1024")) << "convert reports the background it chose: " << r.err;
+    Converted c = readConverted(dir + "/ct.vdb");
+    EXPECT_EQ(c.grid->background(), -1024.0f);
+    EXPECT_EQ(c.meta->metaValue<double>(splinevdb::filemeta::kBackground), -1024.0);
+    EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), "boundary");
+    r = testsupport::run(conv + "-q " + q(dir + "/ct0.vdb") + " --background 0");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+    EXPECT_EQ(readConverted(dir + "/ct0.vdb").meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), "given");
+
+    const std::string render = cli() + " render -q --aov alpha --res 48x48 ";
+    auto cover = [](const std::string& png) {
+        const splinevdb::RenderImage img = splinevdb::readImageRGBA(png);
+        std::size_t on = 0;
+        for (std::size_t i = 3; i < img.rgba.size(); i += 4) on += img.rgba[i] > 0.5f;
+        return double(on) / double(img.rgba.size() / 4);
+    };
+    for (const std::string mode : {"mip", "dvr", "iso --iso -500"}) {
+        SCOPED_TRACE(mode);
+        r = testsupport::run(render + q(dir + "/ct.vdb") + " " + q(dir + "/ct.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 0) << r.err;
+        r = testsupport::run(render + q(dir + "/ct0.vdb") + " " + q(dir + "/ct0.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 1) << r.err;
+        EXPECT_TRUE(contains(r.err, "background 0 lies inside")) << r.err;
+    }
+    // The iso surface between air and tissue, seen along z in a 60-unit orthographic view: with the air
+    // background it is the body, a disc of radius 16 (pi 16^2 / 60^2 = 0.223 of the image); with 0
+    // outside the volume it is the volume's 48 x 48 face (0.64).
+    const std::string view = " --mode iso --iso -500 --camera ortho --eye 23.5,23.5,300 --lookat 23.5,23.5,23.5 --frame 60";
+    r = testsupport::run(render + q(dir + "/ct.vdb") + " " + q(dir + "/ct.png") + view);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(render + q(dir + "/ct0.vdb") + " " + q(dir + "/ct0.png") + view);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const double body = cover(dir + "/ct.png"), box = cover(dir + "/ct0.png");
+    EXPECT_NEAR(body, 0.223, 0.03) << "the iso surface at -500 shows the body";
+    EXPECT_NEAR(box, 0.64, 0.05) << "with the background 0 it is the volume's box";
+}
+
 // Data that do not go below 0 keep the background 0; data that do, without a dominant face value, get
 // their minimum.
 TEST(BadInputs, DefaultBackgroundRule)
@@ -704,5 +772,57 @@ TEST(BadInputs, DefaultBackgroundRule)
         EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), rule);
         EXPECT_EQ(c.grid->activeVoxelCount(), openvdb::Index64(std::count_if(
             (name == "pos" ? pos : ramp).begin(), (name == "pos" ? pos : ramp).end(), [&](float x) { return x != bg; })));
+    }
+}
+
+// iso, dvr and mip frame the same box, so a small volume appears at the same size in every mode; an
+// iso value outside the data and a grid without active voxels warn instead of rendering a blank image silently.
+TEST(BadInputs, SmallVolumesFrameTheSameBoxInEveryMode)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_small_frame");
+    std::vector<float> v(5 * 5 * 5);
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = 10.0f + float(i % 5); // 10 .. 14 along x
+    put(dir + "/small.raw", floatBytes(v));
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/small.raw") + " " + q(dir + "/small.vdb") + " --dims 5,5,5 --type f32");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    /// Width in pixels of the rows/columns holding pixels of alpha > 0.05.
+    auto extent = [](const std::string& png) {
+        const splinevdb::RenderImage img = splinevdb::readImageRGBA(png);
+        int x0 = img.width, x1 = -1;
+        for (int y = 0; y < img.height; ++y)
+            for (int x = 0; x < img.width; ++x)
+                if (img.rgba[4 * img.pixel(x, y) + 3] > 0.05f) x0 = std::min(x0, x), x1 = std::max(x1, x);
+        return x1 - x0 + 1;
+    };
+    std::vector<int> widths;
+    for (const std::string mode : {"mip", "dvr", "iso --iso 5"}) {
+        SCOPED_TRACE(mode);
+        r = testsupport::run(cli() + " render -q --aov alpha --res 64x64 " + q(dir + "/small.vdb") + " " + q(dir + "/s.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 0) << r.err;
+        widths.push_back(extent(dir + "/s.png"));
+    }
+    // The box of 5 voxels fills about half of the view in every mode (dvr and iso framed the
+    // 24-voxel box of the dilated 8^3 blocks instead, a volume a fifth as wide); the iso surface
+    // of the interpolating spline lies a little outside the voxels' box.
+    EXPECT_GT(widths[0], 25);
+    EXPECT_NEAR(widths[1], widths[0], 2) << "dvr against mip";
+    EXPECT_NEAR(widths[2], widths[0], 0.25 * widths[0]) << "iso against mip";
+
+    r = testsupport::run(cli() + " render -q --aov alpha --res 32x32 " + q(dir + "/small.vdb") + " " + q(dir + "/s.png") + " --mode iso --iso 50");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(warnings(r.err), 1) << r.err;
+    EXPECT_TRUE(contains(r.err, "iso value 50 lies outside")) << r.err;
+    r = testsupport::run(cli() + " render -q --aov alpha --res 32x32 " + q(dir + "/small.vdb") + " " + q(dir + "/s.png") + " --mode iso --iso -1");
+    EXPECT_EQ(warnings(r.err), 1) << "below the values, the background included: " << r.err;
+
+    put(dir + "/one.raw", floatBytes({10.0f}));
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/one.raw") + " " + q(dir + "/one.vdb") + " --dims 1,1,1 --type f32");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    for (const std::string mode : {"mip", "dvr", "iso"}) {
+        SCOPED_TRACE(mode);
+        r = testsupport::run(cli() + " render -q --aov alpha --res 32x32 " + q(dir + "/one.vdb") + " " + q(dir + "/one.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 1) << "a single value renders (nearly) blank, with a warning: " << r.err;
     }
 }

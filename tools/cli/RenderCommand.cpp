@@ -8,6 +8,7 @@
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
+#include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <memory>
@@ -113,6 +114,9 @@ int runRender(const RenderArgs& a)
         throw;
     }
     progress.end();
+    for (std::size_t w = 0; w < stats.warnings.size(); ++w)
+        if (std::find(stats.warnings.begin(), stats.warnings.begin() + long(w), stats.warnings[w]) == stats.warnings.begin() + long(w))
+            std::cerr << "splinevdb: warning: " << stats.warnings[w] << "\n";
     const auto tw = std::chrono::steady_clock::now();
     writeImage(a.out, img, wo);
     const double writeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();

@@ -20,6 +20,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace splinevdb {
 
@@ -31,7 +32,7 @@ struct RenderOptions {
     Filter filter = Filter::BSplineInterp;          ///< value reconstruction
     Gradient gradient = Gradient::Analytic;         ///< gradient estimator for shading
     CameraOptions camera;                           ///< camera (unset fields frame the visible blocks, see frameVisible)
-    bool frameVisible = true;                       ///< frame the blocks the mode can see (iso band, non-zero opacity) instead of the whole active bounding box
+    bool frameVisible = true;                       ///< frame the blocks the mode can see (iso band, non-zero opacity), clipped to the active bounding box, instead of the whole active bounding box (MIP sees every active voxel: it frames that box)
     ShadingOptions shading;                         ///< lighting
     std::string tf = "fog";                         ///< transfer function preset or file (Dvr)
     double step = 0.5;                              ///< march step in voxels
@@ -72,6 +73,10 @@ struct RenderStats {
     double totalSeconds = 0.0;         ///< whole render() call
     std::size_t nonFinitePixels = 0;   ///< pixel channels that were not finite and were zeroed (a bug if non-zero)
     RayStats rays;                     ///< ray counters
+    /// @brief Why the image may not show what was expected, one sentence each: a background strictly inside
+    /// the active values' range (MIP cannot show values below it; DVR and iso see the whole inactive region
+    /// at that value), an iso value outside the values the grid holds, a grid too small to show.
+    std::vector<std::string> warnings;
     /// @brief Multi-line human-readable summary (rays/s, samples per ray, fraction skipped, phase times).
     std::string summary() const;
 };
