@@ -10,6 +10,7 @@
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/LevelSetRebuild.h>
+#include <openvdb/tools/Prune.h>
 #include <openvdb/tools/ValueTransformer.h>
 
 #include <tbb/blocked_range.h>
@@ -161,44 +162,39 @@ double unmarkedMin(const DenseVolume& vol, const std::vector<std::uint8_t>& mark
     return lo;
 }
 
-/// A copy of @a g (built with background 0 over the index box [0, dims)) with background @a b: voxels
+/// Gives @a g (built with background 0 over the index box [0, dims)) the background @a b, in place: voxels
 /// within @a tol of @a b and those on in @a marks become inactive @a b, every other voxel of the box
-/// (the inactive zeros included) is active with its value.
-openvdb::FloatGrid::Ptr withBackground(const openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims, float b,
-                                       float tol, const openvdb::MaskGrid* marks)
+/// (the stored zeros included) is active with its value; wholly inactive blocks are pruned.
+void setBackground(openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims, float b, float tol,
+                   const openvdb::MaskGrid* marks)
 {
     using Leaf = openvdb::FloatTree::LeafNodeType;
-    openvdb::FloatGrid::Ptr out = openvdb::FloatGrid::create(b);
-    out->setName(g.getName());
-    out->setGridClass(g.getGridClass());
-    out->setTransform(g.transform().copy());
     const int nx = int(dims[0]), ny = int(dims[1]), nz = int(dims[2]), D = int(Leaf::DIM);
-    std::vector<openvdb::Coord> origins;
-    for (int z = 0; z < nz; z += D)
-        for (int y = 0; y < ny; y += D)
-            for (int x = 0; x < nx; x += D) origins.emplace_back(x, y, z);
-    std::vector<std::unique_ptr<Leaf>> leaves(origins.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origins.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
-        auto acc = g.getConstAccessor();
+    std::vector<Leaf*> leaves;
+    {
+        auto acc = g.getAccessor(); // every block of the box gets a leaf: tiles and empty blocks hold zeros
+        for (int z = 0; z < nz; z += D)
+            for (int y = 0; y < ny; y += D)
+                for (int x = 0; x < nx; x += D) leaves.push_back(acc.touchLeaf(openvdb::Coord(x, y, z)));
+    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
         std::unique_ptr<openvdb::MaskGrid::ConstAccessor> macc;
         if (marks) macc.reset(new openvdb::MaskGrid::ConstAccessor(marks->getConstAccessor()));
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const openvdb::Coord o = origins[i];
-            std::unique_ptr<Leaf> leaf(new Leaf(o, b, false));
-            const Leaf* src = acc.probeConstLeaf(o);
+            Leaf& leaf = *leaves[i];
             for (openvdb::Index n = 0; n < Leaf::SIZE; ++n) {
-                const openvdb::Coord c = o + Leaf::offsetToLocalCoord(n);
-                if (c.x() >= nx || c.y() >= ny || c.z() >= nz) continue;
-                if (macc && macc->isValueOn(c)) continue;
-                const float v = src ? src->getValue(n) : acc.getValue(c);
-                if (!openvdb::math::isApproxEqual(v, b, tol)) leaf->setValueOn(n, v);
+                const openvdb::Coord c = leaf.offsetToGlobalCoord(n);
+                const float v = leaf.getValue(n);
+                if (c.x() >= nx || c.y() >= ny || c.z() >= nz || (macc && macc->isValueOn(c))
+                    || openvdb::math::isApproxEqual(v, b, tol))
+                    leaf.setValueOff(n, b);
+                else
+                    leaf.setValueOn(n, v);
             }
-            if (!leaf->isEmpty()) leaves[i] = std::move(leaf);
         }
     });
-    for (auto& l : leaves)
-        if (l) out->tree().addLeaf(l.release());
-    return out;
+    g.tree().root().setBackground(b, /*updateChildNodes=*/true);
+    openvdb::tools::pruneInactive(g.tree());
 }
 
 /// The values of @a g on the faces of the index box [0, dims), except those on in @a marks.
@@ -348,7 +344,7 @@ public:
         desc = mDesc;
         if (mAuto) {
             const BackgroundChoice c = defaultBackground(mStoredLo, gridFaceValues(*mGrid, mDims, mMarks.get()));
-            if (c.value != 0.0f) mGrid = withBackground(*mGrid, mDims, c.value, mGopt.tolerance, mMarks.get());
+            if (c.value != 0.0f) setBackground(*mGrid, mDims, c.value, mGopt.tolerance, mMarks.get());
             res.background = c.value;
             res.backgroundRule = c.rule;
         }

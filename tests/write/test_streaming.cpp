@@ -96,6 +96,53 @@ TEST(Streaming, RawSlabsEqualTheInMemoryConversion)
     }
 }
 
+// The default background (the values go below 0 here) is chosen after the streamed build and set in
+// place: the grid equals the in-memory path's, which chooses it before building, samples outside the
+// threshold and --nan background replacements included.
+TEST(Streaming, DefaultBackgroundEqualsTheInMemoryConversion)
+{
+    const std::string dir = testsupport::tempDir("streaming_auto_background");
+    writeBoth(dir + "/v.raw", dir + "/v.npy", 130);
+    ConvertOptions raw, npy;
+    raw.read.dims = std::array<std::uint64_t, 3>{{NX, NY, NZ}};
+    raw.read.type = ScalarType::F32;
+    for (ConvertOptions* o : {&raw, &npy}) {
+        o->values.rescale = std::make_pair(1.0, -50.0); // -50 outside the ball, up to 150 inside
+        o->values.threshold = std::make_pair(-60.0, 100.0); // the ball's core (above 100) becomes the background
+        o->grid.nonFinite = NonFinitePolicy::Background;
+        o->grid.tolerance = 0.5f;
+    }
+    const ConvertResult a = convertToVdb(dir + "/v.raw", dir + "/raw.vdb", raw);
+    const ConvertResult b = convertToVdb(dir + "/v.npy", dir + "/npy.vdb", npy);
+    EXPECT_EQ(a.background, -50.0f);
+    EXPECT_EQ(a.backgroundRule, "boundary");
+    EXPECT_EQ(b.background, a.background);
+    EXPECT_EQ(b.backgroundRule, a.backgroundRule);
+    EXPECT_EQ(a.nonFinite, 1u);
+    EXPECT_EQ(a.activeVoxels, b.activeVoxels);
+    EXPECT_GT(a.activeVoxels, 100000u);
+    EXPECT_EQ(a.storedMin, b.storedMin);
+    EXPECT_EQ(a.storedMax, b.storedMax);
+    openvdb::FloatGrid::Ptr ga = grid(dir + "/raw.vdb"), gb = grid(dir + "/npy.vdb");
+    EXPECT_EQ(ga->background(), -50.0f);
+    EXPECT_EQ(gb->background(), -50.0f);
+    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(3, 4, 130))) << "the NaN became the background";
+    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(128, 100, 70))) << "the core above the threshold too";
+    EXPECT_EQ(ga->tree().getValue(openvdb::Coord(128, 100, 70)), -50.0f);
+    EXPECT_EQ(ga->tree().getValue(openvdb::Coord(3, 4, 130)), -50.0f);
+    auto acc = gb->getConstAccessor();
+    for (auto it = ga->cbeginValueOn(); it; ++it) {
+        ASSERT_TRUE(acc.isValueOn(it.getCoord())) << it.getCoord();
+        ASSERT_EQ(*it, acc.getValue(it.getCoord())) << it.getCoord();
+    }
+    // Every value of the box reads the same in both, active or not.
+    auto aa = ga->getConstAccessor();
+    for (int k = 0; k < NZ; k += 7)
+        for (int j = 0; j < NY; j += 5)
+            for (int i = 0; i < NX; i += 3)
+                ASSERT_EQ(aa.getValue(openvdb::Coord(i, j, k)), acc.getValue(openvdb::Coord(i, j, k))) << i << "," << j << "," << k;
+}
+
 TEST(Streaming, NonFiniteInALaterSlabNamesItsVoxel)
 {
     const std::string dir = testsupport::tempDir("streaming_nan");
