@@ -21,10 +21,15 @@
 #include <openvdb/points/PointConversion.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/GridInfo.h>
+#include <splinevdb/write/Convert.h>
+#include <splinevdb/write/ImageWriter.h>
 
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <tuple>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -498,4 +503,372 @@ TEST(BadInputs, DeeplyNestedJsonIsRefused)
     expectCleanFailure(cli() + " render -q " + q(vdb) + " " + q(dir + "/out.png") + " --res 16x16 --mode dvr --tf " +
                            q(dir + "/tf_deep.json"),
                        "tf_deep.json", dir + "/out.png");
+}
+
+
+// ---- Cases found on real files (nibabel's test data, CT volumes) ------------------------------
+
+namespace {
+
+/// The first float grid of a .vdb file and the file's metadata.
+struct Converted {
+    openvdb::FloatGrid::Ptr grid;
+    openvdb::MetaMap::Ptr meta;
+};
+
+Converted readConverted(const std::string& path)
+{
+    splinevdb::VdbFileContents c = splinevdb::readVdbFile(path);
+    Converted out;
+    out.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids.at(0));
+    out.meta = c.metadata;
+    return out;
+}
+
+/// Float32 little-endian bytes of @a v.
+std::string floatBytes(const std::vector<float>& v)
+{
+    std::string s(v.size() * 4, '\0');
+    std::memcpy(&s[0], v.data(), s.size());
+    return s;
+}
+
+/// Number of "splinevdb: warning" lines in @a err.
+int warnings(const std::string& err)
+{
+    int n = 0;
+    for (std::size_t p = err.find("splinevdb: warning"); p != std::string::npos; p = err.find("splinevdb: warning", p + 1)) ++n;
+    return n;
+}
+
+} // namespace
+
+// libnifti's nifti_image_load replaces NaN and Inf floats by 0: the reader reads the data itself so
+// that the --nan policy sees them.
+TEST(BadInputs, NiftiNonFiniteValuesReachTheNanPolicy)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_nifti_nan");
+    std::vector<float> v(24);
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = float(i) + 1.0f;
+    v[5] = std::numeric_limits<float>::quiet_NaN();
+    v[7] = std::numeric_limits<float>::infinity();
+    const std::string nii = nifti1(4, 3, 2, floatBytes(v));
+    put(dir + "/nan.nii", nii);
+    put(dir + "/nan.nii.gz", deflate(nii, true));
+    for (const std::string name : {"nan.nii", "nan.nii.gz"}) {
+        SCOPED_TRACE(name);
+        std::remove((dir + "/out.vdb").c_str());
+        const std::string in = q(dir + "/" + name);
+        expectCleanFailure(cli() + " convert -q " + in + " " + q(dir + "/out.vdb"), name, dir + "/out.vdb");
+        auto r = testsupport::run(cli() + " convert -q " + in + " " + q(dir + "/out.vdb"));
+        EXPECT_TRUE(contains(r.err, "2 non-finite samples")) << r.err;
+        EXPECT_TRUE(contains(r.err, "(1,1,0)")) << r.err; // index 5 of a 4 x 3 x 2 volume
+        for (const std::string policy : {"zero", "background"}) {
+            r = testsupport::run(cli() + " convert -q " + in + " " + q(dir + "/out.vdb") + " --nan " + policy
+                                 + " --background 100");
+            ASSERT_EQ(r.exitCode, 0) << r.err;
+            const Converted c = readConverted(dir + "/out.vdb");
+            EXPECT_EQ(c.meta->metaValue<openvdb::Int64>(splinevdb::filemeta::kNonFinite), 2);
+            auto acc = c.grid->getConstAccessor();
+            const float want = policy == "zero" ? 0.0f : 100.0f;
+            EXPECT_EQ(acc.getValue(openvdb::Coord(1, 1, 0)), want);
+            EXPECT_EQ(acc.getValue(openvdb::Coord(3, 1, 0)), want);
+            EXPECT_EQ(acc.isValueOn(openvdb::Coord(1, 1, 0)), policy == "zero");
+            EXPECT_EQ(acc.getValue(openvdb::Coord(2, 1, 0)), 7.0f); // the finite neighbours are read as they are
+        }
+    }
+    // nibabel's test file with 153 NaN
+    const std::string real = "/usr/lib/python3/dist-packages/nibabel/tests/data/resampled_anat_moved.nii";
+    if (!fs::exists(real)) GTEST_SKIP() << real << " is absent (Debian package python3-nibabel): skipped";
+    auto r = testsupport::run(cli() + " convert -q " + q(real) + " " + q(dir + "/real.vdb"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_TRUE(contains(r.err, "153 non-finite samples")) << r.err;
+    EXPECT_FALSE(testsupport::exists(dir + "/real.vdb"));
+    r = testsupport::run(cli() + " convert -q " + q(real) + " " + q(dir + "/real.vdb") + " --nan background");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(readConverted(dir + "/real.vdb").meta->metaValue<openvdb::Int64>(splinevdb::filemeta::kNonFinite), 153);
+}
+
+// Analyze 7.5 (.hdr/.img without the NIfTI magic): labelled "analyze" and placed as nibabel places it
+// (x flipped, pixdim, the SPM originator or else the centre).
+TEST(BadInputs, AnalyzePairsArePlacedAsNibabelPlacesThem)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,nibabel");
+    const std::string dir = testsupport::tempDir("bad_inputs_analyze");
+    const std::string debian = "/usr/lib/python3/dist-packages/nibabel/tests/data/analyze.hdr";
+    std::ofstream(dir + "/make.py") <<
+        "import nibabel as nib, numpy as np, shutil, os, sys\n"
+        "d = sys.argv[1]\n"
+        "rng = np.random.default_rng(3)\n"
+        "a = rng.integers(-300, 300, size=(7, 6, 5)).astype(np.int16)\n"
+        "img = nib.AnalyzeImage(a, np.diag([1.5, 2.0, 3.0, 1.0]))\n"
+        "nib.save(img, d + '/plain.hdr')\n"
+        "s = nib.Spm99AnalyzeImage(a, None)\n"
+        "s.header.set_zooms((1.5, 2.0, 3.0))\n"
+        "s.header['origin'][:3] = [2, 5, 4]\n"
+        "nib.save(s, d + '/spm.img')\n"
+        "names = ['plain', 'spm']\n"
+        "if os.path.exists('" + debian + "'):\n"
+        "    shutil.copy('" + debian + "', d + '/debian.hdr')\n"
+        "    h = nib.load(d + '/debian.hdr').header\n"
+        "    n = int(np.prod(h.get_data_shape())) * h.get_data_dtype().itemsize\n"
+        "    open(d + '/debian.img', 'wb').write(rng.integers(0, 255, n, dtype=np.uint8).tobytes())\n"
+        "    names.append('debian')\n"
+        "for n in names:\n"
+        "    im = nib.load(d + '/' + n + '.hdr')\n"
+        // nibabel's proxy scales the Debian header's uint8 data by 1715.04 although the header's
+        // get_slope_inter() reports none (scl_slope NaN, no gl/cal range): compare its stored values.
+        "    v = (im.dataobj.get_unscaled() if n == 'debian' else np.asanyarray(im.dataobj)).reshape(im.shape[:3])\n"
+        "    A = im.affine\n"
+        "    print(n, ' '.join('%.9g' % x for x in A[:3, :].ravel()), '%.9g' % v[1, 2, 3], '%.9g' % v[-1, -1, -1])\n";
+    const auto made = testsupport::run(py + " " + q(dir + "/make.py") + " " + q(dir));
+    ASSERT_EQ(made.exitCode, 0) << made.err;
+    std::istringstream lines(made.out);
+    std::string name;
+    int files = 0;
+    while (lines >> name) {
+        SCOPED_TRACE(name);
+        double A[12], v123, vlast;
+        for (double& x : A) lines >> x;
+        lines >> v123 >> vlast;
+        ++files;
+        const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/" + name + ".hdr") + " " + q(dir + "/" + name + ".vdb"));
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const Converted c = readConverted(dir + "/" + name + ".vdb");
+        EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kSourceFormat), "analyze");
+        EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kWorld), "RAS");
+        const openvdb::Vec3i dims = c.meta->metaValue<openvdb::Vec3i>(splinevdb::filemeta::kSourceDims);
+        for (int corner = 0; corner < 8; ++corner) {
+            const openvdb::Vec3d ijk((corner & 1) ? dims[0] - 1 : 0, (corner & 2) ? dims[1] - 1 : 0, (corner & 4) ? dims[2] - 1 : 0);
+            const openvdb::Vec3d w = c.grid->indexToWorld(ijk);
+            for (int row = 0; row < 3; ++row) {
+                const double nib = A[4 * row] * ijk[0] + A[4 * row + 1] * ijk[1] + A[4 * row + 2] * ijk[2] + A[4 * row + 3];
+                EXPECT_NEAR(w[row], nib, 1e-4) << "voxel " << ijk << " axis " << row;
+            }
+        }
+        auto acc = c.grid->getConstAccessor();
+        EXPECT_EQ(acc.getValue(openvdb::Coord(1, 2, 3)), float(v123));
+        EXPECT_EQ(acc.getValue(openvdb::Coord(dims[0] - 1, dims[1] - 1, dims[2] - 1)), float(vlast));
+    }
+    EXPECT_GE(files, 2);
+    if (!fs::exists(debian)) GTEST_SKIP() << debian << " is absent (Debian package python3-nibabel): checked the generated pairs only";
+}
+
+// The message for a name of no known format lists the formats, DICOM directories, .npz and TIFF included.
+TEST(BadInputs, UnknownFormatListsTheKnownOnes)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_format");
+    put(dir + "/volume.xyz", floats(24));
+    expectCleanFailure(cli() + " convert -q " + q(dir + "/volume.xyz") + " " + q(dir + "/out.vdb"), "volume.xyz",
+                       dir + "/out.vdb");
+    const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/volume.xyz") + " " + q(dir + "/out.vdb"));
+    for (const char* part : {".npy", ".npz", ".nrrd", ".nii", "Analyze", ".mha", ".tif", "DICOM", "raw", "--format"})
+        EXPECT_TRUE(contains(r.err, part)) << part << ": " << r.err;
+}
+
+// `sample`: a point outside the VDB index range is reported with its source and line, as a malformed line is.
+TEST(BadInputs, SamplePointOutOfRangeNamesTheLine)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_sample_range");
+    const std::string vdb = validVdb(dir);
+    auto r = testsupport::run(cli() + " sample " + q(vdb) + " --filter trilinear", "1 2 3\n# a comment\n\n4e12 0 0\n");
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_EQ(r.err.rfind("splinevdb: <stdin>: line 4: ", 0), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    put(dir + "/points.txt", "0 0 0\n1 1 1\n0 -3e15 0\n");
+    r = testsupport::run(cli() + " sample " + q(vdb) + " --space world --points " + q(dir + "/points.txt"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_EQ(r.err.rfind("splinevdb: " + dir + "/points.txt: line 3: ", 0), 0u) << r.err;
+}
+
+// The metadata's value range is the range of the grid as stored (after --rescale, --threshold,
+// --normalize, --invert, and of a level set), the input's range is kept beside it, and the transform
+// chain names every step.
+TEST(BadInputs, MetadataValueRangeIsTheStoredGrids)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_meta_range");
+    std::vector<float> v(16 * 16 * 16);
+    for (int k = 0; k < 16; ++k)
+        for (int j = 0; j < 16; ++j)
+            for (int i = 0; i < 16; ++i) {
+                const double r = std::sqrt(double((i - 8) * (i - 8) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
+                v[std::size_t(i + 16 * (j + 16 * k))] = float(std::max(0.0, 200.0 - 25.0 * r)); // 0 .. 200
+            }
+    put(dir + "/ball.raw", floatBytes(v));
+    struct Case { std::string options; double lo, hi; std::string chain; };
+    const std::vector<Case> cases = {
+        {"", 0, 200, ""},
+        {"--rescale 2,10", 0, 410, "rescale 2,10"}, // 10 .. 410 and the background 0
+        {"--threshold 50,150", 0, 150, "threshold 50,150"}, // outside: the background 0
+        {"--normalize", 0, 1, "normalize 0,200"},
+        {"--invert", 0, 200, "invert 200-v"},
+        {"--rescale -1,0", -200, 0, "rescale -1,0"},
+        {"--class levelset --iso 100 --band 3", -3, 3, "levelset 100,3"},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.options);
+        const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/ball.raw") + " " + q(dir + "/out.vdb")
+                                        + " --dims 16,16,16 --type f32 " + c.options);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const Converted got = readConverted(dir + "/out.vdb");
+        const double lo = got.meta->metaValue<double>(splinevdb::filemeta::kValueMin);
+        const double hi = got.meta->metaValue<double>(splinevdb::filemeta::kValueMax);
+        EXPECT_NEAR(lo, c.lo, 1e-6);
+        EXPECT_NEAR(hi, c.hi, 1e-6);
+        // Against the grid itself: its active values and its background (level sets: +-background).
+        double glo = got.grid->background(), ghi = glo;
+        if (got.grid->getGridClass() == openvdb::GRID_LEVEL_SET) glo = -ghi;
+        for (auto it = got.grid->cbeginValueOn(); it; ++it) glo = std::min(glo, double(*it)), ghi = std::max(ghi, double(*it));
+        EXPECT_EQ(lo, glo);
+        EXPECT_EQ(hi, ghi);
+        EXPECT_EQ(got.meta->metaValue<double>(splinevdb::filemeta::kSourceValueMin), 0.0);
+        EXPECT_EQ(got.meta->metaValue<double>(splinevdb::filemeta::kSourceValueMax), 200.0);
+        const auto chain = got.meta->getMetadata<openvdb::StringMetadata>(splinevdb::filemeta::kValueTransform);
+        EXPECT_EQ(chain ? chain->value() : std::string(), c.chain);
+        EXPECT_EQ(got.meta->metaValue<double>(splinevdb::filemeta::kBackground), double(got.grid->background()));
+    }
+}
+
+// CT in Hounsfield units: the default background is the air/padding value of the volume's faces, not
+// 0 (water, inside CT's range), so MIP, DVR and an iso surface between air and tissue need no option;
+// a background inside the data's range makes render warn, once.
+TEST(BadInputs, CtInHounsfieldUnitsGetsItsAirAsBackground)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_ct_background");
+    const int n = 48;
+    std::vector<std::int16_t> ct(std::size_t(n) * n * n);
+    std::uint32_t seed = 1;
+    for (int k = 0; k < n; ++k)
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                seed = seed * 1664525u + 1013904223u;
+                const int noise = int(seed >> 28) - 8;
+                const double r = std::sqrt(double((i - 24) * (i - 24) + (j - 24) * (j - 24)));
+                const double b = std::sqrt(double((i - 24) * (i - 24) + (j - 24) * (j - 24) + (k - 24) * (k - 24)));
+                std::int16_t hu = -1024;                                    // outside the scanned field
+                if (r < 22) hu = std::int16_t(-1000 + noise);               // air
+                if (r < 16 && k > 4 && k < n - 5) hu = std::int16_t(40 + noise); // soft tissue
+                if (b < 6) hu = 1000;                                       // bone
+                ct[std::size_t(i + n * (j + n * k))] = hu;
+            }
+    std::string bytes(ct.size() * 2, '\0');
+    std::memcpy(&bytes[0], ct.data(), bytes.size());
+    put(dir + "/ct.raw", bytes);
+    const std::string conv = cli() + " convert " + q(dir + "/ct.raw") + " --dims 48,48,48 --type i16 ";
+    auto r = testsupport::run(conv + q(dir + "/ct.vdb"));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(contains(r.err, "background -1024")) << "convert reports the background it chose: " << r.err;
+    Converted c = readConverted(dir + "/ct.vdb");
+    EXPECT_EQ(c.grid->background(), -1024.0f);
+    EXPECT_EQ(c.meta->metaValue<double>(splinevdb::filemeta::kBackground), -1024.0);
+    EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), "boundary");
+    r = testsupport::run(conv + "-q " + q(dir + "/ct0.vdb") + " --background 0");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+    EXPECT_EQ(readConverted(dir + "/ct0.vdb").meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), "given");
+
+    const std::string render = cli() + " render -q --aov alpha --res 48x48 ";
+    auto cover = [](const std::string& png) {
+        const splinevdb::RenderImage img = splinevdb::readImageRGBA(png);
+        std::size_t on = 0;
+        for (std::size_t i = 3; i < img.rgba.size(); i += 4) on += img.rgba[i] > 0.5f;
+        return double(on) / double(img.rgba.size() / 4);
+    };
+    for (const std::string mode : {"mip", "dvr", "iso --iso -500"}) {
+        SCOPED_TRACE(mode);
+        r = testsupport::run(render + q(dir + "/ct.vdb") + " " + q(dir + "/ct.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 0) << r.err;
+        r = testsupport::run(render + q(dir + "/ct0.vdb") + " " + q(dir + "/ct0.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 1) << r.err;
+        EXPECT_TRUE(contains(r.err, "background 0 lies inside")) << r.err;
+    }
+    // The iso surface between air and tissue, seen along z in a 60-unit orthographic view: with the air
+    // background it is the body, a disc of radius 16 (pi 16^2 / 60^2 = 0.223 of the image); with 0
+    // outside the volume it is the volume's 48 x 48 face (0.64).
+    const std::string view = " --mode iso --iso -500 --camera ortho --eye 23.5,23.5,300 --lookat 23.5,23.5,23.5 --frame 60";
+    r = testsupport::run(render + q(dir + "/ct.vdb") + " " + q(dir + "/ct.png") + view);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(render + q(dir + "/ct0.vdb") + " " + q(dir + "/ct0.png") + view);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const double body = cover(dir + "/ct.png"), box = cover(dir + "/ct0.png");
+    EXPECT_NEAR(body, 0.223, 0.03) << "the iso surface at -500 shows the body";
+    EXPECT_NEAR(box, 0.64, 0.05) << "with the background 0 it is the volume's box";
+}
+
+// Data that do not go below 0 keep the background 0; data that do, without a dominant face value, get
+// their minimum.
+TEST(BadInputs, DefaultBackgroundRule)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_background_rule");
+    std::vector<float> pos(8 * 8 * 8), ramp(8 * 8 * 8);
+    for (std::size_t i = 0; i < pos.size(); ++i) pos[i] = float(i % 7), ramp[i] = float(i) - 100.0f;
+    put(dir + "/pos.raw", floatBytes(pos));
+    put(dir + "/ramp.raw", floatBytes(ramp));
+    for (const auto& [name, bg, rule] : {std::make_tuple(std::string("pos"), 0.0f, std::string("zero")),
+                                         std::make_tuple(std::string("ramp"), -100.0f, std::string("minimum"))}) {
+        SCOPED_TRACE(name);
+        const auto r = testsupport::run(cli() + " convert -q " + q(dir + "/" + name + ".raw") + " " + q(dir + "/" + name + ".vdb")
+                                        + " --dims 8,8,8 --type f32");
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(r.err, "") << "-q";
+        const Converted c = readConverted(dir + "/" + name + ".vdb");
+        EXPECT_EQ(c.grid->background(), bg);
+        EXPECT_EQ(c.meta->metaValue<std::string>(splinevdb::filemeta::kBackgroundRule), rule);
+        EXPECT_EQ(c.grid->activeVoxelCount(), openvdb::Index64(std::count_if(
+            (name == "pos" ? pos : ramp).begin(), (name == "pos" ? pos : ramp).end(), [&](float x) { return x != bg; })));
+    }
+}
+
+// iso, dvr and mip frame the same box, so a small volume appears at the same size in every mode; an
+// iso value outside the data and a grid without active voxels warn instead of rendering a blank image silently.
+TEST(BadInputs, SmallVolumesFrameTheSameBoxInEveryMode)
+{
+    const std::string dir = testsupport::tempDir("bad_inputs_small_frame");
+    std::vector<float> v(5 * 5 * 5);
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = 10.0f + float(i % 5); // 10 .. 14 along x
+    put(dir + "/small.raw", floatBytes(v));
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/small.raw") + " " + q(dir + "/small.vdb") + " --dims 5,5,5 --type f32");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    /// Width in pixels of the rows/columns holding pixels of alpha > 0.05.
+    auto extent = [](const std::string& png) {
+        const splinevdb::RenderImage img = splinevdb::readImageRGBA(png);
+        int x0 = img.width, x1 = -1;
+        for (int y = 0; y < img.height; ++y)
+            for (int x = 0; x < img.width; ++x)
+                if (img.rgba[4 * img.pixel(x, y) + 3] > 0.05f) x0 = std::min(x0, x), x1 = std::max(x1, x);
+        return x1 - x0 + 1;
+    };
+    std::vector<int> widths;
+    for (const std::string mode : {"mip", "dvr", "iso --iso 5"}) {
+        SCOPED_TRACE(mode);
+        r = testsupport::run(cli() + " render -q --aov alpha --res 64x64 " + q(dir + "/small.vdb") + " " + q(dir + "/s.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 0) << r.err;
+        widths.push_back(extent(dir + "/s.png"));
+    }
+    // The box of 5 voxels fills about half of the view in every mode (dvr and iso framed the
+    // 24-voxel box of the dilated 8^3 blocks instead, a volume a fifth as wide); the iso surface
+    // of the interpolating spline lies a little outside the voxels' box.
+    EXPECT_GT(widths[0], 25);
+    EXPECT_NEAR(widths[1], widths[0], 2) << "dvr against mip";
+    EXPECT_NEAR(widths[2], widths[0], 0.25 * widths[0]) << "iso against mip";
+
+    r = testsupport::run(cli() + " render -q --aov alpha --res 32x32 " + q(dir + "/small.vdb") + " " + q(dir + "/s.png") + " --mode iso --iso 50");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(warnings(r.err), 1) << r.err;
+    EXPECT_TRUE(contains(r.err, "iso value 50 lies outside")) << r.err;
+    r = testsupport::run(cli() + " render -q --aov alpha --res 32x32 " + q(dir + "/small.vdb") + " " + q(dir + "/s.png") + " --mode iso --iso -1");
+    EXPECT_EQ(warnings(r.err), 1) << "below the values, the background included: " << r.err;
+
+    put(dir + "/one.raw", floatBytes({10.0f}));
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/one.raw") + " " + q(dir + "/one.vdb") + " --dims 1,1,1 --type f32");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    for (const std::string mode : {"mip", "dvr", "iso"}) {
+        SCOPED_TRACE(mode);
+        r = testsupport::run(cli() + " render -q --aov alpha --res 32x32 " + q(dir + "/one.vdb") + " " + q(dir + "/one.png") + " --mode " + mode);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(warnings(r.err), 1) << "a single value renders (nearly) blank, with a warning: " << r.err;
+    }
 }

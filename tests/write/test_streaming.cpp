@@ -71,7 +71,7 @@ TEST(Streaming, RawSlabsEqualTheInMemoryConversion)
                 o->values.threshold = std::make_pair(20.0, 90.0);
                 o->values.normalize = true;
                 o->values.window = std::make_pair(0.0, 100.0);
-                o->grid.background = -1.0f;
+                o->background = -1.0f;
             }
         }
         const ConvertResult a = convertToVdb(dir + "/v.raw", dir + "/raw.vdb", raw);
@@ -94,6 +94,53 @@ TEST(Streaming, RawSlabsEqualTheInMemoryConversion)
                   readVdbFile(dir + "/npy.vdb").metadata->metaValue<std::string>(filemeta::kValueTransform));
         }
     }
+}
+
+// The default background (the values go below 0 here) is chosen after the streamed build and set in
+// place: the grid equals the in-memory path's, which chooses it before building, samples outside the
+// threshold and --nan background replacements included.
+TEST(Streaming, DefaultBackgroundEqualsTheInMemoryConversion)
+{
+    const std::string dir = testsupport::tempDir("streaming_auto_background");
+    writeBoth(dir + "/v.raw", dir + "/v.npy", 130);
+    ConvertOptions raw, npy;
+    raw.read.dims = std::array<std::uint64_t, 3>{{NX, NY, NZ}};
+    raw.read.type = ScalarType::F32;
+    for (ConvertOptions* o : {&raw, &npy}) {
+        o->values.rescale = std::make_pair(1.0, -50.0); // -50 outside the ball, up to 150 inside
+        o->values.threshold = std::make_pair(-60.0, 100.0); // the ball's core (above 100) becomes the background
+        o->grid.nonFinite = NonFinitePolicy::Background;
+        o->grid.tolerance = 0.5f;
+    }
+    const ConvertResult a = convertToVdb(dir + "/v.raw", dir + "/raw.vdb", raw);
+    const ConvertResult b = convertToVdb(dir + "/v.npy", dir + "/npy.vdb", npy);
+    EXPECT_EQ(a.background, -50.0f);
+    EXPECT_EQ(a.backgroundRule, "boundary");
+    EXPECT_EQ(b.background, a.background);
+    EXPECT_EQ(b.backgroundRule, a.backgroundRule);
+    EXPECT_EQ(a.nonFinite, 1u);
+    EXPECT_EQ(a.activeVoxels, b.activeVoxels);
+    EXPECT_GT(a.activeVoxels, 100000u);
+    EXPECT_EQ(a.storedMin, b.storedMin);
+    EXPECT_EQ(a.storedMax, b.storedMax);
+    openvdb::FloatGrid::Ptr ga = grid(dir + "/raw.vdb"), gb = grid(dir + "/npy.vdb");
+    EXPECT_EQ(ga->background(), -50.0f);
+    EXPECT_EQ(gb->background(), -50.0f);
+    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(3, 4, 130))) << "the NaN became the background";
+    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(128, 100, 70))) << "the core above the threshold too";
+    EXPECT_EQ(ga->tree().getValue(openvdb::Coord(128, 100, 70)), -50.0f);
+    EXPECT_EQ(ga->tree().getValue(openvdb::Coord(3, 4, 130)), -50.0f);
+    auto acc = gb->getConstAccessor();
+    for (auto it = ga->cbeginValueOn(); it; ++it) {
+        ASSERT_TRUE(acc.isValueOn(it.getCoord())) << it.getCoord();
+        ASSERT_EQ(*it, acc.getValue(it.getCoord())) << it.getCoord();
+    }
+    // Every value of the box reads the same in both, active or not.
+    auto aa = ga->getConstAccessor();
+    for (int k = 0; k < NZ; k += 7)
+        for (int j = 0; j < NY; j += 5)
+            for (int i = 0; i < NX; i += 3)
+                ASSERT_EQ(aa.getValue(openvdb::Coord(i, j, k)), acc.getValue(openvdb::Coord(i, j, k))) << i << "," << j << "," << k;
 }
 
 TEST(Streaming, NonFiniteInALaterSlabNamesItsVoxel)
@@ -189,7 +236,7 @@ TEST(Streaming, UncompressedNrrdAndMetaImageEqualTheInMemoryConversion)
             if (variant != "plain") {
                 o.read.world = WorldConvention::File;
                 o.read.spacing = openvdb::Vec3d(0.25, 0.5, 4.0);
-                o.grid.background = 3.0f;
+                o.background = 3.0f;
                 o.grid.tolerance = 0.5f;
             }
             Recorder rec;
@@ -199,7 +246,9 @@ TEST(Streaming, UncompressedNrrdAndMetaImageEqualTheInMemoryConversion)
 
             // The in-memory conversion of the same file.
             const DenseVolume vol = readVolume(path, o.read);
-            const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, o.grid);
+            GridOptions go = o.grid;
+            go.background = o.background.value_or(0.0f);
+            const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, go);
             const openvdb::FloatGrid::Ptr got = grid(dir + "/out.vdb");
             EXPECT_EQ(a.dims, vol.dims);
             EXPECT_EQ(a.sourceFormat, vol.sourceFormat);
@@ -258,7 +307,7 @@ TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
         if (variant == "values") {
             o.values.rescale = std::make_pair(0.5, 1.0);
             o.values.threshold = std::make_pair(50.0, 400.0);
-            o.grid.background = -1.0f;
+            o.background = -1.0f;
         }
         Recorder rec;
         const ConvertResult a = convertToVdb(dir + "/s", dir + "/out.vdb", o, &rec);
@@ -267,8 +316,10 @@ TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
         DenseVolume vol = readVolume(dir + "/s", o.read);
         EXPECT_EQ(a.dims, (std::array<std::size_t, 3>{{512, 300, 40}}));
         EXPECT_EQ(a.sourceType, "u16");
-        applyValueOptions(vol, o.values, o.grid.background);
-        const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, o.grid);
+        GridOptions go = o.grid;
+        go.background = o.background.value_or(0.0f);
+        applyValueOptions(vol, o.values, go.background);
+        const openvdb::FloatGrid::Ptr ref = gridFromDense(vol, go);
         const openvdb::FloatGrid::Ptr got = grid(dir + "/out.vdb");
         EXPECT_EQ(got->transform(), ref->transform());
         EXPECT_GT(a.activeVoxels, 100000u);

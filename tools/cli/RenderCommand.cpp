@@ -113,6 +113,9 @@ int runRender(const RenderArgs& a)
         throw;
     }
     progress.end();
+    for (std::size_t w = 0; w < stats.warnings.size(); ++w)
+        if (std::find(stats.warnings.begin(), stats.warnings.begin() + long(w), stats.warnings[w]) == stats.warnings.begin() + long(w))
+            std::cerr << "splinevdb: warning: " << stats.warnings[w] << "\n";
     {
         // render()'s own phases, and what is left of its wall time (framing, set-up, its frees)
         const double whole = clock.sinceLap();
