@@ -6,6 +6,9 @@
 
 #include <openvdb/io/File.h>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <algorithm>
@@ -116,19 +119,37 @@ VdbFileContents readVdbFile(const std::string& path)
         // walk does not know (points, custom) are not read: those grids keep only their metadata
         // and transform (which include the file's voxel count and bounding box statistics).
         // A stored name held twice (only a corrupt file) could load the other grid's tree by name.
+        // Trees are read in parallel, each through its own io::File (a grid's decompression and
+        // allocation run on one thread, so a value grid and its coefficients read side by side).
         std::map<std::string, int> stored;
         for (const auto& g : layout.grids) ++stored[g.storedName];
-        for (const detail::VdbGridLayout& g : layout.grids) {
+        out.grids.resize(layout.grids.size());
+        std::vector<std::size_t> trees;
+        for (std::size_t i = 0; i < layout.grids.size(); ++i) {
+            const detail::VdbGridLayout& g = layout.grids[i];
             const std::string name = openvdb::io::GridDescriptor::nameAsString(g.storedName);
             if (g.treeChecked && stored[g.storedName] == 1) {
-                out.grids.push_back(file.readGrid(name));
+                trees.push_back(i);
             } else {
-                out.grids.push_back(file.readGridMetadata(name));
-                out.grids.back()->insertMeta(kMetaTreeNotLoaded, openvdb::StringMetadata(g.gridType));
+                out.grids[i] = file.readGridMetadata(name);
+                out.grids[i]->insertMeta(kMetaTreeNotLoaded, openvdb::StringMetadata(g.gridType));
             }
         }
         out.metadata = file.getMetadata();
+        auto readTree = [&](std::size_t i, openvdb::io::File& from) {
+            out.grids[i] = from.readGrid(openvdb::io::GridDescriptor::nameAsString(layout.grids[i].storedName));
+        };
+        if (trees.size() == 1) readTree(trees[0], file);
         file.close();
+        if (trees.size() > 1)
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, trees.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                    openvdb::io::File own(path);
+                    own.open(/*delayLoad=*/false);
+                    readTree(trees[k], own);
+                    own.close();
+                }
+            });
     } catch (const Error&) {
         throw;
     } catch (const openvdb::Exception& e) {
