@@ -19,14 +19,15 @@ const DicomPlugin& dicomPlugin()
 
 } // namespace detail
 
-std::vector<std::pair<std::string, std::size_t>> listDicomSeries(const std::string& dir)
+std::vector<std::pair<std::string, std::size_t>> listDicomSeries(const std::string& dir,
+                                                                 std::vector<std::pair<std::string, std::string>>* skipped)
 {
-    return detail::dicomPlugin().listSeries(dir);
+    return detail::dicomPlugin().listSeries(dir, skipped);
 }
 
-DenseVolume readDicomSeries(const std::string& dir, const std::string& seriesUid, openvdb::util::NullInterrupter* interrupter)
+DenseVolume readDicomSeries(const std::string& path, const std::string& seriesUid, openvdb::util::NullInterrupter* interrupter)
 {
-    return detail::dicomPlugin().readSeries(dir, seriesUid, interrupter);
+    return detail::dicomPlugin().readSeries(path, seriesUid, interrupter);
 }
 
 } // namespace splinevdb

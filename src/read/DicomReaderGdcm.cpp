@@ -1,174 +1,748 @@
-// DICOM series via GDCM: a directory of slices, sorted along the slice normal (the DICOM plugin's
-// code, see src/detail/DicomPlugin.h).
+// DICOM via GDCM: a directory of slices sorted along the slice normal, or one multi-frame file
+// (the DICOM plugin's code, see src/detail/DicomPlugin.h).
+//
+// GDCM (as Debian builds it) keeps its assert()s: a malformed data set, or a well-formed one that
+// its image code does not expect (an RT Dose without NumberOfFrames), aborts the process. So every
+// file is first walked here (walkHeader): the element structure down to the last pixel data
+// fragment, and the attributes the volume needs. Only a file whose structure is sound is parsed by
+// gdcm::Reader, and GDCM's image code (ImageReader, ImageHelper) is never used: the geometry comes
+// from the walked attributes, and GDCM only decodes the pixel data (gdcm::Image::GetBuffer) of an
+// image whose size, sample format and pixel data length were checked first.
 #include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/util/Error.h>
 
 #include "../detail/DicomPlugin.h"
 
-#include <gdcmDirectory.h>
+#include <gdcmByteValue.h>
+#include <gdcmDataSet.h>
+#include <gdcmDict.h>
+#include <gdcmDicts.h>
+#include <gdcmGlobal.h>
 #include <gdcmImage.h>
-#include <gdcmImageReader.h>
+#include <gdcmPhotometricInterpretation.h>
 #include <gdcmPixelFormat.h>
-#include <gdcmScanner.h>
+#include <gdcmReader.h>
 #include <gdcmTag.h>
+#include <gdcmTrace.h>
+#include <gdcmTransferSyntax.h>
 
 #include <openvdb/math/Vec3.h>
 
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <sstream>
 
 namespace splinevdb {
 
 namespace {
 
-const gdcm::Tag kSeriesUid(0x0020, 0x000e);
-const gdcm::Tag kSeriesDescription(0x0008, 0x103e);
+namespace fs = std::filesystem;
 
-std::string trimUid(const char* v)
+/// Decoded (encapsulated) pixel data may be at most this much larger than its fragments, plus
+/// kDecodeSlack: above JPEG-LS/JPEG 2000 on smooth images (a few hundred to one), far below a
+/// header claiming gigabytes over a few kilobytes of fragments.
+constexpr std::uint64_t kDecodeRatio = 4096;
+constexpr std::uint64_t kDecodeSlack = std::uint64_t(64) << 20;
+/// Sequences nest at most this deep (real files: 3 or 4).
+constexpr int kMaxDepth = 16;
+
+/// GDCM's warnings and errors go to this stream instead of std::cerr; the last lines explain a
+/// failed decode in the error message.
+std::ostringstream& gdcmLog()
 {
-    std::string s = v ? v : "";
+    static std::ostringstream log;
+    static std::once_flag once;
+    std::call_once(once, [] {
+        gdcm::Trace::SetStream(log);
+        gdcm::Trace::SetWarningStream(log);
+        gdcm::Trace::SetErrorStream(log);
+        gdcm::Trace::SetDebugStream(log);
+        gdcm::Trace::DebugOff();
+        gdcm::Trace::WarningOff();
+    });
+    return log;
+}
+
+/// The last non-empty line GDCM logged since the log was cleared ("" if none).
+std::string lastGdcmMessage()
+{
+    std::istringstream in(gdcmLog().str());
+    std::string line, last;
+    while (std::getline(in, line))
+        if (line.find_first_not_of(" \t\r") != std::string::npos) last = line;
+    return last;
+}
+
+/// A problem found while walking a file's header.
+struct Bad {
+    std::string why;
+};
+
+/// What walkHeader learns of a file.
+struct Header {
+    std::string transferSyntax, sopClass, seriesUid, photometric;
+    bool explicitVr = true, bigEndian = false;
+    std::uint64_t fileSize = 0;
+    unsigned rows = 0, columns = 0, samples = 1, bitsAllocated = 0, bitsStored = 0, highBit = 0, pixelRep = 0;
+    bool hasRows = false, hasColumns = false, hasBitsAllocated = false, hasBitsStored = false, hasHighBit = false;
+    std::optional<std::string> numberOfFrames;
+    std::vector<double> position, orientation, pixelSpacing, gridOffsets;
+    std::optional<double> slope, intercept, doseScaling;
+    bool pixelData = false, floatPixelData = false, encapsulated = false, functionalGroups = false;
+    std::uint64_t pixelBytes = 0; ///< the value length (native) or the fragments' bytes (encapsulated)
+};
+
+std::string tagText(std::uint16_t g, std::uint16_t e)
+{
+    char b[16];
+    std::snprintf(b, sizeof b, "(%04x,%04x)", g, e);
+    return b;
+}
+
+std::string trimValue(std::string s)
+{
     while (!s.empty() && (s.back() == ' ' || s.back() == '\0')) s.pop_back();
-    return s;
+    std::size_t a = 0;
+    while (a < s.size() && s[a] == ' ') ++a;
+    return s.substr(a);
 }
 
-std::map<std::string, std::vector<std::string>> scanSeries(const std::string& dir)
+/// A DS/IS value ("1.5\2\-3"): its numbers; throws Bad when one is not a finite number.
+std::vector<double> numbers(const std::string& value, const char* name)
 {
-    std::error_code ec;
-    if (!std::filesystem::is_directory(dir, ec)) throw Error(dir, "is not a directory: expected a directory of DICOM slices");
-    gdcm::Directory d;
-    d.Load(dir, false);
-    gdcm::Scanner scanner;
-    scanner.AddTag(kSeriesUid);
-    if (!scanner.Scan(d.GetFilenames())) throw Error(dir, "cannot scan the directory for DICOM files");
-    std::map<std::string, std::vector<std::string>> series;
-    for (const std::string& f : d.GetFilenames()) {
-        if (!scanner.IsKey(f.c_str())) continue;
-        const char* uid = scanner.GetValue(f.c_str(), kSeriesUid);
-        if (!uid) continue;
-        series[trimUid(uid)].push_back(f);
+    std::vector<double> out;
+    std::string v = trimValue(value);
+    if (v.empty()) return out;
+    std::size_t start = 0;
+    while (true) {
+        const std::size_t end = v.find('\\', start);
+        const std::string item = trimValue(v.substr(start, end == std::string::npos ? std::string::npos : end - start));
+        char* stop = nullptr;
+        const double x = std::strtod(item.c_str(), &stop);
+        if (item.empty() || stop != item.c_str() + item.size() || !std::isfinite(x))
+            throw Bad{std::string(name) + " '" + value + "' is not a list of numbers"};
+        out.push_back(x);
+        if (end == std::string::npos) break;
+        start = end + 1;
     }
-    if (series.empty()) throw Error(dir, "holds no DICOM image files: expected a directory of DICOM slices");
-    return series;
-}
-
-} // namespace
-
-namespace detail {
-
-std::vector<std::pair<std::string, std::size_t>> gdcmListDicomSeries(const std::string& dir)
-{
-    std::vector<std::pair<std::string, std::size_t>> out;
-    for (const auto& s : scanSeries(dir)) out.emplace_back(s.first, s.second.size());
     return out;
 }
 
-DenseVolume gdcmReadDicomSeries(const std::string& dir, const std::string& seriesUid,
-                                openvdb::util::NullInterrupter* interrupter)
+bool longLengthVr(const char* vr)
 {
-    const auto series = scanSeries(dir);
-    std::string list;
-    for (const auto& s : series) list += "\n  " + s.first + " (" + std::to_string(s.second.size()) + " files)";
-    const std::vector<std::string>* files = nullptr;
-    if (seriesUid.empty()) {
-        if (series.size() > 1)
-            throw Error(dir, "holds " + std::to_string(series.size()) + " DICOM series: expected --series UID, one of:" + list);
-        files = &series.begin()->second;
-    } else {
-        auto it = series.find(seriesUid);
-        if (it == series.end()) throw Error(dir, "has no DICOM series " + seriesUid + ": expected one of:" + list);
-        files = &it->second;
+    static const char* const kLong[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
+    for (const char* l : kLong)
+        if (vr[0] == l[0] && vr[1] == l[1]) return true;
+    return false;
+}
+
+bool knownVr(const char* vr)
+{
+    static const char* const kAll[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FD", "FL", "IS", "LO", "LT",
+                                       "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ", "SS", "ST",
+                                       "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
+    for (const char* l : kAll)
+        if (vr[0] == l[0] && vr[1] == l[1]) return true;
+    return false;
+}
+
+/// Walks the element structure of one file without trusting any length: each element, item and
+/// fragment must lie inside its parent, sequences nest at most kMaxDepth deep, and the values the
+/// volume needs are read (at most a few kilobytes each).
+class Walker {
+public:
+    Walker(std::istream& in, std::uint64_t size) : in_(in), size_(size) {}
+
+    Header run()
+    {
+        h_.fileSize = size_;
+        std::uint64_t pos = 0;
+        char head[132];
+        if (size_ >= 132 && read(0, head, 132) && std::memcmp(head + 128, "DICM", 4) == 0) pos = 132;
+        // File meta information: explicit VR little endian, group 0002.
+        bool meta = false;
+        while (pos + 8 <= size_) {
+            unsigned char t[4];
+            readAt(pos, t, 4);
+            const std::uint16_t g = std::uint16_t(t[0] | t[1] << 8);
+            if (g != 0x0002) break;
+            meta = true;
+            explicit_ = true, big_ = false;
+            pos = element(pos, size_, 0, true);
+        }
+        if (pos == 132 && !meta) throw Bad{"has the DICM marker but no file meta information (group 0002)"};
+        if (meta) {
+            const std::string ts = h_.transferSyntax;
+            if (ts.empty()) throw Bad{"has no TransferSyntaxUID (0002,0010)"};
+            if (ts == "1.2.840.10008.1.2") explicit_ = false, big_ = false;
+            else if (ts == "1.2.840.10008.1.2.2") explicit_ = true, big_ = true;
+            else if (ts == "1.2.840.10008.1.2.1.99")
+                throw Bad{"uses the deflated transfer syntax 1.2.840.10008.1.2.1.99: not supported"};
+            else explicit_ = true, big_ = false;
+        } else {
+            guessSyntax(pos);
+            h_.transferSyntax = !explicit_ ? "1.2.840.10008.1.2" : big_ ? "1.2.840.10008.1.2.2" : "1.2.840.10008.1.2.1";
+        }
+        h_.explicitVr = explicit_, h_.bigEndian = big_;
+        if (pos >= size_) throw Bad{"holds no data set after its file meta information"};
+        dataset(pos, size_, 0, false);
+        return h_;
     }
 
+private:
+    std::istream& in_;
+    std::uint64_t size_;
+    bool explicit_ = true, big_ = false;
+    Header h_;
+
+    bool read(std::uint64_t at, char* out, std::size_t n)
+    {
+        in_.clear();
+        in_.seekg(std::streamoff(at));
+        in_.read(out, std::streamsize(n));
+        return std::size_t(in_.gcount()) == n;
+    }
+    void readAt(std::uint64_t at, unsigned char* out, std::size_t n)
+    {
+        if (at + n > size_ || !read(at, reinterpret_cast<char*>(out), n))
+            throw Bad{"ends inside an element header at byte " + std::to_string(at)};
+    }
+    std::uint16_t u16(const unsigned char* p, bool big) const { return big ? std::uint16_t(p[0] << 8 | p[1]) : std::uint16_t(p[1] << 8 | p[0]); }
+    std::uint32_t u32(const unsigned char* p, bool big) const
+    {
+        return big ? std::uint32_t(p[0]) << 24 | std::uint32_t(p[1]) << 16 | std::uint32_t(p[2]) << 8 | p[3]
+                   : std::uint32_t(p[3]) << 24 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[1]) << 8 | p[0];
+    }
+
+    /// No file meta: tell implicit from explicit VR and the byte order from the first element.
+    void guessSyntax(std::uint64_t pos)
+    {
+        unsigned char t[6];
+        readAt(pos, t, 6);
+        const bool little = t[1] == 0 && t[0] != 0; // groups of a data set start below 0x0100 (0008, 0010...)
+        const bool big = t[0] == 0 && t[1] != 0;
+        if (!little && !big) throw Bad{"is not a DICOM file (no DICM marker and no recognisable first element)"};
+        const char vr[2] = {char(t[4]), char(t[5])};
+        explicit_ = std::isupper((unsigned char)vr[0]) && std::isupper((unsigned char)vr[1]) && knownVr(vr);
+        big_ = big;
+        if (big_ && !explicit_) throw Bad{"is implicit VR big endian: not a DICOM transfer syntax"};
+    }
+
+    /// The data set in [pos, end): elements until end (or an item delimiter in an undefined-length item).
+    std::uint64_t dataset(std::uint64_t pos, std::uint64_t end, int depth, bool inItem)
+    {
+        while (pos < end) {
+            if (pos + 8 > end) throw Bad{"has " + std::to_string(end - pos) + " stray bytes at byte " + std::to_string(pos)};
+            unsigned char t[8];
+            readAt(pos, t, 8);
+            const std::uint16_t g = u16(t, big_), e = u16(t + 2, big_);
+            if (g == 0xfffe) {
+                if (inItem && e == 0xe00d) return pos + 8;
+                throw Bad{"has a misplaced item tag " + tagText(g, e) + " at byte " + std::to_string(pos)};
+            }
+            pos = element(pos, end, depth, false);
+        }
+        if (inItem && end == size_) throw Bad{"ends inside a sequence item"};
+        return pos;
+    }
+
+    /// One element at @a pos inside a parent ending at @a end; returns the position after it.
+    std::uint64_t element(std::uint64_t pos, std::uint64_t end, int depth, bool meta)
+    {
+        unsigned char t[12];
+        readAt(pos, t, 8);
+        const bool big = meta ? false : big_;
+        const bool expl = meta ? true : explicit_;
+        const std::uint16_t g = u16(t, big), e = u16(t + 2, big);
+        char vr[3] = {0, 0, 0};
+        std::uint64_t len;
+        std::uint64_t value;
+        if (expl) {
+            vr[0] = char(t[4]), vr[1] = char(t[5]);
+            if (!knownVr(vr))
+                throw Bad{"element " + tagText(g, e) + " at byte " + std::to_string(pos) + " has an invalid VR"};
+            if (longLengthVr(vr)) {
+                readAt(pos, t, 12);
+                len = u32(t + 8, big);
+                value = pos + 12;
+            } else {
+                len = u16(t + 6, big);
+                value = pos + 8;
+            }
+        } else {
+            len = u32(t + 4, big);
+            value = pos + 8;
+            const gdcm::DictEntry& de = gdcm::Global::GetInstance().GetDicts().GetDictEntry(gdcm::Tag(g, e));
+            // Implicit VR: a sequence by the dictionary, or any undefined length but the pixel data's.
+            if (de.GetVR() == gdcm::VR::SQ || (len == 0xffffffffu && !(g == 0x7fe0 && e == 0x0010)))
+                vr[0] = 'S', vr[1] = 'Q';
+        }
+        const bool undefined = len == 0xffffffffu;
+        const bool isPixelData = g == 0x7fe0 && e == 0x0010 && depth == 0;
+        const bool sq = vr[0] == 'S' && vr[1] == 'Q';
+        const bool un = vr[0] == 'U' && vr[1] == 'N';
+        if (undefined && !sq && !un && !isPixelData)
+            throw Bad{"element " + tagText(g, e) + " at byte " + std::to_string(pos) + " has an undefined length"};
+        if (!undefined && value + len > end)
+            throw Bad{"element " + tagText(g, e) + " at byte " + std::to_string(pos) + " claims " + std::to_string(len) +
+                      " bytes, past the end of " + (end == size_ ? "the file" : "its sequence item") +
+                      " (the file is truncated or corrupt)"};
+        if (depth == 0 && !meta && (g == 0x5200 && (e == 0x9229 || e == 0x9230))) h_.functionalGroups = true;
+        if (isPixelData) return pixelData(pos, value, len, end, vr);
+        if (g == 0x7fe0 && (e == 0x0008 || e == 0x0009) && depth == 0) h_.floatPixelData = true;
+        if (sq || (un && undefined)) {
+            if (depth + 1 > kMaxDepth) throw Bad{"nests sequences more than " + std::to_string(kMaxDepth) + " deep"};
+            // An undefined-length UN is a sequence in implicit VR little endian.
+            const bool saveExplicit = explicit_, saveBig = big_;
+            if (un) explicit_ = false, big_ = false;
+            const std::uint64_t after = sequence(value, undefined ? end : value + len, undefined, depth + 1);
+            explicit_ = saveExplicit, big_ = saveBig;
+            return after;
+        }
+        if (depth == 0 || meta) take(g, e, value, len, big);
+        return value + len;
+    }
+
+    /// Items of a sequence whose value starts at @a pos; returns the position after it.
+    std::uint64_t sequence(std::uint64_t pos, std::uint64_t end, bool undefined, int depth)
+    {
+        while (pos < end) {
+            unsigned char t[8];
+            readAt(pos, t, 8);
+            if (pos + 8 > end) throw Bad{"ends inside a sequence at byte " + std::to_string(pos)};
+            const std::uint16_t g = u16(t, big_), e = u16(t + 2, big_);
+            const std::uint32_t len = u32(t + 4, big_);
+            if (g == 0xfffe && e == 0xe0dd && undefined) return pos + 8;
+            if (g != 0xfffe || e != 0xe000)
+                throw Bad{"has " + tagText(g, e) + " where a sequence item was expected at byte " + std::to_string(pos)};
+            if (len == 0xffffffffu) {
+                pos = dataset(pos + 8, end, depth, true);
+            } else {
+                if (pos + 8 + len > end) throw Bad{"has a sequence item past the end of its sequence at byte " + std::to_string(pos)};
+                dataset(pos + 8, pos + 8 + len, depth, false);
+                pos += 8 + std::uint64_t(len);
+            }
+        }
+        if (undefined) throw Bad{"ends inside a sequence (no sequence delimiter)"};
+        return pos;
+    }
+
+    std::uint64_t pixelData(std::uint64_t pos, std::uint64_t value, std::uint64_t len, std::uint64_t end, const char* vr)
+    {
+        h_.pixelData = true;
+        if (len != 0xffffffffu) {
+            h_.pixelBytes = len;
+            return value + len;
+        }
+        if (vr[0] && !(vr[0] == 'O' && (vr[1] == 'B' || vr[1] == 'W')))
+            throw Bad{"has encapsulated pixel data of VR " + std::string(vr) + ": expected OB"};
+        h_.encapsulated = true;
+        // Items: the basic offset table, then the fragments, then a sequence delimiter.
+        std::uint64_t p = value;
+        std::size_t items = 0;
+        while (true) {
+            unsigned char t[8];
+            if (p + 8 > end) throw Bad{"pixel data ends without a sequence delimiter (the file is truncated)"};
+            readAt(p, t, 8);
+            const std::uint16_t g = u16(t, big_), e = u16(t + 2, big_);
+            const std::uint32_t l = u32(t + 4, big_);
+            if (g == 0xfffe && e == 0xe0dd) return p + 8;
+            if (g != 0xfffe || e != 0xe000 || l == 0xffffffffu)
+                throw Bad{"has " + tagText(g, e) + " where a pixel data fragment was expected at byte " + std::to_string(p)};
+            if (p + 8 + l > end)
+                throw Bad{"pixel data fragment at byte " + std::to_string(p) + " claims " + std::to_string(l) +
+                          " bytes, past the end of the file (the file is truncated)"};
+            if (items++ > 0) h_.pixelBytes += l;
+            p += 8 + std::uint64_t(l);
+        }
+        (void)pos;
+    }
+
+    /// The top-level values the volume needs.
+    void take(std::uint16_t g, std::uint16_t e, std::uint64_t value, std::uint64_t len, bool big)
+    {
+        const std::uint32_t key = std::uint32_t(g) << 16 | e;
+        auto text = [&] {
+            if (len > 65536) throw Bad{"element " + tagText(g, e) + " is " + std::to_string(len) + " bytes long: expected a short value"};
+            std::string s(std::size_t(len), '\0');
+            if (len && !read(value, &s[0], std::size_t(len))) throw Bad{"ends inside element " + tagText(g, e)};
+            return s;
+        };
+        auto us = [&](unsigned& out, bool* has) {
+            if (len != 2) throw Bad{"element " + tagText(g, e) + " is " + std::to_string(len) + " bytes: expected one US (2 bytes)"};
+            unsigned char b[2];
+            readAt(value, b, 2);
+            out = u16(b, big);
+            if (has) *has = true;
+        };
+        switch (key) {
+        case 0x00020002: h_.sopClass = trimValue(text()); break;
+        case 0x00020010: h_.transferSyntax = trimValue(text()); break;
+        case 0x00080016: if (h_.sopClass.empty()) h_.sopClass = trimValue(text()); break;
+        case 0x0020000e: h_.seriesUid = trimValue(text()); break;
+        case 0x00200032: h_.position = numbers(text(), "ImagePositionPatient"); break;
+        case 0x00200037: h_.orientation = numbers(text(), "ImageOrientationPatient"); break;
+        case 0x00280002: us(h_.samples, nullptr); break;
+        case 0x00280004: h_.photometric = trimValue(text()); break;
+        case 0x00280008: h_.numberOfFrames = trimValue(text()); break;
+        case 0x00280010: us(h_.rows, &h_.hasRows); break;
+        case 0x00280011: us(h_.columns, &h_.hasColumns); break;
+        case 0x00280030: h_.pixelSpacing = numbers(text(), "PixelSpacing"); break;
+        case 0x00280100: us(h_.bitsAllocated, &h_.hasBitsAllocated); break;
+        case 0x00280101: us(h_.bitsStored, &h_.hasBitsStored); break;
+        case 0x00280102: us(h_.highBit, &h_.hasHighBit); break;
+        case 0x00280103: us(h_.pixelRep, nullptr); break;
+        case 0x00281052: { auto v = numbers(text(), "RescaleIntercept"); if (v.size() != 1) throw Bad{"RescaleIntercept is not one number"}; h_.intercept = v[0]; break; }
+        case 0x00281053: { auto v = numbers(text(), "RescaleSlope"); if (v.size() != 1) throw Bad{"RescaleSlope is not one number"}; h_.slope = v[0]; break; }
+        case 0x3004000c: h_.gridOffsets = numbers(text(), "GridFrameOffsetVector"); break;
+        case 0x3004000e: { auto v = numbers(text(), "DoseGridScaling"); if (v.size() != 1) throw Bad{"DoseGridScaling is not one number"}; h_.doseScaling = v[0]; break; }
+        default: break;
+        }
+    }
+};
+
+/// A file checked for what the volume needs; why is non-empty when it cannot be used.
+struct Checked {
+    Header h;
+    std::uint64_t frames = 1;
+    std::string why;
+    bool image = false; ///< a DICOM image (false: not DICOM, a DICOMDIR, or no pixel data)
+};
+
+bool looksLikeDicom(const std::string& file)
+{
+    std::string ext = fs::path(file).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (ext == ".dcm" || ext == ".dicom") return true;
+    std::ifstream in(file, std::ios::binary);
+    char head[132];
+    in.read(head, 132);
+    return in.gcount() == 132 && std::memcmp(head + 128, "DICM", 4) == 0;
+}
+
+void checkHeader(Checked& c);
+
+/// Walks @a file's header and checks that it is a grey-scale image GDCM can be given.
+Checked checkFile(const std::string& file)
+{
+    Checked c;
+    std::error_code ec;
+    const std::uint64_t size = fs::file_size(file, ec);
+    std::ifstream in(file, std::ios::binary);
+    if (ec || !in) {
+        c.why = "cannot be opened";
+        return c;
+    }
+    try {
+        c.h = Walker(in, size).run();
+        checkHeader(c);
+    } catch (const Bad& b) {
+        c.why = b.why;
+    }
+    return c;
+}
+
+/// The checks of checkFile on a walked header; throws Bad.
+void checkHeader(Checked& c)
+{
+    const Header& h = c.h;
+    if (h.sopClass == "1.2.840.10008.1.3.10") {
+        throw Bad{"is a DICOMDIR (an index of the files, not an image)"};
+    }
+    if (h.floatPixelData) {
+        throw Bad{"holds float pixel data (7fe0,0008/0009): not supported"};
+    }
+    if (!h.pixelData) {
+        throw Bad{"holds no pixel data (7fe0,0010): not an image"};
+    }
+    c.image = true;
+    auto bad = [](const std::string& w) { throw Bad{w}; };
+    if (!h.hasRows || !h.hasColumns || h.rows == 0 || h.columns == 0)
+        bad("has no valid Rows/Columns: expected both, above 0");
+    if (h.samples != 1)
+        bad("has " + std::to_string(h.samples) + " samples per pixel (" + h.photometric + "): expected grey-scale (1)");
+    if (!h.hasBitsAllocated || !(h.bitsAllocated == 8 || h.bitsAllocated == 16 || h.bitsAllocated == 32))
+        bad("has BitsAllocated " + (h.hasBitsAllocated ? std::to_string(h.bitsAllocated) : std::string("missing")) +
+                   ": expected 8, 16 or 32");
+    const unsigned stored = h.hasBitsStored ? h.bitsStored : h.bitsAllocated;
+    if (stored == 0 || stored > h.bitsAllocated)
+        bad("has BitsStored " + std::to_string(stored) + ": expected 1 to BitsAllocated (" + std::to_string(h.bitsAllocated) + ")");
+    if (h.hasHighBit && (h.highBit + 1 < stored || h.highBit >= h.bitsAllocated))
+        bad("has HighBit " + std::to_string(h.highBit) + ": expected BitsStored - 1 to BitsAllocated - 1");
+    if (h.pixelRep > 1) bad("has PixelRepresentation " + std::to_string(h.pixelRep) + ": expected 0 or 1");
+    if (!h.photometric.empty() && h.photometric != "MONOCHROME1" && h.photometric != "MONOCHROME2")
+        bad("has PhotometricInterpretation " + h.photometric + ": expected MONOCHROME1 or MONOCHROME2");
+    if (h.numberOfFrames) {
+        const std::vector<double> f = numbers(*h.numberOfFrames, "NumberOfFrames");
+        if (f.size() != 1 || f[0] < 1 || f[0] != std::floor(f[0]) || f[0] > 1e6)
+            bad("has NumberOfFrames '" + *h.numberOfFrames + "': expected a whole number from 1");
+        c.frames = std::uint64_t(f[0]);
+    }
+    if (!h.gridOffsets.empty() && h.gridOffsets.size() != c.frames)
+        bad("has " + std::to_string(h.gridOffsets.size()) + " GridFrameOffsetVector values for " + std::to_string(c.frames) +
+                   " frame" + (c.frames == 1 ? "" : "s") + (h.numberOfFrames ? "" : " (no NumberOfFrames)") +
+                   ": expected one per frame");
+    const std::uint64_t need = std::uint64_t(h.rows) * h.columns * c.frames * (h.bitsAllocated / 8);
+    std::ostringstream dims;
+    dims << h.columns << " x " << h.rows << (c.frames > 1 ? " x " + std::to_string(c.frames) : std::string()) << " "
+         << h.bitsAllocated << "-bit pixels";
+    if (!h.encapsulated) {
+        const gdcm::TransferSyntax ts = gdcm::TransferSyntax::GetTSType(h.transferSyntax.c_str());
+        if (ts.IsEncapsulated())
+            bad("has transfer syntax " + h.transferSyntax + " but native (not encapsulated) pixel data");
+        if (h.pixelBytes < need)
+            bad("holds " + std::to_string(h.pixelBytes) + " bytes of pixel data: " + dims.str() + " need " +
+                       std::to_string(need) + " (the pixel data is truncated or the header is wrong)");
+    } else if (need > kDecodeSlack + kDecodeRatio * h.pixelBytes) {
+        bad("holds " + std::to_string(h.pixelBytes) + " bytes of compressed pixel data for " + dims.str() + " (" +
+                   std::to_string(need) + " bytes): more than " + std::to_string(kDecodeRatio) +
+                   " to 1, the header is wrong or the data is truncated");
+    }
+}
+
+/// The files of @a dir by series, and the DICOM files that cannot be read (with why).
+struct Scan {
+    std::map<std::string, std::vector<std::string>> series;
+    std::vector<std::pair<std::string, std::string>> skipped;
+    std::map<std::string, std::vector<std::pair<std::string, std::string>>> badInSeries;
+    bool subdirectories = false;
+};
+
+Scan scanDirectory(const std::string& dir)
+{
+    Scan s;
+    std::vector<std::string> files;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+        std::error_code e2;
+        if (e.is_regular_file(e2)) files.push_back(e.path().string());
+        else if (e.is_directory(e2)) s.subdirectories = true;
+    }
+    if (ec) throw Error(dir, "cannot list the directory: " + ec.message());
+    std::sort(files.begin(), files.end());
+    for (const std::string& f : files) {
+        const Checked c = checkFile(f);
+        if (c.why.empty()) {
+            if (c.h.seriesUid.empty()) s.skipped.emplace_back(f, "has no SeriesInstanceUID (0020,000e)");
+            else s.series[c.h.seriesUid].push_back(f);
+        } else if (c.image && !c.h.seriesUid.empty()) {
+            s.badInSeries[c.h.seriesUid].emplace_back(f, c.why);
+            s.skipped.emplace_back(f, c.why);
+        } else if (c.image || looksLikeDicom(f)) {
+            s.skipped.emplace_back(f, c.why);
+        }
+    }
+    return s;
+}
+
+std::string noSeriesMessage(const std::string& dir, const Scan& s)
+{
+    std::string m = "holds no readable DICOM image files";
+    if (!s.skipped.empty())
+        m += " (" + std::to_string(s.skipped.size()) + " DICOM file" + (s.skipped.size() == 1 ? "" : "s") + " skipped; " +
+             fs::path(s.skipped[0].first).filename().string() + " " + s.skipped[0].second + ")";
+    m += ": expected a directory of DICOM slices";
+    if (s.subdirectories) m += " (its subdirectories may hold series: give one of them, e.g. " + dir + "/NAME)";
+    return m;
+}
+
+/// One decoded frame set of a file: values (x fastest, then y, then frame) and its geometry.
+struct Decoded {
+    std::vector<float> values;
+    openvdb::Vec3d pos, row, col;
+    double sx = 1, sy = 1;
+    bool hasPosition = false, hasSpacing = false;
+};
+
+/// Reads @a file (already checked as @a c) with gdcm::Reader and decodes its pixels with GDCM.
+Decoded decode(const std::string& file, const Checked& c)
+{
+    const Header& h = c.h;
+    Decoded d;
+    if (h.orientation.size() == 6) {
+        d.row = openvdb::Vec3d(h.orientation[0], h.orientation[1], h.orientation[2]);
+        d.col = openvdb::Vec3d(h.orientation[3], h.orientation[4], h.orientation[5]);
+    } else if (!h.orientation.empty()) {
+        throw Error(file, "ImageOrientationPatient has " + std::to_string(h.orientation.size()) + " values: expected 6");
+    } else {
+        d.row = openvdb::Vec3d(1, 0, 0), d.col = openvdb::Vec3d(0, 1, 0);
+    }
+    if (h.position.size() == 3) {
+        d.pos = openvdb::Vec3d(h.position[0], h.position[1], h.position[2]);
+        d.hasPosition = true;
+    } else if (!h.position.empty()) {
+        throw Error(file, "ImagePositionPatient has " + std::to_string(h.position.size()) + " values: expected 3");
+    }
+    if (h.pixelSpacing.size() == 2) {
+        // PixelSpacing is row spacing (between rows, along y), then column spacing (along x).
+        d.sy = h.pixelSpacing[0], d.sx = h.pixelSpacing[1];
+        if (!(d.sx > 0 && d.sy > 0)) throw Error(file, "PixelSpacing must be positive");
+        d.hasSpacing = true;
+    } else if (!h.pixelSpacing.empty()) {
+        throw Error(file, "PixelSpacing has " + std::to_string(h.pixelSpacing.size()) + " values: expected 2");
+    }
+
+    gdcmLog().str("");
+    gdcm::Reader reader;
+    reader.SetFileName(file.c_str());
+    if (!reader.Read()) {
+        const std::string why = lastGdcmMessage();
+        throw Error(file, "cannot be read as a DICOM file" + (why.empty() ? std::string() : " (GDCM: " + why + ")"));
+    }
+    const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
+    const gdcm::Tag pixelTag(0x7fe0, 0x0010);
+    if (!ds.FindDataElement(pixelTag)) throw Error(file, "holds no pixel data (7fe0,0010)");
+    gdcm::Image img;
+    img.SetNumberOfDimensions(c.frames > 1 ? 3 : 2);
+    img.SetDimension(0, h.columns);
+    img.SetDimension(1, h.rows);
+    if (c.frames > 1) img.SetDimension(2, unsigned(c.frames));
+    const unsigned stored = h.hasBitsStored ? h.bitsStored : h.bitsAllocated;
+    const unsigned high = h.hasHighBit ? h.highBit : stored - 1;
+    img.SetPixelFormat(gdcm::PixelFormat(1, std::uint16_t(h.bitsAllocated), std::uint16_t(stored), std::uint16_t(high),
+                                         std::uint16_t(h.pixelRep)));
+    img.SetPhotometricInterpretation(h.photometric == "MONOCHROME1" ? gdcm::PhotometricInterpretation::MONOCHROME1
+                                                                    : gdcm::PhotometricInterpretation::MONOCHROME2);
+    const gdcm::TransferSyntax ts = reader.GetFile().GetHeader().GetDataSetTransferSyntax();
+    img.SetTransferSyntax(ts);
+    img.SetDataElement(ds.GetDataElement(pixelTag));
+    const std::size_t n = std::size_t(h.rows) * h.columns * c.frames;
+    const std::size_t bytes = h.bitsAllocated / 8;
+    if (img.GetBufferLength() != n * bytes)
+        throw Error(file, "GDCM sizes the pixels at " + std::to_string(img.GetBufferLength()) + " bytes: expected " +
+                              std::to_string(n * bytes));
+    std::vector<char> buf(n * bytes);
+    if (!h.encapsulated) {
+        // Native samples are copied from the element in the file's byte order.
+        const gdcm::ByteValue* bv = ds.GetDataElement(pixelTag).GetByteValue();
+        if (!bv || std::uint64_t(bv->GetLength()) < buf.size())
+            throw Error(file, "holds " + std::to_string(bv ? std::uint64_t(bv->GetLength()) : std::uint64_t(0)) + " bytes of pixel data: expected " +
+                                  std::to_string(buf.size()));
+        std::memcpy(buf.data(), bv->GetPointer(), buf.size());
+        if (h.bigEndian) {
+            // gdcm::Reader has already swapped an OW value in 16-bit words: undo that to get the
+            // file's bytes, then reverse each sample.
+            if (ds.GetDataElement(pixelTag).GetVR() & gdcm::VR::OW)
+                for (std::size_t m = 0; m + 1 < buf.size(); m += 2) std::swap(buf[m], buf[m + 1]);
+            if (bytes > 1)
+                for (std::size_t m = 0; m < n; ++m) std::reverse(&buf[m * bytes], &buf[m * bytes] + bytes);
+        }
+    } else if (!img.GetBuffer(buf.data())) {
+        const std::string why = lastGdcmMessage();
+        throw Error(file, "cannot decode the pixel data (transfer syntax " + h.transferSyntax + ")" +
+                              (why.empty() ? std::string() : ": GDCM: " + why));
+    }
+    // Samples are BitsStored-bit integers ending at HighBit; PixelRepresentation 1 is two's
+    // complement of that width, sign-extended here (a JPEG 2000 stream may be marked unsigned).
+    const double slope = h.slope ? *h.slope : h.doseScaling ? *h.doseScaling : 1.0;
+    const double inter = h.intercept ? *h.intercept : 0.0;
+    const unsigned shift = high + 1 - stored;
+    const std::uint64_t mask = stored >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << stored) - 1;
+    const bool narrow = stored < 8 * bytes || shift > 0;
+    d.values.resize(n);
+    for (std::size_t m = 0; m < n; ++m) {
+        std::uint64_t u = 0;
+        if (bytes == 1) u = std::uint8_t(buf[m]);
+        else if (bytes == 2) { std::uint16_t v; std::memcpy(&v, &buf[2 * m], 2); u = v; }
+        else { std::uint32_t v; std::memcpy(&v, &buf[4 * m], 4); u = v; }
+        double x;
+        if (h.pixelRep == 1) {
+            std::int64_t s;
+            if (narrow) {
+                const std::uint64_t b = (u >> shift) & mask;
+                s = std::int64_t(b) - ((b >> (stored - 1)) & 1 ? std::int64_t(mask) + 1 : 0);
+            } else {
+                s = bytes == 1 ? std::int64_t(std::int8_t(u)) : bytes == 2 ? std::int64_t(std::int16_t(u)) : std::int64_t(std::int32_t(u));
+            }
+            x = double(s);
+        } else {
+            x = double(shift > 0 ? (u >> shift) & mask : u);
+        }
+        d.values[m] = float(x * slope + inter);
+    }
+    return d;
+}
+
+std::string name(const std::string& file) { return fs::path(file).filename().string(); }
+
+/// Sorts and stacks the single-frame files of one series.
+DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& files,
+                        openvdb::util::NullInterrupter* interrupter)
+{
     struct Slice {
         std::string file;
-        openvdb::Vec3d pos, row, col;
+        Decoded d;
         double along = 0.0;
-        std::vector<float> values;
     };
     std::vector<Slice> slices;
     unsigned nx = 0, ny = 0;
-    double sx = 1.0, sy = 1.0;
     std::string typeName;
-    if (interrupter) interrupter->start(("reading " + dir).c_str());
-    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
-    for (const std::string& f : *files) {
-        if (interrupter && interrupter->wasInterrupted(int(100 * slices.size() / files->size())))
+    for (const std::string& f : files) {
+        if (interrupter && interrupter->wasInterrupted(int(100 * slices.size() / files.size())))
             throw Error(dir, "interrupted while reading");
-        gdcm::ImageReader reader;
-        reader.SetFileName(f.c_str());
-        if (!reader.Read()) throw Error(f, "cannot read as a DICOM image");
-        const gdcm::Image& img = reader.GetImage();
-        const unsigned* d = img.GetDimensions();
-        if (img.GetNumberOfDimensions() != 2 && !(img.GetNumberOfDimensions() == 3 && d[2] == 1))
-            throw Error(f, "is a multi-frame DICOM image: expected one slice per file");
-        const gdcm::PixelFormat& pf = img.GetPixelFormat();
-        if (pf.GetSamplesPerPixel() != 1) throw Error(f, "has " + std::to_string(pf.GetSamplesPerPixel()) + " samples per pixel: expected grey-scale");
+        const Checked c = checkFile(f);
+        if (!c.why.empty()) throw Error(f, c.why);
+        if (c.frames != 1)
+            throw Error(f, "is a multi-frame DICOM image (" + std::to_string(c.frames) +
+                               " frames) in a series directory: expected one slice per file (or convert the file alone)");
         if (slices.empty()) {
-            nx = d[0], ny = d[1];
-            sx = img.GetSpacing(0), sy = img.GetSpacing(1);
-            typeName = pf.GetScalarTypeAsString();
-        } else if (d[0] != nx || d[1] != ny) {
-            throw Error(f, "is " + std::to_string(d[0]) + " x " + std::to_string(d[1]) + ": expected " + std::to_string(nx)
-                               + " x " + std::to_string(ny) + " like the other slices of the series");
+            nx = c.h.columns, ny = c.h.rows;
+            typeName = std::string(c.h.pixelRep ? "i" : "u") + std::to_string(c.h.bitsAllocated);
+            checkVolumeFitsMemory(dir, std::uint64_t(nx) * ny * files.size(),
+                                  std::to_string(nx) + " x " + std::to_string(ny) + " x " + std::to_string(files.size()));
+        } else if (c.h.columns != nx || c.h.rows != ny) {
+            throw Error(f, "is " + std::to_string(c.h.columns) + " x " + std::to_string(c.h.rows) + ": expected " + std::to_string(nx) +
+                               " x " + std::to_string(ny) + " like the other slices of the series");
         }
         Slice s;
         s.file = f;
-        const double* o = img.GetOrigin();
-        const double* c = img.GetDirectionCosines();
-        s.pos = openvdb::Vec3d(o[0], o[1], o[2]);
-        s.row = openvdb::Vec3d(c[0], c[1], c[2]);
-        s.col = openvdb::Vec3d(c[3], c[4], c[5]);
-        std::vector<char> buf(img.GetBufferLength());
-        if (!img.GetBuffer(buf.data())) throw Error(f, "cannot decode the pixel data");
-        const std::size_t n = std::size_t(nx) * ny;
-        s.values.resize(n);
-        const double slope = img.GetSlope(), inter = img.GetIntercept();
-        auto put = [&](auto tag) {
-            using T = decltype(tag);
-            if (buf.size() < n * sizeof(T)) throw Error(f, "pixel data is shorter than Rows x Columns");
-            for (std::size_t m = 0; m < n; ++m) {
-                T v;
-                std::memcpy(&v, buf.data() + m * sizeof(T), sizeof(T));
-                s.values[m] = float(double(v) * slope + inter);
+        s.d = decode(f, c);
+        if (!slices.empty()) {
+            const Decoded& a = slices[0].d;
+            if (s.d.hasSpacing != a.hasSpacing || std::abs(s.d.sx - a.sx) > 1e-4 * a.sx || std::abs(s.d.sy - a.sy) > 1e-4 * a.sy) {
+                std::ostringstream m;
+                m << "has PixelSpacing " << s.d.sy << "\\" << s.d.sx << " but " << name(slices[0].file) << " has "
+                  << a.sy << "\\" << a.sx << ": expected one pixel spacing for the series";
+                throw Error(f, m.str());
             }
-        };
-        switch (pf.GetScalarType()) {
-        case gdcm::PixelFormat::UINT8: put(std::uint8_t()); break;
-        case gdcm::PixelFormat::INT8: put(std::int8_t()); break;
-        case gdcm::PixelFormat::UINT16: put(std::uint16_t()); break;
-        case gdcm::PixelFormat::INT16: put(std::int16_t()); break;
-        case gdcm::PixelFormat::UINT32: put(std::uint32_t()); break;
-        case gdcm::PixelFormat::INT32: put(std::int32_t()); break;
-        case gdcm::PixelFormat::FLOAT32: put(float()); break;
-        case gdcm::PixelFormat::FLOAT64: put(double()); break;
-        default: throw Error(f, std::string("pixel type ") + pf.GetScalarTypeAsString() + " is not supported");
         }
         slices.push_back(std::move(s));
     }
 
-    // Sort along the normal; spacing from positions; check orientation, gaps and gantry tilt.
-    const openvdb::Vec3d row = slices[0].row, col = slices[0].col;
+    // Sort along the normal; spacing from positions; check orientation, duplicates, gaps and gantry tilt.
+    const openvdb::Vec3d row = slices[0].d.row, col = slices[0].d.col;
     openvdb::Vec3d normal = row.cross(col);
     if (!(normal.length() > 0.5)) throw Error(slices[0].file, "has no valid ImageOrientationPatient");
     normal.normalize();
     for (Slice& s : slices) {
-        if ((s.row - row).length() > 1e-4 || (s.col - col).length() > 1e-4)
+        if ((s.d.row - row).length() > 1e-4 || (s.d.col - col).length() > 1e-4)
             throw Error(s.file, "has a different ImageOrientationPatient from the rest of the series: expected one orientation");
-        s.along = s.pos.dot(normal);
+        if (slices.size() > 1 && !s.d.hasPosition)
+            throw Error(s.file, "has no ImagePositionPatient: the slices of a series cannot be ordered without it");
+        s.along = s.d.pos.dot(normal);
     }
-    std::sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
+    std::stable_sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
     double sz = 1.0;
-    openvdb::Vec3d step = normal;
     if (slices.size() > 1) {
+        for (std::size_t n = 1; n < slices.size(); ++n)
+            if (slices[n].along - slices[n - 1].along < 1e-6) {
+                std::ostringstream m;
+                m << "is a duplicate slice: it and " << name(slices[n - 1].file) << " are both at " << slices[n].along
+                  << " mm along the slice normal (position " << slices[n].d.pos << ")";
+                throw Error(slices[n].file, m.str());
+            }
         sz = (slices.back().along - slices.front().along) / double(slices.size() - 1);
-        if (!(sz > 1e-6)) throw Error(dir, "slices share one position: expected distinct ImagePositionPatient values");
         for (std::size_t n = 1; n < slices.size(); ++n) {
             const double gap = slices[n].along - slices[n - 1].along;
-            if (gap < 1e-6) throw Error(slices[n].file, "has the same position as " + slices[n - 1].file + ": duplicate slice");
             if (std::abs(gap - sz) > 0.01 * sz + 1e-3) {
                 std::ostringstream m;
                 m << "slice gap " << gap << " mm between " << slices[n - 1].file << " and this slice differs from the mean "
@@ -176,7 +750,7 @@ DenseVolume gdcmReadDicomSeries(const std::string& dir, const std::string& serie
                 throw Error(slices[n].file, m.str());
             }
         }
-        step = (slices.back().pos - slices.front().pos) / double(slices.size() - 1);
+        const openvdb::Vec3d step = (slices.back().d.pos - slices.front().d.pos) / double(slices.size() - 1);
         const openvdb::Vec3d off = step - normal * step.dot(normal);
         if (off.length() > 1e-3 * sz + 1e-4) {
             std::ostringstream m;
@@ -192,14 +766,111 @@ DenseVolume gdcmReadDicomSeries(const std::string& dir, const std::string& serie
     vol.sourceType = typeName;
     vol.dims = {{nx, ny, slices.size()}};
     vol.values.reserve(vol.size());
-    for (const Slice& s : slices) vol.values.insert(vol.values.end(), s.values.begin(), s.values.end());
+    for (const Slice& s : slices) vol.values.insert(vol.values.end(), s.d.values.begin(), s.d.values.end());
     VolumeGeometry& g = vol.geometry;
-    g.spacing = openvdb::Vec3d(sx > 0 ? sx : 1.0, sy > 0 ? sy : 1.0, sz);
+    g.spacing = openvdb::Vec3d(slices[0].d.sx, slices[0].d.sy, sz);
     for (int r = 0; r < 3; ++r) g.direction(r, 0) = row[r], g.direction(r, 1) = col[r], g.direction(r, 2) = normal[r];
-    g.origin = slices.front().pos;
+    g.origin = slices.front().d.pos;
     vol.space = "LPS";
     vol.units = "mm";
     return vol;
+}
+
+/// One multi-frame file whose frames lie along the slice normal (GridFrameOffsetVector).
+DenseVolume readMultiFrame(const std::string& file)
+{
+    const Checked c = checkFile(file);
+    if (!c.why.empty()) throw Error(file, c.why);
+    if (c.frames == 1)
+        throw Error(file, "is a single DICOM slice: a DICOM series is read from the directory that holds its slices "
+                          "(convert DIR OUT.vdb)");
+    if (c.h.functionalGroups || c.h.gridOffsets.empty())
+        throw Error(file, "is a multi-frame DICOM image with " + std::to_string(c.frames) +
+                              " frames but no GridFrameOffsetVector (3004,000c): per-frame positions "
+                              "(enhanced multi-frame functional groups) are not supported");
+    checkVolumeFitsMemory(file, std::uint64_t(c.h.columns) * c.h.rows * c.frames,
+                          std::to_string(c.h.columns) + " x " + std::to_string(c.h.rows) + " x " + std::to_string(c.frames));
+    Decoded d = decode(file, c);
+    openvdb::Vec3d normal = d.row.cross(d.col);
+    if (!(normal.length() > 0.5)) throw Error(file, "has no valid ImageOrientationPatient");
+    normal.normalize();
+    const std::vector<double>& o = c.h.gridOffsets;
+    // Offsets are relative to ImagePositionPatient (the first is 0) or absolute along the normal.
+    const double first = o[0];
+    double dz = 1.0;
+    if (o.size() > 1) {
+        dz = (o.back() - o.front()) / double(o.size() - 1);
+        if (!(std::abs(dz) > 1e-6)) throw Error(file, "GridFrameOffsetVector puts all frames at one position");
+        for (std::size_t k = 1; k < o.size(); ++k)
+            if (std::abs((o[k] - o[k - 1]) - dz) > 0.01 * std::abs(dz) + 1e-3)
+                throw Error(file, "GridFrameOffsetVector is not uniform (frames " + std::to_string(k - 1) + " and " +
+                                      std::to_string(k) + "): not supported");
+    }
+    DenseVolume vol;
+    vol.sourceFile = file;
+    vol.sourceFormat = "dicom";
+    vol.sourceType = std::string(c.h.pixelRep ? "i" : "u") + std::to_string(c.h.bitsAllocated);
+    vol.dims = {{c.h.columns, c.h.rows, std::size_t(c.frames)}};
+    vol.values = std::move(d.values);
+    VolumeGeometry& g = vol.geometry;
+    const openvdb::Vec3d along = normal * (dz < 0 ? -1.0 : 1.0);
+    g.spacing = openvdb::Vec3d(d.sx, d.sy, std::abs(dz));
+    for (int r = 0; r < 3; ++r) g.direction(r, 0) = d.row[r], g.direction(r, 1) = d.col[r], g.direction(r, 2) = along[r];
+    g.origin = d.pos + normal * (first == 0.0 ? 0.0 : first - d.pos.dot(normal));
+    vol.space = "LPS";
+    vol.units = "mm";
+    return vol;
+}
+
+} // namespace
+
+namespace detail {
+
+std::vector<std::pair<std::string, std::size_t>> gdcmListDicomSeries(const std::string& dir,
+                                                                     std::vector<std::pair<std::string, std::string>>* skipped)
+{
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) throw Error(dir, "is not a directory: expected a directory of DICOM slices");
+    const Scan s = scanDirectory(dir);
+    if (skipped) *skipped = s.skipped;
+    if (s.series.empty() && s.skipped.empty()) throw Error(dir, noSeriesMessage(dir, s));
+    std::vector<std::pair<std::string, std::size_t>> out;
+    for (const auto& e : s.series) out.emplace_back(e.first, e.second.size());
+    return out;
+}
+
+DenseVolume gdcmReadDicomSeries(const std::string& path, const std::string& seriesUid,
+                                openvdb::util::NullInterrupter* interrupter)
+{
+    std::error_code ec;
+    if (!fs::is_directory(path, ec)) {
+        if (!fs::is_regular_file(path, ec)) throw Error(path, "does not exist: expected a DICOM directory or multi-frame file");
+        if (!seriesUid.empty()) throw Error(path, "--series applies to DICOM directories: this is one file");
+        return readMultiFrame(path);
+    }
+    const std::string& dir = path;
+    const Scan scan = scanDirectory(dir);
+    if (scan.series.empty()) throw Error(dir, noSeriesMessage(dir, scan));
+    std::string list;
+    for (const auto& s : scan.series) list += "\n  " + s.first + " (" + std::to_string(s.second.size()) + " files)";
+    const std::vector<std::string>* files = nullptr;
+    std::string uid;
+    if (seriesUid.empty()) {
+        if (scan.series.size() > 1)
+            throw Error(dir, "holds " + std::to_string(scan.series.size()) + " DICOM series: expected --series UID, one of:" + list);
+        uid = scan.series.begin()->first;
+        files = &scan.series.begin()->second;
+    } else {
+        auto it = scan.series.find(seriesUid);
+        if (it == scan.series.end()) throw Error(dir, "has no DICOM series " + seriesUid + ": expected one of:" + list);
+        uid = it->first;
+        files = &it->second;
+    }
+    auto bad = scan.badInSeries.find(uid);
+    if (bad != scan.badInSeries.end()) throw Error(bad->second[0].first, bad->second[0].second);
+    if (interrupter) interrupter->start(("reading " + dir).c_str());
+    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    return stackSeries(dir, *files, interrupter);
 }
 
 } // namespace detail

@@ -40,6 +40,15 @@ bool hasMagic(const std::string& path, const char* magic, std::size_t n)
     return std::size_t(in.gcount()) == n && head.compare(0, n, magic, n) == 0;
 }
 
+/// "DICM" at byte 128: a DICOM Part 10 file.
+bool hasDicomMagic(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    char head[132] = {0};
+    in.read(head, 132);
+    return in.gcount() == 132 && std::memcmp(head + 128, "DICM", 4) == 0;
+}
+
 bool endsWith(const std::string& s, const std::string& suffix)
 {
     if (s.size() < suffix.size()) return false;
@@ -124,6 +133,7 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
             return "dicom";
         }
     }
+    if (ext == ".dcm" || ext == ".dicom" || hasDicomMagic(path)) return "dicom";
     if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
     if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
     if (ext == ".mha" || ext == ".mhd") return "metaimage";
@@ -137,7 +147,7 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (rawHint) return "raw";
     if (ext == ".vdb") throw Error(path, "is already a VDB file: expected a raw or .npy input");
     throw Error(path, "cannot tell the input format from the name: expected .npy, .nrrd/.nhdr, .nii/.nii.gz/.hdr, "
-                      ".mha/.mhd, or a raw file "
+                      ".mha/.mhd, a DICOM series directory (or a multi-frame .dcm file), or a raw file "
                       "(.raw, .bin, .dat, .img, or any name when its dims and type are given)");
 }
 

@@ -51,7 +51,10 @@ std::pair<double, double> parsePair(const std::string& text, const std::string& 
 int runConvert(const ConvertArgs& a)
 {
     if (a.listSeries) {
-        for (const auto& s : listDicomSeries(a.input)) std::printf("%s\t%zu files\n", s.first.c_str(), s.second);
+        std::vector<std::pair<std::string, std::string>> skipped;
+        const auto series = listDicomSeries(a.input, &skipped);
+        for (const auto& s : series) std::printf("%s\t%zu files\n", s.first.c_str(), s.second);
+        for (const auto& s : skipped) std::fprintf(stderr, "splinevdb: %s: skipped: %s\n", s.first.c_str(), s.second.c_str());
         return 0;
     }
     if (a.output.empty()) throw Error(a.input, "no output file: expected convert IN OUT.vdb");
@@ -124,10 +127,11 @@ Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, or raw with --dims and --type)")->required();
+    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, or raw with --dims and --type)")->required();
     c->add_option("output", args->output, "Output .vdb file (written atomically; never the input; not with --list-series)");
     c->add_option("--format", args->format,
-                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff (default: from the file name; a directory or glob is a TIFF stack)");
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom (default: from the file name; a directory is a "
+                  "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
     c->add_option("--endian", args->endian, "Raw: byte order little|big (default little)");

@@ -51,14 +51,24 @@ std::vector<std::string> tiffStackFiles(const std::string& path);
 DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel = {},
                           openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// @brief Series instance UIDs of the DICOM files in directory @a dir, with their file counts.
-std::vector<std::pair<std::string, std::size_t>> listDicomSeries(const std::string& dir);
+/// @brief Series instance UIDs of the DICOM image files in directory @a dir, with their file counts.
+/// @param skipped when given, receives the DICOM files that cannot be read (file, why): malformed
+/// or truncated files, DICOMDIR indexes, files without pixel data, colour images. Files that are not
+/// DICOM at all are ignored.
+std::vector<std::pair<std::string, std::size_t>> listDicomSeries(
+    const std::string& dir, std::vector<std::pair<std::string, std::string>>* skipped = nullptr);
 
-/// @brief Reads one DICOM series of directory @a dir via GDCM: slices sorted along the normal,
-/// spacing from the positions, rescale slope/intercept applied (CT in HU), LPS geometry.
+/// @brief Reads DICOM via GDCM: one series of directory @a path (slices sorted along the normal,
+/// spacing from the positions), or @a path itself when it is a multi-frame file whose frames are
+/// placed by GridFrameOffsetVector (RT Dose). Rescale slope/intercept (or DoseGridScaling) applied
+/// (CT in HU), LPS geometry; PixelRepresentation 1 is sign-extended from BitsStored.
+/// @details Every file's element structure is walked before GDCM parses it; refused: truncated or
+/// malformed files, pixel data shorter than Rows x Columns x frames (compressed: more than 4096:1
+/// over its fragments), colour, float pixel data, enhanced multi-frame, deflated files.
 /// @param seriesUid the series to read; "" when the directory holds one series.
-/// @throws splinevdb::Error for several series without a UID, missing/duplicate/inconsistent slices, gantry tilt.
-DenseVolume readDicomSeries(const std::string& dir, const std::string& seriesUid = "",
+/// @throws splinevdb::Error naming the file for several series without a UID, missing/duplicate/
+/// inconsistent slices (size, orientation, PixelSpacing), gantry tilt, a single-slice file.
+DenseVolume readDicomSeries(const std::string& path, const std::string& seriesUid = "",
                             openvdb::util::NullInterrupter* interrupter = nullptr);
 
 /// @brief Throws splinevdb::Error naming @a path when @a count float samples would not fit in this machine's memory.
