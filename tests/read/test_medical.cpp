@@ -9,6 +9,7 @@
 
 #include "TestSupport.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -619,6 +620,125 @@ TEST(Dicom, PydicomDicomdirSeries)
     const std::string several = expectError([&] { readVolume(root + "/98892003/MR2", o); });
     EXPECT_NE(several.find("3 DICOM series"), std::string::npos) << several;
     EXPECT_EQ(listDicomSeries(root + "/98892003/MR2").size(), 3u);
+}
+
+namespace {
+
+/// pydicom's test_files directory, or "" when python3-pydicom is not installed.
+std::string pydicomTestFiles()
+{
+    const std::string d = "/usr/lib/python3/dist-packages/pydicom/data/test_files";
+    return std::filesystem::is_directory(d) ? d : "";
+}
+
+} // namespace
+
+TEST(Dicom, SignedPixelsAreSignExtendedFromBitsStored)
+{
+    // A generated series whose 12-bit two's complement samples are stored without sign extension
+    // (0x0fff is -1), and pydicom's J2K_pixelrep_mismatch.dcm (PixelRepresentation 1, BitsStored 13,
+    // the JPEG 2000 stream marked unsigned). Both must read as pydicom reads them.
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,pydicom");
+    const std::string dir = testsupport::tempDir("dicom_signed");
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/s12", 2,
+                                 "  ds.BitsStored=12; ds.HighBit=11; ds.PixelRepresentation=1; ds.RescaleSlope=1; ds.RescaleIntercept=0\n"
+                                 "  b=(np.arange(128*128).reshape(128,128) % 4096 - 2048).astype(np.int16)\n"
+                                 "  ds.PixelData=(b.astype(np.uint16) & 0x0fff).tobytes()\n"));
+    // The reference: the stored 12 bits as two's complement, decoded here (pydicom's native
+    // reader leaves such samples unextended).
+    std::ostringstream s;
+    s << "import pydicom, glob, numpy as np\n"
+         "f=sorted(glob.glob('" << dir << "/s12/*.dcm'))[0]\n"
+         "raw=np.frombuffer(pydicom.dcmread(f).PixelData, '<u2').reshape(128,128).astype(np.int32) & 0x0fff\n"
+         "a=np.where(raw & 0x800, raw - 4096, raw); print(int(a.min()), int(a.max()), int(a[0,0]), int(a[5,3]))\n";
+    writeFile(dir + "/ref.py", s.str());
+    auto r = testsupport::run(py + " " + dir + "/ref.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::istringstream ref(r.out);
+    int lo, hi, a00, a53;
+    ref >> lo >> hi >> a00 >> a53;
+    ASSERT_LT(lo, 0) << r.out;
+    DenseVolume v = readVolume(dir + "/s12", {});
+    EXPECT_EQ(v.sourceType, "i16");
+    EXPECT_EQ(v.at(0, 0, 0), float(a00));
+    EXPECT_EQ(v.at(3, 5, 0), float(a53));
+    EXPECT_EQ(*std::min_element(v.values.begin(), v.values.end()), float(lo));
+    EXPECT_EQ(*std::max_element(v.values.begin(), v.values.end()), float(hi));
+
+    const std::string files = pydicomTestFiles();
+    if (files.empty()) GTEST_SKIP() << "python3-pydicom's test_files are not installed: J2K_pixelrep_mismatch.dcm skipped";
+    std::filesystem::create_directories(dir + "/j2k");
+    std::filesystem::copy_file(files + "/J2K_pixelrep_mismatch.dcm", dir + "/j2k/a.dcm");
+    r = testsupport::run(py + " -c \"import pydicom, numpy as np; a=pydicom.dcmread('" + dir +
+                         "/j2k/a.dcm').pixel_array.astype('<f4'); open('" + dir + "/j2k.ref','wb').write(a.tobytes())\"");
+    if (r.exitCode != 0) GTEST_SKIP() << "pydicom cannot decode JPEG 2000 here: " << r.err;
+    const std::string want = testsupport::readFile(dir + "/j2k.ref");
+    DenseVolume j = readVolume(dir + "/j2k", {});
+    ASSERT_EQ(want.size(), j.values.size() * 4);
+    EXPECT_EQ(std::memcmp(want.data(), j.values.data(), want.size()), 0);
+    EXPECT_LT(*std::min_element(j.values.begin(), j.values.end()), 0.0f);
+}
+
+TEST(Dicom, MultiFrameRtDoseFileIsAVolume)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,pydicom");
+    const std::string files = pydicomTestFiles();
+    if (files.empty()) GTEST_SKIP() << "python3-pydicom's test_files are not installed: skipped";
+    const std::string dir = testsupport::tempDir("dicom_rtdose");
+    for (const std::string f : {"rtdose.dcm", "rtdose_expb.dcm", "rtdose_rle.dcm"}) {
+        SCOPED_TRACE(f);
+        const std::string path = files + "/" + f;
+        auto r = testsupport::run(py + " -c \"import pydicom, numpy as np; d=pydicom.dcmread('" + path +
+                                  "'); a=(d.pixel_array*float(d.DoseGridScaling)).astype('<f4'); open('" + dir +
+                                  "/ref','wb').write(a.tobytes()); o=d.GridFrameOffsetVector; print(*d.ImagePositionPatient, "
+                                  "float(o[1])-float(o[0]), *d.PixelSpacing)\"");
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        std::istringstream out(r.out);
+        openvdb::Vec3d p;
+        double dz, rowSpacing, colSpacing;
+        out >> p[0] >> p[1] >> p[2] >> dz >> rowSpacing >> colSpacing;
+        ReadOptions o;
+        o.world = WorldConvention::File;
+        DenseVolume v = readVolume(path, o);
+        const std::string want = testsupport::readFile(dir + "/ref");
+        ASSERT_EQ(want.size(), v.values.size() * 4);
+        std::vector<float> w(v.values.size());
+        std::memcpy(w.data(), want.data(), want.size());
+        for (std::size_t i = 0; i < w.size(); ++i) ASSERT_FLOAT_EQ(v.values[i], w[i]) << "voxel " << i;
+        EXPECT_EQ(v.dims[2], 15u);
+        expectVec(v.geometry.origin, {p[0], p[1], p[2]}, 1e-9);
+        expectVec(v.geometry.spacing, {colSpacing, rowSpacing, dz}, 1e-9);
+        EXPECT_EQ(v.sourceType, "u32");
+    }
+    // One slice given alone: series are read from their directory.
+    const std::string one = expectError([&] { readVolume(files + "/CT_small.dcm", {}); });
+    EXPECT_NE(one.find("CT_small.dcm"), std::string::npos) << one;
+    EXPECT_NE(one.find("directory"), std::string::npos) << one;
+}
+
+TEST(Dicom, InconsistentSeriesNameTheSlices)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,pydicom");
+    const std::string dir = testsupport::tempDir("dicom_inconsistent");
+    // slice k = 2 (file img04.dcm) with another PixelSpacing
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/spacing", 4, "  if k == 2: ds.PixelSpacing=[0.25, 0.25]\n"));
+    const std::string spacing = expectError([&] { readVolume(dir + "/spacing", {}); });
+    EXPECT_NE(spacing.find("PixelSpacing"), std::string::npos) << spacing;
+    EXPECT_NE(spacing.find("img04.dcm"), std::string::npos) << spacing;
+    // a duplicate slice: the same file twice under two names
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/dup", 4));
+    std::filesystem::copy_file(dir + "/dup/img07.dcm", dir + "/dup/img99.dcm"); // k = 1, z = 7.5
+    const std::string dup = expectError([&] { readVolume(dir + "/dup", {}); });
+    EXPECT_NE(dup.find("duplicate"), std::string::npos) << dup;
+    EXPECT_NE(dup.find("img07.dcm"), std::string::npos) << dup;
+    EXPECT_NE(dup.find("img99.dcm"), std::string::npos) << dup;
+    EXPECT_NE(dup.find("7.5"), std::string::npos) << dup;
+    EXPECT_EQ(dup.find("missing"), std::string::npos) << dup;
+    // series in subdirectories
+    std::filesystem::create_directories(dir + "/top");
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/top/series1", 2));
+    const std::string top = expectError([&] { readVolume(dir + "/top", {}); });
+    EXPECT_NE(top.find("subdirectories"), std::string::npos) << top;
 }
 
 TEST(Nifti, NibabelTestDataBigEndianNifti2And4D)

@@ -25,6 +25,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -452,4 +453,111 @@ TEST(BadInputs, DeeplyNestedJsonIsRefused)
     expectCleanFailure(cli() + " render -q " + q(vdb) + " " + q(dir + "/out.png") + " --res 16x16 --mode dvr --tf " +
                            q(dir + "/tf_deep.json"),
                        "tf_deep.json", dir + "/out.png");
+}
+
+namespace {
+
+/// pydicom's test_files directory, or "" when python3-pydicom is not installed.
+std::string pydicomTestFiles()
+{
+    const std::string d = "/usr/lib/python3/dist-packages/pydicom/data/test_files";
+    return fs::is_directory(d) ? d : "";
+}
+
+} // namespace
+
+// DICOM headers that lie about their pixels (written with pydicom from its CT_small.dcm and
+// MR_small_RLE.dcm), and pydicom's files on which GDCM's asserts aborted the CLI. Each is given as
+// a series directory (dcm_NAME/NAME.dcm) and as a file.
+TEST(BadInputs, DicomFilesFailCleanly)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,pydicom");
+    const std::string dir = testsupport::tempDir("bad_inputs_dicom");
+    const std::string script =
+        "import pydicom, os, sys\n"
+        "from pydicom.data import get_testdata_file as g\n"
+        "d=sys.argv[1]\n"
+        "def save(ds, name):\n"
+        "  os.makedirs(os.path.join(d, name), exist_ok=True); ds.save_as(os.path.join(d, name, name + '.dcm'))\n"
+        "ds=pydicom.dcmread(g('CT_small.dcm')); ds.PixelData=ds.PixelData[:100]; save(ds, 'dcm_pixels_cut_100')\n"
+        "ds=pydicom.dcmread(g('CT_small.dcm')); ds.Rows=4000; ds.Columns=4000; ds.PixelData=bytes(8192); save(ds, 'dcm_4000_square_8k')\n"
+        "ds=pydicom.dcmread(g('CT_small.dcm')); ds.Rows=65535; ds.Columns=65535; save(ds, 'dcm_65535_square')\n"
+        "ds=pydicom.dcmread(g('MR_small_RLE.dcm')); ds.Rows=65535; ds.Columns=65535; save(ds, 'dcm_rle_65535_square')\n"
+        "ds=pydicom.dcmread(g('CT_small.dcm')); ds.BitsAllocated=12; save(ds, 'dcm_bits_allocated_12')\n";
+    put(dir + "/make.py", script);
+    const auto r = testsupport::run(py + " " + q(dir + "/make.py") + " " + q(dir));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::vector<std::pair<std::string, std::string>> cases; // (directory, file)
+    for (const std::string name : {"dcm_pixels_cut_100", "dcm_4000_square_8k", "dcm_65535_square", "dcm_rle_65535_square",
+                                   "dcm_bits_allocated_12"})
+        cases.emplace_back(dir + "/" + name, dir + "/" + name + "/" + name + ".dcm");
+    const std::string files = pydicomTestFiles();
+    if (!files.empty())
+        for (const std::string f : {"MR_truncated.dcm", "rtdose_1frame.dcm", "rtdose_expb_1frame.dcm", "rtdose_rle_1frame.dcm"}) {
+            const std::string sub = dir + "/pydicom_" + fs::path(f).stem().string();
+            fs::create_directories(sub);
+            fs::copy_file(files + "/" + f, sub + "/" + f, fs::copy_options::overwrite_existing);
+            cases.emplace_back(sub, sub + "/" + f);
+        }
+    for (const auto& [d, file] : cases) {
+        const std::string name = fs::path(file).filename().string();
+        for (const std::string& in : {d, file}) {
+            const auto start = std::chrono::steady_clock::now();
+            expectCleanFailure(cli() + " convert -q " + q(in) + " " + q(dir + "/new.vdb"), name, dir + "/new.vdb");
+            const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            EXPECT_LT(secs, 5.0) << in << ": a header is refused before the pixels are read";
+        }
+    }
+    if (files.empty()) GTEST_SKIP() << "python3-pydicom's test_files are not installed: its files skipped";
+}
+
+// A CD layout: a good series beside a DICOMDIR GDCM cannot parse and RT Dose files it asserted on.
+// --list-series lists the series and reports the others; the series converts.
+TEST(BadInputs, DicomDirectoryWithBadFilesKeepsTheGoodSeries)
+{
+    const std::string files = pydicomTestFiles();
+    if (files.empty()) GTEST_SKIP() << "python3-pydicom's test_files are not installed: skipped";
+    const std::string dir = testsupport::tempDir("bad_inputs_dicom_cd");
+    fs::copy_file(files + "/CT_small.dcm", dir + "/ct.dcm", fs::copy_options::overwrite_existing);
+    fs::copy_file(files + "/dicomdirtests/DICOMDIR-nooffset", dir + "/DICOMDIR", fs::copy_options::overwrite_existing);
+    for (const std::string f : {"rtdose_1frame.dcm", "rtdose_expb_1frame.dcm", "rtdose_rle_1frame.dcm"})
+        fs::copy_file(files + "/" + f, dir + "/" + f, fs::copy_options::overwrite_existing);
+    auto r = testsupport::run(cli() + " convert --list-series " + q(dir));
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out; // CT_small's series only
+    for (const std::string f : {"DICOMDIR", "rtdose_1frame.dcm", "rtdose_expb_1frame.dcm", "rtdose_rle_1frame.dcm"})
+        EXPECT_TRUE(contains(r.err, f + ": skipped: ")) << r.err;
+    r = testsupport::run(cli() + " convert -q " + q(dir) + " " + q(dir + "/out.vdb"));
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(testsupport::exists(dir + "/out.vdb"));
+    EXPECT_TRUE(r.err.empty() || r.err.rfind("splinevdb: ", 0) == 0) << r.err;
+}
+
+// Every file of pydicom's test_files converted alone, the directory as a whole, and each directory
+// of its dicomdirtests: an error or a volume, never a signal (GDCM's asserts aborted on four).
+TEST(BadInputs, PydicomTestFilesNeverAbort)
+{
+    const std::string files = pydicomTestFiles();
+    if (files.empty()) GTEST_SKIP() << "python3-pydicom's test_files are not installed: skipped";
+    const std::string dir = testsupport::tempDir("bad_inputs_pydicom_all");
+    auto check = [&](const std::string& command) {
+        SCOPED_TRACE(command);
+        const auto r = testsupport::run(command);
+        EXPECT_LT(r.exitCode, 124) << "killed by a signal or crashed: " << r.err;
+        if (r.exitCode != 0) {
+            EXPECT_TRUE(contains(r.err, "splinevdb: ")) << r.err;
+        }
+        return r.exitCode;
+    };
+    std::size_t converted = 0, refused = 0;
+    for (const auto& e : fs::directory_iterator(files))
+        if (e.is_regular_file())
+            (check(cli() + " convert -q " + q(e.path().string()) + " " + q(dir + "/one.vdb")) == 0 ? converted : refused)++;
+    for (const auto& e : fs::recursive_directory_iterator(files + "/dicomdirtests"))
+        if (e.is_directory()) check(cli() + " convert -q " + q(e.path().string()) + " " + q(dir + "/sub.vdb"));
+    check(cli() + " convert -q " + q(files) + " " + q(dir + "/all.vdb"));
+    check(cli() + " convert --list-series " + q(files));
+    check(cli() + " convert -q " + q(files + "/dicomdirtests") + " " + q(dir + "/all.vdb"));
+    EXPECT_GE(converted, 3u); // the multi-frame RT Dose files (single slices are read from directories)
+    EXPECT_GT(refused, 20u);  // single slices, colour, no pixel data, malformed, not DICOM
 }
