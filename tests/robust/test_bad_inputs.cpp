@@ -12,7 +12,9 @@
 //   tests/write/test_grid_file.cpp    GridFile.ReadErrorsNameTheFile
 //   tests/march/test_render_cli.cpp   RenderCli.BadInputsFailWithOneLineAndNoOutput (junk .vdb, bad options)
 //   tests/read/test_medical.cpp       Dicom.SeriesSortedAlongTheNormalWithRescale (a DICOM slice of
-//                                     another size, missing slices, gantry tilt; written with pydicom)
+//                                     another size, missing slices, gantry tilt; written with pydicom),
+//                                     Dicom.InconsistentSeriesNameTheSlices (another PixelSpacing,
+//                                     a duplicate slice, series only in subdirectories)
 // The points grid is written with OpenVDB's C++ points API (python3-openvdb cannot write point data).
 #include "TestSupport.h"
 
