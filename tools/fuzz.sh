@@ -15,7 +15,7 @@ secs=${1:-20}
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_npy_header fuzz_npz fuzz_metaimage fuzz_nrrd fuzz_nifti
-                                     fuzz_transfer_function fuzz_vdb)
+                                     fuzz_dicom fuzz_transfer_function fuzz_vdb)
 export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
 CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DSPLINEVDB_FUZZ=ON -DSPLINEVDB_BUILD_TESTS=OFF -DSPLINEVDB_BUILD_BENCHMARKS=OFF >/dev/null
@@ -58,6 +58,26 @@ try:
     put("fuzz_nifti", "n2.nii", img2.to_bytes())
 except Exception as e:
     print("fuzz: no nibabel seeds:", e)
+try:
+    import pydicom
+    from pydicom.dataset import Dataset, FileMetaDataset
+    from pydicom.uid import ExplicitVRLittleEndian, ImplicitVRLittleEndian, generate_uid
+    for name, ts, signed in (("dose.dcm", ExplicitVRLittleEndian, 0), ("ct.dcm", ImplicitVRLittleEndian, 1)):
+        m = FileMetaDataset(); m.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.481.2"
+        m.MediaStorageSOPInstanceUID = generate_uid(); m.TransferSyntaxUID = ts
+        ds = Dataset(); ds.file_meta = m; ds.preamble = b"\0" * 128
+        ds.SOPClassUID = m.MediaStorageSOPClassUID; ds.SOPInstanceUID = m.MediaStorageSOPInstanceUID
+        ds.SeriesInstanceUID = generate_uid(); ds.Modality = "RTDOSE"
+        ds.ImagePositionPatient = [-10, -20, 5]; ds.ImageOrientationPatient = [1, 0, 0, 0, 1, 0]
+        ds.PixelSpacing = [1.5, 2]; ds.NumberOfFrames = 2; ds.GridFrameOffsetVector = [0, 2.5]
+        ds.Rows = 3; ds.Columns = 4; ds.SamplesPerPixel = 1; ds.PhotometricInterpretation = "MONOCHROME2"
+        ds.BitsAllocated = 16; ds.BitsStored = 12; ds.HighBit = 11; ds.PixelRepresentation = signed
+        ds.RescaleSlope = 2; ds.RescaleIntercept = -100
+        ds.ReferencedRTPlanSequence = [Dataset()]; ds.ReferencedRTPlanSequence[0].ReferencedSOPInstanceUID = generate_uid()
+        ds.PixelData = (np.arange(24, dtype="<i2") - 12).astype("<u2" if not signed else "<i2").tobytes()
+        b = io.BytesIO(); ds.save_as(b, write_like_original=False); put("fuzz_dicom", name, b.getvalue())
+except Exception as e:
+    print("fuzz: no pydicom seeds:", e)
 put("fuzz_transfer_function", "tf.csv", b"# value,r,g,b,a\nvalue,r,g,b,a\n0,0,0,0,0\n0.5,1,0.5,0,0.2\n1,1,1,1,1\n")
 put("fuzz_transfer_function", "pv.json", b'[{"Name":"x","RGBPoints":[0,0,0,0, 1,1,1,1],"Points":[0,0,0.5,0, 1,1,0.5,0]}]')
 try:

@@ -10,7 +10,8 @@
 namespace splinevdb {
 namespace detail {
 
-const void* loadPluginEntry(const char* file, const char* entry, const std::string& what, int abi)
+const void* loadPluginEntry(const char* file, const char* entry, const std::string& what, int abi,
+                            const void* (*call)(void*))
 {
     // Next to this library (build tree and install tree alike), else the loader's search path.
     std::string path = file;
@@ -26,9 +27,8 @@ const void* loadPluginEntry(const char* file, const char* entry, const std::stri
         throw Error(path, "cannot load splinevdb's " + what + ": " + (e ? e : "unknown error")
                               + ": expected it next to libsplinevdb.so");
     }
-    using Entry = const void* (*)();
-    auto fn = reinterpret_cast<Entry>(dlsym(h, entry));
-    const void* p = fn ? fn() : nullptr;
+    void* fn = dlsym(h, entry);
+    const void* p = fn ? call(fn) : nullptr;
     if (!p) throw Error(path, std::string("is not a splinevdb plugin: it has no ") + entry + "()");
     if (*static_cast<const int*>(p) != abi) // the table's first member
         throw Error(path, "is not a splinevdb " + what + " of this version (expected ABI " + std::to_string(abi) + ")");

@@ -7,3 +7,7 @@ foreach(src ${FUZZ_SOURCES})
   target_link_libraries(${name} PRIVATE splinevdb)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+# fuzz_dicom loads the DICOM plugin: build it with the target.
+if(TARGET fuzz_dicom AND TARGET splinevdb_dicom)
+  add_dependencies(fuzz_dicom splinevdb_dicom)
+endif()
