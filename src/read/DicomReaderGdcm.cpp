@@ -33,6 +33,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -40,6 +41,8 @@
 #include <mutex>
 #include <optional>
 #include <sstream>
+
+#include <unistd.h>
 
 namespace splinevdb {
 
@@ -81,6 +84,51 @@ std::string lastGdcmMessage()
         if (line.find_first_not_of(" \t\r") != std::string::npos) last = line;
     return last;
 }
+
+/// Redirects file descriptor 2 to a temporary file while it lives: GDCM's codecs (OpenJPEG's
+/// message handlers among them) print some of their errors straight to stderr.
+class StderrCapture {
+public:
+    StderrCapture()
+    {
+        std::fflush(stderr);
+        tmp_ = std::tmpfile();
+        if (tmp_) saved_ = ::dup(2);
+        if (saved_ >= 0 && ::dup2(::fileno(tmp_), 2) < 0) {
+            ::close(saved_);
+            saved_ = -1;
+        }
+    }
+    StderrCapture(const StderrCapture&) = delete;
+    StderrCapture& operator=(const StderrCapture&) = delete;
+    ~StderrCapture() { release(); }
+
+    /// Restores stderr; the last non-empty line written meanwhile ("" if none).
+    std::string release()
+    {
+        std::string last;
+        if (saved_ >= 0) {
+            std::fflush(stderr);
+            ::dup2(saved_, 2);
+            ::close(saved_);
+            saved_ = -1;
+            std::rewind(tmp_);
+            char line[512];
+            while (std::fgets(line, sizeof line, tmp_)) {
+                std::string l = line;
+                while (!l.empty() && (l.back() == '\n' || l.back() == '\r')) l.pop_back();
+                if (!l.empty()) last = l;
+            }
+        }
+        if (tmp_) std::fclose(tmp_);
+        tmp_ = nullptr;
+        return last;
+    }
+
+private:
+    std::FILE* tmp_ = nullptr;
+    int saved_ = -1;
+};
 
 /// A problem found while walking a file's header.
 struct Bad {
@@ -636,10 +684,16 @@ Decoded decode(const std::string& file, const Checked& c)
             if (bytes > 1)
                 for (std::size_t m = 0; m < n; ++m) std::reverse(&buf[m * bytes], &buf[m * bytes] + bytes);
         }
-    } else if (!img.GetBuffer(buf.data())) {
-        const std::string why = lastGdcmMessage();
-        throw Error(file, "cannot decode the pixel data (transfer syntax " + h.transferSyntax + ")" +
-                              (why.empty() ? std::string() : ": GDCM: " + why));
+    } else {
+        StderrCapture capture;
+        const bool ok = img.GetBuffer(buf.data());
+        const std::string printed = capture.release();
+        if (!ok) {
+            std::string why = lastGdcmMessage();
+            if (!printed.empty()) why = printed + (why.empty() ? "" : "; " + why);
+            throw Error(file, "cannot decode the pixel data (transfer syntax " + h.transferSyntax + ")" +
+                                  (why.empty() ? std::string() : ": GDCM: " + why));
+        }
     }
     // Samples are BitsStored-bit integers ending at HighBit; PixelRepresentation 1 is two's
     // complement of that width, sign-extended here (a JPEG 2000 stream may be marked unsigned).

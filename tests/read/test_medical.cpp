@@ -734,6 +734,12 @@ TEST(Dicom, InconsistentSeriesNameTheSlices)
     EXPECT_NE(dup.find("img99.dcm"), std::string::npos) << dup;
     EXPECT_NE(dup.find("7.5"), std::string::npos) << dup;
     EXPECT_EQ(dup.find("missing"), std::string::npos) << dup;
+    // a slice of the series whose pixel data is cut to 100 bytes (k = 1, img07.dcm)
+    ASSERT_TRUE(writeDicomSeries(py, dir + "/cut", 3, "  if k == 1: ds.PixelData=ds.PixelData[:100]\n"));
+    const std::string cut = expectError([&] { readVolume(dir + "/cut", {}); });
+    EXPECT_NE(cut.find("img07.dcm"), std::string::npos) << cut;
+    EXPECT_NE(cut.find("100 bytes of pixel data"), std::string::npos) << cut;
+    EXPECT_EQ(listDicomSeries(dir + "/cut").at(0).second, 2u);
     // series in subdirectories
     std::filesystem::create_directories(dir + "/top");
     ASSERT_TRUE(writeDicomSeries(py, dir + "/top/series1", 2));

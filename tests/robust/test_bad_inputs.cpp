@@ -495,7 +495,10 @@ TEST(BadInputs, DicomFilesFailCleanly)
         cases.emplace_back(dir + "/" + name, dir + "/" + name + "/" + name + ".dcm");
     const std::string files = pydicomTestFiles();
     if (!files.empty())
-        for (const std::string f : {"MR_truncated.dcm", "rtdose_1frame.dcm", "rtdose_expb_1frame.dcm", "rtdose_rle_1frame.dcm"}) {
+        // JPEG2000-embedded-sequence-delimiter.dcm: GDCM's decoder fails and logs; its log is folded
+        // into the one error line.
+        for (const std::string f : {"MR_truncated.dcm", "rtdose_1frame.dcm", "rtdose_expb_1frame.dcm", "rtdose_rle_1frame.dcm",
+                                    "JPEG2000-embedded-sequence-delimiter.dcm"}) {
             const std::string sub = dir + "/pydicom_" + fs::path(f).stem().string();
             fs::create_directories(sub);
             fs::copy_file(files + "/" + f, sub + "/" + f, fs::copy_options::overwrite_existing);
