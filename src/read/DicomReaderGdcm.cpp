@@ -299,7 +299,8 @@ private:
             }
             pos = element(pos, end, depth, false);
         }
-        if (inItem && end == size_) throw Bad{"ends inside a sequence item"};
+        // An undefined-length item ends with its delimiter, also inside a defined-length sequence.
+        if (inItem) throw Bad{"has a sequence item without an item delimiter (fffe,e00d)"};
         return pos;
     }
 
@@ -345,7 +346,7 @@ private:
                       " bytes, past the end of " + (end == size_ ? "the file" : "its sequence item") +
                       " (the file is truncated or corrupt)"};
         if (depth == 0 && !meta && (g == 0x5200 && (e == 0x9229 || e == 0x9230))) h_.functionalGroups = true;
-        if (isPixelData) return pixelData(pos, value, len, end, vr);
+        if (isPixelData) return pixelData(value, len, end, vr);
         if (g == 0x7fe0 && (e == 0x0008 || e == 0x0009) && depth == 0) h_.floatPixelData = true;
         if (sq || (un && undefined)) {
             if (depth + 1 > kMaxDepth) throw Bad{"nests sequences more than " + std::to_string(kMaxDepth) + " deep"};
@@ -365,8 +366,8 @@ private:
     {
         while (pos < end) {
             unsigned char t[8];
-            readAt(pos, t, 8);
             if (pos + 8 > end) throw Bad{"ends inside a sequence at byte " + std::to_string(pos)};
+            readAt(pos, t, 8);
             const std::uint16_t g = u16(t, big_), e = u16(t + 2, big_);
             const std::uint32_t len = u32(t + 4, big_);
             if (g == 0xfffe && e == 0xe0dd && undefined) return pos + 8;
@@ -384,7 +385,7 @@ private:
         return pos;
     }
 
-    std::uint64_t pixelData(std::uint64_t pos, std::uint64_t value, std::uint64_t len, std::uint64_t end, const char* vr)
+    std::uint64_t pixelData(std::uint64_t value, std::uint64_t len, std::uint64_t end, const char* vr)
     {
         h_.pixelData = true;
         if (len != 0xffffffffu) {
@@ -412,7 +413,6 @@ private:
             if (items++ > 0) h_.pixelBytes += l;
             p += 8 + std::uint64_t(l);
         }
-        (void)pos;
     }
 
     /// The top-level values the volume needs.
@@ -449,10 +449,10 @@ private:
         case 0x00280101: us(h_.bitsStored, &h_.hasBitsStored); break;
         case 0x00280102: us(h_.highBit, &h_.hasHighBit); break;
         case 0x00280103: us(h_.pixelRep, nullptr); break;
-        case 0x00281052: { auto v = numbers(text(), "RescaleIntercept"); if (v.size() != 1) throw Bad{"RescaleIntercept is not one number"}; h_.intercept = v[0]; break; }
-        case 0x00281053: { auto v = numbers(text(), "RescaleSlope"); if (v.size() != 1) throw Bad{"RescaleSlope is not one number"}; h_.slope = v[0]; break; }
+        case 0x00281052: { auto v = numbers(text(), "RescaleIntercept"); if (v.size() > 1) throw Bad{"RescaleIntercept is not one number"}; if (!v.empty()) h_.intercept = v[0]; break; }
+        case 0x00281053: { auto v = numbers(text(), "RescaleSlope"); if (v.size() > 1) throw Bad{"RescaleSlope is not one number"}; if (!v.empty()) h_.slope = v[0]; break; }
         case 0x3004000c: h_.gridOffsets = numbers(text(), "GridFrameOffsetVector"); break;
-        case 0x3004000e: { auto v = numbers(text(), "DoseGridScaling"); if (v.size() != 1) throw Bad{"DoseGridScaling is not one number"}; h_.doseScaling = v[0]; break; }
+        case 0x3004000e: { auto v = numbers(text(), "DoseGridScaling"); if (v.size() > 1) throw Bad{"DoseGridScaling is not one number"}; if (!v.empty()) h_.doseScaling = v[0]; break; }
         default: break;
         }
     }

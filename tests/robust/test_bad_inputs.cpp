@@ -485,13 +485,26 @@ TEST(BadInputs, DicomFilesFailCleanly)
         "ds=pydicom.dcmread(g('CT_small.dcm')); ds.Rows=4000; ds.Columns=4000; ds.PixelData=bytes(8192); save(ds, 'dcm_4000_square_8k')\n"
         "ds=pydicom.dcmread(g('CT_small.dcm')); ds.Rows=65535; ds.Columns=65535; save(ds, 'dcm_65535_square')\n"
         "ds=pydicom.dcmread(g('MR_small_RLE.dcm')); ds.Rows=65535; ds.Columns=65535; save(ds, 'dcm_rle_65535_square')\n"
-        "ds=pydicom.dcmread(g('CT_small.dcm')); ds.BitsAllocated=12; save(ds, 'dcm_bits_allocated_12')\n";
+        "ds=pydicom.dcmread(g('CT_small.dcm')); ds.BitsAllocated=12; save(ds, 'dcm_bits_allocated_12')\n"
+        // Found by fuzz_dicom: a defined-length sequence whose item has an undefined length and no
+        // item delimiter; GDCM's parser asserted (a 2-frame RT Dose, so the file reaches GDCM).
+        "from pydicom.dataset import Dataset\n"
+        "ds=pydicom.dcmread(g('rtdose.dcm')); ds.NumberOfFrames=2; ds.GridFrameOffsetVector=[0, 5]\n"
+        "ds.PixelData=ds.PixelData[:2*10*10*4]; s=Dataset(); s.ReferencedSOPInstanceUID='1.2.3'\n"
+        "ds.ReferencedRTPlanSequence=[s]; ds.file_meta.TransferSyntaxUID=pydicom.uid.ExplicitVRLittleEndian\n"
+        "ds.is_implicit_VR=False; ds.is_little_endian=True; save(ds, 'dcm_item_without_delimiter')\n"
+        "f=os.path.join(d, 'dcm_item_without_delimiter', 'dcm_item_without_delimiter.dcm'); b=bytearray(open(f,'rb').read())\n"
+        "i=b.find(b'\\x0c\\x30\\x02\\x00SQ'); assert i > 0; n=int.from_bytes(b[i+8:i+12],'little')\n"
+        "if n == 0xffffffff:\n"
+        "  j=b.find(b'\\xfe\\xff\\xdd\\xe0', i); k=b.find(b'\\xfe\\xff\\x0d\\xe0', i); del b[j:j+8]; del b[k:k+8]\n"
+        "  b[i+8:i+12]=(j-i-12-8).to_bytes(4,'little')\n"
+        "j=b.find(b'\\xfe\\xff\\x00\\xe0', i); b[j+4:j+8]=b'\\xff\\xff\\xff\\xff'; open(f,'wb').write(bytes(b))\n";
     put(dir + "/make.py", script);
     const auto r = testsupport::run(py + " " + q(dir + "/make.py") + " " + q(dir));
     ASSERT_EQ(r.exitCode, 0) << r.err;
     std::vector<std::pair<std::string, std::string>> cases; // (directory, file)
     for (const std::string name : {"dcm_pixels_cut_100", "dcm_4000_square_8k", "dcm_65535_square", "dcm_rle_65535_square",
-                                   "dcm_bits_allocated_12"})
+                                   "dcm_bits_allocated_12", "dcm_item_without_delimiter"})
         cases.emplace_back(dir + "/" + name, dir + "/" + name + "/" + name + ".dcm");
     const std::string files = pydicomTestFiles();
     if (!files.empty())
