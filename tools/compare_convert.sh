@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Whole-process time of `splinevdb convert --coefficients` against scipy's
+# spline_filter(order=3, mode='mirror', output=float32) of the same array as a whole Python process,
+# on a dense 192^3 float32 volume and on the 512x256x256 stent CT (tools/make_ct_data.py), in
+# alternated runs; prints each median, the ratio, and the phases of one `convert --stats` run.
+# Usage: tools/compare_convert.sh [SPLINEVDB_BINARY] [WORKDIR] [RUNS, default 3]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+bin=${1:-${SPLINEVDB_BUILD_DIR:-$root/build}/splinevdb}
+work=${2:-$(mktemp -d)}
+runs=${3:-3}
+py=/usr/bin/python3
+mkdir -p "$work"
+$py "$root/tools/make_ct_data.py" "$work"
+secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
+median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+for vol in dense192 stent2x; do
+  f=$work/$vol.npy
+  sv=() sp=()
+  for ((i = 0; i < runs; i++)); do
+    sp+=("$(secs $py -c "import numpy as np, scipy.ndimage as nd; a = np.load('$f'); nd.spline_filter(a, order=3, mode='mirror', output=np.float32)")")
+    sv+=("$(secs "$bin" convert "$f" "$work/$vol.vdb" --coefficients -q)")
+  done
+  msp=$(median "${sp[@]}") msv=$(median "${sv[@]}")
+  printf '%-9s scipy spline_filter: %.2f s   splinevdb convert --coefficients: %.2f s   scipy/splinevdb: %.2fx (goal >= 2)\n' \
+    "$vol" "$msp" "$msv" "$(echo "$msp / $msv" | bc -l)"
+  "$bin" convert "$f" "$work/$vol.vdb" --coefficients --stats -q 2>&1 | sed 's/^/  --stats: /'
+done
