@@ -183,11 +183,11 @@ openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const 
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
                       int compression, openvdb::util::NullInterrupter* interrupter)
 {
-    writeGridsAtomic(path, grids, fileMeta, std::vector<int>{compression});
+    writeGridsAtomic(path, grids, fileMeta, std::vector<int>{compression}, interrupter);
 }
 
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
-                      const std::vector<int>& compression)
+                      const std::vector<int>& compression, openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
     if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");

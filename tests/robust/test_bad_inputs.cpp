@@ -881,6 +881,7 @@ TEST(BadInputs, SmallVolumesFrameTheSameBoxInEveryMode)
         ASSERT_EQ(r.exitCode, 0) << r.err;
         EXPECT_EQ(warnings(r.err), 1) << "a single value renders (nearly) blank, with a warning: " << r.err;
     }
+}
 
 // DICOM headers that lie about their pixels (written with pydicom from its CT_small.dcm and
 // MR_small_RLE.dcm), and pydicom's files on which GDCM's asserts aborted the CLI. Each is given as

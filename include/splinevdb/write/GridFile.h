@@ -53,6 +53,6 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
 /// entry for grids beyond it; -1 for OpenVDB's default). The file format stores the flags per
 /// grid, so any OpenVDB reader reads the result.
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
-                      const std::vector<int>& compression);
+                      const std::vector<int>& compression, openvdb::util::NullInterrupter* interrupter = nullptr);
 
 } // namespace splinevdb

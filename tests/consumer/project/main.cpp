@@ -40,7 +40,7 @@ int main(int argc, char** argv)
         try {
             splinevdb::listDicomSeries(argv[2]);
         } catch (const splinevdb::Error& e) {
-            if (!std::strstr(e.what(), "holds no DICOM image files")) {
+            if (!std::strstr(e.what(), "holds no readable DICOM image files")) {
                 std::printf("DICOM reader failed: %s\n", e.what());
                 return 1;
             }
