@@ -223,7 +223,11 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
         for (const auto& g : grids)
             if (!g) throw Error("null grid in the list of grids to write");
         {
-            std::ofstream os(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
+            // OpenVDB writes a leaf in several small pieces: a 4 MiB buffer makes them a few large writes.
+            std::vector<char> buffer(std::size_t(4) << 20);
+            std::ofstream os;
+            os.rdbuf()->pubsetbuf(buffer.data(), std::streamsize(buffer.size()));
+            os.open(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
             if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
             CheckedWriter(tmp).writeTo(os, grids, fileMeta, compression);
             os.flush();
