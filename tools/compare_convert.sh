@@ -5,15 +5,10 @@
 # alternated runs; prints each median, the ratio, and the phases of one `convert --stats` run.
 # Usage: tools/compare_convert.sh [SPLINEVDB_BINARY] [WORKDIR] [RUNS, default 3]
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-bin=${1:-${SPLINEVDB_BUILD_DIR:-$root/build}/splinevdb}
-work=${2:-$(mktemp -d)}
-runs=${3:-3}
-py=/usr/bin/python3
-mkdir -p "$work"
+default_runs=3
+source "$(dirname "$0")/timing.sh"
+setup_bench "$@"
 $py "$root/tools/make_ct_data.py" "$work"
-secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
-median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 for vol in dense192 stent2x; do
   f=$work/$vol.npy
   sv=() sp=()

@@ -5,18 +5,13 @@
 # medians, the ratios against their goals and the phases of one `--stats` run of each.
 # Usage: tools/compare_ct.sh [SPLINEVDB_BINARY] [WORKDIR] [RUNS, default 3]
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-bin=${1:-${SPLINEVDB_BUILD_DIR:-$root/build}/splinevdb}
-work=${2:-$(mktemp -d)}
-runs=${3:-3}
-py=/usr/bin/python3
-mkdir -p "$work"
+default_runs=3
+source "$(dirname "$0")/timing.sh"
+setup_bench "$@"
 $py "$root/tools/make_ct_data.py" "$work"
 "$bin" convert "$work/stent2x.npy" "$work/ct.vdb" --tolerance 1e-3 -q
 "$bin" convert "$work/stent2x.npy" "$work/ct_coeff.vdb" --tolerance 1e-3 --coefficients -q
 cam="--eye 128,-700,256 --lookat 128,128,256 --up 0,0,1 --fov 40 --res 1024x1024 -q"
-secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
-median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 rd=() iso=() dvr=() dvrc=()
 for ((i = 0; i < runs; i++)); do
   rd+=("$(secs $py -c "import pyopenvdb; pyopenvdb.read('$work/ct.vdb', 'density')")")

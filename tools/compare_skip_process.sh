@@ -4,15 +4,11 @@
 # prints the medians and their ratio, and checks that both images are identical.
 # Usage: tools/compare_skip_process.sh [SPLINEVDB_BINARY] [WORKDIR] [RUNS, default 5]
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-bin=${1:-${SPLINEVDB_BUILD_DIR:-$root/build}/splinevdb}
-work=${2:-$(mktemp -d)}
-runs=${3:-5}
+default_runs=5
+source "$(dirname "$0")/timing.sh"
+setup_bench "$@"
 data=${SPLINEVDB_SHARED_DATA:-$root/../shared/data}
 if [ ! -f "$data/smoke_houdini_half.vdb" ]; then echo "compare_skip_process: $data is absent: nothing to compare"; exit 0; fi
-mkdir -p "$work"
-secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
-median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 while IFS='|' read -r name file opts; do
   sk=() ns=()
   for ((i = 0; i < runs; i++)); do

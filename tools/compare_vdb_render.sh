@@ -12,8 +12,7 @@ cam_vr="-translate 0,0,3 -lookat 0,0,0 -up 0,1,0 -fov 40 -res 1024x1024"
 cam_sv="--eye 0,0,3 --lookat 0,0,0 --up 0,1,0 --fov 40 --res 1024x1024"
 # The machine may be shared: alternated runs of both whole processes, medians and their ratio.
 runs=${3:-5}
-secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
-median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+source "$(dirname "$0")/timing.sh"
 vr=() sv=()
 for ((i = 0; i < runs; i++)); do
   vr+=("$(secs vdb_render "$work/sphere256.vdb" "$work/vdb_render.exr" $cam_vr -shader diffuse)")
