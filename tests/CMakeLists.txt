@@ -60,6 +60,7 @@ if(SPLINEVDB_BUILD_BENCHMARKS)
     get_filename_component(bn ${b} NAME_WE)
     add_executable(${bn} ${b})
     target_compile_options(${bn} PRIVATE ${SPLINEVDB_WARNINGS})
+    target_include_directories(${bn} PRIVATE ${PROJECT_SOURCE_DIR}/src) # private headers of what they measure
     target_link_libraries(${bn} PRIVATE splinevdb benchmark::benchmark)
   endforeach()
 endif()
