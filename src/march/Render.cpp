@@ -496,6 +496,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     st.nonFinitePixels = nonFinite;
     if (opt.progress) opt.progress(1.0);
     st.totalSeconds = since(tStart);
+    st.coefficients = built;
     if (statsOut) *statsOut = st;
     return img;
 }

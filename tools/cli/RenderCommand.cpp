@@ -133,6 +133,7 @@ int runRender(const RenderArgs& a)
     clock.lap("write");
     keepUntilExit(std::move(grids));
     keepUntilExit(std::move(img));
+    keepUntilExit(stats.coefficients);
     if (a.stats) {
         std::cerr << stats.summary();
         printPhases("render");

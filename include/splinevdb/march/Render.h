@@ -73,6 +73,11 @@ struct RenderStats {
     double totalSeconds = 0.0;         ///< whole render() call
     std::size_t nonFinitePixels = 0;   ///< pixel channels that were not finite and were zeroed (a bug if non-zero)
     RayStats rays;                     ///< ray counters
+    /// @brief The coefficient grid render() built (null when it used the caller's or needed none).
+    /// @details Built for this grid, mode, iso value and transfer function (a region build holds
+    /// only what they can see): pass it back as @a coefficients to render another view of the same
+    /// scene without rebuilding it. Holding it also keeps render() from freeing it on return.
+    openvdb::FloatGrid::ConstPtr coefficients;
     /// @brief Why the image may not show what was expected, one sentence each: a background strictly inside
     /// the active values' range (MIP cannot show values below it; DVR and iso see the whole inactive region
     /// at that value), an iso value outside the values the grid holds, a grid too small to show.
