@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <algorithm>
+#include <chrono>
+#include <cstdlib>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -345,4 +347,82 @@ TEST(Cli, RealCtHeadFromSharedData)
         std::memcpy(&expected, raw.data() + 2 * idx, 2);
         EXPECT_EQ(v[n][3], expected) << "voxel " << probes[n][0] << "," << probes[n][1] << "," << probes[n][2];
     }
+}
+
+namespace {
+
+/// The phase table `--stats` prints: (name, seconds) rows and the "total" line.
+struct PhaseTable {
+    std::vector<std::pair<std::string, double>> rows;
+    double total = -1.0;
+};
+
+PhaseTable phaseTable(const std::string& err)
+{
+    PhaseTable t;
+    std::istringstream in(err.substr(std::min(err.size(), err.find(" phases (wall clock"))));
+    std::string line;
+    std::getline(in, line); // the title
+    while (std::getline(in, line)) {
+        const std::size_t s = line.rfind(" s");
+        if (line.size() < 3 || line.compare(0, 2, "  ") != 0 || s == std::string::npos) break;
+        std::istringstream f(line);
+        std::string name, word;
+        double secs = 0.0;
+        while (f >> word) {
+            char* end = nullptr;
+            const double v = std::strtod(word.c_str(), &end);
+            if (end && *end == '\0' && !name.empty()) { secs = v; break; }
+            name += (name.empty() ? "" : " ") + word;
+        }
+        if (name == "total") t.total = secs;
+        else t.rows.emplace_back(name, secs);
+    }
+    return t;
+}
+
+/// Checks a phase table against the process's wall time measured from outside.
+void expectPhasesSumToTheWallTime(const std::string& err, double wall, const std::vector<std::string>& names)
+{
+    const PhaseTable t = phaseTable(err);
+    ASSERT_GT(t.total, 0.0) << err;
+    double sum = 0.0;
+    for (const auto& [name, secs] : t.rows) {
+        EXPECT_GE(secs, 0.0) << name;
+        sum += secs;
+    }
+    EXPECT_NEAR(sum, t.total, 0.002 * double(t.rows.size())) << "the rows add up to the total";
+    for (const std::string& n : names)
+        EXPECT_TRUE(std::any_of(t.rows.begin(), t.rows.end(), [&](const auto& r) { return r.first == n; }))
+            << "no phase '" << n << "' in\n" << err;
+    // The total covers the process from its start to its exit: within the time fork/exec and the
+    // shell add around it, and never more than the wall time seen from outside.
+    EXPECT_LE(t.total, wall + 0.02) << err;
+    EXPECT_GE(t.total, 0.9 * wall - 0.1) << err;
+}
+
+double wallOf(const std::string& command, testsupport::RunResult& r)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    r = testsupport::run(command);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+} // namespace
+
+TEST(Cli, StatsPhasesSumToTheProcessWallTime)
+{
+    const std::string dir = testsupport::tempDir("cli_stats");
+    writeRampI16(dir + "/in.raw");
+    testsupport::RunResult r;
+    double wall = wallOf(cli() + " convert -q --stats " + q(dir + "/in.raw") + " " + q(dir + "/c.vdb") +
+                             " --dims 7,6,5 --type i16 --coefficients",
+                         r);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    expectPhasesSumToTheWallTime(r.err, wall, {"start (to main)", "read + grid", "coefficients", "write", "exit"});
+    wall = wallOf(cli() + " render -q --stats --res 64x64 " + q(dir + "/c.vdb") + " " + q(dir + "/c.png") + " --mode iso",
+                  r);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    expectPhasesSumToTheWallTime(r.err, wall,
+                                 {"start (to main)", "read", "skip mask", "rays", "image library (wait)", "write", "exit"});
 }
