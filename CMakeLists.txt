@@ -63,6 +63,7 @@ list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_IMAGE_SOURCES})
 # 30 ms at every process start.
 set(SPLINEVDB_DICOM_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomReaderGdcm.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomHeaderGdcm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/DicomPluginEntry.cpp)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_DICOM_SOURCES})
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})

@@ -1,4 +1,4 @@
-// Test fields with closed-form value, gradient and isosurface points (REFERENCE.md §7), and small helpers.
+// Test fields with closed-form value, gradient and isosurface points (docs/bspline.md §5), and small helpers.
 #include <splinevdb/bench/Bench.h>
 
 #include <cmath>
@@ -46,7 +46,7 @@ double fittedOrder(const std::vector<double>& h, const std::vector<double>& erro
 
 TestField marschnerLobb(int nodes)
 {
-    // REFERENCE.md §7: fM = 6, a = 0.25 on [-1,1]^3; nodes at -1 + h i, h = 2/(nodes-1).
+    // docs/bspline.md §5: fM = 6, a = 0.25 on [-1,1]^3; nodes at -1 + h i, h = 2/(nodes-1).
     constexpr double a = 0.25, fM = 6.0, k = a / (2.0 * (1.0 + a));
     TestField f;
     f.name = "marschner-lobb-" + std::to_string(nodes);

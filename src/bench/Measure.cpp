@@ -248,7 +248,7 @@ Vec3d sineGradient(const Vec3d& w, bool oneD)
     return Vec3d(kTwoPi * cx * sy * sz, kTwoPi * sx * cy * sz, kTwoPi * sx * sy * cz);
 }
 
-/// Order stated by REFERENCE.md §6 for the pair (0 when it states none).
+/// Order stated by docs/bspline.md §6 for the pair (0 when it states none).
 double theoryOrder(const Method& m, bool ofValue)
 {
     if (ofValue) {
@@ -269,7 +269,7 @@ double theoryOrder(const Method& m, bool ofValue)
 
 std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInterrupter* progress)
 {
-    // Cases of REFERENCE.md §6; Catmull-Rom's h^4 term is still 5% of its h^3 term at 96
+    // The cases of docs/bspline.md §6; Catmull-Rom's h^4 term is still 5% of its h^3 term at 96
     // samples per wavelength, so its value order is measured on a field varying along x only.
     std::vector<ConvergenceRow> rows;
     auto add = [&](Filter f, Gradient g, bool ofValue, bool oneD) {
@@ -304,7 +304,7 @@ std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInte
         const std::vector<int> ns = oneD ? std::vector<int>{48, 96, 192} : std::vector<int>{12, 24, 48};
         for (int n : ns) {
             tick(progress, 100 * done++ / 6);
-            // Data reaches 24 voxels beyond [0,1]^3 so the grid edge does not pollute the error (REFERENCE.md §5).
+            // Data reaches 24 voxels beyond [0,1]^3 so the grid edge does not pollute the error (docs/bspline.md §5).
             const double h = 1.0 / n;
             const int margin = 24, ny = oneD ? 0 : n;
             auto grid = openvdb::FloatGrid::create(0.0f);

@@ -1,4 +1,4 @@
-// Direct cubic B-spline transform (REFERENCE.md §3): gain 6, causal and
+// Direct cubic B-spline transform (docs/bspline.md §2): gain 6, causal and
 // anticausal first-order recursions with pole z = sqrt(3) - 2, exact boundary
 // initialisation for mirror, constant-background and periodic lines.
 //
@@ -7,7 +7,7 @@
 // each, so the error of float storage does not accumulate along a line
 // (tests/coeff/test_prefilter.cpp measures it against an all-double run).
 // The gain is applied when the final value is stored, so inputs up to
-// FLT_MAX/27 (3D worst case, REFERENCE.md §5) do not overflow on the way.
+// FLT_MAX/27 (3D worst case, docs/bspline.md §4) do not overflow on the way.
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/util/Error.h>
 
@@ -32,7 +32,7 @@ int causalHorizon(double tolerance)
 
 int coefficientHalo(double relTolerance)
 {
-    // REFERENCE.md §4: |c - b| at box distance d <= ~21.3 |z|^d max|f - b| in 3D.
+    // docs/bspline.md §3: |c - b| at box distance d <= ~21.3 |z|^d max|f - b| in 3D.
     if (!(relTolerance > 0.0)) relTolerance = std::numeric_limits<double>::epsilon();
     const double d = std::log(relTolerance / 21.3) / std::log(std::abs(kBSplinePole));
     return std::max(1, int(std::ceil(d)));

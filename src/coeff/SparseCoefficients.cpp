@@ -1,4 +1,4 @@
-// Sparse interpolating B-spline coefficients (REFERENCE.md §4).
+// Sparse interpolating B-spline coefficients (docs/bspline.md §3).
 //
 // The coefficient field c of a grid's field f (background b) on the infinite
 // lattice is c = b + T(f - b), T the separable direct B-spline transform. Its

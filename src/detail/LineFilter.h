@@ -1,5 +1,5 @@
 // Private: the recursive direct B-spline transform of m parallel lines
-// (REFERENCE.md §3), shared by the dense prefilter and the sparse coefficients.
+// (docs/bspline.md §2), shared by the dense prefilter and the sparse coefficients.
 #pragma once
 
 #include <splinevdb/coeff/Prefilter.h>

@@ -4,6 +4,8 @@
 // sparse build computes), and buildCoefficients on a thin shell in the same box (its cost should
 // follow the active voxels and their halo, not the box). Prints medians and ratios.
 // Usage: bench_coefficients [N, default 192] [RUNS, default 5]
+#include "BenchSupport.h"
+
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/util/Heap.h>
@@ -19,23 +21,8 @@
 #include <random>
 #include <vector>
 
-namespace {
-
-double median(std::vector<double> v)
-{
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-}
-
-template <typename F>
-double seconds(F&& f)
-{
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-} // namespace
+using benchsupport::median;
+using benchsupport::seconds;
 
 int main(int argc, char** argv)
 {

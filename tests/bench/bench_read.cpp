@@ -2,6 +2,8 @@
 // OpenVDB's own io::File read of the same grids, in alternated runs of one process. Prints the
 // medians, their ratio and the structure check alone.
 // Usage: bench_read FILE.vdb [RUNS, default 7]
+#include "BenchSupport.h"
+
 #include <splinevdb/util/Heap.h>
 #include <splinevdb/write/GridFile.h>
 
@@ -16,23 +18,8 @@
 #include <string>
 #include <vector>
 
-namespace {
-
-double median(std::vector<double> v)
-{
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-}
-
-template <typename F>
-double seconds(F&& f)
-{
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-} // namespace
+using benchsupport::median;
+using benchsupport::seconds;
 
 int main(int argc, char** argv)
 {
