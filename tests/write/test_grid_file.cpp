@@ -118,6 +118,54 @@ TEST(GridFile, EachGridKeepsItsOwnCompression)
     EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[2])->activeVoxelCount(), 12u * 12u * 12u);
 }
 
+TEST(GridFile, LeavesSerializedInParallelGiveOpenVdbsOwnBytes)
+{
+    // More leaves than one serialization run holds, in several internal nodes and root entries,
+    // with inactive values of every kind the mask compression tells apart, and tiles.
+    initialize();
+    namespace io = openvdb::io;
+    auto g = openvdb::FloatGrid::create(2.0f);
+    g->setName("density");
+    auto acc = g->getAccessor();
+    std::uint32_t h = 12345;
+    auto next = [&h] { return h = h * 1664525u + 1013904223u; };
+    for (int n = 0; n < 3000; ++n) {
+        const openvdb::Coord c(int(next() % 900) - 450, int(next() % 600) - 300, int(next() % 5000) - 2500);
+        acc.setValue(c, float(next() % 1000) * 0.25f);
+        if (n % 3 == 0) acc.setValueOff(c.offsetBy(1, 0, 0), -2.0f);
+        if (n % 5 == 0) acc.setValueOff(c.offsetBy(0, 1, 0), 7.5f);
+    }
+    g->tree().addTile(1, openvdb::Coord(4096, 4096, 4096), 3.0f, true);
+    ASSERT_GT(g->tree().leafCount(), 1000u);
+    const std::string dir = testsupport::tempDir("gridfile_parallel_bytes");
+    auto bytesOf = [](const std::string& path) {
+        std::ifstream f(path, std::ios::binary);
+        std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+        // The header's 36-character UUID (after magic, three versions and the offsets flag) is random.
+        if (s.size() > 57) std::fill(s.begin() + 21, s.begin() + 57, 'u');
+        return s;
+    };
+    openvdb::MetaMap meta;
+    meta.insertMeta("note", openvdb::StringMetadata("bytes"));
+    const std::uint32_t modes[] = {io::COMPRESS_NONE, io::COMPRESS_ACTIVE_MASK,
+                                   io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK,
+                                   io::COMPRESS_ZIP | io::COMPRESS_ACTIVE_MASK};
+    for (bool half : {false, true}) {
+        g->setSaveFloatAsHalf(half);
+        for (std::uint32_t mode : modes) {
+            const std::string ours = dir + "/ours.vdb", theirs = dir + "/theirs.vdb";
+            writeGridsAtomic(ours, {g}, meta, int(mode));
+            io::File file(theirs);
+            file.setCompression(mode);
+            file.write({g}, meta);
+            const std::string a = bytesOf(ours), b = bytesOf(theirs);
+            ASSERT_GT(a.size(), 100000u);
+            EXPECT_TRUE(a == b) << "compression " << mode << (half ? " half" : "") << ": " << a.size()
+                                << " bytes against OpenVDB's " << b.size();
+        }
+    }
+}
+
 TEST(GridFile, ReadErrorsNameTheFile)
 {
     const std::string dir = testsupport::tempDir("gridfile_errors");
