@@ -3,14 +3,12 @@
 #include <splinevdb/util/Progress.h>
 #include <splinevdb/util/Error.h>
 #include "../detail/VdbStructure.h"
+#include "ParallelGridIo.h"
 
 #include <openvdb/io/File.h>
-#include <openvdb/tree/LeafManager.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_pipeline.h>
-#include <tbb/task_arena.h>
 
 #include <cerrno>
 #include <cstdio>
@@ -35,63 +33,13 @@ namespace splinevdb {
 void initialize()
 {
     static std::once_flag once;
-    std::call_once(once, [] { openvdb::initialize(); });
+    std::call_once(once, [] {
+        openvdb::initialize();
+        detail::registerParallelFloatGridIo();
+    });
 }
 
 namespace {
-
-/// A FloatGrid sharing another grid's tree, metadata and transform whose writeBuffers gives
-/// the bytes of Grid::writeBuffers, made on every thread: consecutive runs of leaves are
-/// serialized into byte buffers of their own (each with the output stream's format state:
-/// compression flags, stream metadata, background) and written in the tree's leaf order, which
-/// is the order RootNode and InternalNode::writeBuffers visit. Compression and the writes
-/// overlap in a pipeline whose memory is bounded by a few runs per thread.
-class ParallelBuffersGrid final : public openvdb::FloatGrid
-{
-public:
-    explicit ParallelBuffersGrid(const openvdb::FloatGrid& grid)
-        : openvdb::FloatGrid(const_cast<openvdb::FloatGrid&>(grid), openvdb::ShallowCopy())
-    {
-    }
-
-    void writeBuffers(std::ostream& os) const override
-    {
-        if (hasMultiPassIO()) return openvdb::FloatGrid::writeBuffers(os);
-        const openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(constTree());
-        const std::size_t count = leaves.leafCount();
-        constexpr std::size_t run = 256; // leaves per buffer: 512 KiB of raw floats
-        const std::size_t runs = (count + run - 1) / run;
-        const bool toHalf = saveFloatAsHalf();
-        std::size_t next = 0;
-        bool failed = false;
-        tbb::parallel_pipeline(
-            std::size_t(4) * std::size_t(tbb::this_task_arena::max_concurrency()),
-            tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
-                                                [&](tbb::flow_control& fc) -> std::size_t {
-                                                    if (next >= runs) {
-                                                        fc.stop();
-                                                        return 0;
-                                                    }
-                                                    return next++;
-                                                }) &
-                tbb::make_filter<std::size_t, std::string>(
-                    tbb::filter_mode::parallel,
-                    [&](std::size_t r) {
-                        std::ostringstream bytes;
-                        bytes.copyfmt(os);
-                        bytes.exceptions(std::ios::goodbit);
-                        const std::size_t end = std::min(count, (r + 1) * run);
-                        for (std::size_t i = r * run; i < end; ++i) leaves.leaf(i).writeBuffers(bytes, toHalf);
-                        return bytes.str();
-                    }) &
-                tbb::make_filter<std::string, void>(tbb::filter_mode::serial_in_order,
-                                                    [&](const std::string& bytes) {
-                                                        if (failed) return;
-                                                        os.write(bytes.data(), std::streamsize(bytes.size()));
-                                                        failed = !os;
-                                                    }));
-    }
-};
 
 /// io::File::write does not check its stream after writing (a full disk would leave a
 /// truncated file behind); this writes the same seekable archive to a stream we check. It is
@@ -134,7 +82,7 @@ public:
             setCompression(flagsOf(i));
             io::setDataCompression(os, this->compression());
             if (const auto* fg = dynamic_cast<const openvdb::FloatGrid*>(grid.get()))
-                writeGrid(gd, std::make_shared<const ParallelBuffersGrid>(*fg), os, /*seekable=*/true);
+                writeGrid(gd, detail::parallelWriteView(*fg), os, /*seekable=*/true);
             else
                 writeGrid(gd, grid, os, /*seekable=*/true);
         }

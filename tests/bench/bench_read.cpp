@@ -8,6 +8,7 @@
 #include <splinevdb/write/GridFile.h>
 
 #include "detail/VdbStructure.h"
+#include "write/ParallelGridIo.h"
 
 #include <openvdb/io/File.h>
 
@@ -36,6 +37,8 @@ int main(int argc, char** argv)
     std::vector<double> ours, theirs, check;
     try {
         for (int r = 0; r < runs; ++r) {
+            openvdb::FloatGrid::unregisterGrid(); // OpenVDB's own float grids and serial reader
+            openvdb::FloatGrid::registerGrid();
             theirs.push_back(seconds([&] {
                 openvdb::io::File file(path);
                 file.open(/*delayLoad=*/false);
@@ -44,6 +47,7 @@ int main(int argc, char** argv)
                 file.close();
                 keep.push_back(grids);
             }));
+            splinevdb::detail::registerParallelFloatGridIo();
             ours.push_back(seconds([&] { keep.push_back(splinevdb::readGrids(path)); }));
             check.push_back(seconds([&] { splinevdb::detail::checkVdbStructure(path); }));
         }

@@ -7,8 +7,10 @@
 #include <splinevdb/Version.h>
 
 #include "TestSupport.h"
+#include "write/ParallelGridIo.h"
 
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -55,6 +57,53 @@ void writeRamp(const std::string& path, int nx, int ny, int nz)
                 const float v = float(i + 10 * j + 100 * k);
                 f.write(reinterpret_cast<const char*>(&v), 4);
             }
+}
+
+} // namespace
+
+namespace {
+
+/// A float grid with more leaves than one parallel io run or chunk holds, in several internal
+/// nodes and root entries, with inactive values of every kind the mask compression tells apart,
+/// and tiles.
+openvdb::FloatGrid::Ptr scatteredGrid()
+{
+    initialize();
+    auto g = openvdb::FloatGrid::create(2.0f);
+    g->setName("density");
+    auto acc = g->getAccessor();
+    std::uint32_t h = 12345;
+    auto next = [&h] { return h = h * 1664525u + 1013904223u; };
+    for (int n = 0; n < 3000; ++n) {
+        const openvdb::Coord c(int(next() % 200) - 100, int(next() % 200) - 100, int(next() % 200) - 100);
+        acc.setValue(c, float(next() % 1000) * 0.25f);
+        if (n % 3 == 0) acc.setValueOff(c.offsetBy(1, 0, 0), -2.0f);
+        if (n % 5 == 0) acc.setValueOff(c.offsetBy(0, 1, 0), 7.5f);
+    }
+    g->tree().addTile(1, openvdb::Coord(4096, 4096, 4096), 3.0f, true);
+    return g;
+}
+
+/// Every leaf (origin, value mask, all 512 values bit for bit) and active tile of @a a and @a b agree.
+::testing::AssertionResult sameTrees(const openvdb::FloatTree& a, const openvdb::FloatTree& b)
+{
+    if (a.leafCount() != b.leafCount())
+        return ::testing::AssertionFailure() << a.leafCount() << " leaves against " << b.leafCount();
+    auto la = a.cbeginLeaf();
+    auto lb = b.cbeginLeaf();
+    for (std::size_t n = 0; la && lb; ++la, ++lb, ++n) {
+        if (la->origin() != lb->origin() || la->getValueMask() != lb->getValueMask()
+            || std::memcmp(la->buffer().data(), lb->buffer().data(), sizeof(float) * 512) != 0)
+            return ::testing::AssertionFailure() << "leaf " << n << " at " << la->origin() << " differs";
+    }
+    auto ta = a.cbeginValueOn(), tb = b.cbeginValueOn(); // active tiles (inactive ones are the topology's)
+    ta.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
+    tb.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
+    for (; ta && tb; ++ta, ++tb)
+        if (ta.getCoord() != tb.getCoord() || *ta != *tb || ta.isValueOn() != tb.isValueOn() || ta.getLevel() != tb.getLevel())
+            return ::testing::AssertionFailure() << "tile at " << ta.getCoord() << " differs";
+    if (bool(ta) != bool(tb)) return ::testing::AssertionFailure() << "tile counts differ";
+    return ::testing::AssertionSuccess();
 }
 
 } // namespace
@@ -122,20 +171,8 @@ TEST(GridFile, LeavesSerializedInParallelGiveOpenVdbsOwnBytes)
 {
     // More leaves than one serialization run holds, in several internal nodes and root entries,
     // with inactive values of every kind the mask compression tells apart, and tiles.
-    initialize();
     namespace io = openvdb::io;
-    auto g = openvdb::FloatGrid::create(2.0f);
-    g->setName("density");
-    auto acc = g->getAccessor();
-    std::uint32_t h = 12345;
-    auto next = [&h] { return h = h * 1664525u + 1013904223u; };
-    for (int n = 0; n < 3000; ++n) {
-        const openvdb::Coord c(int(next() % 900) - 450, int(next() % 600) - 300, int(next() % 5000) - 2500);
-        acc.setValue(c, float(next() % 1000) * 0.25f);
-        if (n % 3 == 0) acc.setValueOff(c.offsetBy(1, 0, 0), -2.0f);
-        if (n % 5 == 0) acc.setValueOff(c.offsetBy(0, 1, 0), 7.5f);
-    }
-    g->tree().addTile(1, openvdb::Coord(4096, 4096, 4096), 3.0f, true);
+    auto g = scatteredGrid();
     ASSERT_GT(g->tree().leafCount(), 1000u);
     const std::string dir = testsupport::tempDir("gridfile_parallel_bytes");
     auto bytesOf = [](const std::string& path) {
@@ -164,6 +201,53 @@ TEST(GridFile, LeavesSerializedInParallelGiveOpenVdbsOwnBytes)
                                 << " bytes against OpenVDB's " << b.size();
         }
     }
+}
+
+TEST(GridFile, LeavesDecodedInParallelGiveOpenVdbsOwnTrees)
+{
+    namespace io = openvdb::io;
+    auto g = scatteredGrid();
+    auto other = g->deepCopy();
+    other->setName("second");
+    other->tree().setValue(openvdb::Coord(1, 2, 3), -9.0f);
+    auto vec = openvdb::Vec3SGrid::create(openvdb::Vec3s(1, 2, 3));
+    vec->setName("velocity");
+    vec->tree().setValue(openvdb::Coord(5, 5, 5), openvdb::Vec3s(4, 5, 6));
+    const std::string dir = testsupport::tempDir("gridfile_parallel_read");
+    const std::string path = dir + "/p.vdb";
+    const std::uint32_t modes[] = {io::COMPRESS_NONE, io::COMPRESS_ACTIVE_MASK,
+                                   io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK,
+                                   io::COMPRESS_ZIP | io::COMPRESS_ACTIVE_MASK};
+    // Chunks smaller than one leaf record (they grow), of a few records, and the default.
+    const std::size_t chunks[] = {100, 5000, std::size_t(32) << 20};
+    for (bool half : {false, true}) {
+        g->setSaveFloatAsHalf(half);
+        for (std::uint32_t mode : modes) {
+            // OpenVDB's own serial reader (its float grid factory) for the reference.
+            writeGridsAtomic(path, {g, vec, other}, openvdb::MetaMap(), int(mode));
+            openvdb::FloatGrid::unregisterGrid();
+            openvdb::FloatGrid::registerGrid();
+            io::File file(path);
+            file.open(false);
+            const openvdb::GridPtrVec serial{file.readGrid("density"), file.readGrid("velocity"), file.readGrid("second")};
+            file.close();
+            detail::registerParallelFloatGridIo();
+            for (std::size_t chunk : chunks) {
+                detail::setParallelReadChunkBytes(chunk);
+                const VdbFileContents c = readVdbFile(path);
+                ASSERT_EQ(c.grids.size(), 3u);
+                for (int i : {0, 2})
+                    EXPECT_TRUE(sameTrees(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[i])->tree(),
+                                          openvdb::gridPtrCast<openvdb::FloatGrid>(serial[i])->tree()))
+                        << "grid " << i << ", compression " << mode << (half ? " half" : "") << ", chunk " << chunk;
+                const auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(c.grids[1]);
+                ASSERT_TRUE(v);
+                EXPECT_EQ(v->tree().getValue(openvdb::Coord(5, 5, 5)), openvdb::Vec3s(4, 5, 6))
+                    << "the grid after a parallel read starts where that read ended";
+            }
+        }
+    }
+    detail::setParallelReadChunkBytes(std::size_t(32) << 20);
 }
 
 TEST(GridFile, ReadErrorsNameTheFile)
