@@ -300,14 +300,29 @@ std::string RenderStats::summary() const
     return s.str();
 }
 
-RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* coefficients, const RenderOptions& opt,
-                   RenderStats* statsOut)
+/// The state a scene keeps between frames: the grids it renders, the marcher (its sampler and
+/// skip mask) and the framing box.
+struct RenderScene::Impl {
+    RenderOptions opt;
+    openvdb::FloatGrid::Ptr widened;        // the level set rebuilt wider, if it was
+    openvdb::FloatGrid::Ptr built;          // coefficients built here, if they were
+    const openvdb::FloatGrid* grid = nullptr;
+    std::unique_ptr<Sampler> sampler;
+    std::unique_ptr<RayMarcher> marcher;
+    openvdb::BBoxd frameBox;
+    RenderStats stats;                      // the scene's part of every frame's statistics
+};
+
+RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* coefficients,
+                         const RenderOptions& opt, RenderStats* statsOut)
+    : mImpl(new Impl)
 {
     const auto tStart = std::chrono::steady_clock::now();
-    RenderStats st;
+    Impl& m = *mImpl;
+    m.opt = opt;
+    RenderStats& st = m.stats;
     // A narrow-band level set is a distance field only within its band: rebuild it wider so the
     // prefilter and the stencil see true distances near the surface (coefficients then are the rebuilt grid's).
-    openvdb::FloatGrid::Ptr widened;
     if (opt.levelSetHalfWidth > 0.0 && gridIn.getGridClass() == openvdb::GRID_LEVEL_SET && gridIn.hasUniformVoxels()) {
         const double vox = gridIn.voxelSize()[0];
         const double have = std::abs(double(gridIn.background())) / vox;
@@ -315,8 +330,8 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             const auto t0 = std::chrono::steady_clock::now();
             // Dilate and renormalise (LevelSetTracker::resize): the zero crossing is kept as stored, the
             // new layers solve |grad| = 1 (a mesh rebuild would facet the surface instead).
-            widened = gridIn.deepCopy();
-            openvdb::tools::LevelSetTracker<openvdb::FloatGrid> tracker(*widened);
+            m.widened = gridIn.deepCopy();
+            openvdb::tools::LevelSetTracker<openvdb::FloatGrid> tracker(*m.widened);
             tracker.resize(openvdb::Index(std::ceil(opt.levelSetHalfWidth)));
             st.bandWidenedFrom = have;
             st.bandWidenedTo = opt.levelSetHalfWidth;
@@ -324,17 +339,14 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             coefficients = nullptr; // they belong to the narrow band
         }
     }
-    const openvdb::FloatGrid& grid = widened ? *widened : gridIn;
+    const openvdb::FloatGrid& grid = m.widened ? *m.widened : gridIn;
+    m.grid = &grid;
     st.gridName = grid.getName();
     if (!isValidPair(opt.filter, opt.gradient))
         throw Error(std::string("--gradient ") + gradientName(opt.gradient) + " is not defined for --filter "
                     + filterName(opt.filter));
-    if (!grid.hasUniformVoxels() && opt.skip) {
-        // The hierarchical DDA runs in index space, so anisotropic voxels are fine; nothing to do.
-    }
     const bool levelSet = grid.getGridClass() == openvdb::GRID_LEVEL_SET;
     st.mode = opt.mode ? *opt.mode : (levelSet ? RenderMode::Iso : RenderMode::Dvr);
-
     // The data range (for the default iso value, the transfer function and MIP), only when needed.
     float vmin = grid.background(), vmax = grid.background();
     const bool haveActive = activeRange(grid, vmin, vmax);
@@ -371,7 +383,6 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     TransferFunction tf;
     if (st.mode == RenderMode::Dvr) tf = TransferFunction::load(opt.tf).rescaled(vmin, vmax);
 
-    openvdb::FloatGrid::Ptr built;
     const openvdb::FloatGrid* coeff = needsCoefficients(opt.filter) ? coefficients : nullptr;
     if (needsCoefficients(opt.filter)) {
         if (!coeff) {
@@ -385,10 +396,10 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             openvdb::MaskGrid::Ptr region;
             if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
             co.region = region.get();
-            built = buildCoefficients(grid, co);
-            st.coefficientLeaves = built->tree().leafCount();
+            m.built = buildCoefficients(grid, co);
+            st.coefficientLeaves = m.built->tree().leafCount();
             if (region) {
-                fillDroppedLeaves(*built, grid);
+                fillDroppedLeaves(*m.built, grid);
                 st.coefficientRegion = true;
                 if (opt.countFullBuild) { // statistics only: not part of the build time
                     const auto tc = std::chrono::steady_clock::now();
@@ -398,7 +409,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             } else {
                 st.coefficientLeavesTotal = st.coefficientLeaves;
             }
-            coeff = built.get();
+            coeff = m.built.get();
             st.coefficientSeconds = since(t0) - countSeconds;
             st.coefficientsBuilt = true;
         } else {
@@ -407,7 +418,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
         st.coefficientVoxels = std::size_t(coeff->activeVoxelCount());
     }
 
-    Sampler sampler(grid, coeff, opt.filter, opt.gradient);
+    m.sampler.reset(new Sampler(grid, coeff, opt.filter, opt.gradient));
     MarchOptions mo;
     mo.mode = st.mode;
     mo.iso = st.iso;
@@ -421,7 +432,8 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     mo.mipLo = vmin;
     mo.mipHi = vmax > vmin ? vmax : vmin + 1.0f;
 
-    RayMarcher marcher(sampler, mo);
+    m.marcher.reset(new RayMarcher(*m.sampler, mo));
+    const RayMarcher& marcher = *m.marcher;
     if (const SkipMask* sm = marcher.skipMask()) {
         st.skipBuildSeconds = sm->buildSeconds();
         st.maskLeaves = sm->leafCount();
@@ -431,12 +443,12 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     }
 
     // Framing: the blocks the mode can see (the skip predicate's mask), else the active bounding box.
-    openvdb::BBoxd frameBox = activeWorldBox(grid);
+    m.frameBox = activeWorldBox(grid);
     if (opt.frameVisible && st.mode != RenderMode::Mip) {
         std::unique_ptr<SkipMask> own;
         const SkipMask* sm = marcher.skipMask();
         if (!sm) {
-            own.reset(new SkipMask(sampler.stencilGrid(), opt.filter, visibleValues(st.mode, st.iso, mo.tf, mo.mipLo)));
+            own.reset(new SkipMask(m.sampler->stencilGrid(), opt.filter, visibleValues(st.mode, st.iso, mo.tf, mo.mipLo)));
             sm = own.get();
         }
         if (!sm->backgroundInteresting()) {
@@ -444,13 +456,30 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
             openvdb::CoordBBox ib = sm->candidateBox();
             const openvdb::CoordBBox active = grid.evalActiveVoxelBoundingBox();
             if (!active.empty()) ib.intersect(active);
-            if (!ib.empty()) frameBox = indexToWorldBox(grid, ib);
+            if (!ib.empty()) m.frameBox = indexToWorldBox(grid, ib);
         }
     }
-    const Camera cam(opt.camera, frameBox);
+    st.coefficients = m.built;
+    st.totalSeconds = since(tStart);
+    if (statsOut) *statsOut = st;
+}
+
+RenderScene::~RenderScene() = default;
+
+const openvdb::BBoxd& RenderScene::frameBox() const { return mImpl->frameBox; }
+
+Camera RenderScene::camera(const CameraOptions& camera) const { return Camera(camera, mImpl->frameBox); }
+
+RenderImage RenderScene::render(const CameraOptions& camera, RenderStats* statsOut) const
+{
+    const auto tStart = std::chrono::steady_clock::now();
+    const Impl& m = *mImpl;
+    const RenderOptions& opt = m.opt;
+    RenderStats st = m.stats;
+    const RayMarcher& marcher = *m.marcher;
+    const Camera cam(camera, m.frameBox);
     RenderImage img;
     img.resize(cam.width(), cam.height(), opt.aovNormal, opt.aovDepth);
-
     const int ts = std::max(1, opt.tileSize);
     const int tx = (cam.width() + ts - 1) / ts, ty = (cam.height() + ts - 1) / ts;
     const int ntiles = tx * ty;
@@ -496,13 +525,50 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     st.nonFinitePixels = nonFinite;
     if (opt.progress) opt.progress(1.0);
     st.totalSeconds = since(tStart);
-    st.coefficients = built;
     if (statsOut) *statsOut = st;
     return img;
 }
 
-RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt, const std::string& path,
-                        RenderStats* stats)
+RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients, const RenderOptions& opt,
+                   RenderStats* statsOut)
+{
+    const auto tStart = std::chrono::steady_clock::now();
+    const RenderScene scene(grid, coefficients, opt);
+    RenderStats st;
+    RenderImage img = scene.render(opt.camera, &st);
+    st.totalSeconds = since(tStart);
+    if (statsOut) *statsOut = st;
+    return img;
+}
+
+openvdb::Vec3d orbitEye(const Camera& camera, const openvdb::Vec3d& up, double radians)
+{
+    openvdb::Vec3d axis = up;
+    if (!(axis.length() > 0.0)) throw Error("orbit: the up vector must not be zero");
+    axis.normalize();
+    const openvdb::Vec3d v = camera.eye() - camera.lookat();
+    // Rodrigues' rotation of v about the unit axis.
+    const double c = std::cos(radians), s = std::sin(radians);
+    const openvdb::Vec3d r = v * c + axis.cross(v) * s + axis * (axis.dot(v) * (1.0 - c));
+    return camera.lookat() + r;
+}
+
+std::string frameName(const std::string& path, int index, int count)
+{
+    int digits = 4;
+    for (int n = count - 1; n >= 10000; n /= 10) ++digits;
+    std::ostringstream number;
+    number << std::setw(digits) << std::setfill('0') << index;
+    const std::size_t slash = path.find_last_of('/');
+    const std::size_t dot = path.find_last_of('.');
+    const std::size_t nameStart = slash == std::string::npos ? 0 : slash + 1;
+    const bool hasExt = dot != std::string::npos && dot > nameStart; // a leading dot starts a hidden name
+    if (!hasExt) return path + "_" + number.str();
+    return path.substr(0, dot) + "_" + number.str() + path.substr(dot);
+}
+
+std::unique_ptr<RenderScene> RenderScene::fromGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt,
+                                                    const std::string& path, RenderStats* stats)
 {
     openvdb::FloatGrid::Ptr grid;
     if (opt.gridName.empty()) {
@@ -516,7 +582,19 @@ RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& o
     if (!grid) grid = selectFloatGrid(grids, opt.gridName, path);
     openvdb::FloatGrid::Ptr coeff;
     if (needsCoefficients(opt.filter)) coeff = findCoefficients(grids, grid->getName(), opt.coefficientTolerance);
-    return render(*grid, coeff.get(), opt, stats);
+    return std::make_unique<RenderScene>(*grid, coeff.get(), opt, stats);
+}
+
+RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt, const std::string& path,
+                        RenderStats* stats)
+{
+    const auto tStart = std::chrono::steady_clock::now();
+    const std::unique_ptr<RenderScene> scene = RenderScene::fromGrids(grids, opt, path);
+    RenderStats st;
+    RenderImage img = scene->render(opt.camera, &st);
+    st.totalSeconds = since(tStart);
+    if (stats) *stats = st;
+    return img;
 }
 
 } // namespace splinevdb

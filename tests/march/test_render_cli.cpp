@@ -128,6 +128,62 @@ TEST(RenderCli, BadInputsFailWithOneLineAndNoOutput)
     }
 }
 
+TEST(RenderCli, OrbitAndCameraPathWriteEveryFrameAsSingleRendersWould)
+{
+    const std::string dir = testsupport::tempDir("render_cli_frames");
+    const std::string vdb = writeScene(dir);
+    const std::string common = " --res 40x32 --up 0,0,1 -q";
+    // An orbit of 4 frames from an eye off the axis: frame k is the single render from the eye turned by k/4 of a turn.
+    auto r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/turn.png") + " --eye 3,0,0.5 --lookat 0,0,0 --orbit 4" + common);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const char* eyes[] = {"3,0,0.5", "0,3,0.5", "-3,0,0.5", "0,-3,0.5"};
+    for (int k = 0; k < 4; ++k) {
+        const std::string frame = dir + "/turn_000" + std::to_string(k) + ".png", single = dir + "/single.png";
+        ASSERT_TRUE(testsupport::exists(frame)) << frame;
+        r = testsupport::run(cli() + " render " + q(vdb) + " " + q(single) + " --eye " + eyes[k] + " --lookat 0,0,0" + common);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const splinevdb::RenderImage a = splinevdb::readImageRGBA(frame), b = splinevdb::readImageRGBA(single);
+        EXPECT_TRUE(a.rgba == b.rgba) << "frame " << k;
+        EXPECT_GT(coverage(frame), 0.05) << "the sphere is in view";
+    }
+    EXPECT_FALSE(testsupport::exists(dir + "/turn_0004.png"));
+    EXPECT_FALSE(testsupport::exists(dir + "/turn.png"));
+    // A camera path: one frame per view line, comments and blank lines skipped, commas or spaces.
+    {
+        std::ofstream f(dir + "/path.txt");
+        f << "# eye  lookat  up  fov\n\n3,0,0.5  0,0,0  0,0,1  40\n0 3 0.5 0 0 0 0 0 1 25\n";
+    }
+    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/path.png") + " --camera-path " + q(dir + "/path.txt") + common);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/single.png") + " --eye 0,3,0.5 --lookat 0,0,0 --fov 25" + common);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(splinevdb::readImageRGBA(dir + "/path_0001.png").rgba == splinevdb::readImageRGBA(dir + "/single.png").rgba);
+    EXPECT_TRUE(splinevdb::readImageRGBA(dir + "/path_0000.png").rgba == splinevdb::readImageRGBA(dir + "/turn_0000.png").rgba);
+    EXPECT_FALSE(testsupport::exists(dir + "/path_0002.png"));
+    // Bad paths and orbits: one line naming the problem, no frame written.
+    {
+        std::ofstream(dir + "/nine.txt") << "3 0 0.5 0 0 0 0 0 1\n";
+        std::ofstream(dir + "/same.txt") << "1 1 1 1 1 1 0 0 1 40\n";
+        std::ofstream(dir + "/empty.txt") << "# nothing\n";
+    }
+    const std::vector<std::pair<std::string, std::string>> bad = {
+        {" --camera-path " + q(dir + "/nine.txt"), "line 1: expected 10 numbers"},
+        {" --camera-path " + q(dir + "/same.txt"), "coincide"},
+        {" --camera-path " + q(dir + "/empty.txt"), "holds no view"},
+        {" --camera-path " + q(dir + "/missing.txt"), "cannot open"},
+        {" --orbit 3 --camera-path " + q(dir + "/path.txt"), "exclude each other"},
+        {" --orbit -2", "--orbit must be"},
+        {" --orbit 3 --eye 0,0,4 --lookat 0,0,0", "axis"},
+    };
+    for (const auto& [args, why] : bad) {
+        r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/bad.png") + args + common);
+        EXPECT_NE(r.exitCode, 0) << args;
+        EXPECT_EQ(lines(r.err), 1) << args << "\n" << r.err;
+        EXPECT_NE(r.err.find(why), std::string::npos) << args << "\n" << r.err;
+        EXPECT_FALSE(testsupport::exists(dir + "/bad_0000.png")) << args;
+    }
+}
+
 TEST(RenderCli, SharedDataRendersWithDefaults)
 {
     SPLINEVDB_REQUIRE_SHARED_DATA(data);

@@ -18,6 +18,7 @@
 #include <openvdb/openvdb.h>
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -85,6 +86,59 @@ struct RenderStats {
     /// @brief Multi-line human-readable summary (rays/s, samples per ray, fraction skipped, phase times).
     std::string summary() const;
 };
+
+/// @brief A prepared render of one grid: what does not depend on the view (the level-set band,
+/// the B-spline coefficients, the transfer function, the skip mask and the default framing) is
+/// built once by the constructor; render() then draws any number of views of it. Each frame is
+/// the image render() would give for that camera.
+/// @code
+/// RenderOptions opt;                       // mode, iso, filter, transfer function, ...
+/// RenderScene scene(grid, nullptr, opt);   // coefficients and skip mask built here
+/// for (int k = 0; k < 36; ++k) {
+///     CameraOptions cam = opt.camera;
+///     cam.eye = orbitEye(scene.camera(opt.camera), opt.camera.up, 2.0 * M_PI * k / 36);
+///     writeImage(frameName("turn.png", k, 36), scene.render(cam));
+/// }
+/// @endcode
+/// The grids passed to the constructor must outlive the scene.
+class RenderScene
+{
+public:
+    /// @brief Prepares @a grid for rendering with @a opt (opt.camera is not used here); @a
+    /// coefficients as for render(). @a stats receives the scene's statistics (band,
+    /// coefficients, skip mask; no rays).
+    /// @throws splinevdb::Error for invalid options.
+    RenderScene(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients, const RenderOptions& opt,
+                RenderStats* stats = nullptr);
+    ~RenderScene();
+    /// @brief The scene of opt.gridName (or the first float grid that is not a coefficient grid)
+    /// among @a grids, with a matching coefficient grid of theirs if there is one (findCoefficients),
+    /// as renderGrids() renders it; @a path names the file in errors. @a grids must outlive it.
+    static std::unique_ptr<RenderScene> fromGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt,
+                                                  const std::string& path, RenderStats* stats = nullptr);
+    RenderScene(const RenderScene&) = delete;
+    RenderScene& operator=(const RenderScene&) = delete;
+
+    /// @brief Renders the view @a camera (unset eye/lookat frame frameBox()); @a stats receives
+    /// the scene's statistics and this frame's rays and times.
+    RenderImage render(const CameraOptions& camera, RenderStats* stats = nullptr) const;
+    /// @brief The camera render() uses for @a camera (defaults resolved against frameBox()).
+    Camera camera(const CameraOptions& camera) const;
+    /// @brief World box a camera without eye or lookat frames (see RenderOptions::frameVisible).
+    const openvdb::BBoxd& frameBox() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+/// @brief The eye of @a camera turned by @a radians about the axis through its look-at point
+/// along @a up (right-handed: positive angles turn counter-clockwise seen from above).
+openvdb::Vec3d orbitEye(const Camera& camera, const openvdb::Vec3d& up, double radians);
+
+/// @brief Frame @a index of @a count as a file name: "turn.png" -> "turn_0007.png" (at least four
+/// digits, more when @a count needs them).
+std::string frameName(const std::string& path, int index, int count);
 
 /// @brief Renders @a grid; @a coefficients is its B-spline coefficient grid (built when null and the filter needs it).
 /// @throws splinevdb::Error for invalid options.
