@@ -40,7 +40,7 @@ namespace {
 
 using LeafT = openvdb::FloatTree::LeafNodeType;
 
-std::size_t gChunkBytes = std::size_t(32) << 20; // file bytes framed and decoded at a time
+std::size_t gChunkBytes = kParallelReadChunkBytes; // file bytes framed and decoded at a time
 
 /// A read-only, seekable stream buffer over bytes in memory.
 class MemoryBuffer : public std::streambuf

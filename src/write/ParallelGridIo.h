@@ -4,6 +4,8 @@
 
 #include <openvdb/openvdb.h>
 
+#include <cstddef>
+
 namespace splinevdb {
 namespace detail {
 
@@ -11,8 +13,12 @@ namespace detail {
 /// buffers in parallel (the same tree as OpenVDB's own reader). Called once by initialize().
 void registerParallelFloatGridIo();
 
-/// @brief Bytes of the file framed and decoded at a time when reading (default 32 MiB; a leaf
-/// record longer than the chunk grows it). For tests of the chunk boundaries.
+/// @brief File bytes framed and decoded at a time when reading by default: enough leaves to keep
+/// every thread busy, small enough that the buffer's fresh pages cost little.
+constexpr std::size_t kParallelReadChunkBytes = std::size_t(8) << 20;
+
+/// @brief Bytes of the file framed and decoded at a time when reading (a leaf record longer
+/// than the chunk grows it). For tests of the chunk boundaries.
 void setParallelReadChunkBytes(std::size_t bytes);
 
 /// @brief A view of @a grid (sharing its tree, metadata and transform) that an io::Archive

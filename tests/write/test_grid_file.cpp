@@ -219,7 +219,7 @@ TEST(GridFile, LeavesDecodedInParallelGiveOpenVdbsOwnTrees)
                                    io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK,
                                    io::COMPRESS_ZIP | io::COMPRESS_ACTIVE_MASK};
     // Chunks smaller than one leaf record (they grow), of a few records, and the default.
-    const std::size_t chunks[] = {100, 5000, std::size_t(32) << 20};
+    const std::size_t chunks[] = {100, 5000, detail::kParallelReadChunkBytes};
     for (bool half : {false, true}) {
         g->setSaveFloatAsHalf(half);
         for (std::uint32_t mode : modes) {
@@ -247,7 +247,7 @@ TEST(GridFile, LeavesDecodedInParallelGiveOpenVdbsOwnTrees)
             }
         }
     }
-    detail::setParallelReadChunkBytes(std::size_t(32) << 20);
+    detail::setParallelReadChunkBytes(detail::kParallelReadChunkBytes);
 }
 
 TEST(GridFile, ReadErrorsNameTheFile)
