@@ -100,6 +100,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
 
     auto compressionFlags = [&](const std::string& name, const char* option) {
         if (name.empty()) return -1;
+        if (name == "auto") return kCompressionAuto;
         if (name == "blosc") {
             if (!openvdb::io::Archive::hasBloscCompression())
                 throw Error(output, std::string("this OpenVDB build has no blosc compression: expected ") + option
@@ -108,7 +109,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         }
         if (name == "zip") return int(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
         if (name == "none") return int(openvdb::io::COMPRESS_NONE);
-        throw Error(output, "unknown compression '" + name + "' (" + option + "): expected blosc, zip or none");
+        throw Error(output, "unknown compression '" + name + "' (" + option + "): expected auto, blosc, zip or none");
     };
     const std::vector<int> compression{compressionFlags(opt.output.compression, "--compression"),
                                        compressionFlags(opt.output.coefficientCompression, "--coeff-compression")};

@@ -57,6 +57,11 @@ public:
         const std::uint32_t fileDefault = this->compression();
         auto flagsOf = [&](std::size_t i) {
             const int c = i < compression.size() ? compression[i] : (compression.empty() ? -1 : compression.back());
+            if (c == kCompressionAuto) {
+                if (i >= grids.size()) return fileDefault;
+                const auto* fg = dynamic_cast<const openvdb::FloatGrid*>(grids[i].get());
+                return fg ? detail::measuredCompression(*fg) : fileDefault;
+            }
             return c >= 0 ? std::uint32_t(c) : fileDefault;
         };
         io::StreamMetadata::Ptr streamMeta(new io::StreamMetadata);

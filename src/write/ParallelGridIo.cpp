@@ -257,6 +257,31 @@ public:
 
 } // namespace
 
+std::uint32_t measuredCompression(const openvdb::FloatGrid& grid)
+{
+    namespace io = openvdb::io;
+    const std::uint32_t blosc = io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK, plain = io::COMPRESS_ACTIVE_MASK;
+    if (!io::Archive::hasBloscCompression()) return plain;
+    const openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.constTree());
+    const std::size_t count = leaves.leafCount();
+    if (count == 0) return blosc;
+    const std::size_t samples = std::min<std::size_t>(count, 128);
+    // Each sample written as the archive would: the same stream state, the grid's background.
+    io::StreamMetadata::Ptr meta(new io::StreamMetadata);
+    auto bytes = [&](std::uint32_t flags) {
+        std::ostringstream os;
+        io::setStreamMetadataPtr(os, meta, false);
+        io::setDataCompression(os, flags);
+        const float background = grid.background();
+        io::setGridBackgroundValuePtr(os, &background);
+        for (std::size_t k = 0; k < samples; ++k) leaves.leaf(k * count / samples).writeBuffers(os, grid.saveFloatAsHalf());
+        io::StreamMetadata::Ptr none;
+        io::setStreamMetadataPtr(os, none, false);
+        return double(os.tellp());
+    };
+    return bytes(blosc) <= 0.9 * bytes(plain) ? blosc : plain;
+}
+
 void registerParallelFloatGridIo() { ParallelFloatGrid::registerType(); }
 
 void setParallelReadChunkBytes(std::size_t bytes) { gChunkBytes = bytes; }

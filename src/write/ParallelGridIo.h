@@ -5,6 +5,7 @@
 #include <openvdb/openvdb.h>
 
 #include <cstddef>
+#include <cstdint>
 
 namespace splinevdb {
 namespace detail {
@@ -24,6 +25,10 @@ void setParallelReadChunkBytes(std::size_t bytes);
 /// @brief A view of @a grid (sharing its tree, metadata and transform) that an io::Archive
 /// writes with its leaf buffers serialized in parallel, byte for byte as OpenVDB would.
 openvdb::GridBase::ConstPtr parallelWriteView(const openvdb::FloatGrid& grid);
+
+/// @brief The compression flags kCompressionAuto picks for @a grid: blosc + active mask when a
+/// sample of its leaf buffers shrinks to at most 90% with it, else active mask alone.
+std::uint32_t measuredCompression(const openvdb::FloatGrid& grid);
 
 } // namespace detail
 } // namespace splinevdb

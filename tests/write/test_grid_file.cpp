@@ -250,6 +250,51 @@ TEST(GridFile, LeavesDecodedInParallelGiveOpenVdbsOwnTrees)
     detail::setParallelReadChunkBytes(detail::kParallelReadChunkBytes);
 }
 
+TEST(GridFile, AutomaticCompressionUsesBloscWhereItPays)
+{
+    namespace io = openvdb::io;
+    initialize();
+    // Incompressible floats (a hash of the position) and a ramp of small integers, 64^3 each.
+    auto noise = openvdb::FloatGrid::create(0.0f), ramp = openvdb::FloatGrid::create(0.0f);
+    noise->setName("noise");
+    ramp->setName("ramp");
+    auto na = noise->getAccessor(), ra = ramp->getAccessor();
+    for (int k = 0; k < 64; ++k)
+        for (int j = 0; j < 64; ++j)
+            for (int i = 0; i < 64; ++i) {
+                std::uint32_t h = std::uint32_t(i) * 73856093u ^ std::uint32_t(j) * 19349663u ^ std::uint32_t(k) * 83492791u;
+                h = (h ^ (h >> 13)) * 1274126177u;
+                na.setValue(openvdb::Coord(i, j, k), float(h) * 1e-9f + 0.5f);
+                ra.setValue(openvdb::Coord(i, j, k), float((i + j + k) / 8));
+            }
+    const std::string dir = testsupport::tempDir("gridfile_auto_compression");
+    const std::string path = dir + "/auto.vdb";
+    writeGridsAtomic(path, {noise, ramp}, openvdb::MetaMap(), kCompressionAuto);
+    io::File file(path);
+    file.open();
+    const openvdb::GridPtrVecPtr grids = file.getGrids();
+    file.close();
+    ASSERT_EQ(grids->size(), 2u);
+    for (const auto& g : *grids) {
+        const std::string flags = g->metaValue<std::string>(openvdb::GridBase::META_FILE_COMPRESSION);
+        EXPECT_EQ(flags, g->getName() == "noise" ? "active values" : "blosc + active values") << g->getName();
+        const auto& src = g->getName() == "noise" ? noise : ramp;
+        EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().getValue(openvdb::Coord(5, 6, 7)),
+                  src->tree().getValue(openvdb::Coord(5, 6, 7)));
+    }
+    // What each choice saves or costs in bytes against blosc on both.
+    const int blosc = int(io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK);
+    auto size = [&](const openvdb::FloatGrid::Ptr& g, int c) {
+        writeGridsAtomic(dir + "/one.vdb", {g}, openvdb::MetaMap(), c);
+        return double(fs::file_size(dir + "/one.vdb"));
+    };
+    const int mask = int(io::COMPRESS_ACTIVE_MASK);
+    EXPECT_EQ(size(noise, kCompressionAuto), size(noise, mask));
+    EXPECT_GT(size(noise, blosc), 0.85 * size(noise, mask)) << "blosc saves little on noise";
+    EXPECT_EQ(size(ramp, kCompressionAuto), size(ramp, blosc));
+    EXPECT_LT(size(ramp, blosc), 0.5 * size(ramp, mask));
+}
+
 TEST(GridFile, ReadErrorsNameTheFile)
 {
     const std::string dir = testsupport::tempDir("gridfile_errors");

@@ -22,7 +22,7 @@ struct ConvertArgs {
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
     std::string series;
     bool listSeries = false;
-    std::string threshold, rescale, window, compression, coeffCompression = "none", array, gridClass = "fog", iso, band;
+    std::string threshold, rescale, window, compression = "auto", coeffCompression = "none", array, gridClass = "fog", iso, band;
     bool normalize = false, invert = false, half = false;
     std::string background;
     double tolerance = 0.0, coeffTolerance = 1e-6;
@@ -184,7 +184,9 @@ Action addConvert(CLI::App& app)
     c->add_option("--window", args->window, "With --normalize: the LO,HI mapped to 0 and 1");
     c->add_flag("--invert", args->invert, "value = 1 - value when normalized, else min + max - value");
     c->add_flag("--half", args->half, "Save the values as 16-bit half floats");
-    c->add_option("--compression", args->compression, "blosc|zip|none (default: blosc, OpenVDB's default)");
+    c->add_option("--compression", args->compression,
+                  "auto|blosc|zip|none (default auto: blosc where a sample of the grid's leaves shrinks by 10% or more "
+                  "with it, else none; incompressible floats then cost no compression time)");
     c->add_option("--coeff-compression", args->coeffCompression,
                   "blosc|zip|none for the coefficient grid (default none: coefficients are incompressible floats, "
                   "blosc saves about 5% of their size for a slower write and read)");

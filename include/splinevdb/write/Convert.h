@@ -55,7 +55,7 @@ struct ValueOptions {
 /// @brief Output encoding of the grid values.
 struct OutputOptions {
     bool half = false;          ///< save float values as 16-bit half floats
-    std::string compression;    ///< "blosc", "zip", "none", or "" for OpenVDB's default
+    std::string compression = "auto"; ///< "auto" (kCompressionAuto: blosc where it pays), "blosc", "zip", "none", or "" for OpenVDB's default
     /// @brief Compression of the coefficient grid, by the same names. Coefficients are
     /// incompressible floats (blosc saves about 5% of their size at several times the write
     /// and read cost), so they are stored raw by default.
