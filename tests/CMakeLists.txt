@@ -13,7 +13,7 @@ foreach(mod ${TEST_MODULE_DIRS})
     if(SPLINEVDB_SANITIZE)
       # Nine grid types' trees take 7 minutes to compile under ASan (see the file's header); the
       # walk it tests runs under ASan in test_vdb_structure.cpp and fuzz_vdb.
-      list(FILTER srcs EXCLUDE REGEX "/write/test_vdb_structure_types\\.cpp$")
+      list(FILTER srcs EXCLUDE REGEX "/io/test_vdb_structure_types\\.cpp$")
     endif()
     if(srcs)
       add_executable(test_${mod} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/TestSupport.cpp)

@@ -4,7 +4,7 @@
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/march/Render.h>
 #include <splinevdb/util/Error.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
 #include <algorithm>
 #include <chrono>

@@ -3,7 +3,7 @@
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/shade/TransferFunction.h>
 #include <splinevdb/util/Error.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
 #include <splinevdb/coeff/Prefilter.h>
 

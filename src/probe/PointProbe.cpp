@@ -1,7 +1,7 @@
 // Point probing for `splinevdb sample`.
 #include <splinevdb/probe/PointProbe.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Error.h>
 
 #include <tbb/blocked_range.h>

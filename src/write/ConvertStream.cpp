@@ -1,7 +1,7 @@
 // The value transforms and the slab-streamed grid build of convert (see ConvertStream.h).
 #include "ConvertStream.h"
 
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/util/Progress.h>
 #include <splinevdb/Version.h>

@@ -1,8 +1,8 @@
-// Reading .vdb files with errors that name the file, and writing them atomically.
+// Writing .vdb files atomically, with errors that name the file.
 #include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Progress.h>
 #include <splinevdb/util/Error.h>
-#include "../detail/VdbStructure.h"
 
 #include <openvdb/io/File.h>
 
@@ -28,12 +28,6 @@
 namespace fs = std::filesystem;
 
 namespace splinevdb {
-
-void initialize()
-{
-    static std::once_flag once;
-    std::call_once(once, [] { openvdb::initialize(); });
-}
 
 namespace {
 
@@ -84,101 +78,7 @@ public:
     }
 };
 
-std::string describeGrids(const openvdb::GridPtrVec& grids)
-{
-    std::ostringstream s;
-    for (std::size_t n = 0; n < grids.size(); ++n)
-        s << (n ? ", " : "") << "'" << grids[n]->getName() << "' (" << grids[n]->valueType() << ")";
-    return s.str();
-}
-
 } // namespace
-
-VdbFileContents readVdbFile(const std::string& path)
-{
-    initialize();
-    // OpenVDB reads whatever sizes a file declares; the walk rejects what it would overrun.
-    const detail::VdbFileLayout layout = detail::checkVdbStructure(path);
-    std::size_t unchecked = 0;
-    std::string uncheckedTypes;
-    for (const auto& g : layout.grids) {
-        if (g.treeChecked) continue;
-        if (uncheckedTypes.find(g.gridType) == std::string::npos)
-            uncheckedTypes += (uncheckedTypes.empty() ? "" : ", ") + g.gridType;
-        ++unchecked;
-    }
-    if (unchecked > 0 && !layout.hasGridOffsets)
-        throw Error(path, "holds a grid of type " + uncheckedTypes
-                              + " in a stream archive (no grid offsets): expected grids of the standard "
-                                "float, double, integer, vector, bool or mask types, or a file written by io::File");
-    VdbFileContents out;
-    try {
-        openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);
-        // Grid by grid in file order (getGrids() would order them by name). Trees of types the
-        // walk does not know (points, custom) are not read: those grids keep only their metadata
-        // and transform (which include the file's voxel count and bounding box statistics).
-        // A stored name held twice (only a corrupt file) could load the other grid's tree by name.
-        // Trees are read in parallel, each through its own io::File (a grid's decompression and
-        // allocation run on one thread, so a value grid and its coefficients read side by side).
-        std::map<std::string, int> stored;
-        for (const auto& g : layout.grids) ++stored[g.storedName];
-        out.grids.resize(layout.grids.size());
-        std::vector<std::size_t> trees;
-        for (std::size_t i = 0; i < layout.grids.size(); ++i) {
-            const detail::VdbGridLayout& g = layout.grids[i];
-            const std::string name = openvdb::io::GridDescriptor::nameAsString(g.storedName);
-            if (g.treeChecked && stored[g.storedName] == 1) {
-                trees.push_back(i);
-            } else {
-                out.grids[i] = file.readGridMetadata(name);
-                out.grids[i]->insertMeta(kMetaTreeNotLoaded, openvdb::StringMetadata(g.gridType));
-            }
-        }
-        out.metadata = file.getMetadata();
-        auto readTree = [&](std::size_t i, openvdb::io::File& from) {
-            out.grids[i] = from.readGrid(openvdb::io::GridDescriptor::nameAsString(layout.grids[i].storedName));
-        };
-        if (trees.size() == 1) readTree(trees[0], file);
-        file.close();
-        if (trees.size() > 1)
-            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, trees.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-                for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                    openvdb::io::File own(path);
-                    own.open(/*delayLoad=*/false);
-                    readTree(trees[k], own);
-                    own.close();
-                }
-            });
-    } catch (const Error&) {
-        throw;
-    } catch (const openvdb::Exception& e) {
-        throw Error(path, std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
-    } catch (const std::exception& e) {
-        throw Error(path, std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
-    }
-    if (!out.metadata) out.metadata.reset(new openvdb::MetaMap);
-    return out;
-}
-
-openvdb::GridPtrVec readGrids(const std::string& path) { return readVdbFile(path).grids; }
-
-openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,
-                                        const std::string& path)
-{
-    if (grids.empty()) throw Error(path, "the file holds no grids: expected at least one float grid");
-    if (name.empty()) {
-        for (const auto& g : grids)
-            if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return f;
-        throw Error(path, "no float grid among " + describeGrids(grids) + ": expected a float grid");
-    }
-    for (const auto& g : grids) {
-        if (g->getName() != name) continue;
-        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return f;
-        throw Error(path, "grid '" + name + "' holds " + g->valueType() + " values: expected a float grid");
-    }
-    throw Error(path, "no grid named '" + name + "'; the file holds " + describeGrids(grids));
-}
 
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
                       int compression, openvdb::util::NullInterrupter* interrupter)

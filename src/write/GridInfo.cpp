@@ -1,6 +1,6 @@
 // Summaries of .vdb files for `splinevdb info`.
 #include <splinevdb/write/GridInfo.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Error.h>
 
 #include <algorithm>

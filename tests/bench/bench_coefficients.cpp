@@ -9,7 +9,7 @@
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/util/Heap.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
 #include <openvdb/openvdb.h>
 

@@ -5,9 +5,9 @@
 #include "BenchSupport.h"
 
 #include <splinevdb/util/Heap.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
-#include "detail/VdbStructure.h"
+#include "io/VdbStructure.h"
 
 #include <openvdb/io/File.h>
 

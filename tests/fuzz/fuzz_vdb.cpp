@@ -1,6 +1,6 @@
 // libFuzzer target: the .vdb loading path of `info` and `render` (readVdbFile, summarizeFile, selectFloatGrid).
 #include "FuzzSupport.h"
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridInfo.h>
 #include <cstdlib>
 #include <exception>

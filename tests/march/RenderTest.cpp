@@ -7,7 +7,7 @@
 #include <splinevdb/march/RayMarcher.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
 #include <openvdb/tools/LevelSetSphere.h>

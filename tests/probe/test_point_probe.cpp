@@ -2,6 +2,7 @@
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/probe/PointProbe.h>
 #include <splinevdb/util/Error.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 
 #include "TestSupport.h"

@@ -1,7 +1,7 @@
 // ITK's example images (Debian insighttoolkit5-examples): MetaImage and NRRD with detached data.
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/write/Convert.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
 #include "TestSupport.h"
 

@@ -5,7 +5,7 @@
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
 #include "TestSupport.h"
 

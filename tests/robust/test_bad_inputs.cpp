@@ -21,7 +21,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/io/Stream.h>
 #include <openvdb/points/PointConversion.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridInfo.h>
 #include <splinevdb/write/Convert.h>
 #include <splinevdb/write/ImageWriter.h>

@@ -2,6 +2,7 @@
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/write/Convert.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/GridInfo.h>
 #include <splinevdb/Version.h>

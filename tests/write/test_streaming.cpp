@@ -2,7 +2,7 @@
 #include <splinevdb/grid/GridFromDense.h>
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/write/Convert.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Error.h>
 
 #include "TestSupport.h"

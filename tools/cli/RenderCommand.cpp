@@ -5,7 +5,7 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/util/Parse.h>
 #include <splinevdb/util/Progress.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
 #include <algorithm>

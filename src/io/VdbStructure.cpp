@@ -5,7 +5,7 @@
 // The layout follows OpenVDB 10's readers (io/Archive, io/GridDescriptor, math/Transform,
 // tree/RootNode, InternalNode, LeafNode, LeafNodeBool, LeafNodeMask, io/Compression). The file
 // is memory-mapped; nothing is allocated from a size read from it.
-#include "../detail/VdbStructure.h"
+#include "VdbStructure.h"
 #include <splinevdb/util/Error.h>
 
 #include <openvdb/openvdb.h>

@@ -1,7 +1,8 @@
-// The .vdb structure walk (src/write/VdbStructure.cpp) that readVdbFile runs before OpenVDB reads
+// The .vdb structure walk (src/io/VdbStructure.cpp) that readVdbFile runs before OpenVDB reads
 // a file rejects the corruptions OpenVDB 10 would overrun, with errors that name the file and
 // the problem. (test_vdb_structure_types.cpp: it accepts every layout OpenVDB writes.)
 #include <splinevdb/util/Error.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/GridInfo.h>
 

@@ -1,0 +1,49 @@
+/// @file VdbFile.h
+/// @brief Reading .vdb files after a check of their structure, with errors that name the file;
+/// initialize() for OpenVDB. Writing is write/GridFile.h.
+/// @details
+/// @code
+/// #include <splinevdb/io/VdbFile.h>
+///
+/// splinevdb::VdbFileContents file = splinevdb::readVdbFile("in.vdb"); // throws Error naming the file
+/// openvdb::FloatGrid::Ptr density = splinevdb::selectFloatGrid(file.grids, "density", "in.vdb");
+/// @endcode
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include <string>
+
+namespace splinevdb {
+
+/// @brief Initialises OpenVDB once (idempotent, thread-safe).
+void initialize();
+
+/// @brief Reads every grid of a .vdb file, in file order.
+/// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
+openvdb::GridPtrVec readGrids(const std::string& path);
+
+/// @brief Metadata key (string: the tree type) on grids whose trees readVdbFile did not read.
+/// @details Trees of types other than the standard float, double, int32, int64, vec3s, vec3d,
+/// vec3i, bool and mask trees (points, custom types) are not checked before reading, so they are
+/// not read: such grids hold their metadata and transform and an empty tree.
+constexpr const char* kMetaTreeNotLoaded = "splinevdb:tree_not_loaded";
+
+/// @brief The grids and the file-level metadata of a .vdb file.
+struct VdbFileContents {
+    openvdb::GridPtrVec grids;     ///< every grid in file order, fully loaded (except those marked kMetaTreeNotLoaded)
+    openvdb::MetaMap::Ptr metadata; ///< file-level metadata (never null)
+};
+
+/// @brief Reads every grid and the file-level metadata of a .vdb file.
+/// @details The file's layout is walked first (header, metadata, transforms, every tree node and
+/// voxel block's size), so a truncated or corrupt file is an error, never an overrun in OpenVDB.
+/// @throws splinevdb::Error naming the file when it is missing, not a VDB, truncated or corrupt.
+VdbFileContents readVdbFile(const std::string& path);
+
+/// @brief Returns grid @a name of @a grids as a FloatGrid, or the first FloatGrid when @a name is empty.
+/// @throws splinevdb::Error (mentioning @a path) when there is no such grid or it is not float.
+openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,
+                                        const std::string& path);
+
+} // namespace splinevdb
