@@ -1,4 +1,4 @@
-// ImageWriter.h: image buffers, and image files through the OpenImageIO plugin (src/detail/ImagePlugin.h).
+// ImageWriter.h: image files through the OpenImageIO plugin (src/detail/ImagePlugin.h).
 #include <splinevdb/write/ImageWriter.h>
 
 #include "../detail/ImagePlugin.h"
@@ -8,23 +8,12 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
-#include <limits>
 #include <mutex>
 #include <thread>
 
 namespace splinevdb {
 
 namespace fs = std::filesystem;
-
-void RenderImage::resize(int w, int h, bool withNormal, bool withDepth)
-{
-    width = w;
-    height = h;
-    const std::size_t n = std::size_t(std::max(w, 0)) * std::size_t(std::max(h, 0));
-    rgba.assign(4 * n, 0.0f);
-    normal.assign(withNormal ? 3 * n : 0, 0.0f);
-    depth.assign(withDepth ? n : 0, std::numeric_limits<float>::infinity());
-}
 
 std::string imageExtension(const std::string& path)
 {

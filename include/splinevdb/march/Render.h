@@ -13,7 +13,7 @@
 #include <splinevdb/march/RayMarcher.h>
 #include <splinevdb/sample/Filter.h>
 #include <splinevdb/shade/Shading.h>
-#include <splinevdb/write/ImageWriter.h>
+#include <splinevdb/march/RenderImage.h>
 
 #include <openvdb/openvdb.h>
 
