@@ -1,7 +1,7 @@
 // libFuzzer target: the .vdb loading path of `info` and `render` (readVdbFile, summarizeFile, selectFloatGrid).
 #include "FuzzSupport.h"
 #include <splinevdb/io/VdbFile.h>
-#include <splinevdb/write/GridInfo.h>
+#include <splinevdb/pipeline/GridInfo.h>
 #include <cstdlib>
 #include <exception>
 #include <new>

@@ -6,7 +6,7 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
-#include <splinevdb/write/GridInfo.h>
+#include <splinevdb/pipeline/GridInfo.h>
 
 #include "TestSupport.h"
 #include "VdbTestGrids.h"

@@ -1,6 +1,6 @@
 // ITK's example images (Debian insighttoolkit5-examples): MetaImage and NRRD with detached data.
 #include <splinevdb/read/VolumeReader.h>
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 #include <splinevdb/io/VdbFile.h>
 
 #include "TestSupport.h"

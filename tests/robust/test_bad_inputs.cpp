@@ -22,8 +22,8 @@
 #include <openvdb/io/Stream.h>
 #include <openvdb/points/PointConversion.h>
 #include <splinevdb/io/VdbFile.h>
-#include <splinevdb/write/GridInfo.h>
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/GridInfo.h>
+#include <splinevdb/pipeline/Convert.h>
 #include <splinevdb/write/ImageWriter.h>
 
 #include <zlib.h>

@@ -1,10 +1,10 @@
 // Reading and atomic writing of .vdb files, the convert pipeline and the info report.
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/util/Error.h>
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
-#include <splinevdb/write/GridInfo.h>
+#include <splinevdb/pipeline/GridInfo.h>
 #include <splinevdb/Version.h>
 
 #include "TestSupport.h"

@@ -4,7 +4,7 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/util/Parse.h>
 #include <splinevdb/util/Progress.h>
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 
 #include <algorithm>
 #include <cstdio>

@@ -1,7 +1,7 @@
 // `splinevdb info FILE.vdb`: what a .vdb file holds.
 #include "Commands.h"
 
-#include <splinevdb/write/GridInfo.h>
+#include <splinevdb/pipeline/GridInfo.h>
 
 #include <iostream>
 #include <memory>

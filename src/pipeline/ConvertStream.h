@@ -2,7 +2,7 @@
 // (Convert.cpp) orchestrates; defined in ConvertStream.cpp.
 #pragma once
 
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 
 #include "../read/ArrayDecode.h"
 

@@ -1,5 +1,5 @@
 // The convert pipeline: read, build the sparse grid, optionally its coefficients, write atomically.
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>

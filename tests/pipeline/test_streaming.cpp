@@ -1,7 +1,7 @@
 // Raw, uncompressed NRRD and MetaImage inputs convert slab by slab: the streamed grid equals the in-memory conversion.
 #include <splinevdb/grid/GridFromDense.h>
 #include <splinevdb/read/VolumeReader.h>
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Error.h>
 

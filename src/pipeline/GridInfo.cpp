@@ -1,5 +1,5 @@
 // Summaries of .vdb files for `splinevdb info`.
-#include <splinevdb/write/GridInfo.h>
+#include <splinevdb/pipeline/GridInfo.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/util/Error.h>
 

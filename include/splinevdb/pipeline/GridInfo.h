@@ -1,5 +1,11 @@
 /// @file GridInfo.h
 /// @brief The report behind `splinevdb info`: what a .vdb file holds, grid by grid.
+/// @details
+/// @code
+/// #include <splinevdb/pipeline/GridInfo.h>
+///
+/// std::cout << splinevdb::formatSummary(splinevdb::summarizeFile("ct.vdb"));
+/// @endcode
 #pragma once
 
 #include <splinevdb/coeff/SparseCoefficients.h>

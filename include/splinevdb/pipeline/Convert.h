@@ -1,5 +1,13 @@
 /// @file Convert.h
 /// @brief The read -> grid -> (coefficients) -> write pipeline behind `splinevdb convert`.
+/// @details
+/// @code
+/// #include <splinevdb/pipeline/Convert.h>
+///
+/// splinevdb::ConvertOptions opt;
+/// opt.coefficients = true; // also store the interpolating B-spline coefficients
+/// splinevdb::ConvertResult r = splinevdb::convertToVdb("ct.nii.gz", "ct.vdb", opt);
+/// @endcode
 #pragma once
 
 #include <splinevdb/coeff/SparseCoefficients.h>
