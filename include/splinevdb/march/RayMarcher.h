@@ -28,6 +28,7 @@
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/shade/Shading.h>
 #include <splinevdb/shade/TransferFunction.h>
+#include <splinevdb/util/ValueRange.h>
 
 #include <openvdb/openvdb.h>
 
@@ -51,14 +52,6 @@ enum class RenderMode {
 const char* renderModeName(RenderMode m);
 /// @brief Parses "iso", "dvr" or "mip"; throws splinevdb::Error otherwise.
 RenderMode parseRenderMode(const std::string& name);
-
-/// @brief A closed interval of values.
-struct ValueRange {
-    float lo = std::numeric_limits<float>::infinity();   ///< lower end
-    float hi = -std::numeric_limits<float>::infinity();  ///< upper end
-    /// @brief True when no value was added.
-    bool empty() const { return lo > hi; }
-};
 
 /// @brief Exact min/max of the values of @a grid (voxels, tiles and background) over the index box @a box (inclusive).
 ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box);
