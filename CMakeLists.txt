@@ -52,19 +52,19 @@ endif()
 # ---------------------------------------------------------------- library
 file(GLOB_RECURSE SPLINEVDB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 file(GLOB_RECURSE SPLINEVDB_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/splinevdb/*.h)
-# The OpenImageIO code lives in a plugin loaded on first use (src/detail/ImagePlugin.h): OpenImageIO
+# The OpenImageIO code lives in a plugin loaded on first use (src/plugin/ImagePlugin.h): OpenImageIO
 # links about 260 shared libraries, 0.34 s at every process start.
 set(SPLINEVDB_IMAGE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/write/ImageWriterOiio.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/TiffStackReaderOiio.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/ImagePluginEntry.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/plugin/ImagePluginEntry.cpp)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_IMAGE_SOURCES})
-# The GDCM code too (src/detail/DicomPlugin.h): GDCM, OpenSSL and its dictionaries cost about
+# The GDCM code too (src/read/DicomPlugin.h): GDCM, OpenSSL and its dictionaries cost about
 # 30 ms at every process start.
 set(SPLINEVDB_DICOM_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomReaderGdcm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomHeaderGdcm.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/DicomPluginEntry.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomPluginEntry.cpp)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_DICOM_SOURCES})
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
 add_library(splinevdb::splinevdb ALIAS splinevdb)

@@ -11,7 +11,7 @@
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/util/Error.h>
 
-#include "../detail/LineFilter.h"
+#include "LineFilter.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

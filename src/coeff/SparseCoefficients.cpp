@@ -14,7 +14,7 @@
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/util/Error.h>
 
-#include "../detail/LineFilter.h"
+#include "LineFilter.h"
 #include "BoxDilation.h"
 
 #include <openvdb/tree/LeafManager.h>

@@ -4,7 +4,7 @@
 
 #include <openvdb/tools/RayIntersector.h>
 
-#include "../detail/Gather.h"
+#include "Gather.h"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>

@@ -1,8 +1,8 @@
-// DICOM series: the GDCM code lives in a plugin loaded on first use (src/detail/DicomPlugin.h).
+// DICOM series: the GDCM code lives in a plugin loaded on first use (src/read/DicomPlugin.h).
 #include <splinevdb/read/MedicalReaders.h>
 
-#include "../detail/DicomPlugin.h"
-#include "../detail/PluginLoader.h"
+#include "DicomPlugin.h"
+#include "../plugin/PluginLoader.h"
 
 namespace splinevdb {
 

@@ -1,5 +1,5 @@
 // DICOM via GDCM: a directory of slices sorted along the slice normal, or one multi-frame file
-// (the DICOM plugin's code, see src/detail/DicomPlugin.h).
+// (the DICOM plugin's code, see src/read/DicomPlugin.h).
 //
 // GDCM (as Debian builds it) keeps its assert()s: a malformed data set, or a well-formed one that
 // its image code does not expect (an RT Dose without NumberOfFrames), aborts the process. So every
@@ -11,7 +11,7 @@
 #include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/util/Error.h>
 
-#include "../detail/DicomPlugin.h"
+#include "DicomPlugin.h"
 #include "DicomHeader.h"
 
 #include <gdcmByteValue.h>

@@ -1,7 +1,7 @@
 // TIFF stacks: one multi-page file, or a directory / glob of slices in natural order, read through
-// the OpenImageIO plugin (src/detail/ImagePlugin.h, TiffStackReaderOiio.cpp).
+// the OpenImageIO plugin (src/plugin/ImagePlugin.h, TiffStackReaderOiio.cpp).
 #include "ArrayDecode.h"
-#include "../detail/ImagePlugin.h"
+#include "../plugin/ImagePlugin.h"
 
 #include <splinevdb/read/MedicalReaders.h>
 

@@ -1,6 +1,6 @@
-// TIFF stacks via OpenImageIO (built into the image plugin, see src/detail/ImagePlugin.h): one multi-page file, or a directory / glob of slices in natural order.
+// TIFF stacks via OpenImageIO (built into the image plugin, see src/plugin/ImagePlugin.h): one multi-page file, or a directory / glob of slices in natural order.
 #include "ArrayDecode.h"
-#include "../detail/ImagePlugin.h"
+#include "../plugin/ImagePlugin.h"
 
 #include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/util/Error.h>

@@ -1,7 +1,7 @@
-// ImageWriter.h: image files through the OpenImageIO plugin (src/detail/ImagePlugin.h).
+// ImageWriter.h: image files through the OpenImageIO plugin (src/plugin/ImagePlugin.h).
 #include <splinevdb/write/ImageWriter.h>
 
-#include "../detail/ImagePlugin.h"
+#include "../plugin/ImagePlugin.h"
 
 #include <tbb/parallel_for.h>
 

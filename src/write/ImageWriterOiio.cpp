@@ -1,8 +1,8 @@
-// The OpenImageIO side of ImageWriter.h, built into the image plugin (see src/detail/ImagePlugin.h).
+// The OpenImageIO side of ImageWriter.h, built into the image plugin (see src/plugin/ImagePlugin.h).
 #include <splinevdb/write/ImageWriter.h>
 #include <splinevdb/util/Error.h>
 
-#include "../detail/ImagePlugin.h"
+#include "../plugin/ImagePlugin.h"
 
 #include <OpenImageIO/imageio.h>
 

@@ -7,10 +7,6 @@
 /// same code in directly (SPLINEVDB_IMAGE_BUILTIN).
 #pragma once
 
-#include <splinevdb/grid/DenseVolume.h>
-#include <splinevdb/read/MedicalReaders.h>
-#include <splinevdb/write/ImageWriter.h>
-
 #include <openvdb/util/NullInterrupter.h>
 
 #include <cstddef>
@@ -18,6 +14,15 @@
 #include <string>
 
 namespace splinevdb {
+
+// Declared by the stages that use the plugin (read/MedicalReaders.h, grid/DenseVolume.h,
+// march/RenderImage.h, write/ImageWriter.h): this table sits beneath all of them.
+struct DenseVolume;
+struct VolumeSelect;
+struct RenderImage;
+struct ImageWriteOptions;
+struct ImageChannels;
+
 namespace detail {
 
 /// The OpenImageIO implementations (defined in the plugin).
