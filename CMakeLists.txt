@@ -52,6 +52,12 @@ endif()
 # ---------------------------------------------------------------- library
 file(GLOB_RECURSE SPLINEVDB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 file(GLOB_RECURSE SPLINEVDB_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/splinevdb/*.h)
+# The benchmark harness (include/splinevdb/bench, src/bench) is its own static library, splinevdb_bench,
+# linked by the CLI's `bench` command and the tests; it is not part of the installed library.
+file(GLOB SPLINEVDB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/bench/*.cpp)
+file(GLOB SPLINEVDB_BENCH_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/splinevdb/bench/*.h)
+list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_BENCH_SOURCES})
+list(REMOVE_ITEM SPLINEVDB_HEADERS ${SPLINEVDB_BENCH_HEADERS})
 # The OpenImageIO code lives in a plugin loaded on first use (src/plugin/ImagePlugin.h): OpenImageIO
 # links about 260 shared libraries, 0.34 s at every process start.
 set(SPLINEVDB_IMAGE_SOURCES
@@ -118,6 +124,9 @@ else()
   target_include_directories(splinevdb PRIVATE ${GDCM_INCLUDE_DIR})
   target_link_libraries(splinevdb PRIVATE ${SPLINEVDB_GDCM_LIBRARIES})
 endif()
+add_library(splinevdb_bench STATIC ${SPLINEVDB_BENCH_SOURCES} ${SPLINEVDB_BENCH_HEADERS})
+target_compile_options(splinevdb_bench PRIVATE ${SPLINEVDB_WARNINGS})
+target_link_libraries(splinevdb_bench PUBLIC splinevdb)
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI
@@ -126,7 +135,7 @@ if(SPLINEVDB_CLI_SOURCES)
   add_executable(splinevdb_cli ${SPLINEVDB_CLI_SOURCES})
   set_target_properties(splinevdb_cli PROPERTIES OUTPUT_NAME splinevdb)
   target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
-  target_link_libraries(splinevdb_cli PRIVATE splinevdb CLI11::CLI11 glm::glm)
+  target_link_libraries(splinevdb_cli PRIVATE splinevdb splinevdb_bench CLI11::CLI11 glm::glm)
   target_link_options(splinevdb_cli PRIVATE -Wl,--as-needed)
   if(TARGET splinevdb_dicom)
     add_dependencies(splinevdb_cli splinevdb_dicom)
@@ -152,7 +161,8 @@ endif()
 if(TARGET splinevdb_cli)
   install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
-install(DIRECTORY include/splinevdb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
+install(DIRECTORY include/splinevdb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h"
+  PATTERN "bench" EXCLUDE)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/splinevdb)
 install(EXPORT splinevdbTargets NAMESPACE splinevdb:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/splinevdb)
 include(CMakePackageConfigHelpers)

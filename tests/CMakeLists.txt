@@ -27,6 +27,9 @@ foreach(mod ${TEST_MODULE_DIRS})
         SPLINEVDB_CLI="$<$<TARGET_EXISTS:splinevdb_cli>:$<TARGET_FILE:splinevdb_cli>>"
         SPLINEVDB_PYTHON="${SPLINEVDB_SYSTEM_PYTHON}")
       target_link_libraries(test_${mod} PRIVATE splinevdb GTest::gtest GTest::gtest_main)
+      if(mod STREQUAL "bench_checks")
+        target_link_libraries(test_${mod} PRIVATE splinevdb_bench)
+      endif()
       if(mod STREQUAL "robust")
         target_link_libraries(test_${mod} PRIVATE ZLIB::ZLIB) # writes gzip streams cut short
       endif()
