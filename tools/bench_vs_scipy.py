@@ -3,7 +3,7 @@
 
 Usage: /usr/bin/python3 tools/bench_vs_scipy.py BUILD_DIR [--quick]
 
-Prints a Markdown table of the ratios behind issue 2's speed goals:
+Prints a Markdown table of the ratios behind the core's speed goals:
   prefilter of a dense 256^3 float volume: splinevdb prefilterVolume vs
       scipy.ndimage.spline_filter(order=3, mode='mirror', output=float32);
   value+gradient samples/s of bspline-interp + analytic through the sparse grid

@@ -4,7 +4,7 @@
 #
 # Dataset: the CT of a stented aorta shipped by Debian's python3-imageio
 # (imageio/resources/images/stent.npz, int16 256x128x128, BSD-2-Clause); when that
-# package is missing, a Marschner-Lobb volume (REFERENCE.md §7) generated here.
+# package is missing, a Marschner-Lobb volume (docs/bspline.md §5) generated here.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/tools/build.sh"

@@ -5,7 +5,7 @@ usage: plot_bench.py DIR    reads DIR/{accuracy,speed,convergence,tolerance}.csv
   DIR/pareto.png       error vs ns/sample per method on Marschner-Lobb 41^3, Pareto front marked
   DIR/convergence.png  error vs h (log-log) with the fitted orders beside the theoretical ones
   DIR/tolerance.png    coefficient tolerance vs memory, active voxels and reconstruction error
-  DIR/fig5_labelled.png the seed's Fig. 5 panels (DIR/fig5_gradients.png, rendered by the bench) with titles
+  DIR/fig5_labelled.png the paper's Fig. 5 panels (DIR/fig5_gradients.png, rendered by the bench) with titles
 """
 import csv
 import os
@@ -161,7 +161,7 @@ def plot_fig5(d):
     img = plt.imread(src)
     h, w = img.shape[:2]
     n = 5
-    titles = ["central differences", "improved central (seed §5)", "analytic B-spline (eq. 4.11)",
+    titles = ["central differences", "improved central (paper §5)", "analytic B-spline (eq. 4.11)",
               "4 x |central - analytic|", "4 x |improved - analytic|"]
     fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.6))
     for k, ax in enumerate(axes):

@@ -131,7 +131,7 @@ BenchResults runBench(const BenchOptions& opt)
         r.speed.insert(r.speed.end(), rows.begin(), rows.end());
     }
 
-    // The seed's Fig. 5 on the CT.
+    // The paper's Fig. 5 on the CT.
     if (ct) {
         Phase ph(opt.progress, "bench: Fig. 5 renders");
         ph.check();
@@ -249,7 +249,7 @@ std::string markdownReport(const BenchResults& r)
           << fmt("%.2f", t.bytes / 1048576.0) << " | " << fmt("%.0f", 1e3 * t.buildSeconds) << " | "
           << sci(t.maxError) << " |\n";
 
-    o << "\n### Fig. 5 (seed): " << r.figure5.note << "\n\n";
+    o << "\n### Fig. 5 of the paper: " << r.figure5.note << "\n\n";
     if (!r.figure5.image.empty()) {
         o << "`" << r.figure5.image << "`: central | improved-central | analytic | 4x|central-analytic| | "
              "4x|improved-analytic|. Mean |RGB difference| to analytic over surface pixels: central "

@@ -52,8 +52,8 @@ openvdb::BBoxd activeWorldBox(const openvdb::FloatGrid& grid)
 
 
 /// The range of the active values (voxels and tiles); false when there are none.
-/// @details One parallel pass over the leaf buffers: tools::minMax took 0.18 s on the 8M
-/// active voxels of a 256^3 sphere, this takes a few milliseconds.
+/// @details One parallel pass over the leaf buffers (a few milliseconds for the 8M active
+/// voxels of a 256^3 sphere; tools::minMax takes 0.18 s there).
 bool activeRange(const openvdb::FloatGrid& grid, float& lo, float& hi)
 {
     struct Range {

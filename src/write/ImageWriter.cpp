@@ -39,7 +39,7 @@ void loadImageIO() { detail::imagePlugin(); }
 void preloadImageIO()
 {
     // Joined at exit, so that no thread is still inside dlopen while the process ends (a detached
-    // one made LeakSanitizer's exit-time check crash).
+    // one could be there when LeakSanitizer's exit-time check runs, which crashes it).
     struct Loader {
         std::thread thread;
         ~Loader()

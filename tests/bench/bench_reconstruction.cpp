@@ -1,4 +1,4 @@
-// Google Benchmark programs for the reconstruction core (issue 2's speed goals):
+// Google Benchmark programs for the reconstruction core (README.md, Speed):
 //   prefilter throughput on a dense 256^3 float volume,
 //   sparse coefficient build,
 //   ns per sample for every filter x gradient pair, random and ray-coherent points.

@@ -1,6 +1,6 @@
 // The bench's own numbers (the quick bench's computations, through the library API): the error
-// ordering on Marschner-Lobb 41^3 follows REFERENCE.md, the fitted convergence orders are within
-// 0.1 of the theory (§6), and the closed forms it measures against are right. No timed assertions.
+// ordering on Marschner-Lobb 41^3 is the expected one, the fitted convergence orders are within
+// 0.1 of the theory (docs/bspline.md §6), and the closed forms it measures against are right. No timed assertions.
 #include <splinevdb/bench/Bench.h>
 #include <splinevdb/sample/Sampler.h>
 
@@ -61,7 +61,7 @@ TEST(BenchFields, SampledGridHitsTheNodes)
     const TestField f = marschnerLobb(41);
     auto grid = sampleField(f);
     EXPECT_DOUBLE_EQ(f.spacing, 0.05);
-    // Voxel (i,j,k) holds rho at -1 + 0.05 (i,j,k) (REFERENCE.md §7), margin included.
+    // Voxel (i,j,k) holds rho at -1 + 0.05 (i,j,k) (docs/bspline.md §5), margin included.
     auto acc = grid->getConstAccessor();
     for (const openvdb::Coord c : {openvdb::Coord(0, 0, 0), openvdb::Coord(40, 20, 7), openvdb::Coord(-16, 56, 3)}) {
         const Vec3d w = grid->transform().indexToWorld(c);
@@ -100,7 +100,7 @@ TEST(BenchNumbers, MarschnerLobbOrderingMatchesTheory)
             EXPECT_GT(approx.valueRms, r.valueRms) << methodName(r.method);
         }
     }
-    // The seed's point on the interpolating spline: analytic < improved central < central (normal error).
+    // The paper's point on the interpolating spline: analytic < improved central < central (normal error).
     EXPECT_LT(interp.angleMean, row(rows, Filter::BSplineInterp, Gradient::ImprovedCentral).angleMean);
     EXPECT_LT(row(rows, Filter::BSplineInterp, Gradient::ImprovedCentral).angleMean,
               row(rows, Filter::BSplineInterp, Gradient::Central).angleMean);

@@ -1,4 +1,4 @@
-// Numerical stability of the core at the extremes (issue 6): huge, tiny and
+// Numerical stability of the core at the extremes: huge, tiny and
 // subnormal values, mixed magnitudes, thin and far-away grids, extreme voxel sizes.
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/coeff/SparseCoefficients.h>

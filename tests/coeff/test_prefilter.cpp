@@ -1,4 +1,4 @@
-// Direct B-spline transform: the exactness identities of REFERENCE.md §6 and
+// Direct B-spline transform: the exactness identities of docs/bspline.md §6 and
 // the numerical facts of §3 and §5.
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/sample/Kernels.h>
@@ -41,14 +41,14 @@ double splineAtNode(const std::vector<double>& c, long n)
 
 TEST(Prefilter, HorizonTable)
 {
-    // REFERENCE.md §3 table
+    // docs/bspline.md §2: H = ceil(ln tol / ln |z|)
     EXPECT_EQ(causalHorizon(1e-3), 6);
     EXPECT_EQ(causalHorizon(1e-4), 7);
     EXPECT_EQ(causalHorizon(1e-6), 11);
     EXPECT_EQ(causalHorizon(FLT_EPSILON), 13);
     EXPECT_EQ(causalHorizon(1e-8), 14);
     EXPECT_EQ(causalHorizon(DBL_EPSILON), 28);
-    // REFERENCE.md §4: halo 8 voxels for 1e-3 relative, 13 for 1e-6
+    // docs/bspline.md §3: halo 8 voxels for 1e-3 relative, 13 for 1e-6
     EXPECT_EQ(coefficientHalo(1e-3), 8);
     EXPECT_EQ(coefficientHalo(1e-6), 13);
 }
@@ -203,7 +203,7 @@ TEST(Prefilter, VolumeIsSeparableLinePasses)
 
 TEST(Prefilter, FloatMatchesDoubleAndDoesNotGrowWithLength)
 {
-    // REFERENCE.md §5: float storage stays within ~3e-7 of double relative to the data range.
+    // docs/bspline.md §4: float storage stays within ~3e-7 of double relative to the data range.
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> U(0, 1);
     double worstShort = 0, worstLong = 0;

@@ -1,4 +1,4 @@
-// The direct cubic B-spline transform against scipy.ndimage (issue 2: value-for-value
+// The direct cubic B-spline transform against scipy.ndimage (value-for-value
 // reference vectors). The vectors are in tests/data/scipy/, written by
 // tools/make_scipy_reference.py with Debian's scipy 1.10.1 (see each file's header);
 // the last test regenerates them and checks they equal the committed files.

@@ -1,6 +1,6 @@
 // The .vdb structure walk (src/io/VdbStructure.cpp) accepts every layout OpenVDB writes: all
 // nine standard value types, half floats, every compression, tiles, repeated names, stream
-// archives. Nine grid types instantiate nine trees' code: under ASan this one file took 7 minutes
+// archives. Nine grid types instantiate nine trees' code: under ASan this one file takes 7 minutes
 // to compile, so the sanitizer build leaves it out (tests/CMakeLists.txt); the walk itself runs
 // under ASan in test_vdb_structure.cpp and in fuzz_vdb.
 #include <splinevdb/util/Error.h>

@@ -374,8 +374,7 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
     // values at its corners: a threshold just above a cell's greatest corner value makes the
     // position quiet, one just below keeps it, and an iso value outside the cell's range
     // makes it quiet on the right side. (The stencil's range is wider on each side by
-    // sum |grad_a| = 0.875 here; bounds from the weights' least inner share were wider by
-    // 0.347 max |grad_a| + 0.074 sum |grad_a| = 0.24.)
+    // sum |grad_a| = 0.875 here.)
     initialize();
     const openvdb::Vec3d grad(0.25, 0.5, -0.125); // per voxel
     const double f0 = 3.0;
@@ -599,8 +598,8 @@ TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
         openvdb::FloatGrid::Ptr grid;
         float iso, aim; // rays aim at points within aim of the centre
     };
-    // (the sphere of vdb_tool -sphere d=256, where a walk once crossed a quiet sub-cell and kept the
-    // budget of |f| it started with: 72 of 750k hit rays were wrong)
+    // (the sphere of vdb_tool -sphere d=256: a walk that crosses a quiet sub-cell must not keep the
+    // budget of |f| it started with)
     const std::vector<RayScene> scenes{{sphere(125.0f), 0.0f, 130.0f}, {fogBlob(false), 0.3f, 12.0f}};
     for (const RayScene& sc : scenes) {
         SCOPED_TRACE(sc.grid->getName());
@@ -821,7 +820,7 @@ TEST(Render, CoefficientRegionGivesTheFullBuildsImage)
 
 TEST(Render, StepSizesImageShapesAndEyesOnNodeBoundaries)
 {
-    // Issue 6's ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
+    // Ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
     // internal-node corners and inside a leaf. Every image is finite, skip equals no-skip, and the
     // sphere covers the same pixels at every step (it is solid: the sign change is never stepped over).
     auto g = sphere(20.0f);

@@ -1,4 +1,4 @@
-// The bad-input catalogue (issue 6): malformed inputs of every format, generated here, each run
+// The bad-input catalogue: malformed inputs of every format, generated here, each run
 // through the CLI. Each must give a non-zero exit (not a signal, not the 20 s `timeout`), a single
 // "splinevdb: ..." line on stderr naming the file, no output file, and an existing output untouched.
 //
@@ -249,7 +249,7 @@ TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
         {"mha_overflow.mha", mha(big, "", d24)},
         {"mha_missing_data_file.mhd", mha("4 3 2", "", "", "MET_FLOAT", "nothere.raw")},
         {"mha_ndims_lies.mha", "NDims = 3\nDimSize = 4 3\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n" + d24},
-        // found by fuzz_metaimage: values far outside int were cast before being checked
+        // a count far outside int is rejected before any cast to int
         {"mha_ndims_huge.mha", "NDims = 2.22222e+108\nDimSize = 4 3 2\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n" + d24},
         {"mha_channels_nan.mha", mha("4 3 2", "ElementNumberOfChannels = nan\n", d24)},
         {"mha_header_size_huge.mha", mha("4 3 2", "HeaderSize = 1e300\n", d24)},

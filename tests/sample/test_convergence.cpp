@@ -1,4 +1,4 @@
-// Convergence orders (REFERENCE.md §6): halving the voxel size on a smooth field,
+// Convergence orders (docs/bspline.md §6): halving the voxel size on a smooth field,
 // the fitted order of the RMS error is 4 for the interpolating B-spline's value,
 // 3 for its gradient, 2 for the approximating B-spline (value and gradient) and
 // for central differences, 3 for Catmull-Rom values.
@@ -42,7 +42,7 @@ struct Errors { double value, gradient; };
 
 /// RMS value and gradient errors with @a n samples per unit wavelength, on the
 /// world box [0,1]^3; the data reaches 24 voxels beyond it so that the grid's
-/// edge does not pollute the measurement (REFERENCE.md §5).
+/// edge does not pollute the measurement (docs/bspline.md §5).
 Errors measure(int n, Filter f, Gradient g)
 {
     const double h = 1.0 / n;

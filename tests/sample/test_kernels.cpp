@@ -1,4 +1,4 @@
-// Kernel weights: moments, identities and consistency (REFERENCE.md §1).
+// Kernel weights: moments, identities and consistency (docs/bspline.md §1).
 #include <splinevdb/sample/Kernels.h>
 
 #include <gtest/gtest.h>
@@ -53,7 +53,7 @@ TEST(Kernels, WeightsSampleTheKernel)
 
 TEST(Kernels, DerivativeIdentityEq34)
 {
-    // beta3'(x) = beta2(x + 1/2) - beta2(x - 1/2) (the seed's eq. 3.4)
+    // beta3'(x) = beta2(x + 1/2) - beta2(x - 1/2) (docs/bspline.md §1)
     for (double x = -2.5; x <= 2.5; x += 0.0137)
         EXPECT_NEAR(bspline3Derivative(x), bspline2(x + 0.5) - bspline2(x - 0.5), 1e-14) << x;
 }

@@ -111,7 +111,7 @@ TEST(Sampler, ConstantAndLinearReproduction)
     const double gx = 0.3, gy = -1.25, gz = 2.0;
     Fixture lin([&](int i, int j, int k) { return 1.0 + gx * i + gy * j + gz * k; }, Coord(-20, -20, -20), Coord(20, 20, 20));
     // 17 voxels from the data's edge, where the jump to the background has decayed
-    // below 1e-7 (REFERENCE.md §5); float storage, relative to |f| <= 72
+    // below 1e-7 (docs/bspline.md §4); float storage, relative to |f| <= 72
     const auto pts = fixtures::randomPoints(100, Vec3d(-3, -3, -3), Vec3d(3, 3, 3), 2);
     const double tol = 1e-6 * 72.0;
     for (Filter f : allFilters()) {
@@ -176,7 +176,7 @@ TEST(Sampler, CentralIsTheCentralDifferenceOfTheReconstruction)
 
 TEST(Sampler, NodeDerivativesAreCentralDifferences)
 {
-    // REFERENCE.md §2: approximating spline derivative at node k = (f[k+1]-f[k-1])/2;
+    // docs/bspline.md §7: approximating spline derivative at node k = (f[k+1]-f[k-1])/2;
     // interpolating: (c[k+1]-c[k-1])/2.
     Fixture fx(noise, Coord(0, 0, 0), Coord(9, 9, 9));
     auto fa = fx.data->getConstAccessor();

@@ -1,5 +1,5 @@
 // Values and gradients of the interpolating cubic B-spline against scipy.ndimage
-// (issue 2), from the vectors of tests/data/scipy/ (tools/make_scipy_reference.py,
+// from the vectors of tests/data/scipy/ (tools/make_scipy_reference.py,
 // Debian's scipy 1.10.1; each file's header documents its layout and provenance).
 //
 // Mirror mode (scipy 'mirror'): a VDB grid has constant-background semantics, so
@@ -168,7 +168,7 @@ int mirrorIndex(int i, int n)
 }
 
 /// Tensor-product cubic B-spline value and index-space gradient in double, with the
-/// library's weights (REFERENCE.md §1), from coefficients c(i,j,k).
+/// library's weights (docs/bspline.md §1), from coefficients c(i,j,k).
 void evalSpline(const std::function<double(int, int, int)>& c, const openvdb::Vec3d& p, double& value,
                 openvdb::Vec3d& gradient)
 {

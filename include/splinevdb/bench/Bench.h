@@ -1,7 +1,8 @@
 /// @file Bench.h
 /// @brief The speed/accuracy measurements behind `splinevdb bench`: test fields with analytic
 /// value and gradient, errors and timings per filter x gradient pair, convergence orders,
-/// the coefficient tolerance sweep, float vs double, and the seed's Fig. 5 on real data.
+/// the coefficient tolerance sweep, float vs double, and Fig. 5 of the paper (central, improved central and analytic
+/// gradients side by side) on real data.
 ///
 /// Every measurement is a library call so the tests check the very numbers the
 /// command prints (tests/bench_checks). Accuracy uses Precision::Float (what
@@ -47,7 +48,7 @@ struct TestField {
     std::function<std::vector<openvdb::Vec3d>(std::size_t n, unsigned seed)> isoPoints;
 };
 
-/// @brief Marschner-Lobb (REFERENCE.md §7) on [-1,1]^3 with @a nodes samples per axis (41: h = 0.05); iso 0.5.
+/// @brief Marschner-Lobb (docs/bspline.md §5) on [-1,1]^3 with @a nodes samples per axis (41: h = 0.05); iso 0.5.
 TestField marschnerLobb(int nodes = 41);
 /// @brief Signed distance |x| - 0.6 sampled coarsely (h = 0.1, radius 6 voxels); iso 0, points on the sphere.
 TestField sphereDistance();
@@ -57,7 +58,7 @@ TestField bandLimited();
 /// @brief Samples @a f on its lattice (box plus margin) into a FloatGrid whose transform maps voxel 0 to f.lo.
 openvdb::FloatGrid::Ptr sampleField(const TestField& f);
 
-/// @brief Angle in radians between @a a and @a b, atan2(|a x b|, a . b) (REFERENCE.md §7).
+/// @brief Angle in radians between @a a and @a b, atan2(|a x b|, a . b) (docs/bspline.md §5).
 double angleBetween(const openvdb::Vec3d& a, const openvdb::Vec3d& b);
 /// @brief Least-squares slope of log(error) against log(h).
 double fittedOrder(const std::vector<double>& h, const std::vector<double>& errors);
@@ -111,7 +112,7 @@ struct ConvergenceRow {
     std::vector<int> samplesPerWavelength; ///< 1/h
     std::vector<double> errors;    ///< RMS error per resolution
     double order = 0.0;            ///< fitted order
-    double theory = 0.0;           ///< order from REFERENCE.md §6 (0 when it states none)
+    double theory = 0.0;           ///< order from docs/bspline.md §6 (0 when it states none)
 };
 
 /// @brief One tolerance of the sparse coefficient sweep.
@@ -124,7 +125,7 @@ struct ToleranceRow {
     double maxError = 0.0;             ///< max |value - value_ref| / data range, ref built with 1e-9
 };
 
-/// @brief A three-way shading comparison (the seed's Fig. 5).
+/// @brief A three-way shading comparison (Fig. 5 of the paper).
 struct GradientComparison {
     std::string image;                 ///< PNG written (empty when not made)
     std::vector<std::string> gradients; ///< panel order
@@ -153,7 +154,7 @@ struct BenchResults {
     std::vector<PrecisionRow> precision;      ///< float vs double on Marschner-Lobb 41^3
     std::vector<ConvergenceRow> convergence;  ///< fitted orders
     std::vector<ToleranceRow> tolerance;      ///< coefficient tolerance sweep on Marschner-Lobb 41^3
-    GradientComparison figure5;               ///< seed Fig. 5 on the CT
+    GradientComparison figure5;               ///< the paper's Fig. 5 on the CT
     double seconds = 0.0;                     ///< total wall time
 };
 
@@ -171,7 +172,7 @@ GridRow measureGrid(const std::string& name, const openvdb::FloatGrid& grid, ope
 std::vector<PrecisionRow> measurePrecision(const openvdb::FloatGrid& grid, const openvdb::FloatGrid& coefficients,
                                            const std::vector<Method>& methods, std::size_t points);
 /// @brief Convergence series on a smooth sine product (24-voxel margin, as tests/sample/test_convergence.cpp):
-/// the REFERENCE.md §6 cases; with @a all also every other method's value and gradient.
+/// the docs/bspline.md §6 cases; with @a all also every other method's value and gradient.
 std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInterrupter* progress = nullptr);
 /// @brief Coefficient tolerance sweep (1e-2..1e-7 against 1e-9) on @a grid (background outside its data).
 std::vector<ToleranceRow> measureTolerance(const openvdb::FloatGrid& grid, const std::vector<double>& tolerances,

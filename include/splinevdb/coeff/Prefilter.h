@@ -2,7 +2,7 @@
 /// @brief Direct cubic B-spline transform (Unser's prefilter) on dense lines and volumes.
 ///
 /// The prefilter turns samples f into coefficients c such that the cubic
-/// B-spline sum_k c[k] beta3(x - k) passes through every sample (REFERENCE.md §3).
+/// B-spline sum_k c[k] beta3(x - k) passes through every sample (docs/bspline.md §2).
 /// Dense arrays are x fastest: element (i,j,k) is at i + nx*(j + ny*k).
 #pragma once
 
@@ -18,14 +18,14 @@ enum class Boundary {
     Periodic  ///< the line repeats (scipy 'grid-wrap')
 };
 
-/// @brief The cubic B-spline pole z = sqrt(3) - 2 (REFERENCE.md §3).
+/// @brief The cubic B-spline pole z = sqrt(3) - 2 (docs/bspline.md §2).
 constexpr double kBSplinePole = -0.267949192431122706472553658494127633;
 
-/// @brief Horizon H = ceil(ln tol / ln |z|) of the mirror causal initialisation (REFERENCE.md §3 table).
+/// @brief Horizon H = ceil(ln tol / ln |z|) of the mirror causal initialisation (docs/bspline.md §2).
 int causalHorizon(double tolerance);
 
 /// @brief Halo width in voxels beyond which sparse coefficients differ from the background
-/// by less than @a relTolerance times max|f - b| in 3D (REFERENCE.md §4: 21.3 |z|^d).
+/// by less than @a relTolerance times max|f - b| in 3D (docs/bspline.md §3: 21.3 |z|^d).
 int coefficientHalo(double relTolerance);
 
 /// @brief Options of the prefilter.
@@ -36,7 +36,7 @@ struct PrefilterOptions {
 };
 
 /// @brief Prefilters one strided line in place; recursions run in @a Acc (double), storage in @a T.
-/// @details Implements REFERENCE.md §3 exactly: gain 6, causal pass with the
+/// @details Implements docs/bspline.md §2 exactly: gain 6, causal pass with the
 /// boundary's initial value, anticausal pass. A mirror or periodic line of length 1
 /// is left unchanged. Throws splinevdb::Error when the result is not finite.
 template <typename T, typename Acc = double>

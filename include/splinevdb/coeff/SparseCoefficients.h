@@ -4,7 +4,7 @@
 /// The field of a FloatGrid is its value at every voxel (active or not, tiles
 /// included), equal to the background far away. Its coefficient grid holds the
 /// direct B-spline transform of that field on the infinite lattice
-/// (REFERENCE.md §3-4): only within a halo of H voxels (box distance) of the
+/// (docs/bspline.md §2-3): only within a halo of H voxels (box distance) of the
 /// active voxels; beyond it coefficients equal the background (or the grid's
 /// constant tile values) to within the tolerance, and are not stored.
 #pragma once
@@ -18,7 +18,7 @@ namespace splinevdb {
 
 /// @brief Options of buildCoefficients().
 struct CoefficientOptions {
-    /// @brief Tolerance relative to max|f - background| of the data: sets the halo H (REFERENCE.md §4).
+    /// @brief Tolerance relative to max|f - background| of the data: sets the halo H (docs/bspline.md §3).
     double relTolerance = 1e-6;
     /// @brief Halo in voxels; 0 derives it from relTolerance with coefficientHalo().
     int halo = 0;

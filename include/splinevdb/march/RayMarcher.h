@@ -6,7 +6,7 @@
 /// reconstruction can only read the stencil grid's values in the block dilated
 /// by the filter's value stencil (stencilSupport(filter, Gradient::None)), so
 /// min/max of those values bounds the reconstructed value over the block: exactly
-/// for the convex filters (REFERENCE.md §4), and after widening about the
+/// for the convex filters (docs/bspline.md §8), and after widening about the
 /// midpoint by (max_t sum_i |w_i(t)|)^3 for Catmull-Rom and Mitchell. Blocks whose
 /// bound can matter for the mode (contains the iso value; maps to non-zero
 /// opacity; can exceed the MIP window) form a BoolGrid mask, built top-down

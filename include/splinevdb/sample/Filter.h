@@ -24,15 +24,15 @@ enum class Filter {
 ///   (A(x + e_a) - A(x - e_a)) / 2, the central difference of the reconstruction
 ///   with a one-voxel step; at a node it is the textbook (f[k+1]-f[k-1])/2 (of the
 ///   coefficients, for BSplineInterp). Nearest uses the nearest node's difference.
-/// - ImprovedCentral (seed section 5): component a is the 1D cubic B-spline
-///   derivative (weights w', REFERENCE.md §1) taken along the grid lines parallel
+/// - ImprovedCentral (docs/bspline.md §7): component a is the 1D cubic B-spline
+///   derivative (weights w', docs/bspline.md §1) taken along the grid lines parallel
 ///   to axis a at the fractional coordinate x_a. The lines used are the four lines
 ///   through the cell's corner nodes (floor and floor+1 of the two other
 ///   coordinates); their four 1D derivatives are blended bilinearly by the
 ///   fractional positions in the other two axes. Coefficients are the prefiltered
 ///   ones for BSplineInterp, the samples otherwise.
 /// - Analytic: the exact derivative of the filter's kernel (for the B-splines the
-///   tensor-product derivative, seed eq. 4.11). Not defined for Nearest.
+///   tensor-product derivative, docs/bspline.md §7). Not defined for Nearest.
 enum class Gradient {
     None,            ///< value only
     Central,         ///< node central differences interpolated by the filter

@@ -1,7 +1,7 @@
 /// @file Kernels.h
 /// @brief One-dimensional reconstruction kernels and their per-tap weights.
 ///
-/// Conventions (see ../shared/REFERENCE.md §1): a sample position x = i + t with
+/// Conventions (docs/bspline.md §1): a sample position x = i + t with
 /// i = floor(x) and t in [0,1). Four-tap kernels use the taps i-1, i, i+1, i+2
 /// in that order. Samples (or coefficients) sit at integer index coordinates.
 /// Derivative weights are per index unit; divide by the voxel spacing h for
@@ -13,7 +13,7 @@
 namespace splinevdb {
 namespace kernels {
 
-/// @brief Cubic B-spline kernel beta3(x) (REFERENCE.md §1).
+/// @brief Cubic B-spline kernel beta3(x) (docs/bspline.md §1).
 template <typename T> inline T bspline3(T x)
 {
     const T a = std::abs(x);
@@ -66,7 +66,7 @@ template <typename T> inline T mitchellNetravaliDerivative(T x, T B, T C)
     return T(0);
 }
 
-/// @brief Cubic B-spline weights w(t) for taps i-1..i+2 (REFERENCE.md §1).
+/// @brief Cubic B-spline weights w(t) for taps i-1..i+2 (docs/bspline.md §1).
 template <typename T> inline void bsplineWeights(T t, T w[4])
 {
     const T t2 = t * t, t3 = t2 * t, u = T(1) - t;
@@ -117,7 +117,7 @@ template <typename T> inline void bcWeights(T t, T B, T C, T w[4], T d[4], T s[4
     if (s) { s[0] = q2(T(1) + t); s[1] = p2(t); s[2] = p2(T(1) - t); s[3] = q2(T(2) - t); }
 }
 
-/// @brief Catmull-Rom weights (B=0, C=1/2) in the closed form of REFERENCE.md §1.
+/// @brief Catmull-Rom weights (B=0, C=1/2) in the closed form of docs/bspline.md §1.
 template <typename T> inline void catmullRomWeights(T t, T w[4])
 {
     const T t2 = t * t, t3 = t2 * t;
