@@ -30,6 +30,7 @@ find_package(OpenImageIO REQUIRED)
 include(${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake/FixOpenImageIO.cmake)
 find_package(glm REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -81,7 +82,7 @@ target_include_directories(splinevdb PUBLIC
 target_compile_options(splinevdb PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb
   PUBLIC OpenVDB::openvdb TBB::tbb
-  PRIVATE glm::glm ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
+  PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
 get_target_property(SPLINEVDB_LIBRARY_TYPE splinevdb TYPE)
 if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
   add_library(splinevdb_image MODULE ${SPLINEVDB_IMAGE_SOURCES})

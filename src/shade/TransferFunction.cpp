@@ -1,6 +1,8 @@
 #include <splinevdb/shade/TransferFunction.h>
 #include <splinevdb/util/Error.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -35,139 +37,45 @@ void checkPoint(const TFPoint& p, const std::string& where)
     }
 }
 
-// ------------------------------------------------------------------ minimal JSON
-struct JValue {
-    enum Kind { Null, Bool, Number, String, Array, Object } kind = Null;
-    double number = 0.0;
-    bool boolean = false;
-    std::string string;
-    std::vector<JValue> array;
-    std::vector<std::pair<std::string, JValue>> object;
-    int line = 1;
-    const JValue* find(const std::string& key) const
-    {
-        for (const auto& kv : object)
-            if (kv.first == key) return &kv.second;
-        return nullptr;
-    }
-};
+// ------------------------------------------------------------------ ParaView JSON
+using Json = nlohmann::json;
 
-class JsonParser
+/// Nesting limit: a colour map is two levels deep; deeper input is refused before it is built.
+constexpr int kMaxJsonDepth = 64;
+
+/// The JSON document of @a text; throws Error naming @a file, the line and column, and what the
+/// parser expected.
+Json parseJson(const std::string& text, const std::string& file)
 {
-public:
-    JsonParser(const std::string& text, const std::string& file) : mText(text), mFile(file) {}
-    JValue parse()
-    {
-        JValue v = value();
-        ws();
-        if (mPos != mText.size()) fail("unexpected text after the JSON value");
-        return v;
+    try {
+        return Json::parse(text, [&file](int depth, Json::parse_event_t, Json&) {
+            if (depth > kMaxJsonDepth)
+                throw Error(file, "invalid JSON: nested deeper than " + std::to_string(kMaxJsonDepth)
+                                      + " levels: expected a ParaView colour map (two levels)");
+            return true;
+        });
+    } catch (const Json::parse_error& e) {
+        // "[json.exception.parse_error.101] parse error at line 4, column 2: syntax error ..."
+        std::string what = e.what();
+        const auto at = what.find(" at line ");
+        if (at != std::string::npos) what = what.substr(at + 4);
+        else if (what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);
+        throw Error(file, "invalid JSON at " + what);
     }
+}
 
-private:
-    [[noreturn]] void fail(const std::string& what)
-    {
-        throw Error(mFile, "line " + std::to_string(mLine) + ": invalid JSON: " + what);
-    }
-    void ws()
-    {
-        while (mPos < mText.size() && std::isspace(static_cast<unsigned char>(mText[mPos]))) {
-            if (mText[mPos] == '\n') ++mLine;
-            ++mPos;
-        }
-    }
-    bool consume(char c)
-    {
-        ws();
-        if (mPos < mText.size() && mText[mPos] == c) { ++mPos; return true; }
-        return false;
-    }
-    void expect(char c)
-    {
-        if (!consume(c)) fail(std::string("expected '") + c + "'");
-    }
-    /// Nesting limit: a colour map is two levels deep; a hostile file must not
-    /// exhaust the stack through the recursion.
-    static constexpr int kMaxDepth = 64;
-    struct DepthGuard {
-        int& d;
-        explicit DepthGuard(int& depth) : d(depth) { ++d; }
-        ~DepthGuard() { --d; }
-    };
-    JValue value()
-    {
-        ws();
-        if (mPos >= mText.size()) fail("unexpected end of file");
-        const DepthGuard guard(mDepth);
-        if (mDepth > kMaxDepth) fail("nested deeper than " + std::to_string(kMaxDepth) + " levels");
-        JValue v;
-        v.line = mLine;
-        const char c = mText[mPos];
-        if (c == '{') {
-            ++mPos;
-            v.kind = JValue::Object;
-            if (consume('}')) return v;
-            do {
-                ws();
-                if (mPos >= mText.size() || mText[mPos] != '"') fail("expected a string key");
-                std::string key = str();
-                expect(':');
-                v.object.emplace_back(key, value());
-            } while (consume(','));
-            expect('}');
-        } else if (c == '[') {
-            ++mPos;
-            v.kind = JValue::Array;
-            if (consume(']')) return v;
-            do { v.array.push_back(value()); } while (consume(','));
-            expect(']');
-        } else if (c == '"') {
-            v.kind = JValue::String;
-            v.string = str();
-        } else if (mText.compare(mPos, 4, "true") == 0) {
-            v.kind = JValue::Bool; v.boolean = true; mPos += 4;
-        } else if (mText.compare(mPos, 5, "false") == 0) {
-            v.kind = JValue::Bool; mPos += 5;
-        } else if (mText.compare(mPos, 4, "null") == 0) {
-            mPos += 4;
-        } else {
-            const char* begin = mText.c_str() + mPos;
-            char* end = nullptr;
-            v.number = std::strtod(begin, &end);
-            if (end == begin) fail(std::string("unexpected character '") + c + "'");
-            v.kind = JValue::Number;
-            mPos += std::size_t(end - begin);
-        }
-        return v;
-    }
-    std::string str()
-    {
-        ++mPos; // opening quote
-        std::string s;
-        while (mPos < mText.size() && mText[mPos] != '"') {
-            if (mText[mPos] == '\n') fail("newline inside a string");
-            if (mText[mPos] == '\\' && mPos + 1 < mText.size()) { s += mText[mPos + 1]; mPos += 2; continue; }
-            s += mText[mPos++];
-        }
-        if (mPos >= mText.size()) fail("unterminated string");
-        ++mPos;
-        return s;
-    }
-    const std::string& mText;
-    std::string mFile;
-    std::size_t mPos = 0;
-    int mLine = 1;
-    int mDepth = 0;
-};
-
-std::vector<double> numbers(const JValue& v, const std::string& file, const char* key)
+/// The numbers of the array @a v, the value of @a key in @a where.
+std::vector<double> numbers(const Json& v, const std::string& file, const std::string& where, const char* key)
 {
-    if (v.kind != JValue::Array) throw Error(file, "line " + std::to_string(v.line) + ": \"" + key + "\" must be an array of numbers");
+    if (!v.is_array())
+        throw Error(file, where + ": \"" + key + "\" must be an array of numbers, found " + v.type_name());
     std::vector<double> out;
-    for (const JValue& e : v.array) {
-        if (e.kind != JValue::Number)
-            throw Error(file, "line " + std::to_string(e.line) + ": \"" + key + "\" must contain only numbers");
-        out.push_back(e.number);
+    out.reserve(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        if (!v[i].is_number())
+            throw Error(file, where + ": \"" + key + "\" must contain only numbers, element " + std::to_string(i + 1)
+                                  + " is " + v[i].type_name());
+        out.push_back(v[i].get<double>());
     }
     return out;
 }
@@ -326,27 +234,33 @@ TransferFunction TransferFunction::parseCsv(const std::string& text, const std::
 
 TransferFunction TransferFunction::parseParaViewJson(const std::string& text, const std::string& file)
 {
-    const JValue root = JsonParser(text, file).parse();
-    const JValue* map = &root;
-    if (root.kind == JValue::Array) {
-        if (root.array.empty()) throw Error(file, "empty JSON array: expected a ParaView colour map object");
-        map = &root.array.front();
+    const Json root = parseJson(text, file);
+    const Json* map = &root;
+    std::string where = "the colour map";
+    if (root.is_array()) {
+        if (root.empty()) throw Error(file, "empty JSON array: expected a ParaView colour map object");
+        map = &root.front();
+        where = "the first colour map of the array";
     }
-    if (map->kind != JValue::Object)
-        throw Error(file, "line " + std::to_string(map->line) + ": expected a ParaView colour map object with \"RGBPoints\"");
-    const JValue* rgbV = map->find("RGBPoints");
-    if (!rgbV) throw Error(file, "line " + std::to_string(map->line) + ": the colour map has no \"RGBPoints\"");
-    const std::vector<double> rgb = numbers(*rgbV, file, "RGBPoints");
+    if (!map->is_object())
+        throw Error(file, where + " is " + std::string(map->type_name())
+                              + ": expected a ParaView colour map object with \"RGBPoints\"");
+    const auto nameIt = map->find("Name");
+    if (nameIt != map->end() && nameIt->is_string()) where += " \"" + nameIt->get<std::string>() + "\"";
+    const auto rgbIt = map->find("RGBPoints");
+    if (rgbIt == map->end()) throw Error(file, where + " has no \"RGBPoints\": expected \"RGBPoints\": [x, r, g, b, ...]");
+    const std::vector<double> rgb = numbers(*rgbIt, file, where, "RGBPoints");
     if (rgb.size() < 4 || rgb.size() % 4 != 0)
-        throw Error(file, "line " + std::to_string(rgbV->line) + ": \"RGBPoints\" must hold groups of 4 numbers x,r,g,b (found "
+        throw Error(file, where + ": \"RGBPoints\" must hold groups of 4 numbers x,r,g,b (found "
                               + std::to_string(rgb.size()) + " numbers)");
     std::vector<std::array<double, 4>> cpts;
     for (std::size_t i = 0; i < rgb.size(); i += 4) cpts.push_back({rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]});
     std::vector<std::array<double, 2>> opts;
-    if (const JValue* pV = map->find("Points")) {
-        const std::vector<double> p = numbers(*pV, file, "Points");
+    const auto pIt = map->find("Points");
+    if (pIt != map->end()) {
+        const std::vector<double> p = numbers(*pIt, file, where, "Points");
         if (p.size() < 4 || p.size() % 4 != 0)
-            throw Error(file, "line " + std::to_string(pV->line) + ": \"Points\" must hold groups of 4 numbers x,opacity,midpoint,sharpness (found "
+            throw Error(file, where + ": \"Points\" must hold groups of 4 numbers x,opacity,midpoint,sharpness (found "
                                   + std::to_string(p.size()) + " numbers)");
         for (std::size_t i = 0; i < p.size(); i += 4) opts.push_back({p[i], p[i + 1]});
     } else {
@@ -362,7 +276,7 @@ TransferFunction TransferFunction::parseParaViewJson(const std::string& text, co
     std::sort(xs.begin(), xs.end());
     xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
     std::vector<TFPoint> pts;
-    const std::string name = map->find("Name") && map->find("Name")->kind == JValue::String ? map->find("Name")->string : file;
+    const std::string name = nameIt != map->end() && nameIt->is_string() ? nameIt->get<std::string>() : file;
     for (double x : xs) {
         const auto c = lerpAt<3>(cpts, x);
         const auto o = lerpAt<1>(opts, x);
