@@ -164,9 +164,7 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     if (!isValidPair(opt.filter, opt.gradient))
         throw Error(std::string("--gradient ") + gradientName(opt.gradient) + " is not defined for --filter "
                     + filterName(opt.filter));
-    if (!grid.hasUniformVoxels() && opt.skip) {
-        // The hierarchical DDA runs in index space, so anisotropic voxels are fine; nothing to do.
-    }
+    // Anisotropic voxels need nothing here: the hierarchical DDA runs in index space.
     const bool levelSet = grid.getGridClass() == openvdb::GRID_LEVEL_SET;
     st.mode = opt.mode ? *opt.mode : (levelSet ? RenderMode::Iso : RenderMode::Dvr);
 
@@ -251,7 +249,6 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
     mo.normals = levelSet ? NormalConvention::Gradient : NormalConvention::NegativeGradient;
     mo.twoSided = !levelSet;
     mo.shading = opt.shading;
-    mo.wantNormal = opt.aovNormal;
     if (st.mode == RenderMode::Dvr) mo.tf = tf;
     mo.mipLo = vmin;
     mo.mipHi = vmax > vmin ? vmax : vmin + 1.0f;

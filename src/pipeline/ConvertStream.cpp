@@ -76,10 +76,9 @@ std::string applyValues(DenseVolume& vol, const ValueOptions& v, float backgroun
         add("threshold " + num(lo) + "," + num(hi));
     }
     double lo = 0.0, hi = 0.0;
-    bool haveRange = false;
     if (v.normalize || v.invert) {
         if (v.window) {
-            lo = v.window->first, hi = v.window->second, haveRange = true;
+            lo = v.window->first, hi = v.window->second;
             if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
                 throw Error(vol.sourceFile, "window " + num(lo) + "," + num(hi) + ": expected finite LO < HI");
         } else {
@@ -87,8 +86,7 @@ std::string applyValues(DenseVolume& vol, const ValueOptions& v, float backgroun
             for (std::size_t m = 0; m < n; ++m)
                 if (std::isfinite(p[m]) && (outside.empty() || !outside[m]))
                     lo = std::min(lo, double(p[m])), hi = std::max(hi, double(p[m]));
-            haveRange = lo <= hi;
-            if (!haveRange) throw Error(vol.sourceFile, "no finite sample to normalize or invert");
+            if (!(lo <= hi)) throw Error(vol.sourceFile, "no finite sample to normalize or invert");
         }
     }
     if (v.normalize) {
@@ -106,7 +104,6 @@ std::string applyValues(DenseVolume& vol, const ValueOptions& v, float backgroun
     if (!marks)
         for (std::size_t m = 0; m < outside.size(); ++m)
             if (outside[m]) p[m] = background;
-    (void)haveRange;
     return desc;
 }
 

@@ -607,7 +607,6 @@ TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
         Sampler s(*sc.grid, c.get(), Filter::BSplineInterp, Gradient::Analytic);
         MarchOptions mo;
         mo.iso = sc.iso;
-        mo.wantNormal = true;
         RayMarcher skipping(s, mo);
         mo.skip = false;
         RayMarcher plain(s, mo);
@@ -638,7 +637,6 @@ TEST(RayMarcher, AxisAlignedRaysHitTheSphere)
     for (bool skip : {true, false}) {
         MarchOptions mo;
         mo.skip = skip;
-        mo.wantNormal = true;
         RayMarcher m(s, mo);
         for (int a = 0; a < 3; ++a)
             for (double sign : {-1.0, 1.0}) {
@@ -668,7 +666,6 @@ TEST(RayMarcher, CameraInsideTheSphereSeesItsInside)
     auto c = buildCoefficients(*g);
     Sampler s(*g, c.get(), Filter::BSplineInterp, Gradient::Analytic);
     MarchOptions mo;
-    mo.wantNormal = true;
     RayMarcher m(s, mo);
     std::mt19937 rng(11);
     std::normal_distribution<double> n(0.0, 1.0);

@@ -178,7 +178,6 @@ struct MarchOptions {
     float gradientShadingScale = 0.0f;               ///< DVR: |grad| (per voxel) at which shading is fully applied; 0 = 5% of the TF's value span
     float mipLo = 0.0f;                              ///< MIP window low (maps to black)
     float mipHi = 1.0f;                              ///< MIP window high (maps to white)
-    bool wantNormal = false;                         ///< fill RayResult::normal
 };
 
 /// @brief What one ray produced.
