@@ -780,7 +780,6 @@ struct RayMarcher::Shared {
     double refineTol = 1e-4;
     float gradRef = 1.0f;  // DVR |grad| per voxel for full shading
     float stepVoxels = 0.5f;
-    float bgAbs = 0.0f;    // |background| of the stencil grid, for rounding margins
     bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
     bool valueFromSample = false; // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
     bool gradientLinear = false;  // the grid's map is linear: DVR shades with a GradientShader of gradientMatrix
@@ -816,7 +815,6 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     s->dt = opt.stepVoxels * s->voxel;
     s->stepVoxels = float(opt.stepVoxels);
     s->refineTol = opt.refineVoxels * s->voxel;
-    s->bgAbs = std::abs(sg.background());
     s->shaded = sampler.gradient() != Gradient::None;
     s->valueFromSample = s->shaded && sampler.sampleValueIsValue();
     s->gradientLinear = sampler.gradientMatrix(s->gradientMatrix);
