@@ -3,14 +3,14 @@
 # RelWithDebInfo) in a second build directory and runs the fast unit-test programs under them.
 # Usage: tools/sanitize.sh [test program names...]
 #   build directory: $SPLINEVDB_ASAN_BUILD_DIR or ./build-asan
-#   default programs: sample coeff read grid write shade probe march
+#   default programs: sample coeff read grid io write pipeline shade probe march
 # Any ASan/UBSan report fails the run (halt_on_error); the closing line is CTest's summary.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/tools/install-deps.sh"
 build=${SPLINEVDB_ASAN_BUILD_DIR:-$root/build-asan}
 mods=("$@")
-[ ${#mods[@]} -gt 0 ] || mods=(sample coeff read grid write shade probe march)
+[ ${#mods[@]} -gt 0 ] || mods=(sample coeff read grid io write pipeline shade probe march)
 export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DSPLINEVDB_SANITIZE=ON -DSPLINEVDB_BUILD_BENCHMARKS=OFF >/dev/null
