@@ -1,5 +1,6 @@
 // The convert pipeline: read, build the sparse grid, optionally its coefficients, write atomically.
 #include <splinevdb/pipeline/Convert.h>
+#include <splinevdb/grid/LevelSet.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>
@@ -10,9 +11,7 @@
 
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Dense.h>
-#include <openvdb/tools/LevelSetRebuild.h>
 #include <openvdb/tools/Prune.h>
-#include <openvdb/tools/ValueTransformer.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -172,13 +171,9 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     res.world = vol.space.empty() ? "file" : vol.space;
 
     if (levelSet) {
-        // Level sets are negative inside; inside here is where the values exceed the isovalue.
-        openvdb::FloatGrid::Ptr neg = grid->deepCopy();
-        openvdb::tools::foreach(neg->beginValueAll(), [](const openvdb::FloatGrid::ValueAllIter& it) { it.setValue(-*it); });
-        neg->tree().root().setBackground(-grid->background(), /*updateChildNodes=*/false);
         openvdb::FloatGrid::Ptr ls;
         try {
-            ls = openvdb::tools::levelSetRebuild(*neg, float(-*opt.iso), float(band), float(band), &grid->transform());
+            ls = levelSetFromIsovalue(*grid, *opt.iso, band);
         } catch (const std::exception& e) {
             throw Error(input, std::string("cannot build the level set: ") + e.what());
         }
