@@ -1,6 +1,7 @@
 #include <splinevdb/march/Render.h>
 #include <splinevdb/coeff/CoefficientRegion.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/grid/LevelSet.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/shade/TransferFunction.h>
 #include <splinevdb/util/Error.h>
@@ -9,7 +10,6 @@
 #include <splinevdb/coeff/Prefilter.h>
 
 #include <openvdb/tools/Count.h>
-#include <openvdb/tools/LevelSetTracker.h>
 #include <openvdb/tools/Morphology.h>
 #include <openvdb/tree/LeafManager.h>
 
@@ -148,11 +148,9 @@ RenderImage render(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* c
         const double have = std::abs(double(gridIn.background())) / vox;
         if (have < opt.levelSetHalfWidth - 1e-6) {
             const auto t0 = std::chrono::steady_clock::now();
-            // Dilate and renormalise (LevelSetTracker::resize): the zero crossing is kept as stored, the
-            // new layers solve |grad| = 1 (a mesh rebuild would facet the surface instead).
-            widened = gridIn.deepCopy();
-            openvdb::tools::LevelSetTracker<openvdb::FloatGrid> tracker(*widened);
-            tracker.resize(openvdb::Index(std::ceil(opt.levelSetHalfWidth)));
+            // Dilate and renormalise: the zero crossing is kept as stored, the new layers solve
+            // |grad| = 1 (a mesh rebuild would facet the surface instead).
+            widened = widenLevelSet(gridIn, openvdb::Index(std::ceil(opt.levelSetHalfWidth)));
             st.bandWidenedFrom = have;
             st.bandWidenedTo = opt.levelSetHalfWidth;
             st.bandSeconds = since(t0);
