@@ -58,27 +58,6 @@ void checkOutputPath(const std::string& input, const std::string& output)
         throw Error(output, "is the input file: refusing to overwrite the input; expected a different output");
 }
 
-bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue)
-{
-    using Range = std::pair<float, float>;
-    const float* v = vol.values.data();
-    const Range r = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, vol.values.size(), 1 << 16),
-        Range(std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity()),
-        [v](const tbb::blocked_range<std::size_t>& b, Range a) {
-            for (std::size_t n = b.begin(); n != b.end(); ++n) {
-                if (!std::isfinite(v[n])) continue;
-                a.first = std::min(a.first, v[n]);
-                a.second = std::max(a.second, v[n]);
-            }
-            return a;
-        },
-        [](Range a, const Range& b) { return Range(std::min(a.first, b.first), std::max(a.second, b.second)); });
-    if (!(r.first <= r.second)) return false;
-    minValue = r.first;
-    maxValue = r.second;
-    return true;
-}
 
 
 double defaultLevelSetBand(double relTolerance)

@@ -29,13 +29,6 @@ inline std::string num(double x)
     return s.str();
 }
 
-/// applyValueOptions(); with @a marks, the samples that become the background (those marked on entry and
-/// those outside the threshold) are marked there instead of being set to @a background.
-std::string applyValues(DenseVolume& vol, const ValueOptions& v, float background, std::vector<std::uint8_t>* marks);
-
-/// Smallest finite value of @a vol that is not marked in @a marks (empty: none marked); +inf if none.
-double unmarkedMin(const DenseVolume& vol, const std::vector<std::uint8_t>& marks);
-
 /// Gives @a g (built with background 0 over the index box [0, dims)) the background @a b, in place: voxels
 /// within @a tol of @a b and those on in @a marks become inactive @a b, every other voxel of the box
 /// (the stored zeros included) is active with its value; wholly inactive blocks are pruned.

@@ -12,6 +12,7 @@
 
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/grid/GridFromDense.h>
+#include <splinevdb/grid/ValueTransform.h>
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/util/Phases.h>
 
@@ -50,15 +51,6 @@ constexpr const char* kIso = "splinevdb_levelset_iso";        ///< isovalue the 
 constexpr const char* kBand = "splinevdb_levelset_band";      ///< level set half width in voxels (double)
 constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced"; ///< non-finite samples replaced (int64, only when > 0)
 } // namespace filemeta
-
-/// @brief Value transforms applied after reading, in this order: rescale, threshold, normalize, invert.
-struct ValueOptions {
-    std::optional<std::pair<double, double>> rescale;   ///< value = value * first + second (after the file's own scaling)
-    std::optional<std::pair<double, double>> threshold; ///< keep [first, second] (second may be +inf); outside becomes inactive background
-    bool normalize = false;                             ///< map [lo, hi] (the window, or the data range) to [0, 1], clamped
-    std::optional<std::pair<double, double>> window;    ///< the [lo, hi] of normalize (requires normalize)
-    bool invert = false;                                ///< value = 1 - value when normalized, else min + max - value
-};
 
 /// @brief Output encoding of the grid values.
 struct OutputOptions {
@@ -105,16 +97,8 @@ struct ConvertResult {
 /// exist, and it must not be the input file. Throws splinevdb::Error naming the offending file.
 void checkOutputPath(const std::string& input, const std::string& output);
 
-/// @brief Applies @a v to @a vol in place; returns a description for the metadata ("" when nothing applied).
-/// @details Samples outside the threshold window become @a background (inactive in the grid).
-/// @throws splinevdb::Error naming @a vol's file for invalid windows or an option without its data range.
-std::string applyValueOptions(DenseVolume& vol, const ValueOptions& v, float background);
-
 /// @brief Default level set half width: 2 voxels for a cubic stencil plus the B-spline coefficient halo of @a relTolerance.
 double defaultLevelSetBand(double relTolerance);
-
-/// @brief Smallest and largest finite value of @a vol (TBB-parallel); false when there is none.
-bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue);
 
 /// @brief Reads @a input, builds the grid (and coefficients), writes @a output atomically with file metadata.
 /// @details On any error nothing is written and an existing @a output is left untouched.
