@@ -8,6 +8,10 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BIN} --prefix ${WORK}/prefi
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()
+# The benchmark harness is not part of the installed package.
+if(EXISTS ${WORK}/prefix/include/splinevdb/bench)
+  message(FATAL_ERROR "the benchmark harness headers were installed (include/splinevdb/bench)")
+endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SRC}/tests/consumer/project -B ${WORK}/build
   -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_BUILD_TYPE=Release
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -19,8 +23,10 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "building the consumer project failed:\n${out}\n${err}")
 endif()
 file(MAKE_DIRECTORY ${WORK}/no_dicom)
-execute_process(COMMAND ${WORK}/build/consumer ${WORK}/consumer.png ${WORK}/no_dicom RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-if(NOT rc EQUAL 0 OR NOT out MATCHES "interpolation ok" OR NOT out MATCHES "image ok" OR NOT out MATCHES "dicom ok")
+execute_process(COMMAND ${WORK}/build/consumer ${WORK}/consumer.png ${WORK}/no_dicom ${WORK}/consumer.vdb
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "interpolation ok" OR NOT out MATCHES "image ok" OR NOT out MATCHES "dicom ok"
+   OR NOT out MATCHES "vdb ok")
   message(FATAL_ERROR "consumer program failed (${rc}):\n${out}\n${err}")
 endif()
 message(STATUS "consumer: ${out}")

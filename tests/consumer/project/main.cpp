@@ -1,11 +1,14 @@
 // A user's program: builds a grid, its B-spline coefficients, and checks that the
 // interpolating spline returns the data at a voxel centre; with an argument, also writes a PNG
 // there (the installed OpenImageIO plugin must load from the install tree); with a second, lists
-// the DICOM series of that directory (the installed GDCM plugin must load too).
+// the DICOM series of that directory (the installed GDCM plugin must load too); with a third,
+// writes the grid to that .vdb file and reads it back.
 #include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/sample/Sampler.h>
+#include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/ImageWriter.h>
 #include <splinevdb/Version.h>
 
@@ -46,6 +49,12 @@ int main(int argc, char** argv)
             }
             std::printf("dicom ok\n");
         }
+    }
+    if (argc > 3) {
+        splinevdb::writeGridsAtomic(argv[3], {grid});
+        const auto back = splinevdb::selectFloatGrid(splinevdb::readGrids(argv[3]), "", argv[3]);
+        if (back->activeVoxelCount() != grid->activeVoxelCount()) return 1;
+        std::printf("vdb ok\n");
     }
     return 0;
 }
