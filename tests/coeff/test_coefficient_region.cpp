@@ -3,6 +3,7 @@
 // build drops (fillDroppedLeaves).
 #include "GridFixtures.h"
 #include <splinevdb/coeff/CoefficientRegion.h>
+#include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
 
 #include <gtest/gtest.h>
@@ -64,9 +65,11 @@ TEST(CoefficientRegion, FullBuildLeavesCoverTheDataDilatedByTheHalo)
     auto g = twoBlobs();
     const std::size_t data = g->tree().leafCount();
     EXPECT_EQ(splinevdb::fullBuildLeaves(*g, 0), data);
-    const std::size_t h8 = splinevdb::fullBuildLeaves(*g, 8);
-    EXPECT_GT(h8, data);
-    EXPECT_GE(h8, splinevdb::buildCoefficients(*g)->tree().leafCount());
+    EXPECT_GT(splinevdb::fullBuildLeaves(*g, 8), data);
+    // a build without region makes exactly these leaves
+    splinevdb::CoefficientOptions opt;
+    const int H = splinevdb::coefficientHalo(opt.relTolerance);
+    EXPECT_EQ(splinevdb::fullBuildLeaves(*g, H), splinevdb::buildCoefficients(*g, opt)->tree().leafCount()) << "H " << H;
 }
 
 TEST(CoefficientRegion, DroppedLeavesReadAsTheData)
