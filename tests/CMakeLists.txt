@@ -13,7 +13,7 @@ foreach(mod ${TEST_MODULE_DIRS})
     if(SPLINEVDB_SANITIZE)
       # Nine grid types' trees take 7 minutes to compile under ASan (see the file's header); the
       # walk it tests runs under ASan in test_vdb_structure.cpp and fuzz_vdb.
-      list(FILTER srcs EXCLUDE REGEX "/write/test_vdb_structure_types\\.cpp$")
+      list(FILTER srcs EXCLUDE REGEX "/io/test_vdb_structure_types\\.cpp$")
     endif()
     if(srcs)
       add_executable(test_${mod} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/TestSupport.cpp)
@@ -27,6 +27,9 @@ foreach(mod ${TEST_MODULE_DIRS})
         SPLINEVDB_CLI="$<$<TARGET_EXISTS:splinevdb_cli>:$<TARGET_FILE:splinevdb_cli>>"
         SPLINEVDB_PYTHON="${SPLINEVDB_SYSTEM_PYTHON}")
       target_link_libraries(test_${mod} PRIVATE splinevdb GTest::gtest GTest::gtest_main)
+      if(mod STREQUAL "bench_checks")
+        target_link_libraries(test_${mod} PRIVATE splinevdb_bench)
+      endif()
       if(mod STREQUAL "robust")
         target_link_libraries(test_${mod} PRIVATE ZLIB::ZLIB) # writes gzip streams cut short
       endif()
@@ -63,4 +66,9 @@ if(SPLINEVDB_BUILD_BENCHMARKS)
     target_include_directories(${bn} PRIVATE ${PROJECT_SOURCE_DIR}/src) # private headers of what they measure
     target_link_libraries(${bn} PRIVATE splinevdb benchmark::benchmark)
   endforeach()
+endif()
+
+# The #include lines of include/ and src/ follow the stage order (tools/check_stage_order.py).
+if(SPLINEVDB_SYSTEM_PYTHON)
+  add_test(NAME layout.stage_order COMMAND ${SPLINEVDB_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_stage_order.py ${PROJECT_SOURCE_DIR})
 endif()

@@ -5,10 +5,10 @@
 #include "BenchSupport.h"
 
 #include <splinevdb/util/Heap.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 
-#include "detail/VdbStructure.h"
-#include "write/ParallelGridIo.h"
+#include "io/ParallelGridIo.h"
+#include "io/VdbStructure.h"
 
 #include <openvdb/io/File.h>
 

@@ -7,7 +7,7 @@
 #include <splinevdb/march/RayMarcher.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
-#include <splinevdb/write/GridFile.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
 #include <openvdb/tools/LevelSetSphere.h>
@@ -374,8 +374,7 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
     // values at its corners: a threshold just above a cell's greatest corner value makes the
     // position quiet, one just below keeps it, and an iso value outside the cell's range
     // makes it quiet on the right side. (The stencil's range is wider on each side by
-    // sum |grad_a| = 0.875 here; bounds from the weights' least inner share were wider by
-    // 0.347 max |grad_a| + 0.074 sum |grad_a| = 0.24.)
+    // sum |grad_a| = 0.875 here.)
     initialize();
     const openvdb::Vec3d grad(0.25, 0.5, -0.125); // per voxel
     const double f0 = 3.0;
@@ -599,8 +598,8 @@ TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
         openvdb::FloatGrid::Ptr grid;
         float iso, aim; // rays aim at points within aim of the centre
     };
-    // (the sphere of vdb_tool -sphere d=256, where a walk once crossed a quiet sub-cell and kept the
-    // budget of |f| it started with: 72 of 750k hit rays were wrong)
+    // (the sphere of vdb_tool -sphere d=256: a walk that crosses a quiet sub-cell must not keep the
+    // budget of |f| it started with)
     const std::vector<RayScene> scenes{{sphere(125.0f), 0.0f, 130.0f}, {fogBlob(false), 0.3f, 12.0f}};
     for (const RayScene& sc : scenes) {
         SCOPED_TRACE(sc.grid->getName());
@@ -608,7 +607,6 @@ TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
         Sampler s(*sc.grid, c.get(), Filter::BSplineInterp, Gradient::Analytic);
         MarchOptions mo;
         mo.iso = sc.iso;
-        mo.wantNormal = true;
         RayMarcher skipping(s, mo);
         mo.skip = false;
         RayMarcher plain(s, mo);
@@ -639,7 +637,6 @@ TEST(RayMarcher, AxisAlignedRaysHitTheSphere)
     for (bool skip : {true, false}) {
         MarchOptions mo;
         mo.skip = skip;
-        mo.wantNormal = true;
         RayMarcher m(s, mo);
         for (int a = 0; a < 3; ++a)
             for (double sign : {-1.0, 1.0}) {
@@ -669,7 +666,6 @@ TEST(RayMarcher, CameraInsideTheSphereSeesItsInside)
     auto c = buildCoefficients(*g);
     Sampler s(*g, c.get(), Filter::BSplineInterp, Gradient::Analytic);
     MarchOptions mo;
-    mo.wantNormal = true;
     RayMarcher m(s, mo);
     std::mt19937 rng(11);
     std::normal_distribution<double> n(0.0, 1.0);
@@ -821,7 +817,7 @@ TEST(Render, CoefficientRegionGivesTheFullBuildsImage)
 
 TEST(Render, StepSizesImageShapesAndEyesOnNodeBoundaries)
 {
-    // Issue 6's ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
+    // Ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
     // internal-node corners and inside a leaf. Every image is finite, skip equals no-skip, and the
     // sphere covers the same pixels at every step (it is solid: the sign change is never stepped over).
     auto g = sphere(20.0f);

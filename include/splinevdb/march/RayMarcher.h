@@ -6,7 +6,7 @@
 /// reconstruction can only read the stencil grid's values in the block dilated
 /// by the filter's value stencil (stencilSupport(filter, Gradient::None)), so
 /// min/max of those values bounds the reconstructed value over the block: exactly
-/// for the convex filters (REFERENCE.md §4), and after widening about the
+/// for the convex filters (docs/bspline.md §8), and after widening about the
 /// midpoint by (max_t sum_i |w_i(t)|)^3 for Catmull-Rom and Mitchell. Blocks whose
 /// bound can matter for the mode (contains the iso value; maps to non-zero
 /// opacity; can exceed the MIP window) form a BoolGrid mask, built top-down
@@ -28,6 +28,7 @@
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/shade/Shading.h>
 #include <splinevdb/shade/TransferFunction.h>
+#include <splinevdb/util/ValueRange.h>
 
 #include <openvdb/openvdb.h>
 
@@ -51,14 +52,6 @@ enum class RenderMode {
 const char* renderModeName(RenderMode m);
 /// @brief Parses "iso", "dvr" or "mip"; throws splinevdb::Error otherwise.
 RenderMode parseRenderMode(const std::string& name);
-
-/// @brief A closed interval of values.
-struct ValueRange {
-    float lo = std::numeric_limits<float>::infinity();   ///< lower end
-    float hi = -std::numeric_limits<float>::infinity();  ///< upper end
-    /// @brief True when no value was added.
-    bool empty() const { return lo > hi; }
-};
 
 /// @brief Exact min/max of the values of @a grid (voxels, tiles and background) over the index box @a box (inclusive).
 ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box);
@@ -185,7 +178,6 @@ struct MarchOptions {
     float gradientShadingScale = 0.0f;               ///< DVR: |grad| (per voxel) at which shading is fully applied; 0 = 5% of the TF's value span
     float mipLo = 0.0f;                              ///< MIP window low (maps to black)
     float mipHi = 1.0f;                              ///< MIP window high (maps to white)
-    bool wantNormal = false;                         ///< fill RayResult::normal
 };
 
 /// @brief What one ray produced.

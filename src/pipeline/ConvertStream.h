@@ -2,7 +2,7 @@
 // (Convert.cpp) orchestrates; defined in ConvertStream.cpp.
 #pragma once
 
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
 
 #include "../read/ArrayDecode.h"
 
@@ -28,13 +28,6 @@ inline std::string num(double x)
     s << x;
     return s.str();
 }
-
-/// applyValueOptions(); with @a marks, the samples that become the background (those marked on entry and
-/// those outside the threshold) are marked there instead of being set to @a background.
-std::string applyValues(DenseVolume& vol, const ValueOptions& v, float background, std::vector<std::uint8_t>* marks);
-
-/// Smallest finite value of @a vol that is not marked in @a marks (empty: none marked); +inf if none.
-double unmarkedMin(const DenseVolume& vol, const std::vector<std::uint8_t>& marks);
 
 /// Gives @a g (built with background 0 over the index box [0, dims)) the background @a b, in place: voxels
 /// within @a tol of @a b and those on in @a marks become inactive @a b, every other voxel of the box

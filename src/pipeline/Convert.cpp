@@ -1,5 +1,7 @@
 // The convert pipeline: read, build the sparse grid, optionally its coefficients, write atomically.
-#include <splinevdb/write/Convert.h>
+#include <splinevdb/pipeline/Convert.h>
+#include <splinevdb/grid/LevelSet.h>
+#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/util/Progress.h>
@@ -9,9 +11,7 @@
 
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Dense.h>
-#include <openvdb/tools/LevelSetRebuild.h>
 #include <openvdb/tools/Prune.h>
-#include <openvdb/tools/ValueTransformer.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -58,27 +58,6 @@ void checkOutputPath(const std::string& input, const std::string& output)
         throw Error(output, "is the input file: refusing to overwrite the input; expected a different output");
 }
 
-bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue)
-{
-    using Range = std::pair<float, float>;
-    const float* v = vol.values.data();
-    const Range r = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, vol.values.size(), 1 << 16),
-        Range(std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity()),
-        [v](const tbb::blocked_range<std::size_t>& b, Range a) {
-            for (std::size_t n = b.begin(); n != b.end(); ++n) {
-                if (!std::isfinite(v[n])) continue;
-                a.first = std::min(a.first, v[n]);
-                a.second = std::max(a.second, v[n]);
-            }
-            return a;
-        },
-        [](Range a, const Range& b) { return Range(std::min(a.first, b.first), std::max(a.second, b.second)); });
-    if (!(r.first <= r.second)) return false;
-    minValue = r.first;
-    maxValue = r.second;
-    return true;
-}
 
 
 double defaultLevelSetBand(double relTolerance)
@@ -172,13 +151,9 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     res.world = vol.space.empty() ? "file" : vol.space;
 
     if (levelSet) {
-        // Level sets are negative inside; inside here is where the values exceed the isovalue.
-        openvdb::FloatGrid::Ptr neg = grid->deepCopy();
-        openvdb::tools::foreach(neg->beginValueAll(), [](const openvdb::FloatGrid::ValueAllIter& it) { it.setValue(-*it); });
-        neg->tree().root().setBackground(-grid->background(), /*updateChildNodes=*/false);
         openvdb::FloatGrid::Ptr ls;
         try {
-            ls = openvdb::tools::levelSetRebuild(*neg, float(-*opt.iso), float(band), float(band), &grid->transform());
+            ls = levelSetFromIsovalue(*grid, *opt.iso, band);
         } catch (const std::exception& e) {
             throw Error(input, std::string("cannot build the level set: ") + e.what());
         }
