@@ -20,6 +20,8 @@ PKGS=(
   libopenimageio-dev openimageio-tools
   # medical formats
   libteem-dev libnifti2-dev libniftiio-dev libgdcm-dev
+  # HDF5 input (the HDF5 C library) and NanoVDB output (headers, nanovdb_validate for the tests)
+  libhdf5-dev libnanovdb-dev libnanovdb-tools
   # ITK's example images (MetaImage and NRRD with detached data; 6 MB) for reader tests
   insighttoolkit5-examples
   # tests and benchmarks
@@ -31,6 +33,8 @@ PKGS=(
   # python reference (scipy is the external reference for spline values), plots
   python3 python3-numpy python3-scipy python3-matplotlib python3-openvdb python3-openimageio
   python3-imageio python3-nibabel python3-pydicom
+  # HDF5 and NetCDF-4 test files
+  python3-h5py python3-netcdf4
 )
 if ! dpkg-query -W -f='${Status}\n' "${PKGS[@]}" 2>/dev/null | grep -qv '^install ok installed$' \
    && [ "$(dpkg-query -W -f='${Status}\n' "${PKGS[@]}" 2>/dev/null | wc -l)" -eq "${#PKGS[@]}" ]; then
