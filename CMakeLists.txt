@@ -21,6 +21,9 @@ if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 include(GNUInstallDirs)
+# Installed programs and plugins find libsplinevdb.so relative to themselves (bin/../lib, lib/../lib),
+# wherever the prefix is; the build tree keeps CMake's absolute build RPATH.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 # OpenVDB 10 on Debian ships only FindOpenVDB.cmake (it needs boost-iostreams).
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
@@ -151,6 +154,8 @@ if(TARGET splinevdb_image)
 endif()
 if(TARGET splinevdb_cli)
   install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  # `splinevdb bench` plots with it, looked for at bin/../share/splinevdb/ (tools/cli/BenchCommand.cpp).
+  install(FILES tools/plot_bench.py DESTINATION ${CMAKE_INSTALL_DATADIR}/splinevdb)
 endif()
 install(DIRECTORY include/splinevdb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/splinevdb)

@@ -38,22 +38,24 @@ std::string defaultCt()
     return std::filesystem::exists(p, ec) ? std::string(p) : std::string();
 }
 
-/// tools/plot_bench.py: $SPLINEVDB_PLOT_SCRIPT, beside this source file, near the executable, or under the working directory.
+/// tools/plot_bench.py: $SPLINEVDB_PLOT_SCRIPT, else the installed copy (bin/../share/splinevdb/), else the
+/// source tree's when this is the build tree's executable (build/../tools/), beside this source file or under
+/// the working directory.
 std::string plotScript()
 {
     namespace fs = std::filesystem;
     std::vector<fs::path> candidates;
     if (const char* env = std::getenv("SPLINEVDB_PLOT_SCRIPT")) candidates.emplace_back(env);
-    candidates.push_back(fs::path(__FILE__).parent_path().parent_path() / "plot_bench.py");
     std::error_code ec;
     const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
     if (!ec) {
-        candidates.push_back(exe.parent_path() / ".." / "tools" / "plot_bench.py");
         candidates.push_back(exe.parent_path() / ".." / "share" / "splinevdb" / "plot_bench.py");
+        candidates.push_back(exe.parent_path() / ".." / "tools" / "plot_bench.py");
     }
+    candidates.push_back(fs::path(__FILE__).parent_path().parent_path() / "plot_bench.py");
     candidates.emplace_back("tools/plot_bench.py");
     for (const fs::path& p : candidates)
-        if (fs::exists(p, ec)) return p.string();
+        if (fs::exists(p, ec)) return p.lexically_normal().string();
     return {};
 }
 
@@ -83,7 +85,8 @@ int runBench(const BenchArgs& a)
     const std::string script = plotScript();
     const std::string check = shellQuote(a.python) + " -c 'import matplotlib' >/dev/null 2>&1";
     if (script.empty()) {
-        std::cerr << "splinevdb bench: tools/plot_bench.py not found: no plots (CSV files in " << a.out << ")\n";
+        std::cerr << "splinevdb bench: plot_bench.py not found (looked in $SPLINEVDB_PLOT_SCRIPT, the executable's "
+                     "../share/splinevdb/ and ../tools/): no plots (CSV files in " << a.out << ")\n";
     } else if (std::system(check.c_str()) != 0) {
         std::cerr << "splinevdb bench: " << a.python << " with matplotlib not found: no plots (CSV files in "
                   << a.out << "; install python3-matplotlib)\n";
