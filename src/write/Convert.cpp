@@ -58,6 +58,16 @@ void checkOutputPath(const std::string& input, const std::string& output)
         throw Error(output, "is the input file: refusing to overwrite the input; expected a different output");
 }
 
+std::string sourceFileName(const std::string& input)
+{
+    fs::path p = fs::path(input).lexically_normal();
+    if (!p.has_filename() && p.has_parent_path()) p = p.parent_path(); // "dir/" names the directory
+    const std::string name = p.filename().string();
+    if (name.find_first_of("*?[") != std::string::npos && p.parent_path().has_filename())
+        return (p.parent_path().filename() / name).string();
+    return name.empty() ? input : name;
+}
+
 bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue)
 {
     using Range = std::pair<float, float>;
@@ -214,7 +224,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
 
     openvdb::MetaMap meta;
     meta.insertMeta(filemeta::kVersion, openvdb::StringMetadata(SPLINEVDB_VERSION));
-    meta.insertMeta(filemeta::kSourceFile, openvdb::StringMetadata(input));
+    meta.insertMeta(filemeta::kSourceFile, openvdb::StringMetadata(opt.keepSourcePath ? input : sourceFileName(input)));
     meta.insertMeta(filemeta::kSourceFormat, openvdb::StringMetadata(res.sourceFormat));
     meta.insertMeta(filemeta::kSourceType, openvdb::StringMetadata(res.sourceType));
     meta.insertMeta(filemeta::kSourceDims,

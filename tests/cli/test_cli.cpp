@@ -109,6 +109,13 @@ TEST(Cli, ConvertInfoSampleRoundTrip)
     EXPECT_TRUE(contains(r.out, "splinevdb_value_min: -50")) << r.out;
     EXPECT_TRUE(contains(r.out, "splinevdb_value_max: 406")) << r.out;
     EXPECT_TRUE(contains(r.out, "splinevdb_version: ")) << r.out;
+    EXPECT_TRUE(contains(r.out, "splinevdb_source_file: in.raw\n")) << r.out; // the name, not the directory
+    EXPECT_FALSE(contains(r.out.substr(r.out.find('\n')), dir)) << r.out; // only the first line names out.vdb
+    r = testsupport::run(cli() + " convert " + q(dir + "/in.raw") + " " + q(dir + "/path.vdb") +
+                         " --dims 7,6,5 --type i16 --keep-source-path -q");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = testsupport::run(cli() + " info " + q(dir + "/path.vdb"));
+    EXPECT_TRUE(contains(r.out, "splinevdb_source_file: " + dir + "/in.raw\n")) << r.out;
 
     for (const char* filter : {"nearest", "trilinear"}) {
         r = testsupport::run(cli() + " sample " + q(dir + "/out.vdb") + " --filter " + filter, allVoxels());

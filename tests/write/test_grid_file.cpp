@@ -253,12 +253,34 @@ TEST(Convert, WritesTheGridAndFileMetadata)
     EXPECT_TRUE(c.grids[0]->voxelSize().eq(openvdb::Vec3d(0.5, 0.5, 2.0)));
     const openvdb::MetaMap& m = *c.metadata;
     EXPECT_EQ(m.metaValue<std::string>(filemeta::kVersion), SPLINEVDB_VERSION);
-    EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceFile), dir + "/in.raw");
+    EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceFile), "in.raw"); // the name only: no directory leaks
     EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceFormat), "raw");
     EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceType), "f32");
     EXPECT_EQ(m.metaValue<openvdb::Vec3i>(filemeta::kSourceDims), openvdb::Vec3i(6, 5, 4));
     EXPECT_EQ(m.metaValue<double>(filemeta::kValueMin), 0.0);
     EXPECT_EQ(m.metaValue<double>(filemeta::kValueMax), 345.0);
+}
+
+TEST(Convert, KeepSourcePathRecordsThePathAsGiven)
+{
+    const std::string dir = testsupport::tempDir("convert_source_path");
+    writeRamp(dir + "/in.raw", 6, 5, 4);
+    ConvertOptions opt;
+    opt.read.dims = std::array<std::uint64_t, 3>{{6, 5, 4}};
+    opt.read.type = ScalarType::F32;
+    opt.keepSourcePath = true;
+    convertToVdb(dir + "/in.raw", dir + "/out.vdb", opt);
+    EXPECT_EQ(readVdbFile(dir + "/out.vdb").metadata->metaValue<std::string>(filemeta::kSourceFile), dir + "/in.raw");
+}
+
+TEST(Convert, SourceFileNameIsTheLastComponent)
+{
+    EXPECT_EQ(sourceFileName("/data/scans/ct.nii.gz"), "ct.nii.gz");
+    EXPECT_EQ(sourceFileName("ct.npy"), "ct.npy");
+    EXPECT_EQ(sourceFileName("/data/dicom/series1/"), "series1");
+    EXPECT_EQ(sourceFileName("./series1//"), "series1");
+    EXPECT_EQ(sourceFileName("/data/ct/slices/z*.tif"), "slices/z*.tif");
+    EXPECT_EQ(sourceFileName("z*.tif"), "z*.tif");
 }
 
 TEST(Convert, CoefficientsAreStoredBesideTheirSource)

@@ -27,6 +27,7 @@ struct ConvertArgs {
     std::string background;
     double tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false, stats = false;
+    bool keepSourcePath = false;
 };
 
 /// Runs @a f, prefixing an error with the input file and the option name.
@@ -109,6 +110,7 @@ int runConvert(const ConvertArgs& a)
     opt.output.coefficientCompression = a.coeffCompression;
     opt.coefficients = a.coefficients;
     opt.coeff.relTolerance = a.coeffTolerance;
+    opt.keepSourcePath = a.keepSourcePath;
 
     const bool progress = showProgress(a.quiet);
     ConsoleProgress::installInterruptHandler();
@@ -191,6 +193,8 @@ Action addConvert(CLI::App& app)
     c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");
+    c->add_flag("--keep-source-path", args->keepSourcePath,
+                "Record the input path as given in splinevdb_source_file (default: its file name only)");
     c->add_flag("--stats", args->stats, "Print the wall time of every phase of the process on stderr (they sum to its wall time)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
     // OUT is required except with --list-series: a missing OUT is a usage error (exit 2).

@@ -21,7 +21,7 @@ namespace splinevdb {
 /// @brief File-level metadata keys written by convertToVdb().
 namespace filemeta {
 constexpr const char* kVersion = "splinevdb_version";           ///< splinevdb version that wrote the file (string)
-constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input path as given (string)
+constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input's name (sourceFileName()), or its path as given with ConvertOptions::keepSourcePath (string)
 constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw", "npy", "npz", "nrrd", "nifti1", "nifti2", "analyze", "metaimage", "tiff", "dicom" (string)
 constexpr const char* kSourceType = "splinevdb_source_type";    ///< element type in the input, e.g. "i16" (string)
 constexpr const char* kSourceDims = "splinevdb_source_dims";    ///< input dims x,y,z (vec3i)
@@ -73,6 +73,7 @@ struct ConvertOptions {
     std::optional<double> iso; ///< with grid.gridClass == GRID_LEVEL_SET: the isovalue whose surface becomes the level set (inside: values above it)
     std::optional<double> band; ///< level set half width in voxels (default: 2 for the cubic stencil + the coefficient halo)
     OutputOptions output;      ///< half floats, compression
+    bool keepSourcePath = false; ///< store the input path as given in the metadata, not only its name (which may reveal directories)
 };
 
 /// @brief What convertToVdb() produced.
@@ -92,6 +93,11 @@ struct ConvertResult {
     openvdb::Index64 coefficientVoxels = 0;     ///< active voxels of the coefficient grid (0 if none)
     PhaseTimes phases;                          ///< wall time of each phase (read + grid, level set, coefficients, write)
 };
+
+/// @brief What the metadata records of input @a input by default: its last path component ("scans/ct.nii.gz"
+/// gives "ct.nii.gz", "dicom/series/" gives "series"); for a glob of TIFF slices the directory's name and the
+/// pattern ("ct/slices/z*.tif" gives "slices/z*.tif").
+std::string sourceFileName(const std::string& input);
 
 /// @brief Checks an output path before any work: it must end in .vdb, its directory must
 /// exist, and it must not be the input file. Throws splinevdb::Error naming the offending file.
