@@ -69,6 +69,8 @@ set(SPLINEVDB_DICOM_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomHeaderGdcm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/DicomPluginEntry.cpp)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_DICOM_SOURCES})
+list(REMOVE_ITEM SPLINEVDB_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/Hdf5PluginEntry.cpp) # the HDF5 plugin (below)
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
 add_library(splinevdb::splinevdb ALIAS splinevdb)
 target_include_directories(splinevdb PUBLIC
@@ -121,6 +123,27 @@ else()
   target_include_directories(splinevdb PRIVATE ${GDCM_INCLUDE_DIR})
   target_link_libraries(splinevdb PRIVATE ${SPLINEVDB_GDCM_LIBRARIES})
 endif()
+# HDF5 too (src/detail/Hdf5Plugin.h): libhdf5 links libcurl, OpenSSL, Kerberos and LDAP.
+# FindHDF5 needs the C language enabled: find Debian's serial HDF5 directly.
+find_path(HDF5_C_INCLUDE_DIR hdf5.h PATH_SUFFIXES hdf5/serial REQUIRED)
+find_library(HDF5_C_LIBRARY NAMES hdf5_serial hdf5 REQUIRED)
+set(SPLINEVDB_HDF5_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/Hdf5PluginEntry.cpp)
+if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+  add_library(splinevdb_hdf5 MODULE ${SPLINEVDB_HDF5_SOURCES})
+  set_target_properties(splinevdb_hdf5 PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_hdf5
+    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
+  target_compile_options(splinevdb_hdf5 PRIVATE ${SPLINEVDB_WARNINGS})
+  target_include_directories(splinevdb_hdf5 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIR})
+  target_link_libraries(splinevdb_hdf5 PRIVATE splinevdb ${HDF5_C_LIBRARY})
+  add_custom_target(splinevdb_hdf5_plugin ALL DEPENDS splinevdb_hdf5)
+else()
+  target_sources(splinevdb PRIVATE ${SPLINEVDB_HDF5_SOURCES})
+  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_HDF5_BUILTIN)
+  target_include_directories(splinevdb PRIVATE ${HDF5_C_INCLUDE_DIR})
+  target_link_libraries(splinevdb PRIVATE ${HDF5_C_LIBRARY})
+endif()
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI
@@ -137,6 +160,9 @@ if(SPLINEVDB_CLI_SOURCES)
   if(TARGET splinevdb_image)
     add_dependencies(splinevdb_cli splinevdb_image)
   endif()
+  if(TARGET splinevdb_hdf5)
+    add_dependencies(splinevdb_cli splinevdb_hdf5)
+  endif()
 else()
   message(WARNING "tools/cli/*.cpp not found: the splinevdb CLI is not built")
 endif()
@@ -151,6 +177,9 @@ if(TARGET splinevdb_dicom)
 endif()
 if(TARGET splinevdb_image)
   install(TARGETS splinevdb_image LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
+if(TARGET splinevdb_hdf5)
+  install(TARGETS splinevdb_hdf5 LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endif()
 if(TARGET splinevdb_cli)
   install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

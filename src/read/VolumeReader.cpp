@@ -1,6 +1,8 @@
 // Format dispatch for dense volume inputs.
 #include "ArrayDecode.h"
+#include "../detail/Hdf5Plugin.h"
 
+#include <splinevdb/read/Hdf5Reader.h>
 #include <splinevdb/read/NpyReader.h>
 #include <splinevdb/read/RawReader.h>
 #include <splinevdb/read/VolumeReader.h>
@@ -48,6 +50,9 @@ bool hasDicomMagic(const std::string& path)
     in.read(head, 132);
     return in.gcount() == 132 && std::memcmp(head + 128, "DICM", 4) == 0;
 }
+
+/// The HDF5 signature at byte 0 (files with a user block have it at 512, 1024, ...: HDF5 finds those itself).
+bool hasHdf5Magic(const std::string& path) { return hasMagic(path, "\x89HDF\r\n\x1a\n", 8); }
 
 bool endsWith(const std::string& s, const std::string& suffix)
 {
@@ -114,11 +119,11 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
 {
     if (!format.empty()) {
         if (format == "raw" || format == "npy" || format == "npz" || format == "nrrd" || format == "nifti" || format == "metaimage"
-            || format == "tiff" || format == "dicom")
+            || format == "tiff" || format == "dicom" || format == "hdf5")
             return format;
         if (format == "mha" || format == "mhd") return "metaimage";
         if (format == "nii") return "nifti";
-        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage, tiff or dicom");
+        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage, tiff, dicom or hdf5");
     }
     const std::string ext = lowerExtension(path);
     if (ext == ".npy") return "npy";
@@ -137,6 +142,8 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
     if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
     if (ext == ".mha" || ext == ".mhd") return "metaimage";
+    if (ext == ".h5" || ext == ".hdf5" || ext == ".hdf" || ext == ".he5" || ext == ".nc" || ext == ".nc4" || hasHdf5Magic(path))
+        return "hdf5";
     if (ext == ".img" && !rawHint) {
         std::error_code ec;
         if (std::filesystem::exists(std::filesystem::path(path).replace_extension(".hdr"), ec)) return "nifti";
@@ -147,7 +154,7 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (rawHint) return "raw";
     if (ext == ".vdb") throw Error(path, "is already a VDB file: expected a raw or .npy input");
     throw Error(path, "cannot tell the input format from the name: expected .npy, .npz, .nrrd/.nhdr, "
-                      ".nii/.nii.gz/.hdr/.img (NIfTI or Analyze), .mha/.mhd, .tif/.tiff (a stack: a directory or glob "
+                      ".nii/.nii.gz/.hdr/.img (NIfTI or Analyze), .mha/.mhd, .h5/.hdf5/.nc (HDF5, NetCDF-4), .tif/.tiff (a stack: a directory or glob "
                       "of slices), a DICOM series directory (or a multi-frame .dcm file), or a raw file "
                       "(.raw, .bin, .dat, .img, or any name when its dims and type are given); --format names it");
 }
@@ -169,6 +176,7 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     }
     DenseVolume vol;
     if (!opt.series.empty() && format != "dicom") throw Error(path, "--series applies to DICOM directories only");
+    if (!opt.dataset.empty() && format != "hdf5") throw Error(path, "--dataset applies to HDF5 files only");
     const bool header = format == "nrrd" || format == "nifti" || format == "metaimage" || format == "dicom";
     if (header) {
         if (rawGiven)
@@ -203,6 +211,17 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     if (opt.select.frame || opt.select.channel)
         throw Error(path, "--frame and --channel apply to 4-D NRRD, NIfTI and MetaImage inputs only");
     if (!opt.array.empty() && format != "npz") throw Error(path, "--array applies to .npz archives only");
+    if (format == "hdf5") {
+        if (rawGiven)
+            throw Error(path, "dims, type, endian and offset describe raw files only: an HDF5 dataset carries its own "
+                              "shape and type (leave them out)");
+        Hdf5Options h;
+        h.dataset = opt.dataset;
+        h.axes = opt.axes;
+        vol = readHdf5(path, h, interrupter);
+        detail::applyHdf5Geometry(path, h.dataset.empty() ? "(the file's only 3-D one)" : h.dataset, opt, vol);
+        return vol;
+    }
     if (format == "npy" || format == "npz") {
         if (rawGiven)
             throw Error(path, "dims, type, endian and offset describe raw files only: a .npy file carries its own "
@@ -238,7 +257,7 @@ std::optional<detail::RawPayload> detail::streamableVolume(const std::string& pa
     } catch (const Error&) {
         return std::nullopt; // readVolume reports it
     }
-    if (!opt.series.empty() || !opt.array.empty()) return std::nullopt;
+    if (!opt.series.empty() || !opt.array.empty() || !opt.dataset.empty()) return std::nullopt;
     VolumeGeometry geometry;
     if (opt.spacing) geometry.spacing = *opt.spacing;
     if (opt.origin) geometry.origin = *opt.origin;

@@ -6,6 +6,7 @@
 #include <splinevdb/Version.h>
 
 #include "ConvertStream.h"
+#include "../detail/Hdf5Plugin.h"
 
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Dense.h>
@@ -151,6 +152,11 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         grid = streamToGrid(input, *payload, opt, gopt, vol, res, hasRange, transformDesc, autoBackground, interrupter);
     } else if (valuesStreamable(opt.values) && tiffStreamable(input, opt.read)) {
         grid = streamTiffToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, autoBackground, interrupter);
+    } else if (valuesStreamable(opt.values) && detail::hdf5Streamable(input, opt.read)) {
+        const std::unique_ptr<detail::Hdf5Volume> h5 = detail::openHdf5Volume(input, opt.read);
+        vol = h5->meta;
+        grid = detail::streamSlabsToGrid(input, vol, [&](std::size_t k0, std::size_t nk, float* dst) { h5->readSlab(k0, nk, dst); },
+                                         opt, gopt, res, hasRange, transformDesc, autoBackground, interrupter);
     } else {
         vol = readVolume(input, opt.read, interrupter);
         ConsoleProgress::pauseForTest("read");

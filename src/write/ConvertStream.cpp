@@ -359,6 +359,35 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
     return sink.finish(res, hasRange, desc);
 }
 
+/// Builds the grid of @a meta from z slabs that @a read fills in order (see ConvertStream.h).
+openvdb::FloatGrid::Ptr streamSlabsToGrid(const std::string& input, const DenseVolume& meta,
+                                          const std::function<void(std::size_t, std::size_t, float*)>& read,
+                                          const ConvertOptions& opt, const GridOptions& gopt, ConvertResult& res,
+                                          bool& hasRange, std::string& desc, bool autoBackground,
+                                          openvdb::util::NullInterrupter* interrupter)
+{
+    constexpr std::size_t maxDim = std::size_t(std::numeric_limits<std::int32_t>::max());
+    const std::size_t nx = meta.dims[0], ny = meta.dims[1], nz = meta.dims[2];
+    if (nx > maxDim || ny > maxDim || nz > maxDim)
+        throw Error(input, "dims " + detail::dimsText({{nx, ny, nz}}) + " do not fit VDB index coordinates");
+    SlabSink sink(input, meta.geometry, opt, gopt, autoBackground);
+    const std::size_t slab = SlabSink::slabSlices(nx, ny);
+    if (interrupter) interrupter->start(("streaming " + input).c_str());
+    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    for (std::size_t k0 = 0; k0 < nz; k0 += slab) {
+        if (interrupter && interrupter->wasInterrupted(int(100 * k0 / nz))) throw Error(input, "interrupted while reading");
+        const std::size_t nk = std::min(slab, nz - k0);
+        DenseVolume& part = sink.part();
+        part.dims = {{nx, ny, nk}};
+        part.values.resize(nx * ny * nk);
+        read(k0, nk, part.values.data());
+        sink.add(k0);
+        if (k0 == 0) ConsoleProgress::pauseForTest("read");
+    }
+    if (interrupter) interrupter->wasInterrupted(100);
+    return sink.finish(res, hasRange, desc);
+}
+
 /// Whether readVolume would read @a input as a TIFF stack without complaint about the options.
 bool tiffStreamable(const std::string& input, const ReadOptions& r)
 {

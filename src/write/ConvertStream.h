@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -55,6 +56,14 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const RawPayload&
                                      const GridOptions& gopt, const DenseVolume& meta, ConvertResult& res,
                                      bool& hasRange, std::string& desc, bool autoBackground,
                                      openvdb::util::NullInterrupter* interrupter);
+
+/// Builds the grid of @a meta (dims, geometry; no values) from z slabs that @a read fills in order:
+/// read(k0, nk, dst) writes slices k0 .. k0+nk-1, nx*ny*nk floats x fastest, of about 16 MB.
+openvdb::FloatGrid::Ptr streamSlabsToGrid(const std::string& input, const DenseVolume& meta,
+                                          const std::function<void(std::size_t, std::size_t, float*)>& read,
+                                          const ConvertOptions& opt, const GridOptions& gopt, ConvertResult& res,
+                                          bool& hasRange, std::string& desc, bool autoBackground,
+                                          openvdb::util::NullInterrupter* interrupter);
 
 /// Whether readVolume would read @a input as a TIFF stack without complaint about the options.
 bool tiffStreamable(const std::string& input, const ReadOptions& r);

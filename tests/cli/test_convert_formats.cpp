@@ -2,6 +2,7 @@
 // output read back by vdb_print and pyopenvdb, and failures that leave no output.
 #include "TestSupport.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -263,4 +264,48 @@ TEST(ConvertFormats, NanPolicyAndItsAlias)
     }
     r = testsupport::run(cli() + " convert -q " + q(dir + "/n.mha") + " " + q(dir + "/o.vdb") + " --nan --background 4");
     EXPECT_NE(r.exitCode, 0);
+}
+
+TEST(ConvertFormats, Hdf5DatasetsAndBadHdf5Files)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,h5py");
+    const std::string dir = testsupport::tempDir("cli_hdf5");
+    std::ofstream(dir + "/make.py") << "import numpy as np, h5py\n"
+        "k, j, i = np.meshgrid(np.arange(3), np.arange(4), np.arange(5), indexing='ij')\n"
+        "a = (i + 10 * j + 100 * k - 20).astype('i2')\n"
+        "with h5py.File('" << dir << "/two.h5', 'w') as f:\n"
+        "    f.create_dataset('scan/ct', data=a, chunks=(1, 4, 5), compression='gzip').attrs['spacing'] = [3.0, 2.0, 0.5]\n"
+        "    f.create_dataset('mask', data=(a > 0).astype('u1'))\n"
+        "d = open('" << dir << "/two.h5', 'rb').read()\n"
+        "open('" << dir << "/cut.h5', 'wb').write(d[:len(d) * 2 // 3])\n";
+    auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::ofstream(dir + "/keep.vdb") << "existing";
+    // Several 3-D datasets and none named: one line naming the file and listing them; nothing written.
+    for (const std::string f : {"two.h5", "cut.h5"}) {
+        SCOPED_TRACE(f);
+        r = testsupport::run(cli() + " convert " + q(dir + "/" + f) + " " + q(dir + "/keep.vdb"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_EQ(r.err.rfind("splinevdb: " + dir + "/" + f + ": ", 0), 0u) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err; // no HDF5 error stack
+        EXPECT_EQ(testsupport::readFile(dir + "/keep.vdb"), "existing");
+    }
+    r = testsupport::run(cli() + " convert " + q(dir + "/two.h5") + " " + q(dir + "/keep.vdb"));
+    EXPECT_NE(r.err.find("holds 2 3-D datasets (/mask (3, 4, 5) u8, /scan/ct (3, 4, 5) i16): expected --dataset NAME"),
+              std::string::npos) << r.err;
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/two.h5") + " " + q(dir + "/ct.vdb") + " --dataset /scan/ct");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    // Index point (i,j,k) is world (0.5 i, 2 j, 3 k): the spacing attribute in (z, y, x) order.
+    std::ostringstream world;
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) world << 0.5 * i << " " << 2.0 * j << " " << 3.0 * k << "\n";
+    const std::vector<double> v = sampleValues(dir + "/ct.vdb", world.str(), "--space world");
+    ASSERT_EQ(v.size(), std::size_t(NX * NY * NZ));
+    std::size_t n = 0;
+    for (int k = 0; k < NZ; ++k)
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) EXPECT_NEAR(v[n++], ramp(i, j, k), 1e-4) << i << "," << j << "," << k;
+    r = testsupport::run(cli() + " info " + q(dir + "/ct.vdb"));
+    EXPECT_NE(r.out.find("splinevdb_source_format: hdf5"), std::string::npos) << r.out;
 }

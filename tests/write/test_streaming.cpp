@@ -372,3 +372,51 @@ TEST(Streaming, TiffResolutionTagsGiveTheSliceSpacingXY)
     const std::string msg = testsupport::errorOf([&] { readVolume(dir + "/none.tif", ReadOptions()); });
     EXPECT_TRUE(testsupport::contains(msg, "--spacing SZ")) << msg;
 }
+
+// HDF5 datasets stream in hyperslabs of the same slabs: the grid equals the in-memory conversion of
+// the same samples (as .npy), chunked + gzip and [x][y][z] layouts included.
+TEST(Streaming, Hdf5HyperslabsEqualTheInMemoryConversion)
+{
+    SPLINEVDB_REQUIRE_PYTHON(py, "numpy,h5py");
+    const std::string dir = testsupport::tempDir("streaming_hdf5");
+    writeBoth(dir + "/v.raw", dir + "/v.npy", -1);
+    std::ofstream(dir + "/make.py") << "import numpy as np, h5py\n"
+        "a = np.fromfile('" << dir << "/v.raw', dtype='<f4').reshape(" << NZ << ", " << NY << ", " << NX << ")\n"
+        "with h5py.File('" << dir << "/zyx.h5', 'w') as f:\n"
+        "    f.create_dataset('ct', data=a.astype('i2'), chunks=(32, 64, 64), compression='gzip')\n"
+        "    f['ct'].attrs['spacing'] = [2.0, 1.0, 0.5]\n"
+        "with h5py.File('" << dir << "/xyz.h5', 'w') as f:\n"
+        "    f.create_dataset('ct', data=a.transpose(2, 1, 0).copy(), chunks=(64, 64, 50))\n";
+    const auto r = testsupport::run(py + " " + dir + "/make.py");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    for (const std::string variant : {"zyx.h5", "xyz.h5"}) {
+        SCOPED_TRACE(variant);
+        ConvertOptions o;
+        o.values.threshold = std::make_pair(20.0, 150.0);
+        if (variant == "xyz.h5") o.read.axes = Axes::XYZ;
+        Recorder rec;
+        const ConvertResult a = convertToVdb(dir + "/" + variant, dir + "/h5.vdb", o, &rec);
+        ASSERT_FALSE(rec.names.empty());
+        EXPECT_EQ(rec.names[0], "streaming " + dir + "/" + variant);
+        ConvertOptions n;
+        n.values.threshold = o.values.threshold;
+        n.read.spacing = variant == "zyx.h5" ? openvdb::Vec3d(0.5, 1.0, 2.0) : openvdb::Vec3d(1, 1, 1);
+        const ConvertResult b = convertToVdb(dir + "/v.npy", dir + "/npy.vdb", n);
+        EXPECT_EQ(a.dims, b.dims);
+        EXPECT_EQ(a.sourceFormat, "hdf5");
+        EXPECT_EQ(a.sourceType, variant == "zyx.h5" ? "i16" : "f32");
+        EXPECT_EQ(a.minValue, b.minValue);
+        EXPECT_EQ(a.maxValue, b.maxValue);
+        EXPECT_GT(a.activeVoxels, 100000u);
+        EXPECT_EQ(a.activeVoxels, b.activeVoxels);
+        const openvdb::FloatGrid::Ptr got = grid(dir + "/h5.vdb"), ref = grid(dir + "/npy.vdb");
+        EXPECT_EQ(got->transform(), ref->transform());
+        EXPECT_EQ(got->background(), ref->background());
+        auto acc = ref->getConstAccessor();
+        for (auto it = got->cbeginValueOn(); it; ++it) {
+            ASSERT_TRUE(acc.isValueOn(it.getCoord())) << it.getCoord();
+            ASSERT_EQ(*it, acc.getValue(it.getCoord())) << it.getCoord();
+        }
+        EXPECT_EQ(readVdbFile(dir + "/h5.vdb").metadata->metaValue<std::string>(filemeta::kSourceFormat), "hdf5");
+    }
+}

@@ -20,7 +20,7 @@ namespace {
 struct ConvertArgs {
     std::string input, output, format, dims, type, endian, offset, axes = "zyx", spacing, origin;
     std::string name = "density", nonFinite = "error", world = "ras", frame, channel;
-    std::string series;
+    std::string series, dataset;
     bool listSeries = false;
     std::string threshold, rescale, window, compression, coeffCompression = "none", array, gridClass = "fog", iso, band;
     bool normalize = false, invert = false, half = false;
@@ -85,6 +85,7 @@ int runConvert(const ConvertArgs& a)
         r.select.channel = option(a.input, "--channel", [&] { return parseUnsigned(a.channel, "channel"); });
     r.array = a.array;
     r.series = a.series;
+    r.dataset = a.dataset;
     if (a.gridClass == "levelset") opt.grid.gridClass = openvdb::GRID_LEVEL_SET;
     else if (a.gridClass != "fog") throw Error(a.input, "--class: unknown class '" + a.gridClass + "': expected fog or levelset");
     if (!a.iso.empty()) opt.iso = option(a.input, "--iso", [&] { return parseDouble(a.iso, "isovalue"); });
@@ -146,10 +147,10 @@ Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, or raw with --dims and --type)")->required();
+    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, .h5/.hdf5/.nc (HDF5, NetCDF-4), or raw with --dims and --type)")->required();
     c->add_option("output", args->output, "Output .vdb file (written atomically; never the input; not with --list-series)");
     c->add_option("--format", args->format,
-                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom (default: from the file name; a directory is a "
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5 (default: from the file name; a directory is a "
                   "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
@@ -170,6 +171,8 @@ Action addConvert(CLI::App& app)
                   "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
                   "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
     c->add_option("--array", args->array, ".npz input: the array to convert (default: the only one)");
+    c->add_option("--dataset", args->dataset,
+                  "HDF5/NetCDF-4 input: the dataset to convert, e.g. /group/name (default: the only 3-D dataset)");
     c->add_option("--series", args->series, "DICOM directory: the series instance UID to convert");
     c->add_flag("--list-series", args->listSeries, "DICOM directory: list its series (UID, file count) and exit");
     c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
