@@ -249,6 +249,16 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
                       const std::vector<int>& compression, openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
+    writeFileAtomic(path, [&](std::ostream& os) {
+        for (const auto& g : grids)
+            if (!g) throw Error("null grid in the list of grids to write");
+        CheckedWriter(path).writeTo(os, grids, fileMeta, compression);
+    }, interrupter);
+}
+
+void writeFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& write,
+                     openvdb::util::NullInterrupter* interrupter)
+{
     if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");
     const fs::path target(path);
     std::error_code ec;
@@ -279,8 +289,6 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
     ::close(fd);
 
     try {
-        for (const auto& g : grids)
-            if (!g) throw Error("null grid in the list of grids to write");
         {
             // OpenVDB writes a leaf in several small pieces: a 4 MiB buffer makes them a few large writes.
             std::vector<char> buffer(std::size_t(4) << 20);
@@ -288,7 +296,7 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
             os.rdbuf()->pubsetbuf(buffer.data(), std::streamsize(buffer.size()));
             os.open(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
             if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
-            CheckedWriter(tmp).writeTo(os, grids, fileMeta, compression);
+            write(os);
             os.flush();
             if (!os) throw Error(std::string("write failed (disk full or file size limit?): ") + std::strerror(errno));
             os.close();

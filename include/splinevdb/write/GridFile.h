@@ -5,6 +5,8 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/util/NullInterrupter.h>
 
+#include <functional>
+#include <iosfwd>
 #include <string>
 #include <vector>
 
@@ -54,5 +56,11 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
 /// grid, so any OpenVDB reader reads the result.
 void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
                       const std::vector<int>& compression, openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// @brief Writes the bytes that @a write puts on the stream to @a path through a temporary file beside
+/// it, flushed to disk and renamed at the end, as writeGridsAtomic() does (same failure and interrupt
+/// contract); an exception from @a write becomes splinevdb::Error naming @a path.
+void writeFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& write,
+                     openvdb::util::NullInterrupter* interrupter = nullptr);
 
 } // namespace splinevdb
