@@ -44,12 +44,14 @@ using detail::tiffStreamable;
 using detail::unmarkedMin;
 using detail::valuesStreamable;
 
-void checkOutputPath(const std::string& input, const std::string& output)
+void checkOutputPath(const std::string& input, const std::string& output, bool nanovdb)
 {
     if (output.empty()) throw Error("empty output path: expected a file name ending in .vdb");
     std::string ext = fs::path(output).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    if (ext != ".vdb") throw Error(output, "output name does not end in .vdb: expected OUT.vdb");
+    if (nanovdb && ext == ".vdb") throw Error(output, "--nanovdb writes a NanoVDB file, not a .vdb: expected OUT.nvdb");
+    if (!nanovdb && ext != ".vdb" && ext != ".nvdb")
+        throw Error(output, "output name does not end in .vdb: expected OUT.vdb (or OUT.nvdb for NanoVDB)");
     std::error_code ec;
     if (fs::is_directory(output, ec)) throw Error(output, "is a directory: expected a file name ending in .vdb");
     const fs::path dir = fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
@@ -104,7 +106,11 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
                            openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
-    checkOutputPath(input, output);
+    checkOutputPath(input, output, opt.output.nanovdb);
+    const bool nano = opt.output.nanovdb || fs::path(output).extension() == ".nvdb"
+                      || fs::path(output).extension() == ".NVDB";
+    if (nano && (opt.output.half || !opt.output.compression.empty()))
+        throw Error(output, "--half and --compression apply to .vdb output: expected --nanovdb-type fp16|fpn for NanoVDB");
     if (opt.coefficients && !(opt.coeff.relTolerance > 0.0 && opt.coeff.relTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeff.relTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
@@ -261,7 +267,13 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted before writing " + output);
     if (interrupter) interrupter->start(("writing " + output).c_str());
     try {
-        writeGridsAtomic(output, grids, meta, compression, interrupter);
+        if (nano) {
+            std::vector<openvdb::FloatGrid::ConstPtr> floats;
+            for (const auto& g : grids) floats.push_back(openvdb::gridConstPtrCast<openvdb::FloatGrid>(g));
+            writeNanoVdbAtomic(output, floats, opt.output.nano, interrupter);
+        } else {
+            writeGridsAtomic(output, grids, meta, compression, interrupter);
+        }
     } catch (...) {
         if (interrupter) interrupter->end();
         throw;

@@ -309,3 +309,24 @@ TEST(ConvertFormats, Hdf5DatasetsAndBadHdf5Files)
     r = testsupport::run(cli() + " info " + q(dir + "/ct.vdb"));
     EXPECT_NE(r.out.find("splinevdb_source_format: hdf5"), std::string::npos) << r.out;
 }
+
+TEST(ConvertFormats, NanoVdbOutputByExtensionOrFlag)
+{
+    const std::string dir = testsupport::tempDir("cli_nanovdb");
+    writeRampMha(dir + "/r.mha");
+    auto r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/r.nvdb") + " --coefficients");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    if (testsupport::exists("/usr/bin/nanovdb_print")) {
+        r = testsupport::run("/usr/bin/nanovdb_print " + q(dir + "/r.nvdb"));
+        EXPECT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_NE(r.out.find("density"), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find("density_bspline_coeff"), std::string::npos) << r.out;
+    }
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/r.nano") + " --nanovdb --nanovdb-type fp16");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(testsupport::exists(dir + "/r.nano"));
+    r = testsupport::run(cli() + " convert -q " + q(dir + "/r.mha") + " " + q(dir + "/bad.nvdb") + " --nanovdb-type fp8");
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.err.find("--nanovdb-type: unknown NanoVDB precision 'fp8': expected float, fp16 or fpn"), std::string::npos) << r.err;
+    EXPECT_FALSE(testsupport::exists(dir + "/bad.nvdb"));
+}

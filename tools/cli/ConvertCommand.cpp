@@ -27,7 +27,9 @@ struct ConvertArgs {
     std::string background;
     double tolerance = 0.0, coeffTolerance = 1e-6;
     bool coefficients = false, quiet = false, stats = false;
-    bool keepSourcePath = false;
+    bool keepSourcePath = false, nanovdb = false;
+    std::string nanovdbType = "float";
+    double nanovdbTolerance = 1e-3;
 };
 
 /// Runs @a f, prefixing an error with the input file and the option name.
@@ -112,6 +114,9 @@ int runConvert(const ConvertArgs& a)
     opt.coefficients = a.coefficients;
     opt.coeff.relTolerance = a.coeffTolerance;
     opt.keepSourcePath = a.keepSourcePath;
+    opt.output.nanovdb = a.nanovdb;
+    opt.output.nano.precision = option(a.input, "--nanovdb-type", [&] { return parseNanoVdbPrecision(a.nanovdbType); });
+    opt.output.nano.tolerance = a.nanovdbTolerance;
 
     const bool progress = showProgress(a.quiet);
     ConsoleProgress::installInterruptHandler();
@@ -148,7 +153,7 @@ Action addConvert(CLI::App& app)
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
     c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, .h5/.hdf5/.nc (HDF5, NetCDF-4), or raw with --dims and --type)")->required();
-    c->add_option("output", args->output, "Output .vdb file (written atomically; never the input; not with --list-series)");
+    c->add_option("output", args->output, "Output .vdb file, or .nvdb for NanoVDB (written atomically; never the input; not with --list-series)");
     c->add_option("--format", args->format,
                   "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5 (default: from the file name; a directory is a "
                   "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
@@ -196,6 +201,13 @@ Action addConvert(CLI::App& app)
     c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");
+    c->add_flag("--nanovdb", args->nanovdb, "Write NanoVDB (also chosen by OUT.nvdb): the grid, and the coefficients "
+                                            "with --coefficients (grid <name>_bspline_coeff); no file metadata");
+    c->add_option("--nanovdb-type", args->nanovdbType,
+                  "NanoVDB values: float (exact; default), fp16 (16 bits per leaf range) or fpn (fewest bits within "
+                  "--nanovdb-tolerance)");
+    c->add_option("--nanovdb-tolerance", args->nanovdbTolerance,
+                  "fpn: largest error relative to the grid's value range (default 1e-3)");
     c->add_flag("--keep-source-path", args->keepSourcePath,
                 "Record the input path as given in splinevdb_source_file (default: its file name only)");
     c->add_flag("--stats", args->stats, "Print the wall time of every phase of the process on stderr (they sum to its wall time)");

@@ -6,6 +6,7 @@
 #include <splinevdb/grid/GridFromDense.h>
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/util/Phases.h>
+#include <splinevdb/write/NanoVdbWriter.h>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/util/NullInterrupter.h>
@@ -60,6 +61,10 @@ struct OutputOptions {
     /// incompressible floats (blosc saves about 5% of their size at several times the write
     /// and read cost), so they are stored raw by default.
     std::string coefficientCompression = "none";
+    /// @brief Write a NanoVDB file instead of a .vdb (also chosen by an output name ending in .nvdb). It
+    /// holds the data grid and, with ConvertOptions::coefficients, the coefficient grid; no file metadata.
+    bool nanovdb = false;
+    NanoVdbOptions nano; ///< precision of the NanoVDB grids
 };
 
 /// @brief Everything `convert` needs besides the two paths.
@@ -99,9 +104,10 @@ struct ConvertResult {
 /// pattern ("ct/slices/z*.tif" gives "slices/z*.tif").
 std::string sourceFileName(const std::string& input);
 
-/// @brief Checks an output path before any work: it must end in .vdb, its directory must
-/// exist, and it must not be the input file. Throws splinevdb::Error naming the offending file.
-void checkOutputPath(const std::string& input, const std::string& output);
+/// @brief Checks an output path before any work: it must end in .vdb or .nvdb (with @a nanovdb: any name
+/// but .vdb), its directory must exist, and it must not be the input file. Throws splinevdb::Error naming the
+/// offending file.
+void checkOutputPath(const std::string& input, const std::string& output, bool nanovdb = false);
 
 /// @brief Applies @a v to @a vol in place; returns a description for the metadata ("" when nothing applied).
 /// @details Samples outside the threshold window become @a background (inactive in the grid).
@@ -114,7 +120,8 @@ double defaultLevelSetBand(double relTolerance);
 /// @brief Smallest and largest finite value of @a vol (TBB-parallel); false when there is none.
 bool finiteRange(const DenseVolume& vol, double& minValue, double& maxValue);
 
-/// @brief Reads @a input, builds the grid (and coefficients), writes @a output atomically with file metadata.
+/// @brief Reads @a input, builds the grid (and coefficients), writes @a output atomically with file metadata
+/// (a .vdb), or as NanoVDB grids (OutputOptions::nanovdb or a name ending in .nvdb).
 /// @details On any error nothing is written and an existing @a output is left untouched.
 /// @throws splinevdb::Error naming the file concerned.
 ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
