@@ -29,7 +29,7 @@ message(STATUS "consumer: ${out}")
 # bin/splinevdb finds lib/libsplinevdb.so and its plugins through its RPATH ($ORIGIN/../lib), and
 # `bench` finds share/splinevdb/plot_bench.py relative to itself.
 set(P ${WORK}/prefix)
-foreach(f bin/splinevdb share/splinevdb/plot_bench.py)
+foreach(f bin/splinevdb share/splinevdb/plot_bench.py lib/libsplinevdb_hdf5.so)
   if(NOT EXISTS ${P}/${f})
     message(FATAL_ERROR "cmake --install did not install ${f}")
   endif()
