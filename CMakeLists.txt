@@ -21,6 +21,9 @@ if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 include(GNUInstallDirs)
+# Installed programs and plugins find libsplinevdb.so relative to themselves (bin/../lib, lib/../lib),
+# wherever the prefix is; the build tree keeps CMake's absolute build RPATH.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 # OpenVDB 10 on Debian ships only FindOpenVDB.cmake (it needs boost-iostreams).
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
@@ -73,6 +76,8 @@ set(SPLINEVDB_DICOM_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomHeaderGdcm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomPluginEntry.cpp)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_DICOM_SOURCES})
+list(REMOVE_ITEM SPLINEVDB_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5PluginEntry.cpp) # the HDF5 plugin (below)
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
 add_library(splinevdb::splinevdb ALIAS splinevdb)
 target_include_directories(splinevdb PUBLIC
@@ -110,6 +115,9 @@ find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
 find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
 find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
 target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY})
+# NanoVDB output (header-only, libnanovdb-dev): src/write/NanoVdbWriter.cpp.
+find_path(NANOVDB_INCLUDE_DIR nanovdb/util/OpenToNanoVDB.h REQUIRED)
+target_include_directories(splinevdb PRIVATE ${NANOVDB_INCLUDE_DIR})
 set(SPLINEVDB_GDCM_LIBRARIES ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})
 if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
   add_library(splinevdb_dicom MODULE ${SPLINEVDB_DICOM_SOURCES})
@@ -128,6 +136,27 @@ endif()
 add_library(splinevdb_bench STATIC ${SPLINEVDB_BENCH_SOURCES} ${SPLINEVDB_BENCH_HEADERS})
 target_compile_options(splinevdb_bench PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb_bench PUBLIC splinevdb)
+# HDF5 too (src/read/Hdf5Plugin.h): libhdf5 links libcurl, OpenSSL, Kerberos and LDAP.
+# FindHDF5 needs the C language enabled: find Debian's serial HDF5 directly.
+find_path(HDF5_C_INCLUDE_DIR hdf5.h PATH_SUFFIXES hdf5/serial REQUIRED)
+find_library(HDF5_C_LIBRARY NAMES hdf5_serial hdf5 REQUIRED)
+set(SPLINEVDB_HDF5_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5PluginEntry.cpp)
+if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+  add_library(splinevdb_hdf5 MODULE ${SPLINEVDB_HDF5_SOURCES})
+  set_target_properties(splinevdb_hdf5 PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_hdf5
+    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
+  target_compile_options(splinevdb_hdf5 PRIVATE ${SPLINEVDB_WARNINGS})
+  target_include_directories(splinevdb_hdf5 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIR})
+  target_link_libraries(splinevdb_hdf5 PRIVATE splinevdb ${HDF5_C_LIBRARY})
+  add_custom_target(splinevdb_hdf5_plugin ALL DEPENDS splinevdb_hdf5)
+else()
+  target_sources(splinevdb PRIVATE ${SPLINEVDB_HDF5_SOURCES})
+  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_HDF5_BUILTIN)
+  target_include_directories(splinevdb PRIVATE ${HDF5_C_INCLUDE_DIR})
+  target_link_libraries(splinevdb PRIVATE ${HDF5_C_LIBRARY})
+endif()
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI
@@ -144,6 +173,9 @@ if(SPLINEVDB_CLI_SOURCES)
   if(TARGET splinevdb_image)
     add_dependencies(splinevdb_cli splinevdb_image)
   endif()
+  if(TARGET splinevdb_hdf5)
+    add_dependencies(splinevdb_cli splinevdb_hdf5)
+  endif()
 else()
   message(WARNING "tools/cli/*.cpp not found: the splinevdb CLI is not built")
 endif()
@@ -159,8 +191,13 @@ endif()
 if(TARGET splinevdb_image)
   install(TARGETS splinevdb_image LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endif()
+if(TARGET splinevdb_hdf5)
+  install(TARGETS splinevdb_hdf5 LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 if(TARGET splinevdb_cli)
   install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  # `splinevdb bench` plots with it, looked for at bin/../share/splinevdb/ (tools/cli/BenchCommand.cpp).
+  install(FILES tools/plot_bench.py DESTINATION ${CMAKE_INSTALL_DATADIR}/splinevdb)
 endif()
 install(DIRECTORY include/splinevdb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h"
   PATTERN "bench" EXCLUDE)

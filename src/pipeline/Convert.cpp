@@ -8,6 +8,7 @@
 #include <splinevdb/Version.h>
 
 #include "ConvertStream.h"
+#include "../read/Hdf5Plugin.h"
 
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Dense.h>
@@ -43,12 +44,14 @@ using detail::tiffStreamable;
 using detail::unmarkedMin;
 using detail::valuesStreamable;
 
-void checkOutputPath(const std::string& input, const std::string& output)
+void checkOutputPath(const std::string& input, const std::string& output, bool nanovdb)
 {
     if (output.empty()) throw Error("empty output path: expected a file name ending in .vdb");
     std::string ext = fs::path(output).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    if (ext != ".vdb") throw Error(output, "output name does not end in .vdb: expected OUT.vdb");
+    if (nanovdb && ext == ".vdb") throw Error(output, "--nanovdb writes a NanoVDB file, not a .vdb: expected OUT.nvdb");
+    if (!nanovdb && ext != ".vdb" && ext != ".nvdb")
+        throw Error(output, "output name does not end in .vdb: expected OUT.vdb (or OUT.nvdb for NanoVDB)");
     std::error_code ec;
     if (fs::is_directory(output, ec)) throw Error(output, "is a directory: expected a file name ending in .vdb");
     const fs::path dir = fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
@@ -56,6 +59,16 @@ void checkOutputPath(const std::string& input, const std::string& output)
         throw Error(output, "directory " + dir.string() + " does not exist: expected an existing directory");
     if (fs::exists(output, ec) && fs::exists(input, ec) && fs::equivalent(input, output, ec))
         throw Error(output, "is the input file: refusing to overwrite the input; expected a different output");
+}
+
+std::string sourceFileName(const std::string& input)
+{
+    fs::path p = fs::path(input).lexically_normal();
+    if (!p.has_filename() && p.has_parent_path()) p = p.parent_path(); // "dir/" names the directory
+    const std::string name = p.filename().string();
+    if (name.find_first_of("*?[") != std::string::npos && p.parent_path().has_filename())
+        return (p.parent_path().filename() / name).string();
+    return name.empty() ? input : name;
 }
 
 
@@ -72,7 +85,11 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
                            openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
-    checkOutputPath(input, output);
+    checkOutputPath(input, output, opt.output.nanovdb);
+    const bool nano = opt.output.nanovdb || fs::path(output).extension() == ".nvdb"
+                      || fs::path(output).extension() == ".NVDB";
+    if (nano && (opt.output.half || (!opt.output.compression.empty() && opt.output.compression != "auto")))
+        throw Error(output, "--half and --compression apply to .vdb output: expected --nanovdb-type fp16|fpn for NanoVDB");
     if (opt.coefficients && !(opt.coeff.relTolerance > 0.0 && opt.coeff.relTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeff.relTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
@@ -121,6 +138,11 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         grid = streamToGrid(input, *payload, opt, gopt, vol, res, hasRange, transformDesc, autoBackground, interrupter);
     } else if (valuesStreamable(opt.values) && tiffStreamable(input, opt.read)) {
         grid = streamTiffToGrid(input, opt, gopt, vol, res, hasRange, transformDesc, autoBackground, interrupter);
+    } else if (valuesStreamable(opt.values) && detail::hdf5Streamable(input, opt.read)) {
+        const std::unique_ptr<detail::Hdf5Volume> h5 = detail::openHdf5Volume(input, opt.read);
+        vol = h5->meta;
+        grid = detail::streamSlabsToGrid(input, vol, [&](std::size_t k0, std::size_t nk, float* dst) { h5->readSlab(k0, nk, dst); },
+                                         opt, gopt, res, hasRange, transformDesc, autoBackground, interrupter);
     } else {
         vol = readVolume(input, opt.read, interrupter);
         ConsoleProgress::pauseForTest("read");
@@ -190,7 +212,7 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
 
     openvdb::MetaMap meta;
     meta.insertMeta(filemeta::kVersion, openvdb::StringMetadata(SPLINEVDB_VERSION));
-    meta.insertMeta(filemeta::kSourceFile, openvdb::StringMetadata(input));
+    meta.insertMeta(filemeta::kSourceFile, openvdb::StringMetadata(opt.keepSourcePath ? input : sourceFileName(input)));
     meta.insertMeta(filemeta::kSourceFormat, openvdb::StringMetadata(res.sourceFormat));
     meta.insertMeta(filemeta::kSourceType, openvdb::StringMetadata(res.sourceType));
     meta.insertMeta(filemeta::kSourceDims,
@@ -221,7 +243,13 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
     if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted before writing " + output);
     if (interrupter) interrupter->start(("writing " + output).c_str());
     try {
-        writeGridsAtomic(output, grids, meta, compression, interrupter);
+        if (nano) {
+            std::vector<openvdb::FloatGrid::ConstPtr> floats;
+            for (const auto& g : grids) floats.push_back(openvdb::gridConstPtrCast<openvdb::FloatGrid>(g));
+            writeNanoVdbAtomic(output, floats, opt.output.nano, interrupter);
+        } else {
+            writeGridsAtomic(output, grids, meta, compression, interrupter);
+        }
     } catch (...) {
         if (interrupter) interrupter->end();
         throw;

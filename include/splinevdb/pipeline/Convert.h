@@ -15,6 +15,7 @@
 #include <splinevdb/grid/ValueTransform.h>
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/util/Phases.h>
+#include <splinevdb/write/NanoVdbWriter.h>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/util/NullInterrupter.h>
@@ -30,7 +31,7 @@ namespace splinevdb {
 /// @brief File-level metadata keys written by convertToVdb().
 namespace filemeta {
 constexpr const char* kVersion = "splinevdb_version";           ///< splinevdb version that wrote the file (string)
-constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input path as given (string)
+constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input's name (sourceFileName()), or its path as given with ConvertOptions::keepSourcePath (string)
 constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw", "npy", "npz", "nrrd", "nifti1", "nifti2", "analyze", "metaimage", "tiff", "dicom" (string)
 constexpr const char* kSourceType = "splinevdb_source_type";    ///< element type in the input, e.g. "i16" (string)
 constexpr const char* kSourceDims = "splinevdb_source_dims";    ///< input dims x,y,z (vec3i)
@@ -60,6 +61,10 @@ struct OutputOptions {
     /// incompressible floats (blosc saves about 5% of their size at several times the write
     /// and read cost), so they are stored raw by default.
     std::string coefficientCompression = "none";
+    /// @brief Write a NanoVDB file instead of a .vdb (also chosen by an output name ending in .nvdb). It
+    /// holds the data grid and, with ConvertOptions::coefficients, the coefficient grid; no file metadata.
+    bool nanovdb = false;
+    NanoVdbOptions nano; ///< precision of the NanoVDB grids
 };
 
 /// @brief Everything `convert` needs besides the two paths.
@@ -73,6 +78,7 @@ struct ConvertOptions {
     std::optional<double> iso; ///< with grid.gridClass == GRID_LEVEL_SET: the isovalue whose surface becomes the level set (inside: values above it)
     std::optional<double> band; ///< level set half width in voxels (default: 2 for the cubic stencil + the coefficient halo)
     OutputOptions output;      ///< half floats, compression
+    bool keepSourcePath = false; ///< store the input path as given in the metadata, not only its name (which may reveal directories)
 };
 
 /// @brief What convertToVdb() produced.
@@ -93,14 +99,21 @@ struct ConvertResult {
     PhaseTimes phases;                          ///< wall time of each phase (read + grid, level set, coefficients, write)
 };
 
-/// @brief Checks an output path before any work: it must end in .vdb, its directory must
-/// exist, and it must not be the input file. Throws splinevdb::Error naming the offending file.
-void checkOutputPath(const std::string& input, const std::string& output);
+/// @brief What the metadata records of input @a input by default: its last path component ("scans/ct.nii.gz"
+/// gives "ct.nii.gz", "dicom/series/" gives "series"); for a glob of TIFF slices the directory's name and the
+/// pattern ("ct/slices/z*.tif" gives "slices/z*.tif").
+std::string sourceFileName(const std::string& input);
+
+/// @brief Checks an output path before any work: it must end in .vdb or .nvdb (with @a nanovdb: any name
+/// but .vdb), its directory must exist, and it must not be the input file. Throws splinevdb::Error naming the
+/// offending file.
+void checkOutputPath(const std::string& input, const std::string& output, bool nanovdb = false);
 
 /// @brief Default level set half width: 2 voxels for a cubic stencil plus the B-spline coefficient halo of @a relTolerance.
 double defaultLevelSetBand(double relTolerance);
 
-/// @brief Reads @a input, builds the grid (and coefficients), writes @a output atomically with file metadata.
+/// @brief Reads @a input, builds the grid (and coefficients), writes @a output atomically with file metadata
+/// (a .vdb), or as NanoVDB grids (OutputOptions::nanovdb or a name ending in .nvdb).
 /// @details On any error nothing is written and an existing @a output is left untouched.
 /// @throws splinevdb::Error naming the file concerned.
 ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
