@@ -173,3 +173,9 @@ endif()
 if(SPLINEVDB_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# ---------------------------------------------------------------- Python module
+option(SPLINEVDB_BUILD_PYTHON "Build the Python module when pybind11 and the Python headers are found" ON)
+if(SPLINEVDB_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()

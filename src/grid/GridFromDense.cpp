@@ -25,28 +25,56 @@ std::string dimsText(const std::array<std::size_t, 3>& d)
     return std::to_string(d[0]) + " x " + std::to_string(d[1]) + " x " + std::to_string(d[2]);
 }
 
+void checkDims(const std::array<std::size_t, 3>& d, const std::string& file)
+{
+    if (d[0] == 0 || d[1] == 0 || d[2] == 0)
+        throw Error(file, "empty volume (" + dimsText(d) + " voxels): expected at least one voxel");
+    constexpr std::size_t maxDim = std::size_t(std::numeric_limits<std::int32_t>::max());
+    if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
+        throw Error(file, "volume of " + dimsText(d)
+                    + " voxels does not fit VDB index coordinates: expected each dimension <= 2147483647");
+}
+
 void checkShape(const DenseVolume& vol)
 {
     const auto& d = vol.dims;
-    if (d[0] == 0 || d[1] == 0 || d[2] == 0)
-        throw Error(vol.sourceFile, "empty volume (" + dimsText(d) + " voxels): expected at least one voxel");
-    constexpr std::size_t maxDim = std::size_t(std::numeric_limits<std::int32_t>::max());
-    if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
-        throw Error(vol.sourceFile, "volume of " + dimsText(d)
-                    + " voxels does not fit VDB index coordinates: expected each dimension <= 2147483647");
+    checkDims(d, vol.sourceFile);
     if (vol.values.size() != d[0] * d[1] * d[2])
         throw Error(vol.sourceFile, "volume holds " + std::to_string(vol.values.size()) + " values but its dims "
                     + dimsText(d) + " need " + std::to_string(d[0] * d[1] * d[2]));
+}
+
+DenseVolumeView viewOf(const DenseVolume& vol)
+{
+    DenseVolumeView v;
+    v.values = vol.values.data();
+    v.dims = vol.dims;
+    v.geometry = vol.geometry;
+    v.sourceFile = vol.sourceFile;
+    return v;
 }
 
 } // namespace
 
 NonFiniteReport findNonFinite(const DenseVolume& vol)
 {
+    DenseVolumeView v = viewOf(vol);
+    v.dims = {{vol.values.size(), 1, 1}}; // every value, whatever the dims say
+    NonFiniteReport rep = findNonFinite(v);
+    if (rep.count > 0 && vol.dims[0] > 0 && vol.dims[1] > 0) {
+        const std::size_t n = rep.first[0], nx = vol.dims[0], ny = vol.dims[1];
+        rep.first = {{n % nx, (n / nx) % ny, n / (nx * ny)}};
+    }
+    return rep;
+}
+
+NonFiniteReport findNonFinite(const DenseVolumeView& view)
+{
+    const std::size_t size = view.dims[0] * view.dims[1] * view.dims[2];
     struct Acc { std::size_t count = 0; std::size_t first = std::numeric_limits<std::size_t>::max(); };
-    const float* v = vol.values.data();
+    const float* v = view.values;
     const Acc acc = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, vol.values.size(), 1 << 16), Acc(),
+        tbb::blocked_range<std::size_t>(0, size, 1 << 16), Acc(),
         [v](const tbb::blocked_range<std::size_t>& r, Acc a) {
             for (std::size_t n = r.begin(); n != r.end(); ++n) {
                 if (!std::isfinite(v[n])) {
@@ -63,8 +91,8 @@ NonFiniteReport findNonFinite(const DenseVolume& vol)
         });
     NonFiniteReport rep;
     rep.count = acc.count;
-    if (acc.count > 0 && vol.dims[0] > 0 && vol.dims[1] > 0) {
-        const std::size_t nx = vol.dims[0], ny = vol.dims[1];
+    if (acc.count > 0 && view.dims[0] > 0 && view.dims[1] > 0) {
+        const std::size_t nx = view.dims[0], ny = view.dims[1];
         rep.first = {{acc.first % nx, (acc.first / nx) % ny, acc.first / (nx * ny)}};
     }
     return rep;
@@ -102,6 +130,13 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& vol, const GridOptions&
                                       openvdb::util::NullInterrupter* interrupter)
 {
     checkShape(vol);
+    return gridFromDense(viewOf(vol), opt, interrupter);
+}
+
+openvdb::FloatGrid::Ptr gridFromDense(const DenseVolumeView& vol, const GridOptions& opt,
+                                      openvdb::util::NullInterrupter* interrupter)
+{
+    checkDims(vol.dims, vol.sourceFile);
     if (!std::isfinite(opt.background))
         throw Error(vol.sourceFile, "background value is not finite: expected a finite number");
     if (!std::isfinite(opt.tolerance) || opt.tolerance < 0.0f)
@@ -118,7 +153,7 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& vol, const GridOptions&
     }
 
     // Non-finite samples: refuse, or replace them in a copy.
-    const float* data = vol.values.data();
+    const float* data = vol.values;
     std::vector<float> replaced;
     const NonFiniteReport nf = findNonFinite(vol);
     if (nf.count > 0) {
@@ -130,7 +165,7 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& vol, const GridOptions&
             throw Error(vol.sourceFile, s.str());
         }
         const float sub = opt.nonFinite == NonFinitePolicy::Zero ? 0.0f : opt.background;
-        replaced = vol.values;
+        replaced.assign(vol.values, vol.values + vol.dims[0] * vol.dims[1] * vol.dims[2]);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, replaced.size(), 1 << 16),
                           [&](const tbb::blocked_range<std::size_t>& r) {
                               for (std::size_t n = r.begin(); n != r.end(); ++n)

@@ -68,12 +68,27 @@ template <typename F> void forEachFaceVoxel(const std::array<std::size_t, 3>& di
     }
 }
 
+/// @brief A read-only view of a dense float volume held elsewhere (x fastest), e.g. a numpy array's buffer.
+/// @details Element (i,j,k) is values[i + dims[0]*(j + dims[1]*k)]; the buffer must hold
+/// dims[0]*dims[1]*dims[2] floats and outlive the call it is given to.
+struct DenseVolumeView {
+    const float* values = nullptr;              ///< first element
+    std::array<std::size_t, 3> dims{{0, 0, 0}}; ///< number of samples along x, y, z
+    VolumeGeometry geometry;                    ///< index-to-world geometry
+    std::string sourceFile;                     ///< named in error messages ("" when the values come from no file)
+};
+
 /// @brief Scans @a vol for NaN/Inf.
 NonFiniteReport findNonFinite(const DenseVolume& vol);
+/// @brief Scans @a view for NaN/Inf.
+NonFiniteReport findNonFinite(const DenseVolumeView& view);
 
 /// @brief Builds a FloatGrid whose voxel (i,j,k) holds element (i,j,k) of @a vol, with @a vol's geometry as transform.
 /// @throws splinevdb::Error on empty volumes, or non-finite samples under NonFinitePolicy::Error.
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& vol, const GridOptions& opt = {},
+                                      openvdb::util::NullInterrupter* interrupter = nullptr);
+/// @brief gridFromDense() reading the values in place from @a view (no copy unless non-finite samples are replaced).
+openvdb::FloatGrid::Ptr gridFromDense(const DenseVolumeView& view, const GridOptions& opt = {},
                                       openvdb::util::NullInterrupter* interrupter = nullptr);
 
 /// @brief Copies the values of @a grid over the index box [min, min+dims) into a dense x-fastest array.
