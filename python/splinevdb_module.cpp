@@ -94,7 +94,7 @@ std::vector<openvdb::Vec3d> pointsOf(py::handle obj, const char* what)
         badArgument(std::string(what) + " of dtype " + std::string(py::str(arr.dtype()))
                     + ": expected float32, float64 or integer coordinates");
     if (!(kind == 'f' && arr.dtype().attr("isnative").cast<bool>()))
-        arr = py::array::ensure(arr, py::array::forcecast); // to native float64
+        arr = py::array_t<double, py::array::forcecast>::ensure(arr); // to native float64
     if (!arr) badArgument(std::string(what) + ": cannot convert to float64");
     if (arr.ndim() != 2 || arr.shape(1) != 3) {
         std::string shape = "(";
