@@ -22,16 +22,12 @@ set_target_properties(splinevdb_python PROPERTIES OUTPUT_NAME splinevdb
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} CXX_VISIBILITY_PRESET hidden)
 target_compile_options(splinevdb_python PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb_python PRIVATE splinevdb)
-# The module exports PyInit_splinevdb alone, and needs libopenvdb before libsplinevdb: Python dlopens
-# it RTLD_LOCAL, and OpenVDB's own references to its template statics (the tree type names, set
-# once by openvdb::initialize()) must bind to OpenVDB's copies, not to the instances the module
-# or libsplinevdb also define; else the import crashed in openvdb::initialize().
+# The module exports PyInit_splinevdb alone. Python dlopens it RTLD_LOCAL, so the module comes
+# first in its own symbol scope: had it exported its instances of OpenVDB's template statics (the
+# tree type names openvdb::initialize() sets once), OpenVDB would have bound its references to
+# them, and the import crashed in openvdb::initialize().
 target_link_options(splinevdb_python PRIVATE "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/module.map")
 set_property(TARGET splinevdb_python APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/module.map)
-get_target_property(SPLINEVDB_OPENVDB_LOCATION OpenVDB::openvdb IMPORTED_LOCATION)
-if(SPLINEVDB_OPENVDB_LOCATION)
-  target_link_options(splinevdb_python PRIVATE "LINKER:--no-as-needed" ${SPLINEVDB_OPENVDB_LOCATION} "LINKER:--as-needed")
-endif()
 if(TARGET splinevdb_dicom)
   add_dependencies(splinevdb_python splinevdb_dicom)
 endif()
@@ -41,6 +37,9 @@ endif()
 set(SPLINEVDB_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
     "Where cmake --install puts the Python module, relative to the prefix")
 install(TARGETS splinevdb_python LIBRARY DESTINATION ${SPLINEVDB_PYTHON_INSTALL_DIR})
+# The installed module finds libsplinevdb in the same prefix, wherever the prefix is.
+file(RELATIVE_PATH SPLINEVDB_PYTHON_TO_LIB /${SPLINEVDB_PYTHON_INSTALL_DIR} /${CMAKE_INSTALL_LIBDIR})
+set_target_properties(splinevdb_python PROPERTIES INSTALL_RPATH "$ORIGIN/${SPLINEVDB_PYTHON_TO_LIB}")
 
 # pytest, one CTest entry per test file.
 if(SPLINEVDB_BUILD_TESTS)
@@ -59,5 +58,11 @@ if(SPLINEVDB_BUILD_TESTS)
         ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;SPLINEVDB_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp"
         TIMEOUT 600)
     endforeach()
+    # cmake --install puts an importable module in PREFIX/lib/python3/dist-packages.
+    add_test(NAME python.install
+      COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_work
+        -DPYTHON=${Python_EXECUTABLE} -DMODULE_DIR=${SPLINEVDB_PYTHON_INSTALL_DIR}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/run_install_test.cmake)
+    set_tests_properties(python.install PROPERTIES TIMEOUT 300)
   endif()
 endif()
