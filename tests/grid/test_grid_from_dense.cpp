@@ -198,6 +198,48 @@ TEST(GridFromDense, RejectsEmptyAndInconsistentVolumes)
     }
 }
 
+TEST(GridFromDense, ViewOfOutsideBufferGivesTheGridOfTheVolume)
+{
+    DenseVolume v = rampVolume(9, 7, 20); // more than one leaf slab along z
+    v.geometry.spacing = {0.5, 2.0, 1.5};
+    v.geometry.origin = {1.0, -2.0, 3.0};
+    v.at(4, 3, 11) = 0.0f; // background: inactive
+    const std::vector<float> buffer = v.values; // held elsewhere, as a numpy array's buffer is
+    DenseVolumeView view;
+    view.values = buffer.data();
+    view.dims = v.dims;
+    view.geometry = v.geometry;
+    GridOptions opt;
+    opt.name = "viewed";
+    const auto a = gridFromDense(v, opt), b = gridFromDense(view, opt);
+    EXPECT_EQ(b->getName(), "viewed");
+    EXPECT_EQ(b->transform(), a->transform());
+    EXPECT_EQ(b->activeVoxelCount(), a->activeVoxelCount());
+    EXPECT_EQ(b->activeVoxelCount(), v.size() - 2); // voxel (0,0,0) holds 0 too
+    for (int k = -1; k <= 20; ++k) // the volume and one voxel around it
+        for (int j = -1; j <= 7; ++j)
+            for (int i = -1; i <= 9; ++i) {
+                const openvdb::Coord c(i, j, k);
+                ASSERT_EQ(b->tree().getValue(c), a->tree().getValue(c)) << c;
+                ASSERT_EQ(b->tree().isValueOn(c), a->tree().isValueOn(c)) << c;
+            }
+    EXPECT_EQ(findNonFinite(view).count, 0u);
+    std::vector<float> bad = buffer;
+    bad[v.index(8, 6, 19)] = std::numeric_limits<float>::quiet_NaN();
+    view.values = bad.data();
+    view.sourceFile = "array";
+    EXPECT_EQ(findNonFinite(view).first, (std::array<std::size_t, 3>{{8, 6, 19}}));
+    try {
+        gridFromDense(view);
+        FAIL() << "non-finite view accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.file(), "array");
+        EXPECT_NE(std::string(e.what()).find("(8,6,19)"), std::string::npos) << e.what();
+    }
+    view.dims = {{0, 7, 20}};
+    EXPECT_THROW(gridFromDense(view), Error);
+}
+
 TEST(GridFromDense, InterrupterCancels)
 {
     DenseVolume v = rampVolume(8, 8, 64);
