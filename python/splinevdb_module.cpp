@@ -3,6 +3,7 @@
 // docs/python.md. Everything heavy runs without the GIL, on TBB.
 #include <splinevdb/coeff/SparseCoefficients.h>
 #include <splinevdb/grid/GridFromDense.h>
+#include <splinevdb/sample/BatchSampler.h>
 #include <splinevdb/sample/Filter.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
@@ -498,7 +499,7 @@ std::shared_ptr<PySampler> makeSampler(const PyGrid& grid, const std::string& fi
 
 enum class What { Values, Gradients, Hessians };
 
-/// Samples @a pts with copies of the prototype, TBB-parallel, GIL released; names the first point that fails.
+/// Samples @a points with a BatchSampler of the prototype (leaf by leaf on TBB), the GIL released.
 py::object samplePoints(const PySampler& s, py::handle points, const std::string& space, What what)
 {
     const bool world = worldSpace(space);
@@ -512,54 +513,14 @@ py::object samplePoints(const PySampler& s, py::handle points, const std::string
     py::array_t<float> grads(what == What::Values ? std::vector<py::ssize_t>{0} : std::vector<py::ssize_t>{n, 3});
     py::array_t<float> hess(what == What::Hessians ? std::vector<py::ssize_t>{n, 3, 3} : std::vector<py::ssize_t>{0});
     float* v = values.mutable_data();
-    float* g = grads.mutable_data();
-    float* h = hess.mutable_data();
-    std::string failure;
-    {
+    float* g = what == What::Values ? nullptr : grads.mutable_data();
+    float* h = what == What::Hessians ? hess.mutable_data() : nullptr;
+    try {
         py::gil_scoped_release nogil;
-        const openvdb::math::Transform& xf = s.data->transform();
-        auto one = [&](Sampler& smp, std::size_t i) {
-            const openvdb::Vec3d& q = p[i];
-            switch (what) {
-            case What::Values:
-                v[i] = smp.value(world ? xf.worldToIndex(q) : q);
-                break;
-            case What::Gradients: {
-                const Sample r = world ? smp.sampleWorld(q) : smp.sample(q);
-                v[i] = r.value;
-                for (int c = 0; c < 3; ++c) g[3 * i + c] = r.gradient[c];
-                break;
-            }
-            case What::Hessians: {
-                const SampleHessian r = world ? smp.sampleHessianWorld(q) : smp.sampleHessian(q);
-                v[i] = r.value;
-                for (int c = 0; c < 3; ++c) g[3 * i + c] = r.gradient[c];
-                for (int a = 0; a < 3; ++a)
-                    for (int b = 0; b < 3; ++b) h[9 * i + 3 * a + b] = r.hessian(a, b);
-                break;
-            }
-            }
-        };
-        try {
-            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 1024),
-                              [&](const tbb::blocked_range<std::size_t>& r) {
-                                  Sampler smp(*s.proto);
-                                  for (std::size_t i = r.begin(); i != r.end(); ++i) one(smp, i);
-                              });
-        } catch (const Error&) {
-            // Name the first point that fails (the parallel pass does not say which one did).
-            Sampler smp(*s.proto);
-            for (std::size_t i = 0; i < p.size() && failure.empty(); ++i) {
-                try {
-                    one(smp, i);
-                } catch (const Error& e) {
-                    failure = "points[" + std::to_string(i) + "] = " + pointText(p[i].asPointer()) + ": " + e.what();
-                }
-            }
-            if (failure.empty()) throw;
-        }
+        BatchSampler(*s.proto).evaluate(p.data(), p.size(), world, v, g, h);
+    } catch (const Error& e) {
+        badArgument(std::string("points: ") + e.what()); // names the point, in the caller's order
     }
-    if (!failure.empty()) badArgument(failure);
     if (what == What::Values) return std::move(values);
     if (what == What::Gradients) return py::make_tuple(values, grads);
     return py::make_tuple(values, grads, hess);

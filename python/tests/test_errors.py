@@ -68,7 +68,7 @@ def test_bad_coefficients(grid):
     (np.array([["a", "b", "c"]]), "dtype"),
     (np.array([[0.0, 0.0, 0.0], [1.0, np.nan, 2.0]]), r"points\[1\] = \(1, nan, 2\) is not finite"),
     (np.array([[np.inf, 0.0, 0.0]], np.float32), r"points\[0\].*not finite"),
-    (np.array([[1e30, 0.0, 0.0]]), r"points\[0\].*outside the VDB index range"),
+    (np.array([[0.0, 0.0, 0.0], [1e30, 0.0, 0.0]]), r"point 1 \(1e\+30, 0, 0\).*outside the VDB index range"),
 ])
 def test_bad_points(grid, pts, match):
     smp = splinevdb.Sampler(grid)
