@@ -1,6 +1,7 @@
 // Point probing for `splinevdb sample`.
 #include <splinevdb/probe/PointProbe.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
+#include <splinevdb/sample/BatchSampler.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/util/Error.h>
 
@@ -90,13 +91,16 @@ openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const s
 
 std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space)
 {
-    std::vector<Sample> out(points.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1024),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                          Sampler s(sampler);
-                          for (std::size_t n = r.begin(); n != r.end(); ++n)
-                              out[n] = space == Space::Index ? s.sample(points[n]) : s.sampleWorld(points[n]);
-                      });
+    const std::size_t n = points.size();
+    std::vector<float> v(n), g(3 * n);
+    BatchSampler(sampler).evaluate(points.data(), n, space == Space::World, v.data(), g.data());
+    std::vector<Sample> out(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            out[i].value = v[i];
+            out[i].gradient = openvdb::Vec3f(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+        }
+    });
     return out;
 }
 

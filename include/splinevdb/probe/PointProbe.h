@@ -50,7 +50,7 @@ struct ProbeReport {
 openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const std::string& name,
                                        const std::string& path);
 
-/// @brief Samples at @a points in @a space with copies of @a sampler (TBB-parallel, one copy per task); gradients in the same space.
+/// @brief Samples at @a points in @a space with a BatchSampler of @a sampler (leaf by leaf, TBB-parallel); gradients in the same space.
 std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space);
 
 /// @brief Writes one line "x y z value gx gy gz" per point, every number with %.9g.
