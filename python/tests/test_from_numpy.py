@@ -149,3 +149,32 @@ def test_to_numpy_bbox():
     np.testing.assert_array_equal(g.to_numpy(bbox=((0, 0, 0), (5, 4, 3))), a)
     np.testing.assert_array_equal(g.to_numpy(bbox=((-2, 0, 0), (5, 4, 3)))[:, :, 2:], a)
     assert g.to_numpy(bbox=((-2, 0, 0), (5, 4, 3)))[:, :, :2].max() == 0.0
+
+
+PEAK_SCRIPT = """
+import resource, sys, numpy as np, splinevdb
+# Made in its layout directly: no transient second array raises the peak before from_numpy.
+a = np.zeros((256, 256, 256), np.float32, order="C" if sys.argv[1] == "c" else "F")
+a[100:110, 50:60, 7:9] = 1.0
+a += 0.0  # every page of the array touched before the peak is read
+axes = "xyz" if sys.argv[1] == "xyz-fortran" else "zyx"
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+g = splinevdb.from_numpy(a, axes=axes)
+assert g.active_voxel_count == 200
+print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024.0)  # MiB
+"""
+
+
+def test_float32_x_fastest_is_read_in_place():
+    # The peak memory of from_numpy on a 64 MiB array: an array whose x axis is contiguous is
+    # read in place; any other layout needs one x-fastest copy (64 MiB more).
+    import subprocess
+    import sys
+
+    def growth(layout):
+        out = subprocess.run([sys.executable, "-c", PEAK_SCRIPT, layout], check=True, capture_output=True, text=True)
+        return float(out.stdout)
+
+    assert growth("c") < 16.0
+    assert growth("xyz-fortran") < 16.0
+    assert growth("fortran") > 60.0
