@@ -8,6 +8,7 @@
 #include <splinevdb/sample/Filter.h>
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
+#include <splinevdb/util/Heap.h>
 #include <splinevdb/write/Convert.h>
 #include <splinevdb/write/GridFile.h>
 #include <splinevdb/Version.h>
@@ -87,8 +88,27 @@ std::array<int, 3> numpyAxesOf(const std::string& axes)
                 "(array[x, y, z], as nibabel's get_fdata())");
 }
 
-/// The points of an (N, 3) array as doubles; refuses anything else and non-finite coordinates.
-std::vector<openvdb::Vec3d> pointsOf(py::handle obj, const char* what)
+/// The points of an (N, 3) array as doubles: the array's own buffer when it is C-contiguous
+/// native float64 (three doubles per row, a Vec3d), else a converted copy.
+struct Points {
+    py::array array;                    ///< keeps the buffer alive
+    std::unique_ptr<LargeBuffer> copy;  ///< the converted copy, if any
+    const openvdb::Vec3d* data = nullptr;
+    std::size_t size = 0;
+};
+
+/// An uninitialised float32 array of @a shape on a LargeBuffer (huge pages for big results).
+py::array_t<float> newFloatArray(const std::vector<py::ssize_t>& shape)
+{
+    std::size_t n = 1;
+    for (py::ssize_t d : shape) n *= std::size_t(d);
+    auto* buf = new LargeBuffer(std::max<std::size_t>(n, 1) * sizeof(float));
+    py::capsule owner(buf, [](void* p) { delete static_cast<LargeBuffer*>(p); });
+    return py::array_t<float>(shape, buf->as<float>(), owner);
+}
+
+/// The points of an (N, 3) array; refuses anything else and non-finite coordinates.
+Points pointsOf(py::handle obj, const char* what)
 {
     py::array arr = py::array::ensure(obj);
     if (!arr) badArgument(std::string(what) + ": expected an (N, 3) array of numbers");
@@ -105,42 +125,55 @@ std::vector<openvdb::Vec3d> pointsOf(py::handle obj, const char* what)
         shape += arr.ndim() == 1 ? ",)" : ")";
         badArgument(std::string(what) + " of shape " + shape + ": expected shape (N, 3), one point x, y, z per row");
     }
-    const std::size_t n = std::size_t(arr.shape(0));
+    Points out;
+    out.size = std::size_t(arr.shape(0));
+    const std::size_t n = out.size;
     const py::ssize_t s0 = arr.strides(0), s1 = arr.strides(1);
     const char* base = static_cast<const char*>(arr.data());
     const bool f32 = arr.dtype().kind() == 'f' && arr.itemsize() == 4;
-    std::vector<openvdb::Vec3d> pts(n);
+    const bool inPlace = !f32 && s1 == 8 && (n <= 1 || s0 == 24);
+    if (inPlace) {
+        out.data = reinterpret_cast<const openvdb::Vec3d*>(base);
+    } else {
+        out.copy = std::make_unique<LargeBuffer>(std::max<std::size_t>(n, 1) * sizeof(openvdb::Vec3d));
+        out.data = out.copy->as<openvdb::Vec3d>();
+    }
+    openvdb::Vec3d* dst = inPlace ? nullptr : out.copy->as<openvdb::Vec3d>();
     std::size_t bad = n;
     {
         py::gil_scoped_release nogil;
         bad = tbb::parallel_reduce(
             tbb::blocked_range<std::size_t>(0, n, 1 << 14), n,
-            [&](const tbb::blocked_range<std::size_t>& r, std::size_t first) {
+            [&](const tbb::blocked_range<std::size_t>& r, std::size_t firstBad) {
                 for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                    const char* row = base + py::ssize_t(i) * s0;
-                    for (int c = 0; c < 3; ++c) {
-                        const char* e = row + c * s1;
-                        double v;
-                        if (f32) {
-                            float f;
-                            std::memcpy(&f, e, 4);
-                            v = f;
-                        } else {
-                            std::memcpy(&v, e, 8);
+                    openvdb::Vec3d p;
+                    if (inPlace) {
+                        p = out.data[i];
+                    } else {
+                        const char* row = base + py::ssize_t(i) * s0;
+                        for (int c = 0; c < 3; ++c) {
+                            if (f32) {
+                                float f;
+                                std::memcpy(&f, row + c * s1, 4);
+                                p[c] = f;
+                            } else {
+                                std::memcpy(&p[c], row + c * s1, 8);
+                            }
                         }
-                        pts[i][c] = v;
+                        dst[i] = p;
                     }
-                    if (first == n && !(std::isfinite(pts[i][0]) && std::isfinite(pts[i][1]) && std::isfinite(pts[i][2])))
-                        first = i;
+                    if (firstBad == n && !(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
+                        firstBad = i;
                 }
-                return first;
+                return firstBad;
             },
             [](std::size_t a, std::size_t b) { return std::min(a, b); });
     }
     if (bad < n)
-        badArgument(std::string(what) + "[" + std::to_string(bad) + "] = " + pointText(pts[bad].asPointer())
+        badArgument(std::string(what) + "[" + std::to_string(bad) + "] = " + pointText(out.data[bad].asPointer())
                     + " is not finite: expected finite coordinates");
-    return pts;
+    out.array = arr;
+    return out;
 }
 
 // ---------------------------------------------------------------- from_numpy
@@ -411,15 +444,15 @@ std::string gridClassName(const openvdb::FloatGrid& g)
 
 py::array_t<double> mapPoints(const PyTransform& t, py::handle pts, bool toWorld)
 {
-    const std::vector<openvdb::Vec3d> p = pointsOf(pts, "points");
-    py::array_t<double> out({py::ssize_t(p.size()), py::ssize_t(3)});
+    const Points p = pointsOf(pts, "points");
+    py::array_t<double> out({py::ssize_t(p.size), py::ssize_t(3)});
     double* o = out.mutable_data();
     {
         py::gil_scoped_release nogil;
         const openvdb::math::Transform& x = *t.xform;
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const openvdb::Vec3d q = toWorld ? x.indexToWorld(p[i]) : x.worldToIndex(p[i]);
+                const openvdb::Vec3d q = toWorld ? x.indexToWorld(p.data[i]) : x.worldToIndex(p.data[i]);
                 o[3 * i] = q[0], o[3 * i + 1] = q[1], o[3 * i + 2] = q[2];
             }
         });
@@ -509,17 +542,17 @@ py::object samplePoints(const PySampler& s, py::handle points, const std::string
         badArgument("this Sampler has gradient='none': use values(), or a Sampler with a gradient estimator");
     if (what == What::Hessians && !hasHessian(s.proto->filter()))
         badArgument(std::string("filter '") + filterName(s.proto->filter()) + "' has no second derivatives");
-    const std::vector<openvdb::Vec3d> p = pointsOf(points, "points");
-    const py::ssize_t n = py::ssize_t(p.size());
-    py::array_t<float> values(n);
-    py::array_t<float> grads(what == What::Values ? std::vector<py::ssize_t>{0} : std::vector<py::ssize_t>{n, 3});
-    py::array_t<float> hess(what == What::Hessians ? std::vector<py::ssize_t>{n, 3, 3} : std::vector<py::ssize_t>{0});
+    const Points p = pointsOf(points, "points");
+    const py::ssize_t n = py::ssize_t(p.size);
+    py::array_t<float> values = newFloatArray({n});
+    py::array_t<float> grads = newFloatArray(what == What::Values ? std::vector<py::ssize_t>{0} : std::vector<py::ssize_t>{n, 3});
+    py::array_t<float> hess = newFloatArray(what == What::Hessians ? std::vector<py::ssize_t>{n, 3, 3} : std::vector<py::ssize_t>{0});
     float* v = values.mutable_data();
     float* g = what == What::Values ? nullptr : grads.mutable_data();
     float* h = what == What::Hessians ? hess.mutable_data() : nullptr;
     try {
         py::gil_scoped_release nogil;
-        BatchSampler(*s.proto).evaluate(p.data(), p.size(), world, v, g, h);
+        BatchSampler(*s.proto).evaluate(p.data, p.size, world, v, g, h);
     } catch (const Error& e) {
         badArgument(std::string("points: ") + e.what()); // names the point, in the caller's order
     }

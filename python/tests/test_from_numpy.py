@@ -158,16 +158,17 @@ a = np.zeros((256, 256, 256), np.float32, order="C" if sys.argv[1] == "c" else "
 a[100:110, 50:60, 7:9] = 1.0
 a += 0.0  # every page of the array touched before the peak is read
 axes = "xyz" if sys.argv[1] == "xyz-fortran" else "zyx"
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
 g = splinevdb.from_numpy(a, axes=axes)
 assert g.active_voxel_count == 200
-print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024.0)  # MiB
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) * 4096 / 2.0**20)  # MiB of fresh 4 KiB pages
 """
 
 
 def test_float32_x_fastest_is_read_in_place():
-    # The peak memory of from_numpy on a 64 MiB array: an array whose x axis is contiguous is
-    # read in place; any other layout needs one x-fastest copy (64 MiB more).
+    # The fresh memory from_numpy touches (minor page faults, summed over all threads) on a
+    # 64 MiB array of few non-zero samples: an array whose x axis is contiguous is read in
+    # place; any other layout needs one x-fastest copy (64 MiB of new pages).
     import subprocess
     import sys
 

@@ -1,6 +1,7 @@
 // Batched reconstruction: points binned by the leaf their stencil starts in, evaluated leaf by leaf.
 #include <splinevdb/sample/BatchSampler.h>
 #include <splinevdb/util/Error.h>
+#include <splinevdb/util/Heap.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -51,27 +52,27 @@ void BatchSampler::evaluate(const openvdb::Vec3d* points, std::size_t n, bool wo
     const Gradient g = hessians ? Gradient::Analytic : gradients ? proto.gradient() : Gradient::None;
     const int first = stencilSupport(proto.filter(), g).first;
 
-    // Index positions and the leaf of each stencil's origin; the first bad point, in the caller's order.
-    std::vector<openvdb::Vec3d> ijk(world ? n : 0);
-    const openvdb::Vec3d* pos = world ? ijk.data() : points;
-    std::vector<openvdb::Coord> leaf(n);
+    // Every array here is written once and read once: positions are recomputed rather than stored
+    // (a fresh array costs more in page faults than worldToIndex does), and the arrays kept live
+    // on huge pages (LargeBuffer).
+    auto indexOf = [&](std::size_t i) { return world ? xf.worldToIndex(points[i]) : points[i]; };
+    auto leafOf = [first](const openvdb::Vec3d& p) {
+        return openvdb::Coord((int(std::floor(p[0])) + first) >> kLeafLog, (int(std::floor(p[1])) + first) >> kLeafLog,
+                              (int(std::floor(p[2])) + first) >> kLeafLog);
+    };
+
+    // The first bad point in the caller's order, and the box of the leaves the stencils start in.
     using Reduced = std::pair<std::size_t, LeafBox>;
     const Reduced red = tbb::parallel_reduce(
         tbb::blocked_range<std::size_t>(0, n, 4096), Reduced(n, LeafBox()),
         [&](const tbb::blocked_range<std::size_t>& r, Reduced acc) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                openvdb::Vec3d p = points[i];
-                if (world) ijk[i] = p = xf.worldToIndex(p);
+                const openvdb::Vec3d p = indexOf(i);
                 if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) {
                     acc.first = std::min(acc.first, i);
-                    leaf[i] = openvdb::Coord(0);
                     continue;
                 }
-                const openvdb::Coord c((int(std::floor(p[0])) + first) >> kLeafLog,
-                                       (int(std::floor(p[1])) + first) >> kLeafLog,
-                                       (int(std::floor(p[2])) + first) >> kLeafLog);
-                leaf[i] = c;
-                acc.second.expand(c);
+                acc.second.expand(leafOf(p));
             }
             return acc;
         },
@@ -85,8 +86,12 @@ void BatchSampler::evaluate(const openvdb::Vec3d* points, std::size_t n, bool wo
                     + "not finite or outside the VDB index range");
     }
 
-    // Order of evaluation: the points sorted by leaf.
-    std::vector<std::size_t> order(n);
+    // Order of evaluation: the points sorted by leaf, their index positions copied into that
+    // order (read one after the other while evaluating, where reading them through the
+    // permutation would miss the cache at nearly every point).
+    LargeBuffer orderBuf(n * sizeof(std::size_t)), sortedBuf(n * sizeof(openvdb::Vec3d));
+    std::size_t* order = orderBuf.as<std::size_t>();
+    openvdb::Vec3d* sorted = sortedBuf.as<openvdb::Vec3d>();
     const openvdb::Coord lo = red.second.lo;
     const openvdb::Coord ext = red.second.hi - lo + openvdb::Coord(1);
     const double bins = double(ext[0]) * double(ext[1]) * double(ext[2]);
@@ -95,10 +100,11 @@ void BatchSampler::evaluate(const openvdb::Vec3d* points, std::size_t n, bool wo
         const std::size_t nb = std::size_t(bins);
         std::unique_ptr<std::atomic<std::size_t>[]> start(new std::atomic<std::size_t>[nb + 1]);
         for (std::size_t b = 0; b <= nb; ++b) start[b].store(0, std::memory_order_relaxed);
-        std::vector<std::uint32_t> bin(n);
+        LargeBuffer binBuf(n * sizeof(std::uint32_t));
+        std::uint32_t* bin = binBuf.as<std::uint32_t>();
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const openvdb::Coord c = leaf[i] - lo;
+                const openvdb::Coord c = leafOf(indexOf(i)) - lo;
                 bin[i] = std::uint32_t((std::size_t(c[0]) * std::size_t(ext[1]) + std::size_t(c[1])) * std::size_t(ext[2])
                                        + std::size_t(c[2]));
                 start[bin[i] + 1].fetch_add(1, std::memory_order_relaxed);
@@ -108,23 +114,34 @@ void BatchSampler::evaluate(const openvdb::Vec3d* points, std::size_t n, bool wo
             start[b + 1].store(start[b + 1].load(std::memory_order_relaxed) + start[b].load(std::memory_order_relaxed),
                                std::memory_order_relaxed);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i)
-                order[start[bin[i]].fetch_add(1, std::memory_order_relaxed)] = i;
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const std::size_t q = start[bin[i]].fetch_add(1, std::memory_order_relaxed);
+                order[q] = i;
+                sorted[q] = indexOf(i);
+            }
         });
     } else {
         // Points spread over far more leaves than there are points: sort them by leaf.
-        for (std::size_t i = 0; i < n; ++i) order[i] = i;
-        tbb::parallel_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        std::vector<openvdb::Coord> leaf(n);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                order[i] = i;
+                leaf[i] = leafOf(indexOf(i));
+            }
+        });
+        tbb::parallel_sort(order, order + n, [&](std::size_t a, std::size_t b) {
             return leaf[a] < leaf[b] || (leaf[a] == leaf[b] && a < b);
         });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t q = r.begin(); q != r.end(); ++q) sorted[q] = indexOf(order[q]);
+        });
     }
-    { std::vector<openvdb::Coord>().swap(leaf); }
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const tbb::blocked_range<std::size_t>& r) {
         Sampler s(proto);
         for (std::size_t q = r.begin(); q != r.end(); ++q) {
             const std::size_t i = order[q];
-            const openvdb::Vec3d& p = pos[i];
+            const openvdb::Vec3d& p = sorted[q];
             if (hessians) {
                 SampleHessian h = s.sampleHessian(p);
                 if (world) { // as Sampler::sampleHessianWorld

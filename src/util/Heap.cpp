@@ -1,6 +1,7 @@
 #include <splinevdb/util/Heap.h>
 
 #include <algorithm>
+#include <new>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
@@ -69,6 +70,37 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
     out.why = "not built with glibc on Linux";
 #endif
     return out;
+}
+
+LargeBuffer::LargeBuffer(std::size_t bytes)
+{
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    if (bytes >= kLargeBufferMin) {
+        constexpr std::size_t kHuge = std::size_t(2) << 20;
+        const std::size_t len = (bytes + 2 * kHuge - 1) / kHuge * kHuge; // room to align the start
+        void* m = mmap(nullptr, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (m != MAP_FAILED) {
+            const std::uintptr_t start = (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+            madvise(reinterpret_cast<void*>(start), bytes, MADV_HUGEPAGE); // advice only: may be refused
+            mMap = m;
+            mMapBytes = len;
+            mData = reinterpret_cast<void*>(start);
+            return;
+        }
+    }
+#endif
+    mData = ::operator new(bytes, std::align_val_t(64));
+}
+
+LargeBuffer::~LargeBuffer()
+{
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    if (mMap) {
+        munmap(mMap, mMapBytes);
+        return;
+    }
+#endif
+    ::operator delete(mData, std::align_val_t(64));
 }
 
 } // namespace splinevdb

@@ -33,4 +33,30 @@ constexpr unsigned kSharedArenaThreads = 8;
 /// meant for tools that run one job, not for long-lived processes.
 HeapSetup useHugePageHeap(std::size_t reserveBytes = std::size_t(1) << 30);
 
+/// @brief An uninitialised block for a large, short-lived array (e.g. per-call scratch or a result
+/// handed to numpy), on transparent huge pages when it can be.
+/// @details From @a kLargeBufferMin bytes on Linux, the block is its own anonymous mapping, 2 MiB
+/// aligned and advised MADV_HUGEPAGE: the first touch then faults once per 2 MiB instead of once
+/// per 4 KiB, which dominated filling fresh arrays of tens of MB (each call maps new memory, as
+/// malloc returns such blocks to the system). Smaller blocks, and systems without it, use operator new.
+class LargeBuffer
+{
+public:
+    /// @brief Size from which a LargeBuffer is a mapping of its own.
+    static constexpr std::size_t kLargeBufferMin = std::size_t(4) << 20;
+    /// @brief Allocates @a bytes (throws std::bad_alloc when it cannot).
+    explicit LargeBuffer(std::size_t bytes);
+    ~LargeBuffer();
+    LargeBuffer(const LargeBuffer&) = delete;
+    LargeBuffer& operator=(const LargeBuffer&) = delete;
+    /// @brief The block, aligned to at least 64 bytes.
+    void* data() const { return mData; }
+    /// @brief The block as an array of T.
+    template <typename T> T* as() const { return static_cast<T*>(mData); }
+private:
+    void* mData = nullptr;
+    void* mMap = nullptr;      ///< the mapping (null when from operator new)
+    std::size_t mMapBytes = 0; ///< its length
+};
+
 } // namespace splinevdb
