@@ -52,10 +52,12 @@ void BatchSampler::evaluate(const openvdb::Vec3d* points, std::size_t n, bool wo
     const Gradient g = hessians ? Gradient::Analytic : gradients ? proto.gradient() : Gradient::None;
     const int first = stencilSupport(proto.filter(), g).first;
 
-    // Every array here is written once and read once: positions are recomputed rather than stored
-    // (a fresh array costs more in page faults than worldToIndex does), and the arrays kept live
-    // on huge pages (LargeBuffer).
-    auto indexOf = [&](std::size_t i) { return world ? xf.worldToIndex(points[i]) : points[i]; };
+    // The scratch arrays live on huge pages (LargeBuffer): filling fresh 4 KiB pages one fault
+    // at a time cost more than the evaluation. World points are mapped to index space once.
+    std::unique_ptr<LargeBuffer> ijkBuf(world ? new LargeBuffer(n * sizeof(openvdb::Vec3d)) : nullptr);
+    openvdb::Vec3d* ijk = world ? ijkBuf->as<openvdb::Vec3d>() : nullptr;
+    const openvdb::Vec3d* pos = world ? ijk : points;
+    auto indexOf = [pos](std::size_t i) { return pos[i]; };
     auto leafOf = [first](const openvdb::Vec3d& p) {
         return openvdb::Coord((int(std::floor(p[0])) + first) >> kLeafLog, (int(std::floor(p[1])) + first) >> kLeafLog,
                               (int(std::floor(p[2])) + first) >> kLeafLog);
@@ -67,7 +69,7 @@ void BatchSampler::evaluate(const openvdb::Vec3d* points, std::size_t n, bool wo
         tbb::blocked_range<std::size_t>(0, n, 4096), Reduced(n, LeafBox()),
         [&](const tbb::blocked_range<std::size_t>& r, Reduced acc) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const openvdb::Vec3d p = indexOf(i);
+                const openvdb::Vec3d p = world ? (ijk[i] = xf.worldToIndex(points[i])) : points[i];
                 if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) {
                     acc.first = std::min(acc.first, i);
                     continue;
