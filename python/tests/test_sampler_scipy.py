@@ -99,7 +99,8 @@ def test_values_and_gradients_match_scipy(data, geometry, filt, precision):
     rng_ = float(np.abs(data).max())
     # Errors, relative to the data range: the coefficients' tolerance (1e-6), float storage and
     # float evaluation (about 1e-7 each in "float"), scipy's finite differences (below 1e-8).
-    tol = 5e-6 if precision == "double" else 2e-5
+    # Measured: values 9e-8 (double) and 2.5e-7 (float), gradients up to 3.7e-7.
+    tol = 1e-6 if precision == "double" else 2e-6
     ref_v = ref(w)
     np.testing.assert_allclose(v, ref_v, rtol=0, atol=tol * rng_)
     assert np.ptp(ref_v) > 0.5 * rng_  # something to reconstruct: the field varies over the points
@@ -119,10 +120,11 @@ def test_hessian_matches_scipy(data, geometry):
     v, grad, hess = splinevdb.Sampler(g, precision="double").hessian(w)
     assert hess.shape == (500, 3, 3)
     rng_ = float(np.abs(data).max())
-    np.testing.assert_allclose(v, ref(w), rtol=0, atol=5e-6 * rng_)
-    np.testing.assert_allclose(grad, ref.gradient(w), rtol=0, atol=2e-5 * rng_)
-    # Second differences with h = 2e-3 world units: error h^2/12 |f''''| plus the kinks of the cubic's f'''.
-    np.testing.assert_allclose(hess, ref.hessian(w), rtol=0, atol=2e-3 * rng_)
+    np.testing.assert_allclose(v, ref(w), rtol=0, atol=1e-6 * rng_)
+    np.testing.assert_allclose(grad, ref.gradient(w), rtol=0, atol=4e-6 * rng_)
+    # Second differences with h = 2e-3 world units: error h^2/12 |f''''| plus the kinks of the cubic's f'''
+    # (measured up to 2.3e-4 of the range).
+    np.testing.assert_allclose(hess, ref.hessian(w), rtol=0, atol=1e-3 * rng_)
     np.testing.assert_allclose(hess, np.transpose(hess, (0, 2, 1)), rtol=0, atol=1e-6 * rng_)
 
 
@@ -136,12 +138,12 @@ def test_index_space_matches_scipy(data):
     c = ijk.astype(np.float64)[:, ::-1].T + PAD
     ref = ndi.map_coordinates(padded, c, order=3, mode="grid-constant", prefilter=False)
     rng_ = float(np.abs(data).max())
-    np.testing.assert_allclose(v, ref, rtol=0, atol=5e-6 * rng_)
+    np.testing.assert_allclose(v, ref, rtol=0, atol=1e-6 * rng_)
     h = 1e-3
     fd = np.stack([(ndi.map_coordinates(padded, c + h * e[::-1, None], order=3, mode="grid-constant", prefilter=False)
                     - ndi.map_coordinates(padded, c - h * e[::-1, None], order=3, mode="grid-constant", prefilter=False))
                    / (2 * h) for e in np.eye(3)], axis=1)
-    np.testing.assert_allclose(grad, fd, rtol=0, atol=1e-5 * rng_)
+    np.testing.assert_allclose(grad, fd, rtol=0, atol=4e-6 * rng_)
 
 
 def test_coefficients_given_or_built(data):
@@ -153,5 +155,5 @@ def test_coefficients_given_or_built(data):
     given = splinevdb.Sampler(g, coefficients=c)
     assert built.coefficients is not None
     ref = Reference(data, np.eye(4), 3, True)
-    np.testing.assert_allclose(given.values(w), ref(w), rtol=0, atol=2e-5 * float(np.abs(data).max()))
-    np.testing.assert_allclose(built.values(w), ref(w), rtol=0, atol=2e-5 * float(np.abs(data).max()))
+    np.testing.assert_allclose(given.values(w), ref(w), rtol=0, atol=2e-6 * float(np.abs(data).max()))
+    np.testing.assert_allclose(built.values(w), ref(w), rtol=0, atol=2e-6 * float(np.abs(data).max()))
