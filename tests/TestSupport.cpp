@@ -3,6 +3,7 @@
 #include <splinevdb/util/Error.h>
 
 #include <array>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -97,6 +98,23 @@ RunResult run(const std::string& command, const std::string& stdinText)
     r.err = readFile(err);
     fs::remove_all(dir);
     return r;
+}
+
+std::string vmFlagsOf(const void* p)
+{
+    const auto a = reinterpret_cast<std::uintptr_t>(p);
+    std::ifstream f("/proc/self/smaps");
+    std::string line;
+    bool inside = false;
+    while (std::getline(f, line)) {
+        unsigned long lo = 0, hi = 0;
+        if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
+            inside = a >= lo && a < hi;
+            continue;
+        }
+        if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+    }
+    return "";
 }
 
 } // namespace testsupport

@@ -37,6 +37,8 @@ std::vector<std::string> dataLines(const std::string& path);
 std::string readFile(const std::string& path);
 /// True if the path exists.
 bool exists(const std::string& path);
+/// The VmFlags line of the mapping holding @a p, from /proc/self/smaps ("" if none holds it).
+std::string vmFlagsOf(const void* p);
 
 } // namespace testsupport
 

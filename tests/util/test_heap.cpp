@@ -2,6 +2,8 @@
 // Process-wide, so this module holds one test (ctest runs each test in its own process).
 #include <splinevdb/util/Heap.h>
 
+#include "TestSupport.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -23,23 +25,6 @@ std::string thpMode()
     return s;
 }
 
-/// VmFlags of the mapping holding @a p, from /proc/self/smaps ("" if none holds it).
-std::string vmFlagsOf(const void* p)
-{
-    const auto a = reinterpret_cast<std::uintptr_t>(p);
-    std::ifstream f("/proc/self/smaps");
-    std::string line;
-    bool inside = false;
-    while (std::getline(f, line)) {
-        unsigned long lo = 0, hi = 0;
-        if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
-            inside = a >= lo && a < hi;
-            continue;
-        }
-        if (inside && line.rfind("VmFlags:", 0) == 0) return line;
-    }
-    return "";
-}
 
 } // namespace
 
@@ -66,7 +51,7 @@ TEST(Heap, AllocationsLandInTheHugePageRange)
     blocks.pop_back();
     blocks.emplace_back(new char[1 << 20]);
     for (std::size_t i = 0; i < blocks.size(); ++i) {
-        const std::string flags = vmFlagsOf(blocks[i].get());
+        const std::string flags = testsupport::vmFlagsOf(blocks[i].get());
         ASSERT_FALSE(flags.empty()) << "no mapping holds a heap block";
         EXPECT_NE(flags.find(" hg"), std::string::npos) << "heap block " << i << " at " << (void*)blocks[i].get() << " outside the advised range: " << flags;
     }
@@ -80,7 +65,7 @@ TEST(Heap, AllocationsLandInTheHugePageRange)
             }
         }).join();
         for (std::size_t i = 0; i < theirs.size(); ++i) {
-            const std::string flags = vmFlagsOf(theirs[i].get());
+            const std::string flags = testsupport::vmFlagsOf(theirs[i].get());
             EXPECT_NE(flags.find(" hg"), std::string::npos) << "another thread's block " << i << " outside the advised range: " << flags;
         }
     } else {

@@ -1,6 +1,8 @@
 // LargeBuffer: aligned, writable blocks; large ones are mappings of their own advised for huge pages.
 #include <splinevdb/util/Heap.h>
 
+#include "TestSupport.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -11,23 +13,6 @@
 
 namespace {
 
-/// VmFlags of the mapping holding @a p, from /proc/self/smaps ("" if none holds it).
-std::string vmFlagsOf(const void* p)
-{
-    const auto a = reinterpret_cast<std::uintptr_t>(p);
-    std::ifstream f("/proc/self/smaps");
-    std::string line;
-    bool inside = false;
-    while (std::getline(f, line)) {
-        unsigned long lo = 0, hi = 0;
-        if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
-            inside = a >= lo && a < hi;
-            continue;
-        }
-        if (inside && line.rfind("VmFlags:", 0) == 0) return line;
-    }
-    return "";
-}
 
 } // namespace
 
@@ -47,7 +32,7 @@ TEST(LargeBuffer, SmallAndLargeBlocksAreAlignedAndWritable)
         if (bytes >= LargeBuffer::kLargeBufferMin) {
 #if defined(__linux__)
             EXPECT_EQ(reinterpret_cast<std::uintptr_t>(b.data()) % (std::uintptr_t(2) << 20), 0u) << bytes;
-            const std::string flags = vmFlagsOf(b.data());
+            const std::string flags = testsupport::vmFlagsOf(b.data());
             EXPECT_NE(flags.find(" hg"), std::string::npos) << "not advised for huge pages: " << flags;
 #endif
         }
