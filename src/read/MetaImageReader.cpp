@@ -7,6 +7,8 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <array>
+#include <optional>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -107,19 +109,43 @@ std::string inflateAll(const std::string& path, const std::string& packed, std::
     return out;
 }
 
-DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
-                              openvdb::util::NullInterrupter* interrupter, std::optional<detail::RawPayload>* payload)
-{
-    const std::uint64_t size = detail::fileSize(path);
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path, "cannot open for reading");
-
+/// The header's Key = Value lines up to ElementDataFile, and where the data starts.
+struct MetaHeader {
+    std::string path;
     std::map<std::string, std::string> kv;
-    std::string line, dataFile;
-    std::vector<std::string> list;
-    std::uint64_t headerEnd = 0;
+    std::string dataFile;
+    std::uint64_t headerEnd = 0; ///< byte offset after the ElementDataFile line
+
+    bool has(const char* key) const { return kv.count(key) != 0; }
+    std::string value(const std::string& key) const
+    {
+        auto it = kv.find(key);
+        return it == kv.end() ? std::string() : it->second;
+    }
+    const std::string& need(const char* key) const
+    {
+        auto it = kv.find(key);
+        if (it == kv.end()) throw Error(path, std::string("the header has no ") + key + ": expected one");
+        return it->second;
+    }
+    /// A whole number in [lo, hi] (checked before any cast: a header may hold 1e300 or nan).
+    double integer(const char* key, const std::string& v, double lo, double hi) const
+    {
+        const double x = numbers(path, key, v, 1)[0];
+        if (!(x >= lo && x <= hi) || x != std::floor(x))
+            throw Error(path, std::string(key) + " = " + v + ": expected a whole number from "
+                                  + std::to_string(std::int64_t(lo)) + " to " + std::to_string(std::int64_t(hi)));
+        return x;
+    }
+};
+
+/// Reads the header from @a in (left after the ElementDataFile line).
+MetaHeader parseHeader(const std::string& path, std::ifstream& in)
+{
+    MetaHeader h;
+    h.path = path;
+    std::string line;
     int lineNo = 0;
-    bool found = false;
     while (std::getline(in, line)) {
         ++lineNo;
         if (in.tellg() > 1 << 20) break;
@@ -130,171 +156,239 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
             throw Error(path, "header line " + std::to_string(lineNo) + " '" + t.substr(0, 60)
                                   + "' is not 'Key = Value': expected a MetaImage header ending with ElementDataFile");
         const std::string key = trim(t.substr(0, eq)), value = trim(t.substr(eq + 1));
-        kv[key] = value;
+        h.kv[key] = value;
         if (key == "ElementDataFile") {
-            dataFile = value;
-            headerEnd = std::uint64_t(in.tellg());
-            found = true;
-            break;
+            h.dataFile = value;
+            h.headerEnd = std::uint64_t(in.tellg());
+            return h;
         }
     }
-    if (!found)
-        throw Error(path, "no ElementDataFile line in the header: expected a MetaImage (.mha/.mhd) file");
+    throw Error(path, "no ElementDataFile line in the header: expected a MetaImage (.mha/.mhd) file");
+}
 
-    auto need = [&](const char* key) -> const std::string& {
-        auto it = kv.find(key);
-        if (it == kv.end()) throw Error(path, std::string("the header has no ") + key + ": expected one");
-        return it->second;
-    };
-    // A whole number in [lo, hi] (checked before any cast: a header may hold 1e300 or nan).
-    auto integer = [&](const char* key, const std::string& value, double lo, double hi) {
-        const double v = numbers(path, key, value, 1)[0];
-        if (!(v >= lo && v <= hi) || v != std::floor(v))
-            throw Error(path, std::string(key) + " = " + value + ": expected a whole number from " + std::to_string(std::int64_t(lo))
-                                  + " to " + std::to_string(std::int64_t(hi)));
-        return v;
-    };
-    const int ndims = int(integer("NDims", need("NDims"), 1, 16));
-    if (ndims < 2 || ndims > 4)
-        throw Error(path, "NDims = " + std::to_string(ndims) + " is not supported: expected 2, 3 or 4");
-    const std::vector<double> dimSize = numbers(path, "DimSize", need("DimSize"), std::size_t(ndims));
+/// The array the header describes and the part of it the selection picks.
+struct MetaLayout {
+    int ndims = 3;
     std::array<std::uint64_t, 4> n{{1, 1, 1, 1}};
-    std::string sizes;
-    for (int a = 0; a < ndims; ++a) {
-        if (!(dimSize[a] >= 1) || dimSize[a] != std::floor(dimSize[a]) || dimSize[a] > 1e12)
-            throw Error(path, "DimSize = " + kv["DimSize"] + ": expected positive integers");
-        n[a] = std::uint64_t(dimSize[a]);
-        sizes += (a ? " x " : "") + std::to_string(n[a]);
+    std::string sizes; ///< "nx x ny x nz" for messages
+    std::uint64_t channels = 1, frame = 0, channel = 0;
+    ScalarType type = ScalarType::F32;
+    std::size_t esize = 4;
+    bool msb = false, compressed = false;
+    std::uint64_t expected = 0; ///< bytes of the whole array
+};
+
+/// Picks the frame (4-D) and channel (multi-channel) of @a sel, checked against @a l.
+void selectPart(const std::string& path, const VolumeSelect& sel, MetaLayout& l)
+{
+    if (l.ndims == 4) {
+        if (!sel.frame)
+            throw Error(path, "is 4-D: dimension 4 holds " + std::to_string(l.n[3]) + " frames (DimSize " + l.sizes
+                                  + "): expected --frame N to pick one, 0 <= N < " + std::to_string(l.n[3]));
+        if (*sel.frame >= l.n[3])
+            throw Error(path, "frame " + std::to_string(*sel.frame) + " is out of range: expected 0 <= N < "
+                                  + std::to_string(l.n[3]));
+        l.frame = *sel.frame;
+    } else if (sel.frame) {
+        throw Error(path, "is not 4-D (DimSize " + l.sizes + "): --frame applies to 4-D inputs only");
     }
-    const std::uint64_t channels = kv.count("ElementNumberOfChannels")
-                                       ? std::uint64_t(integer("ElementNumberOfChannels",
-                                                               kv["ElementNumberOfChannels"], 1, 65536))
-                                       : 1;
-    if (channels < 1) throw Error(path, "ElementNumberOfChannels must be at least 1");
+    if (l.channels > 1) {
+        if (!sel.channel)
+            throw Error(path, "has " + std::to_string(l.channels) + " channels per voxel (ElementNumberOfChannels): "
+                                  "expected --channel N to pick one, 0 <= N < " + std::to_string(l.channels));
+        if (*sel.channel >= l.channels)
+            throw Error(path, "channel " + std::to_string(*sel.channel) + " is out of range: expected 0 <= N < "
+                                  + std::to_string(l.channels));
+        l.channel = *sel.channel;
+    } else if (sel.channel) {
+        throw Error(path, "has one value per voxel: --channel applies to multi-channel inputs only");
+    }
+}
+
+MetaLayout layoutOf(const MetaHeader& h, const VolumeSelect& sel)
+{
+    const std::string& path = h.path;
+    MetaLayout l;
+    l.ndims = int(h.integer("NDims", h.need("NDims"), 1, 16));
+    if (l.ndims < 2 || l.ndims > 4)
+        throw Error(path, "NDims = " + std::to_string(l.ndims) + " is not supported: expected 2, 3 or 4");
+    const std::vector<double> dimSize = numbers(path, "DimSize", h.need("DimSize"), std::size_t(l.ndims));
+    for (int a = 0; a < l.ndims; ++a) {
+        if (!(dimSize[a] >= 1) || dimSize[a] != std::floor(dimSize[a]) || dimSize[a] > 1e12)
+            throw Error(path, "DimSize = " + h.value("DimSize") + ": expected positive integers");
+        l.n[a] = std::uint64_t(dimSize[a]);
+        l.sizes += (a ? " x " : "") + std::to_string(l.n[a]);
+    }
+    if (h.has("ElementNumberOfChannels"))
+        l.channels = std::uint64_t(h.integer("ElementNumberOfChannels", h.value("ElementNumberOfChannels"), 1, 65536));
+    if (l.channels < 1) throw Error(path, "ElementNumberOfChannels must be at least 1");
 
     static const std::map<std::string, ScalarType> types = {
         {"MET_UCHAR", ScalarType::U8},  {"MET_CHAR", ScalarType::I8},   {"MET_USHORT", ScalarType::U16},
         {"MET_SHORT", ScalarType::I16}, {"MET_UINT", ScalarType::U32},  {"MET_INT", ScalarType::I32},
         {"MET_FLOAT", ScalarType::F32}, {"MET_DOUBLE", ScalarType::F64}};
-    const auto ti = types.find(need("ElementType"));
+    const auto ti = types.find(h.need("ElementType"));
     if (ti == types.end())
-        throw Error(path, "ElementType = " + kv["ElementType"]
+        throw Error(path, "ElementType = " + h.value("ElementType")
                               + " is not supported: expected MET_UCHAR, MET_CHAR, MET_USHORT, MET_SHORT, MET_UINT, "
                                 "MET_INT, MET_FLOAT or MET_DOUBLE");
-    const ScalarType type = ti->second;
-    const std::size_t esize = scalarTypeSize(type);
-    bool msb = false;
-    if (kv.count("BinaryDataByteOrderMSB")) msb = isTrue(kv["BinaryDataByteOrderMSB"]);
-    if (kv.count("ElementByteOrderMSB")) msb = isTrue(kv["ElementByteOrderMSB"]);
-    const bool compressed = kv.count("CompressedData") && isTrue(kv["CompressedData"]);
+    l.type = ti->second;
+    l.esize = scalarTypeSize(l.type);
+    if (h.has("BinaryDataByteOrderMSB")) l.msb = isTrue(h.value("BinaryDataByteOrderMSB"));
+    if (h.has("ElementByteOrderMSB")) l.msb = isTrue(h.value("ElementByteOrderMSB"));
+    l.compressed = h.has("CompressedData") && isTrue(h.value("CompressedData"));
+    selectPart(path, sel, l);
 
-    // Frame / channel selection.
-    std::uint64_t frame = 0, channel = 0;
-    if (ndims == 4) {
-        if (!sel.frame)
-            throw Error(path, "is 4-D: dimension 4 holds " + std::to_string(n[3]) + " frames (DimSize " + sizes
-                                  + "): expected --frame N to pick one, 0 <= N < " + std::to_string(n[3]));
-        if (*sel.frame >= n[3]) throw Error(path, "frame " + std::to_string(*sel.frame) + " is out of range: expected 0 <= N < " + std::to_string(n[3]));
-        frame = *sel.frame;
-    } else if (sel.frame) {
-        throw Error(path, "is not 4-D (DimSize " + sizes + "): --frame applies to 4-D inputs only");
-    }
-    if (channels > 1) {
-        if (!sel.channel)
-            throw Error(path, "has " + std::to_string(channels) + " channels per voxel (ElementNumberOfChannels): "
-                                  "expected --channel N to pick one, 0 <= N < " + std::to_string(channels));
-        if (*sel.channel >= channels) throw Error(path, "channel " + std::to_string(*sel.channel) + " is out of range: expected 0 <= N < " + std::to_string(channels));
-        channel = *sel.channel;
-    } else if (sel.channel) {
-        throw Error(path, "has one value per voxel: --channel applies to multi-channel inputs only");
-    }
-
-    std::uint64_t total = channels;
+    std::uint64_t total = l.channels;
     for (int a = 0; a < 4; ++a) {
-        if (total > (std::uint64_t(1) << 60) / n[a]) throw Error(path, "DimSize overflows 64 bits: the header is corrupt");
-        total *= n[a];
+        if (total > (std::uint64_t(1) << 60) / l.n[a]) throw Error(path, "DimSize overflows 64 bits: the header is corrupt");
+        total *= l.n[a];
     }
-    checkVolumeFitsMemory(path, total, sizes);
-    const std::uint64_t expected = total * esize;
+    checkVolumeFitsMemory(path, total, l.sizes);
+    l.expected = total * l.esize;
+    return l;
+}
 
-    // The data bytes.
+/// The data files and the offset of the data in the first (or only) one.
+struct MetaData {
+    std::vector<std::string> files;
+    std::uint64_t offset = 0;
+};
+
+MetaData locateData(const MetaHeader& h, const MetaLayout& l, std::ifstream& in)
+{
+    const std::string& path = h.path;
+    const std::string& dataFile = h.dataFile;
     const fs::path dir = fs::path(path).parent_path();
+    MetaData d;
+    std::string dfLower = dataFile;
+    std::transform(dfLower.begin(), dfLower.end(), dfLower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (dfLower == "local") {
+        d.files.push_back(path);
+        d.offset = h.headerEnd;
+        if (h.has("HeaderSize")) {
+            const double hs = h.integer("HeaderSize", h.value("HeaderSize"), -1, 1e18);
+            const std::uint64_t size = detail::fileSize(path);
+            if (hs == -1 && !l.compressed) d.offset = size >= l.expected ? size - l.expected : 0;
+            else if (hs > 0) d.offset += std::uint64_t(hs);
+        }
+    } else if (dfLower.rfind("list", 0) == 0) {
+        std::string line;
+        while (std::getline(in, line)) {
+            const std::string t = trim(line);
+            if (!t.empty()) d.files.push_back((dir / t).string());
+        }
+        if (d.files.empty()) throw Error(path, "ElementDataFile = LIST is followed by no file names");
+    } else {
+        if (dataFile.find('%') != std::string::npos)
+            throw Error(path, "ElementDataFile = " + dataFile
+                                  + ": file-name patterns are not supported: expected LOCAL, a file name or LIST");
+        d.files.push_back((dir / dataFile).string());
+        if (h.has("HeaderSize")) {
+            const double hs = h.integer("HeaderSize", h.value("HeaderSize"), -1, 1e18);
+            if (hs == -1 && !l.compressed) {
+                const std::uint64_t s = detail::fileSize(d.files[0]);
+                d.offset = s >= l.expected ? s - l.expected : 0;
+            } else if (hs > 0) d.offset = std::uint64_t(hs);
+        }
+    }
+    // A missing or unreadable data file is reported against the header that names it.
+    for (const std::string& file : d.files) {
+        if (file == path) continue;
+        try {
+            detail::fileSize(file);
+        } catch (const Error& e) {
+            throw Error(path, "ElementDataFile " + file + (e.what() + e.file().size()));
+        }
+    }
+    return d;
+}
+
+/// The bytes of the whole array from the data files (inflated when compressed).
+std::string readData(const MetaHeader& h, const MetaLayout& l, const MetaData& d)
+{
+    std::string bytes;
+    const std::uint64_t perFile = l.expected / d.files.size();
+    for (const std::string& file : d.files) {
+        const std::uint64_t fsize = detail::fileSize(file);
+        const std::uint64_t want = d.files.size() == 1 ? l.expected : perFile;
+        if (l.compressed) {
+            std::uint64_t packedLen = fsize;
+            if (h.has("CompressedDataSize") && d.files.size() == 1) {
+                const std::string cds = h.value("CompressedDataSize");
+                const double cs = numbers(h.path, "CompressedDataSize", cds, 1)[0];
+                const std::uint64_t avail = fsize > d.offset ? fsize - d.offset : 0;
+                if (!(cs > 0) || cs > double(avail))
+                    throw Error(h.path, "CompressedDataSize = " + cds + " but the file holds " + std::to_string(avail)
+                                            + " bytes after the header: expected a size in [1, " + std::to_string(avail)
+                                            + "] (the file is truncated or the header is wrong)");
+                packedLen = std::uint64_t(cs);
+            }
+            std::string packed = readBytes(file, d.offset, packedLen);
+            bytes += inflateAll(file, packed, want);
+        } else {
+            if (fsize < d.offset + want)
+                throw Error(file, "holds " + std::to_string(fsize > d.offset ? fsize - d.offset : 0)
+                                      + " data bytes, expected " + std::to_string(want) + " (DimSize " + l.sizes + ", "
+                                      + h.value("ElementType") + "): the file is truncated or the header is wrong");
+            bytes += readBytes(file, d.offset, want);
+        }
+    }
+    if (bytes.size() < l.expected)
+        throw Error(h.path, "the data files hold " + std::to_string(bytes.size()) + " bytes, expected "
+                                + std::to_string(l.expected));
+    return bytes;
+}
+
+/// Spacing, origin and direction from the header (MetaIO's keys and their aliases).
+void geometryFrom(const MetaHeader& h, int ndims, VolumeGeometry& g)
+{
+    const std::string& path = h.path;
+    const std::size_t nd = std::size_t(std::min(ndims, 3));
+    const std::string spacingKey = h.has("ElementSpacing") ? "ElementSpacing" : h.has("ElementSize") ? "ElementSize" : "";
+    if (!spacingKey.empty()) {
+        const std::vector<double> s = numbers(path, spacingKey, h.value(spacingKey), std::size_t(ndims));
+        for (std::size_t a = 0; a < nd; ++a) {
+            if (!(s[a] > 0)) throw Error(path, spacingKey + " = " + h.value(spacingKey) + ": expected values > 0");
+            g.spacing[a] = s[a];
+        }
+    }
+    for (const char* key : {"Offset", "Position", "Origin"})
+        if (h.has(key)) {
+            const std::vector<double> o = numbers(path, key, h.value(key), std::size_t(ndims));
+            for (std::size_t a = 0; a < nd; ++a) g.origin[a] = o[a];
+            break;
+        }
+    for (const char* key : {"TransformMatrix", "Rotation", "Orientation"})
+        if (h.has(key)) {
+            const std::vector<double> m = numbers(path, key, h.value(key), std::size_t(ndims * ndims));
+            // MetaIO (as ITK reads it): the values list the direction of index axis 0, then axis 1, ...
+            for (std::size_t c = 0; c < nd; ++c)
+                for (std::size_t r = 0; r < nd; ++r) g.direction(r, c) = m[c * std::size_t(ndims) + r];
+            break;
+        }
+}
+
+DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
+                              openvdb::util::NullInterrupter* interrupter, std::optional<detail::RawPayload>* payload)
+{
+    detail::fileSize(path);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, "cannot open for reading");
+    const MetaHeader h = parseHeader(path, in);
+    const MetaLayout l = layoutOf(h, sel);
+
     std::string bytes;
     if (interrupter) interrupter->start(("reading " + path).c_str());
     auto finish = [&] { if (interrupter) interrupter->end(); };
     try {
-        std::vector<std::string> files;
-        std::uint64_t offset = 0;
-        const std::string dfLower = [&] { std::string s = dataFile; std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); }); return s; }();
-        if (dfLower == "local") {
-            files.push_back(path);
-            offset = headerEnd;
-            if (kv.count("HeaderSize")) {
-                const double hs = integer("HeaderSize", kv["HeaderSize"], -1, 1e18);
-                if (hs == -1 && !compressed) offset = size >= expected ? size - expected : 0;
-                else if (hs > 0) offset += std::uint64_t(hs);
-            }
-        } else if (dfLower.rfind("list", 0) == 0) {
-            while (std::getline(in, line)) {
-                const std::string t = trim(line);
-                if (!t.empty()) files.push_back((dir / t).string());
-            }
-            if (files.empty()) throw Error(path, "ElementDataFile = LIST is followed by no file names");
-        } else {
-            if (dataFile.find('%') != std::string::npos)
-                throw Error(path, "ElementDataFile = " + dataFile + ": file-name patterns are not supported: expected LOCAL, a file name or LIST");
-            files.push_back((dir / dataFile).string());
-            if (kv.count("HeaderSize")) {
-                const double hs = integer("HeaderSize", kv["HeaderSize"], -1, 1e18);
-                if (hs == -1 && !compressed) {
-                    const std::uint64_t s = detail::fileSize(files[0]);
-                    offset = s >= expected ? s - expected : 0;
-                } else if (hs > 0) offset = std::uint64_t(hs);
-            }
-        }
-        // A missing or unreadable data file is reported against the header that names it.
-        for (const std::string& file : files) {
-            if (file == path) continue;
-            try {
-                detail::fileSize(file);
-            } catch (const Error& e) {
-                throw Error(path, "ElementDataFile " + file + (e.what() + e.file().size()));
-            }
-        }
+        const MetaData d = locateData(h, l, in);
         if (payload) {
             *payload = std::nullopt;
-            if (!compressed && files.size() == 1 && ndims <= 3 && channels == 1)
-                *payload = detail::RawPayload{files[0], offset, type, msb ? Endian::Big : Endian::Little};
+            if (!l.compressed && d.files.size() == 1 && l.ndims <= 3 && l.channels == 1)
+                *payload = detail::RawPayload{d.files[0], d.offset, l.type, l.msb ? Endian::Big : Endian::Little};
         }
-        const std::uint64_t perFile = expected / files.size();
-        for (std::size_t f = 0; !payload && f < files.size(); ++f) {
-            const std::string& file = files[f];
-            const std::uint64_t fsize = detail::fileSize(file);
-            const std::uint64_t want = files.size() == 1 ? expected : perFile;
-            if (compressed) {
-                std::uint64_t packedLen = fsize;
-                if (kv.count("CompressedDataSize") && files.size() == 1) {
-                    const double cs = numbers(path, "CompressedDataSize", kv["CompressedDataSize"], 1)[0];
-                    const std::uint64_t avail = fsize > offset ? fsize - offset : 0;
-                    if (!(cs > 0) || cs > double(avail))
-                        throw Error(path, "CompressedDataSize = " + kv["CompressedDataSize"] + " but the file holds "
-                                              + std::to_string(avail) + " bytes after the header: expected a size in [1, "
-                                              + std::to_string(avail) + "] (the file is truncated or the header is wrong)");
-                    packedLen = std::uint64_t(cs);
-                }
-                std::string packed = readBytes(file, offset, packedLen);
-                bytes += inflateAll(file, packed, want);
-            } else {
-                if (fsize < offset + want)
-                    throw Error(file, "holds " + std::to_string(fsize > offset ? fsize - offset : 0) + " data bytes, expected "
-                                          + std::to_string(want) + " (DimSize " + sizes + ", " + kv["ElementType"]
-                                          + "): the file is truncated or the header is wrong");
-                bytes += readBytes(file, offset, want);
-            }
-        }
-        if (!payload && bytes.size() < expected)
-            throw Error(path, "the data files hold " + std::to_string(bytes.size()) + " bytes, expected "
-                                  + std::to_string(expected));
+        if (!payload) bytes = readData(h, l, d); // a payload query reads no data
     } catch (...) {
         finish();
         throw;
@@ -304,44 +398,21 @@ DenseVolume readMetaImageImpl(const std::string& path, const VolumeSelect& sel,
     DenseVolume vol;
     vol.sourceFile = path;
     vol.sourceFormat = "metaimage";
-    vol.sourceType = scalarTypeName(type);
-    vol.dims = {{std::size_t(n[0]), std::size_t(n[1]), std::size_t(n[2])}};
+    vol.sourceType = scalarTypeName(l.type);
+    vol.dims = {{std::size_t(l.n[0]), std::size_t(l.n[1]), std::size_t(l.n[2])}};
     if (!payload) {
         vol.values.resize(vol.size());
-        const unsigned char* src = reinterpret_cast<const unsigned char*>(bytes.data()) + frame * vol.size() * channels * esize;
-        const Endian endian = msb ? Endian::Big : Endian::Little;
-        if (channels == 1) {
-            detail::decodeBuffer(path, src, vol.size(), type, endian, vol.values.data());
+        const unsigned char* src =
+            reinterpret_cast<const unsigned char*>(bytes.data()) + l.frame * vol.size() * l.channels * l.esize;
+        const Endian endian = l.msb ? Endian::Big : Endian::Little;
+        if (l.channels == 1) {
+            detail::decodeBuffer(path, src, vol.size(), l.type, endian, vol.values.data());
         } else {
             for (std::size_t v = 0; v < vol.size(); ++v)
-                detail::decodeBuffer(path, src + (v * channels + channel) * esize, 1, type, endian, &vol.values[v]);
+                detail::decodeBuffer(path, src + (v * l.channels + l.channel) * l.esize, 1, l.type, endian, &vol.values[v]);
         }
     }
-
-    VolumeGeometry& g = vol.geometry;
-    const std::size_t nd = std::size_t(std::min(ndims, 3));
-    std::string spacingKey = kv.count("ElementSpacing") ? "ElementSpacing" : kv.count("ElementSize") ? "ElementSize" : "";
-    if (!spacingKey.empty()) {
-        const std::vector<double> s = numbers(path, spacingKey, kv[spacingKey], std::size_t(ndims));
-        for (std::size_t a = 0; a < nd; ++a) {
-            if (!(s[a] > 0)) throw Error(path, spacingKey + " = " + kv[spacingKey] + ": expected values > 0");
-            g.spacing[a] = s[a];
-        }
-    }
-    for (const char* key : {"Offset", "Position", "Origin"})
-        if (kv.count(key)) {
-            const std::vector<double> o = numbers(path, key, kv[key], std::size_t(ndims));
-            for (std::size_t a = 0; a < nd; ++a) g.origin[a] = o[a];
-            break;
-        }
-    for (const char* key : {"TransformMatrix", "Rotation", "Orientation"})
-        if (kv.count(key)) {
-            const std::vector<double> m = numbers(path, key, kv[key], std::size_t(ndims * ndims));
-            // MetaIO (as ITK reads it): the values list the direction of index axis 0, then axis 1, ...
-            for (std::size_t c = 0; c < nd; ++c)
-                for (std::size_t r = 0; r < nd; ++r) g.direction(r, c) = m[c * std::size_t(ndims) + r];
-            break;
-        }
+    geometryFrom(h, l.ndims, vol.geometry);
     vol.space = "LPS"; // ITK / MetaIO physical space
     vol.units = "mm";
     return vol;
