@@ -178,6 +178,171 @@ void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uin
         fail(std::to_string(need) + " bytes of voxels cannot come from so little gzip data (deflate expands at most 1032:1)");
 }
 
+/// Which axes of the array are spatial, which one (at most) holds frames or channels.
+struct NrrdAxes {
+    std::vector<unsigned> spatial, extra;
+    std::string sizes; ///< "n0 x n1 x ..." for messages
+};
+
+/// Checks the header's dimension, type and sizes before teem allocates; returns the type name.
+std::string checkNrrdHeader(const std::string& path, const Nrrd& nrrd, const NrrdIoState& nio, NrrdAxes& axes)
+{
+    const unsigned dim = nrrd.dim;
+    if (dim < 2 || dim > 4)
+        throw Error(path, "NRRD dimension " + std::to_string(dim) + " is not supported: expected a 2-D, 3-D or 4-D array");
+    const std::string tname = typeName(nrrd.type);
+    if (tname.empty())
+        throw Error(path, std::string("NRRD type '") + airEnumStr(nrrdType, nrrd.type)
+                              + "' is not supported: expected an integer or floating-point scalar type");
+    std::uint64_t total = 1;
+    for (unsigned a = 0; a < dim; ++a) {
+        const std::uint64_t n = nrrd.axis[a].size;
+        if (n == 0) throw Error(path, "NRRD axis " + std::to_string(a) + " has size 0: expected sizes > 0");
+        if (total > (std::uint64_t(1) << 62) / n) throw Error(path, "NRRD sizes overflow 64 bits: the header is corrupt");
+        total *= n;
+        axes.sizes += (a ? " x " : "") + std::to_string(n);
+    }
+    checkVolumeFitsMemory(path, total, axes.sizes);
+    checkNrrdDataSize(path, nio, total, scalarTypeSize(parseScalarType(tname)), axes.sizes);
+    return tname;
+}
+
+/// Sorts the axes into spatial ones and one extra (frame or channel) axis.
+void classifyAxes(const std::string& path, const Nrrd& nrrd, NrrdAxes& axes)
+{
+    const unsigned dim = nrrd.dim, sdim = nrrd.spaceDim;
+    for (unsigned a = 0; a < dim; ++a) {
+        bool isSpace;
+        if (sdim > 0) isSpace = nrrdSpaceVecExists(sdim, nrrd.axis[a].spaceDirection);
+        else isSpace = dim < 4 || !(nrrd.axis[a].kind != nrrdKindUnknown && nrrd.axis[a].kind != nrrdKindDomain
+                                    && nrrd.axis[a].kind != nrrdKindSpace);
+        (isSpace ? axes.spatial : axes.extra).push_back(a);
+    }
+    if (dim == 4 && axes.extra.empty()) axes.extra.push_back(3), axes.spatial.pop_back();
+    if (axes.spatial.size() + (dim == 2 ? 1 : 0) != 3 || axes.extra.size() > 1)
+        throw Error(path, "NRRD with " + std::to_string(axes.spatial.size()) + " spatial axes (sizes " + axes.sizes
+                              + "): expected 3 spatial axes and at most one frame or channel axis");
+    if (sdim != 0 && sdim != 3 && !(sdim == 2 && axes.spatial.size() == 2))
+        throw Error(path, "NRRD space dimension " + std::to_string(sdim)
+                              + " is not supported: expected a 3-D space (or a 2-D space for a 2-D image)");
+}
+
+/// The index along the extra axis that @a sel picks (0 without one).
+std::uint64_t pickAlongExtra(const std::string& path, const Nrrd& nrrd, const NrrdAxes& axes, const VolumeSelect& sel)
+{
+    if (axes.extra.empty()) {
+        if (sel.frame || sel.channel)
+            throw Error(path, "is a 3-D volume (sizes " + axes.sizes + "): --frame and --channel apply to 4-D inputs only");
+        return 0;
+    }
+    const auto& ax = nrrd.axis[axes.extra[0]];
+    const bool time = isTimeKind(ax.kind);
+    const char* what = time ? "frame" : "channel";
+    const std::optional<std::uint64_t> chosen = sel.frame ? sel.frame : sel.channel;
+    if (!chosen)
+        throw Error(path, "is 4-D: axis " + std::to_string(axes.extra[0]) + " (kind '" + airEnumStr(nrrdKind, ax.kind)
+                              + "') holds " + std::to_string(ax.size) + " " + what + "s (sizes " + axes.sizes
+                              + "): expected --" + what + " N to pick one, 0 <= N < " + std::to_string(ax.size));
+    if (sel.frame && sel.channel) throw Error(path, "has one extra axis: expected only one of --frame and --channel");
+    if (*chosen >= ax.size)
+        throw Error(path, std::string(what) + " " + std::to_string(*chosen) + " is out of range: expected 0 <= N < "
+                              + std::to_string(ax.size));
+    return *chosen;
+}
+
+/// Loads the data and copies the picked 3-D part into @a vol (x fastest).
+void loadNrrdValues(const std::string& path, const NrrdAxes& axes, std::uint64_t pick, DenseVolume& vol,
+                    openvdb::util::NullInterrupter* interrupter)
+{
+    if (interrupter) interrupter->start(("reading " + path).c_str());
+    std::unique_ptr<Nrrd, NrrdDeleter> data(nrrdNew());
+    if (nrrdLoad(data.get(), path.c_str(), nullptr)) {
+        if (interrupter) interrupter->end();
+        throw Error(path, "cannot read the NRRD data: " + biffText());
+    }
+    if (interrupter) interrupter->end();
+
+    const unsigned dim = data->dim;
+    std::array<std::uint64_t, 3> n{{1, 1, 1}}, stride{{0, 0, 0}};
+    std::vector<std::uint64_t> axisStride(dim);
+    std::uint64_t s = 1;
+    for (unsigned a = 0; a < dim; ++a) axisStride[a] = s, s *= data->axis[a].size;
+    for (std::size_t c = 0; c < axes.spatial.size(); ++c)
+        n[c] = data->axis[axes.spatial[c]].size, stride[c] = axisStride[axes.spatial[c]];
+    const std::uint64_t base = axes.extra.empty() ? 0 : pick * axisStride[axes.extra[0]];
+    for (int c = 0; c < 3; ++c) vol.dims[c] = std::size_t(n[c]);
+    vol.values.resize(vol.size());
+
+    double (*lookup)(const void*, size_t) = nrrdDLookup[data->type];
+    const void* ptr = data->data;
+    const bool isF64 = data->type == nrrdTypeDouble;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vol.dims[2]), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k)
+            for (std::size_t j = 0; j < vol.dims[1]; ++j)
+                for (std::size_t i = 0; i < vol.dims[0]; ++i) {
+                    const double v = lookup(ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
+                    vol.at(i, j, k) = (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
+                }
+    });
+}
+
+/// A 2-D image in a 2-D space: the plane z = 0, unit normal +z.
+void planeGeometry(const std::string& path, const Nrrd& hdr, const NrrdAxes& axes, DenseVolume& vol)
+{
+    VolumeGeometry& g = vol.geometry;
+    for (std::size_t c = 0; c < 2; ++c) {
+        const double* d = hdr.axis[axes.spatial[c]].spaceDirection;
+        const double len = std::hypot(d[0], d[1]);
+        if (!std::isfinite(len) || len == 0.0)
+            throw Error(path, "NRRD space direction of axis " + std::to_string(axes.spatial[c]) + " is zero or not finite");
+        g.spacing[c] = len;
+        for (int r = 0; r < 2; ++r) g.direction(r, int(c)) = d[r] / len;
+        g.direction(2, int(c)) = 0.0;
+    }
+    for (int r = 0; r < 2; ++r) g.origin[r] = std::isfinite(hdr.spaceOrigin[r]) ? hdr.spaceOrigin[r] : 0.0;
+    if (hdr.spaceUnits[0] && hdr.spaceUnits[0][0]) vol.units = hdr.spaceUnits[0];
+}
+
+/// A 3-D space: the axes' space directions (a 2-D image gets a unit normal to its slice).
+void spaceGeometry(const std::string& path, const Nrrd& hdr, const NrrdAxes& axes, DenseVolume& vol)
+{
+    VolumeGeometry& g = vol.geometry;
+    for (std::size_t c = 0; c < 3; ++c) {
+        if (c >= axes.spatial.size()) {
+            openvdb::Vec3d a(g.direction(0, 0), g.direction(1, 0), g.direction(2, 0));
+            openvdb::Vec3d b(g.direction(0, 1), g.direction(1, 1), g.direction(2, 1));
+            openvdb::Vec3d nrm = a.cross(b);
+            nrm.normalize();
+            for (int r = 0; r < 3; ++r) g.direction(r, 2) = nrm[r];
+            g.spacing[2] = 1.0;
+            continue;
+        }
+        const double* d = hdr.axis[axes.spatial[c]].spaceDirection;
+        const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        if (!(len > 0.0) || !std::isfinite(len))
+            throw Error(path, "NRRD space direction of axis " + std::to_string(axes.spatial[c])
+                                  + " is zero or not finite: expected a non-zero vector");
+        g.spacing[c] = len;
+        for (int r = 0; r < 3; ++r) g.direction(r, c) = d[r] / len;
+    }
+    for (int r = 0; r < 3; ++r) g.origin[r] = std::isfinite(hdr.spaceOrigin[r]) ? hdr.spaceOrigin[r] : 0.0;
+    vol.space = spaceName(hdr.space);
+    if (hdr.spaceUnits[0] && hdr.spaceUnits[0][0]) vol.units = hdr.spaceUnits[0];
+}
+
+/// No space: per-axis spacing and min.
+void axisGeometry(const Nrrd& hdr, const NrrdAxes& axes, DenseVolume& vol)
+{
+    VolumeGeometry& g = vol.geometry;
+    for (std::size_t c = 0; c < axes.spatial.size(); ++c) {
+        const auto& ax = hdr.axis[axes.spatial[c]];
+        g.spacing[c] = std::isfinite(ax.spacing) && ax.spacing != 0.0 ? std::abs(ax.spacing) : 1.0;
+        if (std::isfinite(ax.spacing) && ax.spacing < 0.0) g.direction(c, c) = -1.0;
+        g.origin[c] = std::isfinite(ax.min) ? ax.min : 0.0;
+        if (ax.units && ax.units[0]) vol.units = ax.units;
+    }
+}
+
 DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
                          std::optional<detail::RawPayload>* payload)
 {
@@ -189,63 +354,10 @@ DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openv
     nrrdIoStateSet(nio.get(), nrrdIoStateSkipData, AIR_TRUE);
     if (nrrdLoad(nrrd.get(), path.c_str(), nio.get()))
         throw Error(path, "cannot read the NRRD header: " + biffText());
-    const unsigned dim = nrrd->dim;
-    if (dim < 2 || dim > 4)
-        throw Error(path, "NRRD dimension " + std::to_string(dim) + " is not supported: expected a 2-D, 3-D or 4-D array");
-    const std::string tname = typeName(nrrd->type);
-    if (tname.empty())
-        throw Error(path, std::string("NRRD type '") + airEnumStr(nrrdType, nrrd->type)
-                              + "' is not supported: expected an integer or floating-point scalar type");
-    std::uint64_t total = 1;
-    std::string sizes;
-    for (unsigned a = 0; a < dim; ++a) {
-        const std::uint64_t n = nrrd->axis[a].size;
-        if (n == 0) throw Error(path, "NRRD axis " + std::to_string(a) + " has size 0: expected sizes > 0");
-        if (total > (std::uint64_t(1) << 62) / n) throw Error(path, "NRRD sizes overflow 64 bits: the header is corrupt");
-        total *= n;
-        sizes += (a ? " x " : "") + std::to_string(n);
-    }
-    checkVolumeFitsMemory(path, total, sizes);
-    checkNrrdDataSize(path, *nio, total, scalarTypeSize(parseScalarType(tname)), sizes);
-
-    // Which axes are spatial.
-    const unsigned sdim = nrrd->spaceDim;
-    std::vector<unsigned> spatial, extra;
-    for (unsigned a = 0; a < dim; ++a) {
-        bool isSpace;
-        if (sdim > 0) isSpace = nrrdSpaceVecExists(sdim, nrrd->axis[a].spaceDirection);
-        else isSpace = dim < 4 || !(nrrd->axis[a].kind != nrrdKindUnknown && nrrd->axis[a].kind != nrrdKindDomain
-                                    && nrrd->axis[a].kind != nrrdKindSpace);
-        (isSpace ? spatial : extra).push_back(a);
-    }
-    if (dim == 4 && extra.empty()) extra.push_back(3), spatial.pop_back();
-    if (spatial.size() + (dim == 2 ? 1 : 0) != 3 || extra.size() > 1)
-        throw Error(path, "NRRD with " + std::to_string(spatial.size()) + " spatial axes (sizes " + sizes
-                              + "): expected 3 spatial axes and at most one frame or channel axis");
-    if (sdim != 0 && sdim != 3 && !(sdim == 2 && spatial.size() == 2))
-        throw Error(path, "NRRD space dimension " + std::to_string(sdim)
-                              + " is not supported: expected a 3-D space (or a 2-D space for a 2-D image)");
-
-    std::uint64_t pick = 0;
-    if (!extra.empty()) {
-        const auto& ax = nrrd->axis[extra[0]];
-        const bool time = isTimeKind(ax.kind);
-        const char* what = time ? "frame" : "channel";
-        const std::optional<std::uint64_t> chosen = sel.frame ? sel.frame : sel.channel;
-        if (!chosen)
-            throw Error(path, "is 4-D: axis " + std::to_string(extra[0]) + " (kind '" + airEnumStr(nrrdKind, ax.kind)
-                                  + "') holds " + std::to_string(ax.size) + " " + what
-                                  + "s (sizes " + sizes + "): expected --" + what + " N to pick one, 0 <= N < "
-                                  + std::to_string(ax.size));
-        if (sel.frame && sel.channel)
-            throw Error(path, "has one extra axis: expected only one of --frame and --channel");
-        if (*chosen >= ax.size)
-            throw Error(path, std::string(what) + " " + std::to_string(*chosen) + " is out of range: expected 0 <= N < "
-                                  + std::to_string(ax.size));
-        pick = *chosen;
-    } else if (sel.frame || sel.channel) {
-        throw Error(path, "is a 3-D volume (sizes " + sizes + "): --frame and --channel apply to 4-D inputs only");
-    }
+    NrrdAxes axes;
+    const std::string tname = checkNrrdHeader(path, *nrrd, *nio, axes);
+    classifyAxes(path, *nrrd, axes);
+    const std::uint64_t pick = pickAlongExtra(path, *nrrd, axes, sel);
 
     DenseVolume vol;
     vol.sourceFile = path;
@@ -254,88 +366,19 @@ DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openv
     const Nrrd* hdr = nrrd.get();
     if (payload) {
         *payload = std::nullopt;
-        bool inOrder = extra.empty();
-        for (std::size_t c = 0; c < spatial.size(); ++c) inOrder = inOrder && spatial[c] == c;
+        bool inOrder = axes.extra.empty();
+        for (std::size_t c = 0; c < axes.spatial.size(); ++c) inOrder = inOrder && axes.spatial[c] == c;
         if (inOrder) *payload = rawPayload(path, *hdr, *nio, tname);
-        for (std::size_t c = 0; c < spatial.size(); ++c) vol.dims[c] = std::size_t(hdr->axis[spatial[c]].size);
-        for (std::size_t c = spatial.size(); c < 3; ++c) vol.dims[c] = 1;
+        for (std::size_t c = 0; c < axes.spatial.size(); ++c) vol.dims[c] = std::size_t(hdr->axis[axes.spatial[c]].size);
+        for (std::size_t c = axes.spatial.size(); c < 3; ++c) vol.dims[c] = 1;
     } else {
-        // Now the data.
-        if (interrupter) interrupter->start(("reading " + path).c_str());
-        std::unique_ptr<Nrrd, NrrdDeleter> data(nrrdNew());
-        if (nrrdLoad(data.get(), path.c_str(), nullptr)) {
-            if (interrupter) interrupter->end();
-            throw Error(path, "cannot read the NRRD data: " + biffText());
-        }
-        if (interrupter) interrupter->end();
-
-        std::array<std::uint64_t, 3> n{{1, 1, 1}}, stride{{0, 0, 0}};
-        std::vector<std::uint64_t> axisStride(dim);
-        std::uint64_t s = 1;
-        for (unsigned a = 0; a < dim; ++a) axisStride[a] = s, s *= data->axis[a].size;
-        for (std::size_t c = 0; c < spatial.size(); ++c) n[c] = data->axis[spatial[c]].size, stride[c] = axisStride[spatial[c]];
-        const std::uint64_t base = extra.empty() ? 0 : pick * axisStride[extra[0]];
-        for (int c = 0; c < 3; ++c) vol.dims[c] = std::size_t(n[c]);
-        vol.values.resize(vol.size());
-
-        double (*lookup)(const void*, size_t) = nrrdDLookup[data->type];
-        const void* ptr = data->data;
-        const bool isF64 = data->type == nrrdTypeDouble;
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vol.dims[2]), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t k = r.begin(); k != r.end(); ++k)
-                for (std::size_t j = 0; j < vol.dims[1]; ++j)
-                    for (std::size_t i = 0; i < vol.dims[0]; ++i) {
-                        const double v = lookup(ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
-                        vol.at(i, j, k) = (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
-                    }
-        });
+        loadNrrdValues(path, axes, pick, vol, interrupter);
     }
 
     // Geometry: world = origin + sum_c dir_c * index_c.
-    VolumeGeometry& g = vol.geometry;
-    if (sdim == 2) { // 2-D image in a 2-D space: the plane z = 0, unit normal +z
-        for (std::size_t c = 0; c < 2; ++c) {
-            const double* d = hdr->axis[spatial[c]].spaceDirection;
-            const double len = std::hypot(d[0], d[1]);
-            if (!std::isfinite(len) || len == 0.0)
-                throw Error(path, "NRRD space direction of axis " + std::to_string(spatial[c]) + " is zero or not finite");
-            g.spacing[c] = len;
-            for (int r = 0; r < 2; ++r) g.direction(r, int(c)) = d[r] / len;
-            g.direction(2, int(c)) = 0.0;
-        }
-        for (int r = 0; r < 2; ++r) g.origin[r] = std::isfinite(hdr->spaceOrigin[r]) ? hdr->spaceOrigin[r] : 0.0;
-        if (hdr->spaceUnits[0] && hdr->spaceUnits[0][0]) vol.units = hdr->spaceUnits[0];
-    } else if (sdim == 3) {
-        for (std::size_t c = 0; c < 3; ++c) {
-            if (c >= spatial.size()) { // 2-D image: a unit normal to the slice
-                openvdb::Vec3d a(g.direction(0, 0), g.direction(1, 0), g.direction(2, 0));
-                openvdb::Vec3d b(g.direction(0, 1), g.direction(1, 1), g.direction(2, 1));
-                openvdb::Vec3d nrm = a.cross(b);
-                nrm.normalize();
-                for (int r = 0; r < 3; ++r) g.direction(r, 2) = nrm[r];
-                g.spacing[2] = 1.0;
-                continue;
-            }
-            const double* d = hdr->axis[spatial[c]].spaceDirection;
-            const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-            if (!(len > 0.0) || !std::isfinite(len))
-                throw Error(path, "NRRD space direction of axis " + std::to_string(spatial[c])
-                                      + " is zero or not finite: expected a non-zero vector");
-            g.spacing[c] = len;
-            for (int r = 0; r < 3; ++r) g.direction(r, c) = d[r] / len;
-        }
-        for (int r = 0; r < 3; ++r) g.origin[r] = std::isfinite(hdr->spaceOrigin[r]) ? hdr->spaceOrigin[r] : 0.0;
-        vol.space = spaceName(hdr->space);
-        if (hdr->spaceUnits[0] && hdr->spaceUnits[0][0]) vol.units = hdr->spaceUnits[0];
-    } else {
-        for (std::size_t c = 0; c < spatial.size(); ++c) {
-            const auto& ax = hdr->axis[spatial[c]];
-            g.spacing[c] = std::isfinite(ax.spacing) && ax.spacing != 0.0 ? std::abs(ax.spacing) : 1.0;
-            if (std::isfinite(ax.spacing) && ax.spacing < 0.0) g.direction(c, c) = -1.0;
-            g.origin[c] = std::isfinite(ax.min) ? ax.min : 0.0;
-            if (ax.units && ax.units[0]) vol.units = ax.units;
-        }
-    }
+    if (hdr->spaceDim == 2) planeGeometry(path, *hdr, axes, vol);
+    else if (hdr->spaceDim == 3) spaceGeometry(path, *hdr, axes, vol);
+    else axisGeometry(*hdr, axes, vol);
     return vol;
 }
 
