@@ -207,6 +207,107 @@ std::string checkHeader(const std::string& path, std::array<std::int16_t, 3>& or
     return "analyze";
 }
 
+/// The array's dims (1-based as NIfTI's dim[]), checked; returns the "a x b x ..." text.
+std::string checkedDims(const std::string& path, const nifti_image& nim, std::int64_t (&d)[8])
+{
+    const int ndim = int(nim.dim[0]);
+    std::string sizes;
+    std::uint64_t total = 1;
+    for (int a = 1; a <= ndim && a <= 7; ++a) {
+        d[a] = nim.dim[a] < 1 ? 1 : nim.dim[a];
+        if (total > (std::uint64_t(1) << 62) / std::uint64_t(d[a]))
+            throw Error(path, "NIfTI dims overflow 64 bits: the header is corrupt");
+        total *= std::uint64_t(d[a]);
+        sizes += (a > 1 ? " x " : "") + std::to_string(d[a]);
+    }
+    checkVolumeFitsMemory(path, total, sizes);
+    for (int a = 6; a <= 7; ++a)
+        if (d[a] > 1) throw Error(path, "NIfTI dims " + sizes + ": dimensions 6 and 7 are not supported");
+    return sizes;
+}
+
+/// The index of the 3-D volume @a sel picks among the frames (dim 4) and channels (dim 5).
+std::uint64_t pickVolume(const std::string& path, const std::int64_t (&d)[8], const std::string& sizes,
+                         const VolumeSelect& sel)
+{
+    const std::uint64_t nt = std::uint64_t(d[4]), nu = std::uint64_t(d[5]);
+    if (nt > 1 && !sel.frame)
+        throw Error(path, "is 4-D: dimension 4 (time) holds " + std::to_string(nt) + " frames (dims " + sizes
+                              + "): expected --frame N to pick one, 0 <= N < " + std::to_string(nt));
+    if (nu > 1 && !sel.channel)
+        throw Error(path, "is 5-D: dimension 5 holds " + std::to_string(nu) + " channels (dims " + sizes
+                              + "): expected --channel N to pick one, 0 <= N < " + std::to_string(nu));
+    if (sel.frame && *sel.frame >= nt)
+        throw Error(path, "frame " + std::to_string(*sel.frame) + " is out of range: the file has " + std::to_string(nt)
+                              + " frame(s), expected 0 <= N < " + std::to_string(nt));
+    if (sel.channel && *sel.channel >= nu)
+        throw Error(path, "channel " + std::to_string(*sel.channel) + " is out of range: the file has "
+                              + std::to_string(nu) + " channel(s), expected 0 <= N < " + std::to_string(nu));
+    return sel.frame.value_or(0) + nt * sel.channel.value_or(0);
+}
+
+/// Reads the bytes of volume @a pick with znzlib (.gz inflated as read). Read here rather than by
+/// nifti_image_load, which replaces NaN and Inf floats by 0 and so would hide them from the
+/// non-finite policy.
+std::vector<unsigned char> readVolumeBytes(const std::string& path, const nifti_image& nim, std::uint64_t pick,
+                                           std::uint64_t bytes)
+{
+    const std::string iname = nim.iname ? std::string(nim.iname) : path;
+    std::vector<unsigned char> raw(bytes);
+    znzFile f = znzopen(iname.c_str(), "rb", nifti_is_gzfile(iname.c_str()));
+    if (znz_isnull(f)) throw Error(iname, "cannot open the NIfTI image data for reading");
+    const std::uint64_t start = std::uint64_t(std::max<std::int64_t>(0, nim.iname_offset)) + pick * bytes;
+    const bool seeked = znzseek(f, long(start), SEEK_SET) >= 0;
+    std::uint64_t got = 0;
+    while (seeked && got < bytes) {
+        const std::size_t chunk = std::size_t(std::min<std::uint64_t>(bytes - got, std::uint64_t(1) << 26));
+        const std::size_t n = znzread(raw.data() + got, 1, chunk, f);
+        if (n == 0) break;
+        got += n;
+    }
+    znzclose(f);
+    if (got != bytes)
+        throw Error(iname, "cannot read the NIfTI data: the file is truncated or its data is unreadable (expected "
+                               + std::to_string(bytes) + " bytes of voxels from byte " + std::to_string(start)
+                               + ", read " + std::to_string(got) + ")");
+    return raw;
+}
+
+/// The index-to-world affine: sform if set, else qform, else pixdim (NIfTI-1 method 1); world is
+/// RAS. Analyze 7.5 (no NIfTI magic) is placed as nibabel and SPM place it: x flipped
+/// (radiological storage), voxel spacing pixdim, and the voxel at the SPM originator (1-based) at
+/// world 0 when that field is set and lies within (-dim, 2 dim) on every axis, else the volume's
+/// centre.
+nifti_dmat44 indexToWorld(const nifti_image& nim, bool analyze, const std::array<std::int16_t, 3>& originator,
+                          const std::int64_t (&d)[8])
+{
+    nifti_dmat44 m;
+    std::memset(&m, 0, sizeof(m));
+    if (analyze) {
+        const double zoom[3] = {nim.dx > 0 ? nim.dx : 1.0, nim.dy > 0 ? nim.dy : 1.0, nim.dz > 0 ? nim.dz : 1.0};
+        bool useOrigin = originator[0] != 0 || originator[1] != 0 || originator[2] != 0;
+        for (int a = 0; a < 3; ++a)
+            useOrigin = useOrigin && originator[std::size_t(a)] > -d[a + 1] && originator[std::size_t(a)] < 2 * d[a + 1];
+        for (int a = 0; a < 3; ++a) {
+            const double z = a == 0 ? -zoom[a] : zoom[a];
+            const double o = useOrigin ? double(originator[std::size_t(a)]) - 1.0 : (double(d[a + 1]) - 1.0) / 2.0;
+            m.m[a][a] = z;
+            m.m[a][3] = -o * z;
+        }
+        m.m[3][3] = 1.0;
+    } else if (nim.sform_code > 0) {
+        m = nim.sto_xyz;
+    } else if (nim.qform_code > 0) {
+        m = nim.qto_xyz;
+    } else {
+        m.m[0][0] = nim.dx > 0 ? nim.dx : 1.0;
+        m.m[1][1] = nim.dy > 0 ? nim.dy : 1.0;
+        m.m[2][2] = nim.dz > 0 ? nim.dz : 1.0;
+        m.m[3][3] = 1.0;
+    }
+    return m;
+}
+
 } // namespace
 
 DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
@@ -223,45 +324,16 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
             throw Error(path, withDetail("cannot read the NIfTI header: not a NIfTI-1/NIfTI-2 file, or a corrupt header",
                                          capture.text()));
     }
-    const int ndim = int(nim->dim[0]);
     ScalarType type;
     std::string tname;
     if (!niftiType(nim->datatype, type, tname))
         throw Error(path, std::string("NIfTI datatype '") + nifti_datatype_string(nim->datatype)
                               + "' is not supported: expected a scalar integer or float type");
     std::int64_t d[8] = {1, 1, 1, 1, 1, 1, 1, 1};
-    std::string sizes;
-    std::uint64_t total = 1;
-    for (int a = 1; a <= ndim && a <= 7; ++a) {
-        d[a] = nim->dim[a] < 1 ? 1 : nim->dim[a];
-        if (total > (std::uint64_t(1) << 62) / std::uint64_t(d[a]))
-            throw Error(path, "NIfTI dims overflow 64 bits: the header is corrupt");
-        total *= std::uint64_t(d[a]);
-        sizes += (a > 1 ? " x " : "") + std::to_string(d[a]);
-    }
-    checkVolumeFitsMemory(path, total, sizes);
-    for (int a = 6; a <= 7; ++a)
-        if (d[a] > 1) throw Error(path, "NIfTI dims " + sizes + ": dimensions 6 and 7 are not supported");
+    const std::string sizes = checkedDims(path, *nim, d);
+    const std::uint64_t pick = pickVolume(path, d, sizes, sel);
 
-    std::uint64_t pick = 0;
-    const std::uint64_t nt = std::uint64_t(d[4]), nu = std::uint64_t(d[5]);
-    if (nt > 1 && !sel.frame)
-        throw Error(path, "is 4-D: dimension 4 (time) holds " + std::to_string(nt) + " frames (dims " + sizes
-                              + "): expected --frame N to pick one, 0 <= N < " + std::to_string(nt));
-    if (nu > 1 && !sel.channel)
-        throw Error(path, "is 5-D: dimension 5 holds " + std::to_string(nu) + " channels (dims " + sizes
-                              + "): expected --channel N to pick one, 0 <= N < " + std::to_string(nu));
-    if (sel.frame && *sel.frame >= nt)
-        throw Error(path, "frame " + std::to_string(*sel.frame) + " is out of range: the file has " + std::to_string(nt)
-                              + " frame(s), expected 0 <= N < " + std::to_string(nt));
-    if (sel.channel && *sel.channel >= nu)
-        throw Error(path, "channel " + std::to_string(*sel.channel) + " is out of range: the file has "
-                              + std::to_string(nu) + " channel(s), expected 0 <= N < " + std::to_string(nu));
-    pick = sel.frame.value_or(0) + nt * sel.channel.value_or(0);
-
-    // Data: read here rather than by nifti_image_load, which replaces NaN and Inf floats by 0 and so would
-    // hide them from the non-finite policy. Only the chosen frame/channel is read; .gz data is inflated
-    // by znzlib as it is read.
+    // Only the chosen frame/channel is read.
     if (interrupter) interrupter->start(("reading " + path).c_str());
     struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
     DenseVolume vol;
@@ -269,28 +341,7 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
     vol.sourceFormat = version;
     vol.sourceType = tname;
     vol.dims = {{std::size_t(d[1]), std::size_t(d[2]), std::size_t(d[3])}};
-    const std::size_t esize = scalarTypeSize(type);
-    const std::uint64_t bytes = std::uint64_t(vol.size()) * esize;
-    const std::string iname = nim->iname ? std::string(nim->iname) : path;
-    std::vector<unsigned char> raw(bytes);
-    {
-        znzFile f = znzopen(iname.c_str(), "rb", nifti_is_gzfile(iname.c_str()));
-        if (znz_isnull(f)) throw Error(iname, "cannot open the NIfTI image data for reading");
-        const std::uint64_t start = std::uint64_t(std::max<std::int64_t>(0, nim->iname_offset)) + pick * bytes;
-        const bool seeked = znzseek(f, long(start), SEEK_SET) >= 0;
-        std::uint64_t got = 0;
-        while (seeked && got < bytes) {
-            const std::size_t chunk = std::size_t(std::min<std::uint64_t>(bytes - got, std::uint64_t(1) << 26));
-            const std::size_t n = znzread(raw.data() + got, 1, chunk, f);
-            if (n == 0) break;
-            got += n;
-        }
-        znzclose(f);
-        if (got != bytes)
-            throw Error(iname, "cannot read the NIfTI data: the file is truncated or its data is unreadable (expected "
-                                   + std::to_string(bytes) + " bytes of voxels from byte " + std::to_string(start)
-                                   + ", read " + std::to_string(got) + ")");
-    }
+    std::vector<unsigned char> raw = readVolumeBytes(path, *nim, pick, std::uint64_t(vol.size()) * scalarTypeSize(type));
     vol.values.resize(vol.size());
     const std::uint16_t one = 1;
     unsigned char little;
@@ -308,35 +359,8 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
         vol.rescaleIntercept = inter;
     }
 
-    // Geometry: sform if set, else qform, else pixdim (NIfTI-1 method 1). World is RAS.
-    // Analyze 7.5 (no NIfTI magic) is placed as nibabel and SPM place it: x flipped (radiological
-    // storage), voxel spacing pixdim, and the voxel at the SPM originator (1-based) at world 0 when that
-    // field is set and lies within (-dim, 2 dim) on every axis, else the volume's centre.
-    nifti_dmat44 m;
-    std::memset(&m, 0, sizeof(m));
     const bool analyze = version == "analyze";
-    if (analyze) {
-        const double zoom[3] = {nim->dx > 0 ? nim->dx : 1.0, nim->dy > 0 ? nim->dy : 1.0, nim->dz > 0 ? nim->dz : 1.0};
-        bool useOrigin = originator[0] != 0 || originator[1] != 0 || originator[2] != 0;
-        for (int a = 0; a < 3; ++a)
-            useOrigin = useOrigin && originator[std::size_t(a)] > -d[a + 1] && originator[std::size_t(a)] < 2 * d[a + 1];
-        for (int a = 0; a < 3; ++a) {
-            const double z = a == 0 ? -zoom[a] : zoom[a];
-            const double o = useOrigin ? double(originator[std::size_t(a)]) - 1.0 : (double(d[a + 1]) - 1.0) / 2.0;
-            m.m[a][a] = z;
-            m.m[a][3] = -o * z;
-        }
-        m.m[3][3] = 1.0;
-    } else if (nim->sform_code > 0) {
-        m = nim->sto_xyz;
-    } else if (nim->qform_code > 0) {
-        m = nim->qto_xyz;
-    } else {
-        m.m[0][0] = nim->dx > 0 ? nim->dx : 1.0;
-        m.m[1][1] = nim->dy > 0 ? nim->dy : 1.0;
-        m.m[2][2] = nim->dz > 0 ? nim->dz : 1.0;
-        m.m[3][3] = 1.0;
-    }
+    const nifti_dmat44 m = indexToWorld(*nim, analyze, originator, d);
     VolumeGeometry& g = vol.geometry;
     for (int c = 0; c < 3; ++c) {
         const double len = std::sqrt(m.m[0][c] * m.m[0][c] + m.m[1][c] * m.m[1][c] + m.m[2][c] * m.m[2][c]);
