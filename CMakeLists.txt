@@ -62,22 +62,23 @@ file(GLOB SPLINEVDB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 file(GLOB SPLINEVDB_BENCH_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/splinevdb/bench/*.h)
 list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_BENCH_SOURCES})
 list(REMOVE_ITEM SPLINEVDB_HEADERS ${SPLINEVDB_BENCH_HEADERS})
-# The OpenImageIO code lives in a plugin loaded on first use (src/plugin/ImagePlugin.h): OpenImageIO
-# links about 260 shared libraries, 0.34 s at every process start.
+# Heavy dependencies live in plugins loaded on first use (splinevdb_add_plugin below), so a
+# process pays only for the formats it touches:
+# - OpenImageIO (src/plugin/ImagePlugin.h) links about 260 shared libraries, 0.34 s at every start;
+# - GDCM (src/read/DicomPlugin.h), OpenSSL and its dictionaries cost about 30 ms at every start;
+# - libhdf5 (src/read/Hdf5Plugin.h) links libcurl, OpenSSL, Kerberos and LDAP.
 set(SPLINEVDB_IMAGE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/write/ImageWriterOiio.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/TiffStackReaderOiio.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/plugin/ImagePluginEntry.cpp)
-list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_IMAGE_SOURCES})
-# The GDCM code too (src/read/DicomPlugin.h): GDCM, OpenSSL and its dictionaries cost about
-# 30 ms at every process start.
 set(SPLINEVDB_DICOM_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomReaderGdcm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomHeaderGdcm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/read/DicomPluginEntry.cpp)
-list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_DICOM_SOURCES})
-list(REMOVE_ITEM SPLINEVDB_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5PluginEntry.cpp) # the HDF5 plugin (below)
+set(SPLINEVDB_HDF5_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5PluginEntry.cpp)
+list(REMOVE_ITEM SPLINEVDB_SOURCES ${SPLINEVDB_IMAGE_SOURCES} ${SPLINEVDB_DICOM_SOURCES} ${SPLINEVDB_HDF5_SOURCES})
 add_library(splinevdb ${SPLINEVDB_SOURCES} ${SPLINEVDB_HEADERS})
 add_library(splinevdb::splinevdb ALIAS splinevdb)
 target_include_directories(splinevdb PUBLIC
@@ -89,20 +90,35 @@ target_link_libraries(splinevdb
   PUBLIC OpenVDB::openvdb TBB::tbb
   PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
 get_target_property(SPLINEVDB_LIBRARY_TYPE splinevdb TYPE)
-if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
-  add_library(splinevdb_image MODULE ${SPLINEVDB_IMAGE_SOURCES})
-  set_target_properties(splinevdb_image PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_image
-    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
-  target_compile_options(splinevdb_image PRIVATE ${SPLINEVDB_WARNINGS})
-  target_include_directories(splinevdb_image PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_link_libraries(splinevdb_image PRIVATE splinevdb OpenImageIO::OpenImageIO)
-  # Whatever links the library gets the plugin built too.
-  add_custom_target(splinevdb_image_plugin ALL DEPENDS splinevdb_image)
-else()
-  target_sources(splinevdb PRIVATE ${SPLINEVDB_IMAGE_SOURCES})
-  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_IMAGE_BUILTIN)
-  target_link_libraries(splinevdb PRIVATE OpenImageIO::OpenImageIO)
-endif()
+# splinevdb_add_plugin(NAME BUILTIN_DEFINE D SOURCES ... [INCLUDES ...] [LIBRARIES ...]): a shared
+# library build makes the module libsplinevdb_NAME.so beside libsplinevdb.so (built with whatever
+# links the library, installed beside it, listed in the global property SPLINEVDB_PLUGIN_TARGETS
+# for the programs that load it); a static build compiles the sources into the library with D
+# defined.
+function(splinevdb_add_plugin name)
+  cmake_parse_arguments(P "" "BUILTIN_DEFINE" "SOURCES;INCLUDES;LIBRARIES" ${ARGN})
+  if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+    set(t splinevdb_${name})
+    add_library(${t} MODULE ${P_SOURCES})
+    set_target_properties(${t} PROPERTIES PREFIX "lib" OUTPUT_NAME ${t}
+      LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
+    target_compile_options(${t} PRIVATE ${SPLINEVDB_WARNINGS})
+    target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${P_INCLUDES})
+    target_link_libraries(${t} PRIVATE splinevdb ${P_LIBRARIES})
+    add_custom_target(${t}_plugin ALL DEPENDS ${t})
+    install(TARGETS ${t} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+    set_property(GLOBAL APPEND PROPERTY SPLINEVDB_PLUGIN_TARGETS ${t})
+  else()
+    target_sources(splinevdb PRIVATE ${P_SOURCES})
+    target_compile_definitions(splinevdb PRIVATE ${P_BUILTIN_DEFINE})
+    if(P_INCLUDES)
+      target_include_directories(splinevdb PRIVATE ${P_INCLUDES})
+    endif()
+    target_link_libraries(splinevdb PRIVATE ${P_LIBRARIES})
+  endif()
+endfunction()
+splinevdb_add_plugin(image BUILTIN_DEFINE SPLINEVDB_IMAGE_BUILTIN SOURCES ${SPLINEVDB_IMAGE_SOURCES}
+  LIBRARIES OpenImageIO::OpenImageIO)
 # Medical formats. Debian's teem and NIfTI CMake configs are broken: find the files directly.
 find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
 find_library(TEEM_LIBRARY teem REQUIRED)
@@ -119,44 +135,16 @@ target_link_libraries(splinevdb PRIVATE ${TEEM_LIBRARY} ${NIFTI2_LIBRARY} ${ZNZ_
 find_path(NANOVDB_INCLUDE_DIR nanovdb/util/OpenToNanoVDB.h REQUIRED)
 target_include_directories(splinevdb PRIVATE ${NANOVDB_INCLUDE_DIR})
 set(SPLINEVDB_GDCM_LIBRARIES ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})
-if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
-  add_library(splinevdb_dicom MODULE ${SPLINEVDB_DICOM_SOURCES})
-  set_target_properties(splinevdb_dicom PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_dicom
-    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
-  target_compile_options(splinevdb_dicom PRIVATE ${SPLINEVDB_WARNINGS})
-  target_include_directories(splinevdb_dicom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${GDCM_INCLUDE_DIR})
-  target_link_libraries(splinevdb_dicom PRIVATE splinevdb ${SPLINEVDB_GDCM_LIBRARIES})
-  add_custom_target(splinevdb_dicom_plugin ALL DEPENDS splinevdb_dicom)
-else()
-  target_sources(splinevdb PRIVATE ${SPLINEVDB_DICOM_SOURCES})
-  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_DICOM_BUILTIN)
-  target_include_directories(splinevdb PRIVATE ${GDCM_INCLUDE_DIR})
-  target_link_libraries(splinevdb PRIVATE ${SPLINEVDB_GDCM_LIBRARIES})
-endif()
+splinevdb_add_plugin(dicom BUILTIN_DEFINE SPLINEVDB_DICOM_BUILTIN SOURCES ${SPLINEVDB_DICOM_SOURCES}
+  INCLUDES ${GDCM_INCLUDE_DIR} LIBRARIES ${SPLINEVDB_GDCM_LIBRARIES})
 add_library(splinevdb_bench STATIC ${SPLINEVDB_BENCH_SOURCES} ${SPLINEVDB_BENCH_HEADERS})
 target_compile_options(splinevdb_bench PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb_bench PUBLIC splinevdb)
-# HDF5 too (src/read/Hdf5Plugin.h): libhdf5 links libcurl, OpenSSL, Kerberos and LDAP.
 # FindHDF5 needs the C language enabled: find Debian's serial HDF5 directly.
 find_path(HDF5_C_INCLUDE_DIR hdf5.h PATH_SUFFIXES hdf5/serial REQUIRED)
 find_library(HDF5_C_LIBRARY NAMES hdf5_serial hdf5 REQUIRED)
-set(SPLINEVDB_HDF5_SOURCES
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5ReaderHdf5.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/read/Hdf5PluginEntry.cpp)
-if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
-  add_library(splinevdb_hdf5 MODULE ${SPLINEVDB_HDF5_SOURCES})
-  set_target_properties(splinevdb_hdf5 PROPERTIES PREFIX "lib" OUTPUT_NAME splinevdb_hdf5
-    LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:splinevdb>)
-  target_compile_options(splinevdb_hdf5 PRIVATE ${SPLINEVDB_WARNINGS})
-  target_include_directories(splinevdb_hdf5 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIR})
-  target_link_libraries(splinevdb_hdf5 PRIVATE splinevdb ${HDF5_C_LIBRARY})
-  add_custom_target(splinevdb_hdf5_plugin ALL DEPENDS splinevdb_hdf5)
-else()
-  target_sources(splinevdb PRIVATE ${SPLINEVDB_HDF5_SOURCES})
-  target_compile_definitions(splinevdb PRIVATE SPLINEVDB_HDF5_BUILTIN)
-  target_include_directories(splinevdb PRIVATE ${HDF5_C_INCLUDE_DIR})
-  target_link_libraries(splinevdb PRIVATE ${HDF5_C_LIBRARY})
-endif()
+splinevdb_add_plugin(hdf5 BUILTIN_DEFINE SPLINEVDB_HDF5_BUILTIN SOURCES ${SPLINEVDB_HDF5_SOURCES}
+  INCLUDES ${HDF5_C_INCLUDE_DIR} LIBRARIES ${HDF5_C_LIBRARY})
 configure_file(tools/cmake/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/splinevdb/Version.h @ONLY)
 
 # ---------------------------------------------------------------- CLI
@@ -167,14 +155,9 @@ if(SPLINEVDB_CLI_SOURCES)
   target_compile_options(splinevdb_cli PRIVATE ${SPLINEVDB_WARNINGS})
   target_link_libraries(splinevdb_cli PRIVATE splinevdb splinevdb_bench CLI11::CLI11 glm::glm)
   target_link_options(splinevdb_cli PRIVATE -Wl,--as-needed)
-  if(TARGET splinevdb_dicom)
-    add_dependencies(splinevdb_cli splinevdb_dicom)
-  endif()
-  if(TARGET splinevdb_image)
-    add_dependencies(splinevdb_cli splinevdb_image)
-  endif()
-  if(TARGET splinevdb_hdf5)
-    add_dependencies(splinevdb_cli splinevdb_hdf5)
+  get_property(SPLINEVDB_PLUGIN_TARGETS GLOBAL PROPERTY SPLINEVDB_PLUGIN_TARGETS)
+  if(SPLINEVDB_PLUGIN_TARGETS)
+    add_dependencies(splinevdb_cli ${SPLINEVDB_PLUGIN_TARGETS})
   endif()
 else()
   message(WARNING "tools/cli/*.cpp not found: the splinevdb CLI is not built")
@@ -185,15 +168,6 @@ install(TARGETS splinevdb EXPORT splinevdbTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-if(TARGET splinevdb_dicom)
-  install(TARGETS splinevdb_dicom LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-endif()
-if(TARGET splinevdb_image)
-  install(TARGETS splinevdb_image LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-endif()
-if(TARGET splinevdb_hdf5)
-  install(TARGETS splinevdb_hdf5 LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-endif()
 if(TARGET splinevdb_cli)
   install(TARGETS splinevdb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   # `splinevdb bench` plots with it, looked for at bin/../share/splinevdb/ (tools/cli/BenchCommand.cpp).
