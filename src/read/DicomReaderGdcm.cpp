@@ -183,11 +183,9 @@ struct Decoded {
     bool hasPosition = false, hasSpacing = false;
 };
 
-/// Reads @a file (already checked as @a c) with gdcm::Reader and decodes its pixels with GDCM.
-Decoded decode(const std::string& file, const Checked& c)
+/// Orientation, position and pixel spacing of the header into @a d, checked.
+void sliceGeometry(const std::string& file, const Header& h, Decoded& d)
 {
-    const Header& h = c.h;
-    Decoded d;
     if (h.orientation.size() == 6) {
         d.row = openvdb::Vec3d(h.orientation[0], h.orientation[1], h.orientation[2]);
         d.col = openvdb::Vec3d(h.orientation[3], h.orientation[4], h.orientation[5]);
@@ -210,7 +208,13 @@ Decoded decode(const std::string& file, const Checked& c)
     } else if (!h.pixelSpacing.empty()) {
         throw Error(file, "PixelSpacing has " + std::to_string(h.pixelSpacing.size()) + " values: expected 2");
     }
+}
 
+/// The raw samples of @a file's frames (BitsAllocated/8 bytes each, in host order): native
+/// pixel data copied from the element, encapsulated pixel data decoded by GDCM.
+std::vector<char> pixelBytes(const std::string& file, const Checked& c)
+{
+    const Header& h = c.h;
     gdcmLog().str("");
     gdcm::Reader reader;
     reader.SetFileName(file.c_str());
@@ -232,8 +236,7 @@ Decoded decode(const std::string& file, const Checked& c)
                                          std::uint16_t(h.pixelRep)));
     img.SetPhotometricInterpretation(h.photometric == "MONOCHROME1" ? gdcm::PhotometricInterpretation::MONOCHROME1
                                                                     : gdcm::PhotometricInterpretation::MONOCHROME2);
-    const gdcm::TransferSyntax ts = reader.GetFile().GetHeader().GetDataSetTransferSyntax();
-    img.SetTransferSyntax(ts);
+    img.SetTransferSyntax(reader.GetFile().GetHeader().GetDataSetTransferSyntax());
     img.SetDataElement(ds.GetDataElement(pixelTag));
     const std::size_t n = std::size_t(h.rows) * h.columns * c.frames;
     const std::size_t bytes = h.bitsAllocated / 8;
@@ -267,14 +270,24 @@ Decoded decode(const std::string& file, const Checked& c)
                                   (why.empty() ? std::string() : ": GDCM: " + why));
         }
     }
-    // Samples are BitsStored-bit integers ending at HighBit; PixelRepresentation 1 is two's
-    // complement of that width, sign-extended here (a JPEG 2000 stream may be marked unsigned).
+    return buf;
+}
+
+/// Samples to values: BitsStored-bit integers ending at HighBit; PixelRepresentation 1 is two's
+/// complement of that width, sign-extended here (a JPEG 2000 stream may be marked unsigned); then
+/// the rescale (or dose grid scaling).
+void samplesToValues(const Header& h, const std::vector<char>& buf, std::vector<float>& values)
+{
+    const std::size_t bytes = h.bitsAllocated / 8;
+    const std::size_t n = buf.size() / bytes;
+    const unsigned stored = h.hasBitsStored ? h.bitsStored : h.bitsAllocated;
+    const unsigned high = h.hasHighBit ? h.highBit : stored - 1;
     const double slope = h.slope ? *h.slope : h.doseScaling ? *h.doseScaling : 1.0;
     const double inter = h.intercept ? *h.intercept : 0.0;
     const unsigned shift = high + 1 - stored;
     const std::uint64_t mask = stored >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << stored) - 1;
     const bool narrow = stored < 8 * bytes || shift > 0;
-    d.values.resize(n);
+    values.resize(n);
     for (std::size_t m = 0; m < n; ++m) {
         std::uint64_t u = 0;
         if (bytes == 1) u = std::uint8_t(buf[m]);
@@ -293,25 +306,34 @@ Decoded decode(const std::string& file, const Checked& c)
         } else {
             x = double(shift > 0 ? (u >> shift) & mask : u);
         }
-        d.values[m] = float(x * slope + inter);
+        values[m] = float(x * slope + inter);
     }
+}
+
+/// Reads @a file (already checked as @a c) with gdcm::Reader and decodes its pixels with GDCM.
+Decoded decode(const std::string& file, const Checked& c)
+{
+    Decoded d;
+    sliceGeometry(file, c.h, d);
+    samplesToValues(c.h, pixelBytes(file, c), d.values);
     return d;
 }
 
 std::string name(const std::string& file) { return fs::path(file).filename().string(); }
 
-/// Sorts and stacks the single-frame files of one series.
-DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& files,
-                        openvdb::util::NullInterrupter* interrupter)
+/// One decoded slice of a series and its position along the slice normal.
+struct Slice {
+    std::string file;
+    Decoded d;
+    double along = 0.0;
+};
+
+/// Decodes the single-frame files of one series, checking that they share size and spacing.
+/// @a nx, @a ny get the slices' size, @a typeName the sample type's name.
+std::vector<Slice> readSlices(const std::string& dir, const std::vector<std::string>& files, std::string& typeName,
+                              unsigned& nx, unsigned& ny, openvdb::util::NullInterrupter* interrupter)
 {
-    struct Slice {
-        std::string file;
-        Decoded d;
-        double along = 0.0;
-    };
     std::vector<Slice> slices;
-    unsigned nx = 0, ny = 0;
-    std::string typeName;
     for (const std::string& f : files) {
         if (interrupter && interrupter->wasInterrupted(int(100 * slices.size() / files.size())))
             throw Error(dir, "interrupted while reading");
@@ -343,12 +365,14 @@ DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& 
         }
         slices.push_back(std::move(s));
     }
+    return slices;
+}
 
-    // Sort along the normal; spacing from positions; check orientation, duplicates, gaps and gantry tilt.
+/// Sorts @a slices along @a normal; checks orientation, positions, duplicates, gaps and gantry
+/// tilt; returns the slice spacing.
+double orderSlices(const std::string& dir, std::vector<Slice>& slices, const openvdb::Vec3d& normal)
+{
     const openvdb::Vec3d row = slices[0].d.row, col = slices[0].d.col;
-    openvdb::Vec3d normal = row.cross(col);
-    if (!(normal.length() > 0.5)) throw Error(slices[0].file, "has no valid ImageOrientationPatient");
-    normal.normalize();
     for (Slice& s : slices) {
         if ((s.d.row - row).length() > 1e-4 || (s.d.col - col).length() > 1e-4)
             throw Error(s.file, "has a different ImageOrientationPatient from the rest of the series: expected one orientation");
@@ -357,34 +381,47 @@ DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& 
         s.along = s.d.pos.dot(normal);
     }
     std::stable_sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
-    double sz = 1.0;
-    if (slices.size() > 1) {
-        for (std::size_t n = 1; n < slices.size(); ++n)
-            if (slices[n].along - slices[n - 1].along < 1e-6) {
-                std::ostringstream m;
-                m << "is a duplicate slice: it and " << name(slices[n - 1].file) << " are both at " << slices[n].along
-                  << " mm along the slice normal (position " << slices[n].d.pos << ")";
-                throw Error(slices[n].file, m.str());
-            }
-        sz = (slices.back().along - slices.front().along) / double(slices.size() - 1);
-        for (std::size_t n = 1; n < slices.size(); ++n) {
-            const double gap = slices[n].along - slices[n - 1].along;
-            if (std::abs(gap - sz) > 0.01 * sz + 1e-3) {
-                std::ostringstream m;
-                m << "slice gap " << gap << " mm between " << slices[n - 1].file << " and this slice differs from the mean "
-                  << sz << " mm: a slice is missing or the spacing is not uniform";
-                throw Error(slices[n].file, m.str());
-            }
-        }
-        const openvdb::Vec3d step = (slices.back().d.pos - slices.front().d.pos) / double(slices.size() - 1);
-        const openvdb::Vec3d off = step - normal * step.dot(normal);
-        if (off.length() > 1e-3 * sz + 1e-4) {
+    if (slices.size() < 2) return 1.0;
+    for (std::size_t n = 1; n < slices.size(); ++n)
+        if (slices[n].along - slices[n - 1].along < 1e-6) {
             std::ostringstream m;
-            m << "slice positions step " << step << " is not along the slice normal " << normal
-              << " (gantry tilt or sheared series): not supported";
-            throw Error(dir, m.str());
+            m << "is a duplicate slice: it and " << name(slices[n - 1].file) << " are both at " << slices[n].along
+              << " mm along the slice normal (position " << slices[n].d.pos << ")";
+            throw Error(slices[n].file, m.str());
+        }
+    const double sz = (slices.back().along - slices.front().along) / double(slices.size() - 1);
+    for (std::size_t n = 1; n < slices.size(); ++n) {
+        const double gap = slices[n].along - slices[n - 1].along;
+        if (std::abs(gap - sz) > 0.01 * sz + 1e-3) {
+            std::ostringstream m;
+            m << "slice gap " << gap << " mm between " << slices[n - 1].file << " and this slice differs from the mean "
+              << sz << " mm: a slice is missing or the spacing is not uniform";
+            throw Error(slices[n].file, m.str());
         }
     }
+    const openvdb::Vec3d step = (slices.back().d.pos - slices.front().d.pos) / double(slices.size() - 1);
+    const openvdb::Vec3d off = step - normal * step.dot(normal);
+    if (off.length() > 1e-3 * sz + 1e-4) {
+        std::ostringstream m;
+        m << "slice positions step " << step << " is not along the slice normal " << normal
+          << " (gantry tilt or sheared series): not supported";
+        throw Error(dir, m.str());
+    }
+    return sz;
+}
+
+/// Sorts and stacks the single-frame files of one series.
+DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& files,
+                        openvdb::util::NullInterrupter* interrupter)
+{
+    std::string typeName;
+    unsigned nx = 0, ny = 0;
+    std::vector<Slice> slices = readSlices(dir, files, typeName, nx, ny, interrupter);
+    const openvdb::Vec3d row = slices[0].d.row, col = slices[0].d.col;
+    openvdb::Vec3d normal = row.cross(col);
+    if (!(normal.length() > 0.5)) throw Error(slices[0].file, "has no valid ImageOrientationPatient");
+    normal.normalize();
+    const double sz = orderSlices(dir, slices, normal);
 
     DenseVolume vol;
     vol.sourceFile = dir;
