@@ -22,11 +22,11 @@ namespace splinevdb {
 
 namespace fs = std::filesystem;
 
-void detail::oiioWriteImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt)
+namespace {
+
+void checkImage(const std::string& path, const std::string& ext, const RenderImage& img, const ImageWriteOptions& opt)
 {
-    const std::string ext = imageExtension(path);
-    const bool exr = ext == "exr";
-    if ((opt.normal || opt.depth) && !exr)
+    if ((opt.normal || opt.depth) && ext != "exr")
         throw Error(path, "normal and depth AOVs need an EXR output (got '." + ext + "')");
     if (opt.normal && img.normal.size() != img.rgba.size() / 4 * 3)
         throw Error(path, "normal AOV requested but the image has no normals");
@@ -34,18 +34,20 @@ void detail::oiioWriteImage(const std::string& path, const RenderImage& img, con
         throw Error(path, "depth AOV requested but the image has no depth");
     if (img.width <= 0 || img.height <= 0 || img.rgba.size() != std::size_t(img.width) * img.height * 4)
         throw Error(path, "empty or inconsistent image");
+}
 
-    auto out = OIIO::ImageOutput::create(path);
-    if (!out) throw Error(path, "unsupported image format '." + ext + "' (OpenImageIO: " + OIIO::geterror() + ")");
-
+/// The file's channels and their types: R, G, B (A) in half (EXR), 16-bit (TIFF) or 8-bit
+/// integers; the normal and depth AOVs in float (EXR only).
+OIIO::ImageSpec imageSpec(const std::string& ext, const RenderImage& img, const ImageWriteOptions& opt)
+{
+    const bool exr = ext == "exr";
     std::vector<std::string> names = {"R", "G", "B"};
     if (opt.alpha) names.push_back("A");
     if (opt.normal) { names.push_back("N.X"); names.push_back("N.Y"); names.push_back("N.Z"); }
     if (opt.depth) names.push_back("Z");
     const int nch = int(names.size());
-
-    OIIO::TypeDesc base = exr ? OIIO::TypeDesc::HALF : (ext == "tif" || ext == "tiff") ? OIIO::TypeDesc::UINT16
-                                                                                        : OIIO::TypeDesc::UINT8;
+    const OIIO::TypeDesc base = exr ? OIIO::TypeDesc::HALF
+                                    : (ext == "tif" || ext == "tiff") ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
     OIIO::ImageSpec spec(img.width, img.height, nch, base);
     spec.channelnames = names;
     spec.alpha_channel = opt.alpha ? 3 : -1;
@@ -63,46 +65,80 @@ void detail::oiioWriteImage(const std::string& path, const RenderImage& img, con
         spec.attribute("png:filter", 16); // PNG_FILTER_SUB
     }
     spec.attribute("Software", "splinevdb render");
+    return spec;
+}
 
+/// The pixels in the file's own type, converted in parallel (OpenImageIO would convert floats on
+/// one thread): an integer channel is round(255 or 65535 times the value clamped to [0, 1]),
+/// OpenImageIO's own float-to-integer conversion; EXR stays float (halved by OpenImageIO).
+struct Pixels {
+    std::vector<float> f;
+    std::vector<unsigned char> b;
+    std::vector<unsigned short> s;
+    const void* data = nullptr;
+    OIIO::TypeDesc type;
+};
+
+template <typename D>
+void fillPixels(D* buf, float scale, int nch, const RenderImage& img, const ImageWriteOptions& opt)
+{
     const std::size_t n = std::size_t(img.width) * img.height;
-    // The pixels in the file's own type, converted in parallel (OpenImageIO would convert floats
-    // on one thread): an integer channel is round(255 or 65535 times the value clamped to [0, 1]),
-    // OpenImageIO's own float-to-integer conversion; EXR stays float (halved by OpenImageIO).
-    std::vector<float> fbuf;
-    std::vector<unsigned char> bbuf;
-    std::vector<unsigned short> sbuf;
-    if (exr) fbuf.resize(n * nch);
-    else if (base == OIIO::TypeDesc::UINT16) sbuf.resize(n * nch);
-    else bbuf.resize(n * nch);
-    auto fill = [&](auto* buf, float scale) {
-        using D = std::remove_pointer_t<decltype(buf)>;
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                D* d = buf + i * nch;
-                int c = 0;
-                for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
-                    float v = img.rgba[4 * i + k];
-                    if (!std::isfinite(v)) v = 0.0f;
-                    if constexpr (std::is_same<D, float>::value) d[c++] = v;
-                    else d[c++] = D(std::min(std::max(v, 0.0f), 1.0f) * scale + 0.5f);
-                }
-                if constexpr (std::is_same<D, float>::value) {
-                    if (opt.normal) for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
-                    if (opt.depth) d[c++] = img.depth[i];
-                }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            D* d = buf + i * nch;
+            int c = 0;
+            for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
+                float v = img.rgba[4 * i + k];
+                if (!std::isfinite(v)) v = 0.0f;
+                if constexpr (std::is_same<D, float>::value) d[c++] = v;
+                else d[c++] = D(std::min(std::max(v, 0.0f), 1.0f) * scale + 0.5f);
             }
-        });
-    };
-    const void* pixels = nullptr;
-    OIIO::TypeDesc pixelType = base;
-    if (exr) { fill(fbuf.data(), 1.0f); pixels = fbuf.data(); pixelType = OIIO::TypeDesc::FLOAT; }
-    else if (!sbuf.empty()) { fill(sbuf.data(), 65535.0f); pixels = sbuf.data(); }
-    else { fill(bbuf.data(), 255.0f); pixels = bbuf.data(); }
+            if constexpr (std::is_same<D, float>::value) {
+                if (opt.normal) for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
+                if (opt.depth) d[c++] = img.depth[i];
+            }
+        }
+    });
+}
+
+void convertPixels(const OIIO::ImageSpec& spec, bool exr, const RenderImage& img, const ImageWriteOptions& opt,
+                   Pixels& px)
+{
+    const std::size_t n = std::size_t(img.width) * img.height;
+    const int nch = spec.nchannels;
+    px.type = spec.format;
+    if (exr) {
+        px.f.resize(n * nch);
+        fillPixels(px.f.data(), 1.0f, nch, img, opt);
+        px.data = px.f.data();
+        px.type = OIIO::TypeDesc::FLOAT;
+    } else if (spec.format == OIIO::TypeDesc::UINT16) {
+        px.s.resize(n * nch);
+        fillPixels(px.s.data(), 65535.0f, nch, img, opt);
+        px.data = px.s.data();
+    } else {
+        px.b.resize(n * nch);
+        fillPixels(px.b.data(), 255.0f, nch, img, opt);
+        px.data = px.b.data();
+    }
+}
+
+} // namespace
+
+void detail::oiioWriteImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt)
+{
+    const std::string ext = imageExtension(path);
+    checkImage(path, ext, img, opt);
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out) throw Error(path, "unsupported image format '." + ext + "' (OpenImageIO: " + OIIO::geterror() + ")");
+    const OIIO::ImageSpec spec = imageSpec(ext, img, opt);
+    Pixels px;
+    convertPixels(spec, ext == "exr", img, opt, px);
 
     const fs::path target(path);
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     const fs::path tmp = dir / ("." + target.stem().string() + ".tmp" + std::to_string(::getpid()) + "." + ext);
-    bool ok = out->open(tmp.string(), spec) && out->write_image(pixelType, pixels);
+    bool ok = out->open(tmp.string(), spec) && out->write_image(px.type, px.data);
     std::string err = ok ? "" : out->geterror();
     ok = out->close() && ok;
     if (!ok) {
