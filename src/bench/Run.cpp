@@ -61,17 +61,15 @@ void addRenderTimes(std::vector<SpeedRow>& rows, const openvdb::FloatGrid& grid,
 
 } // namespace
 
-BenchResults runBench(const BenchOptions& opt)
+namespace {
+
+/// Accuracy on the analytic fields (with memory and build time of their grids), speed and render
+/// times on Marschner-Lobb 41^3, float vs double, convergence and the tolerance sweep.
+void analyticSections(const BenchOptions& opt, BenchResults& r)
 {
-    const auto t0 = Clock::now();
-    openvdb::initialize();
-    BenchResults r;
-    r.quick = opt.quick;
     const auto methods = allMethods();
     const std::size_t nValue = opt.quick ? 4000 : 40000, nIso = opt.quick ? 2000 : 20000;
     const std::size_t nSpeed = opt.quick ? 100000 : 1000000;
-
-    // Accuracy on the analytic fields, with memory and build time of their grids.
     std::vector<TestField> fields{marschnerLobb(41), marschnerLobb(81), sphereDistance(), bandLimited()};
     if (!opt.quick) fields.insert(fields.begin() + 2, marschnerLobb(161));
     openvdb::FloatGrid::Ptr ml41, ml41Coeffs;
@@ -84,7 +82,6 @@ BenchResults runBench(const BenchOptions& opt)
         r.accuracy.insert(r.accuracy.end(), rows.begin(), rows.end());
         if (!ml41) { ml41 = grid; ml41Coeffs = c; }
     }
-
     {
         Phase ph(opt.progress, "bench: speed on " + fields[0].name);
         auto rows = measureSpeed(fields[0].name, *ml41, ml41Coeffs.get(), methods, nSpeed, opt.progress);
@@ -109,8 +106,12 @@ BenchResults runBench(const BenchOptions& opt)
         auto grid = sampleField(f);
         r.tolerance = measureTolerance(*grid, {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7}, opt.quick ? 20000 : 200000);
     }
+}
 
-    // Real volumes: speed, memory and build time.
+/// Real volumes: speed, memory and build time; the paper's Fig. 5 on the CT.
+void realVolumeSections(const BenchOptions& opt, BenchResults& r)
+{
+    const std::size_t nSpeed = opt.quick ? 100000 : 1000000;
     std::vector<std::pair<std::string, openvdb::FloatGrid::Ptr>> real;
     openvdb::FloatGrid::Ptr ct;
     if (!opt.ctFile.empty()) {
@@ -127,50 +128,65 @@ BenchResults runBench(const BenchOptions& opt)
         openvdb::FloatGrid::Ptr c;
         r.grids.push_back(measureGrid(name, *grid, &c));
         if (grid == ct) ctCoeffs = c;
-        const auto rows = measureSpeed(name, *grid, c.get(), methods, nSpeed / 2, opt.progress);
+        const auto rows = measureSpeed(name, *grid, c.get(), allMethods(), nSpeed / 2, opt.progress);
         r.speed.insert(r.speed.end(), rows.begin(), rows.end());
     }
-
-    // The paper's Fig. 5 on the CT.
-    if (ct) {
-        Phase ph(opt.progress, "bench: Fig. 5 renders");
-        ph.check();
-        std::filesystem::create_directories(opt.outDir);
-        r.figure5 = compareGradients(*ct, ctCoeffs.get(), opt.ctIso, opt.quick ? 256 : 512,
-                                     (std::filesystem::path(opt.outDir) / "fig5_gradients.png").string());
-        r.figure5.note = "iso " + fmt("%g", opt.ctIso) + " of " + std::filesystem::path(opt.ctFile).filename().string()
-                         + ", bspline-interp";
-    } else {
+    if (!ct) {
         r.figure5.note = "no CT given: Fig. 5 not rendered";
+        return;
     }
+    Phase ph(opt.progress, "bench: Fig. 5 renders");
+    ph.check();
+    std::filesystem::create_directories(opt.outDir);
+    r.figure5 = compareGradients(*ct, ctCoeffs.get(), opt.ctIso, opt.quick ? 256 : 512,
+                                 (std::filesystem::path(opt.outDir) / "fig5_gradients.png").string());
+    r.figure5.note = "iso " + fmt("%g", opt.ctIso) + " of " + std::filesystem::path(opt.ctFile).filename().string()
+                     + ", bspline-interp";
+}
+
+} // namespace
+
+BenchResults runBench(const BenchOptions& opt)
+{
+    const auto t0 = Clock::now();
+    openvdb::initialize();
+    BenchResults r;
+    r.quick = opt.quick;
+    analyticSections(opt, r);
+    realVolumeSections(opt, r);
     r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     return r;
 }
 
-std::string markdownReport(const BenchResults& r)
-{
-    std::ostringstream o;
-    const std::string ml = "marschner-lobb-41";
-    auto precisionOf = [&](const Method& m) -> const PrecisionRow* {
-        for (const auto& p : r.precision)
-            if (p.method.filter == m.filter && p.method.gradient == m.gradient) return &p;
-        return nullptr;
-    };
-    auto speedOf = [&](const std::string& grid, const Method& m) -> const SpeedRow* {
-        for (const auto& s : r.speed)
-            if (s.grid == grid && s.method.filter == m.filter && s.method.gradient == m.gradient) return &s;
-        return nullptr;
-    };
+namespace {
 
+const std::string kMl41 = "marschner-lobb-41";
+
+const PrecisionRow* precisionOf(const BenchResults& r, const Method& m)
+{
+    for (const auto& p : r.precision)
+        if (p.method.filter == m.filter && p.method.gradient == m.gradient) return &p;
+    return nullptr;
+}
+
+const SpeedRow* speedOf(const BenchResults& r, const std::string& grid, const Method& m)
+{
+    for (const auto& s : r.speed)
+        if (s.grid == grid && s.method.filter == m.filter && s.method.gradient == m.gradient) return &s;
+    return nullptr;
+}
+
+void mlTable(std::ostringstream& o, const BenchResults& r)
+{
     o << "### Marschner-Lobb 41^3 (float evaluation; ns/sample single thread; render " << (r.quick ? 96 : 256)
       << "^2 iso 0.5, 1 thread)\n\n";
     o << "| filter | gradient | value RMS | value max | normal mean ° | p95 ° | max ° | ns value | ns value+grad "
          "| ns v+g (rays) | render ms | float-double value | float-double grad |\n";
     o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& a : r.accuracy) {
-        if (a.field != ml) continue;
-        const SpeedRow* s = speedOf(ml, a.method);
-        const PrecisionRow* p = precisionOf(a.method);
+        if (a.field != kMl41) continue;
+        const SpeedRow* s = speedOf(r, kMl41, a.method);
+        const PrecisionRow* p = precisionOf(r, a.method);
         o << "| " << filterName(a.method.filter) << " | " << gradientName(a.method.gradient) << " | "
           << sci(a.valueRms) << " | " << sci(a.valueMax) << " | " << fmt("%.2f", a.angleMean) << " | "
           << fmt("%.2f", a.angleP95) << " | " << fmt("%.1f", a.angleMax) << " | "
@@ -179,11 +195,15 @@ std::string markdownReport(const BenchResults& r)
           << (s && s->renderMs >= 0 ? fmt("%.0f", s->renderMs) : "-") << " | " << (p ? sci(p->valueMax) : "-")
           << " | " << (p ? sci(p->gradientMax) : "-") << " |\n";
     }
+}
 
+void otherFieldsTable(std::ostringstream& o, const BenchResults& r)
+{
     o << "\n### Other fields: value RMS / normal mean ° / normal p95 °\n\n| filter | gradient |";
     std::vector<std::string> others;
     for (const auto& a : r.accuracy)
-        if (a.field != ml && std::find(others.begin(), others.end(), a.field) == others.end()) others.push_back(a.field);
+        if (a.field != kMl41 && std::find(others.begin(), others.end(), a.field) == others.end())
+            others.push_back(a.field);
     for (const auto& f : others) o << " " << f << " |";
     o << "\n|---|---|";
     for (std::size_t i = 0; i < others.size(); ++i) o << "---|";
@@ -197,7 +217,10 @@ std::string markdownReport(const BenchResults& r)
                       << fmt("%.2f", a.angleP95) << " |";
         o << "\n";
     }
+}
 
+void gridsTable(std::ostringstream& o, const BenchResults& r)
+{
     o << "\n### Grids: memory (memUsage) and coefficient build time (all threads)\n\n"
          "| grid | active bbox | data voxels | data MB | coeff voxels | coeff MB | coeff/data | build ms |\n"
          "|---|---|---|---|---|---|---|---|\n";
@@ -206,30 +229,35 @@ std::string markdownReport(const BenchResults& r)
           << " | " << fmt("%.2f", g.dataBytes / 1048576.0) << " | " << g.coeffVoxels << " | "
           << fmt("%.2f", g.coeffBytes / 1048576.0) << " | " << fmt("%.2f", double(g.coeffBytes) / double(g.dataBytes))
           << " | " << fmt("%.0f", 1e3 * g.coeffSeconds) << " |\n";
+}
 
+void realSpeedTable(std::ostringstream& o, const BenchResults& r)
+{
     std::vector<std::string> realGrids;
     for (const auto& s : r.speed)
-        if (s.grid != ml && std::find(realGrids.begin(), realGrids.end(), s.grid) == realGrids.end())
+        if (s.grid != kMl41 && std::find(realGrids.begin(), realGrids.end(), s.grid) == realGrids.end())
             realGrids.push_back(s.grid);
-    if (!realGrids.empty()) {
-        o << "\n### Speed on real volumes: ns value / ns value+grad (random) / ns value+grad (rays)\n\n| filter | gradient |";
-        for (const auto& g : realGrids) o << " " << g << " |";
-        o << "\n|---|---|";
-        for (std::size_t i = 0; i < realGrids.size(); ++i) o << "---|";
-        o << "\n";
-        for (const Method& m : allMethods()) {
-            o << "| " << filterName(m.filter) << " | " << gradientName(m.gradient) << " |";
-            for (const auto& g : realGrids) {
-                const SpeedRow* s = speedOf(g, m);
-                o << " " << (s ? fmt("%.0f", s->nsValueRandom) + " / " + fmt("%.0f", s->nsSampleRandom) + " / "
-                                   + fmt("%.0f", s->nsSampleRay)
-                               : "-")
-                  << " |";
-            }
-            o << "\n";
+    if (realGrids.empty()) return;
+    o << "\n### Speed on real volumes: ns value / ns value+grad (random) / ns value+grad (rays)\n\n| filter | gradient |";
+    for (const auto& g : realGrids) o << " " << g << " |";
+    o << "\n|---|---|";
+    for (std::size_t i = 0; i < realGrids.size(); ++i) o << "---|";
+    o << "\n";
+    for (const Method& m : allMethods()) {
+        o << "| " << filterName(m.filter) << " | " << gradientName(m.gradient) << " |";
+        for (const auto& g : realGrids) {
+            const SpeedRow* s = speedOf(r, g, m);
+            o << " " << (s ? fmt("%.0f", s->nsValueRandom) + " / " + fmt("%.0f", s->nsSampleRandom) + " / "
+                               + fmt("%.0f", s->nsSampleRay)
+                           : "-")
+              << " |";
         }
+        o << "\n";
     }
+}
 
+void convergenceAndToleranceTables(std::ostringstream& o, const BenchResults& r)
+{
     o << "\n### Convergence (RMS error, sine product, h = 1/n, double evaluation)\n\n"
          "| filter | gradient | error of | n | errors | fitted order | theory |\n|---|---|---|---|---|---|---|\n";
     for (const auto& c : r.convergence) {
@@ -241,14 +269,24 @@ std::string markdownReport(const BenchResults& r)
         for (std::size_t i = 0; i < c.errors.size(); ++i) o << (i ? " " : "") << sci(c.errors[i]);
         o << " | " << fmt("%.2f", c.order) << " | " << (c.theory > 0 ? fmt("%.0f", c.theory) : "-") << " |\n";
     }
-
     o << "\n### Coefficient tolerance sweep (Marschner-Lobb 41^3 block in background 0; error vs 1e-9, relative to "
          "the data range)\n\n| tolerance | halo | active voxels | MB | build ms | max error |\n|---|---|---|---|---|---|\n";
     for (const auto& t : r.tolerance)
         o << "| " << fmt("%.0e", t.tolerance) << " | " << t.halo << " | " << t.activeVoxels << " | "
           << fmt("%.2f", t.bytes / 1048576.0) << " | " << fmt("%.0f", 1e3 * t.buildSeconds) << " | "
           << sci(t.maxError) << " |\n";
+}
 
+} // namespace
+
+std::string markdownReport(const BenchResults& r)
+{
+    std::ostringstream o;
+    mlTable(o, r);
+    otherFieldsTable(o, r);
+    gridsTable(o, r);
+    realSpeedTable(o, r);
+    convergenceAndToleranceTables(o, r);
     o << "\n### Fig. 5 of the paper: " << r.figure5.note << "\n\n";
     if (!r.figure5.image.empty()) {
         o << "`" << r.figure5.image << "`: central | improved-central | analytic | 4x|central-analytic| | "
