@@ -53,18 +53,10 @@ std::pair<double, double> parsePair(const std::string& text, const std::string& 
     return {parseDouble(text.substr(0, comma), what), parseDouble(text.substr(comma + 1), what)};
 }
 
-int runConvert(const ConvertArgs& a)
+/// The read options of the command line.
+ReadOptions readOptionsOf(const ConvertArgs& a)
 {
-    if (a.listSeries) {
-        std::vector<std::pair<std::string, std::string>> skipped;
-        const auto series = listDicomSeries(a.input, &skipped);
-        for (const auto& s : series) std::printf("%s\t%zu files\n", s.first.c_str(), s.second);
-        for (const auto& s : skipped) std::fprintf(stderr, "splinevdb: %s: skipped: %s\n", s.first.c_str(), s.second.c_str());
-        return 0;
-    }
-    if (a.output.empty()) throw Error(a.input, "no output file: expected convert IN OUT.vdb");
-    ConvertOptions opt;
-    ReadOptions& r = opt.read;
+    ReadOptions r;
     r.format = a.format;
     if (!a.dims.empty()) r.dims = option(a.input, "--dims", [&] { return parseUnsignedTriple(a.dims, "dims"); });
     if (!a.type.empty()) r.type = option(a.input, "--type", [&] { return parseScalarType(a.type); });
@@ -88,6 +80,14 @@ int runConvert(const ConvertArgs& a)
     r.array = a.array;
     r.series = a.series;
     r.dataset = a.dataset;
+    return r;
+}
+
+/// The grid, value, coefficient and output options of the command line.
+ConvertOptions convertOptionsOf(const ConvertArgs& a)
+{
+    ConvertOptions opt;
+    opt.read = readOptionsOf(a);
     if (a.gridClass == "levelset") opt.grid.gridClass = openvdb::GRID_LEVEL_SET;
     else if (a.gridClass != "fog") throw Error(a.input, "--class: unknown class '" + a.gridClass + "': expected fog or levelset");
     if (!a.iso.empty()) opt.iso = option(a.input, "--iso", [&] { return parseDouble(a.iso, "isovalue"); });
@@ -117,7 +117,37 @@ int runConvert(const ConvertArgs& a)
     opt.output.nanovdb = a.nanovdb;
     opt.output.nano.precision = option(a.input, "--nanovdb-type", [&] { return parseNanoVdbPrecision(a.nanovdbType); });
     opt.output.nano.tolerance = a.nanovdbTolerance;
+    return opt;
+}
 
+/// What a finished convert tells the user on stderr (the background it chose; with progress, what it wrote).
+void reportConvert(const ConvertArgs& a, const ConvertResult& res, bool progress)
+{
+    if (!a.quiet && res.backgroundRule != "given" && res.background != 0.0f)
+        std::fprintf(stderr, "splinevdb: %s: background %.9g (%s; --background V sets it)\n", a.output.c_str(),
+                     double(res.background),
+                     res.backgroundRule == "boundary" ? "the most common value on the volume's faces"
+                                                      : "the smallest value: the data go below 0");
+    if (!progress) return;
+    std::fprintf(stderr, "splinevdb: wrote %s: grid '%s', %zu x %zu x %zu %s samples, %llu active voxels",
+                 a.output.c_str(), a.name.c_str(), res.dims[0], res.dims[1], res.dims[2], res.sourceType.c_str(),
+                 static_cast<unsigned long long>(res.activeVoxels));
+    if (a.coefficients)
+        std::fprintf(stderr, ", %llu coefficient voxels", static_cast<unsigned long long>(res.coefficientVoxels));
+    std::fprintf(stderr, "\n");
+}
+
+int runConvert(const ConvertArgs& a)
+{
+    if (a.listSeries) {
+        std::vector<std::pair<std::string, std::string>> skipped;
+        const auto series = listDicomSeries(a.input, &skipped);
+        for (const auto& s : series) std::printf("%s\t%zu files\n", s.first.c_str(), s.second);
+        for (const auto& s : skipped) std::fprintf(stderr, "splinevdb: %s: skipped: %s\n", s.first.c_str(), s.second.c_str());
+        return 0;
+    }
+    if (a.output.empty()) throw Error(a.input, "no output file: expected convert IN OUT.vdb");
+    const ConvertOptions opt = convertOptionsOf(a);
     const bool progress = showProgress(a.quiet);
     ConsoleProgress::installInterruptHandler();
     ConsoleProgress reporter(progress);
@@ -129,19 +159,7 @@ int runConvert(const ConvertArgs& a)
         runClock().lap("convert set-up");
         runClock().times().list.back().second = std::max(0.0, whole - res.phases.total());
     }
-    if (!a.quiet && res.backgroundRule != "given" && res.background != 0.0f)
-        std::fprintf(stderr, "splinevdb: %s: background %.9g (%s; --background V sets it)\n", a.output.c_str(),
-                     double(res.background),
-                     res.backgroundRule == "boundary" ? "the most common value on the volume's faces"
-                                                      : "the smallest value: the data go below 0");
-    if (progress) {
-        std::fprintf(stderr, "splinevdb: wrote %s: grid '%s', %zu x %zu x %zu %s samples, %llu active voxels",
-                     a.output.c_str(), a.name.c_str(), res.dims[0], res.dims[1], res.dims[2], res.sourceType.c_str(),
-                     static_cast<unsigned long long>(res.activeVoxels));
-        if (a.coefficients)
-            std::fprintf(stderr, ", %llu coefficient voxels", static_cast<unsigned long long>(res.coefficientVoxels));
-        std::fprintf(stderr, "\n");
-    }
+    reportConvert(a, res, progress);
     if (a.stats) printPhases("convert");
     return 0;
 }
