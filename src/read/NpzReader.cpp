@@ -110,57 +110,43 @@ std::vector<std::string> listNpz(const std::string& path)
     return names;
 }
 
-DenseVolume readNpz(const std::string& path, const std::string& array, const NpyOptions& opt,
-                    openvdb::util::NullInterrupter* interrupter)
+/// The member @a array names (or the only one).
+const Member& pickMember(const std::string& path, const std::vector<Member>& members, const std::string& array)
 {
-    detail::fileSize(path);
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path, "cannot open for reading");
-    const std::vector<Member> members = directory(in, path);
     std::string names;
     for (const Member& m : members) names += (names.empty() ? "" : ", ") + arrayName(m.name);
-    const Member* pick = nullptr;
     if (array.empty()) {
         if (members.size() != 1)
             throw Error(path, "holds " + std::to_string(members.size()) + " arrays (" + names
                                   + "): expected --array NAME to pick one");
-        pick = &members[0];
-    } else {
-        for (const Member& m : members)
-            if (arrayName(m.name) == array || m.name == array) pick = &m;
-        if (!pick) throw Error(path, "has no array '" + array + "': expected one of " + names);
+        return members[0];
     }
-    const std::string label = path + "[" + arrayName(pick->name) + "]";
-    if (pick->method != 0 && pick->method != 8)
-        throw Error(label, "zip compression method " + std::to_string(pick->method)
-                               + " is not supported: expected stored (np.savez) or deflate (np.savez_compressed)");
-    const auto lh = readAt(in, path, pick->localOffset, 30);
-    if (le(lh.data(), 4) != 0x04034b50) throw Error(label, "corrupt .npz archive: bad local header");
-    const std::uint64_t dataOffset = pick->localOffset + 30 + le(lh.data() + 26, 2) + le(lh.data() + 28, 2);
-    if (dataOffset + pick->packedSize > detail::fileSize(path))
-        throw Error(label, "truncated .npz archive: the member ends beyond the end of the file");
+    const Member* pick = nullptr;
+    for (const Member& m : members)
+        if (arrayName(m.name) == array || m.name == array) pick = &m;
+    if (!pick) throw Error(path, "has no array '" + array + "': expected one of " + names);
+    return *pick;
+}
 
-    // Extract the member to a private temporary file and read it as a .npy.
-    std::string tmp = (std::filesystem::temp_directory_path() / "splinevdb-npz-XXXXXX").string();
-    const int fd = ::mkstemp(&tmp[0]);
-    if (fd < 0) throw Error(label, std::string("cannot create a temporary file: ") + std::strerror(errno));
-    struct Remove { std::string p; int fd; ~Remove() { ::close(fd); std::remove(p.c_str()); } } cleanup{tmp, fd};
-    std::FILE* out = ::fdopen(::dup(fd), "wb");
-    if (!out) throw Error(label, "cannot write a temporary file");
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> outGuard(out, &std::fclose);
+/// Copies (stored) or inflates (deflate) @a packed bytes of @a in from @a dataOffset into @a out;
+/// returns the bytes written.
+std::uint64_t extractMember(std::ifstream& in, const std::string& label, const Member& m, std::uint64_t dataOffset,
+                            std::FILE* out)
+{
     in.clear();
     in.seekg(std::streamoff(dataOffset));
     std::vector<char> buf(1 << 20), obuf(1 << 20);
-    std::uint64_t left = pick->packedSize, written = 0;
+    std::uint64_t left = m.packedSize, written = 0;
     z_stream zs{};
-    if (pick->method == 8 && inflateInit2(&zs, -15) != Z_OK) throw Error(label, "cannot start zlib");
+    if (m.method == 8 && inflateInit2(&zs, -15) != Z_OK) throw Error(label, "cannot start zlib");
+    struct End { z_stream* z; bool on; ~End() { if (on) inflateEnd(z); } } end{&zs, m.method == 8};
     int rc = Z_OK;
     while (left > 0) {
         const std::size_t n = std::size_t(std::min<std::uint64_t>(left, buf.size()));
         in.read(buf.data(), std::streamsize(n));
         if (std::size_t(in.gcount()) != n) throw Error(label, "read failed: the archive ended early");
         left -= n;
-        if (pick->method == 0) {
+        if (m.method == 0) {
             if (std::fwrite(buf.data(), 1, n, out) != n) throw Error(label, "cannot write a temporary file");
             written += n;
             continue;
@@ -171,20 +157,47 @@ DenseVolume readNpz(const std::string& path, const std::string& array, const Npy
             zs.next_out = reinterpret_cast<Bytef*>(obuf.data());
             zs.avail_out = uInt(obuf.size());
             rc = inflate(&zs, Z_NO_FLUSH);
-            if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
-                inflateEnd(&zs);
+            if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR)
                 throw Error(label, std::string("corrupt deflate data (zlib: ") + (zs.msg ? zs.msg : "error") + ")");
-            }
             const std::size_t got = obuf.size() - zs.avail_out;
             if (std::fwrite(obuf.data(), 1, got, out) != got) throw Error(label, "cannot write a temporary file");
             written += got;
         } while (zs.avail_out == 0 && rc != Z_STREAM_END);
         if (rc == Z_STREAM_END) break;
     }
-    if (pick->method == 8) inflateEnd(&zs);
+    return written;
+}
+
+DenseVolume readNpz(const std::string& path, const std::string& array, const NpyOptions& opt,
+                    openvdb::util::NullInterrupter* interrupter)
+{
+    detail::fileSize(path);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, "cannot open for reading");
+    const std::vector<Member> members = directory(in, path);
+    const Member& pick = pickMember(path, members, array);
+    const std::string label = path + "[" + arrayName(pick.name) + "]";
+    if (pick.method != 0 && pick.method != 8)
+        throw Error(label, "zip compression method " + std::to_string(pick.method)
+                               + " is not supported: expected stored (np.savez) or deflate (np.savez_compressed)");
+    const auto lh = readAt(in, path, pick.localOffset, 30);
+    if (le(lh.data(), 4) != 0x04034b50) throw Error(label, "corrupt .npz archive: bad local header");
+    const std::uint64_t dataOffset = pick.localOffset + 30 + le(lh.data() + 26, 2) + le(lh.data() + 28, 2);
+    if (dataOffset + pick.packedSize > detail::fileSize(path))
+        throw Error(label, "truncated .npz archive: the member ends beyond the end of the file");
+
+    // Extract the member to a private temporary file and read it as a .npy.
+    std::string tmp = (std::filesystem::temp_directory_path() / "splinevdb-npz-XXXXXX").string();
+    const int fd = ::mkstemp(&tmp[0]);
+    if (fd < 0) throw Error(label, std::string("cannot create a temporary file: ") + std::strerror(errno));
+    struct Remove { std::string p; int fd; ~Remove() { ::close(fd); std::remove(p.c_str()); } } cleanup{tmp, fd};
+    std::FILE* out = ::fdopen(::dup(fd), "wb");
+    if (!out) throw Error(label, "cannot write a temporary file");
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> outGuard(out, &std::fclose);
+    const std::uint64_t written = extractMember(in, label, pick, dataOffset, out);
     outGuard.reset();
-    if (written != pick->size)
-        throw Error(label, "member holds " + std::to_string(written) + " bytes, expected " + std::to_string(pick->size)
+    if (written != pick.size)
+        throw Error(label, "member holds " + std::to_string(written) + " bytes, expected " + std::to_string(pick.size)
                                + ": the archive is truncated or corrupt");
     DenseVolume vol;
     try {
@@ -198,5 +211,6 @@ DenseVolume readNpz(const std::string& path, const std::string& array, const Npy
     vol.sourceFormat = "npz";
     return vol;
 }
+
 
 } // namespace splinevdb
