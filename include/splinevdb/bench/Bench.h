@@ -7,6 +7,13 @@
 /// Every measurement is a library call so the tests check the very numbers the
 /// command prints (tests/bench_checks). Accuracy uses Precision::Float (what
 /// users get) unless stated; timings are single-threaded wall clock.
+/// @par Example
+/// @code
+/// splinevdb::BenchOptions opt;
+/// opt.quick = true;
+/// const splinevdb::BenchResults r = splinevdb::runBench(opt);
+/// std::cout << splinevdb::markdownReport(r);
+/// @endcode
 #pragma once
 
 #include <splinevdb/sample/Filter.h>

@@ -4,6 +4,14 @@
 /// The prefilter turns samples f into coefficients c such that the cubic
 /// B-spline sum_k c[k] beta3(x - k) passes through every sample (docs/bspline.md §2).
 /// Dense arrays are x fastest: element (i,j,k) is at i + nx*(j + ny*k).
+/// @par Example
+/// @code
+/// std::vector<float> f(nx * ny * nz);              // samples, x fastest
+/// splinevdb::prefilterVolume(f.data(), nx, ny, nz); // now B-spline coefficients (mirror boundary)
+/// splinevdb::PrefilterOptions line;
+/// line.boundary = splinevdb::Boundary::Constant;   // the VDB convention: background beyond the ends
+/// splinevdb::prefilterLine(row.data(), row.size(), 1, line);
+/// @endcode
 #pragma once
 
 #include <cstddef>

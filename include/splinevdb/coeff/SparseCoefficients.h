@@ -7,6 +7,15 @@
 /// (docs/bspline.md §2-3): only within a halo of H voxels (box distance) of the
 /// active voxels; beyond it coefficients equal the background (or the grid's
 /// constant tile values) to within the tolerance, and are not stored.
+/// @par Example
+/// @code
+/// splinevdb::CoefficientOptions opt;
+/// opt.relTolerance = 1e-3;                          // halo from the tolerance
+/// openvdb::FloatGrid::Ptr c = splinevdb::buildCoefficients(*grid, opt);
+/// splinevdb::Sampler s(*grid, c.get(), splinevdb::Filter::BSplineInterp, splinevdb::Gradient::Analytic);
+/// // or reuse coefficients stored beside the grid in a file:
+/// auto stored = splinevdb::findCoefficients(grids, grid->getName(), 1e-3);
+/// @endcode
 #pragma once
 
 #include <openvdb/openvdb.h>

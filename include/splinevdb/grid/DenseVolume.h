@@ -5,6 +5,15 @@
 /// coordinates; element (i,j,k) of a dense array is at i + nx*(j + ny*k) (x
 /// fastest) and becomes VDB voxel (i,j,k); world = origin + direction * (index * spacing),
 /// so the origin is the world position of the centre of voxel (0,0,0).
+/// @par Example
+/// @code
+/// splinevdb::DenseVolume v;
+/// v.dims = {{64, 64, 32}};
+/// v.values.assign(v.size(), 0.0f);
+/// v.at(10, 20, 5) = 1.0f;                            // element i + nx*(j + ny*k)
+/// v.geometry.spacing = openvdb::Vec3d(0.5, 0.5, 2.0); // mm
+/// openvdb::math::Transform::Ptr xform = splinevdb::makeTransform(v.geometry);
+/// @endcode
 #pragma once
 
 #include <openvdb/math/Mat3.h>

@@ -1,5 +1,12 @@
 /// @file GridFromDense.h
 /// @brief Turns a DenseVolume into a sparse OpenVDB FloatGrid (tools::copyFromDense).
+/// @par Example
+/// @code
+/// splinevdb::GridOptions opt;
+/// opt.background = -1024.0f;   // air in a CT
+/// opt.tolerance = 0.5f;        // samples within 0.5 of it stay inactive background
+/// openvdb::FloatGrid::Ptr grid = splinevdb::gridFromDense(volume, opt);
+/// @endcode
 #pragma once
 
 #include <splinevdb/grid/DenseVolume.h>

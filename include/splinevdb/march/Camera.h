@@ -4,6 +4,16 @@
 /// Pixel (0,0) is the top-left corner of the image; pixel centres are at
 /// (px + 0.5, py + 0.5). Right-handed: the camera looks along forward(),
 /// right() = forward x up, the image's vertical is up().
+/// @par Example
+/// @code
+/// splinevdb::CameraOptions opt;
+/// opt.eye = openvdb::Vec3d(0, -700, 0);
+/// opt.up = openvdb::Vec3d(0, 0, 1);
+/// opt.width = opt.height = 512;
+/// splinevdb::Camera cam(opt, worldBox);        // unset fields frame worldBox
+/// openvdb::Vec3d origin, dir;
+/// cam.pixelRay(256, 256, origin, dir);        // the centre pixel's unit ray
+/// @endcode
 #pragma once
 
 #include <openvdb/Types.h>

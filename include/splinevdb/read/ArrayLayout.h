@@ -1,5 +1,11 @@
 /// @file ArrayLayout.h
 /// @brief Element types, byte orders and axis orders of dense arrays stored in files.
+/// @par Example
+/// @code
+/// const splinevdb::ScalarType t = splinevdb::parseScalarType("i16");
+/// const std::size_t bytes = splinevdb::scalarTypeSize(t);      // 2
+/// const splinevdb::Axes axes = splinevdb::parseAxes("zyx");    // array[z][y][x], x fastest
+/// @endcode
 #pragma once
 
 #include <cstddef>

@@ -4,6 +4,14 @@
 /// Each reader returns the volume in the file's own world coordinates (geometry,
 /// DenseVolume::space = "RAS", "LPS" or "" when the file does not say), with the
 /// file's value scaling applied. readVolume() then maps it to the requested world convention.
+/// @par Example
+/// @code
+/// splinevdb::VolumeSelect sel;
+/// sel.frame = 0;                                   // a 4-D file: its first frame
+/// splinevdb::DenseVolume v = splinevdb::readNifti("bold.nii.gz", sel);
+/// for (const auto& [uid, files] : splinevdb::listDicomSeries("ct_dir/"))
+///     std::cout << uid << ": " << files << " files\n";
+/// @endcode
 #pragma once
 
 #include <splinevdb/grid/DenseVolume.h>

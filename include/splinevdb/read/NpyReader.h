@@ -6,6 +6,14 @@
 /// (nz = 1: shape (ny, nx) for Axes::ZYX, (nx, ny) for Axes::XYZ). Refused
 /// with an explanation: bool, 64-bit integers, float16, complex, structured
 /// and object dtypes, and 0-, 1- or more than 3-dimensional shapes.
+/// @par Example
+/// @code
+/// splinevdb::DenseVolume v = splinevdb::readNpy("ct.npy");            // shape (nz, ny, nx)
+/// splinevdb::NpyOptions xyz;
+/// xyz.axes = splinevdb::Axes::XYZ;                                     // shape (nx, ny, nz)
+/// for (const std::string& name : splinevdb::listNpz("scans.npz")) std::cout << name << "\n";
+/// splinevdb::DenseVolume w = splinevdb::readNpz("scans.npz", "ct", xyz);
+/// @endcode
 #pragma once
 
 #include <splinevdb/grid/DenseVolume.h>

@@ -1,5 +1,13 @@
 /// @file RawReader.h
 /// @brief Reading headerless ("raw") binary volumes into a DenseVolume.
+/// @par Example
+/// @code
+/// splinevdb::RawOptions opt;
+/// opt.dims = {{256, 256, 128}};
+/// opt.type = splinevdb::ScalarType::I16;
+/// opt.endian = splinevdb::Endian::Big;
+/// splinevdb::DenseVolume v = splinevdb::readRaw("head.raw", opt);  // x fastest, as floats
+/// @endcode
 #pragma once
 
 #include <splinevdb/grid/DenseVolume.h>

@@ -6,6 +6,16 @@
 /// in that order. Samples (or coefficients) sit at integer index coordinates.
 /// Derivative weights are per index unit; divide by the voxel spacing h for
 /// world units (the Sampler does this through the grid transform).
+/// @par Example
+/// @code
+/// const double x = 3.25;                  // sample position along one axis
+/// const int i = int(std::floor(x));       // taps i-1 .. i+2
+/// double w[4], d[4];
+/// splinevdb::bsplineWeights(x - i, w);      // value weights, sum to 1
+/// splinevdb::bsplineDerivWeights(x - i, d); // derivative weights, per index unit
+/// double value = 0, slope = 0;
+/// for (int t = 0; t < 4; ++t) value += w[t] * c[i - 1 + t], slope += d[t] * c[i - 1 + t];
+/// @endcode
 #pragma once
 
 #include <cmath>

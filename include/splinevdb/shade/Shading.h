@@ -7,6 +7,13 @@
 /// Isosurfaces of scalar fields are shaded two-sided (the normal is flipped to
 /// face the viewer); level sets are one-sided. A zero or non-finite gradient
 /// gives the normal facing the viewer, so no NaN can reach a pixel.
+/// @par Example
+/// @code
+/// splinevdb::ShadingOptions light;
+/// const openvdb::Vec3d n = splinevdb::surfaceNormal(gradientWorld, splinevdb::NormalConvention::Gradient,
+///                                                   rayDir, /*twoSided=*/false);
+/// const openvdb::Vec3f colour = splinevdb::blinnPhong(light.surfaceColor, n, rayDir, light);
+/// @endcode
 #pragma once
 
 #include <openvdb/Types.h>

@@ -6,6 +6,12 @@
 /// 1 - (1 - a)^s. Presets are defined on the normalised range [0,1] and are
 /// rescaled to the data's value range before rendering; points read from files
 /// are absolute data values.
+/// @par Example
+/// @code
+/// splinevdb::TransferFunction tf = splinevdb::TransferFunction::load("ct-skin-bone"); // or "map.json"
+/// if (tf.normalized()) tf = tf.rescaled(-1024.0, 3071.0); // a preset onto the data's range
+/// const openvdb::Vec4f rgba = tf(500.0f);  // colour and one-voxel opacity at a value
+/// @endcode
 #pragma once
 
 #include <openvdb/Types.h>

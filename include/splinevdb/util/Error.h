@@ -1,5 +1,14 @@
 /// @file Error.h
 /// @brief The exception type every splinevdb failure is reported with.
+/// @par Example
+/// @code
+/// try {
+///     splinevdb::DenseVolume v = splinevdb::readVolume("scan.nii.gz", {});
+/// } catch (const splinevdb::Error& e) {
+///     std::cerr << e.what() << "\n"; // "scan.nii.gz: what was wrong: what was expected"
+///     return 1;                       // e.file() names the file
+/// }
+/// @endcode
 #pragma once
 
 #include <stdexcept>

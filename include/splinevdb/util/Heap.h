@@ -1,5 +1,13 @@
 /// @file Heap.h
 /// @brief Heap set-up for allocation-heavy work: malloc's main heap backed by transparent huge pages.
+/// @par Example
+/// @code
+/// int main() {
+///     splinevdb::useHugePageHeap();              // first thing, before the heap fills
+///     splinevdb::LargeBuffer buf(256u << 20);    // a mapping of its own, on huge pages
+///     float* values = buf.as<float>();
+/// }
+/// @endcode
 #pragma once
 
 #include <cstddef>

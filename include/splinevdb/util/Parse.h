@@ -1,5 +1,11 @@
 /// @file Parse.h
 /// @brief Strict parsing of numbers and comma-separated triples given as text (command-line values).
+/// @par Example
+/// @code
+/// const double iso = splinevdb::parseDouble("500", "isovalue");           // 500.0
+/// const auto dims = splinevdb::parseUnsignedTriple("256,256,128", "dims"); // {256, 256, 128}
+/// splinevdb::parseDouble("5O0", "isovalue"); // throws splinevdb::Error naming "isovalue"
+/// @endcode
 #pragma once
 
 #include <array>

@@ -1,5 +1,11 @@
 /// @file Progress.h
 /// @brief A progress reporter for long operations: percentages on a terminal, and Ctrl-C as a clean cancel.
+/// @par Example
+/// @code
+/// splinevdb::ConsoleProgress::installInterruptHandler();      // Ctrl-C cancels cleanly
+/// splinevdb::ConsoleProgress progress(splinevdb::ConsoleProgress::stderrIsTerminal());
+/// auto coeffs = splinevdb::buildCoefficients(*grid, {}, &progress); // throws Error when cancelled
+/// @endcode
 #pragma once
 
 #include <openvdb/util/NullInterrupter.h>
