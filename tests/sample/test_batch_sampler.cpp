@@ -78,6 +78,54 @@ TEST(BatchSampler, DensePointsMatchTheSamplerInIndexAndWorldSpace)
     }
 }
 
+TEST(BatchSampler, DenseLeafBlocksEqualTheSamplerAcrossLeavesTilesAndBackground)
+{
+    // The cubic B-spline paths evaluate on dense copies of each leaf and its neighbours' first
+    // voxels: stencils that cross leaf boundaries, read active tiles (a 32^3 tile region beside
+    // the leaves) or the background far away, all bit-for-bit the Sampler's.
+    auto grid = fixtures::gridFromFunction([](int i, int j, int k) { return std::cos(0.4 * i + 0.1 * j) - 0.02 * k; },
+                                           openvdb::Coord(-9, -4, 1), openvdb::Coord(21, 19, 30), 0.5f);
+    grid->tree().fill(openvdb::CoordBBox(openvdb::Coord(32, 0, 0), openvdb::Coord(63, 31, 31)), 2.0f, true);
+    ASSERT_GT(grid->tree().activeTileCount(), 0u);
+    const auto coeff = buildCoefficients(*grid);
+    auto pts = fixtures::randomPoints(40000, openvdb::Vec3d(-14, -9, -4), openvdb::Vec3d(70, 36, 36), 11);
+    // Points on and near leaf faces and voxel centres (t = 0 exactly, and just below a face).
+    for (int i = -16; i <= 40; ++i) {
+        pts.emplace_back(double(i), 3.0, 7.0);
+        pts.emplace_back(i * 8.0 - 1e-9, 8.0 + 1e-12, i * 0.5);
+        pts.emplace_back(7.999999999, double(i) + 0.25, 15.0);
+    }
+    for (int i = 0; i < 64; ++i) pts.emplace_back(200.0 + 0.1 * i, -100.0, 3.0); // background only, one leaf
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(0.75));
+    for (Filter f : {Filter::BSplineInterp, Filter::BSplineApprox})
+        for (Gradient g : {Gradient::Analytic, Gradient::None}) {
+            const Sampler proto(*grid, coeff.get(), f, g);
+            expectSameAsSampler(proto, pts, false);
+            std::vector<openvdb::Vec3d> world(pts.size());
+            for (std::size_t i = 0; i < pts.size(); ++i) world[i] = grid->transform().indexToWorld(pts[i]);
+            expectSameAsSampler(proto, world, true);
+        }
+}
+
+TEST(BatchSampler, RayOrderedPointsAndAFrustumMapEqualTheSampler)
+{
+    // Points in the order a ray marcher asks for them, through a non-linear (frustum) map: the
+    // inverse map and the gradient's mapping are the virtual ones there.
+    auto grid = rotatedGrid();
+    const auto coeff = buildCoefficients(*grid);
+    std::vector<openvdb::Vec3d> pts;
+    for (int r = 0; r < 200; ++r)
+        for (int s = 0; s < 60; ++s) pts.emplace_back(-3.0 + 0.5 * s, 0.13 * r, 40.0 - 0.21 * r - 0.4 * s);
+    const Sampler linear(*grid, coeff.get(), Filter::BSplineInterp, Gradient::Analytic);
+    expectSameAsSampler(linear, pts, false);
+    grid->setTransform(openvdb::math::Transform::createFrustumTransform(
+        openvdb::BBoxd(openvdb::Vec3d(-8, -3, 0), openvdb::Vec3d(34, 30, 44)), 0.8, 10.0, 0.5));
+    const Sampler frustum(*grid, coeff.get(), Filter::BSplineInterp, Gradient::Analytic);
+    std::vector<openvdb::Vec3d> world(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) world[i] = grid->transform().indexToWorld(pts[i]);
+    expectSameAsSampler(frustum, world, true);
+}
+
 TEST(BatchSampler, SpreadPointsTakeTheSortAndKeepTheCallersOrder)
 {
     // A few points spread over far more leaves than there are points (the sort path), some repeated.
