@@ -4,14 +4,15 @@
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/sample/BatchSampler.h>
 #include <splinevdb/util/Error.h>
+#include <splinevdb/util/Heap.h>
+
+#include "PointText.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
-#include <cerrno>
-#include <cmath>
-#include <cstdio>
-#include <cstdlib>
+#include <algorithm>
+#include <chrono>
 #include <istream>
 #include <ostream>
 
@@ -24,58 +25,9 @@ Space parseSpace(const std::string& name)
     throw Error("unknown space '" + name + "': expected index or world");
 }
 
-namespace {
-
-/// readPoints(), also giving the line each point came from in @a lines.
-std::vector<openvdb::Vec3d> readPointLines(std::istream& in, const std::string& sourceName, std::vector<std::size_t>& lines)
-{
-    std::vector<openvdb::Vec3d> pts;
-    std::string line;
-    std::size_t lineNo = 0;
-    while (std::getline(in, line)) {
-        ++lineNo;
-        const std::size_t hash = line.find('#');
-        if (hash != std::string::npos) line.erase(hash);
-        for (char& c : line)
-            if (c == ',' || c == '\t' || c == '\r') c = ' ';
-        double v[3];
-        int n = 0;
-        const char* p = line.c_str();
-        for (;;) {
-            while (*p == ' ') ++p;
-            if (!*p) break;
-            char* end = nullptr;
-            errno = 0;
-            const double x = std::strtod(p, &end);
-            if (end == p || (*end && *end != ' ') || errno == ERANGE || !std::isfinite(x)) {
-                const char* tokEnd = p;
-                while (*tokEnd && *tokEnd != ' ') ++tokEnd;
-                throw Error(sourceName, "line " + std::to_string(lineNo) + ": '" + std::string(p, tokEnd)
-                            + "' is not a finite number: expected three numbers x y z");
-            }
-            if (n == 3)
-                throw Error(sourceName, "line " + std::to_string(lineNo)
-                            + ": more than three numbers: expected three numbers x y z");
-            v[n++] = x;
-            p = end;
-        }
-        if (n == 0) continue;
-        if (n != 3)
-            throw Error(sourceName, "line " + std::to_string(lineNo) + ": found " + std::to_string(n)
-                        + (n == 1 ? " number" : " numbers") + ": expected three numbers x y z");
-        pts.emplace_back(v[0], v[1], v[2]);
-        lines.push_back(lineNo);
-    }
-    if (in.bad()) throw Error(sourceName, "read error after line " + std::to_string(lineNo));
-    return pts;
-}
-
-} // namespace
-
 std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sourceName)
 {
-    std::vector<std::size_t> lines;
-    return readPointLines(in, sourceName, lines);
+    return pointtext::parsePoints(pointtext::readAll(in, sourceName), sourceName).points;
 }
 
 openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const std::string& name,
@@ -106,14 +58,13 @@ std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openv
 
 void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, const std::vector<Sample>& samples)
 {
-    char buf[256];
-    for (std::size_t n = 0; n < points.size() && n < samples.size(); ++n) {
-        const Sample& s = samples[n];
-        const int len = std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", points[n][0],
-                                      points[n][1], points[n][2], double(s.value), double(s.gradient[0]),
-                                      double(s.gradient[1]), double(s.gradient[2]));
-        out.write(buf, len);
+    const std::size_t n = std::min(points.size(), samples.size());
+    std::vector<float> v(n), g(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        v[i] = samples[i].value;
+        for (int c = 0; c < 3; ++c) g[3 * i + c] = samples[i].gradient[c];
     }
+    pointtext::writeLines(out, points.data(), v.data(), g.data(), n);
 }
 
 ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
@@ -125,6 +76,13 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
     if (!(opt.coeffTolerance > 0.0 && opt.coeffTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeffTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
+    auto t0 = std::chrono::steady_clock::now();
+    auto lap = [&t0] {
+        const auto t = std::chrono::steady_clock::now();
+        const double s = std::chrono::duration<double>(t - t0).count();
+        t0 = t;
+        return s;
+    };
     const openvdb::GridPtrVec grids = readGrids(vdbPath);
     const openvdb::FloatGrid::Ptr data = selectDataGrid(grids, opt.grid, vdbPath);
     ProbeReport rep;
@@ -147,28 +105,35 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
         }
     }
 
-    std::vector<std::size_t> lines;
-    const std::vector<openvdb::Vec3d> pts = readPointLines(points, pointsName, lines);
+    rep.readSeconds = lap();
+    const std::string text = pointtext::readAll(points, pointsName);
+    const pointtext::ParsedPoints parsed = pointtext::parsePoints(text, pointsName);
+    const std::vector<openvdb::Vec3d>& pts = parsed.points;
     rep.points = pts.size();
+    rep.parseSeconds = lap();
     Sampler sampler(*data, coeff.get(), opt.filter, opt.gradient, opt.precision);
-    std::vector<Sample> samples;
+    LargeBuffer values(std::max<std::size_t>(pts.size(), 1) * sizeof(float));
+    LargeBuffer gradients(std::max<std::size_t>(pts.size(), 1) * 3 * sizeof(float));
     try {
-        samples = samplePoints(sampler, pts, opt.space);
+        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World, values.as<float>(),
+                                       gradients.as<float>());
     } catch (const Error&) {
-        // Name the line of the first point that fails (the parallel pass does not say which one did).
+        // Name the line of the first point that fails (the parallel pass names its index only).
         Sampler s(sampler);
         for (std::size_t n = 0; n < pts.size(); ++n) {
             try {
                 opt.space == Space::Index ? s.sample(pts[n]) : s.sampleWorld(pts[n]);
             } catch (const Error& e) {
-                throw Error(pointsName, "line " + std::to_string(lines[n]) + ": " + e.what());
+                throw Error(pointsName, "line " + std::to_string(pointtext::lineOfPoint(text, n)) + ": " + e.what());
             }
         }
         throw;
     }
-    writeSamples(out, pts, samples);
+    rep.sampleSeconds = lap();
+    pointtext::writeLines(out, pts.data(), values.as<float>(), gradients.as<float>(), pts.size());
     out.flush();
     if (!out) throw Error("cannot write the samples to the output");
+    rep.printSeconds = lap();
     return rep;
 }
 

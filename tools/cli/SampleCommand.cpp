@@ -5,6 +5,7 @@
 #include <splinevdb/util/Error.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -19,8 +20,17 @@ namespace {
 struct SampleArgs {
     std::string file, grid, filter = "bspline-interp", gradient, space = "index", points, precision = "float";
     double coeffTolerance = 1e-6;
-    bool quiet = false;
+    bool quiet = false, stats = false;
 };
+
+/// --stats: the wall time of each phase, on stderr.
+void printStats(const ProbeReport& r)
+{
+    std::fprintf(stderr,
+                 "splinevdb sample: %zu points: read grid + coefficients %.3f s, parse %.3f s, sample %.3f s, "
+                 "print %.3f s\n",
+                 r.points, r.readSeconds, r.parseSeconds, r.sampleSeconds, r.printSeconds);
+}
 
 int runSample(const SampleArgs& a)
 {
@@ -36,14 +46,18 @@ int runSample(const SampleArgs& a)
     else throw Error("--precision: unknown precision '" + a.precision + "': expected float or double");
     opt.coeffTolerance = a.coeffTolerance;
 
-    if (a.points.empty() || a.points == "-")
-        return probeFile(a.file, std::cin, "<stdin>", std::cout, opt), 0;
+    if (a.points.empty() || a.points == "-") {
+        const ProbeReport r = probeFile(a.file, std::cin, "<stdin>", std::cout, opt);
+        if (a.stats) printStats(r);
+        return 0;
+    }
     std::error_code ec;
     if (!std::filesystem::exists(a.points, ec)) throw Error(a.points, "no such file: expected a file of points x y z");
     if (std::filesystem::is_directory(a.points, ec)) throw Error(a.points, "is a directory: expected a file of points");
     std::ifstream in(a.points);
     if (!in) throw Error(a.points, std::string("cannot open for reading: ") + std::strerror(errno));
-    probeFile(a.file, in, a.points, std::cout, opt);
+    const ProbeReport r = probeFile(a.file, in, a.points, std::cout, opt);
+    if (a.stats) printStats(r);
     return 0;
 }
 
@@ -66,6 +80,7 @@ Action addSample(CLI::App& app)
                   "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "
                   "else build them with it (default 1e-6)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
+    c->add_flag("--stats", args->stats, "Print the wall time of reading, parsing, sampling and printing on stderr");
     return [args] { return runSample(*args); };
 }
 

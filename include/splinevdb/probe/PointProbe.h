@@ -43,6 +43,10 @@ struct ProbeReport {
     bool reusedCoefficients = false;  ///< a coefficient grid stored in the file was used
     bool builtCoefficients = false;   ///< a coefficient grid was built in memory
     std::size_t points = 0;           ///< number of points sampled
+    double readSeconds = 0.0;         ///< wall time: the .vdb read and the coefficients found or built
+    double parseSeconds = 0.0;        ///< the points read and parsed
+    double sampleSeconds = 0.0;       ///< the points sampled
+    double printSeconds = 0.0;        ///< the lines formatted and written
 };
 
 /// @brief The data grid of @a grids to sample: @a name, or the first float grid that is not a coefficient grid.
@@ -53,7 +57,7 @@ openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const s
 /// @brief Samples at @a points in @a space with a BatchSampler of @a sampler (leaf by leaf, TBB-parallel); gradients in the same space.
 std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space);
 
-/// @brief Writes one line "x y z value gx gy gz" per point, every number with %.9g.
+/// @brief Writes one line "x y z value gx gy gz" per point, every number as "%.9g" prints it (formatted in parallel).
 void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, const std::vector<Sample>& samples);
 
 /// @brief Reads @a vdbPath, samples the grid at the points read from @a points and writes them to @a out.
