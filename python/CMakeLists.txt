@@ -17,7 +17,8 @@ endif()
 message(STATUS "Python module: pybind11 ${pybind11_VERSION} for ${Python_EXECUTABLE} (${Python_VERSION})")
 
 # build/python/splinevdb.cpython-*.so: importable with PYTHONPATH=build/python.
-pybind11_add_module(splinevdb_python MODULE NO_EXTRAS splinevdb_module.cpp)
+pybind11_add_module(splinevdb_python MODULE NO_EXTRAS module.cpp GridBindings.cpp FromNumpy.cpp SamplerBindings.cpp
+  RenderBindings.cpp Numpy.cpp Bindings.h)
 set_target_properties(splinevdb_python PROPERTIES OUTPUT_NAME splinevdb
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} CXX_VISIBILITY_PRESET hidden)
 target_compile_options(splinevdb_python PRIVATE ${SPLINEVDB_WARNINGS})

@@ -43,6 +43,7 @@ def layouts():
         "zyx uint8": ((zyx % 251).astype(np.uint8), "zyx"),
         "zyx big-endian float32": (zyx.astype(">f4"), "zyx"),
         "zyx float16": ((zyx % 2000).astype(np.float16), "zyx"),
+        "xyz float16": ((xyz % 2000).astype(np.float16), "xyz"),  # widened to float32, then strided
         "zyx bool": ((zyx.astype(np.int64) % 3) == 0, "zyx"),
     }
 
