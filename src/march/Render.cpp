@@ -226,7 +226,7 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
             co.relTolerance = opt.coefficientTolerance;
             // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
             SkipMask::Predicate pred;
-            if (st.mode != RenderMode::Mip) pred = visibleValues(st.mode, st.iso, tf, 0.0f);
+            if (st.mode != RenderMode::Mip) pred = interestingValues(st.mode, st.iso, tf, 0.0f);
             openvdb::MaskGrid::Ptr region;
             if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
             co.region = region.get();
@@ -281,7 +281,7 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
         std::unique_ptr<SkipMask> own;
         const SkipMask* sm = marcher.skipMask();
         if (!sm) {
-            own.reset(new SkipMask(m.sampler->stencilGrid(), opt.filter, visibleValues(st.mode, st.iso, mo.tf, mo.mipLo)));
+            own.reset(new SkipMask(m.sampler->stencilGrid(), opt.filter, interestingValues(st.mode, st.iso, mo.tf, mo.mipLo)));
             sm = own.get();
         }
         if (!sm->backgroundInteresting()) {

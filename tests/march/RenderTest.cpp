@@ -10,6 +10,8 @@
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
+#include "march/SkipMaskLayout.h"
+
 #include <openvdb/tools/LevelSetSphere.h>
 
 #include <cmath>
@@ -215,14 +217,14 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
             SCOPED_TRACE(std::string(filterName(f)) + " on grid " + std::to_string(gi));
             Sampler s(*grids[gi], c.get(), f, Gradient::None);
             const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, iso);
-            ASSERT_TRUE(m.subCellIndex());
+            ASSERT_TRUE(m.cells());
             EXPECT_GT(m.quietSubCells(), 0u);
             std::size_t checked = 0, quietBlocks = 0;
             std::uniform_real_distribution<double> u8(0.0, 8.0);
-            for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+            for (auto it = m.cells()->index->tree().cbeginValueOn(); it; ++it) {
                 const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-                if (*it == SkipMask::kQuietBlockAbove || *it == SkipMask::kQuietBlockBelow) {
-                    const bool below = *it == SkipMask::kQuietBlockBelow;
+                if (*it == skipmask::kQuietBlockAbove || *it == skipmask::kQuietBlockBelow) {
+                    const bool below = *it == skipmask::kQuietBlockBelow;
                     for (int n = 0; n < 8; ++n) {
                         const float v = s.value(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
                         ASSERT_EQ(v < iso, below) << "quiet block " << o << ": value " << v;
@@ -232,7 +234,7 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
                     continue;
                 }
                 ASSERT_GE(*it, 0);
-                const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
+                const skipmask::SubCells& sc = m.cells()->subCells[std::size_t(*it)];
                 for (int bit = 0; bit < 64; ++bit) {
                     if ((sc.interesting >> bit) & 1) continue;
                     const bool below = (sc.below >> bit) & 1;
@@ -290,15 +292,15 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
             const SkipMask::Predicate& pred = iso ? crossing : threshold;
             Sampler s(*g, c.get(), f, Gradient::None);
             const SkipMask m(s.stencilGrid(), f, pred, t, true);
-            ASSERT_TRUE(m.hasVoxels());
-            ASSERT_EQ(m.voxelList().size(), m.subCellList().size());
+            ASSERT_TRUE(m.cells()->hasVoxels);
+            ASSERT_EQ(m.cells()->voxels.size(), m.cells()->subCells.size());
             EXPECT_GT(m.quietVoxels(), 0u);
             std::size_t checked = 0, kept = 0;
-            for (auto it = m.subCellIndex()->tree().cbeginValueOn(); it; ++it) {
+            for (auto it = m.cells()->index->tree().cbeginValueOn(); it; ++it) {
                 if (*it < 0) continue;
                 const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-                const SkipMask::SubCells& sc = m.subCellList()[std::size_t(*it)];
-                const SkipMask::VoxelBits& vb = m.voxelList()[std::size_t(*it)];
+                const skipmask::SubCells& sc = m.cells()->subCells[std::size_t(*it)];
+                const skipmask::VoxelBits& vb = m.cells()->voxels[std::size_t(*it)];
                 for (int x = 0; x < 8; ++x)
                     for (int y = 0; y < 8; ++y)
                         for (int z = 0; z < 8; ++z) {
@@ -351,19 +353,19 @@ TEST(SkipMask, CubicBoundsKeepTheirRoundingMargin)
         EXPECT_NEAR(corner, scale * (1.0 - 125.0 / 216.0), 1e-6 * scale);
         const float t = std::nextafter(corner, 0.0f);
         const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, t, true);
-        const int idx = m.subCellIndex()->tree().getValue(blk);
+        const int idx = m.cells()->index->tree().getValue(blk);
         ASSERT_TRUE(m.mask()->tree().isValueOn(hole)) << "the hole's block is marked";
         ASSERT_GE(idx, -1) << "and not a quiet block";
         if (idx >= 0) { // (-1: no bounds kept, every position interesting)
-            ASSERT_TRUE(m.voxelList()[std::size_t(idx)].at(hole)) << "the hole's position holds a sample above the threshold";
-            ASSERT_TRUE(m.subCellList()[std::size_t(idx)].interesting & 1) << "and so does its sub-cell";
+            ASSERT_TRUE(m.cells()->voxels[std::size_t(idx)].at(hole)) << "the hole's position holds a sample above the threshold";
+            ASSERT_TRUE(m.cells()->subCells[std::size_t(idx)].interesting & 1) << "and so does its sub-cell";
         }
         // A threshold well above the corner value makes the position quiet: the bound is not loose.
         const float t2 = corner * (1.0f + 1e-3f);
         const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, t2, true);
-        const int idx2 = m2.subCellIndex()->tree().getValue(blk);
+        const int idx2 = m2.cells()->index->tree().getValue(blk);
         ASSERT_GE(idx2, 0);
-        EXPECT_FALSE(m2.voxelList()[std::size_t(idx2)].at(hole));
+        EXPECT_FALSE(m2.cells()->voxels[std::size_t(idx2)].at(hole));
     }
 }
 
@@ -399,7 +401,7 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
                 const SkipMask::Predicate pred = iso ? SkipMask::Predicate([t](float lo, float hi) { return lo <= t && t <= hi; })
                                                      : SkipMask::Predicate([t](float, float hi) { return hi > t; });
                 const SkipMask m(s.stencilGrid(), flt, pred, t, true);
-                ASSERT_TRUE(m.hasVoxels());
+                ASSERT_TRUE(m.cells()->hasVoxels);
                 std::size_t quietNear = 0, keptNear = 0;
                 for (int x = -16; x < 16; ++x)
                     for (int y = -16; y < 16; ++y)
@@ -410,12 +412,12 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
                             const double cmin = mid - 0.5 * slope, cmax = mid + 0.5 * slope;
                             // quiet: its block unmarked (a quiet block), its sub-cell quiet, or its position
                             const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
-                            const int idx = m.subCellIndex()->tree().getValue(blk);
-                            bool quiet = idx == SkipMask::kQuietBlockAbove || idx == SkipMask::kQuietBlockBelow;
+                            const int idx = m.cells()->index->tree().getValue(blk);
+                            bool quiet = idx == skipmask::kQuietBlockAbove || idx == skipmask::kQuietBlockBelow;
                             if (idx >= 0) {
                                 const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
-                                quiet = !((m.subCellList()[std::size_t(idx)].interesting >> bit) & 1)
-                                        || !m.voxelList()[std::size_t(idx)].at(ip);
+                                quiet = !((m.cells()->subCells[std::size_t(idx)].interesting >> bit) & 1)
+                                        || !m.cells()->voxels[std::size_t(idx)].at(ip);
                             }
                             const bool outside = iso ? (cmax < t - eps || cmin > t + eps) : cmax < t - eps;
                             const bool inside = iso ? (cmin < t - eps && cmax > t + eps) : cmax > t + eps;
