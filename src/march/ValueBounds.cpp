@@ -69,7 +69,7 @@ ValueRange rangeTree(const FloatTree& tree, const CoordBBox& box)
 std::pair<int, int> valueSupport(Filter f)
 {
     auto s = stencilSupport(f, Gradient::None);
-    if (f == Filter::Nearest) { s.first -= 1; s.second += 1; }
+    if (!filterTraits(f).continuous) { s.first -= 1; s.second += 1; }
     return s;
 }
 
@@ -235,8 +235,7 @@ ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox&
 double boundsWidening(Filter f)
 {
     if (isConvex(f)) return 1.0;
-    const double B = f == Filter::CatmullRom ? 0.0 : 1.0 / 3.0;
-    const double C = f == Filter::CatmullRom ? 0.5 : 1.0 / 3.0;
+    const double B = filterTraits(f).bcB, C = filterTraits(f).bcC;
     double L = 1.0;
     for (int i = 0; i <= 4096; ++i) {
         double w[4];

@@ -50,8 +50,8 @@ inline ValueRange rangeBox(openvdb::FloatGrid::ConstAccessor& acc, const CoordBB
 /// Exact range of the values (voxels, tiles and background) of @a tree over the inclusive box @a box, walked down from the root.
 ValueRange rangeTree(const FloatTree& tree, const CoordBBox& box);
 
-/// Value stencil of a filter, widened by one voxel for Nearest (its reconstruction is
-/// discontinuous across block faces; the widening makes adjacent blocks' bounds overlap).
+/// Value stencil of a filter, widened by one voxel for a discontinuous one (Nearest: its
+/// reconstruction jumps across block faces; the widening makes adjacent blocks' bounds overlap).
 std::pair<int, int> valueSupport(Filter f);
 
 /// The widened reconstruction bound of one floor box (lo, hi) and the raw stored range it comes from.

@@ -59,12 +59,4 @@ std::vector<Gradient> allGradients()
     return {Gradient::Central, Gradient::ImprovedCentral, Gradient::Analytic};
 }
 
-bool isValidPair(Filter f, Gradient g) { return !(f == Filter::Nearest && g == Gradient::Analytic); }
-
-bool hasHessian(Filter f)
-{
-    return f == Filter::CatmullRom || f == Filter::Mitchell || f == Filter::BSplineApprox
-        || f == Filter::BSplineInterp;
-}
-
 } // namespace splinevdb

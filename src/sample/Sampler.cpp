@@ -29,7 +29,7 @@ namespace {
 constexpr int kMaxS = 6;
 
 /// Number of taps per axis of the value weights.
-int valueTaps(Filter f) { return f == Filter::Nearest || f == Filter::Trilinear ? 2 : 4; }
+int valueTaps(Filter f) { return filterTraits(f).taps; }
 
 /// Frame size: value taps, +2 for central differences, at least 4 for improved-central.
 int frameTaps(Filter f, Gradient g)

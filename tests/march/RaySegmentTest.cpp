@@ -264,13 +264,16 @@ TEST(RaySegment, TiledPartsCompositeToTheWholeRay)
                         // Without skipping every lattice point is evaluated by exactly one part (unless
                         // the whole ray stopped early: saturated MIP, opaque DVR).
                         const bool stopped = mode == RenderMode::Mip ? ref.value >= f.mipHi : ref.rgba[3] >= 1.0f;
-                        if (!skip && mode != RenderMode::Iso && !stopped)
+                        if (!skip && mode != RenderMode::Iso && !stopped) {
                             ASSERT_EQ(sum.samples, whole.samples) << "tiling " << ti << " ray " << ri;
+                        }
                         checked += !skip && mode != RenderMode::Iso && !stopped ? 1 : 0;
                     }
                 EXPECT_GT(hits, rs.size() / 4) << "the rays see the field";
                 EXPECT_GT(partsUsed, 0u);
-                if (!skip && mode != RenderMode::Iso) EXPECT_GT(checked, rs.size() / 2);
+                if (!skip && mode != RenderMode::Iso) {
+                    EXPECT_GT(checked, rs.size() / 2);
+                }
             }
     }
 }
@@ -299,8 +302,12 @@ TEST(RaySegment, BoxBoundaryThroughTheIsosurfaceKeepsTheHit)
         // The interval of the hit (lattice spacing 0.5 index units) lies wholly before a cut 0.6
         // after it and wholly after a cut 0.6 before it: the part before the cut reports it or
         // nothing (the part after it sees the far side of the sphere too).
-        if (dx > 0.5) EXPECT_EQ(parts[0].r.depth, ref.depth);
-        if (dx < -0.5) EXPECT_FALSE(std::isfinite(parts[0].r.depth));
+        if (dx > 0.5) {
+            EXPECT_EQ(parts[0].r.depth, ref.depth);
+        }
+        if (dx < -0.5) {
+            EXPECT_FALSE(std::isfinite(parts[0].r.depth));
+        }
         EXPECT_TRUE(std::isfinite(parts[1].r.depth));
     }
 }

@@ -1,5 +1,5 @@
 /// @file Filter.h
-/// @brief Names of the reconstruction filters and gradient estimators, and which pairs are valid.
+/// @brief Names of the reconstruction filters and gradient estimators (their facts: FilterTraits.h).
 #pragma once
 
 #include <string>
@@ -52,15 +52,7 @@ Gradient parseGradient(const std::string& name);
 std::vector<Filter> allFilters();
 /// @brief All gradient estimators that produce a gradient (excludes None).
 std::vector<Gradient> allGradients();
-/// @brief True when the pair is defined (everything except Nearest + Analytic).
-bool isValidPair(Filter f, Gradient g);
-/// @brief True for the filters whose second derivatives (Hessian) are available.
-bool hasHessian(Filter f);
-/// @brief True when the filter reads prefiltered B-spline coefficients instead of the samples.
-inline bool needsCoefficients(Filter f) { return f == Filter::BSplineInterp; }
-/// @brief True for filters whose weights are non-negative, so values stay within the data range.
-inline bool isConvex(Filter f) { return f != Filter::CatmullRom && f != Filter::Mitchell; }
-/// @brief True for the cubic B-splines (the uniform cubic B-spline kernel: 4 non-negative weights per axis).
-inline bool isCubicBSpline(Filter f) { return f == Filter::BSplineApprox || f == Filter::BSplineInterp; }
-
 } // namespace splinevdb
+
+// The facts of each filter (taps, convexity, valid gradients, ...) and the predicates on them.
+#include <splinevdb/sample/FilterTraits.h>
