@@ -152,7 +152,7 @@ public:
     void finish() { C.res.rgba = openvdb::Vec4f(mC[0], mC[1], mC[2], 1.0f - mT); }
 
 private:
-    void accumulate(const openvdb::Vec4f& e, double t, const openvdb::Vec3d& p, Sample& s, bool haveSample)
+    SPLINEVDB_MARCH_INLINE void accumulate(const openvdb::Vec4f& e, double t, const openvdb::Vec3d& p, Sample& s, bool haveSample)
     {
         const Setup& S = C.S;
         const MarchOptions& O = S.opt;

@@ -51,7 +51,7 @@ public:
     /// Side of the quiet cell holding the index position @a p, with its floor position @a ip:
     /// 8, 4 or 2 for a quiet block, quadrant or sub-cell, 1 when only the floor position is quiet,
     /// 0 when it is not quiet; @a below then tells on which side of the reference its bound lies.
-    int quietCell(const openvdb::Vec3d& p, openvdb::Coord& ip, bool& below)
+    SPLINEVDB_MARCH_INLINE int quietCell(const openvdb::Vec3d& p, openvdb::Coord& ip, bool& below)
     {
         ip = floorCoord(p);
         const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);

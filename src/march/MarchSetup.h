@@ -9,6 +9,10 @@
 #include <cstdint>
 #include <memory>
 
+/// Per-sample helpers the compiler would otherwise call out of line (a call per lattice point costs
+/// several per cent of a DVR render with skipping).
+#define SPLINEVDB_MARCH_INLINE inline __attribute__((always_inline))
+
 namespace splinevdb {
 namespace march {
 
