@@ -35,6 +35,7 @@ find_package(glm REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(EXPAT REQUIRED) # the XML part of VTK .vti files
 find_package(Threads REQUIRED)
 
 set(SPLINEVDB_WARNINGS -Wall -Wextra)
@@ -87,7 +88,7 @@ target_include_directories(splinevdb PUBLIC
 target_compile_options(splinevdb PRIVATE ${SPLINEVDB_WARNINGS})
 target_link_libraries(splinevdb
   PUBLIC OpenVDB::openvdb TBB::tbb
-  PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
+  PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB EXPAT::EXPAT Threads::Threads ${CMAKE_DL_LIBS})
 get_target_property(SPLINEVDB_LIBRARY_TYPE splinevdb TYPE)
 if(SPLINEVDB_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
   add_library(splinevdb_image MODULE ${SPLINEVDB_IMAGE_SOURCES})

@@ -12,6 +12,8 @@ PKGS=(
   # core: OpenVDB 10 (its FindOpenVDB needs boost-iostreams), TBB, GLM, CLI11
   libopenvdb-dev libboost-iostreams-dev libtbb-dev libblosc-dev zlib1g-dev
   libglm-dev libcli11-dev
+  # the XML part of VTK ImageData (.vti) input
+  libexpat1-dev
   # JSON transfer-function files
   nlohmann-json3-dev
   # the Python module (pybind11 from Debian; Debian's interpreter and its headers) and its tests

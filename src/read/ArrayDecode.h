@@ -5,6 +5,7 @@
 
 #include <splinevdb/read/MedicalReaders.h>
 #include <splinevdb/read/VolumeReader.h>
+#include <splinevdb/read/VtkImageReader.h>
 
 #include <openvdb/util/NullInterrupter.h>
 
@@ -62,7 +63,11 @@ DenseVolume readNrrdHeader(const std::string& path, const VolumeSelect& sel, std
 /// one uncompressed single-channel block (LOCAL or one data file), where they lie.
 DenseVolume readMetaImageHeader(const std::string& path, const VolumeSelect& sel, std::optional<RawPayload>& payload);
 
-/// @brief When readVolume(@a path, @a opt) would read one uncompressed x-fastest block (raw, NRRD, MetaImage),
+/// @brief readVti() without the data: the volume (no values) and, when the array is one uncompressed
+/// raw appended block of scalars of a ScalarType, where it lies; nullopt for other layouts.
+DenseVolume readVtiHeader(const std::string& path, const VtiOptions& opt, std::optional<RawPayload>& payload);
+
+/// @brief When readVolume(@a path, @a opt) would read one uncompressed x-fastest block (raw, NRRD, MetaImage, .vti),
 /// fills @a meta with the volume it would return, without values, and returns the block; otherwise nullopt.
 std::optional<RawPayload> streamableVolume(const std::string& path, const ReadOptions& opt, DenseVolume& meta);
 

@@ -6,6 +6,7 @@
 #include <splinevdb/read/NpyReader.h>
 #include <splinevdb/read/RawReader.h>
 #include <splinevdb/read/VolumeReader.h>
+#include <splinevdb/read/VtkImageReader.h>
 #include <splinevdb/util/Error.h>
 
 #include <algorithm>
@@ -53,6 +54,26 @@ bool hasDicomMagic(const std::string& path)
 
 /// The HDF5 signature at byte 0 (files with a user block have it at 512, 1024, ...: HDF5 finds those itself).
 bool hasHdf5Magic(const std::string& path) { return hasMagic(path, "\x89HDF\r\n\x1a\n", 8); }
+
+/// A VTK XML file: "<VTKFile" within its first 1 KB (after an optional XML declaration and comments).
+bool hasVtkXmlMagic(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    std::string head(1024, '\0');
+    in.read(&head[0], std::streamsize(head.size()));
+    head.resize(std::size_t(in.gcount()));
+    const std::size_t start = head.find_first_not_of(" \t\r\n");
+    return start != std::string::npos && head[start] == '<' && head.find("<VTKFile") != std::string::npos;
+}
+
+/// The VtiOptions of @a opt.
+VtiOptions vtiOptions(const ReadOptions& opt)
+{
+    VtiOptions v;
+    v.array = opt.array;
+    v.component = opt.select.channel;
+    return v;
+}
 
 bool endsWith(const std::string& s, const std::string& suffix)
 {
@@ -119,11 +140,11 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
 {
     if (!format.empty()) {
         if (format == "raw" || format == "npy" || format == "npz" || format == "nrrd" || format == "nifti" || format == "metaimage"
-            || format == "tiff" || format == "dicom" || format == "hdf5")
+            || format == "tiff" || format == "dicom" || format == "hdf5" || format == "vti")
             return format;
         if (format == "mha" || format == "mhd") return "metaimage";
         if (format == "nii") return "nifti";
-        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage, tiff, dicom or hdf5");
+        throw Error(path, "unknown input format '" + format + "': expected raw, npy, npz, nrrd, nifti, metaimage, tiff, dicom, hdf5 or vti");
     }
     const std::string ext = lowerExtension(path);
     if (ext == ".npy") return "npy";
@@ -142,6 +163,7 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
     if (ext == ".nrrd" || ext == ".nhdr") return "nrrd";
     if (ext == ".nii" || endsWith(path, ".nii.gz") || ext == ".hdr") return "nifti";
     if (ext == ".mha" || ext == ".mhd") return "metaimage";
+    if (ext == ".vti") return "vti";
     if (ext == ".h5" || ext == ".hdf5" || ext == ".hdf" || ext == ".he5" || ext == ".nc" || ext == ".nc4" || hasHdf5Magic(path))
         return "hdf5";
     if (ext == ".img" && !rawHint) {
@@ -149,12 +171,13 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
         if (std::filesystem::exists(std::filesystem::path(path).replace_extension(".hdr"), ec)) return "nifti";
     }
     if (hasMagic(path, "NRRD000", 7)) return "nrrd";
+    if (hasVtkXmlMagic(path)) return "vti";
     if (ext == ".raw" || ext == ".bin" || ext == ".dat" || ext == ".img") return "raw";
     if (hasNpyMagic(path)) return "npy";
     if (rawHint) return "raw";
     if (ext == ".vdb") throw Error(path, "is already a VDB file: expected a raw or .npy input");
     throw Error(path, "cannot tell the input format from the name: expected .npy, .npz, .nrrd/.nhdr, "
-                      ".nii/.nii.gz/.hdr/.img (NIfTI or Analyze), .mha/.mhd, .h5/.hdf5/.nc (HDF5, NetCDF-4), .tif/.tiff (a stack: a directory or glob "
+                      ".nii/.nii.gz/.hdr/.img (NIfTI or Analyze), .mha/.mhd, .vti (VTK ImageData), .h5/.hdf5/.nc (HDF5, NetCDF-4), .tif/.tiff (a stack: a directory or glob "
                       "of slices), a DICOM series directory (or a multi-frame .dcm file), or a raw file "
                       "(.raw, .bin, .dat, .img, or any name when its dims and type are given); --format names it");
 }
@@ -177,14 +200,18 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     DenseVolume vol;
     if (!opt.series.empty() && format != "dicom") throw Error(path, "--series applies to DICOM directories only");
     if (!opt.dataset.empty() && format != "hdf5") throw Error(path, "--dataset applies to HDF5 files only");
-    const bool header = format == "nrrd" || format == "nifti" || format == "metaimage" || format == "dicom";
+    const bool header = format == "nrrd" || format == "nifti" || format == "metaimage" || format == "dicom" || format == "vti";
+    if (!opt.array.empty() && format != "npz" && format != "vti") throw Error(path, "--array applies to .npz archives and .vti files only");
     if (header) {
         if (rawGiven)
             throw Error(path, "dims, type, endian and offset describe raw files only: a " + format
                                   + " file carries its own (leave them out)");
         if (format == "nrrd") vol = readNrrd(path, opt.select, interrupter);
         else if (format == "nifti") vol = readNifti(path, opt.select, interrupter);
-        else if (format == "dicom") {
+        else if (format == "vti") {
+            if (opt.select.frame) throw Error(path, "--frame does not apply to .vti files (one time step per file)");
+            vol = readVti(path, vtiOptions(opt), interrupter);
+        } else if (format == "dicom") {
             if (opt.select.frame || opt.select.channel) throw Error(path, "--frame and --channel do not apply to DICOM series");
             vol = readDicomSeries(path, opt.series, interrupter);
         }
@@ -210,7 +237,6 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     }
     if (opt.select.frame || opt.select.channel)
         throw Error(path, "--frame and --channel apply to 4-D NRRD, NIfTI and MetaImage inputs only");
-    if (!opt.array.empty() && format != "npz") throw Error(path, "--array applies to .npz archives only");
     if (format == "hdf5") {
         if (rawGiven)
             throw Error(path, "dims, type, endian and offset describe raw files only: an HDF5 dataset carries its own "
@@ -257,7 +283,7 @@ std::optional<detail::RawPayload> detail::streamableVolume(const std::string& pa
     } catch (const Error&) {
         return std::nullopt; // readVolume reports it
     }
-    if (!opt.series.empty() || !opt.array.empty() || !opt.dataset.empty()) return std::nullopt;
+    if (!opt.series.empty() || (!opt.array.empty() && format != "vti") || !opt.dataset.empty()) return std::nullopt;
     VolumeGeometry geometry;
     if (opt.spacing) geometry.spacing = *opt.spacing;
     if (opt.origin) geometry.origin = *opt.origin;
@@ -278,9 +304,14 @@ std::optional<detail::RawPayload> detail::streamableVolume(const std::string& pa
         vol.dims = {{std::size_t(d[0]), std::size_t(d[1]), std::size_t(d[2])}};
         vol.geometry = geometry;
         payload = RawPayload{path, opt.offset.value_or(0), *opt.type, opt.endian.value_or(Endian::Little)};
-    } else if (format == "nrrd" || format == "metaimage") {
+    } else if (format == "nrrd" || format == "metaimage" || format == "vti") {
         if (rawGiven) return std::nullopt;
-        vol = format == "nrrd" ? readNrrdHeader(path, opt.select, payload) : readMetaImageHeader(path, opt.select, payload);
+        if (format == "vti") {
+            if (opt.select.frame) return std::nullopt;
+            vol = readVtiHeader(path, vtiOptions(opt), payload);
+        } else {
+            vol = format == "nrrd" ? readNrrdHeader(path, opt.select, payload) : readMetaImageHeader(path, opt.select, payload);
+        }
         if (!payload) return std::nullopt;
         // As readVolume does for header formats.
         if (opt.spacing) vol.geometry.spacing = *opt.spacing;

@@ -151,11 +151,11 @@ int runConvert(const ConvertArgs& a)
 Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
-    CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI or MetaImage volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, .h5/.hdf5/.nc (HDF5, NetCDF-4), or raw with --dims and --type)")->required();
+    CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI, MetaImage, VTK ImageData, TIFF, DICOM or HDF5 volume to a sparse .vdb FloatGrid");
+    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .vti (VTK ImageData), .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, .h5/.hdf5/.nc (HDF5, NetCDF-4), or raw with --dims and --type)")->required();
     c->add_option("output", args->output, "Output .vdb file, or .nvdb for NanoVDB (written atomically; never the input; not with --list-series)");
     c->add_option("--format", args->format,
-                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5 (default: from the file name; a directory is a "
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5|vti (default: from the file name; a directory is a "
                   "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
     c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
@@ -175,13 +175,13 @@ Action addConvert(CLI::App& app)
     c->add_option("--world", args->world,
                   "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
                   "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
-    c->add_option("--array", args->array, ".npz input: the array to convert (default: the only one)");
+    c->add_option("--array", args->array, ".npz or .vti input: the array to convert (default: the only one; .vti: a point data array)");
     c->add_option("--dataset", args->dataset,
                   "HDF5/NetCDF-4 input: the dataset to convert, e.g. /group/name (default: the only 3-D dataset)");
     c->add_option("--series", args->series, "DICOM directory: the series instance UID to convert");
     c->add_flag("--list-series", args->listSeries, "DICOM directory: list its series (UID, file count) and exit");
     c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
-    c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert");
+    c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert (.vti: the component of a multi-component array)");
     c->add_option("--class", args->gridClass,
                   "fog (the values; default) or levelset (narrow-band signed distance to the --iso surface)");
     c->add_option("--iso", args->iso, "--class levelset: isovalue V; inside (negative) is where values exceed V");

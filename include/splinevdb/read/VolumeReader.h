@@ -1,5 +1,5 @@
 /// @file VolumeReader.h
-/// @brief Reading a dense volume from any supported file format (raw, .npy, .npz, NRRD, NIfTI, MetaImage, TIFF, DICOM, HDF5).
+/// @brief Reading a dense volume from any supported file format (raw, .npy, .npz, NRRD, NIfTI, MetaImage, TIFF, DICOM, HDF5, VTK ImageData).
 #pragma once
 
 #include <splinevdb/grid/DenseVolume.h>
@@ -34,7 +34,7 @@ const char* worldConventionName(WorldConvention w);
 
 /// @brief What readVolume() needs to know about an input file.
 struct ReadOptions {
-    std::string format;                                ///< "raw", "npy", "npz", "nrrd", "nifti", "metaimage", "tiff", "dicom", "hdf5", or "" to choose from the file
+    std::string format;                                ///< "raw", "npy", "npz", "nrrd", "nifti", "metaimage", "tiff", "dicom", "hdf5", "vti", or "" to choose from the file
     std::optional<std::array<std::uint64_t, 3>> dims;  ///< raw only, required: samples along x, y, z
     std::optional<ScalarType> type;                    ///< raw only, required: element type
     std::optional<Endian> endian;                      ///< raw only: byte order (default little)
@@ -44,14 +44,14 @@ struct ReadOptions {
     std::optional<double> sliceSpacing;                ///< TIFF stacks: z spacing, x and y from the pages' resolution tags
     std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0 or the file's)
     WorldConvention world = WorldConvention::Ras;      ///< world convention of the result (files that state theirs)
-    VolumeSelect select;                               ///< frame / channel of a 4-D input
-    std::string array;                                 ///< .npz: the array to read ("" = the only one)
+    VolumeSelect select;                               ///< frame / channel of a 4-D input (.vti: channel = component)
+    std::string array;                                 ///< .npz, .vti: the array to read ("" = the only one; .vti: point data)
     std::string series;                                ///< DICOM: the series instance UID ("" = the only series)
     std::string dataset;                               ///< HDF5: the dataset's path, e.g. "/scan/ct" ("" = the only 3-D dataset)
 };
 
 /// @brief The format readVolume() would use for @a path: @a format if given, else from
-/// the extension (.npy; .nrrd .nhdr; .nii .nii.gz .hdr; .mha .mhd; .h5 .hdf5 .hdf .he5 .nc; .raw .bin .dat .img), the magic bytes,
+/// the extension (.npy; .nrrd .nhdr; .nii .nii.gz .hdr; .mha .mhd; .vti; .h5 .hdf5 .hdf .he5 .nc; .raw .bin .dat .img), the magic bytes ("<VTKFile" in the first 1 KB: vti),
 /// or "raw" when @a rawHint.
 /// @throws splinevdb::Error when it cannot tell, or for an unknown format name.
 std::string volumeFormat(const std::string& path, const std::string& format, bool rawHint = false);
