@@ -331,7 +331,7 @@ private:
             const int x = value(c);
             if (x < 0)
                 throw Error(mPath, std::string("base64 data: character '") + (std::isprint(c) ? std::string(1, char(c)) : "\\x" + std::to_string(int(c)))
-                                       + "' at " + std::to_string(mPos - 1) + ": expected base64 text (A-Z a-z 0-9 + / =)");
+                                       + "' at character " + std::to_string(mPos - 1) + " of the array's data: expected base64 text (A-Z a-z 0-9 + / =)");
             v[got++] = x;
         }
         if (got == 0) return false;
@@ -604,10 +604,10 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
     }
     u64 count = 1;
     for (u64 d : n) {
-        if (count > (u64(1) << 60) / d) throw Error(path, "WholeExtent " + sizes + " overflows 64 bits");
+        if (count > (u64(1) << 60) / d) throw Error(path, "WholeExtent " + sizes + " overflows 64 bits: expected an extent that fits in memory");
         count *= d;
     }
-    if (ncomp > (u64(1) << 62) / count / t->size) throw Error(path, "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " components overflows 64 bits");
+    if (ncomp > (u64(1) << 62) / count / t->size) throw Error(path, "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " components overflows 64 bits: expected an extent that fits in memory");
     const u64 elements = count * ncomp, expected = elements * t->size;
     const std::string sizeText = "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " " + a->info.type;
     const bool big = p.byteOrder == "BigEndian";

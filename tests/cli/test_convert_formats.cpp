@@ -2,9 +2,11 @@
 // output read back by vdb_print and pyopenvdb, and failures that leave no output.
 #include "TestSupport.h"
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <random>
@@ -329,4 +331,81 @@ TEST(ConvertFormats, NanoVdbOutputByExtensionOrFlag)
     EXPECT_NE(r.exitCode, 0);
     EXPECT_NE(r.err.find("--nanovdb-type: unknown NanoVDB precision 'fp8': expected float, fp16 or fpn"), std::string::npos) << r.err;
     EXPECT_FALSE(testsupport::exists(dir + "/bad.nvdb"));
+}
+
+TEST(ConvertFormats, VtiSamplesAtVtksWorldPositions)
+{
+    // Fixtures written by VTK (tests/data/vti); expected.txt holds what VTK's reader gives: values
+    // x fastest and the world positions of the corner points. The converted grid, sampled at those
+    // world positions, returns the values there: the rotated Direction and the extent's lower corner
+    // reach the VDB transform. plain_raw_f32 and be_raw_f32_h64 take the streamed path.
+    const std::string dir = testsupport::tempDir("cli_vti");
+    const std::string data = testsupport::testDataDir() + "/vti/";
+    struct Record { std::string file, array, component; std::vector<std::string> corners; std::vector<std::string> values; std::array<int, 3> dims; };
+    std::vector<Record> records;
+    for (const std::string& line : testsupport::dataLines(data + "expected.txt")) {
+        std::istringstream in(line);
+        std::string key, w;
+        in >> key;
+        if (key == "file") {
+            Record r;
+            in >> r.file >> w >> r.array >> w >> r.component >> w >> r.dims[0] >> r.dims[1] >> r.dims[2];
+            records.push_back(r);
+        } else if (key == "world") {
+            records.back().corners.push_back(line.substr(6));
+        } else if (key == "values") {
+            std::string v;
+            while (in >> v) records.back().values.push_back(v);
+        }
+    }
+    std::size_t checked = 0;
+    for (const Record& rec : records) {
+        if (rec.file != "plain_raw_f32.vti" && rec.file != "be_raw_f32_h64.vti" && rec.file != "raw_i32_zlib.vti"
+            && rec.file != "ascii_f32.vti" && rec.file != "base64_f32_zlib_h64.vti" && rec.file != "multi.vti")
+            continue;
+        SCOPED_TRACE(rec.file + " " + rec.array);
+        const std::string out = dir + "/" + rec.file + "." + rec.array + ".vdb";
+        std::string extra = rec.file == "multi.vti" ? " --array " + rec.array + (rec.array == "velocity" ? " --channel " + rec.component : "") : "";
+        auto r = testsupport::run(cli() + " convert -q " + q(data + rec.file) + " " + q(out) + extra);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        std::string points;
+        std::vector<double> want;
+        for (const std::string& c : rec.corners) {
+            std::istringstream in(c);
+            int i, j, k;
+            double x, y, z;
+            in >> i >> j >> k >> x >> y >> z;
+            std::ostringstream p;
+            p.precision(17);
+            p << x << " " << y << " " << z << "\n";
+            points += p.str();
+            want.push_back(std::strtod(rec.values[std::size_t(i + rec.dims[0] * (j + rec.dims[1] * k))].c_str(), nullptr));
+        }
+        auto got = testsupport::run(cli() + " sample -q " + q(out) + " --filter nearest --gradient none --space world", points);
+        ASSERT_EQ(got.exitCode, 0) << got.err;
+        std::istringstream in(got.out);
+        std::string line;
+        std::size_t n = 0;
+        while (std::getline(in, line)) {
+            std::istringstream ls(line);
+            double x, y, z, v;
+            if (!(ls >> x >> y >> z >> v)) continue;
+            ASSERT_LT(n, want.size());
+            EXPECT_EQ(float(v), float(want[n])) << "corner " << n << ": " << line;
+            ++n;
+        }
+        EXPECT_EQ(n, want.size());
+        r = testsupport::run(cli() + " info " + q(out));
+        EXPECT_NE(r.out.find("splinevdb_source_format: vti"), std::string::npos) << r.out;
+        ++checked;
+    }
+    EXPECT_EQ(checked, 7u);
+    // Several point arrays and none named: the message lists them, no output.
+    auto r = testsupport::run(cli() + " convert -q " + q(data + "multi.vti") + " " + q(dir + "/none.vdb"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.err.find("has 3 point data arrays: density (Float32), temperature (Int16), velocity (Float32, 3 components): expected --array NAME"),
+              std::string::npos) << r.err;
+    EXPECT_FALSE(testsupport::exists(dir + "/none.vdb"));
+    r = testsupport::run(cli() + " convert -q " + q(data + "binary_i16.vti") + " " + q(dir + "/d.vdb") + " --dataset /x");
+    EXPECT_NE(r.err.find("--dataset applies to HDF5 files only"), std::string::npos) << r.err;
 }

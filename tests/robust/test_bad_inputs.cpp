@@ -127,6 +127,29 @@ std::string nrrd(const std::string& sizes, const std::string& extra, const std::
            "endian: little\nencoding: " + encoding + "\n\n" + data;
 }
 
+/// @a s with the first @a from replaced by @a to.
+std::string replaceOnce(std::string s, const std::string& from, const std::string& to)
+{
+    const std::size_t at = s.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return at == std::string::npos ? s : s.replace(at, from.size(), to);
+}
+
+/// A little-endian 32-bit word as bytes.
+std::string u32(std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+
+/// A VTK ImageData file (.vti): one point data array "a" of @a type over @a extent, its data in
+/// <AppendedData> (@a encoding) after the '_' marker; @a fileAttrs extend <VTKFile>, @a arrayAttrs the <DataArray>.
+std::string vti(const std::string& extent, const std::string& appended, const std::string& fileAttrs = "",
+                const std::string& arrayAttrs = "", const std::string& type = "Float32", const std::string& encoding = "raw")
+{
+    return "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\"" + fileAttrs
+           + ">\n<ImageData WholeExtent=\"" + extent + "\" Origin=\"0 0 0\" Spacing=\"1 1 1\">\n<Piece Extent=\"" + extent
+           + "\">\n<PointData>\n<DataArray type=\"" + type + "\" Name=\"a\" format=\"appended\" offset=\"0\"" + arrayAttrs
+           + "/>\n</PointData>\n</Piece>\n</ImageData>\n<AppendedData encoding=\"" + encoding + "\">\n_" + appended
+           + "\n</AppendedData>\n</VTKFile>\n";
+}
+
 /// Runs @a command (whose input is @a file) and checks the failure contract; @a out is the output it
 /// would write ("" for commands that write none).
 void expectCleanFailure(const std::string& command, const std::string& file, const std::string& out)
@@ -188,6 +211,12 @@ TEST(BadInputs, HeadersCannotAllocateMoreThanTheirCompressedDataHolds)
                 "nD0gRmFsc2UKRWxlbWVudAp4nAXBhQGAIAADsFkYgAEi/3/qxmA0O5ktgtVmd4iS7HSpPYrq1Xy6HxIoARU=")},
         {"mha_zlib_claims_4GB.mha", mha("1024 1024 1024", "CompressedData = True\n", deflate(floats(64), false))},
         {"nii_gz_claims_4GB.nii.gz", deflate(nifti1(1024, 1024, 1024, floats(64)), true)},
+        // a consistent vtkZLibDataCompressor header (4096 blocks of 1 MiB) over 8 KB of blocks
+        {"vti_zlib_claims_4GB.vti", [] {
+             std::string h = u32(4096) + u32(1 << 20) + u32(0);
+             for (int b = 0; b < 4096; ++b) h += u32(2);
+             return vti("0 1023 0 1023 0 1023", h + std::string(8192, 'x'), " compressor=\"vtkZLibDataCompressor\"");
+         }()},
     };
     for (const auto& [name, bytes] : cases) {
         put(dir + "/" + name, bytes);
@@ -263,6 +292,30 @@ TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
         {"nii_unknown_datatype.nii", nifti1(4, 3, 2, d24, 352.0f, 12345, 32)},
         {"nii_header_cut.nii", validNii.substr(0, 200)},
         {"nii_gz_cut.nii.gz", deflate(validNii, true).substr(0, 60)},
+        // VTK ImageData
+        {"vti_not_xml.vti", "<VTKFile this is not XML <<<"},
+        {"vti_cut_in_header.vti", vti("0 3 0 2 0 1", u32(96) + d24).substr(0, 120)},
+        {"vti_polydata.vti", "<VTKFile type=\"PolyData\"><PolyData/></VTKFile>"},
+        {"vti_extent_inverted.vti", vti("3 0 0 2 0 1", u32(96) + d24)},
+        {"vti_extent_overflow.vti", vti("0 2147483646 0 2147483646 0 2147483646", u32(96) + d24)},
+        {"vti_extent_nan.vti", vti("0 nan 0 2 0 1", u32(96) + d24)},
+        {"vti_raw_cut.vti", vti("0 3 0 2 0 1", u32(96) + d24.substr(0, 10))},
+        {"vti_raw_count_lies.vti", vti("0 3 0 2 0 1", u32(1000000000) + d24)},
+        {"vti_zlib_blocks_lie.vti", vti("0 3 0 2 0 1", u32(0x7fffffff) + u32(32) + u32(0) + d24, " compressor=\"vtkZLibDataCompressor\"")},
+        {"vti_zlib_garbage.vti", vti("0 3 0 2 0 1", u32(1) + u32(96) + u32(0) + u32(20) + std::string(20, 'z'), " compressor=\"vtkZLibDataCompressor\"")},
+        {"vti_zlib_cut.vti", vti("0 3 0 2 0 1", u32(1) + u32(96) + u32(0) + u32(40) + deflate(d24, false).substr(0, 10), " compressor=\"vtkZLibDataCompressor\"")},
+        {"vti_zlib_sizes_cut.vti", vti("0 3 0 2 0 1", u32(3) + u32(32) + u32(0) + u32(9), " compressor=\"vtkZLibDataCompressor\"")},
+        {"vti_lz4.vti", vti("0 3 0 2 0 1", u32(96) + d24, " compressor=\"vtkLZ4DataCompressor\"")},
+        {"vti_base64_garbage.vti", vti("0 3 0 2 0 1", "@@@@ not base64 @@@@", "", "", "Float32", "base64")},
+        {"vti_base64_cut.vti", vti("0 3 0 2 0 1", "YAAAAAAAgD8AAA", "", "", "Float32", "base64")},
+        {"vti_offset_beyond.vti", replaceOnce(vti("0 3 0 2 0 1", u32(96) + d24), "offset=\"0\"", "offset=\"18446744073709551615\"")},
+        {"vti_unknown_type.vti", vti("0 3 0 2 0 1", u32(96) + d24, "", "", "Float16")},
+        {"vti_components_huge.vti", vti("0 3 0 2 0 1", u32(96) + d24, "", " NumberOfComponents=\"99999999999\"")},
+        {"vti_components_no_channel.vti", vti("0 1 0 2 0 1", u32(96) + d24, "", " NumberOfComponents=\"2\"")},
+        {"vti_cell_data_only.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 1\"><CellData>"
+                                   "<DataArray type=\"Float32\" Name=\"p\" format=\"ascii\">1</DataArray></CellData></Piece></ImageData></VTKFile>"},
+        {"vti_two_pieces.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 0\"/><Piece Extent=\"0 1 0 1 1 1\"/></ImageData></VTKFile>"},
+        {"vti_no_underscore.vti", replaceOnce(vti("0 3 0 2 0 1", u32(96) + d24), "\n_", "\nx")},
     };
     put(dir + "/keep.vdb", "existing");
     for (const Case& c : cases) {
