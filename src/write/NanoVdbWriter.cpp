@@ -11,9 +11,41 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 #include <vector>
 
 namespace splinevdb {
+
+namespace {
+
+/// Whether every voxel of @a leaf (active or not) holds the same value, with one activity for all.
+bool uniformLeaf(const openvdb::FloatTree::LeafNodeType& leaf)
+{
+    if (!leaf.isValueMaskOn() && !leaf.isValueMaskOff()) return false;
+    const float first = leaf.getValue(0);
+    for (openvdb::Index n = 1; n < openvdb::FloatTree::LeafNodeType::SIZE; ++n)
+        if (!(leaf.getValue(n) == first)) return false;
+    return true;
+}
+
+/// @a g, or when it has uniform leaves (uniformLeaf()) a copy in which each is a tile of its value and
+/// activity: NanoVDB's Fp16 and FpN encoders scale a leaf's values by 1 / (max - min), which is
+/// 0 / 0 for a leaf of one value (its codes then come from converting NaN to an integer). A tile keeps
+/// the value as a full float and the same activity, so every voxel reads back exactly.
+openvdb::FloatGrid::ConstPtr withUniformLeavesAsTiles(const openvdb::FloatGrid::ConstPtr& g)
+{
+    bool any = false;
+    for (auto leaf = g->tree().cbeginLeaf(); leaf && !any; ++leaf) any = uniformLeaf(*leaf);
+    if (!any) return g;
+    openvdb::FloatGrid::Ptr copy = g->deepCopy();
+    std::vector<std::tuple<openvdb::Coord, float, bool>> tiles;
+    for (auto leaf = copy->tree().cbeginLeaf(); leaf; ++leaf)
+        if (uniformLeaf(*leaf)) tiles.emplace_back(leaf->origin(), leaf->getValue(0), leaf->isValueMaskOn());
+    for (const auto& [origin, value, active] : tiles) copy->tree().addTile(1, origin, value, active);
+    return copy;
+}
+
+} // namespace
 
 NanoVdbPrecision parseNanoVdbPrecision(const std::string& name)
 {
@@ -43,7 +75,7 @@ void writeNanoVdbAtomic(const std::string& path, const std::vector<openvdb::Floa
             handles.push_back(nanovdb::openToNanoVDB(*g));
             break;
         case NanoVdbPrecision::Fp16:
-            handles.push_back(nanovdb::openToNanoVDB<nanovdb::HostBuffer, openvdb::FloatTree, nanovdb::Fp16>(*g));
+            handles.push_back(nanovdb::openToNanoVDB<nanovdb::HostBuffer, openvdb::FloatTree, nanovdb::Fp16>(*withUniformLeavesAsTiles(g)));
             break;
         case NanoVdbPrecision::FpN: {
             double lo = g->background(), hi = lo;
@@ -54,7 +86,7 @@ void writeNanoVdbAtomic(const std::string& path, const std::vector<openvdb::Floa
             nanovdb::OpenToNanoVDB<float, nanovdb::FpN, nanovdb::AbsDiff> convert;
             // A constant grid has range 0: any positive tolerance then keeps it exactly (1 bit per leaf).
             convert.oracle().setTolerance(float(std::max(opt.tolerance * (hi - lo), 1e-30)));
-            handles.push_back(convert(*g));
+            handles.push_back(convert(*withUniformLeavesAsTiles(g)));
             break;
         }
         }

@@ -166,6 +166,62 @@ TEST(NanoVdb, Fp16AndFpnStayWithinTheirQuantisationBound)
     EXPECT_GT(fpn, 0u);
 }
 
+TEST(NanoVdb, ConstantLeavesStayExactInFp16AndFpn)
+{
+    // A leaf whose 512 values are all equal has a quantisation range of zero: its values must come
+    // back exactly and finite, whatever the activity of its voxels, next to a varying leaf.
+    openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
+    g->setName("density");
+    g->setTransform(openvdb::math::Transform::createLinearTransform(0.5));
+    {
+        auto acc = g->getAccessor();
+        for (int k = 0; k < 8; ++k)
+            for (int j = 0; j < 8; ++j)
+                for (int i = 0; i < 8; ++i) {
+                    acc.setValue(openvdb::Coord(i, j, k), 3.25f);                       // constant, all active
+                    const openvdb::Coord m(i + 8, j, k);                                 // constant, half active
+                    acc.setValue(m, -1234.5f);
+                    if ((i + j + k) % 2) acc.setValueOff(m);
+                    acc.setValue(openvdb::Coord(i + 16, j, k), 0.0f);                    // the background, active
+                    acc.setValue(openvdb::Coord(i + 24, j, k), float(i + 0.5 * j + 0.25 * k)); // varying
+                    acc.setValue(openvdb::Coord(i, j + 8, k), 1.0e6f);                   // constant, large
+                }
+    }
+    ASSERT_EQ(g->tree().leafCount(), 5u);
+    const std::string dir = testsupport::tempDir("nanovdb_constant");
+    for (const NanoVdbPrecision p : {NanoVdbPrecision::Fp16, NanoVdbPrecision::FpN}) {
+        SCOPED_TRACE(nanoVdbPrecisionName(p));
+        NanoVdbOptions o;
+        o.precision = p;
+        o.tolerance = 1e-3;
+        const std::string path = dir + "/c_" + nanoVdbPrecisionName(p) + ".nvdb";
+        writeNanoVdbAtomic(path, {g}, o);
+        expectValid(path);
+        // The varying leaf (range 12.25): half a 16-bit step, or FpN's tolerance relative to the grid's range.
+        const double bound = p == NanoVdbPrecision::Fp16 ? 0.5 * 12.25 / 65535.0 * (1 + 1e-3) + 1e-6 * 12.25
+                                                         : o.tolerance * (1.0e6 + 1234.5) * (1 + 1e-6);
+        const auto handle = nanovdb::io::readGrid(path);
+        auto check = [&](const auto* ng) {
+            ASSERT_NE(ng, nullptr);
+            auto acc = ng->getAccessor();
+            for (auto leaf = g->tree().cbeginLeaf(); leaf; ++leaf) {
+                const bool varying = leaf->origin().x() == 24;
+                for (openvdb::Index n = 0; n < openvdb::FloatTree::LeafNodeType::SIZE; ++n) {
+                    const openvdb::Coord c = leaf->offsetToGlobalCoord(n);
+                    const nanovdb::Coord nc(c.x(), c.y(), c.z());
+                    const float v = acc.getValue(nc);
+                    ASSERT_TRUE(std::isfinite(v)) << c;
+                    if (varying) EXPECT_NEAR(v, leaf->getValue(n), bound) << c;
+                    else ASSERT_EQ(v, leaf->getValue(n)) << c;
+                    EXPECT_EQ(acc.isActive(nc), leaf->isValueOn(n)) << c;
+                }
+            }
+        };
+        if (p == NanoVdbPrecision::Fp16) check(handle.grid<nanovdb::Fp16>());
+        else check(handle.grid<nanovdb::FpN>());
+    }
+}
+
 TEST(NanoVdb, CoefficientsOnlyOnRequestAsASecondNamedGrid)
 {
     const std::string dir = testsupport::tempDir("nanovdb_coeff");

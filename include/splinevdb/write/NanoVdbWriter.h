@@ -5,7 +5,9 @@
 /// temporary file renamed into place (writeFileAtomic()). Precision: Float keeps the values exactly;
 /// Fp16 stores each leaf's values as 16-bit steps between the leaf's minimum and maximum (error at most
 /// half a step, (max - min) / 131070); FpN picks per leaf the fewest bits (1 to 16) that keep every value
-/// within an absolute tolerance. NanoVDB grids carry no file metadata: what a grid holds is in its name
+/// within an absolute tolerance. For both, a leaf whose voxels all hold one value with one activity is
+/// written as a tile (a full float), exactly; a leaf of one value but mixed activity goes through
+/// NanoVDB's quantiser, whose scale is then 1/0 (its values still decode exactly: the step is 0). NanoVDB grids carry no file metadata: what a grid holds is in its name
 /// (the coefficient grid is "<name>_bspline_coeff", see coefficientGridName()).
 /// @code
 /// splinevdb::NanoVdbOptions o;
