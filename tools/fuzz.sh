@@ -15,7 +15,7 @@ secs=${1:-20}
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_npy_header fuzz_npz fuzz_metaimage fuzz_nrrd fuzz_nifti
-                                     fuzz_dicom fuzz_transfer_function fuzz_vdb)
+                                     fuzz_dicom fuzz_vti fuzz_hdf5 fuzz_transfer_function fuzz_vdb)
 export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
 CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DSPLINEVDB_FUZZ=ON -DSPLINEVDB_BUILD_TESTS=OFF -DSPLINEVDB_BUILD_BENCHMARKS=OFF >/dev/null
@@ -23,7 +23,7 @@ cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 
 seeds=$build/seeds
 mkdir -p "$seeds" "$build/artifacts" "$build/corpus"
-/usr/bin/python3 - "$seeds" <<'PY'
+SPLINEVDB_VTI_FIXTURES="$root/tests/data/vti" /usr/bin/python3 - "$seeds" <<'PY'
 import io, os, sys, gzip, zipfile
 import numpy as np
 d = sys.argv[1]
@@ -78,6 +78,34 @@ try:
         b = io.BytesIO(); ds.save_as(b, write_like_original=False); put("fuzz_dicom", name, b.getvalue())
 except Exception as e:
     print("fuzz: no pydicom seeds:", e)
+# .vti: the files VTK writes (tests/data/vti), one per encoding, plus hand-written small ones.
+src = os.environ.get("SPLINEVDB_VTI_FIXTURES", "")
+if src and os.path.isdir(src):
+    for name in sorted(os.listdir(src)):
+        if name.endswith(".vti"):
+            with open(os.path.join(src, name), "rb") as f:
+                put("fuzz_vti", name, f.read())
+put("fuzz_vti", "ascii.vti", b'<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" header_type="UInt64">'
+    b'<ImageData WholeExtent="0 1 0 1 0 0" Origin="0 0 0" Spacing="1 1 1" Direction="0 1 0 1 0 0 0 0 1"><Piece Extent="0 1 0 1 0 0">'
+    b'<PointData><DataArray type="Float32" Name="a" format="ascii">1 2 3 4</DataArray></PointData></Piece></ImageData></VTKFile>')
+import struct, zlib
+blk = zlib.compress(a.astype("<i2").tobytes())
+put("fuzz_vti", "zlib.vti", b'<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" header_type="UInt32" compressor="vtkZLibDataCompressor">'
+    b'<ImageData WholeExtent="0 3 0 2 0 1"><Piece Extent="0 3 0 2 0 1"><PointData><DataArray type="Int16" Name="a" format="appended" offset="0"/>'
+    b'</PointData></Piece></ImageData><AppendedData encoding="raw">_' + struct.pack("<4I", 1, 48, 0, len(blk)) + blk + b'</AppendedData></VTKFile>')
+# HDF5: small files written by h5py (contiguous, chunked + gzip + shuffle, big-endian, two datasets in groups).
+try:
+    import h5py
+    p = os.path.join(d, "fuzz_hdf5"); os.makedirs(p, exist_ok=True)
+    with h5py.File(os.path.join(p, "plain.h5"), "w", libver="earliest") as f:
+        f.create_dataset("v", data=a)
+    with h5py.File(os.path.join(p, "gzip.h5"), "w") as f:
+        ds = f.create_dataset("g/v", data=a.astype("<i2"), chunks=(1, 3, 4), compression="gzip", shuffle=True)
+        ds.attrs["spacing"] = [2.0, 1.0, 0.5]; ds.attrs["origin"] = [1.0, 2.0, 3.0]
+    with h5py.File(os.path.join(p, "two.h5"), "w", libver="latest") as f:
+        f.create_dataset("a/x", data=a.astype(">f8")); f.create_dataset("b/y", data=a.astype("u1"))
+except Exception as e:
+    print("fuzz: no h5py seeds:", e)
 put("fuzz_transfer_function", "tf.csv", b"# value,r,g,b,a\nvalue,r,g,b,a\n0,0,0,0,0\n0.5,1,0.5,0,0.2\n1,1,1,1,1\n")
 put("fuzz_transfer_function", "pv.json", b'[{"Name":"x","RGBPoints":[0,0,0,0, 1,1,1,1],"Points":[0,0,0.5,0, 1,1,0.5,0]}]')
 try:

@@ -11,3 +11,7 @@ endforeach()
 if(TARGET fuzz_dicom AND TARGET splinevdb_dicom)
   add_dependencies(fuzz_dicom splinevdb_dicom)
 endif()
+# fuzz_hdf5 loads the HDF5 plugin.
+if(TARGET fuzz_hdf5 AND TARGET splinevdb_hdf5)
+  add_dependencies(fuzz_hdf5 splinevdb_hdf5)
+endif()
