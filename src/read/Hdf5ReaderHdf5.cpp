@@ -195,7 +195,8 @@ public:
         const bool zyx = axes == Axes::ZYX;
         const std::array<std::uint64_t, 3> dims = zyx ? std::array<std::uint64_t, 3>{{s[2], s[1], s[0]}}
                                                       : std::array<std::uint64_t, 3>{{s[0], s[1], s[2]}};
-        checkedSampleCount(path, dims, sizeof(float));
+        // A dataset's shape is not bounded by the file (unwritten chunks read as the fill value): by memory, then.
+        checkVolumeFitsMemory(path, checkedSampleCount(path, dims, sizeof(float)), detail::dimsText(dims));
         meta.dims = {{std::size_t(dims[0]), std::size_t(dims[1]), std::size_t(dims[2])}};
         meta.sourceFile = path;
         meta.sourceFormat = "hdf5";
