@@ -854,7 +854,19 @@ const SkipMask* RayMarcher::skipMask() const { return mImpl->shared->skip.get();
 const openvdb::CoordBBox& RayMarcher::bounds() const { return mImpl->shared->bounds; }
 const MarchOptions& RayMarcher::options() const { return mImpl->shared->opt; }
 
-RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dirIn, RayStats* statsOut)
+RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, RayStats* stats)
+{
+    return traceImpl(origin, dir, nullptr, stats);
+}
+
+RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, const RaySegment& segment,
+                            RayStats* stats)
+{
+    return traceImpl(origin, dir, &segment, stats);
+}
+
+RayResult RayMarcher::traceImpl(const openvdb::Vec3d& origin, const openvdb::Vec3d& dirIn, const RaySegment* seg,
+                                RayStats* statsOut)
 {
     const Shared& S = *mImpl->shared;
     const MarchOptions& O = S.opt;
@@ -868,8 +880,11 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         return res;
     };
 
+    // The box anchoring the lattice: the field's bounds, or the segment's (the whole field's when
+    // this marcher holds a part of it).
+    const CoordBBox& LB = seg && !seg->latticeBox.empty() ? seg->latticeBox : S.bounds;
     const double dl = dirIn.length();
-    if (!(dl > 0.0) || !std::isfinite(dl) || S.bounds.empty()) return finish();
+    if (!(dl > 0.0) || !std::isfinite(dl) || LB.empty()) return finish();
     const openvdb::Vec3d d = dirIn / dl;
     if (!std::isfinite(origin[0]) || !std::isfinite(origin[1]) || !std::isfinite(origin[2])) return finish();
 
@@ -883,8 +898,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     double t0 = 0.0, t1 = std::numeric_limits<double>::max();
     for (int a = 0; a < 3; ++a) {
         const double inv = 1.0 / di[a];
-        double ta = (double(S.bounds.min()[a]) - oi[a]) * inv;
-        double tb = (double(S.bounds.max()[a]) - oi[a]) * inv;
+        double ta = (double(LB.min()[a]) - oi[a]) * inv;
+        double tb = (double(LB.max()[a]) - oi[a]) * inv;
         if (ta > tb) std::swap(ta, tb);
         t0 = std::max(t0, ta);
         t1 = std::min(t1, tb);
@@ -896,6 +911,40 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     const std::int64_t K = std::int64_t(std::floor((t1 - t0) / dt));
     auto tAt = [&](std::int64_t k) { return t0 + double(k) * dt; };
     auto posAt = [&](double t) { return oi + di * t; };
+
+    // The lattice indices this trace visits: all of [0, K], or a segment's own points [kA, kB]
+    // (iso: and kB + 1, the far end of its last interval). A point is the segment's when its
+    // position, computed as the marching computes it, lies in the owned half-open box.
+    std::int64_t kLo = 0, kHi = K;
+    double tOwn0 = t0, tOwn1 = t1; // the owned part of [t0, t1] (counters)
+    if (seg) {
+        auto owned = [&](std::int64_t k) {
+            const openvdb::Vec3d p = posAt(tAt(k));
+            for (int a = 0; a < 3; ++a)
+                if (!(p[a] >= seg->ownedMin[a] && p[a] < seg->ownedMax[a])) return false;
+            return true;
+        };
+        double lo = t0, hi = t1;
+        for (int a = 0; a < 3; ++a) {
+            double ta = (seg->ownedMin[a] - oi[a]) / di[a], tb = (seg->ownedMax[a] - oi[a]) / di[a];
+            if (ta > tb) std::swap(ta, tb);
+            lo = std::max(lo, ta);
+            hi = std::min(hi, tb);
+        }
+        if (!(lo <= hi)) return finish();
+        tOwn0 = lo;
+        tOwn1 = hi;
+        st.lengthInBounds = hi - lo;
+        // A loose range (one step of margin either side), then tightened by the exact test.
+        const double fa = std::min(std::max(std::ceil((lo - t0) / dt) - 1.0, 0.0), double(K));
+        const double fb = std::min(std::max(std::floor((hi - t0) / dt) + 1.0, 0.0), double(K));
+        std::int64_t kA = std::int64_t(fa), kB = std::int64_t(fb);
+        while (kA <= kB && !owned(kA)) ++kA;
+        while (kB >= kA && !owned(kB)) --kB;
+        if (kA > kB) return finish();
+        kLo = kA;
+        kHi = O.mode == RenderMode::Iso ? std::min(kB + 1, K) : kB;
+    }
 
     // Per-mode state.
     bool done = false;
@@ -1091,8 +1140,8 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
     // bound's side (the bound holds every value read there), so only a sign change needs evaluating.
     const bool iso = O.mode == RenderMode::Iso;
     auto visit = [&](std::int64_t ka, std::int64_t kb) {
-        ka = std::max<std::int64_t>({ka, 0, last + 1});
-        kb = std::min(kb, K);
+        ka = std::max<std::int64_t>({ka, kLo, last + 1});
+        kb = std::min(kb, kHi);
         for (std::int64_t k = ka; k <= kb && !done; ++k) {
             const double t = tAt(k);
             const openvdb::Vec3d p = posAt(t);
@@ -1124,17 +1173,18 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
 
     if (!O.skip) {
         st.lengthMarched = st.lengthInBounds;
-        visit(0, K);
+        visit(kLo, kHi);
     } else if (mImpl->inter) {
         Intersector& in = *mImpl->inter;
         if (in.setIndexRay(RayT(oi, di, t0, t1))) {
             double s0 = 0.0, s1 = 0.0;
             while (!done && in.march(s0, s1)) {
+                if (seg && std::floor((std::max(s0, t0) - t0) / dt) > double(kHi)) break; // past the segment's points
                 ++st.spans;
                 s0 = std::max(s0, t0);
                 s1 = std::min(s1, t1);
                 if (s1 < s0) continue;
-                st.lengthMarched += s1 - s0;
+                st.lengthMarched += seg ? std::max(0.0, std::min(s1, tOwn1) - std::max(s0, tOwn0)) : s1 - s0;
                 // The lattice points in the span plus one on each side.
                 visit(std::int64_t(std::floor((s0 - t0) / dt)), std::int64_t(std::ceil((s1 - t0) / dt)));
             }
@@ -1148,6 +1198,7 @@ RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& 
         float g = (m - O.mipLo) / (O.mipHi - O.mipLo);
         g = std::isfinite(g) ? std::min(std::max(g, 0.0f), 1.0f) : 0.0f;
         res.rgba = openvdb::Vec4f(g, g, g, g);
+        res.value = mipMax;
     }
     return finish();
 }

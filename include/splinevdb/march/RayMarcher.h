@@ -185,6 +185,16 @@ struct RayResult {
     openvdb::Vec4f rgba{0.0f, 0.0f, 0.0f, 0.0f};     ///< premultiplied colour and alpha
     openvdb::Vec3f normal{0.0f, 0.0f, 0.0f};         ///< world unit normal at the first hit (DVR: where alpha passes 0.5), 0 if none
     float depth = std::numeric_limits<float>::infinity(); ///< world distance to that hit, +inf if none
+    float value = -std::numeric_limits<float>::infinity(); ///< MIP: the raw maximum over the evaluated lattice points, -inf if none
+};
+
+/// @brief One part of a ray for distributed (sort-last) rendering.
+/// @details The lattice is anchored on latticeBox exactly as trace() anchors it on bounds(), so that
+/// parts traced by different processes (each on its own clipped grid) evaluate the single process's
+/// lattice points; each part evaluates those whose index-space position lies in its owned box.
+struct RaySegment {
+    openvdb::CoordBBox latticeBox;     ///< index box whose continuous box [min,max] anchors the lattice: t0 = the ray's entry (t >= 0) into it, last lattice index K = floor((t1 - t0)/dt), as trace() computes them from bounds(). Empty: bounds().
+    openvdb::Vec3d ownedMin, ownedMax; ///< continuous index box, half-open per axis [min, max): the lattice points whose index-space position lies in it (a contiguous range of k) are this part's
 };
 
 /// @brief Counters accumulated over rays.
@@ -216,6 +226,14 @@ public:
 
     /// @brief Traces the world ray origin + t dir, t >= 0 (@a dir need not be unit); counters go to @a stats if given.
     RayResult trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, RayStats* stats = nullptr);
+    /// @brief Traces only the lattice points of @a segment (see RaySegment).
+    /// @details DVR accumulates its own points front to back (own early termination) and returns
+    /// premultiplied rgba; MIP the maximum over its own points (rgba mapped as by trace(), the raw
+    /// maximum in RayResult::value); iso handles the intervals [k, k+1] of its own k (evaluating the
+    /// point after its last one, which may lie outside the owned box) and returns its first hit.
+    /// A part the ray misses returns the empty result. Counters: the ray length inside the owned box.
+    RayResult trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, const RaySegment& segment,
+                    RayStats* stats = nullptr);
 
     /// @brief The skip mask (null when skipping is off).
     const SkipMask* skipMask() const;
@@ -225,6 +243,8 @@ public:
     const MarchOptions& options() const;
 
 private:
+    RayResult traceImpl(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, const RaySegment* segment,
+                        RayStats* stats);
     struct Shared;
     struct Impl;
     std::unique_ptr<Impl> mImpl;
