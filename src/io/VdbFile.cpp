@@ -106,6 +106,63 @@ VdbFileContents readVdbFile(const std::string& path)
 
 openvdb::GridPtrVec readGrids(const std::string& path) { return readVdbFile(path).grids; }
 
+VdbFileContents readVdbMetadata(const std::string& path)
+{
+    initialize();
+    const detail::VdbFileLayout layout = detail::checkVdbStructure(path);
+    VdbFileContents out;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        for (const auto& g : layout.grids)
+            out.grids.push_back(file.readGridMetadata(openvdb::io::GridDescriptor::nameAsString(g.storedName)));
+        out.metadata = file.getMetadata();
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw Error(path, std::string("cannot read the VDB file's metadata (truncated or corrupt?): ") + e.what());
+    } catch (const std::exception& e) {
+        throw Error(path, std::string("cannot read the VDB file's metadata (truncated or corrupt?): ") + e.what());
+    }
+    if (!out.metadata) out.metadata.reset(new openvdb::MetaMap);
+    return out;
+}
+
+openvdb::FloatGrid::Ptr readFloatGridClipped(const std::string& path, const std::string& name,
+                                             const openvdb::CoordBBox& box)
+{
+    initialize();
+    const detail::VdbFileLayout layout = detail::checkVdbStructure(path);
+    const detail::VdbGridLayout* found = nullptr;
+    for (const auto& g : layout.grids)
+        if (openvdb::io::GridDescriptor::nameAsString(g.storedName) == name) found = &g;
+    if (!found) throw Error(path, "no grid named '" + name + "'");
+    if (!found->treeChecked) throw Error(path, "grid '" + name + "' holds " + found->gridType + " values: expected a float grid");
+    openvdb::GridBase::Ptr base;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        // The world box of the index box's voxels (a superset for rotated transforms), then the exact clip.
+        const openvdb::GridBase::Ptr meta = file.readGridMetadata(name);
+        openvdb::BBoxd world;
+        // An empty box still reads the background and the transform: one voxel's box, cleared below.
+        const openvdb::CoordBBox readBox = box.empty() ? openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0)) : box;
+        const openvdb::Vec3d lo = readBox.min().asVec3d() - openvdb::Vec3d(0.5), hi = readBox.max().asVec3d() + openvdb::Vec3d(0.5);
+        for (int c = 0; c < 8; ++c)
+            world.expand(meta->indexToWorld(openvdb::Vec3d((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2])));
+        base = file.readGrid(name, world);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw Error(path, std::string("cannot read grid '") + name + "' (truncated or corrupt?): " + e.what());
+    } catch (const std::exception& e) {
+        throw Error(path, std::string("cannot read grid '") + name + "' (truncated or corrupt?): " + e.what());
+    }
+    openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
+    if (!grid) throw Error(path, "grid '" + name + "' holds " + base->valueType() + " values: expected a float grid");
+    if (box.empty()) grid->tree().clear();
+    else grid->tree().clip(box);
+    return grid;
+}
+
 openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,
                                         const std::string& path)
 {

@@ -145,6 +145,7 @@ struct RenderScene::Impl {
     std::unique_ptr<Sampler> sampler;
     std::unique_ptr<RayMarcher> marcher;
     openvdb::BBoxd frameBox;
+    openvdb::CoordBBox visibleBox;          // the visible blocks' index box frameBox came from (empty: the active box)
     RenderStats stats;                      // the scene's part of every frame's statistics
 };
 
@@ -183,7 +184,12 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
     st.mode = opt.mode ? *opt.mode : (levelSet ? RenderMode::Iso : RenderMode::Dvr);
     // The data range (for the default iso value, the transfer function and MIP), only when needed.
     float vmin = grid.background(), vmax = grid.background();
-    const bool haveActive = activeRange(grid, vmin, vmax);
+    bool haveActive = activeRange(grid, vmin, vmax);
+    if (opt.valueRange) {
+        vmin = opt.valueRange->first;
+        vmax = opt.valueRange->second;
+        haveActive = vmin <= vmax;
+    }
     if (!haveActive) vmin = vmax = grid.background();
     st.iso = opt.iso ? *opt.iso : (levelSet ? 0.0f : 0.5f * (vmin + vmax));
     {
@@ -261,6 +267,7 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
     mo.normals = levelSet ? NormalConvention::Gradient : NormalConvention::NegativeGradient;
     mo.twoSided = !levelSet;
     mo.shading = opt.shading;
+    mo.earlyAlpha = opt.earlyAlpha;
     if (st.mode == RenderMode::Dvr) mo.tf = tf;
     mo.mipLo = vmin;
     mo.mipHi = vmax > vmin ? vmax : vmin + 1.0f;
@@ -289,9 +296,13 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
             openvdb::CoordBBox ib = sm->candidateBox();
             const openvdb::CoordBBox active = grid.evalActiveVoxelBoundingBox();
             if (!active.empty()) ib.intersect(active);
-            if (!ib.empty()) m.frameBox = indexToWorldBox(grid, ib);
+            if (!ib.empty()) {
+                m.frameBox = indexToWorldBox(grid, ib);
+                m.visibleBox = ib;
+            }
         }
     }
+
     st.coefficients = m.built;
     st.totalSeconds = since(tStart);
     if (statsOut) *statsOut = st;
@@ -301,16 +312,32 @@ RenderScene::~RenderScene() = default;
 
 const openvdb::BBoxd& RenderScene::frameBox() const { return mImpl->frameBox; }
 
+const openvdb::CoordBBox& RenderScene::visibleIndexBox() const { return mImpl->visibleBox; }
+
+const RayMarcher& RenderScene::marcher() const { return *mImpl->marcher; }
+
 Camera RenderScene::camera(const CameraOptions& camera) const { return Camera(camera, mImpl->frameBox); }
 
 RenderImage RenderScene::render(const CameraOptions& camera, RenderStats* statsOut) const
+{
+    return renderPart(camera, nullptr, mImpl->frameBox, statsOut);
+}
+
+RenderImage RenderScene::render(const CameraOptions& camera, const RaySegment& segment, const openvdb::BBoxd& frameBox,
+                                RenderStats* statsOut) const
+{
+    return renderPart(camera, &segment, frameBox, statsOut);
+}
+
+RenderImage RenderScene::renderPart(const CameraOptions& camera, const RaySegment* segment, const openvdb::BBoxd& frameBox,
+                                    RenderStats* statsOut) const
 {
     const auto tStart = std::chrono::steady_clock::now();
     const Impl& m = *mImpl;
     const RenderOptions& opt = m.opt;
     RenderStats st = m.stats;
     const RayMarcher& marcher = *m.marcher;
-    const Camera cam(camera, m.frameBox);
+    const Camera cam(camera, frameBox);
     RenderImage img;
     img.resize(cam.width(), cam.height(), opt.aovNormal, opt.aovDepth);
     const int ts = std::max(1, opt.tileSize);
@@ -333,7 +360,7 @@ RenderImage RenderScene::render(const CameraOptions& camera, RenderStats* statsO
                     for (int x = x0; x < x1; ++x) {
                         openvdb::Vec3d o, d;
                         cam.pixelRay(x, y, o, d);
-                        const RayResult rr = local.trace(o, d, &ls);
+                        const RayResult rr = segment ? local.trace(o, d, *segment, &ls) : local.trace(o, d, &ls);
                         const std::size_t i = img.pixel(x, y);
                         for (int c = 0; c < 4; ++c) {
                             float v = rr.rgba[c];

@@ -7,6 +7,9 @@
 ///
 /// splinevdb::VdbFileContents file = splinevdb::readVdbFile("in.vdb"); // throws Error naming the file
 /// openvdb::FloatGrid::Ptr density = splinevdb::selectFloatGrid(file.grids, "density", "in.vdb");
+/// // a part only: the grids' metadata, then one grid clipped to an index box
+/// splinevdb::VdbFileContents meta = splinevdb::readVdbMetadata("in.vdb");
+/// openvdb::FloatGrid::Ptr part = splinevdb::readFloatGridClipped("in.vdb", "density", openvdb::CoordBBox({0, 0, 0}, {63, 63, 63}));
 /// @endcode
 #pragma once
 
@@ -40,6 +43,20 @@ struct VdbFileContents {
 /// voxel block's size), so a truncated or corrupt file is an error, never an overrun in OpenVDB.
 /// @throws splinevdb::Error naming the file when it is missing, not a VDB, truncated or corrupt.
 VdbFileContents readVdbFile(const std::string& path);
+
+/// @brief The grids' metadata and transforms (empty trees) and the file-level metadata, after the
+/// structure check of readVdbFile; the file's statistics (file_bbox_min/max, file_voxel_count) are
+/// in each grid's metadata when the writer stored them.
+/// @throws splinevdb::Error naming the file when it is missing, not a VDB, truncated or corrupt.
+VdbFileContents readVdbMetadata(const std::string& path);
+
+/// @brief Reads the float grid @a name clipped to the inclusive index box @a box: voxels and tiles
+/// outside it are the background (inactive), those inside are as stored.
+/// @details OpenVDB reads the tree's buffers with a bounding box (io::File::readGrid), keeping only
+/// the nodes that touch it, so the memory is that of the part; the structure check runs first.
+/// @throws splinevdb::Error naming the file when it cannot be read or @a name is not a float grid of it.
+openvdb::FloatGrid::Ptr readFloatGridClipped(const std::string& path, const std::string& name,
+                                             const openvdb::CoordBBox& box);
 
 /// @brief Returns grid @a name of @a grids as a FloatGrid, or the first FloatGrid when @a name is empty.
 /// @throws splinevdb::Error (mentioning @a path) when there is no such grid or it is not float.

@@ -21,6 +21,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace splinevdb {
@@ -46,6 +47,10 @@ struct RenderOptions {
     bool countFullBuild = false;                    ///< also count the leaves a full build computes (RenderStats::coefficientLeavesTotal; costs a topology dilation)
     bool coefficientRegion = true;                  ///< build coefficients only near blocks the mode can see (iso band, non-zero opacity)
     int tileSize = 16;                              ///< pixel tile edge of a task
+    double earlyAlpha = 0.995;                      ///< DVR: a ray stops once its opacity reaches this (above 1: never)
+    /// @brief The whole field's active value range, for a grid that holds only a part of it (default:
+    /// the grid's own); it sets the default iso value, the transfer function's rescaling and the MIP window.
+    std::optional<std::pair<float, float>> valueRange;
     std::function<void(double)> progress;           ///< called with the fraction done (from one thread at a time); may be empty
 };
 
@@ -122,12 +127,23 @@ public:
     /// @brief Renders the view @a camera (unset eye/lookat frame frameBox()); @a stats receives
     /// the scene's statistics and this frame's rays and times.
     RenderImage render(const CameraOptions& camera, RenderStats* stats = nullptr) const;
+    /// @brief Renders only the part @a segment of every ray of the view @a camera (RayMarcher::trace with a
+    /// RaySegment, for sort-last rendering), with unset eye/lookat framing @a frameBox (the whole field's).
+    RenderImage render(const CameraOptions& camera, const RaySegment& segment, const openvdb::BBoxd& frameBox,
+                       RenderStats* stats = nullptr) const;
     /// @brief The camera render() uses for @a camera (defaults resolved against frameBox()).
     Camera camera(const CameraOptions& camera) const;
     /// @brief World box a camera without eye or lookat frames (see RenderOptions::frameVisible).
     const openvdb::BBoxd& frameBox() const;
+    /// @brief Index box of the blocks the mode can see clipped to the active box, from which frameBox()
+    /// was made; empty when frameBox() is the active box (MIP, frameVisible off, nothing visible).
+    const openvdb::CoordBBox& visibleIndexBox() const;
+    /// @brief The marcher (its bounds(), skip mask and options).
+    const RayMarcher& marcher() const;
 
 private:
+    RenderImage renderPart(const CameraOptions& camera, const RaySegment* segment, const openvdb::BBoxd& frameBox,
+                           RenderStats* stats) const;
     struct Impl;
     std::unique_ptr<Impl> mImpl;
 };
