@@ -180,6 +180,24 @@ else()
   message(WARNING "tools/cli/*.cpp not found: the splinevdb CLI is not built")
 endif()
 
+# ---------------------------------------------------------------- MPI (sort-last distributed rendering)
+# splinevdb-mpi links MPI; the library does not (the bricks and the compositing maths are in
+# src/distrib/, MPI-free). Built when Open MPI (or another MPI) is found.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND AND TARGET splinevdb_cli)
+  add_executable(splinevdb_mpi tools/mpi/main.cpp tools/cli/RenderArgs.cpp)
+  set_target_properties(splinevdb_mpi PROPERTIES OUTPUT_NAME splinevdb-mpi)
+  target_compile_options(splinevdb_mpi PRIVATE ${SPLINEVDB_WARNINGS})
+  target_link_libraries(splinevdb_mpi PRIVATE splinevdb CLI11::CLI11 MPI::MPI_CXX)
+  if(TARGET splinevdb_image)
+    add_dependencies(splinevdb_mpi splinevdb_image)
+  endif()
+  set(SPLINEVDB_MPIEXEC "${MPIEXEC_EXECUTABLE}" CACHE INTERNAL "mpirun for the distributed tests")
+  install(TARGETS splinevdb_mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+else()
+  message(STATUS "MPI not found: splinevdb-mpi is not built (apt-get install openmpi-bin libopenmpi-dev)")
+endif()
+
 # ---------------------------------------------------------------- install + exported package
 install(TARGETS splinevdb EXPORT splinevdbTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -27,6 +27,7 @@ STAGES = [
     "sample",    # kernels, filters, the Sampler
     "shade",     # Blinn-Phong, transfer functions
     "march",     # camera, ray marcher, render, its framebuffer
+    "distrib",   # bricks, halos and the compositing maths of sort-last distributed rendering (no MPI)
     "probe",     # point sampling of a .vdb (the CLI's `sample`)
     "write",     # atomic .vdb and image writers
     "pipeline",  # convert and info: the stages in order

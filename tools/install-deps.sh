@@ -26,6 +26,8 @@ PKGS=(
   insighttoolkit5-examples
   # tests and benchmarks
   googletest libgtest-dev libgmock-dev libbenchmark-dev
+  # sort-last distributed rendering (splinevdb-mpi) and its tests: Open MPI
+  openmpi-bin libopenmpi-dev
   # OpenVDB command-line tools (vdb_print, vdb_render, vdb_tool) for comparison tests
   libopenvdb-tools
   # measurement scripts: /usr/bin/time (peak RSS, tools/compare_vdb_render.sh), bc (tools/compare_skip.sh)
