@@ -130,7 +130,6 @@ int runRender(const cli::RenderArgs& a)
         if (a.band > 0.0)
             throw Error("--band is not supported by splinevdb-mpi: the level-set rebuild needs the whole band "
                         "(render the widened grid, or use splinevdb render)");
-        if (gRank == 0) preloadImageIO();
         const VdbFileContents meta = readVdbMetadata(a.in);
         // The grid renderGrids would pick: the named one, or the first float grid that is not a coefficient grid.
         for (const auto& g : meta.grids) {
@@ -291,6 +290,14 @@ int runRender(const cli::RenderArgs& a)
         MPI_Gather(part.normal.data(), int(3 * n), MPI_FLOAT, allNormal.data(), int(3 * n), MPI_FLOAT, 0, MPI_COMM_WORLD);
     rs.gatherSeconds = since(tg);
 
+    // The brick's grids are not needed any more: rank 0 frees them before it loads the image
+    // library and composites (its peak memory is then the larger of the two, not their sum).
+    const openvdb::math::Transform::Ptr xform = local->transform().copy();
+    scene.reset();
+    sceneStats.coefficients.reset();
+    local.reset();
+    localCoeff.reset();
+    part = RenderImage();
     collectively([&] {
         if (gRank != 0) return;
         const auto tc = std::chrono::steady_clock::now();
@@ -302,7 +309,7 @@ int runRender(const cli::RenderArgs& a)
             if (!allDepth.empty()) p.depth = allDepth.data() + n * std::size_t(r);
             if (!allNormal.empty()) p.normal = allNormal.data() + 3 * n * std::size_t(r);
             if (mode == RenderMode::Dvr)
-                p.order = rayOrderKeys(cam, local->transform(), ownedRegion(bricks[std::size_t(r)], activeBox));
+                p.order = rayOrderKeys(cam, *xform, ownedRegion(bricks[std::size_t(r)], activeBox));
         }
         const RenderImage img = composite(mode, parts, w, h, wantNormal, wantDepth);
         rs.compositeSeconds = since(tc);
