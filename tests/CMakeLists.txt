@@ -51,6 +51,16 @@ foreach(mod ${TEST_MODULE_DIRS})
   endif()
 endforeach()
 
+# The distributed renderer's end-to-end tests run splinevdb-mpi under mpirun (skipped without MPI).
+if(TARGET test_distrib)
+  target_compile_definitions(test_distrib PRIVATE
+    SPLINEVDB_MPI_TOOL="$<$<TARGET_EXISTS:splinevdb_mpi>:$<TARGET_FILE:splinevdb_mpi>>"
+    SPLINEVDB_MPIEXEC="${SPLINEVDB_MPIEXEC}")
+  if(TARGET splinevdb_mpi)
+    add_dependencies(test_distrib splinevdb_mpi)
+  endif()
+endif()
+
 # A user's project built against the installed package (find_package(splinevdb)).
 add_test(NAME install.consumer_project
   COMMAND ${CMAKE_COMMAND}

@@ -18,9 +18,10 @@ constexpr int kFar = 1 << 30; // "infinitely far" face of an owned region, in vo
 std::vector<BlockCount> activeBlockCounts(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& within)
 {
     std::vector<BlockCount> out;
-    if (within.empty()) return out;
+    const openvdb::CoordBBox blocks = blockAligned(within);
+    if (blocks.empty()) return out;
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
-        if (!within.isInside(leaf->origin())) continue;
+        if (!blocks.isInside(leaf->origin())) continue;
         const std::uint64_t n = leaf->onVoxelCount();
         if (n) out.push_back({leaf->origin(), n});
     }
@@ -30,13 +31,13 @@ std::vector<BlockCount> activeBlockCounts(const openvdb::FloatGrid& grid, const 
     for (; it; ++it) {
         openvdb::CoordBBox bb;
         it.getBoundingBox(bb);
-        bb.intersect(blockAligned(within));
+        bb.intersect(blocks);
         if (bb.empty()) continue;
         for (int x = bb.min().x() & ~(kBlock - 1); x <= bb.max().x(); x += kBlock)
             for (int y = bb.min().y() & ~(kBlock - 1); y <= bb.max().y(); y += kBlock)
                 for (int z = bb.min().z() & ~(kBlock - 1); z <= bb.max().z(); z += kBlock) {
                     const openvdb::Coord o(x, y, z);
-                    if (within.isInside(o)) out.push_back({o, std::uint64_t(kBlock * kBlock * kBlock)});
+                    out.push_back({o, std::uint64_t(kBlock * kBlock * kBlock)});
                 }
     }
     std::sort(out.begin(), out.end(), [](const BlockCount& a, const BlockCount& b) { return a.origin < b.origin; });

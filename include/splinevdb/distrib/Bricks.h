@@ -33,8 +33,8 @@ struct BlockCount {
     std::uint64_t voxels = 0; ///< active voxels in it (active tiles count every voxel)
 };
 
-/// @brief Active voxels per 8^3 block of @a grid, for the blocks whose origin lies in @a within
-/// (inclusive), sorted by origin; blocks without active voxels are left out.
+/// @brief Active voxels per 8^3 block of @a grid, for the blocks that touch @a within (inclusive;
+/// the blocks of blockAligned(within)), sorted by origin; blocks without active voxels are left out.
 std::vector<BlockCount> activeBlockCounts(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& within);
 
 /// @brief @a box grown to whole 8^3 blocks (empty stays empty).
