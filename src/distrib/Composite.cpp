@@ -104,4 +104,50 @@ RenderImage composite(RenderMode mode, const std::vector<PartialImage>& parts, i
     return img;
 }
 
+void combineParts(RenderMode mode, PartialBuffers& into, const PartialBuffers& other)
+{
+    const std::size_t n = into.rgba.size() / 4;
+    if (other.rgba.size() != into.rgba.size()) throw Error("combineParts: the partial images differ in size");
+    if (mode == RenderMode::Iso && (into.depth.size() != n || other.depth.size() != n))
+        throw Error("combineParts: iso needs both parts' depth");
+    if (mode == RenderMode::Dvr && (into.order.size() != n || other.order.size() != n))
+        throw Error("combineParts: dvr needs both parts' order keys");
+    const bool normals = into.normal.size() == 3 * n && other.normal.size() == 3 * n;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            float* a = &into.rgba[4 * i];
+            const float* b = &other.rgba[4 * i];
+            switch (mode) {
+            case RenderMode::Iso:
+                if (other.depth[i] < into.depth[i]) {
+                    for (int c = 0; c < 4; ++c) a[c] = b[c];
+                    into.depth[i] = other.depth[i];
+                    if (normals)
+                        for (int c = 0; c < 3; ++c) into.normal[3 * i + c] = other.normal[3 * i + c];
+                }
+                break;
+            case RenderMode::Mip:
+                for (int c = 0; c < 4; ++c) a[c] = std::max(a[c], b[c]);
+                break;
+            case RenderMode::Dvr: {
+                const bool otherFirst = other.order[i] < into.order[i];
+                const float* f = otherFirst ? b : a;
+                const float* k = otherFirst ? a : b;
+                const float t = 1.0f - f[3];
+                float o[4];
+                for (int c = 0; c < 3; ++c) o[c] = f[c] + t * k[c];
+                o[3] = 1.0f - t * (1.0f - k[3]);
+                for (int c = 0; c < 4; ++c) a[c] = o[c];
+                // the union's interval (the parts are adjacent along the ray); a miss is (+inf, +inf)
+                const std::pair<float, float> ia = into.order[i], ib = other.order[i];
+                if (std::isinf(ia.first)) into.order[i] = ib;
+                else if (!std::isinf(ib.first))
+                    into.order[i] = std::make_pair(std::min(ia.first, ib.first), std::max(ia.second, ib.second));
+                break;
+            }
+            }
+        }
+    });
+}
+
 } // namespace splinevdb

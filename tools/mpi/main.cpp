@@ -24,6 +24,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <cstdint>
 #include <iomanip>
@@ -273,46 +274,70 @@ int runRender(const cli::RenderArgs& a)
         rs.lengthMarched = st.rays.lengthMarched;
     });
 
-    // Direct send: every rank's partial image to rank 0.
+    // Compositing by a reduction along the k-d tree (the ranks of a node are [r0, r1), its lower
+    // child holds [r0, r0 + (r1 - r0) / 2) as splitBricks assigns them): the upper child's first
+    // rank sends its subtree's composite to the lower child's first rank, which combines them. Sibling
+    // regions are adjacent along every ray, so DVR's "over" is in the ray's order; rank 0 receives
+    // log2(N) images, not N.
     const auto tg = std::chrono::steady_clock::now();
     const int w = part.width, h = part.height;
     const std::size_t n = std::size_t(w) * std::size_t(h);
-    std::vector<float> allRgba, allDepth, allNormal;
-    if (gRank == 0) {
-        allRgba.resize(4 * n * static_cast<std::size_t>(gSize));
-        if (mode == RenderMode::Iso) allDepth.resize(n * static_cast<std::size_t>(gSize));
-        if (mode == RenderMode::Iso && wantNormal) allNormal.resize(3 * n * static_cast<std::size_t>(gSize));
-    }
-    MPI_Gather(part.rgba.data(), int(4 * n), MPI_FLOAT, allRgba.data(), int(4 * n), MPI_FLOAT, 0, MPI_COMM_WORLD);
-    if (mode == RenderMode::Iso)
-        MPI_Gather(part.depth.data(), int(n), MPI_FLOAT, allDepth.data(), int(n), MPI_FLOAT, 0, MPI_COMM_WORLD);
-    if (mode == RenderMode::Iso && wantNormal)
-        MPI_Gather(part.normal.data(), int(3 * n), MPI_FLOAT, allNormal.data(), int(3 * n), MPI_FLOAT, 0, MPI_COMM_WORLD);
-    rs.gatherSeconds = since(tg);
-
-    // The brick's grids are not needed any more: rank 0 frees them before it loads the image
-    // library and composites (its peak memory is then the larger of the two, not their sum).
+    PartialBuffers mine;
+    mine.rgba = std::move(part.rgba);
+    if (mode == RenderMode::Iso) mine.depth = std::move(part.depth);
+    if (mode == RenderMode::Iso && wantNormal) mine.normal = std::move(part.normal);
     const openvdb::math::Transform::Ptr xform = local->transform().copy();
+    const Camera cam(opt.camera, frameBox);
+    if (mode == RenderMode::Dvr) mine.order = rayOrderKeys(cam, *xform, owned);
+    // The brick's grids are not needed any more: free them before the images arrive and rank 0
+    // loads the image library (its peak memory is then the larger of the two, not their sum).
     scene.reset();
     sceneStats.coefficients.reset();
     local.reset();
     localCoeff.reset();
     part = RenderImage();
+    auto exchange = [&](int peer, bool send) {
+        auto move = [&](void* data, std::size_t count, MPI_Datatype type) {
+            if (count == 0) return;
+            if (send) MPI_Send(data, int(count), type, peer, 0, MPI_COMM_WORLD);
+            else MPI_Recv(data, int(count), type, peer, 0, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        };
+        PartialBuffers other;
+        PartialBuffers& buf = send ? mine : other;
+        if (!send) {
+            other.rgba.resize(4 * n);
+            other.depth.resize(mine.depth.size());
+            other.normal.resize(mine.normal.size());
+            other.order.resize(mine.order.size());
+        }
+        move(buf.rgba.data(), buf.rgba.size(), MPI_FLOAT);
+        move(buf.depth.data(), buf.depth.size(), MPI_FLOAT);
+        move(buf.normal.data(), buf.normal.size(), MPI_FLOAT);
+        move(buf.order.data(), 2 * buf.order.size(), MPI_FLOAT);
+        if (!send) {
+            const auto tc = std::chrono::steady_clock::now();
+            combineParts(mode, mine, other);
+            rs.compositeSeconds += since(tc);
+        }
+    };
+    std::function<void(int, int)> reduce = [&](int r0, int r1) {
+        if (r1 - r0 < 2) return;
+        const int mid = r0 + (r1 - r0) / 2;
+        reduce(r0, mid);
+        reduce(mid, r1);
+        if (gRank == mid) exchange(r0, true);
+        else if (gRank == r0) exchange(mid, false);
+    };
+    reduce(0, gSize);
+    rs.gatherSeconds = since(tg) - rs.compositeSeconds;
+
     collectively([&] {
         if (gRank != 0) return;
-        const auto tc = std::chrono::steady_clock::now();
-        std::vector<PartialImage> parts(static_cast<std::size_t>(gSize));
-        const Camera cam(opt.camera, frameBox);
-        for (int r = 0; r < gSize; ++r) {
-            PartialImage& p = parts[std::size_t(r)];
-            p.rgba = allRgba.data() + 4 * n * std::size_t(r);
-            if (!allDepth.empty()) p.depth = allDepth.data() + n * std::size_t(r);
-            if (!allNormal.empty()) p.normal = allNormal.data() + 3 * n * std::size_t(r);
-            if (mode == RenderMode::Dvr)
-                p.order = rayOrderKeys(cam, *xform, ownedRegion(bricks[std::size_t(r)], activeBox));
-        }
-        const RenderImage img = composite(mode, parts, w, h, wantNormal, wantDepth);
-        rs.compositeSeconds = since(tc);
+        RenderImage img;
+        img.resize(w, h, false, false);
+        img.rgba = std::move(mine.rgba);
+        if (wantDepth) img.depth = mode == RenderMode::Iso ? std::move(mine.depth) : std::vector<float>(n, std::numeric_limits<float>::infinity());
+        if (wantNormal) img.normal = mode == RenderMode::Iso ? std::move(mine.normal) : std::vector<float>(3 * n, 0.0f);
         const auto tw = std::chrono::steady_clock::now();
         loadImageIO();
         writeImage(a.out, img, wo);
@@ -329,7 +354,7 @@ int runRender(const cli::RenderArgs& a)
             s << std::fixed << std::setprecision(3);
             s << "splinevdb-mpi: " << gSize << " ranks, grid '" << gridName << "', mode " << renderModeName(mode)
               << ", halo " << halo << " voxels\n";
-            s << "rank  brick (inclusive index box)              active  count  read   coeff  skip   rays   gather total  peakRSS MiB  samples\n";
+            s << "rank  brick (inclusive index box)          read active  count  read   coeff  skip   rays   send   total  peakRSS MiB  samples\n";
             RankStats sum, slow;
             int slowest = 0;
             for (int r = 0; r < gSize; ++r) {

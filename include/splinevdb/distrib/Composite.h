@@ -52,4 +52,19 @@ struct PartialImage {
 RenderImage composite(RenderMode mode, const std::vector<PartialImage>& parts, int width, int height, bool withNormal,
                       bool withDepth);
 
+/// @brief A partial image owned by its holder, as the tree reduction passes it on.
+struct PartialBuffers {
+    std::vector<float> rgba;   ///< 4 per pixel, premultiplied
+    std::vector<float> depth;  ///< Iso: 1 per pixel
+    std::vector<float> normal; ///< Iso with normals: 3 per pixel
+    std::vector<std::pair<float, float>> order; ///< Dvr: the ray's interval in the part's region (rayOrderKeys)
+};
+
+/// @brief Combines @a other into @a into: Iso keeps the nearer hit, MIP the maximum, DVR puts the
+/// part the ray meets first in front ("over") and keeps the interval of the union.
+/// @details Exact for DVR only when the two parts' regions are adjacent along every ray, as two
+/// sibling nodes of the k-d tree are (their union is convex): a reduction along the tree is then
+/// the front-to-back composite of all bricks.
+void combineParts(RenderMode mode, PartialBuffers& into, const PartialBuffers& other);
+
 } // namespace splinevdb
