@@ -135,9 +135,13 @@ std::string RenderStats::summary() const
     return s.str();
 }
 
+
+
+namespace {
+
 /// The state a scene keeps between frames: the grids it renders, the marcher (its sampler and
 /// skip mask) and the framing box.
-struct RenderScene::Impl {
+struct SceneState {
     RenderOptions opt;
     openvdb::FloatGrid::Ptr widened;        // the level set rebuilt wider, if it was
     openvdb::FloatGrid::Ptr built;          // coefficients built here, if they were
@@ -149,6 +153,147 @@ struct RenderScene::Impl {
     RenderStats stats;                      // the scene's part of every frame's statistics
 };
 
+/// A narrow-band level set is a distance field only within its band: rebuilds it wider (into
+/// @a m.widened) so the prefilter and the stencil see true distances near the surface. True when
+/// it did (coefficients given for the narrow band then no longer apply).
+bool widenBand(const openvdb::FloatGrid& gridIn, const RenderOptions& opt, SceneState& m)
+{
+    if (!(opt.levelSetHalfWidth > 0.0 && gridIn.getGridClass() == openvdb::GRID_LEVEL_SET && gridIn.hasUniformVoxels()))
+        return false;
+    const double vox = gridIn.voxelSize()[0];
+    const double have = std::abs(double(gridIn.background())) / vox;
+    if (!(have < opt.levelSetHalfWidth - 1e-6)) return false;
+    const auto t0 = std::chrono::steady_clock::now();
+    // Dilate and renormalise: the zero crossing is kept as stored, the new layers solve
+    // |grad| = 1 (a mesh rebuild would facet the surface instead).
+    m.widened = widenLevelSet(gridIn, openvdb::Index(std::ceil(opt.levelSetHalfWidth)));
+    m.stats.bandWidenedFrom = have;
+    m.stats.bandWidenedTo = opt.levelSetHalfWidth;
+    m.stats.bandSeconds = since(t0);
+    return true;
+}
+
+/// Warnings about values that make an image empty or misleading (background inside the range,
+/// an iso value outside it, no active voxels, one value only).
+void valueWarnings(const openvdb::FloatGrid& grid, bool levelSet, bool haveActive, float vmin, float vmax,
+                   RenderStats& st)
+{
+    const float bg = grid.background();
+    auto text = [](double v) { std::ostringstream s; s << v; return s.str(); };
+    if (!levelSet && haveActive && bg > vmin && bg < vmax)
+        st.warnings.push_back("grid '" + st.gridName + "': its background " + text(bg)
+                              + " lies inside its values' range [" + text(vmin) + ", " + text(vmax)
+                              + "]: MIP cannot show values below it, DVR and iso see the inactive region as "
+                              + text(bg) + " (convert with --background set to the value of the empty region, "
+                              "e.g. air)");
+    float lo = std::min(vmin, bg), hi = std::max(vmax, bg);
+    if (levelSet) lo = std::min(lo, -std::abs(bg)), hi = std::max(hi, std::abs(bg)); // inside holds -|background|
+    if (st.mode == RenderMode::Iso && !(st.iso >= lo && st.iso <= hi))
+        st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
+                              + " lies outside the values the grid holds [" + text(lo) + ", " + text(hi)
+                              + "]: no surface, the image is empty");
+    else if (st.mode == RenderMode::Iso && (st.iso == lo || st.iso == hi) && lo < hi)
+        st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
+                              + " is the grid's " + (st.iso == lo ? "smallest" : "largest")
+                              + " value: the surface is degenerate and may not show");
+    if (!haveActive)
+        st.warnings.push_back("grid '" + st.gridName + "': no active voxels: the image is empty");
+    else if (st.mode != RenderMode::Iso && vmin == vmax)
+        st.warnings.push_back("grid '" + st.gridName + "': every active value is " + text(vmin) + ": "
+                              + renderModeName(st.mode) + " maps the range [" + text(vmin) + ", " + text(vmax)
+                              + "] and shows nothing but the filter's overshoot around the voxels "
+                                "(render --mode iso, or give the grid more than one value)");
+}
+
+/// The coefficients the filter samples: @a given (read from a file), or built here for the
+/// region the mode can see (into @a m.built); null when the filter needs none.
+const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* given,
+                                            const RenderOptions& opt, const TransferFunction& tf,
+                                            SceneState& m)
+{
+    if (!needsCoefficients(opt.filter)) return nullptr;
+    RenderStats& st = m.stats;
+    const openvdb::FloatGrid* coeff = given;
+    if (!coeff) {
+        const auto t0 = std::chrono::steady_clock::now();
+        double countSeconds = 0.0;
+        CoefficientOptions co;
+        co.relTolerance = opt.coefficientTolerance;
+        // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
+        SkipMask::Predicate pred;
+        if (st.mode != RenderMode::Mip) pred = interestingValues(st.mode, st.iso, tf, 0.0f);
+        openvdb::MaskGrid::Ptr region;
+        if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
+        co.region = region.get();
+        m.built = buildCoefficients(grid, co);
+        st.coefficientLeaves = m.built->tree().leafCount();
+        if (region) {
+            fillDroppedLeaves(*m.built, grid);
+            st.coefficientRegion = true;
+            if (opt.countFullBuild) { // statistics only: not part of the build time
+                const auto tc = std::chrono::steady_clock::now();
+                st.coefficientLeavesTotal = fullBuildLeaves(grid, coefficientHalo(co.relTolerance));
+                countSeconds = since(tc);
+            }
+        } else {
+            st.coefficientLeavesTotal = st.coefficientLeaves;
+        }
+        coeff = m.built.get();
+        st.coefficientSeconds = since(t0) - countSeconds;
+        st.coefficientsBuilt = true;
+    } else {
+        st.coefficientsFromFile = true;
+    }
+    st.coefficientVoxels = std::size_t(coeff->activeVoxelCount());
+    return coeff;
+}
+
+MarchOptions marchOptionsOf(const RenderOptions& opt, const RenderStats& st, bool levelSet, const TransferFunction& tf,
+                            float vmin, float vmax)
+{
+    MarchOptions mo;
+    mo.mode = st.mode;
+    mo.iso = st.iso;
+    mo.stepVoxels = opt.step;
+    mo.skip = opt.skip;
+    mo.normals = levelSet ? NormalConvention::Gradient : NormalConvention::NegativeGradient;
+    mo.twoSided = !levelSet;
+    mo.shading = opt.shading;
+    mo.earlyAlpha = opt.earlyAlpha;
+    if (st.mode == RenderMode::Dvr) mo.tf = tf;
+    mo.mipLo = vmin;
+    mo.mipHi = vmax > vmin ? vmax : vmin + 1.0f;
+    return mo;
+}
+
+/// Framing: the blocks the mode can see (the skip predicate's mask), else the active bounding box.
+void frameScene(const openvdb::FloatGrid& grid, const RenderOptions& opt, const MarchOptions& mo,
+                SceneState& m)
+{
+    m.frameBox = activeWorldBox(grid);
+    if (!opt.frameVisible || m.stats.mode == RenderMode::Mip) return;
+    std::unique_ptr<SkipMask> own;
+    const SkipMask* sm = m.marcher->skipMask();
+    if (!sm) {
+        own.reset(new SkipMask(m.sampler->stencilGrid(), opt.filter,
+                               interestingValues(m.stats.mode, m.stats.iso, mo.tf, mo.mipLo)));
+        sm = own.get();
+    }
+    if (sm->backgroundInteresting()) return;
+    // The candidate blocks are whole, dilated blocks: clip them to the active box, as MIP frames it.
+    openvdb::CoordBBox ib = sm->candidateBox();
+    const openvdb::CoordBBox active = grid.evalActiveVoxelBoundingBox();
+    if (!active.empty()) ib.intersect(active);
+    if (!ib.empty()) {
+        m.frameBox = indexToWorldBox(grid, ib);
+        m.visibleBox = ib;
+    }
+}
+
+} // namespace
+
+struct RenderScene::Impl : SceneState {};
+
 RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatGrid* coefficients,
                          const RenderOptions& opt, RenderStats* statsOut)
     : mImpl(new Impl)
@@ -157,22 +302,7 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
     Impl& m = *mImpl;
     m.opt = opt;
     RenderStats& st = m.stats;
-    // A narrow-band level set is a distance field only within its band: rebuild it wider so the
-    // prefilter and the stencil see true distances near the surface (coefficients then are the rebuilt grid's).
-    if (opt.levelSetHalfWidth > 0.0 && gridIn.getGridClass() == openvdb::GRID_LEVEL_SET && gridIn.hasUniformVoxels()) {
-        const double vox = gridIn.voxelSize()[0];
-        const double have = std::abs(double(gridIn.background())) / vox;
-        if (have < opt.levelSetHalfWidth - 1e-6) {
-            const auto t0 = std::chrono::steady_clock::now();
-            // Dilate and renormalise: the zero crossing is kept as stored, the new layers solve
-            // |grad| = 1 (a mesh rebuild would facet the surface instead).
-            m.widened = widenLevelSet(gridIn, openvdb::Index(std::ceil(opt.levelSetHalfWidth)));
-            st.bandWidenedFrom = have;
-            st.bandWidenedTo = opt.levelSetHalfWidth;
-            st.bandSeconds = since(t0);
-            coefficients = nullptr; // they belong to the narrow band
-        }
-    }
+    if (widenBand(gridIn, opt, m)) coefficients = nullptr; // they belong to the narrow band
     const openvdb::FloatGrid& grid = m.widened ? *m.widened : gridIn;
     m.grid = &grid;
     st.gridName = grid.getName();
@@ -192,117 +322,22 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
     }
     if (!haveActive) vmin = vmax = grid.background();
     st.iso = opt.iso ? *opt.iso : (levelSet ? 0.0f : 0.5f * (vmin + vmax));
-    {
-        const float bg = grid.background();
-        auto text = [](double v) { std::ostringstream s; s << v; return s.str(); };
-        if (!levelSet && haveActive && bg > vmin && bg < vmax)
-            st.warnings.push_back("grid '" + st.gridName + "': its background " + text(bg)
-                                  + " lies inside its values' range [" + text(vmin) + ", " + text(vmax)
-                                  + "]: MIP cannot show values below it, DVR and iso see the inactive region as "
-                                  + text(bg) + " (convert with --background set to the value of the empty region, "
-                                  "e.g. air)");
-        float lo = std::min(vmin, bg), hi = std::max(vmax, bg);
-        if (levelSet) lo = std::min(lo, -std::abs(bg)), hi = std::max(hi, std::abs(bg)); // inside holds -|background|
-        if (st.mode == RenderMode::Iso && !(st.iso >= lo && st.iso <= hi))
-            st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
-                                  + " lies outside the values the grid holds [" + text(lo) + ", " + text(hi)
-                                  + "]: no surface, the image is empty");
-        else if (st.mode == RenderMode::Iso && (st.iso == lo || st.iso == hi) && lo < hi)
-            st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
-                                  + " is the grid's " + (st.iso == lo ? "smallest" : "largest")
-                                  + " value: the surface is degenerate and may not show");
-        if (!haveActive)
-            st.warnings.push_back("grid '" + st.gridName + "': no active voxels: the image is empty");
-        else if (st.mode != RenderMode::Iso && vmin == vmax)
-            st.warnings.push_back("grid '" + st.gridName + "': every active value is " + text(vmin) + ": "
-                                  + renderModeName(st.mode) + " maps the range [" + text(vmin) + ", " + text(vmax)
-                                  + "] and shows nothing but the filter's overshoot around the voxels "
-                                    "(render --mode iso, or give the grid more than one value)");
-    }
+    valueWarnings(grid, levelSet, haveActive, vmin, vmax, st);
 
     TransferFunction tf;
     if (st.mode == RenderMode::Dvr) tf = TransferFunction::load(opt.tf).rescaled(vmin, vmax);
-
-    const openvdb::FloatGrid* coeff = needsCoefficients(opt.filter) ? coefficients : nullptr;
-    if (needsCoefficients(opt.filter)) {
-        if (!coeff) {
-            const auto t0 = std::chrono::steady_clock::now();
-            double countSeconds = 0.0;
-            CoefficientOptions co;
-            co.relTolerance = opt.coefficientTolerance;
-            // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
-            SkipMask::Predicate pred;
-            if (st.mode != RenderMode::Mip) pred = interestingValues(st.mode, st.iso, tf, 0.0f);
-            openvdb::MaskGrid::Ptr region;
-            if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
-            co.region = region.get();
-            m.built = buildCoefficients(grid, co);
-            st.coefficientLeaves = m.built->tree().leafCount();
-            if (region) {
-                fillDroppedLeaves(*m.built, grid);
-                st.coefficientRegion = true;
-                if (opt.countFullBuild) { // statistics only: not part of the build time
-                    const auto tc = std::chrono::steady_clock::now();
-                    st.coefficientLeavesTotal = fullBuildLeaves(grid, coefficientHalo(co.relTolerance));
-                    countSeconds = since(tc);
-                }
-            } else {
-                st.coefficientLeavesTotal = st.coefficientLeaves;
-            }
-            coeff = m.built.get();
-            st.coefficientSeconds = since(t0) - countSeconds;
-            st.coefficientsBuilt = true;
-        } else {
-            st.coefficientsFromFile = true;
-        }
-        st.coefficientVoxels = std::size_t(coeff->activeVoxelCount());
-    }
-
+    const openvdb::FloatGrid* coeff = sceneCoefficients(grid, coefficients, opt, tf, m);
     m.sampler.reset(new Sampler(grid, coeff, opt.filter, opt.gradient));
-    MarchOptions mo;
-    mo.mode = st.mode;
-    mo.iso = st.iso;
-    mo.stepVoxels = opt.step;
-    mo.skip = opt.skip;
-    mo.normals = levelSet ? NormalConvention::Gradient : NormalConvention::NegativeGradient;
-    mo.twoSided = !levelSet;
-    mo.shading = opt.shading;
-    mo.earlyAlpha = opt.earlyAlpha;
-    if (st.mode == RenderMode::Dvr) mo.tf = tf;
-    mo.mipLo = vmin;
-    mo.mipHi = vmax > vmin ? vmax : vmin + 1.0f;
-
+    const MarchOptions mo = marchOptionsOf(opt, st, levelSet, tf, vmin, vmax);
     m.marcher.reset(new RayMarcher(*m.sampler, mo));
-    const RayMarcher& marcher = *m.marcher;
-    if (const SkipMask* sm = marcher.skipMask()) {
+    if (const SkipMask* sm = m.marcher->skipMask()) {
         st.skipBuildSeconds = sm->buildSeconds();
         st.maskLeaves = sm->leafCount();
         st.maskTiles = sm->tileCount();
         st.maskQuietSubCells = sm->quietSubCells();
         st.maskQuietVoxels = sm->quietVoxels();
     }
-
-    // Framing: the blocks the mode can see (the skip predicate's mask), else the active bounding box.
-    m.frameBox = activeWorldBox(grid);
-    if (opt.frameVisible && st.mode != RenderMode::Mip) {
-        std::unique_ptr<SkipMask> own;
-        const SkipMask* sm = marcher.skipMask();
-        if (!sm) {
-            own.reset(new SkipMask(m.sampler->stencilGrid(), opt.filter, interestingValues(st.mode, st.iso, mo.tf, mo.mipLo)));
-            sm = own.get();
-        }
-        if (!sm->backgroundInteresting()) {
-            // The candidate blocks are whole, dilated blocks: clip them to the active box, as MIP frames it.
-            openvdb::CoordBBox ib = sm->candidateBox();
-            const openvdb::CoordBBox active = grid.evalActiveVoxelBoundingBox();
-            if (!active.empty()) ib.intersect(active);
-            if (!ib.empty()) {
-                m.frameBox = indexToWorldBox(grid, ib);
-                m.visibleBox = ib;
-            }
-        }
-    }
-
+    frameScene(grid, opt, mo, m);
     st.coefficients = m.built;
     st.totalSeconds = since(tStart);
     if (statsOut) *statsOut = st;
