@@ -182,6 +182,36 @@ std::string volumeFormat(const std::string& path, const std::string& format, boo
                       "(.raw, .bin, .dat, .img, or any name when its dims and type are given); --format names it");
 }
 
+/// A self-describing file (NRRD, NIfTI, MetaImage, VTK ImageData, DICOM): its reader, then the
+/// geometry flags over the header's, then the world convention.
+static DenseVolume readHeaderFormat(const std::string& path, const std::string& format, const ReadOptions& opt, bool rawGiven,
+                                    openvdb::util::NullInterrupter* interrupter)
+{
+    DenseVolume vol;
+    if (rawGiven)
+        throw Error(path, "dims, type, endian and offset describe raw files only: a " + format
+                              + " file carries its own (leave them out)");
+    if (format == "nrrd") vol = readNrrd(path, opt.select, interrupter);
+    else if (format == "nifti") vol = readNifti(path, opt.select, interrupter);
+    else if (format == "vti") {
+        if (opt.select.frame) throw Error(path, "--frame does not apply to .vti files (one time step per file)");
+        vol = readVti(path, vtiOptions(opt), interrupter);
+    } else if (format == "dicom") {
+        if (opt.select.frame || opt.select.channel) throw Error(path, "--frame and --channel do not apply to DICOM series");
+        vol = readDicomSeries(path, opt.series, interrupter);
+    }
+    else vol = readMetaImage(path, opt.select, interrupter);
+    if (opt.spacing) vol.geometry.spacing = *opt.spacing;
+    if (opt.origin) vol.geometry.origin = *opt.origin;
+    try {
+        makeTransform(vol.geometry);
+    } catch (const Error& e) {
+        throw Error(path, std::string("invalid geometry in the header: ") + e.what());
+    }
+    applyWorld(vol, opt.world);
+    return vol;
+}
+
 DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb::util::NullInterrupter* interrupter)
 {
     const bool rawGiven = opt.dims || opt.type || opt.endian || opt.offset;
@@ -202,30 +232,7 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
     if (!opt.dataset.empty() && format != "hdf5") throw Error(path, "--dataset applies to HDF5 files only");
     const bool header = format == "nrrd" || format == "nifti" || format == "metaimage" || format == "dicom" || format == "vti";
     if (!opt.array.empty() && format != "npz" && format != "vti") throw Error(path, "--array applies to .npz archives and .vti files only");
-    if (header) {
-        if (rawGiven)
-            throw Error(path, "dims, type, endian and offset describe raw files only: a " + format
-                                  + " file carries its own (leave them out)");
-        if (format == "nrrd") vol = readNrrd(path, opt.select, interrupter);
-        else if (format == "nifti") vol = readNifti(path, opt.select, interrupter);
-        else if (format == "vti") {
-            if (opt.select.frame) throw Error(path, "--frame does not apply to .vti files (one time step per file)");
-            vol = readVti(path, vtiOptions(opt), interrupter);
-        } else if (format == "dicom") {
-            if (opt.select.frame || opt.select.channel) throw Error(path, "--frame and --channel do not apply to DICOM series");
-            vol = readDicomSeries(path, opt.series, interrupter);
-        }
-        else vol = readMetaImage(path, opt.select, interrupter);
-        if (opt.spacing) vol.geometry.spacing = *opt.spacing;
-        if (opt.origin) vol.geometry.origin = *opt.origin;
-        try {
-            makeTransform(vol.geometry);
-        } catch (const Error& e) {
-            throw Error(path, std::string("invalid geometry in the header: ") + e.what());
-        }
-        applyWorld(vol, opt.world);
-        return vol;
-    }
+    if (header) return readHeaderFormat(path, format, opt, rawGiven, interrupter);
     if (format == "tiff") {
         if (rawGiven) throw Error(path, "dims, type, endian and offset describe raw files only: leave them out for TIFF");
         if (!opt.spacing && !opt.sliceSpacing)

@@ -529,20 +529,9 @@ std::unique_ptr<std::FILE, FileCloser> openAndParse(const std::string& path, Par
     return file;
 }
 
-DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb::util::NullInterrupter* interrupter,
-                        std::optional<detail::RawPayload>* payload)
+/// The volume's extent from WholeExtent: @a n points along each axis from index @a lo.
+void extentOf(const std::string& path, const Parse& p, std::array<u64, 3>& n, std::array<std::int64_t, 3>& lo)
 {
-    Parse p;
-    p.wanted = opt.array;
-    u64 size = 0;
-    auto file = openAndParse(path, p, size);
-    if (p.pieces == 0) throw Error(path, "<ImageData> has no <Piece>: expected one piece holding the data arrays");
-    if (p.pieces > 1)
-        throw Error(path, "has " + std::to_string(p.pieces) + " pieces: expected one (as vtkXMLImageDataWriter writes by default; "
-                                                              "combine the pieces in VTK or ParaView first)");
-    // The volume's extent.
-    std::array<u64, 3> n{};
-    std::array<std::int64_t, 3> lo{};
     for (int a = 0; a < 3; ++a) {
         const double l = p.whole[std::size_t(2 * a)], h = p.whole[std::size_t(2 * a + 1)];
         const double lim = double(std::int64_t(1) << 31);
@@ -557,9 +546,11 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
     }
     if (p.hasPieceExtent && p.pieceExtent != p.whole)
         throw Error(path, "the piece's Extent differs from WholeExtent: expected one piece covering the whole extent");
-    const std::string sizes = detail::dimsText(n);
+}
 
-    // The array.
+/// The point data array the options pick (the only one, or --array NAME), checked.
+const ArrayDesc& chooseArray(const std::string& path, const Parse& p, const VtiOptions& opt)
+{
     const ArrayDesc* a = nullptr;
     if (p.selected >= 0) a = &p.arrays[std::size_t(p.selected)];
     const std::string points = arrayList(p.arrays, true), cells = arrayList(p.arrays, false);
@@ -584,13 +575,13 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
         if (count > 1)
             throw Error(path, "has " + std::to_string(count) + " point data arrays: " + points + ": expected --array NAME to pick one");
     }
-    const std::string what = "array " + a->info.name;
-    const VtkType* t = findType(a->info.type);
-    if (!t)
-        throw Error(path, what + " (line " + std::to_string(a->line) + "): type \"" + a->info.type.substr(0, 40)
-                              + "\" is not supported: expected Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32 or Float64");
-    const u64 ncomp = a->info.components;
-    u64 comp = 0;
+    return *a;
+}
+
+/// The component of @a a that --channel picks (0 for a scalar array).
+u64 chooseComponent(const std::string& path, const ArrayDesc& a, const VtiOptions& opt, const std::string& what)
+{
+    const u64 ncomp = a.info.components;
     if (ncomp > 1) {
         if (!opt.component)
             throw Error(path, what + " has " + std::to_string(ncomp) + " components per point: expected --channel N to pick one, 0 <= N < "
@@ -598,17 +589,141 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
         if (*opt.component >= ncomp)
             throw Error(path, what + ": component " + std::to_string(*opt.component) + " is out of range: expected 0 <= N < "
                                   + std::to_string(ncomp));
-        comp = *opt.component;
-    } else if (opt.component) {
-        throw Error(path, what + " has one component per point: --channel applies to multi-component arrays only");
+        return *opt.component;
     }
+    if (opt.component)
+        throw Error(path, what + " has one component per point: --channel applies to multi-component arrays only");
+    return 0;
+}
+
+/// Index (i,j,k) is VTK point (i,j,k) + lo, at Origin + Direction (row-major) * (Spacing .* point).
+void geometryOf(const Parse& p, const std::array<std::int64_t, 3>& lo, VolumeGeometry& g)
+{
+    g.spacing = openvdb::Vec3d(p.spacing[0], p.spacing[1], p.spacing[2]);
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) g.direction(r, c) = p.direction[std::size_t(3 * r + c)]; // VTK: row-major
+    const openvdb::Vec3d first(double(lo[0]) * p.spacing[0], double(lo[1]) * p.spacing[1], double(lo[2]) * p.spacing[2]);
+    g.origin = openvdb::Vec3d(p.origin[0], p.origin[1], p.origin[2]) + g.direction * first;
+}
+
+/// Checks the array's format; for appended data returns where the data begin: after the '_'
+/// that follows the <AppendedData ...> tag (0 otherwise).
+u64 dataStartOf(const std::string& path, const Parse& p, const ArrayDesc& a, std::FILE* file, u64 size,
+                const std::string& what)
+{
+    const std::string& format = a.info.format;
+    if (format != "ascii" && format != "binary" && format != "appended")
+        throw Error(path, what + ": format=\"" + format.substr(0, 40) + "\": expected ascii, binary or appended");
+    if (format != "appended") return 0;
+    if (!p.appended) throw Error(path, what + " is format=\"appended\" but the file has no <AppendedData>: the file is truncated");
+    if (!a.hasOffset) throw Error(path, what + " is format=\"appended\" without an offset: expected offset=\"N\"");
+    if (p.appendedEncoding != "raw" && p.appendedEncoding != "base64")
+        throw Error(path, "<AppendedData encoding=\"" + p.appendedEncoding.substr(0, 40) + "\">: expected raw or base64");
+    if (::fseeko(file, off_t(p.appendedTagAt), SEEK_SET) != 0) throw Error(path, "cannot seek to <AppendedData>");
+    int c = 0;
+    u64 pos = p.appendedTagAt;
+    bool inTag = true;
+    while ((c = std::fgetc(file)) != EOF) {
+        ++pos;
+        if (inTag) {
+            if (c == '>') inTag = false;
+            continue;
+        }
+        if (c == '_') break;
+        if (!std::isspace(c))
+            throw Error(path, "<AppendedData> is followed by '" + std::string(1, char(c)) + "': expected '_' before the data");
+    }
+    if (c != '_') throw Error(path, "<AppendedData> has no '_' marker before its data: the file is truncated");
+    if (a.offset > size - pos)
+        throw Error(path, what + ": offset " + std::to_string(a.offset) + " lies beyond the end of the appended data ("
+                              + std::to_string(size - pos) + " bytes): the file is truncated or the header is wrong");
+    return pos;
+}
+
+/// The ascii data's component @a comp of each of @a count points into @a values.
+void readAsciiValues(const std::string& path, const Parse& p, const ArrayDesc& a, u64 count, u64 ncomp, u64 comp,
+                     const std::string& what, const std::string& sizeText, std::vector<float>& values)
+{
+    const u64 elements = count * ncomp;
+    // Each number takes at least one character and a separator.
+    if (elements > p.text.size() / 2 + 1)
+        throw Error(path, what + ": its " + std::to_string(p.text.size()) + " characters of ascii data cannot hold the "
+                              + std::to_string(elements) + " numbers of " + sizeText + ": the file is truncated or the extent is wrong");
+    values.resize(std::size_t(count));
+    const char* s = p.text.c_str();
+    const char* e = s + p.text.size();
+    for (u64 m = 0; m < elements; ++m) {
+        while (s < e && std::isspace(static_cast<unsigned char>(*s))) ++s;
+        if (s == e)
+            throw Error(path, what + ": the ascii data hold " + std::to_string(m) + " numbers, expected " + std::to_string(elements)
+                                  + " for " + sizeText);
+        char* stop = nullptr;
+        const double v = std::strtod(s, &stop);
+        if (stop == s || (stop < e && !std::isspace(static_cast<unsigned char>(*stop))))
+            throw Error(path, what + ": ascii value " + std::to_string(m) + " '" + std::string(s, std::min<std::size_t>(20, std::size_t(e - s)))
+                                  + "' is not a number: expected " + a.info.type + " values");
+        if (std::isfinite(v) && std::fabs(v) > double(std::numeric_limits<float>::max()))
+            throw Error(path, what + ": ascii value " + std::to_string(m) + " = " + std::string(s, std::size_t(stop - s)) + " is beyond the float range");
+        if (m % ncomp == comp) values[std::size_t(m / ncomp)] = float(v);
+        s = stop;
+    }
+    while (s < e && std::isspace(static_cast<unsigned char>(*s))) ++s;
+    if (s != e)
+        throw Error(path, what + ": the ascii data hold more than the " + std::to_string(elements) + " numbers of " + sizeText);
+}
+
+/// The bytes of a binary (base64 inline) or appended (raw or base64) array.
+std::string encodedBytes(const std::string& path, const Parse& p, const ArrayDesc& a, std::FILE* file, u64 size,
+                         u64 dataStart, u64 expected, const std::string& what, const std::string& sizeText)
+{
+    if (a.info.format == "binary") {
+        Base64Source src(p.text.data(), p.text.size(), path);
+        return readArrayBytes(path, src, p, a, expected, sizeText);
+    }
+    if (p.appendedEncoding == "raw") {
+        FileSource src(file, dataStart + a.offset, size);
+        return readArrayBytes(path, src, p, a, expected, sizeText);
+    }
+    // base64 appended: the offset counts characters after '_'; read the rest (bounded by the file).
+    const u64 at = dataStart + a.offset;
+    std::string text(std::size_t(size - at), '\0');
+    if (::fseeko(file, off_t(at), SEEK_SET) != 0 || std::fread(&text[0], 1, text.size(), file) != text.size())
+        throw Error(path, what + ": cannot read the appended data");
+    const std::size_t stop = text.find('<'); // </AppendedData>
+    Base64Source src(text.data(), stop == std::string::npos ? text.size() : stop, path);
+    return readArrayBytes(path, src, p, a, expected, sizeText);
+}
+
+DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb::util::NullInterrupter* interrupter,
+                        std::optional<detail::RawPayload>* payload)
+{
+    Parse p;
+    p.wanted = opt.array;
+    u64 size = 0;
+    auto file = openAndParse(path, p, size);
+    if (p.pieces == 0) throw Error(path, "<ImageData> has no <Piece>: expected one piece holding the data arrays");
+    if (p.pieces > 1)
+        throw Error(path, "has " + std::to_string(p.pieces) + " pieces: expected one (as vtkXMLImageDataWriter writes by default; "
+                                                              "combine the pieces in VTK or ParaView first)");
+    std::array<u64, 3> n{};
+    std::array<std::int64_t, 3> lo{};
+    extentOf(path, p, n, lo);
+    const std::string sizes = detail::dimsText(n);
+    const ArrayDesc* a = &chooseArray(path, p, opt);
+    const std::string what = "array " + a->info.name;
+    const VtkType* t = findType(a->info.type);
+    if (!t)
+        throw Error(path, what + " (line " + std::to_string(a->line) + "): type \"" + a->info.type.substr(0, 40)
+                              + "\" is not supported: expected Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32 or Float64");
+    const u64 ncomp = a->info.components;
+    const u64 comp = chooseComponent(path, *a, opt, what);
     u64 count = 1;
     for (u64 d : n) {
         if (count > (u64(1) << 60) / d) throw Error(path, "WholeExtent " + sizes + " overflows 64 bits: expected an extent that fits in memory");
         count *= d;
     }
     if (ncomp > (u64(1) << 62) / count / t->size) throw Error(path, "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " components overflows 64 bits: expected an extent that fits in memory");
-    const u64 elements = count * ncomp, expected = elements * t->size;
+    const u64 expected = count * ncomp * t->size;
     const std::string sizeText = "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " " + a->info.type;
     const bool big = p.byteOrder == "BigEndian";
 
@@ -617,45 +732,9 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
     vol.sourceFormat = "vti";
     vol.sourceType = t->name;
     vol.dims = {{std::size_t(n[0]), std::size_t(n[1]), std::size_t(n[2])}};
-    VolumeGeometry& g = vol.geometry;
-    g.spacing = openvdb::Vec3d(p.spacing[0], p.spacing[1], p.spacing[2]);
-    for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) g.direction(r, c) = p.direction[std::size_t(3 * r + c)]; // VTK: row-major
-    const openvdb::Vec3d first(double(lo[0]) * p.spacing[0], double(lo[1]) * p.spacing[1], double(lo[2]) * p.spacing[2]);
-    g.origin = openvdb::Vec3d(p.origin[0], p.origin[1], p.origin[2]) + g.direction * first;
-
+    geometryOf(p, lo, vol.geometry);
     const std::string& format = a->info.format;
-    if (format != "ascii" && format != "binary" && format != "appended")
-        throw Error(path, what + ": format=\"" + format.substr(0, 40) + "\": expected ascii, binary or appended");
-    if (format == "appended") {
-        if (!p.appended) throw Error(path, what + " is format=\"appended\" but the file has no <AppendedData>: the file is truncated");
-        if (!a->hasOffset) throw Error(path, what + " is format=\"appended\" without an offset: expected offset=\"N\"");
-        if (p.appendedEncoding != "raw" && p.appendedEncoding != "base64")
-            throw Error(path, "<AppendedData encoding=\"" + p.appendedEncoding.substr(0, 40) + "\">: expected raw or base64");
-    }
-    // Where the appended data begin: after the '_' that follows the <AppendedData ...> tag.
-    u64 dataStart = 0;
-    if (format == "appended") {
-        if (::fseeko(file.get(), off_t(p.appendedTagAt), SEEK_SET) != 0) throw Error(path, "cannot seek to <AppendedData>");
-        int c = 0;
-        u64 pos = p.appendedTagAt;
-        bool inTag = true;
-        while ((c = std::fgetc(file.get())) != EOF) {
-            ++pos;
-            if (inTag) {
-                if (c == '>') inTag = false;
-                continue;
-            }
-            if (c == '_') break;
-            if (!std::isspace(c))
-                throw Error(path, "<AppendedData> is followed by '" + std::string(1, char(c)) + "': expected '_' before the data");
-        }
-        if (c != '_') throw Error(path, "<AppendedData> has no '_' marker before its data: the file is truncated");
-        dataStart = pos;
-        if (a->offset > size - dataStart)
-            throw Error(path, what + ": offset " + std::to_string(a->offset) + " lies beyond the end of the appended data ("
-                                  + std::to_string(size - dataStart) + " bytes): the file is truncated or the header is wrong");
-    }
+    const u64 dataStart = dataStartOf(path, p, *a, file.get(), size, what);
 
     // Streaming: uncompressed raw appended scalars of a type decodeBuffer knows; other layouts are read by readVti().
     if (payload) {
@@ -679,50 +758,10 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
     if (interrupter) interrupter->start(("reading " + path).c_str());
     struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
     if (format == "ascii") {
-        // Each number takes at least one character and a separator.
-        if (elements > p.text.size() / 2 + 1)
-            throw Error(path, what + ": its " + std::to_string(p.text.size()) + " characters of ascii data cannot hold the "
-                                  + std::to_string(elements) + " numbers of " + sizeText + ": the file is truncated or the extent is wrong");
-        vol.values.resize(std::size_t(count));
-        const char* s = p.text.c_str();
-        const char* e = s + p.text.size();
-        for (u64 m = 0; m < elements; ++m) {
-            while (s < e && std::isspace(static_cast<unsigned char>(*s))) ++s;
-            if (s == e)
-                throw Error(path, what + ": the ascii data hold " + std::to_string(m) + " numbers, expected " + std::to_string(elements)
-                                      + " for " + sizeText);
-            char* stop = nullptr;
-            const double v = std::strtod(s, &stop);
-            if (stop == s || (stop < e && !std::isspace(static_cast<unsigned char>(*stop))))
-                throw Error(path, what + ": ascii value " + std::to_string(m) + " '" + std::string(s, std::min<std::size_t>(20, std::size_t(e - s)))
-                                      + "' is not a number: expected " + a->info.type + " values");
-            if (std::isfinite(v) && std::fabs(v) > double(std::numeric_limits<float>::max()))
-                throw Error(path, what + ": ascii value " + std::to_string(m) + " = " + std::string(s, std::size_t(stop - s)) + " is beyond the float range");
-            if (m % ncomp == comp) vol.values[std::size_t(m / ncomp)] = float(v);
-            s = stop;
-        }
-        while (s < e && std::isspace(static_cast<unsigned char>(*s))) ++s;
-        if (s != e)
-            throw Error(path, what + ": the ascii data hold more than the " + std::to_string(elements) + " numbers of " + sizeText);
+        readAsciiValues(path, p, *a, count, ncomp, comp, what, sizeText, vol.values);
         return vol;
     }
-    std::string bytes;
-    if (format == "binary") {
-        Base64Source src(p.text.data(), p.text.size(), path);
-        bytes = readArrayBytes(path, src, p, *a, expected, sizeText);
-    } else if (p.appendedEncoding == "raw") {
-        FileSource src(file.get(), dataStart + a->offset, size);
-        bytes = readArrayBytes(path, src, p, *a, expected, sizeText);
-    } else {
-        // base64 appended: the offset counts characters after '_'; read the rest (bounded by the file).
-        const u64 at = dataStart + a->offset;
-        std::string text(std::size_t(size - at), '\0');
-        if (::fseeko(file.get(), off_t(at), SEEK_SET) != 0 || std::fread(&text[0], 1, text.size(), file.get()) != text.size())
-            throw Error(path, what + ": cannot read the appended data");
-        const std::size_t stop = text.find('<'); // </AppendedData>
-        Base64Source src(text.data(), stop == std::string::npos ? text.size() : stop, path);
-        bytes = readArrayBytes(path, src, p, *a, expected, sizeText);
-    }
+    const std::string bytes = encodedBytes(path, p, *a, file.get(), size, dataStart, expected, what, sizeText);
     vol.values.resize(std::size_t(count));
     decodeComponent(path, reinterpret_cast<const unsigned char*>(bytes.data()), count, ncomp, comp, *t, big, vol.values.data());
     return vol;
