@@ -79,4 +79,5 @@ endif()
 # The #include lines of include/ and src/ follow the stage order (tools/check_stage_order.py).
 if(SPLINEVDB_SYSTEM_PYTHON)
   add_test(NAME layout.stage_order COMMAND ${SPLINEVDB_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_stage_order.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME layout.sizes COMMAND ${SPLINEVDB_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_sizes.py ${PROJECT_SOURCE_DIR})
 endif()
