@@ -19,6 +19,8 @@
 #include <splinevdb/util/Error.h>
 #include <splinevdb/util/Heap.h>
 
+#include "Simd4.h"
+
 #include <openvdb/math/Maps.h>
 
 #include <tbb/blocked_range.h>
@@ -149,15 +151,9 @@ void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& o, float* 
     }
 }
 
-typedef float v4sf __attribute__((vector_size(16)));
-
-inline v4sf load4(const float* p)
-{
-    v4sf v;
-    std::memcpy(&v, p, sizeof(v));
-    return v;
-}
-inline float hsum(v4sf v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+using detail::v4sf;
+using detail::load4;
+using detail::hsum;
 
 // Points whose weights are computed together, and the stride between the taps of one weight table.
 constexpr int kGroup = 16, kTapStride = 3 * kGroup;

@@ -15,6 +15,8 @@
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
 
+#include "Simd4.h"
+
 
 #include <algorithm>
 #include <cmath>
@@ -157,15 +159,9 @@ void evaluate(const float* st, const AxisWeights<T> w[3], Result<T>& r)
 
 /// The hot case, S = 4 in float without Hessian, written with 4-wide vectors
 /// (GCC/Clang vector extensions: SSE on x86-64, NEON on arm64) over the x taps.
-typedef float v4sf __attribute__((vector_size(16)));
-
-inline v4sf load4(const float* p)
-{
-    v4sf v;
-    std::memcpy(&v, p, sizeof(v));
-    return v;
-}
-inline float hsum(v4sf v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+using detail::v4sf;
+using detail::load4;
+using detail::hsum;
 
 template <bool grad, bool sharedP>
 void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r)
