@@ -7,7 +7,7 @@ A function is found as the code is formatted here: a definition's opening brace 
 at column 0, its closing brace at column 0 (class and namespace bodies are skipped: their line
 before the brace starts with class, struct, union, enum or namespace). Functions defined inside a
 class body are not measured. Prints every file and function over its limit as FILE:LINE: and
-exits 1 when one is not listed.
+exits 1 when one is not listed, or when a listed one is within the limits (a stale entry).
 
 Usage: check_sizes.py [REPO_ROOT] [--report]   (--report lists the longest ones and exits 0)
 """
@@ -63,22 +63,27 @@ def main():
             line = line.split("#", 1)[0].strip()
             if line:
                 allowed.add(line.split()[0])
-    bad, rows = [], []
+    bad, rows, over = [], [], set()
     for path in sources(root):
         rel = os.path.relpath(path, root)
         lines = open(path, encoding="utf-8", errors="replace").read().split("\n")
         if len(lines) > MAX_FILE:
             rows.append((len(lines), rel, 1, "(file)"))
+            over.add(rel)
             if rel not in allowed:
                 bad.append(f"{rel}:1: {len(lines)} lines: expected at most {MAX_FILE}")
         for first, length, name in functions(lines):
             rows.append((length, rel, first, name))
+            if length > MAX_FUNCTION:
+                over.add(f"{rel}:{name}")
             if length > MAX_FUNCTION and f"{rel}:{name}" not in allowed:
                 bad.append(f"{rel}:{first}: {name} is {length} lines: expected at most {MAX_FUNCTION}")
     if report:
         for length, rel, first, name in sorted(rows, reverse=True)[:40]:
             print(f"{length:5d}  {rel}:{first}  {name}")
         return 0
+    for entry in sorted(allowed - over):
+        bad.append(f"tools/size_exceptions.txt: {entry} is within the limits now: remove its entry")
     for b in bad:
         print(b)
     if bad:
