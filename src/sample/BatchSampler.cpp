@@ -367,7 +367,7 @@ void evaluateLeaves(const Sampler& proto, const Binned& b, const Output& out, bo
                 continue;
             }
             const Coord leaf = b.lo + Coord(int(bin / (ey * ez)), int(bin / ez % ey), int(bin % ez));
-            const Coord origin(leaf[0] << kLeafLog, leaf[1] << kLeafLog, leaf[2] << kLeafLog);
+            const Coord origin(leaf[0] * kLeafDim, leaf[1] * kLeafDim, leaf[2] * kLeafDim);
             if (!acc) acc.emplace(proto.stencilGrid().getConstAccessor());
             gatherBlock(*acc, origin, block);
             if (grad) evaluateDense<true>(b, q0, q1, origin, block, out, *s);
