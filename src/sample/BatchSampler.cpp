@@ -73,6 +73,35 @@ struct LeafBox {
     void expand(const LeafBox& b) { lo.minComponent(b.lo); hi.maxComponent(b.hi); }
 };
 
+/// The extremes of index positions along each axis, and whether every position was finite and
+/// within the index range (accumulated without branches, so the loop vectorises).
+struct PointBox {
+    double lo[3] = {kLimit, kLimit, kLimit}, hi[3] = {-kLimit, -kLimit, -kLimit};
+    bool good = true;
+    static bool inRange(const Vec3d& p)
+    {
+        return std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit;
+    }
+    void expand(const Vec3d& p)
+    {
+        good &= inRange(p);
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = p[a] < lo[a] ? p[a] : lo[a];
+            hi[a] = p[a] > hi[a] ? p[a] : hi[a];
+        }
+    }
+    PointBox join(const PointBox& o) const
+    {
+        PointBox r;
+        r.good = good && o.good;
+        for (int a = 0; a < 3; ++a) {
+            r.lo[a] = std::min(lo[a], o.lo[a]);
+            r.hi[a] = std::max(hi[a], o.hi[a]);
+        }
+        return r;
+    }
+};
+
 // World to index: Transform::worldToIndex is the map's applyInverseMap; called qualified on the
 // concrete map it inlines, with the same arithmetic.
 struct IndexPoints {
@@ -403,35 +432,30 @@ void BatchSampler::evaluate(const Vec3d* points, std::size_t n, bool world, floa
     };
 
     withIndexMap(proto.dataGrid().transform(), world, [&](const auto& toIndex) {
-        // Pass 1: the first bad point in the caller's order, and the box of the leaves the stencils start in.
-        using Reduced = std::pair<std::size_t, LeafBox>;
-        const Reduced red = tbb::parallel_reduce(
-            tbb::blocked_range<std::size_t>(0, n, 4096), Reduced(n, LeafBox()),
-            [&](const tbb::blocked_range<std::size_t>& r, Reduced acc) {
-                for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                    const Vec3d p = toIndex(points[i]);
-                    if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) {
-                        acc.first = std::min(acc.first, i);
-                        continue;
-                    }
-                    acc.second.expand(leafOf(p));
-                }
+        // Pass 1: the box of the leaves the stencils start in, from the extremes of the index
+        // positions (leafOf is monotonic along each axis), branch-free; a rescan finds the first
+        // bad point in the caller's order only when there is one.
+        const PointBox box = tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, n, 4096), PointBox(),
+            [&](const tbb::blocked_range<std::size_t>& r, PointBox acc) {
+                for (std::size_t i = r.begin(); i != r.end(); ++i) acc.expand(toIndex(points[i]));
                 return acc;
             },
-            [](Reduced x, const Reduced& y) {
-                x.first = std::min(x.first, y.first);
-                x.second.expand(y.second);
-                return x;
-            });
-        if (red.first < n) {
-            throw Error(pointText(red.first, points[red.first]) + ": " + (world ? "index position " : "")
+            [](PointBox x, const PointBox& y) { return x.join(y); });
+        if (!box.good) {
+            std::size_t i = 0;
+            while (i < n && PointBox::inRange(toIndex(points[i]))) ++i;
+            throw Error(pointText(i, points[i]) + ": " + (world ? "index position " : "")
                         + "not finite or outside the VDB index range");
         }
+        LeafBox leaves;
+        leaves.expand(leafOf(Vec3d(box.lo[0], box.lo[1], box.lo[2])));
+        leaves.expand(leafOf(Vec3d(box.hi[0], box.hi[1], box.hi[2])));
 
         lap(&BatchPhases::check);
         Binned b;
-        b.lo = red.second.lo;
-        b.ext = red.second.hi - b.lo + Coord(1);
+        b.lo = leaves.lo;
+        b.ext = leaves.hi - b.lo + Coord(1);
         b.sortedBuf = std::make_unique<LargeBuffer>(n * sizeof(Vec3d));
         b.sorted = b.sortedBuf->as<Vec3d>();
         const double nb = double(b.ext[0]) * double(b.ext[1]) * double(b.ext[2]);
