@@ -54,7 +54,7 @@ if(SPLINEVDB_BUILD_TESTS)
         COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t}
         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
       set_tests_properties(python.${tn} PROPERTIES
-        ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;SPLINEVDB_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp"
+        ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;SPLINEVDB_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp;SPLINEVDB_CLI=$<$<TARGET_EXISTS:splinevdb_cli>:$<TARGET_FILE:splinevdb_cli>>"
         TIMEOUT 600)
     endforeach()
     # cmake --install puts an importable module in PREFIX/lib/python3/dist-packages.

@@ -28,8 +28,8 @@ STAGES = [
     "shade",     # Blinn-Phong, transfer functions
     "march",     # camera, ray marcher, render, its framebuffer
     "distrib",   # bricks, halos and the compositing maths of sort-last distributed rendering (no MPI)
-    "probe",     # point sampling of a .vdb (the CLI's `sample`)
     "write",     # atomic .vdb and image writers
+    "probe",     # point sampling of a .vdb (the CLI's `sample`), its results written atomically
     "pipeline",  # convert and info: the stages in order
     "bench",     # the benchmark harness (splinevdb_bench, not installed)
 ]

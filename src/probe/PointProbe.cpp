@@ -5,15 +5,22 @@
 #include <splinevdb/sample/BatchSampler.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/util/Heap.h>
+#include <splinevdb/write/GridFile.h>
 
+#include "PointNpy.h"
 #include "PointText.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <istream>
+#include <memory>
 #include <ostream>
 
 namespace splinevdb {
@@ -67,8 +74,26 @@ void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, 
     pointtext::writeLines(out, points.data(), v.data(), g.data(), n);
 }
 
-ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
-                      std::ostream& out, const ProbeOptions& opt)
+namespace {
+
+/// Wall time since the last lap.
+struct Lap {
+    std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+    double operator()()
+    {
+        const auto t = std::chrono::steady_clock::now();
+        const double s = std::chrono::duration<double>(t - t0).count();
+        t0 = t;
+        return s;
+    }
+};
+
+/// The data grid of @a vdbPath and, for filters that need them, its coefficients (stored or built).
+struct ProbeGrids {
+    openvdb::FloatGrid::Ptr data, coeff;
+};
+
+ProbeGrids loadGrids(const std::string& vdbPath, const ProbeOptions& opt, ProbeReport& rep)
 {
     if (!isValidPair(opt.filter, opt.gradient))
         throw Error(std::string("gradient '") + gradientName(opt.gradient) + "' is not defined for filter '"
@@ -76,63 +101,135 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
     if (!(opt.coeffTolerance > 0.0 && opt.coeffTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeffTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
-    auto t0 = std::chrono::steady_clock::now();
-    auto lap = [&t0] {
-        const auto t = std::chrono::steady_clock::now();
-        const double s = std::chrono::duration<double>(t - t0).count();
-        t0 = t;
-        return s;
-    };
     const openvdb::GridPtrVec grids = readGrids(vdbPath);
-    const openvdb::FloatGrid::Ptr data = selectDataGrid(grids, opt.grid, vdbPath);
-    ProbeReport rep;
-    rep.gridName = data->getName();
-
-    openvdb::FloatGrid::Ptr coeff;
-    if (needsCoefficients(opt.filter)) {
-        coeff = findCoefficients(grids, data->getName(), opt.coeffTolerance);
-        if (coeff) {
-            rep.reusedCoefficients = true;
-        } else {
-            CoefficientOptions co;
-            co.relTolerance = opt.coeffTolerance;
-            try {
-                coeff = buildCoefficients(*data, co);
-            } catch (const Error& e) {
-                throw Error(vdbPath, "grid '" + data->getName() + "': cannot build its B-spline coefficients: " + e.what());
-            }
-            rep.builtCoefficients = true;
-        }
+    ProbeGrids g;
+    g.data = selectDataGrid(grids, opt.grid, vdbPath);
+    rep.gridName = g.data->getName();
+    if (!needsCoefficients(opt.filter)) return g;
+    g.coeff = findCoefficients(grids, g.data->getName(), opt.coeffTolerance);
+    if (g.coeff) {
+        rep.reusedCoefficients = true;
+        return g;
     }
-
-    rep.readSeconds = lap();
-    const std::string text = pointtext::readAll(points, pointsName);
-    const pointtext::ParsedPoints parsed = pointtext::parsePoints(text, pointsName);
-    const std::vector<openvdb::Vec3d>& pts = parsed.points;
-    rep.points = pts.size();
-    rep.parseSeconds = lap();
-    Sampler sampler(*data, coeff.get(), opt.filter, opt.gradient, opt.precision);
-    LargeBuffer values(std::max<std::size_t>(pts.size(), 1) * sizeof(float));
-    LargeBuffer gradients(std::max<std::size_t>(pts.size(), 1) * 3 * sizeof(float));
+    CoefficientOptions co;
+    co.relTolerance = opt.coeffTolerance;
     try {
-        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World, values.as<float>(),
-                                       gradients.as<float>());
-    } catch (const Error&) {
-        // Name the line of the first point that fails (the parallel pass names its index only).
+        g.coeff = buildCoefficients(*g.data, co);
+    } catch (const Error& e) {
+        throw Error(vdbPath, "grid '" + g.data->getName() + "': cannot build its B-spline coefficients: " + e.what());
+    }
+    rep.builtCoefficients = true;
+    return g;
+}
+
+/// Values and gradients of @a pts; a bad point's error is passed to @a name, which rethrows it
+/// naming where the point came from.
+struct Evaluated {
+    std::unique_ptr<LargeBuffer> values, gradients;
+    const float* v() const { return values->as<float>(); }
+    const float* g() const { return gradients->as<float>(); }
+};
+
+template <typename NameBadPoint>
+Evaluated evaluate(const ProbeGrids& g, const std::vector<openvdb::Vec3d>& pts, const ProbeOptions& opt,
+                   NameBadPoint&& name)
+{
+    const Sampler sampler(*g.data, g.coeff.get(), opt.filter, opt.gradient, opt.precision);
+    Evaluated e;
+    e.values = std::make_unique<LargeBuffer>(std::max<std::size_t>(pts.size(), 1) * sizeof(float));
+    e.gradients = std::make_unique<LargeBuffer>(std::max<std::size_t>(pts.size(), 1) * 3 * sizeof(float));
+    try {
+        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World, e.values->as<float>(),
+                                       e.gradients->as<float>());
+    } catch (const Error& err) {
+        name(sampler, err);
+        throw;
+    }
+    return e;
+}
+
+/// Names the text line of the first point that fails (the parallel pass names its index only).
+auto nameLine(const std::string& text, const std::vector<openvdb::Vec3d>& pts, const std::string& pointsName,
+              Space space)
+{
+    return [&text, &pts, &pointsName, space](const Sampler& sampler, const Error&) {
         Sampler s(sampler);
         for (std::size_t n = 0; n < pts.size(); ++n) {
             try {
-                opt.space == Space::Index ? s.sample(pts[n]) : s.sampleWorld(pts[n]);
+                space == Space::Index ? s.sample(pts[n]) : s.sampleWorld(pts[n]);
             } catch (const Error& e) {
                 throw Error(pointsName, "line " + std::to_string(pointtext::lineOfPoint(text, n)) + ": " + e.what());
             }
         }
-        throw;
-    }
-    rep.sampleSeconds = lap();
-    pointtext::writeLines(out, pts.data(), values.as<float>(), gradients.as<float>(), pts.size());
+    };
+}
+
+void writeText(std::ostream& out, const std::vector<openvdb::Vec3d>& pts, const Evaluated& e)
+{
+    pointtext::writeLines(out, pts.data(), e.v(), e.g(), pts.size());
     out.flush();
     if (!out) throw Error("cannot write the samples to the output");
+}
+
+} // namespace
+
+ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
+                      std::ostream& out, const ProbeOptions& opt)
+{
+    Lap lap;
+    ProbeReport rep;
+    const ProbeGrids g = loadGrids(vdbPath, opt, rep);
+    rep.readSeconds = lap();
+    const std::string text = pointtext::readAll(points, pointsName);
+    const std::vector<openvdb::Vec3d> pts = pointtext::parsePoints(text, pointsName).points;
+    rep.points = pts.size();
+    rep.parseSeconds = lap();
+    const Evaluated e = evaluate(g, pts, opt, nameLine(text, pts, pointsName, opt.space));
+    rep.sampleSeconds = lap();
+    writeText(out, pts, e);
+    rep.printSeconds = lap();
+    return rep;
+}
+
+ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath, const std::string& outputPath,
+                       const ProbeOptions& opt, std::istream& in, std::ostream& out)
+{
+    const bool fromStdin = pointsPath.empty() || pointsPath == "-";
+    if (!fromStdin) {
+        std::error_code ec;
+        if (!std::filesystem::exists(pointsPath, ec))
+            throw Error(pointsPath, "no such file: expected a file of points x y z (text or an (N, 3) .npy array)");
+        if (std::filesystem::is_directory(pointsPath, ec))
+            throw Error(pointsPath, "is a directory: expected a file of points");
+    }
+    Lap lap;
+    ProbeReport rep;
+    const ProbeGrids g = loadGrids(vdbPath, opt, rep);
+    rep.readSeconds = lap();
+    std::string text;
+    std::vector<openvdb::Vec3d> pts;
+    const std::string pointsName = fromStdin ? std::string("<stdin>") : pointsPath;
+    const bool npyIn = !fromStdin && pointnpy::isNpyPath(pointsPath);
+    if (npyIn) {
+        pts = pointnpy::readPoints(pointsPath);
+    } else if (fromStdin) {
+        text = pointtext::readAll(in, pointsName);
+        pts = pointtext::parsePoints(text, pointsName).points;
+    } else {
+        std::ifstream file(pointsPath, std::ios::binary);
+        if (!file) throw Error(pointsPath, std::string("cannot open for reading: ") + std::strerror(errno));
+        text = pointtext::readAll(file, pointsName);
+        pts = pointtext::parsePoints(text, pointsName).points;
+    }
+    rep.points = pts.size();
+    rep.parseSeconds = lap();
+    const auto nameRow = [&pointsName](const Sampler&, const Error& e) { throw Error(pointsName, e.what()); };
+    const Evaluated e = npyIn ? evaluate(g, pts, opt, nameRow)
+                              : evaluate(g, pts, opt, nameLine(text, pts, pointsName, opt.space));
+    rep.sampleSeconds = lap();
+    if (outputPath.empty() || outputPath == "-") writeText(out, pts, e);
+    else if (pointnpy::isNpyPath(outputPath)) pointnpy::writeSamples(outputPath, e.v(), e.g(), pts.size());
+    else writeFileAtomic(outputPath, [&](std::ostream& os) { writeText(os, pts, e); });
     rep.printSeconds = lap();
     return rep;
 }

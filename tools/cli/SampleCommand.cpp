@@ -1,14 +1,11 @@
-// `splinevdb sample FILE.vdb`: value and gradient at points read from stdin or --points.
+// `splinevdb sample FILE.vdb`: value and gradient at points read from stdin or --points (text or .npy),
+// written to stdout or --output (text or .npy).
 #include "Commands.h"
 
 #include <splinevdb/probe/PointProbe.h>
 #include <splinevdb/util/Error.h>
 
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 
@@ -18,7 +15,7 @@ namespace cli {
 namespace {
 
 struct SampleArgs {
-    std::string file, grid, filter = "bspline-interp", gradient, space = "index", points, precision = "float";
+    std::string file, grid, filter = "bspline-interp", gradient, space = "index", points, output, precision = "float";
     double coeffTolerance = 1e-6;
     bool quiet = false, stats = false;
 };
@@ -46,17 +43,7 @@ int runSample(const SampleArgs& a)
     else throw Error("--precision: unknown precision '" + a.precision + "': expected float or double");
     opt.coeffTolerance = a.coeffTolerance;
 
-    if (a.points.empty() || a.points == "-") {
-        const ProbeReport r = probeFile(a.file, std::cin, "<stdin>", std::cout, opt);
-        if (a.stats) printStats(r);
-        return 0;
-    }
-    std::error_code ec;
-    if (!std::filesystem::exists(a.points, ec)) throw Error(a.points, "no such file: expected a file of points x y z");
-    if (std::filesystem::is_directory(a.points, ec)) throw Error(a.points, "is a directory: expected a file of points");
-    std::ifstream in(a.points);
-    if (!in) throw Error(a.points, std::string("cannot open for reading: ") + std::strerror(errno));
-    const ProbeReport r = probeFile(a.file, in, a.points, std::cout, opt);
+    const ProbeReport r = probeFiles(a.file, a.points, a.output, opt, std::cin, std::cout);
     if (a.stats) printStats(r);
     return 0;
 }
@@ -74,7 +61,11 @@ Action addSample(CLI::App& app)
     c->add_option("--gradient", args->gradient,
                   "none|central|improved-central|analytic (default analytic; central for nearest)");
     c->add_option("--space", args->space, "Space of the points and gradients: index|world (default index)");
-    c->add_option("--points", args->points, "File of points (default: standard input)");
+    c->add_option("--points", args->points,
+                  "File of points: text, or an (N, 3) array if it ends in .npy (default: text on standard input)");
+    c->add_option("--output", args->output,
+                  "Write the samples to this file (atomically): text lines, or an (N, 4) float32 array of "
+                  "value, gx, gy, gz if it ends in .npy (default: text on standard output)");
     c->add_option("--precision", args->precision, "Evaluation precision float|double (default float)");
     c->add_option("--coeff-tolerance", args->coeffTolerance,
                   "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "

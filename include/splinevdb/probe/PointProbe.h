@@ -1,5 +1,15 @@
 /// @file PointProbe.h
 /// @brief The engine behind `splinevdb sample`: read points, reconstruct value + gradient at each, print them.
+///
+/// Points come as text (three numbers per line) or as an (N, 3) NumPy array; samples go out as
+/// text lines "x y z value gx gy gz" or as an (N, 4) float32 NumPy array. Large point sets are
+/// best passed as arrays: text costs more to parse and print than the sampling itself.
+/// @code
+/// splinevdb::ProbeOptions opt;                       // bspline-interp, analytic, index space
+/// opt.space = splinevdb::Space::World;
+/// splinevdb::ProbeReport r = splinevdb::probeFiles("ct.vdb", "pts.npy", "out.npy", opt, std::cin, std::cout);
+/// std::cout << r.points << " points in " << r.sampleSeconds << " s\n";
+/// @endcode
 #pragma once
 
 #include <splinevdb/sample/Filter.h>
@@ -66,5 +76,15 @@ void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, 
 /// @throws splinevdb::Error naming the file concerned.
 ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
                       std::ostream& out, const ProbeOptions& opt);
+
+/// @brief probeFile() by file names. Points: @a pointsPath as text, or, when it ends in ".npy",
+/// an (N, 3) array (float32, float64 or integers; rows x, y, z); "" or "-" reads text from
+/// @a in. Samples: @a outputPath as text lines, or, when it ends in ".npy", an (N, 4) float32
+/// array with rows (value, gx, gy, gz), written through a temporary file renamed at the end;
+/// "" or "-" writes text to @a out. ProbeReport::parseSeconds and printSeconds time the reading
+/// and writing of either form.
+/// @throws splinevdb::Error naming the file concerned (and the line or row of a bad point).
+ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath, const std::string& outputPath,
+                       const ProbeOptions& opt, std::istream& in, std::ostream& out);
 
 } // namespace splinevdb
