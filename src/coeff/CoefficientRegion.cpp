@@ -1,13 +1,8 @@
 // CoefficientRegion.h: the blocks a region build of the coefficients computes, and the fill of the
 // blocks it drops.
 #include <splinevdb/coeff/CoefficientRegion.h>
-#include <splinevdb/coeff/SparseCoefficients.h>
-#include <splinevdb/util/Error.h>
-
-#include "CoefficientTopology.h"
 
 #include <openvdb/tools/Morphology.h>
-#include <openvdb/tree/LeafManager.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -155,33 +150,6 @@ std::size_t fullBuildLeaves(const openvdb::FloatGrid& grid, int H)
     full.tree().topologyUnion(grid.tree());
     openvdb::tools::dilateActiveValues(full.tree(), H, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::EXPAND_TILES);
     return full.tree().leafCount();
-}
-
-openvdb::FloatGrid::Ptr copyCoefficientRegion(const openvdb::FloatGrid& stored, const openvdb::FloatGrid& data,
-                                              const openvdb::MaskGrid& region)
-{
-    CoefficientInfo info;
-    if (!coefficientInfo(stored, info) || info.halo <= 0)
-        throw Error("grid '" + stored.getName() + "' is not a coefficient grid with a halo: expected the "
-                    "coefficients buildCoefficients stores");
-    openvdb::FloatGrid::Ptr out = detail::regionTopology(data, region, info.halo);
-    openvdb::tree::LeafManager<openvdb::FloatTree> leaves(out->tree());
-    tbb::parallel_for(leaves.leafRange(), [&stored](const openvdb::tree::LeafManager<openvdb::FloatTree>::LeafRange& r) {
-        auto acc = stored.getConstAccessor();
-        for (auto leaf = r.begin(); leaf; ++leaf) {
-            if (const auto* s = acc.probeConstLeaf(leaf->origin())) {
-                const float* v = s->buffer().data(); // reads a delay-loaded leaf from its file
-                std::copy(v, v + openvdb::FloatTree::LeafNodeType::SIZE, leaf->buffer().data());
-            } else {
-                leaf->fill(acc.getValue(leaf->origin()));
-            }
-        }
-    });
-    out->setName(stored.getName());
-    out->setGridClass(stored.getGridClass());
-    for (auto m = stored.beginMeta(); m != stored.endMeta(); ++m) out->insertMeta(m->first, *m->second);
-    out->insertMeta(coeffmeta::kPartial, openvdb::BoolMetadata(true));
-    return out;
 }
 
 /// Makes the coefficient leaves that a region build dropped read as the data there (a

@@ -37,7 +37,7 @@ std::string describeGrids(const openvdb::GridPtrVec& grids)
 
 } // namespace
 
-VdbFileContents readVdbFile(const std::string& path, const VdbReadOptions& opt)
+VdbFileContents readVdbFile(const std::string& path)
 {
     initialize();
     // OpenVDB reads whatever sizes a file declares; the walk rejects what it would overrun.
@@ -68,13 +68,11 @@ VdbFileContents readVdbFile(const std::string& path, const VdbReadOptions& opt)
         for (const auto& g : layout.grids) ++stored[g.storedName];
         out.grids.resize(layout.grids.size());
         std::vector<std::size_t> trees;
-        std::vector<char> delayed(layout.grids.size(), 0);
         for (std::size_t i = 0; i < layout.grids.size(); ++i) {
             const detail::VdbGridLayout& g = layout.grids[i];
             const std::string name = openvdb::io::GridDescriptor::nameAsString(g.storedName);
             if (g.treeChecked && stored[g.storedName] == 1) {
                 trees.push_back(i);
-                delayed[i] = opt.delayLoad && opt.delayLoad(*file.readGridMetadata(name));
             } else {
                 out.grids[i] = file.readGridMetadata(name);
                 out.grids[i]->insertMeta(kMetaTreeNotLoaded, openvdb::StringMetadata(g.gridType));
@@ -84,15 +82,13 @@ VdbFileContents readVdbFile(const std::string& path, const VdbReadOptions& opt)
         auto readTree = [&](std::size_t i, openvdb::io::File& from) {
             out.grids[i] = from.readGrid(openvdb::io::GridDescriptor::nameAsString(layout.grids[i].storedName));
         };
-        if (trees.size() == 1 && !delayed[trees[0]]) readTree(trees[0], file);
+        if (trees.size() == 1) readTree(trees[0], file);
         file.close();
-        if (trees.size() > 1 || (trees.size() == 1 && delayed[trees[0]]))
+        if (trees.size() > 1)
             tbb::parallel_for(tbb::blocked_range<std::size_t>(0, trees.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
                 for (std::size_t k = r.begin(); k != r.end(); ++k) {
                     openvdb::io::File own(path);
-                    // Delayed: the file is mapped, not copied (the leaves read it as it is now).
-                    own.setCopyMaxBytes(0);
-                    own.open(/*delayLoad=*/delayed[trees[k]] != 0);
+                    own.open(/*delayLoad=*/false);
                     readTree(trees[k], own);
                     own.close();
                 }
@@ -109,11 +105,6 @@ VdbFileContents readVdbFile(const std::string& path, const VdbReadOptions& opt)
 }
 
 openvdb::GridPtrVec readGrids(const std::string& path) { return readVdbFile(path).grids; }
-
-openvdb::GridPtrVec readGrids(const std::string& path, const VdbReadOptions& opt)
-{
-    return readVdbFile(path, opt).grids;
-}
 
 VdbFileContents readVdbMetadata(const std::string& path)
 {

@@ -105,10 +105,7 @@ std::string RenderStats::summary() const
     s << "grid: " << gridName << "  mode: " << renderModeName(mode);
     if (mode == RenderMode::Iso) s << "  iso: " << iso;
     s << "\n";
-    if (coefficientsFromFile && coefficientRegion)
-        s << "coefficients: from the file, " << coefficientLeaves << " leaves copied in " << coefficientSeconds
-          << " s (region: " << regionBlocks << " data blocks the mode can see, dilated)\n";
-    else if (coefficientsFromFile) s << "coefficients: from the file (" << coefficientVoxels << " active voxels)\n";
+    if (coefficientsFromFile) s << "coefficients: from the file (" << coefficientVoxels << " active voxels)\n";
     else if (coefficientsBuilt)
     {
         s << "coefficients: built in memory in " << coefficientSeconds << " s (" << coefficientVoxels
@@ -217,26 +214,16 @@ const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid, cons
     if (!needsCoefficients(opt.filter)) return nullptr;
     RenderStats& st = m.stats;
     const openvdb::FloatGrid* coeff = given;
-    const auto t0 = std::chrono::steady_clock::now();
-    // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
-    SkipMask::Predicate pred;
-    if (st.mode != RenderMode::Mip) pred = interestingValues(st.mode, st.iso, tf, 0.0f);
-    openvdb::MaskGrid::Ptr region;
-    if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
-    if (coeff) {
-        st.coefficientsFromFile = true;
-        if (region) { // the region's part of the stored coefficients (read from a delay-loaded grid)
-            m.built = copyCoefficientRegion(*coeff, grid, *region);
-            st.coefficientLeaves = m.built->tree().leafCount();
-            fillDroppedLeaves(*m.built, grid);
-            st.coefficientRegion = true;
-            coeff = m.built.get();
-            st.coefficientSeconds = since(t0);
-        }
-    } else {
+    if (!coeff) {
+        const auto t0 = std::chrono::steady_clock::now();
         double countSeconds = 0.0;
         CoefficientOptions co;
         co.relTolerance = opt.coefficientTolerance;
+        // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
+        SkipMask::Predicate pred;
+        if (st.mode != RenderMode::Mip) pred = interestingValues(st.mode, st.iso, tf, 0.0f);
+        openvdb::MaskGrid::Ptr region;
+        if (pred && opt.coefficientRegion) region = coefficientRegion(grid, pred, st.regionBlocks);
         co.region = region.get();
         m.built = buildCoefficients(grid, co);
         st.coefficientLeaves = m.built->tree().leafCount();
@@ -254,6 +241,8 @@ const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid, cons
         coeff = m.built.get();
         st.coefficientSeconds = since(t0) - countSeconds;
         st.coefficientsBuilt = true;
+    } else {
+        st.coefficientsFromFile = true;
     }
     st.coefficientVoxels = std::size_t(coeff->activeVoxelCount());
     return coeff;
@@ -501,17 +490,6 @@ RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& o
     st.totalSeconds = since(tStart);
     if (stats) *stats = st;
     return img;
-}
-
-VdbReadOptions readOptionsFor(const RenderOptions& opt)
-{
-    VdbReadOptions ro;
-    if (opt.coefficientRegion && opt.mode != RenderMode::Mip && needsCoefficients(opt.filter))
-        ro.delayLoad = [](const openvdb::GridBase& g) {
-            CoefficientInfo info;
-            return coefficientInfo(g, info) && info.kind == "bspline-interp" && !info.partial;
-        };
-    return ro;
 }
 
 } // namespace splinevdb

@@ -1,11 +1,10 @@
 // CoefficientRegion.h: the blocks a region build of the coefficients computes (coefficientRegion),
 // the leaves a full build makes (fullBuildLeaves), and the data filled into the leaves a region
-// build drops (fillDroppedLeaves), and the region's part of stored coefficients (copyCoefficientRegion).
+// build drops (fillDroppedLeaves).
 #include "GridFixtures.h"
 #include <splinevdb/coeff/CoefficientRegion.h>
 #include <splinevdb/coeff/Prefilter.h>
 #include <splinevdb/coeff/SparseCoefficients.h>
-#include <splinevdb/util/Error.h>
 
 #include <gtest/gtest.h>
 
@@ -95,39 +94,4 @@ TEST(CoefficientRegion, DroppedLeavesReadAsTheData)
     // the computed leaves keep their coefficients: at the bright blob's centre the interpolating
     // coefficient differs from the sample (the spline is prefiltered there)
     EXPECT_NE(c.getValue(Coord(8, 8, 8)), d.getValue(Coord(8, 8, 8)));
-}
-
-TEST(CoefficientRegion, RegionCopyOfStoredCoefficientsHasTheRegionBuildsLeavesWithTheStoredValues)
-{
-    auto g = twoBlobs();
-    std::size_t candidates = 0;
-    const auto region = splinevdb::coefficientRegion(*g, crossesHalf, candidates);
-    ASSERT_TRUE(region);
-    const auto full = splinevdb::buildCoefficients(*g); // what convert --coefficients stores
-    splinevdb::CoefficientOptions opt;
-    opt.region = region.get();
-    opt.halo = splinevdb::coefficientHalo(1e-6);
-    const auto built = splinevdb::buildCoefficients(*g, opt);
-    const auto copy = splinevdb::copyCoefficientRegion(*full, *g, *region);
-    // the region build's topology, every value the stored one
-    EXPECT_EQ(copy->tree().leafCount(), built->tree().leafCount());
-    EXPECT_TRUE(copy->tree().hasSameTopology(built->tree()));
-    const auto f = full->getConstAccessor();
-    std::size_t compared = 0;
-    for (auto leaf = copy->tree().cbeginLeaf(); leaf; ++leaf)
-        for (auto v = leaf->cbeginValueAll(); v; ++v, ++compared)
-            ASSERT_EQ(*v, f.getValue(v.getCoord())) << v.getCoord();
-    EXPECT_EQ(compared, copy->tree().leafCount() * 512);
-    // within the tolerance of the region build's own values, and marked partial
-    const auto b = built->getConstAccessor();
-    for (auto leaf = copy->tree().cbeginLeaf(); leaf; ++leaf)
-        for (auto v = leaf->cbeginValueAll(); v; ++v)
-            ASSERT_NEAR(*v, b.getValue(v.getCoord()), 2.5e-6) << v.getCoord(); // both within 1e-6 of the transform
-    splinevdb::CoefficientInfo info;
-    ASSERT_TRUE(splinevdb::coefficientInfo(*copy, info));
-    EXPECT_TRUE(info.partial);
-    EXPECT_EQ(copy->getName(), full->getName());
-    EXPECT_EQ(copy->transform(), g->transform());
-    // the data grid itself is not a coefficient grid
-    EXPECT_THROW(splinevdb::copyCoefficientRegion(*g, *g, *region), splinevdb::Error);
 }

@@ -9,7 +9,6 @@
 #include <splinevdb/sample/Sampler.h>
 #include <splinevdb/util/Error.h>
 #include <splinevdb/io/VdbFile.h>
-#include <splinevdb/write/GridFile.h>
 #include <splinevdb/write/ImageWriter.h>
 
 #include "march/SkipMaskLayout.h"
@@ -242,55 +241,3 @@ TEST(Render, GridSelectionSkipsCoefficientGridsAndReusesThem)
     o.gridName = "nope";
     EXPECT_THROW(renderGrids(grids, o, "mem.vdb"), Error);
 }
-
-TEST(Render, StoredCoefficientsDelayLoadedGiveTheWholeStoredGridsImageFromTheRegionsLeaves)
-{
-    // A file with coefficients: read delay-loaded (readOptionsFor), the render copies only the
-    // region the mode can see; read whole without the region, it uses every stored coefficient.
-    std::vector<Scene> scenes;
-    scenes.push_back({"sphere iso", sphere(20.0f), small(48)});
-    {
-        Scene s{"fog dvr", fogBlob(true), small(48)};
-        s.opt.tf = "ct-bone";
-        scenes.push_back(s);
-        s.name = "fog iso 0.5";
-        s.opt.mode = RenderMode::Iso;
-        s.opt.iso = 0.5f;
-        scenes.push_back(s);
-    }
-    const std::string dir = testsupport::tempDir("render_stored_coefficients");
-    for (Scene& s : scenes) {
-        SCOPED_TRACE(s.name);
-        s.opt.camera.eye = openvdb::Vec3d(30, 40, 80);
-        s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
-        const std::string path = dir + "/stored.vdb";
-        writeGridsAtomic(path, {s.grid, buildCoefficients(*s.grid)});
-        RenderOptions a = s.opt, b = s.opt;
-        b.coefficientRegion = false;
-        ASSERT_TRUE(readOptionsFor(a).delayLoad);
-        EXPECT_FALSE(readOptionsFor(b).delayLoad);
-        const openvdb::GridPtrVec delayed = readGrids(path, readOptionsFor(a));
-        const openvdb::GridPtrVec whole = readGrids(path);
-        RenderStats sa, sb;
-        const RenderImage ia = renderGrids(delayed, a, path, &sa);
-        const RenderImage ib = renderGrids(whole, b, path, &sb);
-        // Identical on the fog scenes. On the sphere, pixels differ by up to 3.2e-6 in colour
-        // (measured), as a region build differs from a full one there: outside the region the
-        // field reads the data, not the coefficients, and a hit's refinement may start from such a
-        // sample; far below 8-bit quantisation.
-        if (s.name == "sphere iso") EXPECT_LE(maxDiff(ia, ib), 1e-5);
-        else EXPECT_EQ(maxDiff(ia, ib), 0.0);
-        EXPECT_GT(coverage(ia), 0.001);
-        EXPECT_TRUE(sa.coefficientsFromFile && sa.coefficientRegion);
-        EXPECT_FALSE(sa.coefficientsBuilt || sb.coefficientRegion);
-        // only the copied region's leaves were read from the file
-        auto stored = openvdb::gridPtrCast<openvdb::FloatGrid>(delayed[1]);
-        ASSERT_TRUE(stored);
-        std::size_t loaded = 0, total = 0;
-        for (auto leaf = stored->tree().cbeginLeaf(); leaf; ++leaf, ++total) loaded += !leaf->buffer().isOutOfCore();
-        EXPECT_LE(loaded, sa.coefficientLeaves);
-        EXPECT_LT(loaded, total);
-        EXPECT_GT(loaded, 0u);
-    }
-}
-

@@ -72,7 +72,7 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
         const double whole = clock.sinceLap();
         const double parts = sceneStats.bandSeconds + sceneStats.coefficientSeconds + sceneStats.skipBuildSeconds;
         if (sceneStats.bandSeconds > 0) clock.book("level set band", sceneStats.bandSeconds);
-        if (sceneStats.coefficientsBuilt || sceneStats.coefficientRegion) clock.book("coefficients", sceneStats.coefficientSeconds);
+        if (sceneStats.coefficientsBuilt) clock.book("coefficients", sceneStats.coefficientSeconds);
         clock.book("skip mask", sceneStats.skipBuildSeconds);
         clock.lap("render set-up");
         clock.times().list.back().second = std::max(0.0, whole - parts);
@@ -156,7 +156,7 @@ int runRender(const RenderArgs& a)
 
     PhaseClock& clock = runClock();
     clock.lap("options");
-    openvdb::GridPtrVec grids = readGrids(a.in, readOptionsFor(opt));
+    openvdb::GridPtrVec grids = readGrids(a.in);
     clock.lap("read");
     if (a.orbit > 0 || !path.empty()) {
         const int rc = runAnimation(a, opt, wo, path, grids);
@@ -184,7 +184,7 @@ int runRender(const RenderArgs& a)
         const double whole = clock.sinceLap();
         const double parts = stats.bandSeconds + stats.coefficientSeconds + stats.skipBuildSeconds + stats.renderSeconds;
         if (stats.bandSeconds > 0) clock.book("level set band", stats.bandSeconds);
-        if (stats.coefficientsBuilt || stats.coefficientRegion) clock.book("coefficients", stats.coefficientSeconds);
+        if (stats.coefficientsBuilt) clock.book("coefficients", stats.coefficientSeconds);
         clock.book("skip mask", stats.skipBuildSeconds);
         clock.book("rays", stats.renderSeconds);
         clock.lap("render set-up");

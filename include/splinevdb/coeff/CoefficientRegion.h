@@ -1,8 +1,7 @@
 /// @file CoefficientRegion.h
 /// @brief Region builds of the coefficients: the blocks a mode can see (coefficientRegion), the
-/// blocks a build without region computes (fullBuildLeaves), the region's part of stored
-/// coefficients (copyCoefficientRegion), and the data values in the blocks a region build drops
-/// (fillDroppedLeaves).
+/// blocks a build without region computes (fullBuildLeaves), and the data values in the blocks a
+/// region build drops (fillDroppedLeaves).
 /// @details
 /// @code
 /// #include <splinevdb/coeff/CoefficientRegion.h>
@@ -14,9 +13,6 @@
 /// opt.region = region.get(); // null: every block
 /// auto coeff = splinevdb::buildCoefficients(grid, opt);
 /// if (region) splinevdb::fillDroppedLeaves(*coeff, grid);
-/// // or, with a full coefficient grid read from a file (delay-loaded: only the region is read)
-/// auto part = splinevdb::copyCoefficientRegion(*stored, grid, *region);
-/// splinevdb::fillDroppedLeaves(*part, grid);
 /// @endcode
 #pragma once
 
@@ -42,15 +38,6 @@ openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const V
 
 /// Leaves a build without region computes: the data topology dilated by the halo @a H (box distance).
 std::size_t fullBuildLeaves(const openvdb::FloatGrid& grid, int H);
-
-/// The coefficients a region build of @a data for @a region would compute, taken from @a stored,
-/// a full build of @a data (findCoefficients): the region build's leaves (the same topology, at
-/// the stored halo), each a copy of the stored leaf there, or the stored tile or background value.
-/// No other leaf of @a stored is accessed, so a delay-loaded @a stored reads only these from its
-/// file. The result is marked partial (CoefficientInfo::partial). Copies run in parallel.
-/// @throws splinevdb::Error when @a stored is not a coefficient grid.
-openvdb::FloatGrid::Ptr copyCoefficientRegion(const openvdb::FloatGrid& stored, const openvdb::FloatGrid& data,
-                                              const openvdb::MaskGrid& region);
 
 /// Makes the coefficient leaves that a region build dropped read as the data there (a
 /// copy of the data leaf, or the data's constant tile value) instead of the background,

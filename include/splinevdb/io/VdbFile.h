@@ -15,7 +15,6 @@
 
 #include <openvdb/openvdb.h>
 
-#include <functional>
 #include <string>
 
 namespace splinevdb {
@@ -23,20 +22,9 @@ namespace splinevdb {
 /// @brief Initialises OpenVDB once (idempotent, thread-safe).
 void initialize();
 
-/// @brief Options of readVdbFile() and readGrids().
-struct VdbReadOptions {
-    /// Grids (given with their metadata and transform) for which this returns true are read with
-    /// OpenVDB's delayed loading: the topology now, each leaf's values from the memory-mapped file
-    /// when first accessed (thread-safe), so a caller that uses a part reads only that part. The
-    /// structure check covers them as it covers the others. Empty: every grid is read whole.
-    std::function<bool(const openvdb::GridBase&)> delayLoad;
-};
-
 /// @brief Reads every grid of a .vdb file, in file order.
 /// @throws splinevdb::Error naming the file when it is missing, not a VDB, or truncated.
 openvdb::GridPtrVec readGrids(const std::string& path);
-/// @brief readGrids() with options (delayed loading of some grids).
-openvdb::GridPtrVec readGrids(const std::string& path, const VdbReadOptions& opt);
 
 /// @brief Metadata key (string: the tree type) on grids whose trees readVdbFile did not read.
 /// @details Trees of types other than the standard float, double, int32, int64, vec3s, vec3d,
@@ -54,7 +42,7 @@ struct VdbFileContents {
 /// @details The file's layout is walked first (header, metadata, transforms, every tree node and
 /// voxel block's size), so a truncated or corrupt file is an error, never an overrun in OpenVDB.
 /// @throws splinevdb::Error naming the file when it is missing, not a VDB, truncated or corrupt.
-VdbFileContents readVdbFile(const std::string& path, const VdbReadOptions& opt = {});
+VdbFileContents readVdbFile(const std::string& path);
 
 /// @brief The grids' metadata and transforms (empty trees) and the file-level metadata, after the
 /// structure check of readVdbFile; the file's statistics (file_bbox_min/max, file_voxel_count) are

@@ -9,7 +9,6 @@
 /// copy per task.
 #pragma once
 
-#include <splinevdb/io/VdbFile.h>
 #include <splinevdb/march/Camera.h>
 #include <splinevdb/march/RayMarcher.h>
 #include <splinevdb/sample/Filter.h>
@@ -46,7 +45,7 @@ struct RenderOptions {
     double coefficientTolerance = 1e-4;             ///< relative tolerance of coefficients built in memory (and accepted from the file); 1e-4 is far below 8-bit quantisation
     double levelSetHalfWidth = 0.0;                 ///< level sets with a narrower band are rebuilt to this half-width in voxels (0 = never)
     bool countFullBuild = false;                    ///< also count the leaves a full build computes (RenderStats::coefficientLeavesTotal; costs a topology dilation)
-    bool coefficientRegion = true;                  ///< build (or copy from the file's) coefficients only near blocks the mode can see (iso band, non-zero opacity)
+    bool coefficientRegion = true;                  ///< build coefficients only near blocks the mode can see (iso band, non-zero opacity)
     int tileSize = 16;                              ///< pixel tile edge of a task
     double earlyAlpha = 0.995;                      ///< DVR: a ray stops once its opacity reaches this (above 1: never)
     /// @brief The whole field's active value range, for a grid that holds only a part of it (default:
@@ -62,11 +61,11 @@ struct RenderStats {
     float iso = 0.0f;              ///< iso value used (Iso)
     bool coefficientsFromFile = false; ///< coefficient grid found in the file
     bool coefficientsBuilt = false;    ///< coefficient grid built in memory
-    double coefficientSeconds = 0.0;   ///< time to build coefficients (or to copy the region's from the file's)
+    double coefficientSeconds = 0.0;   ///< time to build coefficients
     std::size_t coefficientVoxels = 0; ///< active voxels of the coefficient grid used
-    std::size_t coefficientLeaves = 0;      ///< coefficient leaves computed (or copied from the file's)
+    std::size_t coefficientLeaves = 0;      ///< coefficient leaves computed
     std::size_t coefficientLeavesTotal = 0; ///< leaves a build without region of interest computes (0 = not counted)
-    bool coefficientRegion = false;         ///< built (or copied) for a region of interest
+    bool coefficientRegion = false;         ///< built for a region of interest
     double bandWidenedFrom = 0.0;           ///< level set half-width before widening (voxels), 0 if not widened
     double bandWidenedTo = 0.0;             ///< half-width after widening (voxels)
     double bandSeconds = 0.0;               ///< time of the rebuild
@@ -166,10 +165,5 @@ RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coe
 /// (findCoefficients) or builds one, and renders; @a path names the file in errors.
 RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt, const std::string& path,
                         RenderStats* stats = nullptr);
-
-/// @brief How to read a file for renderGrids() with @a opt (readGrids(path, readOptionsFor(opt))):
-/// when the render takes only the region the mode can see from stored coefficients (iso and DVR
-/// with opt.coefficientRegion), coefficient grids are delay-loaded, so only that region is read.
-VdbReadOptions readOptionsFor(const RenderOptions& opt);
 
 } // namespace splinevdb
