@@ -2,17 +2,18 @@
 // not check: sizes past the end of a section, counts that make it loop or allocate for
 // minutes, misaligned metadata, and voxel blocks whose declared size exceeds their node.
 //
-// The layout follows OpenVDB 10's readers (io/Archive, io/GridDescriptor, math/Transform,
-// tree/RootNode, InternalNode, LeafNode, LeafNodeBool, LeafNodeMask, io/Compression). The file
-// is memory-mapped; nothing is allocated from a size read from it.
+// The layout follows OpenVDB 10's readers: io/Archive, io/GridDescriptor and math/Transform
+// here, the trees in VdbTree.cpp, both on the bounded reader of VdbScanner.h. The file is
+// memory-mapped; nothing is allocated from a size read from it.
 #include "VdbStructure.h"
+#include "VdbScanner.h"
+#include "VdbTree.h"
 #include <splinevdb/util/Error.h>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/Compression.h>
 
 #include <algorithm>
-#include <array>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -56,142 +57,6 @@ private:
     const unsigned char* mData = nullptr;
     std::uint64_t mSize;
 };
-
-/// The little-endian uint32 at @a p.
-std::uint32_t le32(const unsigned char* p)
-{
-    return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
-}
-
-/// The sizes in a blosc frame's 16-byte header (version, versionlz, flags, typesize, then
-/// nbytes, blocksize and cbytes): blosc trusts them, so callers compare them with the block.
-struct BloscSizes {
-    std::uint32_t nbytes; ///< uncompressed bytes
-    std::uint32_t cbytes; ///< compressed bytes, header included
-};
-BloscSizes bloscSizes(const unsigned char* header) { return {le32(header + 4), le32(header + 12)}; }
-
-/// Reads little-endian integers, byte runs and length-prefixed strings from a mapped file,
-/// bounded by the current section's end (at most the file size).
-class Scanner
-{
-public:
-    Scanner(const std::string& path, const unsigned char* data, std::uint64_t size)
-        : mPath(path), mData(data), mSize(size), mEnd(size)
-    {}
-    template <typename T> T read(const std::string& what)
-    {
-        const unsigned char* b = bytes(sizeof(T), what);
-        std::uint64_t v = 0;
-        for (std::size_t n = 0; n < sizeof(T); ++n) v |= std::uint64_t(b[n]) << (8 * n);
-        return static_cast<T>(v);
-    }
-    /// @a n bytes at the current position, which moves past them.
-    const unsigned char* bytes(std::uint64_t n, const std::string& what)
-    {
-        need(n, what);
-        const unsigned char* p = mData + mPos;
-        mPos += n;
-        return p;
-    }
-    void skip(std::uint64_t n, const std::string& what)
-    {
-        need(n, what);
-        mPos += n;
-    }
-    /// Fails unless @a n more bytes lie within the section; the position stays.
-    void require(std::uint64_t n, const std::string& what) const { need(n, what); }
-    /// A length-prefixed string of at most @a maxLen bytes (longer ones are skipped and read as "").
-    std::string readString(const std::string& what, std::uint32_t maxLen)
-    {
-        const std::uint32_t n = read<std::uint32_t>(what);
-        const unsigned char* p = bytes(n, what);
-        if (n > maxLen) return std::string();
-        return std::string(reinterpret_cast<const char*>(p), n);
-    }
-    void seek(std::uint64_t pos, const std::string& what)
-    {
-        if (pos > mSize) truncated(what);
-        mPos = pos;
-    }
-    [[noreturn]] void truncated(const std::string& what) const
-    {
-        if (mEnd < mSize)
-            throw Error(mPath, "corrupt VDB file: " + what + " extends past its section's end (byte "
-                                   + std::to_string(mEnd) + " of the " + std::to_string(mSize) + "-byte file)");
-        throw Error(mPath, "truncated or corrupt VDB file: " + what + " extends past the end of the "
-                               + std::to_string(mSize) + "-byte file");
-    }
-    [[noreturn]] void corrupt(const std::string& what) const
-    {
-        throw Error(mPath, "corrupt VDB file: " + what + " (at byte " + std::to_string(mPos) + ")");
-    }
-    /// Reads may not pass byte @a end (at most the file size) until the next limit().
-    void limit(std::uint64_t end) { mEnd = std::min(end, mSize); }
-    std::uint64_t pos() const { return mPos; }
-    std::uint64_t size() const { return mSize; }
-    const std::string& path() const { return mPath; }
-
-private:
-    void need(std::uint64_t n, const std::string& what) const
-    {
-        if (n > mEnd || mPos > mEnd - n) truncated(what);
-    }
-    const std::string& mPath;
-    const unsigned char* mData;
-    std::uint64_t mSize;
-    std::uint64_t mPos = 0;
-    std::uint64_t mEnd;
-};
-
-/// Set bits in @a n bytes of a node mask.
-std::uint32_t popcount(const unsigned char* p, std::size_t n)
-{
-    std::uint32_t c = 0;
-    for (std::size_t i = 0; i + 8 <= n; i += 8) {
-        std::uint64_t w;
-        std::memcpy(&w, p + i, 8);
-        c += std::uint32_t(__builtin_popcountll(w));
-    }
-    return c;
-}
-
-/// Fails unless each of @a n bytes is 0 or 1: OpenVDB reads them into bools (any other byte is
-/// undefined behaviour, found by fuzz_vdb under UBSan).
-void checkBools(Scanner& in, const unsigned char* p, std::uint64_t n, const std::string& what)
-{
-    for (std::uint64_t i = 0; i < n; ++i)
-        if (p[i] > 1) in.corrupt(what + " holds byte " + std::to_string(p[i]) + " where a bool (0 or 1) is stored");
-}
-
-/// How a tree type stores its values.
-struct TreeLayout {
-    enum Leaf { Values, Bool, Mask };
-    std::size_t valueSize = 0; ///< bytes of one value (root background and tiles, node values)
-    std::size_t halfSize = 0;  ///< bytes of one value saved as half float; 0 when the type has no half form
-    Leaf leaf = Values;
-};
-
-/// The layout of the standard 5-4-3 trees; false for types not walked here (points, custom).
-bool treeLayout(const std::string& gridType, TreeLayout& out)
-{
-    struct Row { const char* name; std::size_t value, half; TreeLayout::Leaf leaf; };
-    static const Row table[] = {
-        {"Tree_float_5_4_3", 4, 2, TreeLayout::Values}, {"Tree_double_5_4_3", 8, 2, TreeLayout::Values},
-        {"Tree_int32_5_4_3", 4, 0, TreeLayout::Values}, {"Tree_int64_5_4_3", 8, 0, TreeLayout::Values},
-        {"Tree_vec3s_5_4_3", 12, 6, TreeLayout::Values}, {"Tree_vec3d_5_4_3", 24, 6, TreeLayout::Values},
-        {"Tree_vec3i_5_4_3", 12, 0, TreeLayout::Values}, {"Tree_bool_5_4_3", 1, 0, TreeLayout::Bool},
-        {"Tree_mask_5_4_3", 1, 0, TreeLayout::Mask}};
-    for (const Row& r : table) {
-        if (gridType == r.name) {
-            out.valueSize = r.value;
-            out.halfSize = r.half;
-            out.leaf = r.leaf;
-            return true;
-        }
-    }
-    return false;
-}
 
 /// Bytes OpenVDB's typed metadata of @a type reads whatever size the file declares
 /// (TypedMetadata::readValue ignores it); 0 for variable-size and unknown types, which read the
@@ -290,199 +155,6 @@ void skipTransform(Scanner& in, std::uint32_t version, const std::string& what, 
                + (nested ? ", and a linear map inside a frustum" : ""));
 }
 
-/// A root child: its origin and the active-voxel counts of its leaves, in traversal order.
-struct RootChild {
-    std::array<std::int32_t, 3> key;
-    std::vector<std::uint16_t> leafActive;
-};
-
-/// Walks one tree's topology and buffers as Tree::readTopology / readBuffers read them.
-class TreeWalker
-{
-public:
-    TreeWalker(Scanner& in, const TreeLayout& layout, std::uint32_t version, std::uint32_t compression, bool half,
-               const std::string& what)
-        : mIn(in), mL(layout), mVersion(version), mCompression(compression), mWhat(what)
-    {
-        mValueBytes = layout.valueSize;
-        mBools = layout.leaf != TreeLayout::Values;
-        mDataBytes = (half && layout.halfSize) ? layout.halfSize : layout.valueSize;
-        mHalf = half && layout.halfSize;
-    }
-
-    void topology()
-    {
-        const std::int32_t bufferCount = mIn.read<std::int32_t>(mWhat + " tree");
-        if (bufferCount != 1)
-            mIn.corrupt(mWhat + " tree has buffer count " + std::to_string(bufferCount) + ": expected 1");
-        skipValues(1, mWhat + " background");
-        const std::uint32_t tiles = mIn.read<std::uint32_t>(mWhat + " root");
-        const std::uint32_t children = mIn.read<std::uint32_t>(mWhat + " root");
-        // A tile: origin + value + active flag; a child: origin + two node masks of 4096 bytes.
-        // Checked up front: OpenVDB loops over the counts and inserts each before it notices the
-        // stream ended.
-        const std::uint64_t least = std::uint64_t(tiles) * (12 + mValueBytes + 1) + std::uint64_t(children) * (12 + 8192);
-        mIn.require(least, mWhat + " root (" + std::to_string(tiles) + " tiles, " + std::to_string(children) + " children)");
-        std::vector<std::array<std::int32_t, 3>> keys;
-        keys.reserve(std::size_t(tiles) + children);
-        for (std::uint32_t t = 0; t < tiles; ++t) {
-            keys.push_back(rootKey("root tile"));
-            skipValues(1, mWhat + " root tile value");
-            checkBools(mIn, mIn.bytes(1, mWhat + " root tile"), 1, mWhat + " root tile's active flag");
-        }
-        mChildren.reserve(children);
-        for (std::uint32_t c = 0; c < children; ++c) {
-            RootChild child;
-            child.key = rootKey("root child");
-            keys.push_back(child.key);
-            mLeaves = &child.leafActive;
-            internalTopology(5);
-            mChildren.push_back(std::move(child));
-        }
-        // The root's table is a std::map keyed by origin: a repeated origin replaces (and leaks)
-        // the earlier node, and buffers are then read for fewer nodes than the topology holds.
-        std::sort(keys.begin(), keys.end());
-        const auto dup = std::adjacent_find(keys.begin(), keys.end());
-        if (dup != keys.end())
-            mIn.corrupt(mWhat + " root holds two nodes at origin (" + std::to_string((*dup)[0]) + ", "
-                        + std::to_string((*dup)[1]) + ", " + std::to_string((*dup)[2]) + ")");
-    }
-
-    void buffers()
-    {
-        // RootNode::readBuffers visits its children in the table's (sorted) order.
-        std::sort(mChildren.begin(), mChildren.end(),
-                  [](const RootChild& a, const RootChild& b) { return a.key < b.key; });
-        for (const RootChild& c : mChildren)
-            for (const std::uint16_t active : c.leafActive) leafBuffers(active);
-    }
-
-private:
-    std::array<std::int32_t, 3> rootKey(const char* node)
-    {
-        std::array<std::int32_t, 3> k;
-        for (auto& v : k) v = mIn.read<std::int32_t>(mWhat + " " + node);
-        for (const std::int32_t v : k)
-            if ((v & 4095) != 0)
-                mIn.corrupt(mWhat + " " + node + " origin (" + std::to_string(k[0]) + ", " + std::to_string(k[1]) + ", "
-                            + std::to_string(k[2]) + ") is not a multiple of 4096");
-        return k;
-    }
-
-    void internalTopology(int log2Dim)
-    {
-        const std::uint64_t numValues = std::uint64_t(1) << (3 * log2Dim);
-        const std::uint64_t maskBytes = numValues / 8;
-        const std::string what = mWhat + (log2Dim == 5 ? " upper internal node" : " lower internal node");
-        const std::uint32_t childCount = popcount(mIn.bytes(maskBytes, what + " child mask"), maskBytes);
-        const std::uint32_t valueOn = popcount(mIn.bytes(maskBytes, what + " value mask"), maskBytes);
-        const bool oldVersion = mVersion < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION;
-        values(oldVersion ? numValues - childCount : numValues, valueOn, maskBytes, mDataBytes, what);
-        for (std::uint32_t c = 0; c < childCount; ++c) {
-            if (log2Dim == 5) {
-                internalTopology(4);
-            } else {
-                const unsigned char* mask = mIn.bytes(64, mWhat + " leaf mask");
-                mLeaves->push_back(std::uint16_t(popcount(mask, 64)));
-            }
-        }
-    }
-
-    void leafBuffers(std::uint16_t active)
-    {
-        const std::string what = mWhat + " leaf buffer";
-        if (mL.leaf == TreeLayout::Mask) return mIn.skip(64 + 12, what); // the mask and the origin
-        if (mL.leaf == TreeLayout::Bool) return mIn.skip(64 + 12 + 64, what); // value mask, origin, values
-        const std::uint32_t again = popcount(mIn.bytes(64, what + " mask"), 64);
-        // OpenVDB reads the count of stored values from one of the two copies of the mask.
-        if (again != active)
-            mIn.corrupt(what + ": its value mask has " + std::to_string(again) + " active voxels where the topology has "
-                        + std::to_string(active));
-        int numBuffers = 1;
-        if (mVersion < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) {
-            mIn.skip(12, what + " origin");
-            numBuffers = mIn.read<std::int8_t>(what);
-        }
-        values(512, active, 64, mDataBytes, what);
-        // Auxiliary buffers of old files: all 512 values, zip-compressed or raw.
-        const std::uint32_t aux = (mCompression & openvdb::io::COMPRESS_ZIP) ? openvdb::io::COMPRESS_ZIP : 0;
-        for (int b = 1; b < numBuffers; ++b) block(aux, 512 * mDataBytes, what + " (auxiliary)");
-    }
-
-    /// io::readCompressedValues: a metadata byte, up to two inactive values, a selection mask, then
-    /// the values (all of them, or only the active ones under mask compression).
-    void values(std::uint64_t destCount, std::uint64_t activeCount, std::uint64_t maskBytes,
-                std::size_t dataBytes, const std::string& what)
-    {
-        using namespace openvdb::io;
-        int meta = NO_MASK_AND_ALL_VALS;
-        if (mVersion >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) meta = mIn.read<std::int8_t>(what);
-        if (meta == NO_MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_TWO_INACTIVE_VALS)
-            skipValues(meta == MASK_AND_TWO_INACTIVE_VALS ? 2 : 1, what + " inactive values");
-        if (meta == MASK_AND_NO_INACTIVE_VALS || meta == MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_TWO_INACTIVE_VALS)
-            mIn.skip(maskBytes, what + " selection mask");
-        std::uint64_t count = destCount;
-        if ((mCompression & COMPRESS_ACTIVE_MASK) && meta != NO_MASK_AND_ALL_VALS
-            && mVersion >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
-            count = activeCount;
-        if (mHalf && count < 1) return; // HalfReader reads nothing for no values
-        block(mCompression, count * dataBytes, what);
-    }
-
-    /// io::readData: a blosc or zip block (int64 size, negative for stored bytes) or raw bytes.
-    void block(std::uint32_t compression, std::uint64_t bytes, const std::string& what)
-    {
-        using namespace openvdb::io;
-        if (!(compression & (COMPRESS_BLOSC | COMPRESS_ZIP))) {
-            const unsigned char* p = mIn.bytes(bytes, what + " values");
-            if (mBools) checkBools(mIn, p, bytes, what + " values");
-            return;
-        }
-        const bool blosc = compression & COMPRESS_BLOSC;
-        const std::int64_t n = mIn.read<std::int64_t>(what + " block size");
-        if (n <= 0) {
-            // Stored uncompressed: OpenVDB 10 copies -n bytes into a buffer of the node's size.
-            const std::uint64_t stored = n == INT64_MIN ? std::uint64_t(1) << 63 : std::uint64_t(-n);
-            if (stored != bytes)
-                mIn.corrupt(what + " declares " + std::to_string(stored) + " uncompressed bytes, expected "
-                            + std::to_string(bytes));
-            const unsigned char* p = mIn.bytes(stored, what + " values");
-            if (mBools) checkBools(mIn, p, stored, what + " values");
-            return;
-        }
-        const std::uint64_t size = std::uint64_t(n);
-        if (blosc) {
-            // cbytes may not exceed the block OpenVDB reads.
-            if (size < 16) mIn.corrupt(what + " holds a " + std::to_string(size) + "-byte blosc block: expected at least its 16-byte header");
-            const auto [nbytes, cbytes] = bloscSizes(mIn.bytes(size, what + " blosc block"));
-            if (nbytes != bytes)
-                mIn.corrupt(what + " holds a blosc block of " + std::to_string(nbytes) + " bytes, expected "
-                            + std::to_string(bytes));
-            if (cbytes > size || cbytes < 16)
-                mIn.corrupt(what + " blosc header claims " + std::to_string(cbytes) + " compressed bytes in a "
-                            + std::to_string(size) + "-byte block");
-            return;
-        }
-        mIn.skip(size, what + " zip block"); // zlib's uncompress is bounded by both sizes
-    }
-
-    /// @a n values of the tree's value type (bool trees: bytes 0 or 1).
-    void skipValues(std::uint64_t n, const std::string& what)
-    {
-        const unsigned char* p = mIn.bytes(n * mValueBytes, what);
-        if (mBools) checkBools(mIn, p, n * mValueBytes, what);
-    }
-
-    Scanner& mIn;
-    TreeLayout mL;
-    std::uint32_t mVersion, mCompression;
-    std::string mWhat;
-    std::size_t mValueBytes = 0, mDataBytes = 0;
-    bool mHalf = false, mBools = false;
-    std::vector<RootChild> mChildren;
-    std::vector<std::uint16_t>* mLeaves = nullptr;
-};
-
 /// The grid's own data (compression, metadata, transform, tree) as io::Archive::readGrid reads
 /// it, within [start, end) and with the topology before @a blockEnd.
 void walkGrid(Scanner& in, std::uint32_t version, std::uint32_t fileCompression, VdbGridLayout& g, bool suffixHalf,
@@ -505,28 +177,25 @@ void walkGrid(Scanner& in, std::uint32_t version, std::uint32_t fileCompression,
     TreeLayout layout;
     if (!treeLayout(g.gridType, layout)) return;
     if (g.instance) { g.treeChecked = true; return; } // shares the (checked) tree of its parent
-    TreeWalker walker(in, layout, version, compression, half == 1, what);
-    walker.topology();
-    in.limit(end);
-    walker.buffers();
+    checkTree(in, layout, version, compression, half == 1, what, end);
     g.treeChecked = true;
 }
 
-} // namespace
+/// What the file header says, as io::Archive::readHeader reads it.
+struct FileHeader {
+    std::uint32_t version = 0;
+    std::uint32_t compression = openvdb::io::COMPRESS_NONE; ///< before per-grid compression (222): zip or none
+    bool hasGridOffsets = false;
+};
 
-VdbFileLayout checkVdbStructure(const std::string& path)
+/// Checks the header from the magic number to the file metadata, leaving @a in at the grid count.
+FileHeader checkHeader(Scanner& in, const std::string& path, std::uint64_t size)
 {
-    std::error_code ec;
-    const fs::file_status st = fs::status(path, ec);
-    if (ec || !fs::exists(st)) throw Error(path, "no such file: expected an existing .vdb file");
-    if (fs::is_directory(st)) throw Error(path, "is a directory: expected a .vdb file");
-    const std::uint64_t size = std::uint64_t(fs::file_size(path, ec));
-    if (ec) throw Error(path, "cannot read its size: " + ec.message());
-    const MappedBytes map(path, size);
-    Scanner in(path, map.data(), size);
     if (size < 8 || in.read<std::int64_t>("the magic number") != openvdb::OPENVDB_MAGIC)
         throw Error(path, "not a VDB file (no OpenVDB header): expected a .vdb file written by OpenVDB");
-    const std::uint32_t version = in.read<std::uint32_t>("the file version");
+    FileHeader h;
+    h.version = in.read<std::uint32_t>("the file version");
+    const std::uint32_t version = h.version;
     // OpenVDB 10 reads file versions from 220 on (OpenVDB 2.x and later) without checking the
     // range: a garbage version sends it through legacy layouts with garbage sizes (found by
     // fuzz_vdb: 20 GB and 80 s for a 390-byte file).
@@ -541,16 +210,58 @@ VdbFileLayout checkVdbStructure(const std::string& path)
                               + " or older, or a corrupt header");
     in.read<std::uint32_t>("the library version");
     in.read<std::uint32_t>("the library version");
-    VdbFileLayout out;
-    out.hasGridOffsets = in.read<std::uint8_t>("the header") != 0;
+    h.hasGridOffsets = in.read<std::uint8_t>("the header") != 0;
     // Before per-grid compression (222), a header flag chose zip or nothing.
-    std::uint32_t fileCompression = openvdb::io::COMPRESS_NONE;
     if (version < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
-        fileCompression = in.read<std::uint8_t>("the compression flag") ? openvdb::io::COMPRESS_ZIP : openvdb::io::COMPRESS_NONE;
+        h.compression = in.read<std::uint8_t>("the compression flag") ? openvdb::io::COMPRESS_ZIP : openvdb::io::COMPRESS_NONE;
     in.skip(36, "the file UUID");
     const std::int32_t metaCount = in.read<std::int32_t>("the file metadata");
     if (metaCount < 0) in.truncated("the file metadata count");
     for (std::int32_t m = 0; m < metaCount; ++m) checkMetadataItem(in, "file metadata");
+    return h;
+}
+
+/// A grid descriptor as io::GridDescriptor::read reads it (file version >= 216).
+struct Descriptor {
+    VdbGridLayout grid;      ///< name, type without the "_HalfFloat" suffix, instance flag
+    bool suffixHalf = false; ///< the stored type ended in "_HalfFloat"
+    std::int64_t gridPos = 0, blockPos = 0, endPos = 0; ///< the grid's, its buffers' and its end's byte offsets
+};
+
+Descriptor readDescriptor(Scanner& in, const std::string& what)
+{
+    Descriptor d;
+    VdbGridLayout& g = d.grid;
+    g.storedName = in.readString(what + " name", 1u << 20);
+    g.gridType = in.readString(what + " type", 256);
+    const std::string halfSuffix = "_HalfFloat";
+    d.suffixHalf = g.gridType.size() > halfSuffix.size()
+        && g.gridType.compare(g.gridType.size() - halfSuffix.size(), halfSuffix.size(), halfSuffix) == 0;
+    if (d.suffixHalf) g.gridType.resize(g.gridType.size() - halfSuffix.size());
+    const std::uint32_t parentLen = in.read<std::uint32_t>(what); // instance parent name (version >= 216)
+    in.skip(parentLen, what);
+    g.instance = parentLen > 0;
+    d.gridPos = in.read<std::int64_t>(what);
+    d.blockPos = in.read<std::int64_t>(what);
+    d.endPos = in.read<std::int64_t>(what);
+    return d;
+}
+
+} // namespace
+
+VdbFileLayout checkVdbStructure(const std::string& path)
+{
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (ec || !fs::exists(st)) throw Error(path, "no such file: expected an existing .vdb file");
+    if (fs::is_directory(st)) throw Error(path, "is a directory: expected a .vdb file");
+    const std::uint64_t size = std::uint64_t(fs::file_size(path, ec));
+    if (ec) throw Error(path, "cannot read its size: " + ec.message());
+    const MappedBytes map(path, size);
+    Scanner in(path, map.data(), size);
+    const FileHeader header = checkHeader(in, path, size);
+    VdbFileLayout out;
+    out.hasGridOffsets = header.hasGridOffsets;
     const std::int32_t gridCount = in.read<std::int32_t>("the grid count");
     if (gridCount < 0) in.truncated("the grid count");
     // Each grid takes at least its descriptor's three offsets.
@@ -558,37 +269,24 @@ VdbFileLayout checkVdbStructure(const std::string& path)
     out.grids.reserve(std::size_t(gridCount));
     for (std::int32_t n = 0; n < gridCount; ++n) {
         const std::string what = "grid " + std::to_string(n + 1) + " of " + std::to_string(gridCount);
-        VdbGridLayout g;
-        g.storedName = in.readString(what + " name", 1u << 20);
-        g.gridType = in.readString(what + " type", 256);
-        const std::string halfSuffix = "_HalfFloat";
-        const bool suffixHalf = g.gridType.size() > halfSuffix.size()
-            && g.gridType.compare(g.gridType.size() - halfSuffix.size(), halfSuffix.size(), halfSuffix) == 0;
-        if (suffixHalf) g.gridType.resize(g.gridType.size() - halfSuffix.size());
-        const std::uint32_t parentLen = in.read<std::uint32_t>(what); // instance parent name (version >= 216)
-        in.skip(parentLen, what);
-        g.instance = parentLen > 0;
-        const std::int64_t gridPos = in.read<std::int64_t>(what);
-        std::int64_t blockPos = in.read<std::int64_t>(what);
-        const std::int64_t endPos = in.read<std::int64_t>(what);
+        Descriptor d = readDescriptor(in, what);
+        VdbGridLayout& g = d.grid;
         const std::string label = what + " ('" + openvdb::io::GridDescriptor::nameAsString(g.storedName) + "')";
         if (!out.hasGridOffsets) {
             // A stream archive: the grid follows its descriptor.
-            walkGrid(in, version, fileCompression, g, suffixHalf, label, size, size);
-            if (!g.treeChecked) {
-                out.grids.push_back(g);
-                return out; // the rest cannot be located without walking this tree
-            }
+            walkGrid(in, header.version, header.compression, g, d.suffixHalf, label, size, size);
             out.grids.push_back(g);
+            if (!g.treeChecked) return out; // the rest cannot be located without walking this tree
             continue;
         }
-        if (g.instance && blockPos == 0) blockPos = endPos; // an instance: metadata and transform only
-        if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || std::uint64_t(endPos) > size)
-            in.truncated(what + " (bytes " + std::to_string(gridPos) + " to " + std::to_string(endPos) + ")");
-        in.seek(std::uint64_t(gridPos), what);
-        walkGrid(in, version, fileCompression, g, suffixHalf, label, std::uint64_t(blockPos), std::uint64_t(endPos));
+        if (g.instance && d.blockPos == 0) d.blockPos = d.endPos; // an instance: metadata and transform only
+        if (d.gridPos < 0 || d.blockPos < d.gridPos || d.endPos < d.blockPos || std::uint64_t(d.endPos) > size)
+            in.truncated(what + " (bytes " + std::to_string(d.gridPos) + " to " + std::to_string(d.endPos) + ")");
+        in.seek(std::uint64_t(d.gridPos), what);
+        walkGrid(in, header.version, header.compression, g, d.suffixHalf, label, std::uint64_t(d.blockPos),
+                 std::uint64_t(d.endPos));
         in.limit(size);
-        in.seek(std::uint64_t(endPos), what); // io::File reads the next descriptor there
+        in.seek(std::uint64_t(d.endPos), what); // io::File reads the next descriptor there
         out.grids.push_back(g);
     }
     return out;
