@@ -106,6 +106,66 @@ void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids
     }, interrupter);
 }
 
+namespace {
+
+/// Permissions for a new file at @a path: those of the file it replaces, else 0666 minus the umask.
+mode_t outputMode(const std::string& path)
+{
+    struct stat st;
+    if (::stat(path.c_str(), &st) == 0) return st.st_mode & 07777;
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    return 0666 & ~mask;
+}
+
+/// Creates an empty temporary file with permissions @a mode in @a dir, beside @a target's name,
+/// and returns its path; throws Error naming @a path when it cannot.
+std::string createTemporary(const std::string& path, const fs::path& dir, const fs::path& target, mode_t mode)
+{
+    std::string tmp = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+    std::vector<char> buf(tmp.begin(), tmp.end());
+    buf.push_back('\0');
+    const int fd = ::mkstemp(buf.data());
+    if (fd < 0)
+        throw Error(path, "cannot create a temporary file in " + dir.string() + ": " + std::strerror(errno));
+    tmp.assign(buf.data());
+    ::fchmod(fd, mode);
+    ::close(fd);
+    return tmp;
+}
+
+/// Runs @a write on a buffered stream over file @a tmp and closes it; throws Error on a failure.
+void writeThroughBuffer(const std::string& tmp, const std::function<void(std::ostream&)>& write)
+{
+    // OpenVDB writes a leaf in several small pieces: a 4 MiB buffer makes them a few large writes.
+    std::vector<char> buffer(std::size_t(4) << 20);
+    std::ofstream os;
+    os.rdbuf()->pubsetbuf(buffer.data(), std::streamsize(buffer.size()));
+    os.open(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
+    if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
+    write(os);
+    os.flush();
+    if (!os) throw Error(std::string("write failed (disk full or file size limit?): ") + std::strerror(errno));
+    os.close();
+    if (os.fail()) throw Error(std::string("closing the temporary file failed: ") + std::strerror(errno));
+}
+
+/// Flushes file @a tmp to disk; throws Error when that fails or the file is empty.
+void syncNonEmpty(const std::string& tmp)
+{
+    const int rfd = ::open(tmp.c_str(), O_RDONLY);
+    if (rfd < 0) throw Error(std::string("cannot reopen the temporary file: ") + std::strerror(errno));
+    const bool synced = ::fsync(rfd) == 0;
+    const int syncErr = errno;
+    struct stat ts;
+    const bool sized = ::fstat(rfd, &ts) == 0 && ts.st_size > 0;
+    ::close(rfd);
+    if (!synced) throw Error(std::string("cannot flush the temporary file to disk: ") + std::strerror(syncErr));
+    if (!sized) throw Error("the temporary file is empty after writing");
+}
+
+} // namespace
+
 void writeFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& write,
                      openvdb::util::NullInterrupter* interrupter)
 {
@@ -116,51 +176,10 @@ void writeFileAtomic(const std::string& path, const std::function<void(std::ostr
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     if (!fs::is_directory(dir, ec))
         throw Error(path, "directory " + dir.string() + " does not exist: expected an existing directory");
-
-    // Permissions of the result: those of the file it replaces, else 0666 minus the umask.
-    mode_t mode = 0;
-    struct stat st;
-    if (::stat(path.c_str(), &st) == 0) {
-        mode = st.st_mode & 07777;
-    } else {
-        const mode_t mask = ::umask(0);
-        ::umask(mask);
-        mode = 0666 & ~mask;
-    }
-
-    std::string tmp = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-    std::vector<char> buf(tmp.begin(), tmp.end());
-    buf.push_back('\0');
-    const int fd = ::mkstemp(buf.data());
-    if (fd < 0)
-        throw Error(path, "cannot create a temporary file in " + dir.string() + ": " + std::strerror(errno));
-    tmp.assign(buf.data());
-    ::fchmod(fd, mode);
-    ::close(fd);
-
+    const std::string tmp = createTemporary(path, dir, target, outputMode(path));
     try {
-        {
-            // OpenVDB writes a leaf in several small pieces: a 4 MiB buffer makes them a few large writes.
-            std::vector<char> buffer(std::size_t(4) << 20);
-            std::ofstream os;
-            os.rdbuf()->pubsetbuf(buffer.data(), std::streamsize(buffer.size()));
-            os.open(tmp, std::ios::out | std::ios::binary | std::ios::trunc);
-            if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
-            write(os);
-            os.flush();
-            if (!os) throw Error(std::string("write failed (disk full or file size limit?): ") + std::strerror(errno));
-            os.close();
-            if (os.fail()) throw Error(std::string("closing the temporary file failed: ") + std::strerror(errno));
-        }
-        const int rfd = ::open(tmp.c_str(), O_RDONLY);
-        if (rfd < 0) throw Error(std::string("cannot reopen the temporary file: ") + std::strerror(errno));
-        const bool synced = ::fsync(rfd) == 0;
-        const int syncErr = errno;
-        struct stat ts;
-        const bool sized = ::fstat(rfd, &ts) == 0 && ts.st_size > 0;
-        ::close(rfd);
-        if (!synced) throw Error(std::string("cannot flush the temporary file to disk: ") + std::strerror(syncErr));
-        if (!sized) throw Error("the temporary file is empty after writing");
+        writeThroughBuffer(tmp, write);
+        syncNonEmpty(tmp);
         ConsoleProgress::pauseForTest("write");
         if (interrupter && interrupter->wasInterrupted()) throw Error("interrupted: nothing written");
         if (std::rename(tmp.c_str(), path.c_str()) != 0)
