@@ -119,6 +119,59 @@ bool hostIsLittle()
     return b == 1;
 }
 
+/// Converts the @a n elements of @a type at @a src to floats at @a dst; they are the elements from
+/// number @a first on of the file's order (x fastest, or z fastest with @a zFastest) of a
+/// @a dims volume, which names the voxel of an F64 value beyond the float range in the Error.
+void decodeChunk(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type, bool swap,
+                 float* dst, std::size_t first, const std::array<std::uint64_t, 3>& dims, bool zFastest)
+{
+    switch (type) {
+    case ScalarType::U8: convert<std::uint8_t>(src, n, swap, dst); break;
+    case ScalarType::I8: convert<std::int8_t>(src, n, swap, dst); break;
+    case ScalarType::U16: convert<std::uint16_t>(src, n, swap, dst); break;
+    case ScalarType::I16: convert<std::int16_t>(src, n, swap, dst); break;
+    case ScalarType::U32: convert<std::uint32_t>(src, n, swap, dst); break;
+    case ScalarType::I32: convert<std::int32_t>(src, n, swap, dst); break;
+    case ScalarType::F32: convert<float>(src, n, swap, dst); break;
+    case ScalarType::F64:
+        for (std::size_t m = 0; m < n; ++m) {
+            const double v = load<double>(src + m * 8, swap);
+            if (std::isfinite(v) && std::abs(v) > double(FLT_MAX)) {
+                const std::size_t f = first + m;
+                std::size_t i, j, k;
+                if (zFastest) {
+                    k = f % dims[2]; j = (f / dims[2]) % dims[1]; i = f / (dims[2] * dims[1]);
+                } else {
+                    i = f % dims[0]; j = (f / dims[0]) % dims[1]; k = f / (dims[0] * dims[1]);
+                }
+                std::ostringstream s;
+                s.precision(17);
+                s << "value " << v << " at voxel (" << i << "," << j << "," << k
+                  << ") is beyond the float range: expected |value| <= " << double(FLT_MAX);
+                throw Error(path, s.str());
+            }
+            dst[m] = static_cast<float>(v);
+        }
+        break;
+    }
+}
+
+/// The @a dims volume @a fileOrder, indexed z + nz*(y + ny*x), as x + nx*(y + ny*z), transposed
+/// in cache-friendly tiles.
+std::vector<float> zFastestToXFastest(const std::vector<float>& fileOrder, const std::array<std::uint64_t, 3>& dims)
+{
+    const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
+    std::vector<float> out(fileOrder.size());
+    tbb::parallel_for(tbb::blocked_range2d<std::size_t>(0, nz, 32, 0, nx, 32),
+                      [&](const tbb::blocked_range2d<std::size_t>& r) {
+                          for (std::size_t y = 0; y < ny; ++y)
+                              for (std::size_t z = r.rows().begin(); z != r.rows().end(); ++z)
+                                  for (std::size_t x = r.cols().begin(); x != r.cols().end(); ++x)
+                                      out[x + nx * (y + ny * z)] = fileOrder[z + nz * (y + ny * x)];
+                      });
+    return out;
+}
+
 } // namespace
 
 std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, ScalarType type, Endian endian,
@@ -149,36 +202,7 @@ std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, Sc
             const std::string why = std::ferror(file.get()) ? std::strerror(errno) : "the file ended early";
             throw Error(path, "read failed after " + std::to_string(offset + (done + got) * esize) + " bytes: " + why);
         }
-        float* dst = fileOrder.data() + done;
-        switch (type) {
-        case ScalarType::U8: convert<std::uint8_t>(buf.data(), n, swap, dst); break;
-        case ScalarType::I8: convert<std::int8_t>(buf.data(), n, swap, dst); break;
-        case ScalarType::U16: convert<std::uint16_t>(buf.data(), n, swap, dst); break;
-        case ScalarType::I16: convert<std::int16_t>(buf.data(), n, swap, dst); break;
-        case ScalarType::U32: convert<std::uint32_t>(buf.data(), n, swap, dst); break;
-        case ScalarType::I32: convert<std::int32_t>(buf.data(), n, swap, dst); break;
-        case ScalarType::F32: convert<float>(buf.data(), n, swap, dst); break;
-        case ScalarType::F64:
-            for (std::size_t m = 0; m < n; ++m) {
-                const double v = load<double>(buf.data() + m * 8, swap);
-                if (std::isfinite(v) && std::abs(v) > double(FLT_MAX)) {
-                    const std::size_t f = done + m;
-                    std::size_t i, j, k;
-                    if (zFastest) {
-                        k = f % dims[2]; j = (f / dims[2]) % dims[1]; i = f / (dims[2] * dims[1]);
-                    } else {
-                        i = f % dims[0]; j = (f / dims[0]) % dims[1]; k = f / (dims[0] * dims[1]);
-                    }
-                    std::ostringstream s;
-                    s.precision(17);
-                    s << "value " << v << " at voxel (" << i << "," << j << "," << k
-                      << ") is beyond the float range: expected |value| <= " << double(FLT_MAX);
-                    throw Error(path, s.str());
-                }
-                dst[m] = static_cast<float>(v);
-            }
-            break;
-        }
+        decodeChunk(path, buf.data(), n, type, swap, fileOrder.data() + done, done, dims, zFastest);
         done += n;
     }
     if (interrupter) {
@@ -186,18 +210,7 @@ std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, Sc
         interrupter->end();
     }
     if (!zFastest) return fileOrder;
-
-    // File index z + nz*(y + ny*x)  ->  x + nx*(y + ny*z), in cache-friendly tiles.
-    const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
-    std::vector<float> out(count);
-    tbb::parallel_for(tbb::blocked_range2d<std::size_t>(0, nz, 32, 0, nx, 32),
-                      [&](const tbb::blocked_range2d<std::size_t>& r) {
-                          for (std::size_t y = 0; y < ny; ++y)
-                              for (std::size_t z = r.rows().begin(); z != r.rows().end(); ++z)
-                                  for (std::size_t x = r.cols().begin(); x != r.cols().end(); ++x)
-                                      out[x + nx * (y + ny * z)] = fileOrder[z + nz * (y + ny * x)];
-                      });
-    return out;
+    return zFastestToXFastest(fileOrder, dims);
 }
 
 void decodeBuffer(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type,
