@@ -130,6 +130,35 @@ std::string numberText(double v)
     return b;
 }
 
+/// Checks that the image data file of header @a hname (@a hname itself for a @a single-file
+/// .nii, NIfTI-2 when @a v2) holds @a voxels voxels of type @a t (named @a tname) from byte
+/// @a voxOffset on, or, gzipped, can inflate to them. Throws Error naming the file.
+void checkImageFileHolds(const std::string& path, const std::string& hname, bool single, bool v2, double voxOffset,
+                         std::uint64_t voxels, ScalarType t, const std::string& tname)
+{
+    // Uncompressed data: the voxels must fit between vox_offset and the end of the data file.
+    std::unique_ptr<char, decltype(&std::free)> imgName(
+        nifti_findimgname(path.c_str(), single ? (v2 ? NIFTI_FTYPE_NIFTI2_1 : NIFTI_FTYPE_NIFTI1_1)
+                                               : (v2 ? NIFTI_FTYPE_NIFTI2_2 : NIFTI_FTYPE_NIFTI1_2)),
+        &std::free);
+    const std::string iname = single ? hname : (imgName ? std::string(imgName.get()) : std::string());
+    if (iname.empty()) throw Error(hname, "the NIfTI image file (.img) that goes with this header is missing");
+    const std::uint64_t need = voxels > (std::uint64_t(1) << 60) ? std::numeric_limits<std::uint64_t>::max() / 2
+                                                                 : voxels * std::uint64_t(scalarTypeSize(t));
+    if (nifti_is_gzfile(iname.c_str())) {
+        // libnifti allocates the voxels before it inflates them: the gzip data must be able to hold them.
+        detail::checkDeflateCanHold(iname, detail::fileSize(iname), std::uint64_t(std::min(voxOffset, 4e18)) + need, "the gzip file",
+                                    "the NIfTI header's vox_offset, dims and datatype");
+    } else {
+        const std::uint64_t size = detail::fileSize(iname);
+        if (double(size) < voxOffset + double(need))
+            throw Error(iname, "holds " + std::to_string(size) + " bytes but NIfTI vox_offset " + numberText(voxOffset)
+                                   + " plus " + std::to_string(need) + " bytes of voxels ("
+                                   + std::to_string(voxels) + " of " + tname + ") need "
+                                   + numberText(voxOffset + double(need)) + ": the file is truncated or the header is wrong");
+    }
+}
+
 /// Checks the fixed header fields libnifti trusts or reports only on stderr: sizeof_hdr, dim, datatype
 /// and vox_offset against the file's size. Throws Error naming @a path; returns "nifti1", "nifti2" or, for a
 /// NIfTI-1-sized header without the NIfTI magic ("n+1"/"ni1"), "analyze" (Analyze 7.5), whose SPM
@@ -180,27 +209,7 @@ std::string checkHeader(const std::string& path, std::array<std::int16_t, 3>& or
     if (!std::isfinite(voxOffset) || voxOffset < 0 || (single && voxOffset < double(hsize)))
         throw Error(hname, "NIfTI vox_offset is " + numberText(voxOffset) + ": expected a finite byte offset >= "
                                + std::to_string(single ? hsize : 0) + (single ? " (the header size)" : ""));
-    // Uncompressed data: the voxels must fit between vox_offset and the end of the data file.
-    std::unique_ptr<char, decltype(&std::free)> imgName(
-        nifti_findimgname(path.c_str(), single ? (v2 ? NIFTI_FTYPE_NIFTI2_1 : NIFTI_FTYPE_NIFTI1_1)
-                                               : (v2 ? NIFTI_FTYPE_NIFTI2_2 : NIFTI_FTYPE_NIFTI1_2)),
-        &std::free);
-    const std::string iname = single ? hname : (imgName ? std::string(imgName.get()) : std::string());
-    if (iname.empty()) throw Error(hname, "the NIfTI image file (.img) that goes with this header is missing");
-    const std::uint64_t need = voxels > (std::uint64_t(1) << 60) ? std::numeric_limits<std::uint64_t>::max() / 2
-                                                                 : voxels * std::uint64_t(scalarTypeSize(t));
-    if (nifti_is_gzfile(iname.c_str())) {
-        // libnifti allocates the voxels before it inflates them: the gzip data must be able to hold them.
-        detail::checkDeflateCanHold(iname, detail::fileSize(iname), std::uint64_t(std::min(voxOffset, 4e18)) + need, "the gzip file",
-                                    "the NIfTI header's vox_offset, dims and datatype");
-    } else {
-        const std::uint64_t size = detail::fileSize(iname);
-        if (double(size) < voxOffset + double(need))
-            throw Error(iname, "holds " + std::to_string(size) + " bytes but NIfTI vox_offset " + numberText(voxOffset)
-                                   + " plus " + std::to_string(need) + " bytes of voxels ("
-                                   + std::to_string(voxels) + " of " + tname + ") need "
-                                   + numberText(voxOffset + double(need)) + ": the file is truncated or the header is wrong");
-    }
+    checkImageFileHolds(path, hname, single, v2, voxOffset, voxels, t, tname);
     if (v2) return "nifti2";
     if (magic == "n+1" || magic == "ni1") return "nifti1";
     for (int k = 0; k < 3; ++k) originator[std::size_t(k)] = field<std::int16_t>(h, std::size_t(253 + 2 * k), swap);
@@ -308,6 +317,33 @@ nifti_dmat44 indexToWorld(const nifti_image& nim, bool analyze, const std::array
     return m;
 }
 
+/// Applies the header's scl_slope / scl_inter to @a vol's values and records them (a slope of 0,
+/// or slope 1 with intercept 0, means no scaling; non-finite ones are ignored).
+void applyScaling(const nifti_image& nim, DenseVolume& vol)
+{
+    const double slope = nim.scl_slope, inter = nim.scl_inter;
+    if (std::isfinite(slope) && slope != 0.0 && std::isfinite(inter) && !(slope == 1.0 && inter == 0.0)) {
+        for (float& v : vol.values) v = float(double(v) * slope + inter);
+        vol.rescaleSlope = slope;
+        vol.rescaleIntercept = inter;
+    }
+}
+
+/// Spacing, direction and origin of @a g from index-to-world matrix @a m; throws Error naming
+/// @a path when a column of @a m is zero or not finite.
+void setGeometry(const std::string& path, const nifti_image& nim, const nifti_dmat44& m, VolumeGeometry& g)
+{
+    for (int c = 0; c < 3; ++c) {
+        const double len = std::sqrt(m.m[0][c] * m.m[0][c] + m.m[1][c] * m.m[1][c] + m.m[2][c] * m.m[2][c]);
+        if (!(len > 0.0) || !std::isfinite(len))
+            throw Error(path, "NIfTI " + std::string(nim.sform_code > 0 ? "sform" : "qform") + " column "
+                                  + std::to_string(c) + " is zero or not finite: expected a non-singular affine");
+        g.spacing[c] = len;
+        for (int r = 0; r < 3; ++r) g.direction(r, c) = m.m[r][c] / len;
+        g.origin[c] = m.m[c][3];
+    }
+}
+
 } // namespace
 
 DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
@@ -351,26 +387,11 @@ DenseVolume readNifti(const std::string& path, const VolumeSelect& sel, openvdb:
                          vol.values.data());
     { std::vector<unsigned char>().swap(raw); }
 
-    // Values: scl_slope / scl_inter (slope 0 means no scaling).
-    const double slope = nim->scl_slope, inter = nim->scl_inter;
-    if (std::isfinite(slope) && slope != 0.0 && std::isfinite(inter) && !(slope == 1.0 && inter == 0.0)) {
-        for (float& v : vol.values) v = float(double(v) * slope + inter);
-        vol.rescaleSlope = slope;
-        vol.rescaleIntercept = inter;
-    }
+    applyScaling(*nim, vol);
 
     const bool analyze = version == "analyze";
     const nifti_dmat44 m = indexToWorld(*nim, analyze, originator, d);
-    VolumeGeometry& g = vol.geometry;
-    for (int c = 0; c < 3; ++c) {
-        const double len = std::sqrt(m.m[0][c] * m.m[0][c] + m.m[1][c] * m.m[1][c] + m.m[2][c] * m.m[2][c]);
-        if (!(len > 0.0) || !std::isfinite(len))
-            throw Error(path, "NIfTI " + std::string(nim->sform_code > 0 ? "sform" : "qform") + " column "
-                                  + std::to_string(c) + " is zero or not finite: expected a non-singular affine");
-        g.spacing[c] = len;
-        for (int r = 0; r < 3; ++r) g.direction(r, c) = m.m[r][c] / len;
-        g.origin[c] = m.m[c][3];
-    }
+    setGeometry(path, *nim, m, vol.geometry);
     vol.space = (analyze || nim->sform_code > 0 || nim->qform_code > 0) ? "RAS" : "";
     vol.units = unitsName(nim->xyz_units);
     return vol;
