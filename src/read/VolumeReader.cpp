@@ -212,10 +212,10 @@ static DenseVolume readHeaderFormat(const std::string& path, const std::string& 
     return vol;
 }
 
-DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb::util::NullInterrupter* interrupter)
+/// The geometry --spacing, --origin and a single --spacing value (TIFF only) give, checked before
+/// a possibly large file is read; throws Error naming @a path when it is invalid.
+static VolumeGeometry givenGeometry(const std::string& path, const std::string& format, const ReadOptions& opt)
 {
-    const bool rawGiven = opt.dims || opt.type || opt.endian || opt.offset;
-    const std::string format = volumeFormat(path, opt.format, rawGiven);
     VolumeGeometry geometry;
     if (opt.spacing) geometry.spacing = *opt.spacing;
     if (opt.origin) geometry.origin = *opt.origin;
@@ -223,10 +223,36 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
         throw Error(path, "a single --spacing value applies to TIFF stacks with resolution tags only: expected --spacing sx,sy,sz");
     if (opt.sliceSpacing) geometry.spacing[2] = *opt.sliceSpacing;
     try {
-        makeTransform(geometry); // validate the geometry before reading a possibly large file
+        makeTransform(geometry);
     } catch (const Error& e) {
         throw Error(path, e.what());
     }
+    return geometry;
+}
+
+/// The raw reader's options from @a opt; throws Error naming @a path unless it has dims and a type.
+static RawOptions rawOptions(const std::string& path, const ReadOptions& opt)
+{
+    if (!opt.dims || !opt.type) {
+        const std::string what = !opt.dims && !opt.type ? "its dims and element type" : !opt.dims ? "its dims" : "its element type";
+        const std::string flags = std::string(!opt.dims ? "--dims X,Y,Z" : "") + (!opt.dims && !opt.type ? " and " : "")
+                                  + (!opt.type ? "--type u8|i8|u16|i16|u32|i32|f32|f64" : "");
+        throw Error(path, "a raw file needs " + what + ": expected " + flags);
+    }
+    RawOptions r;
+    r.dims = *opt.dims;
+    r.type = *opt.type;
+    r.endian = opt.endian.value_or(Endian::Little);
+    r.offset = opt.offset.value_or(0);
+    r.axes = opt.axes;
+    return r;
+}
+
+DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb::util::NullInterrupter* interrupter)
+{
+    const bool rawGiven = opt.dims || opt.type || opt.endian || opt.offset;
+    const std::string format = volumeFormat(path, opt.format, rawGiven);
+    const VolumeGeometry geometry = givenGeometry(path, format, opt);
     DenseVolume vol;
     if (!opt.series.empty() && format != "dicom") throw Error(path, "--series applies to DICOM directories only");
     if (!opt.dataset.empty() && format != "hdf5") throw Error(path, "--dataset applies to HDF5 files only");
@@ -263,19 +289,7 @@ DenseVolume readVolume(const std::string& path, const ReadOptions& opt, openvdb:
         n.axes = opt.axes;
         vol = format == "npz" ? readNpz(path, opt.array, n, interrupter) : readNpy(path, n, interrupter);
     } else {
-        if (!opt.dims || !opt.type) {
-            const std::string what = !opt.dims && !opt.type ? "its dims and element type" : !opt.dims ? "its dims" : "its element type";
-            const std::string flags = std::string(!opt.dims ? "--dims X,Y,Z" : "") + (!opt.dims && !opt.type ? " and " : "")
-                                      + (!opt.type ? "--type u8|i8|u16|i16|u32|i32|f32|f64" : "");
-            throw Error(path, "a raw file needs " + what + ": expected " + flags);
-        }
-        RawOptions r;
-        r.dims = *opt.dims;
-        r.type = *opt.type;
-        r.endian = opt.endian.value_or(Endian::Little);
-        r.offset = opt.offset.value_or(0);
-        r.axes = opt.axes;
-        vol = readRaw(path, r, interrupter);
+        vol = readRaw(path, rawOptions(path, opt), interrupter);
     }
     vol.geometry = geometry;
     return vol;
