@@ -189,6 +189,49 @@ std::string encodedBytes(const std::string& path, const Parse& p, const ArrayDes
     return readArrayBytes(path, src, p, a, expected, sizeText);
 }
 
+/// The type of array @a a; throws Error unless it is one of VTK's scalar types.
+const VtkType& arrayType(const std::string& path, const ArrayDesc& a, const std::string& what)
+{
+    const VtkType* t = findType(a.info.type);
+    if (!t)
+        throw Error(path, what + " (line " + std::to_string(a.line) + "): type \"" + a.info.type.substr(0, 40)
+                              + "\" is not supported: expected Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32 or Float64");
+    return *t;
+}
+
+/// The number of tuples of the extent @a n (@a sizes as text); throws Error when it, or its bytes
+/// (@a ncomp components of @a typeSize bytes), overflow 64 bits.
+u64 tupleCount(const std::string& path, const std::array<u64, 3>& n, const std::string& sizes, u64 ncomp, u64 typeSize)
+{
+    u64 count = 1;
+    for (u64 d : n) {
+        if (count > (u64(1) << 60) / d) throw Error(path, "WholeExtent " + sizes + " overflows 64 bits: expected an extent that fits in memory");
+        count *= d;
+    }
+    if (ncomp > (u64(1) << 62) / count / typeSize) throw Error(path, "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " components overflows 64 bits: expected an extent that fits in memory");
+    return count;
+}
+
+/// Where the @a expected bytes of raw appended array @a a, one component of @a type, lie after its
+/// byte count header at byte @a at of @a file; throws Error when the header states another count
+/// or the file is short.
+detail::RawPayload rawPayload(const std::string& path, const Parse& p, const ArrayDesc& a, ScalarType type, std::FILE* file,
+                              u64 size, u64 at, u64 expected, const std::string& sizeText)
+{
+    const std::string what = "array " + a.info.name;
+    const bool big = p.byteOrder == "BigEndian";
+    FileSource src(file, at, size);
+    Reader r{path, src, p.headerType == "UInt64" ? std::size_t(8) : std::size_t(4), big == hostLittle(), a.info.name};
+    const u64 stated = r.readWord("byte count header");
+    if (stated != expected)
+        throw Error(path, what + ": the header says " + std::to_string(stated) + " bytes, expected " + std::to_string(expected)
+                              + " for " + sizeText);
+    if (src.remaining() < expected)
+        throw Error(path, what + ": " + std::to_string(expected) + " bytes are stated, the file holds at most "
+                              + std::to_string(src.remaining()) + ": the file is truncated");
+    return detail::RawPayload{path, src.position(), type, big ? Endian::Big : Endian::Little};
+}
+
 DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb::util::NullInterrupter* interrupter,
                         std::optional<detail::RawPayload>* payload)
 {
@@ -206,18 +249,10 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
     const std::string sizes = detail::dimsText(n);
     const ArrayDesc* a = &chooseArray(path, p, opt);
     const std::string what = "array " + a->info.name;
-    const VtkType* t = findType(a->info.type);
-    if (!t)
-        throw Error(path, what + " (line " + std::to_string(a->line) + "): type \"" + a->info.type.substr(0, 40)
-                              + "\" is not supported: expected Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32 or Float64");
+    const VtkType* t = &arrayType(path, *a, what);
     const u64 ncomp = a->info.components;
     const u64 comp = chooseComponent(path, *a, opt, what);
-    u64 count = 1;
-    for (u64 d : n) {
-        if (count > (u64(1) << 60) / d) throw Error(path, "WholeExtent " + sizes + " overflows 64 bits: expected an extent that fits in memory");
-        count *= d;
-    }
-    if (ncomp > (u64(1) << 62) / count / t->size) throw Error(path, "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " components overflows 64 bits: expected an extent that fits in memory");
+    const u64 count = tupleCount(path, n, sizes, ncomp, t->size);
     const u64 expected = count * ncomp * t->size;
     const std::string sizeText = "WholeExtent " + sizes + " x " + std::to_string(ncomp) + " " + a->info.type;
     const bool big = p.byteOrder == "BigEndian";
@@ -234,18 +269,8 @@ DenseVolume readVtiImpl(const std::string& path, const VtiOptions& opt, openvdb:
     // Streaming: uncompressed raw appended scalars of a type decodeBuffer knows; other layouts are read by readVti().
     if (payload) {
         *payload = std::nullopt;
-        if (format == "appended" && p.appendedEncoding == "raw" && p.compressor.empty() && ncomp == 1 && t->scalar) {
-            FileSource src(file.get(), dataStart + a->offset, size);
-            Reader r{path, src, p.headerType == "UInt64" ? std::size_t(8) : std::size_t(4), big == hostLittle(), a->info.name};
-            const u64 stated = r.readWord("byte count header");
-            if (stated != expected)
-                throw Error(path, what + ": the header says " + std::to_string(stated) + " bytes, expected " + std::to_string(expected)
-                                      + " for " + sizeText);
-            if (src.remaining() < expected)
-                throw Error(path, what + ": " + std::to_string(expected) + " bytes are stated, the file holds at most "
-                                      + std::to_string(src.remaining()) + ": the file is truncated");
-            *payload = detail::RawPayload{path, src.position(), *t->scalar, big ? Endian::Big : Endian::Little};
-        }
+        if (format == "appended" && p.appendedEncoding == "raw" && p.compressor.empty() && ncomp == 1 && t->scalar)
+            *payload = rawPayload(path, p, *a, *t->scalar, file.get(), size, dataStart + a->offset, expected, sizeText);
         return vol;
     }
     checkVolumeFitsMemory(path, count, sizes);
