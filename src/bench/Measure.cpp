@@ -265,9 +265,9 @@ double theoryOrder(const Method& m, bool ofValue)
     return 0.0;
 }
 
-} // namespace
-
-std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInterrupter* progress)
+/// The rows measureConvergence fills: the cases of docs/bspline.md §6, with @a all one value row
+/// per filter and one gradient row per method besides.
+std::vector<ConvergenceRow> convergenceCases(bool all)
 {
     // The cases of docs/bspline.md §6; Catmull-Rom's h^4 term is still 5% of its h^3 term at 96
     // samples per wavelength, so its value order is measured on a field varying along x only.
@@ -299,23 +299,38 @@ std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInte
             if (first) add(m.filter, m.gradient, true, false);
         }
     }
+    return rows;
+}
+
+/// sineField sampled at n samples per wavelength (spacing h = 1/n) on [0,1]^3 (on [0,1] x {0} x {0}
+/// when @a oneD) and 24 voxels beyond, so the grid edge does not pollute the error (docs/bspline.md §5).
+openvdb::FloatGrid::Ptr sampledSine(int n, bool oneD)
+{
+    const double h = 1.0 / n;
+    const int margin = 24, ny = oneD ? 0 : n;
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    {
+        auto acc = grid->getAccessor();
+        for (int i = -margin; i <= n + margin; ++i)
+            for (int j = -margin; j <= ny + margin; ++j)
+                for (int k = -margin; k <= ny + margin; ++k)
+                    acc.setValue(openvdb::Coord(i, j, k), float(sineField(Vec3d(i, j, k) * h, oneD)));
+    }
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
+    return grid;
+}
+
+} // namespace
+
+std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInterrupter* progress)
+{
+    std::vector<ConvergenceRow> rows = convergenceCases(all);
     int done = 0;
     for (bool oneD : {false, true}) {
         const std::vector<int> ns = oneD ? std::vector<int>{48, 96, 192} : std::vector<int>{12, 24, 48};
         for (int n : ns) {
             tick(progress, 100 * done++ / 6);
-            // Data reaches 24 voxels beyond [0,1]^3 so the grid edge does not pollute the error (docs/bspline.md §5).
-            const double h = 1.0 / n;
-            const int margin = 24, ny = oneD ? 0 : n;
-            auto grid = openvdb::FloatGrid::create(0.0f);
-            {
-                auto acc = grid->getAccessor();
-                for (int i = -margin; i <= n + margin; ++i)
-                    for (int j = -margin; j <= ny + margin; ++j)
-                        for (int k = -margin; k <= ny + margin; ++k)
-                            acc.setValue(openvdb::Coord(i, j, k), float(sineField(Vec3d(i, j, k) * h, oneD)));
-            }
-            grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
+            const openvdb::FloatGrid::Ptr grid = sampledSine(n, oneD);
             openvdb::FloatGrid::Ptr coeffs = buildCoefficients(*grid);
             std::mt19937_64 rng(77);
             std::uniform_real_distribution<double> u(0.0, 1.0);
