@@ -164,74 +164,107 @@ int runConvert(const ConvertArgs& a)
     return 0;
 }
 
+// The options of `convert` in groups: each adds its options to @a c, bound to the fields of @a a.
+
+/// The input and output files, the input format, and the layout and geometry of a raw file.
+void addFileOptions(CLI::App* c, ConvertArgs& a)
+{
+    c->add_option("input", a.input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .vti (VTK ImageData), .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, .h5/.hdf5/.nc (HDF5, NetCDF-4), or raw with --dims and --type)")->required();
+    c->add_option("output", a.output, "Output .vdb file, or .nvdb for NanoVDB (written atomically; never the input; not with --list-series)");
+    c->add_option("--format", a.format,
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5|vti (default: from the file name; a directory is a "
+                  "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
+    c->add_option("--dims", a.dims, "Raw: samples along x,y,z, e.g. 256,256,128");
+    c->add_option("--type", a.type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
+    c->add_option("--endian", a.endian, "Raw: byte order little|big (default little)");
+    c->add_option("--offset", a.offset, "Raw: header bytes to skip (default 0)");
+    c->add_option("--axes", a.axes,
+                  "Array index order: zyx = shape (nz,ny,nx), x fastest (default; raw, SimpleITK); "
+                  "xyz = indexed [x][y][z] (nibabel, pyopenvdb)");
+    c->add_option("--spacing", a.spacing, "Voxel spacing sx,sy,sz (world = origin + index * spacing); SZ alone for a TIFF stack whose resolution tags give x,y");
+    c->add_option("--origin", a.origin, "World position ox,oy,oz of the centre of voxel (0,0,0)");
+}
+
+/// The grid's name, background, tolerance, non-finite policy and world convention.
+void addGridOptions(CLI::App* c, ConvertArgs& a)
+{
+    c->add_option("--name", a.name, "Grid name (default density)");
+    c->add_option("--background", a.background,
+                  "Background value (default: 0 when no value is below 0, else the most common value on the "
+                  "volume's faces when it covers a quarter of them, else the smallest value)");
+    c->add_option("--tolerance", a.tolerance, "Voxels within this of the background become inactive (default 0)");
+    c->add_option("--nan,--non-finite", a.nonFinite, "NaN/Inf samples: error|zero|background (default error)");
+    c->add_option("--world", a.world,
+                  "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
+                  "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
+}
+
+/// Which array, dataset, series, frame or channel of the input is converted.
+void addSelectOptions(CLI::App* c, ConvertArgs& a)
+{
+    c->add_option("--array", a.array, ".npz or .vti input: the array to convert (default: the only one; .vti: a point data array)");
+    c->add_option("--dataset", a.dataset,
+                  "HDF5/NetCDF-4 input: the dataset to convert, e.g. /group/name (default: the only 3-D dataset)");
+    c->add_option("--series", a.series, "DICOM directory: the series instance UID to convert");
+    c->add_flag("--list-series", a.listSeries, "DICOM directory: list its series (UID, file count) and exit");
+    c->add_option("--frame", a.frame, "4-D input: the frame (time index) to convert");
+    c->add_option("--channel", a.channel, "Multi-channel input: the channel to convert (.vti: the component of a multi-component array)");
+}
+
+/// The grid class and the value maps (threshold, rescale, normalize, invert).
+void addValueOptions(CLI::App* c, ConvertArgs& a)
+{
+    c->add_option("--class", a.gridClass,
+                  "fog (the values; default) or levelset (narrow-band signed distance to the --iso surface)");
+    c->add_option("--iso", a.iso, "--class levelset: isovalue V; inside (negative) is where values exceed V");
+    c->add_option("--band", a.band,
+                  "--class levelset: half width in voxels (default 2 + the coefficient halo of --coeff-tolerance)");
+    c->add_option("--threshold", a.threshold,
+                  "Keep values in [LO,HI] (HI optional: no upper bound); others become inactive background");
+    c->add_option("--rescale", a.rescale, "value = value * SLOPE + INTERCEPT (after the file's own scaling)");
+    c->add_flag("--normalize", a.normalize, "Map the data range (or --window) to [0,1], clamped");
+    c->add_option("--window", a.window, "With --normalize: the LO,HI mapped to 0 and 1");
+    c->add_flag("--invert", a.invert, "value = 1 - value when normalized, else min + max - value");
+}
+
+/// How the output is stored (half floats, compression, coefficients, NanoVDB) and reported.
+void addOutputOptions(CLI::App* c, ConvertArgs& a)
+{
+    c->add_flag("--half", a.half, "Save the values as 16-bit half floats");
+    c->add_option("--compression", a.compression,
+                  "auto|blosc|zip|none (default auto: blosc where a sample of the grid's leaves shrinks by 10% or more "
+                  "with it, else none; incompressible floats then cost no compression time)");
+    c->add_option("--coeff-compression", a.coeffCompression,
+                  "blosc|zip|none for the coefficient grid (default none: coefficients are incompressible floats, "
+                  "blosc saves about 5% of their size for a slower write and read)");
+    c->add_flag("--coefficients", a.coefficients, "Also store the sparse interpolating B-spline coefficient grid");
+    c->add_option("--coeff-tolerance", a.coeffTolerance,
+                  "Coefficient tolerance relative to the data range (default 1e-6)");
+    c->add_flag("--nanovdb", a.nanovdb, "Write NanoVDB (also chosen by OUT.nvdb): the grid, and the coefficients "
+                                            "with --coefficients (grid <name>_bspline_coeff); no file metadata");
+    c->add_option("--nanovdb-type", a.nanovdbType,
+                  "NanoVDB values: float (exact; default), fp16 (16 bits per leaf range) or fpn (fewest bits within "
+                  "--nanovdb-tolerance)");
+    c->add_option("--nanovdb-tolerance", a.nanovdbTolerance,
+                  "fpn: largest error relative to the grid's value range (default 1e-3)");
+    c->add_flag("--keep-source-path", a.keepSourcePath,
+                "Record the input path as given in splinevdb_source_file (default: its file name only)");
+    c->add_flag("--stats", a.stats, "Print the wall time of every phase of the process on stderr (they sum to its wall time)");
+    c->add_flag("-q,--quiet", a.quiet, "No progress output");
+}
+
 } // namespace
 
 Action addConvert(CLI::App& app)
 {
     auto args = std::make_shared<ConvertArgs>();
     CLI::App* c = app.add_subcommand("convert", "Convert a raw, .npy, NRRD, NIfTI, MetaImage, VTK ImageData, TIFF, DICOM or HDF5 volume to a sparse .vdb FloatGrid");
-    c->add_option("input", args->input, "Input volume (.npy, .npz, .nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .vti (VTK ImageData), .tif stack or directory/glob of slices with --spacing, DICOM series directory or multi-frame .dcm, .h5/.hdf5/.nc (HDF5, NetCDF-4), or raw with --dims and --type)")->required();
-    c->add_option("output", args->output, "Output .vdb file, or .nvdb for NanoVDB (written atomically; never the input; not with --list-series)");
-    c->add_option("--format", args->format,
-                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5|vti (default: from the file name; a directory is a "
-                  "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
-    c->add_option("--dims", args->dims, "Raw: samples along x,y,z, e.g. 256,256,128");
-    c->add_option("--type", args->type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
-    c->add_option("--endian", args->endian, "Raw: byte order little|big (default little)");
-    c->add_option("--offset", args->offset, "Raw: header bytes to skip (default 0)");
-    c->add_option("--axes", args->axes,
-                  "Array index order: zyx = shape (nz,ny,nx), x fastest (default; raw, SimpleITK); "
-                  "xyz = indexed [x][y][z] (nibabel, pyopenvdb)");
-    c->add_option("--spacing", args->spacing, "Voxel spacing sx,sy,sz (world = origin + index * spacing); SZ alone for a TIFF stack whose resolution tags give x,y");
-    c->add_option("--origin", args->origin, "World position ox,oy,oz of the centre of voxel (0,0,0)");
-    c->add_option("--name", args->name, "Grid name (default density)");
-    c->add_option("--background", args->background,
-                  "Background value (default: 0 when no value is below 0, else the most common value on the "
-                  "volume's faces when it covers a quarter of them, else the smallest value)");
-    c->add_option("--tolerance", args->tolerance, "Voxels within this of the background become inactive (default 0)");
-    c->add_option("--nan,--non-finite", args->nonFinite, "NaN/Inf samples: error|zero|background (default error)");
-    c->add_option("--world", args->world,
-                  "World convention ras|lps|file (default ras: +x right, +y anterior, +z superior, as NIfTI; "
-                  "lps as DICOM/ITK; file = the file's own). Raw and npy inputs keep their coordinates");
-    c->add_option("--array", args->array, ".npz or .vti input: the array to convert (default: the only one; .vti: a point data array)");
-    c->add_option("--dataset", args->dataset,
-                  "HDF5/NetCDF-4 input: the dataset to convert, e.g. /group/name (default: the only 3-D dataset)");
-    c->add_option("--series", args->series, "DICOM directory: the series instance UID to convert");
-    c->add_flag("--list-series", args->listSeries, "DICOM directory: list its series (UID, file count) and exit");
-    c->add_option("--frame", args->frame, "4-D input: the frame (time index) to convert");
-    c->add_option("--channel", args->channel, "Multi-channel input: the channel to convert (.vti: the component of a multi-component array)");
-    c->add_option("--class", args->gridClass,
-                  "fog (the values; default) or levelset (narrow-band signed distance to the --iso surface)");
-    c->add_option("--iso", args->iso, "--class levelset: isovalue V; inside (negative) is where values exceed V");
-    c->add_option("--band", args->band,
-                  "--class levelset: half width in voxels (default 2 + the coefficient halo of --coeff-tolerance)");
-    c->add_option("--threshold", args->threshold,
-                  "Keep values in [LO,HI] (HI optional: no upper bound); others become inactive background");
-    c->add_option("--rescale", args->rescale, "value = value * SLOPE + INTERCEPT (after the file's own scaling)");
-    c->add_flag("--normalize", args->normalize, "Map the data range (or --window) to [0,1], clamped");
-    c->add_option("--window", args->window, "With --normalize: the LO,HI mapped to 0 and 1");
-    c->add_flag("--invert", args->invert, "value = 1 - value when normalized, else min + max - value");
-    c->add_flag("--half", args->half, "Save the values as 16-bit half floats");
-    c->add_option("--compression", args->compression,
-                  "auto|blosc|zip|none (default auto: blosc where a sample of the grid's leaves shrinks by 10% or more "
-                  "with it, else none; incompressible floats then cost no compression time)");
-    c->add_option("--coeff-compression", args->coeffCompression,
-                  "blosc|zip|none for the coefficient grid (default none: coefficients are incompressible floats, "
-                  "blosc saves about 5% of their size for a slower write and read)");
-    c->add_flag("--coefficients", args->coefficients, "Also store the sparse interpolating B-spline coefficient grid");
-    c->add_option("--coeff-tolerance", args->coeffTolerance,
-                  "Coefficient tolerance relative to the data range (default 1e-6)");
-    c->add_flag("--nanovdb", args->nanovdb, "Write NanoVDB (also chosen by OUT.nvdb): the grid, and the coefficients "
-                                            "with --coefficients (grid <name>_bspline_coeff); no file metadata");
-    c->add_option("--nanovdb-type", args->nanovdbType,
-                  "NanoVDB values: float (exact; default), fp16 (16 bits per leaf range) or fpn (fewest bits within "
-                  "--nanovdb-tolerance)");
-    c->add_option("--nanovdb-tolerance", args->nanovdbTolerance,
-                  "fpn: largest error relative to the grid's value range (default 1e-3)");
-    c->add_flag("--keep-source-path", args->keepSourcePath,
-                "Record the input path as given in splinevdb_source_file (default: its file name only)");
-    c->add_flag("--stats", args->stats, "Print the wall time of every phase of the process on stderr (they sum to its wall time)");
-    c->add_flag("-q,--quiet", args->quiet, "No progress output");
+    // The options in the order --help lists them.
+    addFileOptions(c, *args);
+    addGridOptions(c, *args);
+    addSelectOptions(c, *args);
+    addValueOptions(c, *args);
+    addOutputOptions(c, *args);
     // OUT is required except with --list-series: a missing OUT is a usage error (exit 2).
     c->parse_complete_callback([args] {
         if (!args->listSeries && args->output.empty()) throw CLI::RequiredError("output");
