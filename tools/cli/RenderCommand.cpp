@@ -61,6 +61,60 @@ std::vector<PathView> readCameraPath(const std::string& path)
     return views;
 }
 
+/// Books the scene's set-up phases (level set band, coefficients, skip mask) on @a clock, and
+/// the rest of the wall time since its last lap as "render set-up".
+void bookSceneSetUp(PhaseClock& clock, const RenderStats& sceneStats)
+{
+    const double whole = clock.sinceLap();
+    const double parts = sceneStats.bandSeconds + sceneStats.coefficientSeconds + sceneStats.skipBuildSeconds;
+    if (sceneStats.bandSeconds > 0) clock.book("level set band", sceneStats.bandSeconds);
+    if (sceneStats.coefficientsBuilt) clock.book("coefficients", sceneStats.coefficientSeconds);
+    clock.book("skip mask", sceneStats.skipBuildSeconds);
+    clock.lap("render set-up");
+    clock.times().list.back().second = std::max(0.0, whole - parts);
+}
+
+/// Throws Error unless the first camera's eye lies off the orbit's axis (the up direction
+/// through the look-at point): on it, every frame would show the same view.
+void checkOrbitAxis(const RenderArgs& a, const RenderOptions& opt, const Camera& first)
+{
+    openvdb::Vec3d v = first.eye() - first.lookat(), up = opt.camera.up;
+    v.normalize();
+    up.normalize();
+    if (std::abs(v.dot(up)) > 1.0 - 1e-9)
+        throw Error(a.out, "--orbit: the eye lies on the orbit's axis (the up direction through the look-at point), "
+                           "so every frame would show the same view: give an --eye off that axis or another --up");
+}
+
+/// The camera of frame @a k of @a count: on the orbit around the first camera's look-at point
+/// with --orbit, else view @a k of the camera path.
+CameraOptions frameCamera(const RenderArgs& a, const RenderOptions& opt, const Camera& first,
+                          const std::vector<PathView>& path, int k, int count)
+{
+    CameraOptions cam = opt.camera;
+    if (a.orbit > 0) {
+        cam.eye = orbitEye(first, opt.camera.up, 2.0 * M_PI * double(k) / double(count));
+        cam.lookat = first.lookat();
+    } else {
+        cam.eye = path[std::size_t(k)].eye;
+        cam.lookat = path[std::size_t(k)].lookat;
+        cam.up = path[std::size_t(k)].up;
+        cam.fovY = path[std::size_t(k)].fov;
+    }
+    return cam;
+}
+
+/// Books the frames' ray and write seconds on @a clock, and the rest of the wall time since its
+/// last lap as "frames: other".
+void bookFrames(PhaseClock& clock, double raySeconds, double writeSeconds)
+{
+    const double whole = clock.sinceLap();
+    clock.book("frames: rays", raySeconds);
+    clock.book("frames: write", writeSeconds);
+    clock.lap("frames: other");
+    clock.times().list.back().second = std::max(0.0, whole - raySeconds - writeSeconds);
+}
+
 /// Renders every frame of an orbit or a camera path from one prepared scene.
 int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWriteOptions& wo,
                  const std::vector<PathView>& path, const openvdb::GridPtrVec& grids)
@@ -68,26 +122,11 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
     PhaseClock& clock = runClock();
     RenderStats sceneStats;
     const std::unique_ptr<RenderScene> scene = RenderScene::fromGrids(grids, opt, a.in, &sceneStats);
-    {
-        const double whole = clock.sinceLap();
-        const double parts = sceneStats.bandSeconds + sceneStats.coefficientSeconds + sceneStats.skipBuildSeconds;
-        if (sceneStats.bandSeconds > 0) clock.book("level set band", sceneStats.bandSeconds);
-        if (sceneStats.coefficientsBuilt) clock.book("coefficients", sceneStats.coefficientSeconds);
-        clock.book("skip mask", sceneStats.skipBuildSeconds);
-        clock.lap("render set-up");
-        clock.times().list.back().second = std::max(0.0, whole - parts);
-    }
+    bookSceneSetUp(clock, sceneStats);
     for (const std::string& w : sceneStats.warnings) std::cerr << "splinevdb: warning: " << w << "\n";
     const int count = a.orbit > 0 ? a.orbit : int(path.size());
     const Camera first = scene->camera(opt.camera);
-    if (a.orbit > 0) {
-        openvdb::Vec3d v = first.eye() - first.lookat(), up = opt.camera.up;
-        v.normalize();
-        up.normalize();
-        if (std::abs(v.dot(up)) > 1.0 - 1e-9)
-            throw Error(a.out, "--orbit: the eye lies on the orbit's axis (the up direction through the look-at point), "
-                               "so every frame would show the same view: give an --eye off that axis or another --up");
-    }
+    if (a.orbit > 0) checkOrbitAxis(a, opt, first);
     ConsoleProgress progress(showProgress(a.quiet));
     const std::string label = "render " + std::to_string(count) + " frames";
     progress.start(label.c_str());
@@ -99,16 +138,7 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
             throw Error(a.out, "interrupted after " + std::to_string(k) + " of " + std::to_string(count)
                                    + " frames: the frames written are complete, the others were not started");
         }
-        CameraOptions cam = opt.camera;
-        if (a.orbit > 0) {
-            cam.eye = orbitEye(first, opt.camera.up, 2.0 * M_PI * double(k) / double(count));
-            cam.lookat = first.lookat();
-        } else {
-            cam.eye = path[std::size_t(k)].eye;
-            cam.lookat = path[std::size_t(k)].lookat;
-            cam.up = path[std::size_t(k)].up;
-            cam.fovY = path[std::size_t(k)].fov;
-        }
+        const CameraOptions cam = frameCamera(a, opt, first, path, k, count);
         const auto t0 = std::chrono::steady_clock::now();
         RenderStats st;
         RenderImage img = scene->render(cam, &st);
@@ -122,13 +152,7 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
             std::cerr << "splinevdb: warning: frame " << k << ": " << st.nonFinitePixels << " non-finite pixel channels zeroed\n";
     }
     progress.end();
-    {
-        const double whole = clock.sinceLap();
-        clock.book("frames: rays", raySeconds);
-        clock.book("frames: write", writeSeconds);
-        clock.lap("frames: other");
-        clock.times().list.back().second = std::max(0.0, whole - raySeconds - writeSeconds);
-    }
+    bookFrames(clock, raySeconds, writeSeconds);
     keepUntilExit(sceneStats.coefficients);
     if (a.stats) {
         std::cerr << "frames: " << count << ", " << (raySeconds + writeSeconds) / count << " s per frame (rays "
