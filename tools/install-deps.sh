@@ -9,6 +9,8 @@ PKGS=(
   build-essential cmake ninja-build ccache pkg-config git
   # clang + its runtimes: libFuzzer targets (tools/fuzz.sh)
   clang libclang-rt-14-dev
+  # the sources' formatting (tools/format.sh, .clang-format)
+  clang-format
   # core: OpenVDB 10 (its FindOpenVDB needs boost-iostreams), TBB, GLM, CLI11
   libopenvdb-dev libboost-iostreams-dev libtbb-dev libblosc-dev zlib1g-dev
   libglm-dev libcli11-dev
