@@ -174,7 +174,8 @@ std::vector<SpeedRow> measureSpeed(const std::string& name, const openvdb::Float
         r.method = methods[m];
         auto value = [&](const Vec3d& p) { return double(sv.value(p)); };
         auto sample = [&](const Vec3d& p) { const Sample q = s.sample(p); return double(q.value + q.gradient[0]); };
-        nsPerCall(std::vector<Vec3d>(rnd.begin(), rnd.begin() + std::min<std::size_t>(rnd.size(), 2000)), value); // warm-up
+        // warm-up
+        nsPerCall(std::vector<Vec3d>(rnd.begin(), rnd.begin() + std::min<std::size_t>(rnd.size(), 2000)), value);
         r.nsValueRandom = nsPerCall(rnd, value);
         r.nsSampleRandom = nsPerCall(rnd, sample);
         r.nsValueRay = nsPerCall(ray, value);

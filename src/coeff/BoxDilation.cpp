@@ -60,7 +60,8 @@ std::vector<LeafMask> dilateAlong(const std::vector<LeafMask>& cells, int axis, 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, targets.size(), 512), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             Mask m(false);
-            Word* w = &m.template getWord<Word>(0); // the mask's 8 words, in order
+            // the mask's 8 words, in order
+            Word* w = &m.template getWord<Word>(0);
             for (int d = -R; d <= R; ++d) {
                 openvdb::Coord src = targets[i];
                 src[axis] -= d;

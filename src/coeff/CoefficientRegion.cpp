@@ -45,7 +45,8 @@ std::vector<ValueRange> leafStencilRanges(const openvdb::FloatGrid& grid,
                     const int base = 9 * kCell[x] + 3 * kCell[y];
                     for (int z = 0; z < 8; ++z) {
                         const int k = base + kCell[z];
-                        c.lo[k] = std::min(c.lo[k], row[z]); // a NaN value leaves the bound as it is
+                        // a NaN value leaves the bound as it is
+                        c.lo[k] = std::min(c.lo[k], row[z]);
                         c.hi[k] = std::max(c.hi[k], row[z]);
                     }
                 }

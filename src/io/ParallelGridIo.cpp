@@ -231,7 +231,8 @@ public:
                 std::istream in(&mem);
                 in.copyfmt(is); // format version, compression, background, grid class
                 in.exceptions(std::ios::goodbit);
-                io::StreamMetadata::Ptr local(new io::StreamMetadata(*meta)); // its leaf counter is per stream
+                // its leaf counter is per stream
+                io::StreamMetadata::Ptr local(new io::StreamMetadata(*meta));
                 io::setStreamMetadataPtr(in, local, /*transfer=*/false);
                 for (std::size_t i = r.begin(); i != r.end(); ++i) {
                     const std::size_t f = i - first;

@@ -184,7 +184,8 @@ void walkGrid(Scanner& in, std::uint32_t version, std::uint32_t fileCompression,
 /// What the file header says, as io::Archive::readHeader reads it.
 struct FileHeader {
     std::uint32_t version = 0;
-    std::uint32_t compression = openvdb::io::COMPRESS_NONE; ///< before per-grid compression (222): zip or none
+    /// before per-grid compression (222): zip or none
+    std::uint32_t compression = openvdb::io::COMPRESS_NONE;
     bool hasGridOffsets = false;
 };
 
@@ -225,7 +226,8 @@ FileHeader checkHeader(Scanner& in, const std::string& path, std::uint64_t size)
 struct Descriptor {
     VdbGridLayout grid;      ///< name, type without the "_HalfFloat" suffix, instance flag
     bool suffixHalf = false; ///< the stored type ended in "_HalfFloat"
-    std::int64_t gridPos = 0, blockPos = 0, endPos = 0; ///< the grid's, its buffers' and its end's byte offsets
+    /// the grid's, its buffers' and its end's byte offsets
+    std::int64_t gridPos = 0, blockPos = 0, endPos = 0;
 };
 
 Descriptor readDescriptor(Scanner& in, const std::string& what)
@@ -238,7 +240,8 @@ Descriptor readDescriptor(Scanner& in, const std::string& what)
     d.suffixHalf = g.gridType.size() > halfSuffix.size()
         && g.gridType.compare(g.gridType.size() - halfSuffix.size(), halfSuffix.size(), halfSuffix) == 0;
     if (d.suffixHalf) g.gridType.resize(g.gridType.size() - halfSuffix.size());
-    const std::uint32_t parentLen = in.read<std::uint32_t>(what); // instance parent name (version >= 216)
+    // instance parent name (version >= 216)
+    const std::uint32_t parentLen = in.read<std::uint32_t>(what);
     in.skip(parentLen, what);
     g.instance = parentLen > 0;
     d.gridPos = in.read<std::int64_t>(what);

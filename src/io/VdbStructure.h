@@ -11,7 +11,8 @@ namespace detail {
 
 /// @brief What the structure check learnt about one grid of a .vdb file.
 struct VdbGridLayout {
-    std::string storedName; ///< the grid's unique name as stored (duplicates carry a "\x1e" N suffix)
+    /// the grid's unique name as stored (duplicates carry a "\x1e" N suffix)
+    std::string storedName;
     std::string gridType;   ///< the tree type, without a "_HalfFloat" suffix
     bool treeChecked = false; ///< true when every node and voxel buffer of the tree was checked (or it is an instance)
     bool instance = false;    ///< true for an instance (the grid shares another grid's tree)
@@ -19,7 +20,8 @@ struct VdbGridLayout {
 
 /// @brief What the structure check learnt about a .vdb file.
 struct VdbFileLayout {
-    bool hasGridOffsets = false;        ///< the seekable layout io::File writes (grids can be read one by one)
+    /// the seekable layout io::File writes (grids can be read one by one)
+    bool hasGridOffsets = false;
     std::vector<VdbGridLayout> grids;   ///< in file order
 };
 

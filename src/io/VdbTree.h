@@ -16,7 +16,8 @@ namespace detail {
 struct TreeLayout {
     enum Leaf { Values, Bool, Mask };
     std::size_t valueSize = 0; ///< bytes of one value (root background and tiles, node values)
-    std::size_t halfSize = 0;  ///< bytes of one value saved as half float; 0 when the type has no half form
+    /// bytes of one value saved as half float; 0 when the type has no half form
+    std::size_t halfSize = 0;
     Leaf leaf = Values;
 };
 

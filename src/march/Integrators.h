@@ -60,7 +60,8 @@ private:
     const RayContext C;
     const LightFrame mFrame;
     float mPrevF = 0.0f;
-    bool mPrevExact = true; // mPrevF was evaluated (false: only its sign is known, from a quiet bound)
+    // mPrevF was evaluated (false: only its sign is known, from a quiet bound)
+    bool mPrevExact = true;
     bool mDone = false;
 };
 
@@ -178,7 +179,8 @@ private:
     }
     const RayContext C;
     const LightFrame mFrame;
-    const bool mFastShade; // DVR shading of many samples (float; the double pair for non-linear maps)
+    // DVR shading of many samples (float; the double pair for non-linear maps)
+    const bool mFastShade;
     std::optional<GradientShader> mShader;
     openvdb::Vec3f mC{0.0f};
     float mT = 1.0f;

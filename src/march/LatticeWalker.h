@@ -175,7 +175,8 @@ private:
     I& mI;
     RayStats& mSt;
     const std::int64_t mKLo, mKHi;
-    std::int64_t mLast; // last point yielded (evaluated, or for kQuietHasSide the end of a quiet run)
+    // last point yielded (evaluated, or for kQuietHasSide the end of a quiet run)
+    std::int64_t mLast;
 };
 
 } // namespace march

@@ -27,8 +27,10 @@ struct Setup {
     float gradRef = 1.0f;  // DVR |grad| per voxel for full shading
     float stepVoxels = 0.5f;
     bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
-    bool valueFromSample = false; // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
-    bool gradientLinear = false;  // the grid's map is linear: DVR shades with a GradientShader of gradientMatrix
+    // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
+    bool valueFromSample = false;
+    // the grid's map is linear: DVR shades with a GradientShader of gradientMatrix
+    bool gradientLinear = false;
     openvdb::Mat3d gradientMatrix = openvdb::Mat3d::identity();
 };
 

@@ -149,7 +149,8 @@ struct SceneState {
     std::unique_ptr<Sampler> sampler;
     std::unique_ptr<RayMarcher> marcher;
     openvdb::BBoxd frameBox;
-    openvdb::CoordBBox visibleBox;          // the visible blocks' index box frameBox came from (empty: the active box)
+    // the visible blocks' index box frameBox came from (empty: the active box)
+    openvdb::CoordBBox visibleBox;
     RenderStats stats;                      // the scene's part of every frame's statistics
 };
 
@@ -187,7 +188,8 @@ void valueWarnings(const openvdb::FloatGrid& grid, bool levelSet, bool haveActiv
                               + text(bg) + " (convert with --background set to the value of the empty region, "
                               "e.g. air)");
     float lo = std::min(vmin, bg), hi = std::max(vmax, bg);
-    if (levelSet) lo = std::min(lo, -std::abs(bg)), hi = std::max(hi, std::abs(bg)); // inside holds -|background|
+    // inside holds -|background|
+    if (levelSet) lo = std::min(lo, -std::abs(bg)), hi = std::max(hi, std::abs(bg));
     if (st.mode == RenderMode::Iso && !(st.iso >= lo && st.iso <= hi))
         st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
                               + " lies outside the values the grid holds [" + text(lo) + ", " + text(hi)
@@ -457,7 +459,8 @@ std::string frameName(const std::string& path, int index, int count)
     const std::size_t slash = path.find_last_of('/');
     const std::size_t dot = path.find_last_of('.');
     const std::size_t nameStart = slash == std::string::npos ? 0 : slash + 1;
-    const bool hasExt = dot != std::string::npos && dot > nameStart; // a leading dot starts a hidden name
+    // a leading dot starts a hidden name
+    const bool hasExt = dot != std::string::npos && dot > nameStart;
     if (!hasExt) return path + "_" + number.str();
     return path.substr(0, dot) + "_" + number.str() + path.substr(dot);
 }

@@ -36,8 +36,10 @@ struct SubCells {
 /// Bit ((y & 7) << 3) | (z & 7) of word x & 7 stands for the position (x, y, z); positions
 /// outside the interesting sub-cells are 0 (quiet as their sub-cell).
 struct VoxelBits {
-    std::uint64_t interesting[8] = {0, 0, 0, 0, 0, 0, 0, 0}; ///< per x row of the block: 8 y x 8 z bits
-    std::uint64_t below[8] = {0, 0, 0, 0, 0, 0, 0, 0};       ///< quiet and the bound lies below the reference
+    /// per x row of the block: 8 y x 8 z bits
+    std::uint64_t interesting[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    /// quiet and the bound lies below the reference
+    std::uint64_t below[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     /// True when floor position @a ip (inside this block) has an interesting bound.
     bool at(const openvdb::Coord& ip) const
     {
@@ -52,7 +54,8 @@ struct VoxelBits {
 
 /// The bounds inside the blocks of a SkipMask built with a reference.
 struct Cells {
-    openvdb::Int32Grid::Ptr index;    ///< per block (origin >> 3): index into subCells, a sentinel, or -1
+    /// per block (origin >> 3): index into subCells, a sentinel, or -1
+    openvdb::Int32Grid::Ptr index;
     std::vector<SubCells> subCells;   ///< of the blocks with a quiet sub-cell or position
     std::vector<VoxelBits> voxels;    ///< indexed like subCells; empty unless built with voxels
     bool hasVoxels = false;           ///< built with per-position bounds

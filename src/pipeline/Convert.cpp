@@ -141,7 +141,8 @@ ConvertPlan planConvert(const std::string& input, const std::string& output, con
 /// The sparse grid and what the read learnt on the way.
 struct ReadOutcome {
     openvdb::FloatGrid::Ptr grid;
-    DenseVolume vol;  ///< the volume's description; its values are released (or never held, when streamed)
+    /// the volume's description; its values are released (or never held, when streamed)
+    DenseVolume vol;
     bool hasRange = false;
     std::string transformDesc;
 };

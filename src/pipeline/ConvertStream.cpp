@@ -339,7 +339,8 @@ openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const Convert
     if (r.spacing) geometry.spacing = *r.spacing;
     if (r.sliceSpacing) geometry.spacing[2] = *r.sliceSpacing;
     if (r.origin) geometry.origin = *r.origin;
-    SlabSink sink(input, geometry, opt, gopt, autoBackground); // validates what is known before reading
+    // validates what is known before reading
+    SlabSink sink(input, geometry, opt, gopt, autoBackground);
     std::size_t k0 = 0, slab = 0;
     auto flush = [&] {
         if (sink.part().dims[2] == 0) return;

@@ -23,7 +23,8 @@ struct Header {
     std::vector<double> position, orientation, pixelSpacing, gridOffsets;
     std::optional<double> slope, intercept, doseScaling;
     bool pixelData = false, floatPixelData = false, encapsulated = false, functionalGroups = false;
-    std::uint64_t pixelBytes = 0; ///< the value length (native) or the fragments' bytes (encapsulated)
+    /// the value length (native) or the fragments' bytes (encapsulated)
+    std::uint64_t pixelBytes = 0;
 };
 
 /// A file checked for what the volume needs; why is non-empty when it cannot be used.

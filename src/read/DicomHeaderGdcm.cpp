@@ -168,7 +168,8 @@ private:
     {
         unsigned char t[6];
         readAt(pos, t, 6);
-        const bool little = t[1] == 0 && t[0] != 0; // groups of a data set start below 0x0100 (0008, 0010...)
+        // groups of a data set start below 0x0100 (0008, 0010...)
+        const bool little = t[1] == 0 && t[0] != 0;
         const bool big = t[0] == 0 && t[1] != 0;
         if (!little && !big) throw Bad{"is not a DICOM file (no DICM marker and no recognisable first element)"};
         const char vr[2] = {char(t[4]), char(t[5])};

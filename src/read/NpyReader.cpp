@@ -170,8 +170,9 @@ void parseDescr(const std::string& path, const std::string& descr, NpyHeader& h)
     case 'c': reject("(complex) is not supported: store the real part or magnitude, e.g. np.abs(a)"); break;
     default: reject("is not a numeric type");
     }
+    // '>' big-endian; '<', '|' (single byte) and '=' (native: x86-64 and ARM) little-endian
     if (order == '>') h.endian = Endian::Big;
-    else h.endian = Endian::Little; // '<', '|' (single byte) and '=' (native; x86-64 and ARM are little-endian)
+    else h.endian = Endian::Little;
 }
 
 } // namespace

@@ -135,7 +135,8 @@ __attribute__((always_inline)) inline Result<float> Sampler::Impl::evalBSpline4(
     if (o != rowsOrigin) {
         blocks.rows<4>(acc, o, rows, stencil);
         rowsOrigin = o;
-        cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min()); // stencil[] now holds spilled rows
+        // stencil[] now holds spilled rows
+        cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min());
     }
     Result<float> r;
     if (grad) evaluate4fBSpline<true>(rows, a, d, r);
@@ -151,7 +152,8 @@ __attribute__((always_inline)) inline void Sampler::Impl::gatherStencil(const Co
     else blocks.gather<6>(acc, o, stencil);
     cachedOrigin = o;
     cachedS = c.S;
-    rowsOrigin = openvdb::Coord(std::numeric_limits<int>::min()); // the fast path's rows may point into stencil[]
+    // the fast path's rows may point into stencil[]
+    rowsOrigin = openvdb::Coord(std::numeric_limits<int>::min());
 }
 
 template <typename T>

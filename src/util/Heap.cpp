@@ -47,7 +47,8 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
     // Grow the heap once by the reserve: the next extension adds M_TOP_PAD beyond the request.
     mallopt(M_TOP_PAD, int(std::min<std::size_t>(reserveBytes, std::size_t(~0u >> 1))));
     const struct mallinfo2 mi = mallinfo2();
-    void* p = std::malloc(mi.keepcost + (std::size_t(1) << 16)); // larger than the top chunk: extends the heap
+    // larger than the top chunk: extends the heap
+    void* p = std::malloc(mi.keepcost + (std::size_t(1) << 16));
     void* end = sbrk(0);
     mallopt(M_TOP_PAD, 128 * 1024); // glibc's default again (mallopt(3))
     if (!p || end == reinterpret_cast<void*>(-1)) {
@@ -81,7 +82,8 @@ LargeBuffer::LargeBuffer(std::size_t bytes)
         void* m = mmap(nullptr, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
         if (m != MAP_FAILED) {
             const std::uintptr_t start = (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
-            madvise(reinterpret_cast<void*>(start), bytes, MADV_HUGEPAGE); // advice only: may be refused
+            // advice only: may be refused
+            madvise(reinterpret_cast<void*>(start), bytes, MADV_HUGEPAGE);
             mMap = m;
             mMapBytes = len;
             mData = reinterpret_cast<void*>(start);

@@ -56,7 +56,8 @@ int main(int argc, char** argv)
     std::vector<double> sparse, prefilter, thin;
     for (int r = 0; r < runs; ++r) {
         prefilter.push_back(seconds([&] {
-            std::vector<float>* padded = new std::vector<float>(std::size_t(m) * m * m, 0.0f); // kept: not freed here
+            // kept: not freed here
+            std::vector<float>* padded = new std::vector<float>(std::size_t(m) * m * m, 0.0f);
             for (int k = 0; k < n; ++k)
                 for (int j = 0; j < n; ++j)
                     std::copy_n(&values[std::size_t(n) * (std::size_t(j) + std::size_t(n) * k)], n,

@@ -73,10 +73,12 @@ TEST(BenchFields, SampledGridHitsTheNodes)
 TEST(BenchHelpers, AngleAndOrder)
 {
     EXPECT_NEAR(angleBetween(Vec3d(1, 0, 0), Vec3d(0, 1, 0)), M_PI / 2, 1e-15);
-    EXPECT_NEAR(angleBetween(Vec3d(1, 0, 0), Vec3d(1, 1e-9, 0)), 1e-9, 1e-20); // atan2 keeps tiny angles
+    // atan2 keeps tiny angles
+    EXPECT_NEAR(angleBetween(Vec3d(1, 0, 0), Vec3d(1, 1e-9, 0)), 1e-9, 1e-20);
     EXPECT_NEAR(angleBetween(Vec3d(1, 0, 0), Vec3d(-2, 0, 0)), M_PI, 1e-15);
     EXPECT_NEAR(fittedOrder({0.1, 0.05, 0.025}, {3e-3, 3e-3 / 16, 3e-3 / 256}), 4.0, 1e-12);
-    EXPECT_EQ(allMethods().size(), allFilters().size() * allGradients().size() - 1); // all but nearest/analytic
+    // all but nearest/analytic
+    EXPECT_EQ(allMethods().size(), allFilters().size() * allGradients().size() - 1);
 }
 
 TEST(BenchNumbers, MarschnerLobbOrderingMatchesTheory)
@@ -117,7 +119,8 @@ TEST(BenchNumbers, ConvergenceOrdersWithinTenthOfTheory)
         EXPECT_NEAR(c.order, c.theory, 0.1) << methodName(c.method) << (c.ofValue ? " value" : " gradient");
         ++checked;
     }
-    EXPECT_EQ(checked, 7); // interp value/gradient, approx value/gradient, 2 central differences, Catmull-Rom
+    // interp value/gradient, approx value/gradient, 2 central differences, Catmull-Rom
+    EXPECT_EQ(checked, 7);
 }
 
 TEST(BenchNumbers, ToleranceSweepIsMonotone)

@@ -333,7 +333,8 @@ TEST(ScipyReference, GeneratorReproducesCommittedFiles)
         py + " -c \"import scipy, numpy; print('# scipy %s, numpy %s (' % (scipy.__version__, numpy.__version__))\"");
     ASSERT_EQ(version.exitCode, 0) << version.err;
     const std::string versionLine = version.out.substr(0, version.out.find('\n'));
-    const std::string versions = versionLine.substr(2, versionLine.size() - 4); // "scipy X, numpy Y"
+    // "scipy X, numpy Y"
+    const std::string versions = versionLine.substr(2, versionLine.size() - 4);
     const bool sameVersions =
         testsupport::readFile(scipyDir() + "/prefilter_1d.txt").find(versionLine) != std::string::npos;
     for (const char* name : {"prefilter_1d.txt", "volume_random.txt", "points_mirror.txt", "volume_constant.txt",

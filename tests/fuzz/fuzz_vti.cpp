@@ -13,7 +13,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     try {
         splinevdb::VtiOptions o;
-        o.component = 0; // multi-component arrays are read too (one-component ones then refuse it early)
+        // multi-component arrays are read too (one-component ones then refuse it early)
+        o.component = 0;
         splinevdb::readVti(path, o);
     } catch (const std::exception&) {
     }

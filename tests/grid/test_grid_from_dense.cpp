@@ -30,7 +30,8 @@ DenseVolume rampVolume(std::size_t nx, std::size_t ny, std::size_t nz)
 openvdb::Vec3d expectedWorld(const VolumeGeometry& g, const openvdb::Vec3d& ijk)
 {
     const openvdb::Vec3d s(g.spacing[0] * ijk[0], g.spacing[1] * ijk[1], g.spacing[2] * ijk[2]);
-    return g.origin + g.direction * s; // column vectors: direction's columns are the axis directions
+    // column vectors: direction's columns are the axis directions
+    return g.origin + g.direction * s;
 }
 
 struct StopAt : openvdb::util::NullInterrupter {

@@ -127,7 +127,8 @@ TEST(VdbStructure, RejectsRepeatedAndMisalignedRootOrigins)
     g->tree().setValue(openvdb::Coord(1, 1, 1), 1.0f);
     g->tree().setValue(openvdb::Coord(4100, 5, 5), 2.0f);
     const std::string path = dir + "/two.vdb";
-    writeGridsAtomic(path, {g}, openvdb::MetaMap(), openvdb::io::COMPRESS_NONE); // no block bytes to match the key
+    // no block bytes to match the key
+    writeGridsAtomic(path, {g}, openvdb::MetaMap(), openvdb::io::COMPRESS_NONE);
     const std::string good = testsupport::readFile(path);
     std::string key(12, '\0');
     put<std::int32_t>(key, 0, 4096);

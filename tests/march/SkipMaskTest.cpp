@@ -63,7 +63,8 @@ TEST(SkipMask, ReconstructionBoundContainsSamplesForEveryFilter)
             }
     }
     EXPECT_DOUBLE_EQ(boundsWidening(Filter::BSplineInterp), 1.0);
-    EXPECT_NEAR(boundsWidening(Filter::CatmullRom), 1.25 * 1.25 * 1.25, 1e-4); // max sum|w| = 1.25 at t = 1/2
+    // max sum|w| = 1.25 at t = 1/2
+    EXPECT_NEAR(boundsWidening(Filter::CatmullRom), 1.25 * 1.25 * 1.25, 1e-4);
 }
 
 TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
@@ -272,7 +273,8 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
                 for (int k = -32; k < 32; ++k) acc.setValue(openvdb::Coord(i, j, k), float(f(openvdb::Vec3d(i, j, k))));
     }
     auto c = buildCoefficients(*g);
-    const double slope = std::abs(grad[0]) + std::abs(grad[1]) + std::abs(grad[2]); // a cell's range
+    // a cell's range
+    const double slope = std::abs(grad[0]) + std::abs(grad[1]) + std::abs(grad[2]);
     for (Filter flt : {Filter::BSplineApprox, Filter::BSplineInterp}) {
         Sampler s(*g, c.get(), flt, Gradient::None);
         // Positions far from the data's edge (where the background breaks the line), against

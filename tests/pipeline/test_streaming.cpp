@@ -108,7 +108,8 @@ TEST(Streaming, DefaultBackgroundEqualsTheInMemoryConversion)
     raw.read.type = ScalarType::F32;
     for (ConvertOptions* o : {&raw, &npy}) {
         o->values.rescale = std::make_pair(1.0, -50.0); // -50 outside the ball, up to 150 inside
-        o->values.threshold = std::make_pair(-60.0, 100.0); // the ball's core (above 100) becomes the background
+        // the ball's core (above 100) becomes the background
+        o->values.threshold = std::make_pair(-60.0, 100.0);
         o->grid.nonFinite = NonFinitePolicy::Background;
         o->grid.tolerance = 0.5f;
     }

@@ -44,7 +44,8 @@ double randomDouble(std::mt19937_64& rng)
         }
     }
     case 1: return double(std::int64_t(rng() % 2001) - 1000);                                   // integers
-    case 2: return double(float(std::uniform_real_distribution<double>(-300, 300)(rng)));      // float values
+    // float values
+    case 2: return double(float(std::uniform_real_distribution<double>(-300, 300)(rng)));
     default: return std::ldexp(std::uniform_real_distribution<double>(-1, 1)(rng), int(rng() % 80) - 40);
     }
 }

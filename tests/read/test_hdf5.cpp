@@ -83,7 +83,8 @@ for name, (dt, kw) in specs.items():
         {"i32", "i32", [](double v) { return v; }},
         {"u16", "u16", [](double v) { return v + 1000; }},
         {"i64", "i64", [](double v) { return v; }},
-        {"f16", "f16", [](double v) { return double(float(v)); }}, // |v| < 2048: exact in half floats
+        // |v| < 2048: exact in half floats
+        {"f16", "f16", [](double v) { return double(float(v)); }},
         {"i8", "i8", [](double v) { return std::fmod(std::fmod(v, 256.0) + 256.0, 256.0) - 128; }},
         {"u32", "u32", [](double v) { return v + 1000; }},
     };

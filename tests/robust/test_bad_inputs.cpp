@@ -236,7 +236,8 @@ TEST(BadInputs, VolumeFilesFailCleanlyThroughConvert)
     const std::string dir = testsupport::tempDir("bad_inputs_volumes");
     const std::string d24 = floats(24);
     const std::string u64max = "18446744073709551615";
-    const std::string big = "4294967296 4294967296 4294967296"; // each fits, the product overflows 64 bits
+    // each fits, the product overflows 64 bits
+    const std::string big = "4294967296 4294967296 4294967296";
     struct Case { std::string name, bytes; };
     const std::string validNii = nifti1(4, 3, 2, d24);
     const std::vector<Case> cases = {
@@ -382,7 +383,8 @@ TEST(BadInputs, VdbFilesFailCleanlyThroughInfoAndRender)
     {
         // The first grid's metadata starts at its gridPos: count (int32), then the first name's length.
         std::string b = ok;
-        const std::size_t name = b.find("class"); // first grid metadata name, preceded by its uint32 length
+        // first grid metadata name, preceded by its uint32 length
+        const std::size_t name = b.find("class");
         ASSERT_NE(name, std::string::npos);
         const std::uint32_t huge = 0xfffffff0u;
         std::memcpy(&b[name - 4], &huge, 4);
@@ -637,7 +639,8 @@ TEST(BadInputs, NiftiNonFiniteValuesReachTheNanPolicy)
             EXPECT_EQ(acc.getValue(openvdb::Coord(1, 1, 0)), want);
             EXPECT_EQ(acc.getValue(openvdb::Coord(3, 1, 0)), want);
             EXPECT_EQ(acc.isValueOn(openvdb::Coord(1, 1, 0)), policy == "zero");
-            EXPECT_EQ(acc.getValue(openvdb::Coord(2, 1, 0)), 7.0f); // the finite neighbours are read as they are
+            // the finite neighbours are read as they are
+            EXPECT_EQ(acc.getValue(openvdb::Coord(2, 1, 0)), 7.0f);
         }
     }
     // nibabel's test file with 153 NaN
@@ -755,14 +758,17 @@ TEST(BadInputs, MetadataValueRangeIsTheStoredGrids)
         for (int j = 0; j < 16; ++j)
             for (int i = 0; i < 16; ++i) {
                 const double r = std::sqrt(double((i - 8) * (i - 8) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
-                v[std::size_t(i + 16 * (j + 16 * k))] = float(std::max(0.0, 200.0 - 25.0 * r)); // 0 .. 200
+                // 0 .. 200
+                v[std::size_t(i + 16 * (j + 16 * k))] = float(std::max(0.0, 200.0 - 25.0 * r));
             }
     put(dir + "/ball.raw", floatBytes(v));
     struct Case { std::string options; double lo, hi; std::string chain; };
     const std::vector<Case> cases = {
         {"", 0, 200, ""},
-        {"--rescale 2,10", 0, 410, "rescale 2,10"}, // 10 .. 410 and the background 0
-        {"--threshold 50,150", 0, 150, "threshold 50,150"}, // outside: the background 0
+        // 10 .. 410 and the background 0
+        {"--rescale 2,10", 0, 410, "rescale 2,10"},
+        // outside: the background 0
+        {"--threshold 50,150", 0, 150, "threshold 50,150"},
         {"--normalize", 0, 1, "normalize 0,200"},
         {"--invert", 0, 200, "invert 200-v"},
         {"--rescale -1,0", -200, 0, "rescale -1,0"},
@@ -1044,6 +1050,7 @@ TEST(BadInputs, PydicomTestFilesNeverAbort)
     check(cli() + " convert -q " + q(files) + " " + q(dir + "/all.vdb"));
     check(cli() + " convert --list-series " + q(files));
     check(cli() + " convert -q " + q(files + "/dicomdirtests") + " " + q(dir + "/all.vdb"));
-    EXPECT_GE(converted, 3u); // the multi-frame RT Dose files (single slices are read from directories)
+    // the multi-frame RT Dose files (single slices are read from directories)
+    EXPECT_GE(converted, 3u);
     EXPECT_GT(refused, 20u);  // single slices, colour, no pixel data, malformed, not DICOM
 }

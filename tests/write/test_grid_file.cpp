@@ -97,7 +97,8 @@ openvdb::FloatGrid::Ptr scatteredGrid()
             || std::memcmp(la->buffer().data(), lb->buffer().data(), sizeof(float) * 512) != 0)
             return ::testing::AssertionFailure() << "leaf " << n << " at " << la->origin() << " differs";
     }
-    auto ta = a.cbeginValueOn(), tb = b.cbeginValueOn(); // active tiles (inactive ones are the topology's)
+    // active tiles (inactive ones are the topology's)
+    auto ta = a.cbeginValueOn(), tb = b.cbeginValueOn();
     ta.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
     tb.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
     for (; ta && tb; ++ta, ++tb)
@@ -376,14 +377,16 @@ TEST(Convert, WritesTheGridAndFileMetadata)
     EXPECT_EQ(r.dims, (std::array<std::size_t, 3>{{6, 5, 4}}));
     EXPECT_EQ(r.minValue, 0.0);
     EXPECT_EQ(r.maxValue, 345.0);
-    EXPECT_EQ(r.activeVoxels, openvdb::Index64(6 * 5 * 4 - 1)); // voxel (0,0,0) equals the background
+    // voxel (0,0,0) equals the background
+    EXPECT_EQ(r.activeVoxels, openvdb::Index64(6 * 5 * 4 - 1));
     const VdbFileContents c = readVdbFile(dir + "/out.vdb");
     ASSERT_EQ(c.grids.size(), 1u);
     EXPECT_EQ(c.grids[0]->getName(), "ct");
     EXPECT_TRUE(c.grids[0]->voxelSize().eq(openvdb::Vec3d(0.5, 0.5, 2.0)));
     const openvdb::MetaMap& m = *c.metadata;
     EXPECT_EQ(m.metaValue<std::string>(filemeta::kVersion), SPLINEVDB_VERSION);
-    EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceFile), "in.raw"); // the name only: no directory leaks
+    // the name only: no directory leaks
+    EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceFile), "in.raw");
     EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceFormat), "raw");
     EXPECT_EQ(m.metaValue<std::string>(filemeta::kSourceType), "f32");
     EXPECT_EQ(m.metaValue<openvdb::Vec3i>(filemeta::kSourceDims), openvdb::Vec3i(6, 5, 4));

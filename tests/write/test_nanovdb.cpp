@@ -116,7 +116,8 @@ TEST(NanoVdb, FloatGridIsExactAndCarriesNameAndTransform)
     EXPECT_EQ(g->activeVoxelCount(), src->activeVoxelCount());
     EXPECT_EQ(compare(*src, *g, [](float, float) { return 0.0; }), 0.0);
     expectSameGeometry(*src, *g);
-    EXPECT_EQ(nanovdb::io::readGridMetaData(dir + "/out.nvdb").size(), 1u); // no coefficients unless asked
+    // no coefficients unless asked
+    EXPECT_EQ(nanovdb::io::readGridMetaData(dir + "/out.nvdb").size(), 1u);
 }
 
 TEST(NanoVdb, Fp16AndFpnStayWithinTheirQuantisationBound)
@@ -183,7 +184,8 @@ TEST(NanoVdb, ConstantLeavesStayExactInFp16AndFpn)
                     acc.setValue(m, -1234.5f);
                     if ((i + j + k) % 2) acc.setValueOff(m);
                     acc.setValue(openvdb::Coord(i + 16, j, k), 0.0f);                    // the background, active
-                    acc.setValue(openvdb::Coord(i + 24, j, k), float(i + 0.5 * j + 0.25 * k)); // varying
+                    // varying
+                    acc.setValue(openvdb::Coord(i + 24, j, k), float(i + 0.5 * j + 0.25 * k));
                     acc.setValue(openvdb::Coord(i, j + 8, k), 1.0e6f);                   // constant, large
                 }
     }

@@ -117,7 +117,8 @@ static_assert(sizeof(RankStats) == RankStats::kCount * sizeof(double), "RankStat
 /// The grid to render, read from the file's metadata alike on every rank.
 struct FileChoice {
     std::string gridName;
-    openvdb::CoordBBox activeBox; ///< the grid's active index box (file statistics), empty without active voxels
+    /// the grid's active index box (file statistics), empty without active voxels
+    openvdb::CoordBBox activeBox;
     bool fileCoefficients = false;
     std::string coeffName;
 };

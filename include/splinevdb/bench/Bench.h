@@ -86,7 +86,8 @@ struct AccuracyRow {
 struct SpeedRow {
     std::string grid;              ///< field or file name
     Method method;                 ///< filter and gradient
-    double nsValueRandom = 0.0;    ///< Sampler::value (gradient None) at uniformly random points of the active box
+    /// Sampler::value (gradient None) at uniformly random points of the active box
+    double nsValueRandom = 0.0;
     double nsSampleRandom = 0.0;   ///< Sampler::sample (value + gradient) at the same points
     double nsValueRay = 0.0;       ///< value along parallel rays (0.5 voxel steps, ray-coherent)
     double nsSampleRay = 0.0;      ///< value + gradient along the same rays

@@ -52,10 +52,13 @@ struct CoefficientInfo {
 namespace coeffmeta {
 constexpr const char* kSource = "splinevdb_coefficients_of";  ///< source grid name (string)
 constexpr const char* kKind = "splinevdb_coefficient_kind";   ///< "bspline-interp" (string)
-constexpr const char* kTolerance = "splinevdb_coefficient_tolerance"; ///< relative tolerance (double)
+/// relative tolerance (double)
+constexpr const char* kTolerance = "splinevdb_coefficient_tolerance";
 constexpr const char* kHalo = "splinevdb_coefficient_halo";   ///< halo in voxels (int)
-constexpr const char* kRange = "splinevdb_coefficient_data_range"; ///< max|f-b| of the source (double)
-constexpr const char* kPartial = "splinevdb_coefficient_partial"; ///< true when built for a region only (bool)
+/// max|f-b| of the source (double)
+constexpr const char* kRange = "splinevdb_coefficient_data_range";
+/// true when built for a region only (bool)
+constexpr const char* kPartial = "splinevdb_coefficient_partial";
 } // namespace coeffmeta
 
 /// @brief Name given to the coefficient grid of grid @a source.

@@ -32,7 +32,8 @@ namespace splinevdb {
 struct VolumeGeometry {
     openvdb::Vec3d spacing{1.0, 1.0, 1.0};                     ///< voxel size along each index axis (world units)
     openvdb::Vec3d origin{0.0, 0.0, 0.0};                      ///< world position of the centre of voxel (0,0,0)
-    openvdb::Mat3d direction = openvdb::Mat3d::identity();     ///< columns: world direction of the index axes i, j, k
+    /// columns: world direction of the index axes i, j, k
+    openvdb::Mat3d direction = openvdb::Mat3d::identity();
 };
 
 /// @brief Builds the OpenVDB transform of @a g: a scale-translate map, or an affine map when the directions are not the identity.
@@ -50,7 +51,8 @@ struct DenseVolume {
     std::string space;                           ///< world convention of the geometry: "RAS", "LPS" or "" (unknown)
     std::string fileSpace;                       ///< world convention the file stated ("RAS", "LPS", "LAS" or "")
     std::string units;                           ///< world units stated by the file (e.g. "mm"), "" if none
-    double rescaleSlope = 1.0;                   ///< value scaling the reader applied (file value * slope + intercept)
+    /// value scaling the reader applied (file value * slope + intercept)
+    double rescaleSlope = 1.0;
     double rescaleIntercept = 0.0;               ///< value offset the reader applied
 
     /// @brief Number of samples.

@@ -45,7 +45,8 @@ struct NonFiniteReport {
 /// @brief The background a converted grid gets, and the rule that gave it.
 struct BackgroundChoice {
     float value = 0.0f; ///< the background value
-    std::string rule;   ///< "given" (asked for), "zero", "boundary" or "minimum" (see defaultBackground())
+    /// "given" (asked for), "zero", "boundary" or "minimum" (see defaultBackground())
+    std::string rule;
 };
 
 /// @brief The background of a volume when none is asked for.

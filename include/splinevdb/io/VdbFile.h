@@ -34,7 +34,8 @@ constexpr const char* kMetaTreeNotLoaded = "splinevdb:tree_not_loaded";
 
 /// @brief The grids and the file-level metadata of a .vdb file.
 struct VdbFileContents {
-    openvdb::GridPtrVec grids;     ///< every grid in file order, fully loaded (except those marked kMetaTreeNotLoaded)
+    /// every grid in file order, fully loaded (except those marked kMetaTreeNotLoaded)
+    openvdb::GridPtrVec grids;
     openvdb::MetaMap::Ptr metadata; ///< file-level metadata (never null)
 };
 

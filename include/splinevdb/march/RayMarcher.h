@@ -59,8 +59,10 @@ struct MarchOptions {
 /// @brief What one ray produced.
 struct RayResult {
     openvdb::Vec4f rgba{0.0f, 0.0f, 0.0f, 0.0f};     ///< premultiplied colour and alpha
-    openvdb::Vec3f normal{0.0f, 0.0f, 0.0f};         ///< world unit normal at the first hit (DVR: where alpha passes 0.5), 0 if none
-    float depth = std::numeric_limits<float>::infinity(); ///< world distance to that hit, +inf if none
+    /// world unit normal at the first hit (DVR: where alpha passes 0.5), 0 if none
+    openvdb::Vec3f normal{0.0f, 0.0f, 0.0f};
+    /// world distance to that hit, +inf if none
+    float depth = std::numeric_limits<float>::infinity();
     float value = -std::numeric_limits<float>::infinity(); ///< MIP: the maximum value over the points marched (-inf if none)
 };
 
@@ -71,8 +73,10 @@ struct RayResult {
 /// faces of the tiling should lie beyond the lattice box (e.g. at +-infinity), as the entry point
 /// lies on its face and rounding may put a point a hair outside it.
 struct RaySegment {
-    openvdb::CoordBBox latticeBox;     ///< index box whose continuous box [min,max] anchors the lattice: t0 = the ray's entry (t >= 0) into it and the last lattice index K = floor((t1 - t0)/dt), exactly as trace() computes them from bounds(). Empty: bounds().
-    openvdb::Vec3d ownedMin, ownedMax; ///< continuous index box, half-open per axis [min, max): this part evaluates exactly the lattice points whose index-space position lies in it (a contiguous range of k).
+    /// index box whose continuous box [min,max] anchors the lattice: t0 = the ray's entry (t >= 0) into it and the last lattice index K = floor((t1 - t0)/dt), exactly as trace() computes them from bounds(). Empty: bounds().
+    openvdb::CoordBBox latticeBox;
+    /// continuous index box, half-open per axis [min, max): this part evaluates exactly the lattice points whose index-space position lies in it (a contiguous range of k).
+    openvdb::Vec3d ownedMin, ownedMax;
 };
 
 /// @brief Counters accumulated over rays.
@@ -82,9 +86,11 @@ struct RayStats {
     std::uint64_t refineSamples = 0; ///< extra samples of iso refinement
     std::uint64_t visible = 0;       ///< lattice samples that added colour: DVR non-zero opacity, iso hits (refined), MIP none
     std::uint64_t spans = 0;         ///< spans returned by the hierarchical DDA
-    std::uint64_t quiet = 0;         ///< lattice samples in quiet cells or positions (SkipMask.h), not evaluated
+    /// lattice samples in quiet cells or positions (SkipMask.h), not evaluated
+    std::uint64_t quiet = 0;
     double lengthInBounds = 0.0;     ///< world ray length inside bounds()
-    double lengthMarched = 0.0;      ///< world ray length inside spans (equal to lengthInBounds without skipping)
+    /// world ray length inside spans (equal to lengthInBounds without skipping)
+    double lengthMarched = 0.0;
     /// @brief Adds @a o to this.
     void add(const RayStats& o);
 };

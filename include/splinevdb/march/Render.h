@@ -42,10 +42,13 @@ struct RenderOptions {
     bool skip = true;                               ///< empty-space skipping
     bool aovNormal = false;                         ///< fill RenderImage::normal
     bool aovDepth = false;                          ///< fill RenderImage::depth
-    double coefficientTolerance = 1e-4;             ///< relative tolerance of coefficients built in memory (and accepted from the file); 1e-4 is far below 8-bit quantisation
+    /// relative tolerance of coefficients built in memory (and accepted from the file); 1e-4 is far below 8-bit quantisation
+    double coefficientTolerance = 1e-4;
     double levelSetHalfWidth = 0.0;                 ///< level sets with a narrower band are rebuilt to this half-width in voxels (0 = never)
-    bool countFullBuild = false;                    ///< also count the leaves a full build computes (RenderStats::coefficientLeavesTotal; costs a topology dilation)
-    bool coefficientRegion = true;                  ///< build coefficients only near blocks the mode can see (iso band, non-zero opacity)
+    /// also count the leaves a full build computes (RenderStats::coefficientLeavesTotal; costs a topology dilation)
+    bool countFullBuild = false;
+    /// build coefficients only near blocks the mode can see (iso band, non-zero opacity)
+    bool coefficientRegion = true;
     int tileSize = 16;                              ///< pixel tile edge of a task
     double earlyAlpha = 0.995;                      ///< DVR: a ray stops once its opacity reaches this (above 1: never)
     /// @brief The whole field's active value range, for a grid that holds only a part of it (default:
@@ -64,20 +67,25 @@ struct RenderStats {
     double coefficientSeconds = 0.0;   ///< time to build coefficients
     std::size_t coefficientVoxels = 0; ///< active voxels of the coefficient grid used
     std::size_t coefficientLeaves = 0;      ///< coefficient leaves computed
-    std::size_t coefficientLeavesTotal = 0; ///< leaves a build without region of interest computes (0 = not counted)
+    /// leaves a build without region of interest computes (0 = not counted)
+    std::size_t coefficientLeavesTotal = 0;
     bool coefficientRegion = false;         ///< built for a region of interest
-    double bandWidenedFrom = 0.0;           ///< level set half-width before widening (voxels), 0 if not widened
+    /// level set half-width before widening (voxels), 0 if not widened
+    double bandWidenedFrom = 0.0;
     double bandWidenedTo = 0.0;             ///< half-width after widening (voxels)
     double bandSeconds = 0.0;               ///< time of the rebuild
     std::size_t regionBlocks = 0;           ///< data blocks the mode can see (before dilation)
     double skipBuildSeconds = 0.0;     ///< time to build the skip mask
     std::size_t maskLeaves = 0;        ///< 8^3 blocks in the skip mask
     std::size_t maskTiles = 0;         ///< internal-node tiles in the skip mask
-    std::size_t maskQuietSubCells = 0; ///< 2^3 sub-cells of the skip mask's blocks whose bound is not interesting
-    std::size_t maskQuietVoxels = 0;   ///< DVR/MIP: floor positions of interesting sub-cells whose own bound is not
+    /// 2^3 sub-cells of the skip mask's blocks whose bound is not interesting
+    std::size_t maskQuietSubCells = 0;
+    /// DVR/MIP: floor positions of interesting sub-cells whose own bound is not
+    std::size_t maskQuietVoxels = 0;
     double renderSeconds = 0.0;        ///< time tracing rays
     double totalSeconds = 0.0;         ///< whole render() call
-    std::size_t nonFinitePixels = 0;   ///< pixel channels that were not finite and were zeroed (a bug if non-zero)
+    /// pixel channels that were not finite and were zeroed (a bug if non-zero)
+    std::size_t nonFinitePixels = 0;
     RayStats rays;                     ///< ray counters
     /// @brief The coefficient grid render() built (null when it used the caller's or needed none).
     /// @details Built for this grid, mode, iso value and transfer function (a region build holds

@@ -30,27 +30,48 @@ namespace splinevdb {
 
 /// @brief File-level metadata keys written by convertToVdb().
 namespace filemeta {
-constexpr const char* kVersion = "splinevdb_version";           ///< splinevdb version that wrote the file (string)
-constexpr const char* kSourceFile = "splinevdb_source_file";    ///< input's name (sourceFileName()), or its path as given with ConvertOptions::keepSourcePath (string)
-constexpr const char* kSourceFormat = "splinevdb_source_format"; ///< "raw", "npy", "npz", "nrrd", "nifti1", "nifti2", "analyze", "metaimage", "tiff", "dicom" (string)
-constexpr const char* kSourceType = "splinevdb_source_type";    ///< element type in the input, e.g. "i16" (string)
-constexpr const char* kSourceDims = "splinevdb_source_dims";    ///< input dims x,y,z (vec3i)
-constexpr const char* kSourceAxes = "splinevdb_source_axes";    ///< axis order of the input array, "zyx" or "xyz" (string)
-constexpr const char* kValueMin = "splinevdb_value_min";        ///< smallest value the data grid holds: its active values and background, after every value transform (double)
-constexpr const char* kValueMax = "splinevdb_value_max";        ///< largest value the data grid holds (double)
-constexpr const char* kSourceValueMin = "splinevdb_source_value_min"; ///< smallest finite input value, after the file's own scaling (double)
-constexpr const char* kSourceValueMax = "splinevdb_source_value_max"; ///< largest finite input value (double)
-constexpr const char* kBackground = "splinevdb_background";     ///< background of the data grid (double)
-constexpr const char* kBackgroundRule = "splinevdb_background_rule"; ///< how it was chosen: "given", "zero", "boundary" or "minimum", see defaultBackground() (string)
-constexpr const char* kWorld = "splinevdb_world";              ///< world convention of the transform: "RAS", "LPS" or "file" (string)
-constexpr const char* kSourceSpace = "splinevdb_source_space";  ///< convention stated by the input file, "" if none (string)
-constexpr const char* kUnits = "splinevdb_units";              ///< world units, e.g. "mm" (string, when known)
-constexpr const char* kRescaleSlope = "splinevdb_rescale_slope";         ///< value = stored * slope + intercept was applied (double)
-constexpr const char* kRescaleIntercept = "splinevdb_rescale_intercept"; ///< intercept of the rescale applied (double)
-constexpr const char* kValueTransform = "splinevdb_value_transform"; ///< transforms applied to the values in order, e.g. "threshold 10,inf; normalize 0,255; non-finite 0; levelset 0.5,3" (string)
-constexpr const char* kIso = "splinevdb_levelset_iso";        ///< isovalue the level set was built from (double)
-constexpr const char* kBand = "splinevdb_levelset_band";      ///< level set half width in voxels (double)
-constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced"; ///< non-finite samples replaced (int64, only when > 0)
+/// splinevdb version that wrote the file (string)
+constexpr const char* kVersion = "splinevdb_version";
+/// input's name (sourceFileName()), or its path as given with ConvertOptions::keepSourcePath (string)
+constexpr const char* kSourceFile = "splinevdb_source_file";
+/// "raw", "npy", "npz", "nrrd", "nifti1", "nifti2", "analyze", "metaimage", "tiff", "dicom" (string)
+constexpr const char* kSourceFormat = "splinevdb_source_format";
+/// element type in the input, e.g. "i16" (string)
+constexpr const char* kSourceType = "splinevdb_source_type";
+/// input dims x,y,z (vec3i)
+constexpr const char* kSourceDims = "splinevdb_source_dims";
+/// axis order of the input array, "zyx" or "xyz" (string)
+constexpr const char* kSourceAxes = "splinevdb_source_axes";
+/// smallest value the data grid holds: its active values and background, after every value transform (double)
+constexpr const char* kValueMin = "splinevdb_value_min";
+/// largest value the data grid holds (double)
+constexpr const char* kValueMax = "splinevdb_value_max";
+/// smallest finite input value, after the file's own scaling (double)
+constexpr const char* kSourceValueMin = "splinevdb_source_value_min";
+/// largest finite input value (double)
+constexpr const char* kSourceValueMax = "splinevdb_source_value_max";
+/// background of the data grid (double)
+constexpr const char* kBackground = "splinevdb_background";
+/// how it was chosen: "given", "zero", "boundary" or "minimum", see defaultBackground() (string)
+constexpr const char* kBackgroundRule = "splinevdb_background_rule";
+/// world convention of the transform: "RAS", "LPS" or "file" (string)
+constexpr const char* kWorld = "splinevdb_world";
+/// convention stated by the input file, "" if none (string)
+constexpr const char* kSourceSpace = "splinevdb_source_space";
+/// world units, e.g. "mm" (string, when known)
+constexpr const char* kUnits = "splinevdb_units";
+/// value = stored * slope + intercept was applied (double)
+constexpr const char* kRescaleSlope = "splinevdb_rescale_slope";
+/// intercept of the rescale applied (double)
+constexpr const char* kRescaleIntercept = "splinevdb_rescale_intercept";
+/// transforms applied to the values in order, e.g. "threshold 10,inf; normalize 0,255; non-finite 0; levelset 0.5,3" (string)
+constexpr const char* kValueTransform = "splinevdb_value_transform";
+/// isovalue the level set was built from (double)
+constexpr const char* kIso = "splinevdb_levelset_iso";
+/// level set half width in voxels (double)
+constexpr const char* kBand = "splinevdb_levelset_band";
+/// non-finite samples replaced (int64, only when > 0)
+constexpr const char* kNonFinite = "splinevdb_nonfinite_replaced";
 } // namespace filemeta
 
 /// @brief Output encoding of the grid values.
@@ -89,10 +110,12 @@ struct ConvertResult {
     std::string world;                          ///< world convention of the output: "RAS", "LPS" or "file"
     double minValue = 0.0;                      ///< smallest finite input value
     double maxValue = 0.0;                      ///< largest finite input value
-    double storedMin = 0.0;                     ///< smallest value the written grid holds (active values and background)
+    /// smallest value the written grid holds (active values and background)
+    double storedMin = 0.0;
     double storedMax = 0.0;                     ///< largest value the written grid holds
     float background = 0.0f;                   ///< background of the written data grid (before a level set rebuild)
-    std::string backgroundRule;                 ///< "given", "zero", "boundary" or "minimum" (see defaultBackground())
+    /// "given", "zero", "boundary" or "minimum" (see defaultBackground())
+    std::string backgroundRule;
     std::size_t nonFinite = 0;                  ///< non-finite samples in the input
     openvdb::Index64 activeVoxels = 0;          ///< active voxels of the data grid
     openvdb::Index64 coefficientVoxels = 0;     ///< active voxels of the coefficient grid (0 if none)

@@ -31,10 +31,12 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sour
 struct ProbeOptions {
     std::string grid;                        ///< grid name; empty: the first float grid that is not a coefficient grid
     Filter filter = Filter::BSplineInterp;   ///< reconstruction filter
-    Gradient gradient = Gradient::Analytic;  ///< gradient estimator (None: value only, gradient printed as 0)
+    /// gradient estimator (None: value only, gradient printed as 0)
+    Gradient gradient = Gradient::Analytic;
     Space space = Space::Index;              ///< space of the points and of the gradients
     Precision precision = Precision::Float;  ///< evaluation precision
-    double coeffTolerance = 1e-6;            ///< largest acceptable relative tolerance of stored coefficients (and of built ones)
+    /// largest acceptable relative tolerance of stored coefficients (and of built ones)
+    double coeffTolerance = 1e-6;
 };
 
 /// @brief What probeFile() used.

@@ -37,7 +37,8 @@ struct Hdf5DatasetInfo {
 
 /// @brief Options of readHdf5().
 struct Hdf5Options {
-    std::string dataset;   ///< full path of the dataset; "" = the only 3-D numeric dataset of the file
+    /// full path of the dataset; "" = the only 3-D numeric dataset of the file
+    std::string dataset;
     Axes axes = Axes::ZYX; ///< how the dataset is indexed (default: shape (nz, ny, nx))
 };
 

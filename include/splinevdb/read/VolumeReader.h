@@ -43,7 +43,8 @@ struct ReadOptions {
     std::optional<openvdb::Vec3d> spacing;             ///< voxel spacing (default 1,1,1)
     std::optional<double> sliceSpacing;                ///< TIFF stacks: z spacing, x and y from the pages' resolution tags
     std::optional<openvdb::Vec3d> origin;              ///< world position of voxel (0,0,0)'s centre (default 0 or the file's)
-    WorldConvention world = WorldConvention::Ras;      ///< world convention of the result (files that state theirs)
+    /// world convention of the result (files that state theirs)
+    WorldConvention world = WorldConvention::Ras;
     VolumeSelect select;                               ///< frame / channel of a 4-D input (.vti: channel = component)
     std::string array;                                 ///< .npz, .vti: the array to read ("" = the only one; .vti: point data)
     std::string series;                                ///< DICOM: the series instance UID ("" = the only series)

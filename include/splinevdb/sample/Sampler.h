@@ -33,14 +33,16 @@ enum class Precision {
 /// @brief A reconstructed value and its gradient.
 struct Sample {
     float value = 0.0f;                           ///< reconstructed value
-    openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f};    ///< gradient (index or world space, as the call says)
+    /// gradient (index or world space, as the call says)
+    openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f};
 };
 
 /// @brief A reconstructed value, its gradient and its Hessian.
 struct SampleHessian {
     float value = 0.0f;                           ///< reconstructed value
     openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f};    ///< gradient
-    openvdb::math::Mat3f hessian = openvdb::math::Mat3f::zero(); ///< symmetric matrix of second derivatives
+    /// symmetric matrix of second derivatives
+    openvdb::math::Mat3f hessian = openvdb::math::Mat3f::zero();
 };
 
 /// @brief Index offsets [lo, hi] relative to floor(x) of the samples one evaluation reads, per axis.

@@ -33,7 +33,8 @@ enum class NormalConvention {
 /// @brief Lighting parameters.
 struct ShadingOptions {
     bool headlight = true;                     ///< light travels along the view ray (from the eye)
-    openvdb::Vec3d lightDir{0.0, 0.0, 1.0};    ///< direction from the surface toward the light, world space (when !headlight)
+    /// direction from the surface toward the light, world space (when !headlight)
+    openvdb::Vec3d lightDir{0.0, 0.0, 1.0};
     float ambient = 0.12f;                     ///< ambient term
     float diffuse = 0.78f;                     ///< Lambert weight
     float specular = 0.30f;                    ///< Blinn-Phong specular weight

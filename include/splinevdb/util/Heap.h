@@ -17,7 +17,8 @@ namespace splinevdb {
 /// @brief What useHugePageHeap() set up.
 struct HeapSetup {
     bool hugePages = false;  ///< a heap range is advised for transparent huge pages (MADV_HUGEPAGE)
-    std::size_t bytes = 0;   ///< size of that range (address space only: pages are touched as allocations use them)
+    /// size of that range (address space only: pages are touched as allocations use them)
+    std::size_t bytes = 0;
     bool sharedArena = false; ///< every thread allocates from that heap (M_ARENA_MAX 1: at most kSharedArenaThreads hardware threads)
     const char* why = "";    ///< why not, when hugePages is false
 };
