@@ -3,7 +3,11 @@
 /// numpy point arrays, and the functions that register each part of the module.
 ///
 /// @code
-/// PYBIND11_MODULE(splinevdb, m) { splinevdb::pymodule::bindGrids(m); splinevdb::pymodule::bindSampler(m); }
+/// PYBIND11_MODULE(splinevdb, m)
+/// {
+///     splinevdb::pymodule::bindGrids(m);
+///     splinevdb::pymodule::bindSampler(m);
+/// }
 /// @endcode
 #pragma once
 

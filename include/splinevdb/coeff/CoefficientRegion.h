@@ -7,8 +7,8 @@
 /// #include <splinevdb/coeff/CoefficientRegion.h>
 ///
 /// std::size_t candidates = 0;
-/// auto region = splinevdb::coefficientRegion(grid, [iso](float lo, float hi) { return lo <= iso && iso <= hi; },
-///                                            candidates);
+/// auto region = splinevdb::coefficientRegion(
+///     grid, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, candidates);
 /// splinevdb::CoefficientOptions opt;
 /// opt.region = region.get(); // null: every block
 /// auto coeff = splinevdb::buildCoefficients(grid, opt);

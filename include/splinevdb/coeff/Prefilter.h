@@ -6,10 +6,10 @@
 /// Dense arrays are x fastest: element (i,j,k) is at i + nx*(j + ny*k).
 /// @par Example
 /// @code
-/// std::vector<float> f(nx * ny * nz);              // samples, x fastest
+/// std::vector<float> f(nx * ny * nz);               // samples, x fastest
 /// splinevdb::prefilterVolume(f.data(), nx, ny, nz); // now B-spline coefficients (mirror boundary)
 /// splinevdb::PrefilterOptions line;
-/// line.boundary = splinevdb::Boundary::Constant;   // the VDB convention: background beyond the ends
+/// line.boundary = splinevdb::Boundary::Constant; // the VDB convention: background beyond the ends
 /// splinevdb::prefilterLine(row.data(), row.size(), 1, line);
 /// @endcode
 #pragma once

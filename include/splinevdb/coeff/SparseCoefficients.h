@@ -10,9 +10,10 @@
 /// @par Example
 /// @code
 /// splinevdb::CoefficientOptions opt;
-/// opt.relTolerance = 1e-3;                          // halo from the tolerance
+/// opt.relTolerance = 1e-3; // halo from the tolerance
 /// openvdb::FloatGrid::Ptr c = splinevdb::buildCoefficients(*grid, opt);
-/// splinevdb::Sampler s(*grid, c.get(), splinevdb::Filter::BSplineInterp, splinevdb::Gradient::Analytic);
+/// splinevdb::Sampler s(*grid, c.get(), splinevdb::Filter::BSplineInterp,
+///                      splinevdb::Gradient::Analytic);
 /// // or reuse coefficients stored beside the grid in a file:
 /// auto stored = splinevdb::findCoefficients(grids, grid->getName(), 1e-3);
 /// @endcode

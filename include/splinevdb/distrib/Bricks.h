@@ -9,9 +9,12 @@
 /// @code
 /// #include <splinevdb/distrib/Bricks.h>
 ///
-/// std::vector<splinevdb::BlockCount> blocks = splinevdb::activeBlockCounts(grid, grid.evalActiveVoxelBoundingBox());
-/// std::vector<openvdb::CoordBBox> bricks = splinevdb::splitBricks(blocks, grid.evalActiveVoxelBoundingBox(), 4);
-/// const int halo = splinevdb::brickHalo(1e-4, splinevdb::Filter::BSplineInterp, splinevdb::Gradient::Analytic);
+/// std::vector<splinevdb::BlockCount> blocks =
+///     splinevdb::activeBlockCounts(grid, grid.evalActiveVoxelBoundingBox());
+/// std::vector<openvdb::CoordBBox> bricks =
+///     splinevdb::splitBricks(blocks, grid.evalActiveVoxelBoundingBox(), 4);
+/// const int halo =
+///     splinevdb::brickHalo(1e-4, splinevdb::Filter::BSplineInterp, splinevdb::Gradient::Analytic);
 /// openvdb::FloatGrid::Ptr coeff = splinevdb::buildBrickCoefficients(grid, bricks[0], halo, {});
 /// @endcode
 #pragma once

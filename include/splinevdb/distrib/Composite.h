@@ -12,7 +12,8 @@
 /// std::vector<splinevdb::PartialImage> parts = ...; // one per brick, same size
 /// for (std::size_t b = 0; b < parts.size(); ++b)
 ///     parts[b].order = splinevdb::rayOrderKeys(camera, grid.transform(), owned[b]);
-/// splinevdb::RenderImage img = splinevdb::composite(splinevdb::RenderMode::Dvr, parts, w, h, false, false);
+/// splinevdb::RenderImage img =
+///     splinevdb::composite(splinevdb::RenderMode::Dvr, parts, w, h, false, false);
 /// @endcode
 #pragma once
 

@@ -7,7 +7,8 @@
 ///
 /// splinevdb::ValueOptions v;
 /// v.normalize = true; // the data range onto [0, 1]
-/// std::string applied = splinevdb::applyValueOptions(volume, v, /*background=*/0.0f); // "normalize 0,255"
+/// // what was applied, e.g. "normalize 0,255"
+/// std::string applied = splinevdb::applyValueOptions(volume, v, /*background=*/0.0f);
 /// @endcode
 #pragma once
 

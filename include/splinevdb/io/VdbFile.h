@@ -5,11 +5,13 @@
 /// @code
 /// #include <splinevdb/io/VdbFile.h>
 ///
-/// splinevdb::VdbFileContents file = splinevdb::readVdbFile("in.vdb"); // throws Error naming the file
+/// // throws Error naming the file
+/// splinevdb::VdbFileContents file = splinevdb::readVdbFile("in.vdb");
 /// openvdb::FloatGrid::Ptr density = splinevdb::selectFloatGrid(file.grids, "density", "in.vdb");
 /// // a part only: the grids' metadata, then one grid clipped to an index box
 /// splinevdb::VdbFileContents meta = splinevdb::readVdbMetadata("in.vdb");
-/// openvdb::FloatGrid::Ptr part = splinevdb::readFloatGridClipped("in.vdb", "density", openvdb::CoordBBox({0, 0, 0}, {63, 63, 63}));
+/// openvdb::FloatGrid::Ptr part = splinevdb::readFloatGridClipped(
+///     "in.vdb", "density", openvdb::CoordBBox({0, 0, 0}, {63, 63, 63}));
 /// @endcode
 #pragma once
 

@@ -21,8 +21,9 @@
 /// @code
 /// #include <splinevdb/march/SkipMask.h>
 ///
-/// const splinevdb::SkipMask mask(sampler.stencilGrid(), sampler.filter(),
-///                                splinevdb::interestingValues(splinevdb::RenderMode::Iso, iso, tf, 0.0f));
+/// const splinevdb::SkipMask mask(
+///     sampler.stencilGrid(), sampler.filter(),
+///     splinevdb::interestingValues(splinevdb::RenderMode::Iso, iso, tf, 0.0f));
 /// std::printf("%zu blocks of 8^3 to march\n", mask.leafCount());
 /// @endcode
 #pragma once

@@ -8,9 +8,11 @@
 /// @code
 /// #include <splinevdb/march/ValueBounds.h>
 ///
-/// const splinevdb::ValueRange r = splinevdb::reconstructionBound(sampler.stencilGrid(), sampler.filter(),
-///                                                                openvdb::CoordBBox(o, o.offsetBy(7)));
-/// if (!(r.lo <= iso && iso <= r.hi)) { /* no sample whose floor lies in the block crosses iso */ }
+/// const splinevdb::ValueRange r = splinevdb::reconstructionBound(
+///     sampler.stencilGrid(), sampler.filter(), openvdb::CoordBBox(o, o.offsetBy(7)));
+/// if (!(r.lo <= iso && iso <= r.hi)) {
+///     // no sample whose floor lies in the block crosses iso
+/// }
 /// @endcode
 #pragma once
 

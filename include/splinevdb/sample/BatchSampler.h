@@ -15,7 +15,8 @@
 /// background there, as the Sampler does.
 ///
 /// @code
-/// splinevdb::Sampler sampler(*grid, coefficients.get(), Filter::BSplineInterp, Gradient::Analytic);
+/// splinevdb::Sampler sampler(*grid, coefficients.get(), Filter::BSplineInterp,
+///                            Gradient::Analytic);
 /// splinevdb::BatchSampler batch(sampler);
 /// std::vector<float> values(points.size()), gradients(3 * points.size());
 /// batch.evaluate(points.data(), points.size(), /*world=*/true, values.data(), gradients.data());

@@ -7,7 +7,8 @@
 /// @code
 /// #include <splinevdb/sample/FilterTraits.h>
 ///
-/// constexpr const splinevdb::FilterTraits& t = splinevdb::filterTraits(splinevdb::Filter::CatmullRom);
+/// constexpr const splinevdb::FilterTraits& t =
+///     splinevdb::filterTraits(splinevdb::Filter::CatmullRom);
 /// static_assert(t.taps == 4 && !t.convex, "Catmull-Rom overshoots");
 /// @endcode
 #pragma once

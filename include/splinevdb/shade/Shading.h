@@ -10,8 +10,8 @@
 /// @par Example
 /// @code
 /// splinevdb::ShadingOptions light;
-/// const openvdb::Vec3d n = splinevdb::surfaceNormal(gradientWorld, splinevdb::NormalConvention::Gradient,
-///                                                   rayDir, /*twoSided=*/false);
+/// const openvdb::Vec3d n = splinevdb::surfaceNormal(
+///     gradientWorld, splinevdb::NormalConvention::Gradient, rayDir, /*twoSided=*/false);
 /// const openvdb::Vec3f colour = splinevdb::blinnPhong(light.surfaceColor, n, rayDir, light);
 /// @endcode
 #pragma once

@@ -8,9 +8,10 @@
 /// are absolute data values.
 /// @par Example
 /// @code
-/// splinevdb::TransferFunction tf = splinevdb::TransferFunction::load("ct-skin-bone"); // or "map.json"
+/// // a preset, or a file such as "map.json"
+/// splinevdb::TransferFunction tf = splinevdb::TransferFunction::load("ct-skin-bone");
 /// if (tf.normalized()) tf = tf.rescaled(-1024.0, 3071.0); // a preset onto the data's range
-/// const openvdb::Vec4f rgba = tf(500.0f);  // colour and one-voxel opacity at a value
+/// const openvdb::Vec4f rgba = tf(500.0f); // colour and one-voxel opacity at a value
 /// @endcode
 #pragma once
 

@@ -6,7 +6,8 @@
 /// #include <splinevdb/write/ImageWriter.h>
 ///
 /// splinevdb::RenderImage img = splinevdb::render(*grid, coefficients.get(), options);
-/// splinevdb::writeImage("out.exr", img, {/*alpha=*/true, /*normal=*/true}); // complete or untouched
+/// // the file is written completely or left untouched
+/// splinevdb::writeImage("out.exr", img, {/*alpha=*/true, /*normal=*/true});
 /// @endcode
 #pragma once
 
