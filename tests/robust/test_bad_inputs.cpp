@@ -3,16 +3,22 @@
 // "splinevdb: ..." line on stderr naming the file, no output file, and an existing output untouched.
 //
 // Cases already covered elsewhere are not repeated here:
-//   tests/cli/test_cli.cpp            Cli.BadInputsFailCleanly (truncated raw, raw dims overflowing,
-//                                     missing file, unknown --type, info of a non-VDB, write failures)
-//   tests/cli/test_convert_formats.cpp ConvertFormats.BadInputsFailCleanly (truncated NRRD, MHA lying
-//                                     about its size, MHA garbage line, huge NRRD, 4-D MHA, zeroed NIfTI)
-//   tests/read/test_npy.cpp           NpyReader.RejectsWithClearMessages (library-level .npy errors)
-//   tests/read/test_medical.cpp       Nrrd.BadInputsNameTheFile, Tiff.SlicesOfDifferentSizesAreRefused
+//   tests/cli/test_cli.cpp            Cli.BadInputsFailCleanly (truncated raw, raw dims
+//                                     overflowing, missing file, unknown --type, info of a non-VDB,
+//                                     write failures)
+//   tests/cli/test_convert_formats.cpp ConvertFormats.BadInputsFailCleanly (truncated NRRD, MHA
+//                                     lying about its size, MHA garbage line, huge NRRD, 4-D MHA,
+//                                     zeroed NIfTI)
+//   tests/read/test_npy.cpp           NpyReader.RejectsWithClearMessages (library-level .npy
+//                                     errors)
+//   tests/read/test_medical.cpp       Nrrd.BadInputsNameTheFile,
+//                                     Tiff.SlicesOfDifferentSizesAreRefused
 //   tests/write/test_grid_file.cpp    GridFile.ReadErrorsNameTheFile
-//   tests/march/test_render_cli.cpp   RenderCli.BadInputsFailWithOneLineAndNoOutput (junk .vdb, bad options)
+//   tests/march/test_render_cli.cpp   RenderCli.BadInputsFailWithOneLineAndNoOutput (junk .vdb, bad
+//                                     options)
 //   tests/read/test_medical.cpp       Dicom.SeriesSortedAlongTheNormalWithRescale (a DICOM slice of
-//                                     another size, missing slices, gantry tilt; written with pydicom),
+//                                     another size, missing slices, gantry tilt; written with
+//                                     pydicom),
 //                                     Dicom.InconsistentSeriesNameTheSlices (another PixelSpacing,
 //                                     a duplicate slice, series only in subdirectories)
 // The points grid is written with OpenVDB's C++ points API (python3-openvdb cannot write point data).

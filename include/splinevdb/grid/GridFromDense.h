@@ -52,9 +52,11 @@ struct BackgroundChoice {
 /// @brief The background of a volume when none is asked for.
 /// @details @a lo is the smallest value the grid will store and @a faces the values on the volume's six
 /// boundary faces (non-finite entries are ignored). The rule, in order:
-/// - "zero": 0 when no value is below 0 (or there is none), as for densities, intensities and masks;
-/// - "boundary": else the most common value on the boundary faces, when it covers at least a quarter of
-///   them (CT's air or the padding outside the scanned field, the 0 around a signed field);
+/// - "zero": 0 when no value is below 0 (or there is none), as for densities, intensities and
+///   masks;
+/// - "boundary": else the most common value on the boundary faces, when it covers at least a
+///   quarter of them (CT's air or the padding outside the scanned field, the 0 around a signed
+///   field);
 /// - "minimum": else @a lo, the smallest value, so that the background lies below all the data.
 BackgroundChoice defaultBackground(double lo, std::vector<float> faces);
 

@@ -46,15 +46,16 @@ public:
     explicit BatchSampler(const Sampler& prototype) : mProto(&prototype) {}
 
     /// @brief Values (and gradients, and Hessians) at @a n points.
-    /// @param points  @a n positions, index space, or world space (the data grid's transform) when @a world
+    /// @param points  @a n positions, index space, or world space (the data grid's transform) when
+    ///                @a world
     /// @param values  @a n values out
-    /// @param gradients null, or 3 @a n floats out: gradient (x, y, z) of each point, in the points' space
-    ///        (Sampler::sample; zero when the estimator is None)
-    /// @param hessians null, or 9 @a n floats out: each point's Hessian row by row, in the points' space
-    ///        (Sampler::sampleHessian: then the gradients are the analytic ones, as there)
+    /// @param gradients null, or 3 @a n floats out: gradient (x, y, z) of each point, in the
+    ///        points' space (Sampler::sample; zero when the estimator is None)
+    /// @param hessians null, or 9 @a n floats out: each point's Hessian row by row, in the points'
+    ///        space (Sampler::sampleHessian: then the gradients are the analytic ones, as there)
     /// @param phases null, or where the call's phase times are written (benchmarks)
-    /// @throws splinevdb::Error naming the first point (in the caller's order) that is not finite or
-    ///         lies outside the VDB index range; nothing is evaluated then.
+    /// @throws splinevdb::Error naming the first point (in the caller's order) that is not finite
+    ///         or lies outside the VDB index range; nothing is evaluated then.
     void evaluate(const openvdb::Vec3d* points, std::size_t n, bool world, float* values, float* gradients = nullptr,
                   float* hessians = nullptr, BatchPhases* phases = nullptr) const;
 
