@@ -5,11 +5,13 @@
 /// @code
 /// #include <splinevdb/io/VdbFile.h>
 ///
-/// splinevdb::VdbFileContents file = splinevdb::readVdbFile("in.vdb"); // throws Error naming the file
+/// // throws Error naming the file
+/// splinevdb::VdbFileContents file = splinevdb::readVdbFile("in.vdb");
 /// openvdb::FloatGrid::Ptr density = splinevdb::selectFloatGrid(file.grids, "density", "in.vdb");
 /// // a part only: the grids' metadata, then one grid clipped to an index box
 /// splinevdb::VdbFileContents meta = splinevdb::readVdbMetadata("in.vdb");
-/// openvdb::FloatGrid::Ptr part = splinevdb::readFloatGridClipped("in.vdb", "density", openvdb::CoordBBox({0, 0, 0}, {63, 63, 63}));
+/// openvdb::FloatGrid::Ptr part = splinevdb::readFloatGridClipped(
+///     "in.vdb", "density", openvdb::CoordBBox({0, 0, 0}, {63, 63, 63}));
 /// @endcode
 #pragma once
 
@@ -34,7 +36,8 @@ constexpr const char* kMetaTreeNotLoaded = "splinevdb:tree_not_loaded";
 
 /// @brief The grids and the file-level metadata of a .vdb file.
 struct VdbFileContents {
-    openvdb::GridPtrVec grids;     ///< every grid in file order, fully loaded (except those marked kMetaTreeNotLoaded)
+    /// every grid in file order, fully loaded (except those marked kMetaTreeNotLoaded)
+    openvdb::GridPtrVec grids;
     openvdb::MetaMap::Ptr metadata; ///< file-level metadata (never null)
 };
 
