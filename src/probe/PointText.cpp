@@ -25,8 +25,10 @@ namespace {
 
 constexpr std::size_t kParseChunk = std::size_t(1) << 20; // bytes of text per parallel task
 constexpr std::size_t kPrintChunk = 4096;                  // lines per parallel task
-constexpr std::size_t kPrintBatch = 16;                    // tasks formatted before they are written
-constexpr std::size_t kMaxLine = 7 * 32;                   // longest line: 7 numbers of at most 16 chars + 7 separators
+// Tasks formatted before they are written.
+constexpr std::size_t kPrintBatch = 16;
+// The longest line: 7 numbers of at most 16 characters and 7 separators (32 each, with room).
+constexpr std::size_t kMaxLine = 7 * 32;
 
 inline bool isSeparator(char c) { return c == ' ' || c == ',' || c == '\t' || c == '\r'; }
 
@@ -38,7 +40,8 @@ bool parseNumber(const char* b, const char* e, double& x)
         if (r.ec == std::errc() && r.ptr == e && std::isfinite(x) && std::abs(x) >= std::numeric_limits<double>::min())
             return true;
     }
-    const std::string token(b, e); // zeros, subnormals, '+', hexadecimal, errors: strtod's own verdict
+    // Zeros, subnormals, '+', hexadecimal and errors: strtod's own verdict.
+    const std::string token(b, e);
     char* end = nullptr;
     errno = 0;
     x = std::strtod(token.c_str(), &end);

@@ -140,7 +140,8 @@ struct Binned {
     std::uint32_t* order32 = nullptr; ///< caller index of each sorted point (counting sort)
     std::size_t* order64 = nullptr;   ///< the same (comparison sort, which has no runs)
     Vec3d* sorted = nullptr;          ///< index positions in sorted order
-    std::vector<std::size_t> start;   ///< counting sort: points of leaf b are [start[b], start[b+1])
+    /// counting sort: the points of leaf b are [start[b], start[b+1])
+    std::vector<std::size_t> start;
     Coord lo, ext;                    ///< the box of leaves the bins cover
     std::size_t order(std::size_t q) const { return order32 ? order32[q] : order64[q]; }
 };
@@ -303,7 +304,8 @@ void evaluatePoints(const Binned& bins, std::size_t q0, std::size_t q1, const Ou
                 for (int c = 0; c < 3; ++c) out.hessians[9 * i + 3 * r + c] = h.hessian(r, c);
         } else if (out.gradients) {
             Sample v = s.sample(p);
-            if (out.world) v.gradient = openvdb::Vec3f(s.gradientToWorld(Vec3d(v.gradient))); // as sampleWorld
+            // as sampleWorld
+            if (out.world) v.gradient = openvdb::Vec3f(s.gradientToWorld(Vec3d(v.gradient)));
             out.values[i] = v.value;
             for (int c = 0; c < 3; ++c) out.gradients[3 * i + c] = v.gradient[c];
         } else {

@@ -7,7 +7,8 @@
 /// @code
 /// splinevdb::ProbeOptions opt;                       // bspline-interp, analytic, index space
 /// opt.space = splinevdb::Space::World;
-/// splinevdb::ProbeReport r = splinevdb::probeFiles("ct.vdb", "pts.npy", "out.npy", opt, std::cin, std::cout);
+/// splinevdb::ProbeReport r =
+///     splinevdb::probeFiles("ct.vdb", "pts.npy", "out.npy", opt, std::cin, std::cout);
 /// std::cout << r.points << " points in " << r.sampleSeconds << " s\n";
 /// @endcode
 #pragma once
@@ -39,7 +40,8 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sour
 
 /// @brief Options of probeFile().
 struct ProbeOptions {
-    std::string grid;                        ///< grid name; empty: the first float grid that is not a coefficient grid
+    /// grid name; empty: the first float grid that is not a coefficient grid
+    std::string grid;
     Filter filter = Filter::BSplineInterp;   ///< reconstruction filter
     /// gradient estimator (None: value only, gradient printed as 0)
     Gradient gradient = Gradient::Analytic;
@@ -55,7 +57,7 @@ struct ProbeReport {
     bool reusedCoefficients = false;  ///< a coefficient grid stored in the file was used
     bool builtCoefficients = false;   ///< a coefficient grid was built in memory
     std::size_t points = 0;           ///< number of points sampled
-    double readSeconds = 0.0;         ///< wall time: the .vdb read and the coefficients found or built
+    double readSeconds = 0.0;         ///< the .vdb read, the coefficients found or built
     double parseSeconds = 0.0;        ///< the points read and parsed
     double sampleSeconds = 0.0;       ///< the points sampled
     double printSeconds = 0.0;        ///< the lines formatted and written
