@@ -54,20 +54,31 @@ template <typename T> double element(const unsigned char* raw, std::size_t k, bo
 template <typename T>
 void convert(const unsigned char* raw, std::size_t n, bool fortran, bool swap, openvdb::Vec3d* out)
 {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i)
-            for (int c = 0; c < 3; ++c)
-                out[i][c] = element<T>(raw, fortran ? std::size_t(c) * n + i : 3 * i + std::size_t(c), swap);
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, kGrain),
+        [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                for (int c = 0; c < 3; ++c)
+                    out[i][c] = element<T>(
+                        raw, fortran ? std::size_t(c) * n + i : 3 * i + std::size_t(c), swap);
+        });
 }
 
 std::size_t elementBytes(ScalarType t)
 {
     switch (t) {
-    case ScalarType::U8: case ScalarType::I8: return 1;
-    case ScalarType::U16: case ScalarType::I16: return 2;
-    case ScalarType::U32: case ScalarType::I32: case ScalarType::F32: return 4;
-    default: return 8;
+    case ScalarType::U8:
+    case ScalarType::I8:
+        return 1;
+    case ScalarType::U16:
+    case ScalarType::I16:
+        return 2;
+    case ScalarType::U32:
+    case ScalarType::I32:
+    case ScalarType::F32:
+        return 4;
+    default:
+        return 8;
     }
 }
 
@@ -85,15 +96,17 @@ std::vector<openvdb::Vec3d> readPoints(const std::string& path)
     const NpyHeader h = readNpyHeader(path);
     const bool one = h.shape.size() == 1 && h.shape[0] == 3;
     if (!one && !(h.shape.size() == 2 && h.shape[1] == 3))
-        throw Error(path, "array of shape " + shapeText(h.shape) + ": expected points of shape (N, 3), rows x, y, z");
+        throw Error(path, "array of shape " + shapeText(h.shape)
+                              + ": expected points of shape (N, 3), rows x, y, z");
     const std::uint64_t n = one ? 1 : h.shape[0];
     const std::size_t size = elementBytes(h.type);
     std::error_code ec;
     const std::uint64_t fileBytes = std::filesystem::file_size(path, ec);
     if (ec) throw Error(path, "cannot read its size: " + ec.message());
     if (n > (fileBytes - h.dataOffset) / (3 * size))
-        throw Error(path, "truncated: shape " + shapeText(h.shape) + " needs " + std::to_string(n * 3 * size)
-                    + " bytes of data, the file holds " + std::to_string(fileBytes - h.dataOffset));
+        throw Error(path, "truncated: shape " + shapeText(h.shape) + " needs "
+                              + std::to_string(n * 3 * size) + " bytes of data, the file holds "
+                              + std::to_string(fileBytes - h.dataOffset));
     std::vector<openvdb::Vec3d> points(n);
     if (n == 0) return points;
     LargeBuffer raw(n * 3 * size);
@@ -106,22 +119,40 @@ std::vector<openvdb::Vec3d> readPoints(const std::string& path)
     openvdb::Vec3d* out = points.data();
     const bool f = h.fortranOrder && !one;
     switch (h.type) {
-    case ScalarType::U8: convert<std::uint8_t>(b, n, f, swap, out); break;
-    case ScalarType::I8: convert<std::int8_t>(b, n, f, swap, out); break;
-    case ScalarType::U16: convert<std::uint16_t>(b, n, f, swap, out); break;
-    case ScalarType::I16: convert<std::int16_t>(b, n, f, swap, out); break;
-    case ScalarType::U32: convert<std::uint32_t>(b, n, f, swap, out); break;
-    case ScalarType::I32: convert<std::int32_t>(b, n, f, swap, out); break;
-    case ScalarType::F32: convert<float>(b, n, f, swap, out); break;
-    default: convert<double>(b, n, f, swap, out); break;
+    case ScalarType::U8:
+        convert<std::uint8_t>(b, n, f, swap, out);
+        break;
+    case ScalarType::I8:
+        convert<std::int8_t>(b, n, f, swap, out);
+        break;
+    case ScalarType::U16:
+        convert<std::uint16_t>(b, n, f, swap, out);
+        break;
+    case ScalarType::I16:
+        convert<std::int16_t>(b, n, f, swap, out);
+        break;
+    case ScalarType::U32:
+        convert<std::uint32_t>(b, n, f, swap, out);
+        break;
+    case ScalarType::I32:
+        convert<std::int32_t>(b, n, f, swap, out);
+        break;
+    case ScalarType::F32:
+        convert<float>(b, n, f, swap, out);
+        break;
+    default:
+        convert<double>(b, n, f, swap, out);
+        break;
     }
     return points;
 }
 
-void writeSamples(const std::string& path, const float* values, const float* gradients, std::size_t n)
+void writeSamples(const std::string& path, const float* values, const float* gradients,
+                  std::size_t n)
 {
     std::string header = std::string("{'descr': '") + (hostIsLittleEndian() ? '<' : '>')
-                         + "f4', 'fortran_order': False, 'shape': (" + std::to_string(n) + ", 4), }";
+                         + "f4', 'fortran_order': False, 'shape': (" + std::to_string(n)
+                         + ", 4), }";
     // Format 1.0: magic, version, a 2-byte length; the data starts at a multiple of 64 bytes.
     const std::size_t total = (10 + header.size() + 1 + 63) / 64 * 64;
     header.append(total - 10 - header.size() - 1, ' ');
@@ -130,12 +161,14 @@ void writeSamples(const std::string& path, const float* values, const float* gra
     const char pre[10] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0, char(len & 0xff), char(len >> 8)};
     LargeBuffer rows(std::max<std::size_t>(n, 1) * 4 * sizeof(float));
     float* r = rows.as<float>();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& b) {
-        for (std::size_t i = b.begin(); i != b.end(); ++i) {
-            r[4 * i] = values[i];
-            for (int c = 0; c < 3; ++c) r[4 * i + 1 + std::size_t(c)] = gradients[3 * i + std::size_t(c)];
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain),
+                      [&](const tbb::blocked_range<std::size_t>& b) {
+                          for (std::size_t i = b.begin(); i != b.end(); ++i) {
+                              r[4 * i] = values[i];
+                              for (int c = 0; c < 3; ++c)
+                                  r[4 * i + 1 + std::size_t(c)] = gradients[3 * i + std::size_t(c)];
+                          }
+                      });
     writeFileAtomic(path, [&](std::ostream& os) {
         os.write(pre, sizeof pre);
         os.write(header.data(), std::streamsize(header.size()));

@@ -27,7 +27,8 @@ std::vector<openvdb::Vec3d> readPoints(const std::string& path);
 
 /// @brief Writes an (n, 4) float32 array in the host's byte order, row i = (values[i],
 /// gradients[3i], gradients[3i+1], gradients[3i+2]), through a temporary file renamed at the end.
-void writeSamples(const std::string& path, const float* values, const float* gradients, std::size_t n);
+void writeSamples(const std::string& path, const float* values, const float* gradients,
+                  std::size_t n);
 
 } // namespace pointnpy
 } // namespace splinevdb

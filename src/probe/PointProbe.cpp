@@ -48,22 +48,25 @@ openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const s
     return selectFloatGrid(grids, name, path); // none: reports what the file holds
 }
 
-std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space)
+std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points,
+                                 Space space)
 {
     const std::size_t n = points.size();
     std::vector<float> v(n), g(3 * n);
     BatchSampler(sampler).evaluate(points.data(), n, space == Space::World, v.data(), g.data());
     std::vector<Sample> out(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            out[i].value = v[i];
-            out[i].gradient = openvdb::Vec3f(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
-        }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                out[i].value = v[i];
+                out[i].gradient = openvdb::Vec3f(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+            }
+        });
     return out;
 }
 
-void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, const std::vector<Sample>& samples)
+void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points,
+                  const std::vector<Sample>& samples)
 {
     const std::size_t n = std::min(points.size(), samples.size());
     std::vector<float> v(n), g(3 * n);
@@ -96,8 +99,9 @@ struct ProbeGrids {
 ProbeGrids loadGrids(const std::string& vdbPath, const ProbeOptions& opt, ProbeReport& rep)
 {
     if (!isValidPair(opt.filter, opt.gradient))
-        throw Error(std::string("gradient '") + gradientName(opt.gradient) + "' is not defined for filter '"
-                    + filterName(opt.filter) + "': expected another gradient (e.g. central)");
+        throw Error(std::string("gradient '") + gradientName(opt.gradient)
+                    + "' is not defined for filter '" + filterName(opt.filter)
+                    + "': expected another gradient (e.g. central)");
     if (!(opt.coeffTolerance > 0.0 && opt.coeffTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeffTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
@@ -116,7 +120,8 @@ ProbeGrids loadGrids(const std::string& vdbPath, const ProbeOptions& opt, ProbeR
     try {
         g.coeff = buildCoefficients(*g.data, co);
     } catch (const Error& e) {
-        throw Error(vdbPath, "grid '" + g.data->getName() + "': cannot build its B-spline coefficients: " + e.what());
+        throw Error(vdbPath, "grid '" + g.data->getName()
+                                 + "': cannot build its B-spline coefficients: " + e.what());
     }
     rep.builtCoefficients = true;
     return g;
@@ -131,16 +136,17 @@ struct Evaluated {
 };
 
 template <typename NameBadPoint>
-Evaluated evaluate(const ProbeGrids& g, const std::vector<openvdb::Vec3d>& pts, const ProbeOptions& opt,
-                   NameBadPoint&& name)
+Evaluated evaluate(const ProbeGrids& g, const std::vector<openvdb::Vec3d>& pts,
+                   const ProbeOptions& opt, NameBadPoint&& name)
 {
     const Sampler sampler(*g.data, g.coeff.get(), opt.filter, opt.gradient, opt.precision);
     Evaluated e;
     e.values = std::make_unique<LargeBuffer>(std::max<std::size_t>(pts.size(), 1) * sizeof(float));
-    e.gradients = std::make_unique<LargeBuffer>(std::max<std::size_t>(pts.size(), 1) * 3 * sizeof(float));
+    e.gradients =
+        std::make_unique<LargeBuffer>(std::max<std::size_t>(pts.size(), 1) * 3 * sizeof(float));
     try {
-        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World, e.values->as<float>(),
-                                       e.gradients->as<float>());
+        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World,
+                                       e.values->as<float>(), e.gradients->as<float>());
     } catch (const Error& err) {
         name(sampler, err);
         throw;
@@ -149,8 +155,8 @@ Evaluated evaluate(const ProbeGrids& g, const std::vector<openvdb::Vec3d>& pts, 
 }
 
 /// Names the text line of the first point that fails (the parallel pass names its index only).
-auto nameLine(const std::string& text, const std::vector<openvdb::Vec3d>& pts, const std::string& pointsName,
-              Space space)
+auto nameLine(const std::string& text, const std::vector<openvdb::Vec3d>& pts,
+              const std::string& pointsName, Space space)
 {
     return [&text, &pts, &pointsName, space](const Sampler& sampler, const Error&) {
         Sampler s(sampler);
@@ -158,7 +164,8 @@ auto nameLine(const std::string& text, const std::vector<openvdb::Vec3d>& pts, c
             try {
                 space == Space::Index ? s.sample(pts[n]) : s.sampleWorld(pts[n]);
             } catch (const Error& e) {
-                throw Error(pointsName, "line " + std::to_string(pointtext::lineOfPoint(text, n)) + ": " + e.what());
+                throw Error(pointsName, "line " + std::to_string(pointtext::lineOfPoint(text, n))
+                                            + ": " + e.what());
             }
         }
     };
@@ -173,8 +180,8 @@ void writeText(std::ostream& out, const std::vector<openvdb::Vec3d>& pts, const 
 
 } // namespace
 
-ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
-                      std::ostream& out, const ProbeOptions& opt)
+ProbeReport probeFile(const std::string& vdbPath, std::istream& points,
+                      const std::string& pointsName, std::ostream& out, const ProbeOptions& opt)
 {
     Lap lap;
     ProbeReport rep;
@@ -191,14 +198,17 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
     return rep;
 }
 
-ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath, const std::string& outputPath,
-                       const ProbeOptions& opt, std::istream& in, std::ostream& out)
+ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath,
+                       const std::string& outputPath, const ProbeOptions& opt, std::istream& in,
+                       std::ostream& out)
 {
     const bool fromStdin = pointsPath.empty() || pointsPath == "-";
     if (!fromStdin) {
         std::error_code ec;
         if (!std::filesystem::exists(pointsPath, ec))
-            throw Error(pointsPath, "no such file: expected a file of points x y z (text or an (N, 3) .npy array)");
+            throw Error(
+                pointsPath,
+                "no such file: expected a file of points x y z (text or an (N, 3) .npy array)");
         if (std::filesystem::is_directory(pointsPath, ec))
             throw Error(pointsPath, "is a directory: expected a file of points");
     }
@@ -217,19 +227,26 @@ ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath
         pts = pointtext::parsePoints(text, pointsName).points;
     } else {
         std::ifstream file(pointsPath, std::ios::binary);
-        if (!file) throw Error(pointsPath, std::string("cannot open for reading: ") + std::strerror(errno));
+        if (!file)
+            throw Error(pointsPath,
+                        std::string("cannot open for reading: ") + std::strerror(errno));
         text = pointtext::readAll(file, pointsName);
         pts = pointtext::parsePoints(text, pointsName).points;
     }
     rep.points = pts.size();
     rep.parseSeconds = lap();
-    const auto nameRow = [&pointsName](const Sampler&, const Error& e) { throw Error(pointsName, e.what()); };
+    const auto nameRow = [&pointsName](const Sampler&, const Error& e) {
+        throw Error(pointsName, e.what());
+    };
     const Evaluated e = npyIn ? evaluate(g, pts, opt, nameRow)
                               : evaluate(g, pts, opt, nameLine(text, pts, pointsName, opt.space));
     rep.sampleSeconds = lap();
-    if (outputPath.empty() || outputPath == "-") writeText(out, pts, e);
-    else if (pointnpy::isNpyPath(outputPath)) pointnpy::writeSamples(outputPath, e.v(), e.g(), pts.size());
-    else writeFileAtomic(outputPath, [&](std::ostream& os) { writeText(os, pts, e); });
+    if (outputPath.empty() || outputPath == "-")
+        writeText(out, pts, e);
+    else if (pointnpy::isNpyPath(outputPath))
+        pointnpy::writeSamples(outputPath, e.v(), e.g(), pts.size());
+    else
+        writeFileAtomic(outputPath, [&](std::ostream& os) { writeText(os, pts, e); });
     rep.printSeconds = lap();
     return rep;
 }

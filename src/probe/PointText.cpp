@@ -24,7 +24,7 @@ namespace pointtext {
 namespace {
 
 constexpr std::size_t kParseChunk = std::size_t(1) << 20; // bytes of text per parallel task
-constexpr std::size_t kPrintChunk = 4096;                  // lines per parallel task
+constexpr std::size_t kPrintChunk = 4096;                 // lines per parallel task
 // Tasks formatted before they are written.
 constexpr std::size_t kPrintBatch = 16;
 // The longest line: 7 numbers of at most 16 characters and 7 separators (32 each, with room).
@@ -37,7 +37,8 @@ bool parseNumber(const char* b, const char* e, double& x)
 {
     if (*b != '+') {
         const std::from_chars_result r = std::from_chars(b, e, x);
-        if (r.ec == std::errc() && r.ptr == e && std::isfinite(x) && std::abs(x) >= std::numeric_limits<double>::min())
+        if (r.ec == std::errc() && r.ptr == e && std::isfinite(x)
+            && std::abs(x) >= std::numeric_limits<double>::min())
             return true;
     }
     // Zeros, subnormals, '+', hexadecimal and errors: strtod's own verdict.
@@ -56,7 +57,8 @@ struct Chunk {
     std::optional<std::pair<std::size_t, std::string>> error;
 };
 
-/// Parses the line [b, e) (without its newline), numbered @a line; false (and c.error) when malformed.
+/// Parses the line [b, e) (without its newline), numbered @a line; false (and c.error) when
+/// malformed.
 bool parseLine(const char* b, const char* e, std::size_t line, Chunk& c)
 {
     double v[3];
@@ -68,7 +70,8 @@ bool parseLine(const char* b, const char* e, std::size_t line, Chunk& c)
         while (tokEnd != e && !isSeparator(*tokEnd) && *tokEnd != '#' && *tokEnd != '\0') ++tokEnd;
         double x;
         if (!parseNumber(p, tokEnd, x)) {
-            c.error.emplace(line, "'" + std::string(p, tokEnd) + "' is not a finite number: expected three numbers x y z");
+            c.error.emplace(line, "'" + std::string(p, tokEnd)
+                                      + "' is not a finite number: expected three numbers x y z");
             return false;
         }
         if (n == 3) {
@@ -136,15 +139,17 @@ ParsedPoints parsePoints(const std::string& text, const std::string& sourceName)
         cut.push_back(nl == std::string::npos ? text.size() : nl + 1);
     }
     std::vector<Chunk> chunks(cut.size() - 1);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t c = r.begin(); c != r.end(); ++c) parseChunk(text.data() + cut[c], text.data() + cut[c + 1], chunks[c]);
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks.size(), 1),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t c = r.begin(); c != r.end(); ++c)
+                              parseChunk(text.data() + cut[c], text.data() + cut[c + 1], chunks[c]);
+                      });
     ParsedPoints out;
     std::vector<std::size_t> firstLine(chunks.size() + 1, 1), firstPoint(chunks.size() + 1, 0);
     for (std::size_t c = 0; c < chunks.size(); ++c) {
         if (chunks[c].error)
-            throw Error(sourceName, "line " + std::to_string(firstLine[c] + chunks[c].error->first) + ": "
-                                        + chunks[c].error->second);
+            throw Error(sourceName, "line " + std::to_string(firstLine[c] + chunks[c].error->first)
+                                        + ": " + chunks[c].error->second);
         firstLine[c + 1] = firstLine[c] + chunks[c].lineCount;
         firstPoint[c + 1] = firstPoint[c] + chunks[c].points.size();
     }
@@ -153,10 +158,12 @@ ParsedPoints parsePoints(const std::string& text, const std::string& sourceName)
         return out;
     }
     out.points.resize(firstPoint.back());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t c = r.begin(); c != r.end(); ++c)
-            std::copy(chunks[c].points.begin(), chunks[c].points.end(), out.points.begin() + std::ptrdiff_t(firstPoint[c]));
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks.size(), 1),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t c = r.begin(); c != r.end(); ++c)
+                              std::copy(chunks[c].points.begin(), chunks[c].points.end(),
+                                        out.points.begin() + std::ptrdiff_t(firstPoint[c]));
+                      });
     return out;
 }
 
@@ -164,7 +171,7 @@ std::size_t lineOfPoint(const std::string& text, std::size_t n)
 {
     Chunk c;
     std::size_t line = 0;
-    for (const char* b = text.data(), *e = b + text.size(); b != e;) {
+    for (const char *b = text.data(), *e = b + text.size(); b != e;) {
         const char* nl = static_cast<const char*>(std::memchr(b, '\n', std::size_t(e - b)));
         const char* lineEnd = nl ? nl : e;
         ++line;
@@ -181,8 +188,8 @@ char* formatG9(char* p, double x)
     return std::to_chars(p, p + 32, x, std::chars_format::general, 9).ptr;
 }
 
-void writeLines(std::ostream& out, const openvdb::Vec3d* points, const float* values, const float* gradients,
-                std::size_t n)
+void writeLines(std::ostream& out, const openvdb::Vec3d* points, const float* values,
+                const float* gradients, std::size_t n)
 {
     // Buffers made once and reused batch after batch (fresh memory costs a page fault per page).
     const std::size_t tasksMax = std::min(kPrintBatch, (n + kPrintChunk - 1) / kPrintChunk);
@@ -191,23 +198,30 @@ void writeLines(std::ostream& out, const openvdb::Vec3d* points, const float* va
     for (auto& t : text) t.reset(new char[kPrintChunk * kMaxLine]);
     for (std::size_t b0 = 0; b0 < n; b0 += kPrintBatch * kPrintChunk) {
         const std::size_t tasks = std::min(kPrintBatch, (n - b0 + kPrintChunk - 1) / kPrintChunk);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tasks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t t = r.begin(); t != r.end(); ++t) {
-                const std::size_t i0 = b0 + t * kPrintChunk, i1 = std::min(n, i0 + kPrintChunk);
-                char* p = text[t].get();
-                for (std::size_t i = i0; i < i1; ++i) {
-                    const double num[7] = {points[i][0], points[i][1], points[i][2], double(values[i]),
-                                           double(gradients[3 * i]), double(gradients[3 * i + 1]),
-                                           double(gradients[3 * i + 2])};
-                    for (int k = 0; k < 7; ++k) {
-                        p = formatG9(p, num[k]);
-                        *p++ = k < 6 ? ' ' : '\n';
-                    }
-                }
-                length[t] = std::size_t(p - text[t].get());
-            }
-        });
-        for (std::size_t t = 0; t < tasks; ++t) out.write(text[t].get(), std::streamsize(length[t]));
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tasks, 1),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                              for (std::size_t t = r.begin(); t != r.end(); ++t) {
+                                  const std::size_t i0 = b0 + t * kPrintChunk,
+                                                    i1 = std::min(n, i0 + kPrintChunk);
+                                  char* p = text[t].get();
+                                  for (std::size_t i = i0; i < i1; ++i) {
+                                      const double num[7] = {points[i][0],
+                                                             points[i][1],
+                                                             points[i][2],
+                                                             double(values[i]),
+                                                             double(gradients[3 * i]),
+                                                             double(gradients[3 * i + 1]),
+                                                             double(gradients[3 * i + 2])};
+                                      for (int k = 0; k < 7; ++k) {
+                                          p = formatG9(p, num[k]);
+                                          *p++ = k < 6 ? ' ' : '\n';
+                                      }
+                                  }
+                                  length[t] = std::size_t(p - text[t].get());
+                              }
+                          });
+        for (std::size_t t = 0; t < tasks; ++t)
+            out.write(text[t].get(), std::streamsize(length[t]));
     }
 }
 

@@ -41,8 +41,8 @@ std::size_t lineOfPoint(const std::string& text, std::size_t n);
 char* formatG9(char* p, double x);
 
 /// @brief Writes "x y z value gx gy gz\n" per point (every number "%.9g"), formatted in parallel.
-void writeLines(std::ostream& out, const openvdb::Vec3d* points, const float* values, const float* gradients,
-                std::size_t n);
+void writeLines(std::ostream& out, const openvdb::Vec3d* points, const float* values,
+                const float* gradients, std::size_t n);
 
 } // namespace pointtext
 } // namespace splinevdb

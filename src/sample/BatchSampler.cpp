@@ -54,7 +54,8 @@ constexpr int kLeafDim = 1 << kLeafLog;
 constexpr double kLimit = double(std::numeric_limits<int>::max() - 16);
 // The dense block of a leaf: the 4-tap stencils that start in it reach 3 voxels past it.
 constexpr int kBlock = kLeafDim + 3, kBlockYZ = kBlock * kBlock, kBlockSize = kBlock * kBlockYZ;
-// Leaves with fewer points are evaluated point by point (a block costs about as much as 8 Sampler calls).
+// Leaves with fewer points are evaluated point by point (a block costs about as much as 8 Sampler
+// calls).
 constexpr std::size_t kDenseMin = 8;
 // Points per chunk of the binning passes, and the largest histogram table (chunks x leaves).
 constexpr std::size_t kChunkPoints = std::size_t(1) << 15, kMaxHistogram = std::size_t(1) << 22;
@@ -69,8 +70,16 @@ std::string pointText(std::size_t n, const Vec3d& p)
 
 struct LeafBox {
     Coord lo{std::numeric_limits<int>::max()}, hi{std::numeric_limits<int>::min()};
-    void expand(const Coord& c) { lo.minComponent(c); hi.maxComponent(c); }
-    void expand(const LeafBox& b) { lo.minComponent(b.lo); hi.maxComponent(b.hi); }
+    void expand(const Coord& c)
+    {
+        lo.minComponent(c);
+        hi.maxComponent(c);
+    }
+    void expand(const LeafBox& b)
+    {
+        lo.minComponent(b.lo);
+        hi.maxComponent(b.hi);
+    }
 };
 
 /// The extremes of index positions along each axis, and whether every position was finite and
@@ -120,10 +129,14 @@ template <typename F> void withIndexMap(const vm::Transform& xf, bool world, F&&
 {
     if (!world) return f(IndexPoints{});
     const vm::MapBase::ConstPtr map = xf.baseMap();
-    if (auto* m = dynamic_cast<const vm::ScaleTranslateMap*>(map.get())) return f(MapInverse<vm::ScaleTranslateMap>{m});
-    if (auto* m = dynamic_cast<const vm::ScaleMap*>(map.get())) return f(MapInverse<vm::ScaleMap>{m});
-    if (auto* m = dynamic_cast<const vm::AffineMap*>(map.get())) return f(MapInverse<vm::AffineMap>{m});
-    if (auto* m = dynamic_cast<const vm::TranslationMap*>(map.get())) return f(MapInverse<vm::TranslationMap>{m});
+    if (auto* m = dynamic_cast<const vm::ScaleTranslateMap*>(map.get()))
+        return f(MapInverse<vm::ScaleTranslateMap>{m});
+    if (auto* m = dynamic_cast<const vm::ScaleMap*>(map.get()))
+        return f(MapInverse<vm::ScaleMap>{m});
+    if (auto* m = dynamic_cast<const vm::AffineMap*>(map.get()))
+        return f(MapInverse<vm::AffineMap>{m});
+    if (auto* m = dynamic_cast<const vm::TranslationMap*>(map.get()))
+        return f(MapInverse<vm::TranslationMap>{m});
     f(VirtualInverse{map.get()});
 }
 
@@ -142,7 +155,7 @@ struct Binned {
     Vec3d* sorted = nullptr;          ///< index positions in sorted order
     /// counting sort: the points of leaf b are [start[b], start[b+1])
     std::vector<std::size_t> start;
-    Coord lo, ext;                    ///< the box of leaves the bins cover
+    Coord lo, ext; ///< the box of leaves the bins cover
     std::size_t order(std::size_t q) const { return order32 ? order32[q] : order64[q]; }
 };
 
@@ -165,25 +178,28 @@ void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& o, float* 
     for (int slot = 0; slot < 8; ++slot) {
         const int sx = slot >> 2, sy = (slot >> 1) & 1, sz = slot & 1;
         const Coord c = o.offsetBy(sx * kLeafDim, sy * kLeafDim, sz * kLeafDim);
-        const int x0 = sx * kLeafDim, x1 = sx ? kBlock : kLeafDim, y0 = sy * kLeafDim, y1 = sy ? kBlock : kLeafDim;
+        const int x0 = sx * kLeafDim, x1 = sx ? kBlock : kLeafDim, y0 = sy * kLeafDim,
+                  y1 = sy ? kBlock : kLeafDim;
         const int z0 = sz * kLeafDim, nz = (sz ? kBlock : kLeafDim) - z0;
         if (const LeafT* leaf = acc.probeConstLeaf(c)) {
             const float* data = leaf->buffer().data();
             for (int x = x0; x < x1; ++x)
                 for (int y = y0; y < y1; ++y)
                     std::memcpy(block + (x * kBlock + y) * kBlock + z0,
-                                data + (((x - x0) << (2 * kLeafLog)) | ((y - y0) << kLeafLog)), sizeof(float) * nz);
+                                data + (((x - x0) << (2 * kLeafLog)) | ((y - y0) << kLeafLog)),
+                                sizeof(float) * nz);
         } else {
             const float v = acc.getValue(c);
             for (int x = x0; x < x1; ++x)
-                for (int y = y0; y < y1; ++y) std::fill_n(block + (x * kBlock + y) * kBlock + z0, nz, v);
+                for (int y = y0; y < y1; ++y)
+                    std::fill_n(block + (x * kBlock + y) * kBlock + z0, nz, v);
         }
     }
 }
 
-using detail::v4sf;
-using detail::load4;
 using detail::hsum;
+using detail::load4;
+using detail::v4sf;
 
 // Points whose weights are computed together, and the stride between the taps of one weight table.
 constexpr int kGroup = 16, kTapStride = 3 * kGroup;
@@ -199,7 +215,8 @@ inline void bspline4(const float* base, const float* wa, const float* wd, float&
     v4sf xa[4], xd[4];
     for (int j = 0; j < 4; ++j) {
         const float* r = base + j * kBlock;
-        const v4sf s0 = load4(r), s1 = load4(r + kBlockYZ), s2 = load4(r + 2 * kBlockYZ), s3 = load4(r + 3 * kBlockYZ);
+        const v4sf s0 = load4(r), s1 = load4(r + kBlockYZ), s2 = load4(r + 2 * kBlockYZ),
+                   s3 = load4(r + 3 * kBlockYZ);
         xa[j] = A(0, 0) * s0 + A(0, 1) * s1 + A(0, 2) * s2 + A(0, 3) * s3;
         if (grad) xd[j] = D(0, 0) * s0 + D(0, 1) * s1 + D(0, 2) * s2 + D(0, 3) * s3;
     }
@@ -215,7 +232,8 @@ inline void bspline4(const float* base, const float* wa, const float* wd, float&
     g[2] = hsum(zd * aa);
 }
 
-/// The cubic B-spline weights of kTapStride coordinates t, tap by tap (a loop the compiler vectorises).
+/// The cubic B-spline weights of kTapStride coordinates t, tap by tap (a loop the compiler
+/// vectorises).
 template <bool grad> inline void weightTables(const float* t, float* wa, float* wd)
 {
     for (int e = 0; e < kTapStride; ++e) {
@@ -229,14 +247,17 @@ template <bool grad> inline void weightTables(const float* t, float* wa, float* 
     }
 }
 
-/// Writes a value and an index-space gradient of caller point i (mapped to world as sampleWorld does).
+/// Writes a value and an index-space gradient of caller point i (mapped to world as sampleWorld
+/// does).
 inline void store(const Output& out, std::size_t i, float v, const float* g, const Sampler* s)
 {
     out.values[i] = v;
     if (!out.gradients) return;
     float* o = out.gradients + 3 * i;
     if (!out.world) {
-        o[0] = g[0]; o[1] = g[1]; o[2] = g[2];
+        o[0] = g[0];
+        o[1] = g[1];
+        o[2] = g[2];
         return;
     }
     const Vec3d gi{double(g[0]), double(g[1]), double(g[2])};
@@ -247,14 +268,17 @@ inline void store(const Output& out, std::size_t i, float v, const float* g, con
         o[2] = float(m(2, 0) * gi[0] + m(2, 1) * gi[1] + m(2, 2) * gi[2]);
     } else {
         const Vec3d w = s->gradientToWorld(gi);
-        o[0] = float(w[0]); o[1] = float(w[1]); o[2] = float(w[2]);
+        o[0] = float(w[0]);
+        o[1] = float(w[1]);
+        o[2] = float(w[2]);
     }
 }
 
-/// Evaluates sorted points [q0, q1), whose stencils all start in the leaf at @a leafOrigin, on its dense block.
+/// Evaluates sorted points [q0, q1), whose stencils all start in the leaf at @a leafOrigin, on its
+/// dense block.
 template <bool grad>
-void evaluateDense(const Binned& bins, std::size_t q0, std::size_t q1, const Coord& leafOrigin, const float* block,
-                   const Output& out, const Sampler& s)
+void evaluateDense(const Binned& bins, std::size_t q0, std::size_t q1, const Coord& leafOrigin,
+                   const float* block, const Output& out, const Sampler& s)
 {
     alignas(16) float t[kTapStride], wa[4 * kTapStride], wd[4 * kTapStride];
     int off[kGroup];
@@ -272,7 +296,8 @@ void evaluateDense(const Binned& bins, std::size_t q0, std::size_t q1, const Coo
             int o[3];
             for (int ax = 0; ax < 3; ++ax) o[ax] = floorOf(p[3 * k + ax]) - 1 - leafOrigin[ax];
             off[k] = (o[0] * kBlock + o[1]) * kBlock + o[2];
-            // The results go to the caller's order, all over the output: start fetching their lines now.
+            // The results go to the caller's order, all over the output: start fetching their lines
+            // now.
             const std::size_t i = bins.order(g0 + k);
             __builtin_prefetch(out.values + i, 1);
             if (out.gradients) __builtin_prefetch(out.gradients + 3 * i, 1);
@@ -286,7 +311,8 @@ void evaluateDense(const Binned& bins, std::size_t q0, std::size_t q1, const Coo
 }
 
 /// Evaluates sorted points [q0, q1) point by point with the Sampler @a s (any filter, Hessians).
-void evaluatePoints(const Binned& bins, std::size_t q0, std::size_t q1, const Output& out, Sampler& s)
+void evaluatePoints(const Binned& bins, std::size_t q0, std::size_t q1, const Output& out,
+                    Sampler& s)
 {
     for (std::size_t q = q0; q != q1; ++q) {
         const std::size_t i = bins.order(q);
@@ -316,12 +342,13 @@ void evaluatePoints(const Binned& bins, std::size_t q0, std::size_t q1, const Ou
 
 /// Passes 2 and 3: the stable counting sort of the points by leaf, in chunks, without atomics.
 template <typename ToIndex, typename LeafOf>
-void countingSort(const Vec3d* points, std::size_t n, const ToIndex& toIndex, const LeafOf& leafOf, Binned& b)
+void countingSort(const Vec3d* points, std::size_t n, const ToIndex& toIndex, const LeafOf& leafOf,
+                  Binned& b)
 {
     const std::size_t ey = std::size_t(b.ext[1]), ez = std::size_t(b.ext[2]);
     const std::size_t nb = std::size_t(b.ext[0]) * ey * ez;
-    const std::size_t chunks = std::max<std::size_t>(1, std::min((n + kChunkPoints - 1) / kChunkPoints,
-                                                                 kMaxHistogram / nb));
+    const std::size_t chunks = std::max<std::size_t>(
+        1, std::min((n + kChunkPoints - 1) / kChunkPoints, kMaxHistogram / nb));
     const std::size_t per = (n + chunks - 1) / chunks;
     auto binOf = [&](const Vec3d& p) {
         const Coord c = leafOf(p) - b.lo;
@@ -329,16 +356,21 @@ void countingSort(const Vec3d* points, std::size_t n, const ToIndex& toIndex, co
     };
     std::unique_ptr<std::uint32_t[]> hist(new std::uint32_t[chunks * nb]);
     auto eachChunk = [&](auto&& body) {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t c = r.begin(); c != r.end(); ++c) body(c, c * per, std::min(n, (c + 1) * per));
-        }, tbb::simple_partitioner());
+        tbb::parallel_for(
+            tbb::blocked_range<std::size_t>(0, chunks, 1),
+            [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t c = r.begin(); c != r.end(); ++c)
+                    body(c, c * per, std::min(n, (c + 1) * per));
+            },
+            tbb::simple_partitioner());
     };
     eachChunk([&](std::size_t c, std::size_t i0, std::size_t i1) {
         std::uint32_t* h = hist.get() + c * nb;
         std::fill_n(h, nb, 0u);
         for (std::size_t i = i0; i < i1; ++i) ++h[binOf(toIndex(points[i]))];
     });
-    // Leaf b's points: chunk 0's, then chunk 1's, ...; each histogram entry becomes its chunk's next slot.
+    // Leaf b's points: chunk 0's, then chunk 1's, ...; each histogram entry becomes its chunk's
+    // next slot.
     b.start.assign(nb + 1, 0);
     std::size_t q = 0;
     for (std::size_t bin = 0; bin < nb; ++bin) {
@@ -364,53 +396,62 @@ void countingSort(const Vec3d* points, std::size_t n, const ToIndex& toIndex, co
 
 /// The points spread over far more leaves than there are of them: a comparison sort by leaf.
 template <typename ToIndex, typename LeafOf>
-void comparisonSort(const Vec3d* points, std::size_t n, const ToIndex& toIndex, const LeafOf& leafOf, Binned& b)
+void comparisonSort(const Vec3d* points, std::size_t n, const ToIndex& toIndex,
+                    const LeafOf& leafOf, Binned& b)
 {
     std::vector<Coord> leaf(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            b.order64[i] = i;
-            leaf[i] = leafOf(toIndex(points[i]));
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                              b.order64[i] = i;
+                              leaf[i] = leafOf(toIndex(points[i]));
+                          }
+                      });
     tbb::parallel_sort(b.order64, b.order64 + n, [&](std::size_t x, std::size_t y) {
         return leaf[x] < leaf[y] || (leaf[x] == leaf[y] && x < y);
     });
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t q = r.begin(); q != r.end(); ++q) b.sorted[q] = toIndex(points[b.order64[q]]);
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t q = r.begin(); q != r.end(); ++q)
+                              b.sorted[q] = toIndex(points[b.order64[q]]);
+                      });
 }
 
 /// Pass 4 of the counting sort: leaf by leaf, dense blocks where they pay.
 void evaluateLeaves(const Sampler& proto, const Binned& b, const Output& out, bool dense, bool grad)
 {
     const std::size_t ey = std::size_t(b.ext[1]), ez = std::size_t(b.ext[2]);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, b.start.size() - 1), [&](const tbb::blocked_range<std::size_t>& r) {
-        std::optional<Sampler> s;
-        std::optional<openvdb::FloatGrid::ConstAccessor> acc;
-        alignas(16) float block[kBlockSize + 4];
-        for (std::size_t bin = r.begin(); bin != r.end(); ++bin) {
-            const std::size_t q0 = b.start[bin], q1 = b.start[bin + 1];
-            if (q0 == q1) continue;
-            if (!s) s.emplace(proto);
-            if (!dense || q1 - q0 < kDenseMin) {
-                evaluatePoints(b, q0, q1, out, *s);
-                continue;
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, b.start.size() - 1),
+        [&](const tbb::blocked_range<std::size_t>& r) {
+            std::optional<Sampler> s;
+            std::optional<openvdb::FloatGrid::ConstAccessor> acc;
+            alignas(16) float block[kBlockSize + 4];
+            for (std::size_t bin = r.begin(); bin != r.end(); ++bin) {
+                const std::size_t q0 = b.start[bin], q1 = b.start[bin + 1];
+                if (q0 == q1) continue;
+                if (!s) s.emplace(proto);
+                if (!dense || q1 - q0 < kDenseMin) {
+                    evaluatePoints(b, q0, q1, out, *s);
+                    continue;
+                }
+                const Coord leaf =
+                    b.lo + Coord(int(bin / (ey * ez)), int(bin / ez % ey), int(bin % ez));
+                const Coord origin(leaf[0] * kLeafDim, leaf[1] * kLeafDim, leaf[2] * kLeafDim);
+                if (!acc) acc.emplace(proto.stencilGrid().getConstAccessor());
+                gatherBlock(*acc, origin, block);
+                if (grad)
+                    evaluateDense<true>(b, q0, q1, origin, block, out, *s);
+                else
+                    evaluateDense<false>(b, q0, q1, origin, block, out, *s);
             }
-            const Coord leaf = b.lo + Coord(int(bin / (ey * ez)), int(bin / ez % ey), int(bin % ez));
-            const Coord origin(leaf[0] * kLeafDim, leaf[1] * kLeafDim, leaf[2] * kLeafDim);
-            if (!acc) acc.emplace(proto.stencilGrid().getConstAccessor());
-            gatherBlock(*acc, origin, block);
-            if (grad) evaluateDense<true>(b, q0, q1, origin, block, out, *s);
-            else evaluateDense<false>(b, q0, q1, origin, block, out, *s);
-        }
-    });
+        });
 }
 
 } // namespace
 
-void BatchSampler::evaluate(const Vec3d* points, std::size_t n, bool world, float* values, float* gradients,
-                            float* hessians, BatchPhases* phases) const
+void BatchSampler::evaluate(const Vec3d* points, std::size_t n, bool world, float* values,
+                            float* gradients, float* hessians, BatchPhases* phases) const
 {
     if (n == 0) return;
     auto t0 = std::chrono::steady_clock::now();
@@ -421,10 +462,14 @@ void BatchSampler::evaluate(const Vec3d* points, std::size_t n, bool world, floa
     };
     const Sampler& proto = *mProto;
     // The stencil the evaluation reads starts at floor(x) + first along each axis.
-    const Gradient g = hessians ? Gradient::Analytic : gradients ? proto.gradient() : Gradient::None;
+    const Gradient g = hessians    ? Gradient::Analytic
+                       : gradients ? proto.gradient()
+                                   : Gradient::None;
     const int first = stencilSupport(proto.filter(), g).first;
-    // The dense blocks carry the Sampler's fast path: cubic B-splines in float, no or the analytic gradient.
-    const bool dense = !hessians && isCubicBSpline(proto.filter()) && proto.precision() == Precision::Float
+    // The dense blocks carry the Sampler's fast path: cubic B-splines in float, no or the analytic
+    // gradient.
+    const bool dense = !hessians && isCubicBSpline(proto.filter())
+                       && proto.precision() == Precision::Float
                        && (g == Gradient::None || g == Gradient::Analytic);
     Output out{values, gradients, hessians, world, false, openvdb::Mat3d::identity()};
     out.linear = proto.gradientMatrix(out.m);
@@ -461,8 +506,8 @@ void BatchSampler::evaluate(const Vec3d* points, std::size_t n, bool world, floa
         b.sortedBuf = std::make_unique<LargeBuffer>(n * sizeof(Vec3d));
         b.sorted = b.sortedBuf->as<Vec3d>();
         const double nb = double(b.ext[0]) * double(b.ext[1]) * double(b.ext[2]);
-        if (nb <= double(std::max<std::size_t>(n, std::size_t(1) << 16)) && nb <= double(kMaxHistogram)
-            && n <= std::numeric_limits<std::uint32_t>::max()) {
+        if (nb <= double(std::max<std::size_t>(n, std::size_t(1) << 16))
+            && nb <= double(kMaxHistogram) && n <= std::numeric_limits<std::uint32_t>::max()) {
             b.orderBuf = std::make_unique<LargeBuffer>(n * sizeof(std::uint32_t));
             b.order32 = b.orderBuf->as<std::uint32_t>();
             countingSort(points, n, toIndex, leafOf, b);
@@ -475,10 +520,11 @@ void BatchSampler::evaluate(const Vec3d* points, std::size_t n, bool world, floa
         b.order64 = b.orderBuf->as<std::size_t>();
         comparisonSort(points, n, toIndex, leafOf, b);
         lap(&BatchPhases::bin);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const tbb::blocked_range<std::size_t>& r) {
-            Sampler s(proto);
-            evaluatePoints(b, r.begin(), r.end(), out, s);
-        });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                              Sampler s(proto);
+                              evaluatePoints(b, r.begin(), r.end(), out, s);
+                          });
         lap(&BatchPhases::evaluate);
     });
 }

@@ -1,5 +1,6 @@
 /// @file PointProbe.h
-/// @brief The engine behind `splinevdb sample`: read points, reconstruct value + gradient at each, print them.
+/// @brief The engine behind `splinevdb sample`: read points, reconstruct value + gradient at each,
+/// print them.
 ///
 /// Points come as text (three numbers per line) or as an (N, 3) NumPy array; samples go out as
 /// text lines "x y z value gx gy gz" or as an (N, 4) float32 NumPy array. Large point sets are
@@ -42,44 +43,50 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& sour
 struct ProbeOptions {
     /// grid name; empty: the first float grid that is not a coefficient grid
     std::string grid;
-    Filter filter = Filter::BSplineInterp;   ///< reconstruction filter
+    Filter filter = Filter::BSplineInterp; ///< reconstruction filter
     /// gradient estimator (None: value only, gradient printed as 0)
     Gradient gradient = Gradient::Analytic;
-    Space space = Space::Index;              ///< space of the points and of the gradients
-    Precision precision = Precision::Float;  ///< evaluation precision
+    Space space = Space::Index;             ///< space of the points and of the gradients
+    Precision precision = Precision::Float; ///< evaluation precision
     /// largest acceptable relative tolerance of stored coefficients (and of built ones)
     double coeffTolerance = 1e-6;
 };
 
 /// @brief What probeFile() used.
 struct ProbeReport {
-    std::string gridName;             ///< the data grid sampled
-    bool reusedCoefficients = false;  ///< a coefficient grid stored in the file was used
-    bool builtCoefficients = false;   ///< a coefficient grid was built in memory
-    std::size_t points = 0;           ///< number of points sampled
-    double readSeconds = 0.0;         ///< the .vdb read, the coefficients found or built
-    double parseSeconds = 0.0;        ///< the points read and parsed
-    double sampleSeconds = 0.0;       ///< the points sampled
-    double printSeconds = 0.0;        ///< the lines formatted and written
+    std::string gridName;            ///< the data grid sampled
+    bool reusedCoefficients = false; ///< a coefficient grid stored in the file was used
+    bool builtCoefficients = false;  ///< a coefficient grid was built in memory
+    std::size_t points = 0;          ///< number of points sampled
+    double readSeconds = 0.0;        ///< the .vdb read, the coefficients found or built
+    double parseSeconds = 0.0;       ///< the points read and parsed
+    double sampleSeconds = 0.0;      ///< the points sampled
+    double printSeconds = 0.0;       ///< the lines formatted and written
 };
 
-/// @brief The data grid of @a grids to sample: @a name, or the first float grid that is not a coefficient grid.
+/// @brief The data grid of @a grids to sample: @a name, or the first float grid that is not a
+/// coefficient grid.
 /// @throws splinevdb::Error mentioning @a path when there is none.
 openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const std::string& name,
                                        const std::string& path);
 
-/// @brief Samples at @a points in @a space with a BatchSampler of @a sampler (leaf by leaf, TBB-parallel); gradients in the same space.
-std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space);
+/// @brief Samples at @a points in @a space with a BatchSampler of @a sampler (leaf by leaf,
+/// TBB-parallel); gradients in the same space.
+std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points,
+                                 Space space);
 
-/// @brief Writes one line "x y z value gx gy gz" per point, every number as "%.9g" prints it (formatted in parallel).
-void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, const std::vector<Sample>& samples);
+/// @brief Writes one line "x y z value gx gy gz" per point, every number as "%.9g" prints it
+/// (formatted in parallel).
+void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points,
+                  const std::vector<Sample>& samples);
 
-/// @brief Reads @a vdbPath, samples the grid at the points read from @a points and writes them to @a out.
+/// @brief Reads @a vdbPath, samples the grid at the points read from @a points and writes them to
+/// @a out.
 /// @details For filters that need coefficients, a coefficient grid stored in the file with a
 /// tolerance <= coeffTolerance is reused (findCoefficients), otherwise one is built in memory.
 /// @throws splinevdb::Error naming the file concerned.
-ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
-                      std::ostream& out, const ProbeOptions& opt);
+ProbeReport probeFile(const std::string& vdbPath, std::istream& points,
+                      const std::string& pointsName, std::ostream& out, const ProbeOptions& opt);
 
 /// @brief probeFile() by file names. Points: @a pointsPath as text, or, when it ends in ".npy",
 /// an (N, 3) array (float32, float64 or integers; rows x, y, z); "" or "-" reads text from
@@ -88,7 +95,8 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
 /// "" or "-" writes text to @a out. ProbeReport::parseSeconds and printSeconds time the reading
 /// and writing of either form.
 /// @throws splinevdb::Error naming the file concerned (and the line or row of a bad point).
-ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath, const std::string& outputPath,
-                       const ProbeOptions& opt, std::istream& in, std::ostream& out);
+ProbeReport probeFiles(const std::string& vdbPath, const std::string& pointsPath,
+                       const std::string& outputPath, const ProbeOptions& opt, std::istream& in,
+                       std::ostream& out);
 
 } // namespace splinevdb
