@@ -61,8 +61,8 @@ std::array<int, 3> numpyAxesOf(const std::string& axes);
 /// The points of an (N, 3) array as doubles: the array's own buffer when it is C-contiguous
 /// native float64 (three doubles per row, a Vec3d), else a converted copy.
 struct Points {
-    py::array array;                    ///< keeps the buffer alive
-    std::unique_ptr<LargeBuffer> copy;  ///< the converted copy, if any
+    py::array array;                   ///< keeps the buffer alive
+    std::unique_ptr<LargeBuffer> copy; ///< the converted copy, if any
     const openvdb::Vec3d* data = nullptr;
     std::size_t size = 0;
 };

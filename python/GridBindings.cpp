@@ -6,7 +6,6 @@
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
 
-
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -21,8 +20,9 @@ namespace splinevdb {
 namespace pymodule {
 
 /// from_numpy (FromNumpy.cpp).
-PyGrid fromNumpy(py::handle obj, std::optional<py::object> spacing, std::optional<py::object> origin,
-                 const std::string& axes, std::optional<float> background, float tolerance, const std::string& name,
+PyGrid fromNumpy(py::handle obj, std::optional<py::object> spacing,
+                 std::optional<py::object> origin, const std::string& axes,
+                 std::optional<float> background, float tolerance, const std::string& name,
                  std::optional<py::object> affine);
 
 namespace {
@@ -34,7 +34,8 @@ py::tuple bboxOf(const openvdb::FloatGrid& g)
                           py::make_tuple(b.max()[0], b.max()[1], b.max()[2]));
 }
 
-/// The values over the index box [lo, hi] (inclusive) as a float32 array in the axis order @a axes, without a copy.
+/// The values over the index box [lo, hi] (inclusive) as a float32 array in the axis order @a axes,
+/// without a copy.
 py::array toNumpy(const PyGrid& g, const std::string& axes, std::optional<py::object> bbox)
 {
     const std::array<int, 3> ax = numpyAxesOf(axes);
@@ -50,15 +51,19 @@ py::array toNumpy(const PyGrid& g, const std::string& axes, std::optional<py::ob
             badArgument("bbox: expected ((xmin, ymin, zmin), (xmax, ymax, zmax)) in index space");
         for (int c = 0; c < 3; ++c) {
             for (int e = 0; e < 2; ++e)
-                if (b[e][c] < std::numeric_limits<std::int32_t>::min() || b[e][c] > std::numeric_limits<std::int32_t>::max())
+                if (b[e][c] < std::numeric_limits<std::int32_t>::min()
+                    || b[e][c] > std::numeric_limits<std::int32_t>::max())
                     badArgument("bbox: corner outside the VDB index range");
-            if (b[1][c] < b[0][c]) badArgument("bbox: max below min on axis " + std::to_string(c) + ": expected min <= max");
+            if (b[1][c] < b[0][c])
+                badArgument("bbox: max below min on axis " + std::to_string(c)
+                            + ": expected min <= max");
             lo[c] = int(b[0][c]);
             hi[c] = int(b[1][c]);
         }
     } else {
         if (g.grid->activeVoxelCount() == 0)
-            badArgument("grid '" + g.grid->getName() + "' has no active voxels: give the bbox to read");
+            badArgument("grid '" + g.grid->getName()
+                        + "' has no active voxels: give the bbox to read");
         const openvdb::CoordBBox b = g.grid->evalActiveVoxelBoundingBox();
         lo = b.min();
         hi = b.max();
@@ -71,7 +76,8 @@ py::array toNumpy(const PyGrid& g, const std::string& axes, std::optional<py::ob
         *values = denseFromGrid(*g.grid, lo, dims);
     }
     std::array<py::ssize_t, 3> shape{}, strides{};
-    const std::array<py::ssize_t, 3> xyzStride{{4, 4 * py::ssize_t(dims[0]), 4 * py::ssize_t(dims[0]) * dims[1]}};
+    const std::array<py::ssize_t, 3> xyzStride{
+        {4, 4 * py::ssize_t(dims[0]), 4 * py::ssize_t(dims[0]) * dims[1]}};
     for (int c = 0; c < 3; ++c) {
         shape[ax[c]] = dims[c];
         strides[ax[c]] = xyzStride[c];
@@ -107,12 +113,14 @@ py::array_t<double> mapPoints(const PyTransform& t, py::handle pts, bool toWorld
     {
         py::gil_scoped_release nogil;
         const openvdb::math::Transform& x = *t.xform;
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const openvdb::Vec3d q = toWorld ? x.indexToWorld(p.data[i]) : x.worldToIndex(p.data[i]);
-                o[3 * i] = q[0], o[3 * i + 1] = q[1], o[3 * i + 2] = q[2];
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size, 4096),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                              for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                                  const openvdb::Vec3d q = toWorld ? x.indexToWorld(p.data[i])
+                                                                   : x.worldToIndex(p.data[i]);
+                                  o[3 * i] = q[0], o[3 * i + 1] = q[1], o[3 * i + 2] = q[2];
+                              }
+                          });
     }
     return out;
 }
@@ -121,7 +129,8 @@ py::array_t<double> mapPoints(const PyTransform& t, py::handle pts, bool toWorld
 py::array_t<double> transformMatrix(const PyTransform& t)
 {
     const openvdb::math::MapBase::ConstPtr map = t.xform->baseMap();
-    if (!map->isLinear()) badArgument("the transform is not affine (" + map->type() + "): it has no matrix");
+    if (!map->isLinear())
+        badArgument("the transform is not affine (" + map->type() + "): it has no matrix");
     const openvdb::Mat4d m = map->getAffineMap()->getMat4(); // row-vector form: world = ijk * m
     py::array_t<double> out({py::ssize_t(4), py::ssize_t(4)});
     auto o = out.mutable_unchecked<2>();
@@ -150,12 +159,18 @@ py::object readFile(const std::string& path, std::optional<std::string> name)
     py::list out;
     std::string skipped;
     for (const auto& b : contents.grids) {
-        if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(b)) out.append(PyGrid{g});
-        else skipped += (skipped.empty() ? "" : ", ") + ("'" + b->getName() + "' (" + b->valueType() + ")");
+        if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(b))
+            out.append(PyGrid{g});
+        else
+            skipped +=
+                (skipped.empty() ? "" : ", ") + ("'" + b->getName() + "' (" + b->valueType() + ")");
     }
-    if (out.size() == 0) selectFloatGrid(contents.grids, "", path); // throws: says what the file holds
+    if (out.size() == 0)
+        selectFloatGrid(contents.grids, "", path); // throws: says what the file holds
     if (!skipped.empty())
-        PyErr_WarnEx(PyExc_UserWarning, (path + ": skipped the grids that do not hold float values: " + skipped).c_str(), 1);
+        PyErr_WarnEx(
+            PyExc_UserWarning,
+            (path + ": skipped the grids that do not hold float values: " + skipped).c_str(), 1);
     return std::move(out);
 }
 
@@ -168,7 +183,8 @@ void writeFile(const std::string& path, py::handle grids)
         if (!py::isinstance<py::sequence>(grids) || py::isinstance<py::str>(grids))
             badArgument("write: expected a Grid or a sequence of Grids");
         for (py::handle g : grids.cast<py::sequence>()) {
-            if (!py::isinstance<PyGrid>(g)) badArgument("write: expected a Grid or a sequence of Grids");
+            if (!py::isinstance<PyGrid>(g))
+                badArgument("write: expected a Grid or a sequence of Grids");
             vec.push_back(g.cast<const PyGrid&>().grid);
         }
     }
@@ -182,55 +198,77 @@ void writeFile(const std::string& path, py::handle grids)
 
 void bindGrids(py::module_& m)
 {
-    py::class_<PyTransform>(m, "Transform", py::module_local(),
-                            "Index-to-world map of a grid: voxel centres at integer index coordinates.")
-        .def("index_to_world", [](const PyTransform& t, py::handle p) { return mapPoints(t, p, true); }, py::arg("points"),
-             "World positions (N, 3) float64 of index-space points (N, 3).")
-        .def("world_to_index", [](const PyTransform& t, py::handle p) { return mapPoints(t, p, false); }, py::arg("points"),
-             "Index-space positions (N, 3) float64 of world points (N, 3).")
-        .def_property_readonly("matrix", &transformMatrix,
-                               "4x4 float64 M with world = M @ (x, y, z, 1), (x, y, z) the VDB index.")
-        .def_property_readonly("voxel_size", [](const PyTransform& t) {
-            const openvdb::Vec3d v = t.xform->voxelSize();
-            return py::make_tuple(v[0], v[1], v[2]);
-        }, "World length of a voxel's edges along index x, y, z.")
+    py::class_<PyTransform>(
+        m, "Transform", py::module_local(),
+        "Index-to-world map of a grid: voxel centres at integer index coordinates.")
+        .def(
+            "index_to_world",
+            [](const PyTransform& t, py::handle p) { return mapPoints(t, p, true); },
+            py::arg("points"), "World positions (N, 3) float64 of index-space points (N, 3).")
+        .def(
+            "world_to_index",
+            [](const PyTransform& t, py::handle p) { return mapPoints(t, p, false); },
+            py::arg("points"), "Index-space positions (N, 3) float64 of world points (N, 3).")
+        .def_property_readonly(
+            "matrix", &transformMatrix,
+            "4x4 float64 M with world = M @ (x, y, z, 1), (x, y, z) the VDB index.")
+        .def_property_readonly(
+            "voxel_size",
+            [](const PyTransform& t) {
+                const openvdb::Vec3d v = t.xform->voxelSize();
+                return py::make_tuple(v[0], v[1], v[2]);
+            },
+            "World length of a voxel's edges along index x, y, z.")
         .def("__repr__", [](const PyTransform& t) {
             std::ostringstream s;
-            s << "<splinevdb.Transform " << t.xform->mapType() << " voxel size " << t.xform->voxelSize() << ">";
+            s << "<splinevdb.Transform " << t.xform->mapType() << " voxel size "
+              << t.xform->voxelSize() << ">";
             return s.str();
         });
 
     py::class_<PyGrid>(m, "Grid", py::module_local(), "A sparse float grid (OpenVDB FloatGrid).")
-        .def_property("name", [](const PyGrid& g) { return g.grid->getName(); },
-                      [](PyGrid& g, const std::string& n) {
-                          if (n.empty()) badArgument("empty grid name: expected a name such as \"density\"");
-                          g.grid->setName(n);
-                      })
-        .def_property_readonly("transform", [](const PyGrid& g) { return PyTransform{g.grid->transformPtr()}; })
+        .def_property(
+            "name", [](const PyGrid& g) { return g.grid->getName(); },
+            [](PyGrid& g, const std::string& n) {
+                if (n.empty()) badArgument("empty grid name: expected a name such as \"density\"");
+                g.grid->setName(n);
+            })
+        .def_property_readonly("transform",
+                               [](const PyGrid& g) { return PyTransform{g.grid->transformPtr()}; })
         .def_property_readonly("background", [](const PyGrid& g) { return g.grid->background(); })
-        .def_property_readonly("active_voxel_count", [](const PyGrid& g) { return g.grid->activeVoxelCount(); })
-        .def_property_readonly("bbox", [](const PyGrid& g) -> py::object {
-            if (g.grid->activeVoxelCount() == 0) return py::none();
-            return bboxOf(*g.grid);
-        }, "Index bounding box of the active voxels ((xmin, ymin, zmin), (xmax, ymax, zmax)), inclusive; None if empty.")
+        .def_property_readonly("active_voxel_count",
+                               [](const PyGrid& g) { return g.grid->activeVoxelCount(); })
+        .def_property_readonly(
+            "bbox",
+            [](const PyGrid& g) -> py::object {
+                if (g.grid->activeVoxelCount() == 0) return py::none();
+                return bboxOf(*g.grid);
+            },
+            "Index bounding box of the active voxels ((xmin, ymin, zmin), (xmax, ymax, zmax)), "
+            "inclusive; None if empty.")
         .def_property_readonly("grid_class", [](const PyGrid& g) { return gridClassName(*g.grid); })
-        .def_property_readonly("is_coefficients", [](const PyGrid& g) {
-            CoefficientInfo info;
-            return coefficientInfo(*g.grid, info);
-        }, "True for a B-spline coefficient grid (Grid.coefficients()).")
+        .def_property_readonly(
+            "is_coefficients",
+            [](const PyGrid& g) {
+                CoefficientInfo info;
+                return coefficientInfo(*g.grid, info);
+            },
+            "True for a B-spline coefficient grid (Grid.coefficients()).")
         .def("to_numpy", &toNumpy, py::arg("axes") = "zyx", py::arg("bbox") = py::none(),
-             "Values over the index box bbox (default: the active voxels' bbox) as float32, indexed as axes says.")
+             "Values over the index box bbox (default: the active voxels' bbox) as float32, "
+             "indexed as axes says.")
         .def("coefficients", &coefficientsOf, py::arg("tolerance") = 1e-6,
              "The sparse interpolating cubic B-spline coefficients of this grid, as a new Grid.")
         .def("__repr__", [](const PyGrid& g) {
             std::ostringstream s;
-            s << "<splinevdb.Grid '" << g.grid->getName() << "' " << g.grid->activeVoxelCount() << " active voxels>";
+            s << "<splinevdb.Grid '" << g.grid->getName() << "' " << g.grid->activeVoxelCount()
+              << " active voxels>";
             return s.str();
         });
 
-    m.def("from_numpy", &fromNumpy, py::arg("array"), py::arg("spacing") = py::none(), py::arg("origin") = py::none(),
-          py::arg("axes") = "zyx", py::arg("background") = 0.0f, py::arg("tolerance") = 0.0f,
-          py::arg("name") = "density", py::arg("affine") = py::none(),
+    m.def("from_numpy", &fromNumpy, py::arg("array"), py::arg("spacing") = py::none(),
+          py::arg("origin") = py::none(), py::arg("axes") = "zyx", py::arg("background") = 0.0f,
+          py::arg("tolerance") = 0.0f, py::arg("name") = "density", py::arg("affine") = py::none(),
           "A Grid from a 3-D array; see docs/python.md.");
     m.def("read", &readFile, py::arg("path"), py::arg("grid") = py::none(),
           "The float grids of a .vdb file (a list), or the one named grid.");

@@ -36,8 +36,9 @@ std::array<int, 3> numpyAxesOf(const std::string& axes)
 {
     if (axes == "zyx") return {{2, 1, 0}};
     if (axes == "xyz") return {{0, 1, 2}};
-    badArgument("unknown axes '" + axes + "': expected \"zyx\" (array[z, y, x], numpy's default) or \"xyz\" "
-                "(array[x, y, z], as nibabel's get_fdata())");
+    badArgument("unknown axes '" + axes
+                + "': expected \"zyx\" (array[z, y, x], numpy's default) or \"xyz\" "
+                  "(array[x, y, z], as nibabel's get_fdata())");
 }
 
 py::array_t<float> newFloatArray(const std::vector<py::ssize_t>& shape)
@@ -55,7 +56,8 @@ Points pointsOf(py::handle obj, const char* what)
     py::array arr = py::array::ensure(obj);
     if (!arr) badArgument(std::string(what) + ": expected an (N, 3) array of numbers");
     const char kind = arr.dtype().kind();
-    if (!((kind == 'f' && (arr.itemsize() == 4 || arr.itemsize() == 8)) || kind == 'i' || kind == 'u'))
+    if (!((kind == 'f' && (arr.itemsize() == 4 || arr.itemsize() == 8)) || kind == 'i'
+          || kind == 'u'))
         badArgument(std::string(what) + " of dtype " + std::string(py::str(arr.dtype()))
                     + ": expected float32, float64 or integer coordinates");
     if (!(kind == 'f' && arr.dtype().attr("isnative").cast<bool>()))
@@ -63,9 +65,11 @@ Points pointsOf(py::handle obj, const char* what)
     if (!arr) badArgument(std::string(what) + ": cannot convert to float64");
     if (arr.ndim() != 2 || arr.shape(1) != 3) {
         std::string shape = "(";
-        for (py::ssize_t d = 0; d < arr.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(arr.shape(d));
+        for (py::ssize_t d = 0; d < arr.ndim(); ++d)
+            shape += (d ? ", " : "") + std::to_string(arr.shape(d));
         shape += arr.ndim() == 1 ? ",)" : ")";
-        badArgument(std::string(what) + " of shape " + shape + ": expected shape (N, 3), one point x, y, z per row");
+        badArgument(std::string(what) + " of shape " + shape
+                    + ": expected shape (N, 3), one point x, y, z per row");
     }
     Points out;
     out.size = std::size_t(arr.shape(0));
@@ -77,7 +81,8 @@ Points pointsOf(py::handle obj, const char* what)
     if (inPlace) {
         out.data = reinterpret_cast<const openvdb::Vec3d*>(base);
     } else {
-        out.copy = std::make_unique<LargeBuffer>(std::max<std::size_t>(n, 1) * sizeof(openvdb::Vec3d));
+        out.copy =
+            std::make_unique<LargeBuffer>(std::max<std::size_t>(n, 1) * sizeof(openvdb::Vec3d));
         out.data = out.copy->as<openvdb::Vec3d>();
     }
     openvdb::Vec3d* dst = inPlace ? nullptr : out.copy->as<openvdb::Vec3d>();
@@ -104,7 +109,8 @@ Points pointsOf(py::handle obj, const char* what)
                         }
                         dst[i] = p;
                     }
-                    if (firstBad == n && !(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
+                    if (firstBad == n
+                        && !(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
                         firstBad = i;
                 }
                 return firstBad;
@@ -112,7 +118,8 @@ Points pointsOf(py::handle obj, const char* what)
             [](std::size_t a, std::size_t b) { return std::min(a, b); });
     }
     if (bad < n)
-        badArgument(std::string(what) + "[" + std::to_string(bad) + "] = " + pointText(out.data[bad].asPointer())
+        badArgument(std::string(what) + "[" + std::to_string(bad)
+                    + "] = " + pointText(out.data[bad].asPointer())
                     + " is not finite: expected finite coordinates");
     out.array = arr;
     return out;
@@ -126,7 +133,9 @@ openvdb::Vec3d tripleOf(py::handle obj, const char* what)
     } catch (const py::cast_error&) {
         badArgument(std::string(what) + ": expected three numbers");
     }
-    if (v.size() != 3) badArgument(std::string(what) + ": expected three numbers, got " + std::to_string(v.size()));
+    if (v.size() != 3)
+        badArgument(std::string(what) + ": expected three numbers, got "
+                    + std::to_string(v.size()));
     return openvdb::Vec3d(v[0], v[1], v[2]);
 }
 

@@ -6,7 +6,6 @@
 #include <splinevdb/sample/Filter.h>
 #include <splinevdb/sample/Sampler.h>
 
-
 #include <optional>
 
 namespace py = pybind11;
@@ -37,8 +36,10 @@ bool worldSpace(const std::string& space)
     badArgument("unknown space '" + space + "': expected world or index");
 }
 
-std::shared_ptr<PySampler> makeSampler(const PyGrid& grid, const std::string& filter, const std::string& gradient,
-                                       std::optional<PyGrid> coefficients, const std::string& precision)
+std::shared_ptr<PySampler> makeSampler(const PyGrid& grid, const std::string& filter,
+                                       const std::string& gradient,
+                                       std::optional<PyGrid> coefficients,
+                                       const std::string& precision)
 {
     auto s = std::make_shared<PySampler>();
     s->data = grid.grid;
@@ -53,13 +54,16 @@ std::shared_ptr<PySampler> makeSampler(const PyGrid& grid, const std::string& fi
             CoefficientInfo info;
             const openvdb::FloatGrid& c = *coefficients->grid;
             if (!coefficientInfo(c, info))
-                badArgument("coefficients: grid '" + c.getName() + "' is not a B-spline coefficient grid: expected "
-                            "the result of Grid.coefficients()");
+                badArgument("coefficients: grid '" + c.getName()
+                            + "' is not a B-spline coefficient grid: expected "
+                              "the result of Grid.coefficients()");
             if (info.sourceGrid != grid.grid->getName())
-                badArgument("coefficients: grid '" + c.getName() + "' holds the coefficients of '" + info.sourceGrid
-                            + "': expected those of '" + grid.grid->getName() + "'");
+                badArgument("coefficients: grid '" + c.getName() + "' holds the coefficients of '"
+                            + info.sourceGrid + "': expected those of '" + grid.grid->getName()
+                            + "'");
             if (info.partial)
-                badArgument("coefficients: grid '" + c.getName() + "' was built for a region only: expected a complete one");
+                badArgument("coefficients: grid '" + c.getName()
+                            + "' was built for a region only: expected a complete one");
             if (c.transform() != grid.grid->transform())
                 badArgument("coefficients: grid '" + c.getName() + "' has another transform than '"
                             + grid.grid->getName() + "'");
@@ -80,14 +84,18 @@ py::object samplePoints(const PySampler& s, py::handle points, const std::string
 {
     const bool world = worldSpace(space);
     if (what == What::Gradients && s.proto->gradient() == Gradient::None)
-        badArgument("this Sampler has gradient='none': use values(), or a Sampler with a gradient estimator");
+        badArgument("this Sampler has gradient='none': use values(), or a Sampler with a gradient "
+                    "estimator");
     if (what == What::Hessians && !hasHessian(s.proto->filter()))
-        badArgument(std::string("filter '") + filterName(s.proto->filter()) + "' has no second derivatives");
+        badArgument(std::string("filter '") + filterName(s.proto->filter())
+                    + "' has no second derivatives");
     const Points p = pointsOf(points, "points");
     const py::ssize_t n = py::ssize_t(p.size);
     py::array_t<float> values = newFloatArray({n});
-    py::array_t<float> grads = newFloatArray(what == What::Values ? std::vector<py::ssize_t>{0} : std::vector<py::ssize_t>{n, 3});
-    py::array_t<float> hess = newFloatArray(what == What::Hessians ? std::vector<py::ssize_t>{n, 3, 3} : std::vector<py::ssize_t>{0});
+    py::array_t<float> grads = newFloatArray(what == What::Values ? std::vector<py::ssize_t>{0}
+                                                                  : std::vector<py::ssize_t>{n, 3});
+    py::array_t<float> hess = newFloatArray(
+        what == What::Hessians ? std::vector<py::ssize_t>{n, 3, 3} : std::vector<py::ssize_t>{0});
     float* v = values.mutable_data();
     float* g = what == What::Values ? nullptr : grads.mutable_data();
     float* h = what == What::Hessians ? hess.mutable_data() : nullptr;
@@ -106,26 +114,42 @@ py::object samplePoints(const PySampler& s, py::handle points, const std::string
 
 void bindSampler(py::module_& m)
 {
-    py::class_<PySampler, std::shared_ptr<PySampler>>(m, "Sampler", py::module_local(),
-                                                      "Reconstructs a grid's field at arrays of points.")
+    py::class_<PySampler, std::shared_ptr<PySampler>>(
+        m, "Sampler", py::module_local(), "Reconstructs a grid's field at arrays of points.")
         .def(py::init(&makeSampler), py::arg("grid"), py::arg("filter") = "bspline-interp",
-             py::arg("gradient") = "analytic", py::arg("coefficients") = py::none(), py::arg("precision") = "float")
-        .def("sample", [](const PySampler& s, py::handle p, const std::string& space) {
-            return samplePoints(s, p, space, What::Gradients);
-        }, py::arg("points"), py::arg("space") = "world", "(values (N,), gradients (N, 3)) float32.")
-        .def("values", [](const PySampler& s, py::handle p, const std::string& space) {
-            return samplePoints(s, p, space, What::Values);
-        }, py::arg("points"), py::arg("space") = "world", "values (N,) float32.")
-        .def("hessian", [](const PySampler& s, py::handle p, const std::string& space) {
-            return samplePoints(s, p, space, What::Hessians);
-        }, py::arg("points"), py::arg("space") = "world", "(values (N,), gradients (N, 3), hessians (N, 3, 3)) float32.")
+             py::arg("gradient") = "analytic", py::arg("coefficients") = py::none(),
+             py::arg("precision") = "float")
+        .def(
+            "sample",
+            [](const PySampler& s, py::handle p, const std::string& space) {
+                return samplePoints(s, p, space, What::Gradients);
+            },
+            py::arg("points"), py::arg("space") = "world",
+            "(values (N,), gradients (N, 3)) float32.")
+        .def(
+            "values",
+            [](const PySampler& s, py::handle p, const std::string& space) {
+                return samplePoints(s, p, space, What::Values);
+            },
+            py::arg("points"), py::arg("space") = "world", "values (N,) float32.")
+        .def(
+            "hessian",
+            [](const PySampler& s, py::handle p, const std::string& space) {
+                return samplePoints(s, p, space, What::Hessians);
+            },
+            py::arg("points"), py::arg("space") = "world",
+            "(values (N,), gradients (N, 3), hessians (N, 3, 3)) float32.")
         .def_property_readonly("grid", [](const PySampler& s) { return PyGrid{s.data}; })
-        .def_property_readonly("coefficients", [](const PySampler& s) -> py::object {
-            if (!s.coefficients) return py::none();
-            return py::cast(PyGrid{s.coefficients});
-        })
-        .def_property_readonly("filter", [](const PySampler& s) { return std::string(filterName(s.proto->filter())); })
-        .def_property_readonly("gradient", [](const PySampler& s) { return std::string(gradientName(s.proto->gradient())); })
+        .def_property_readonly("coefficients",
+                               [](const PySampler& s) -> py::object {
+                                   if (!s.coefficients) return py::none();
+                                   return py::cast(PyGrid{s.coefficients});
+                               })
+        .def_property_readonly(
+            "filter", [](const PySampler& s) { return std::string(filterName(s.proto->filter())); })
+        .def_property_readonly(
+            "gradient",
+            [](const PySampler& s) { return std::string(gradientName(s.proto->gradient())); })
         .def_property_readonly("precision", [](const PySampler& s) {
             return std::string(s.proto->precision() == Precision::Double ? "double" : "float");
         });

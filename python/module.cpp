@@ -14,7 +14,8 @@ using namespace splinevdb::pymodule;
 
 PYBIND11_MODULE(splinevdb, m)
 {
-    m.doc() = "Sparse volumes on OpenVDB with exact cubic B-spline reconstruction (see docs/python.md).";
+    m.doc() =
+        "Sparse volumes on OpenVDB with exact cubic B-spline reconstruction (see docs/python.md).";
     m.attr("__version__") = SPLINEVDB_VERSION;
     initialize();
 
@@ -26,7 +27,8 @@ PYBIND11_MODULE(splinevdb, m)
         } catch (const Error& e) {
             raiseLibraryError(e);
         } catch (const py::cast_error& e) {
-            PyErr_SetString(PyExc_ValueError, (std::string("wrong argument type: ") + e.what()).c_str());
+            PyErr_SetString(PyExc_ValueError,
+                            (std::string("wrong argument type: ") + e.what()).c_str());
         }
     });
 

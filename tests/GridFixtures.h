@@ -19,18 +19,20 @@ inline openvdb::FloatGrid::Ptr gridFromFunction(const std::function<double(int, 
     auto acc = grid->getAccessor();
     for (int i = lo.x(); i <= hi.x(); ++i)
         for (int j = lo.y(); j <= hi.y(); ++j)
-            for (int k = lo.z(); k <= hi.z(); ++k) acc.setValue(openvdb::Coord(i, j, k), float(f(i, j, k)));
+            for (int k = lo.z(); k <= hi.z(); ++k)
+                acc.setValue(openvdb::Coord(i, j, k), float(f(i, j, k)));
     return grid;
 }
 
 /// Uniform random points in the index box [lo, hi]^3.
-inline std::vector<openvdb::Vec3d> randomPoints(std::size_t n, const openvdb::Vec3d& lo, const openvdb::Vec3d& hi,
-                                                unsigned seed = 1)
+inline std::vector<openvdb::Vec3d> randomPoints(std::size_t n, const openvdb::Vec3d& lo,
+                                                const openvdb::Vec3d& hi, unsigned seed = 1)
 {
     std::mt19937_64 rng(seed);
     std::vector<openvdb::Vec3d> p(n);
     for (auto& q : p)
-        for (int a = 0; a < 3; ++a) q[a] = std::uniform_real_distribution<double>(lo[a], hi[a])(rng);
+        for (int a = 0; a < 3; ++a)
+            q[a] = std::uniform_real_distribution<double>(lo[a], hi[a])(rng);
     return p;
 }
 

@@ -89,7 +89,10 @@ RunResult run(const std::string& command, const std::string& stdinText)
     static int counter = 0;
     const std::string dir = tempDir("run" + std::to_string(counter++));
     const std::string in = dir + "/stdin", out = dir + "/stdout", err = dir + "/stderr";
-    { std::ofstream f(in); f << stdinText; }
+    {
+        std::ofstream f(in);
+        f << stdinText;
+    }
     const std::string full = "(" + command + ") <" + in + " >" + out + " 2>" + err;
     const int status = std::system(full.c_str());
     RunResult r;
@@ -108,7 +111,8 @@ std::string vmFlagsOf(const void* p)
     bool inside = false;
     while (std::getline(f, line)) {
         unsigned long lo = 0, hi = 0;
-        if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
+        if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2
+            && line.find(':') > line.find(' ')) {
             inside = a >= lo && a < hi;
             continue;
         }

@@ -21,14 +21,21 @@ std::string cliPath();
 std::string systemPython(const std::string& modules);
 
 /// Result of running a shell command.
-struct RunResult { int exitCode = -1; std::string out; std::string err; };
+struct RunResult {
+    int exitCode = -1;
+    std::string out;
+    std::string err;
+};
 /// Runs @a command with /bin/sh, capturing stdout and stderr.
 RunResult run(const std::string& command, const std::string& stdinText = "");
 
 /// The message of the splinevdb::Error that @a f throws, or "(no error)".
 std::string errorOf(const std::function<void()>& f);
 /// True if @a s contains @a part.
-inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+inline bool contains(const std::string& s, const std::string& part)
+{
+    return s.find(part) != std::string::npos;
+}
 
 /// Non-comment (#), non-empty lines of a text file; a missing file is a test failure.
 std::vector<std::string> dataLines(const std::string& path);
@@ -43,11 +50,11 @@ std::string vmFlagsOf(const void* p);
 } // namespace testsupport
 
 /// Skips the test with a message when ../shared/data is absent.
-#define SPLINEVDB_REQUIRE_SHARED_DATA(var)                                                       \
-    const std::string var = testsupport::sharedDataDir();                                         \
+#define SPLINEVDB_REQUIRE_SHARED_DATA(var)                                                         \
+    const std::string var = testsupport::sharedDataDir();                                          \
     if (var.empty()) GTEST_SKIP() << "../shared/data is absent (a fresh clone has none): skipped"
 
 /// Skips the test with a message when /usr/bin/python3 lacks the modules.
-#define SPLINEVDB_REQUIRE_PYTHON(var, modules)                                                   \
-    const std::string var = testsupport::systemPython(modules);                                   \
+#define SPLINEVDB_REQUIRE_PYTHON(var, modules)                                                     \
+    const std::string var = testsupport::systemPython(modules);                                    \
     if (var.empty()) GTEST_SKIP() << "/usr/bin/python3 with " modules " is not installed: skipped"

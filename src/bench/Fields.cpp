@@ -1,4 +1,5 @@
-// Test fields with closed-form value, gradient and isosurface points (docs/bspline.md §5), and small helpers.
+// Test fields with closed-form value, gradient and isosurface points (docs/bspline.md §5), and
+// small helpers.
 #include <splinevdb/bench/Bench.h>
 
 #include <cmath>
@@ -39,7 +40,10 @@ double fittedOrder(const std::vector<double>& h, const std::vector<double>& erro
     const double m = double(h.size());
     for (std::size_t i = 0; i < h.size(); ++i) {
         const double x = std::log(h[i]), y = std::log(errors[i]);
-        sx += x; sy += y; sxx += x * x; sxy += x * y;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
     }
     return (m * sxy - sx * sy) / (m * sxx - sx * sx);
 }
@@ -54,7 +58,8 @@ TestField marschnerLobb(int nodes)
     f.iso = 0.5;
     f.value = [](const Vec3d& p) {
         const double r = std::sqrt(p[0] * p[0] + p[1] * p[1]);
-        return (1.0 - std::sin(kPi * p[2] / 2.0) + a * (1.0 + std::cos(2.0 * kPi * fM * std::cos(kPi * r / 2.0))))
+        return (1.0 - std::sin(kPi * p[2] / 2.0)
+                + a * (1.0 + std::cos(2.0 * kPi * fM * std::cos(kPi * r / 2.0))))
                / (2.0 * (1.0 + a));
     };
     f.gradient = [](const Vec3d& p) {
@@ -63,7 +68,8 @@ TestField marschnerLobb(int nodes)
         const double u = kPi * r / 2.0;
         const double sincTerm = r < 1e-12 ? kPi / 2.0 : std::sin(u) / r;
         const double s = k * kPi * kPi * fM * std::sin(2.0 * kPi * fM * std::cos(u)) * sincTerm;
-        return Vec3d(s * p[0], s * p[1], -(kPi / 2.0) * std::cos(kPi * p[2] / 2.0) / (2.0 * (1.0 + a)));
+        return Vec3d(s * p[0], s * p[1],
+                     -(kPi / 2.0) * std::cos(kPi * p[2] / 2.0) / (2.0 * (1.0 + a)));
     };
     f.isoPoints = [](std::size_t n, unsigned seed) {
         // Closed form of the 0.5 surface: z = (2/pi) asin(a cos(2 pi fM cos(pi r/2))), r < 1.
@@ -73,7 +79,9 @@ TestField marschnerLobb(int nodes)
         while (pts.size() < n) {
             const double x = u(rng), y = u(rng), r = std::sqrt(x * x + y * y);
             if (r >= 1.0) continue;
-            pts.emplace_back(x, y, (2.0 / kPi) * std::asin(a * std::cos(2.0 * kPi * fM * std::cos(kPi * r / 2.0))));
+            pts.emplace_back(
+                x, y,
+                (2.0 / kPi) * std::asin(a * std::cos(2.0 * kPi * fM * std::cos(kPi * r / 2.0))));
         }
         return pts;
     };
@@ -88,8 +96,12 @@ TestField sphereDistance()
     f.spacing = 0.1; // radius 6 voxels
     f.iso = 0.0;
     f.value = [](const Vec3d& p) { return p.length() - R; };
-    f.gradient = [](const Vec3d& p) { const double l = p.length(); return l > 0 ? p / l : Vec3d(0.0); };
-    // The distance has a kink at the centre: measure values in the shell within 2 voxels of the surface.
+    f.gradient = [](const Vec3d& p) {
+        const double l = p.length();
+        return l > 0 ? p / l : Vec3d(0.0);
+    };
+    // The distance has a kink at the centre: measure values in the shell within 2 voxels of the
+    // surface.
     f.valueRegion = [](const Vec3d& p) { return std::abs(p.length() - R) < 0.2; };
     f.isoPoints = [](std::size_t n, unsigned seed) {
         std::mt19937_64 rng(seed);
@@ -107,7 +119,10 @@ TestField sphereDistance()
 
 TestField bandLimited()
 {
-    struct Wave { Vec3d nu; double amp, phase; };
+    struct Wave {
+        Vec3d nu;
+        double amp, phase;
+    };
     auto waves = std::make_shared<std::vector<Wave>>();
     const double h = 0.05, nuMax = 1.0 / (6.0 * h); // at least 6 samples per wavelength
     std::mt19937_64 rng(12345);
@@ -129,13 +144,15 @@ TestField bandLimited()
     };
     f.gradient = [waves](const Vec3d& p) {
         Vec3d s(0.0);
-        for (const Wave& w : *waves) s -= w.nu * (w.amp * 2.0 * kPi * std::sin(2.0 * kPi * w.nu.dot(p) + w.phase));
+        for (const Wave& w : *waves)
+            s -= w.nu * (w.amp * 2.0 * kPi * std::sin(2.0 * kPi * w.nu.dot(p) + w.phase));
         return s;
     };
     const auto value = f.value;
     const auto gradient = f.gradient;
     f.isoPoints = [value, gradient](std::size_t n, unsigned seed) {
-        // Newton projection onto f = 0 from random starts; keep converged points away from critical points.
+        // Newton projection onto f = 0 from random starts; keep converged points away from critical
+        // points.
         std::mt19937_64 r(seed);
         std::uniform_real_distribution<double> c(-0.9, 0.9);
         std::vector<Vec3d> pts;
@@ -147,9 +164,13 @@ TestField bandLimited()
                 const double fv = value(p), g2 = gr.lengthSqr();
                 if (g2 < 1e-2) break;
                 p -= gr * (fv / g2);
-                if (std::abs(value(p)) < 1e-13) { ok = gradient(p).length() > 0.3; break; }
+                if (std::abs(value(p)) < 1e-13) {
+                    ok = gradient(p).length() > 0.3;
+                    break;
+                }
             }
-            if (ok && std::abs(p[0]) <= 1 && std::abs(p[1]) <= 1 && std::abs(p[2]) <= 1) pts.push_back(p);
+            if (ok && std::abs(p[0]) <= 1 && std::abs(p[1]) <= 1 && std::abs(p[2]) <= 1)
+                pts.push_back(p);
         }
         return pts;
     };
@@ -170,7 +191,8 @@ openvdb::FloatGrid::Ptr sampleField(const TestField& f)
     for (int i = -f.margin; i <= n[0] + f.margin; ++i)
         for (int j = -f.margin; j <= n[1] + f.margin; ++j)
             for (int k = -f.margin; k <= n[2] + f.margin; ++k)
-                acc.setValue(openvdb::Coord(i, j, k), float(f.value(f.lo + Vec3d(i, j, k) * f.spacing)));
+                acc.setValue(openvdb::Coord(i, j, k),
+                             float(f.value(f.lo + Vec3d(i, j, k) * f.spacing)));
     return grid;
 }
 

@@ -37,7 +37,6 @@ void tick(openvdb::util::NullInterrupter* p, int percent)
     if (p && p->wasInterrupted(percent)) throw Error("bench interrupted");
 }
 
-
 /// Uniform random world points of the field's box that lie in its value region.
 std::vector<Vec3d> valuePoints(const TestField& f, std::size_t n, unsigned seed)
 {
@@ -46,7 +45,8 @@ std::vector<Vec3d> valuePoints(const TestField& f, std::size_t n, unsigned seed)
     pts.reserve(n);
     while (pts.size() < n) {
         Vec3d p;
-        for (int a = 0; a < 3; ++a) p[a] = std::uniform_real_distribution<double>(f.lo[a], f.hi[a])(rng);
+        for (int a = 0; a < 3; ++a)
+            p[a] = std::uniform_real_distribution<double>(f.lo[a], f.hi[a])(rng);
         if (!f.valueRegion || f.valueRegion(p)) pts.push_back(p);
     }
     return pts;
@@ -63,7 +63,8 @@ std::vector<Vec3d> randomIndexPoints(const openvdb::CoordBBox& box, std::size_t 
     return pts;
 }
 
-/// Index points along parallel rays through @a box with 0.5-voxel steps, in ray order (ray-coherent).
+/// Index points along parallel rays through @a box with 0.5-voxel steps, in ray order
+/// (ray-coherent).
 std::vector<Vec3d> rayIndexPoints(const openvdb::CoordBBox& box, std::size_t n, unsigned seed)
 {
     std::mt19937_64 rng(seed);
@@ -75,7 +76,8 @@ std::vector<Vec3d> rayIndexPoints(const openvdb::CoordBBox& box, std::size_t n, 
     while (pts.size() < n) {
         // Start on the three faces the rays enter through, chosen uniformly at random.
         Vec3d p;
-        for (int a = 0; a < 3; ++a) p[a] = std::uniform_real_distribution<double>(lo[a], hi[a])(rng);
+        for (int a = 0; a < 3; ++a)
+            p[a] = std::uniform_real_distribution<double>(lo[a], hi[a])(rng);
         const int face = int(rng() % 3);
         p[face] = lo[face];
         for (; pts.size() < n; p += d * 0.5) {
@@ -86,7 +88,8 @@ std::vector<Vec3d> rayIndexPoints(const openvdb::CoordBBox& box, std::size_t n, 
     return pts;
 }
 
-/// ns per call of @a fn over @a pts: the fastest of three passes over thirds of the points (robust to a busy machine).
+/// ns per call of @a fn over @a pts: the fastest of three passes over thirds of the points (robust
+/// to a busy machine).
 template <typename Fn> double nsPerCall(const std::vector<Vec3d>& pts, Fn&& fn)
 {
     double best = 1e300, sink = 0;
@@ -146,7 +149,10 @@ std::vector<AccuracyRow> measureAccuracy(const TestField& field, const std::vect
         }
         r.gradientRms = std::sqrt(g2 / double(ipts.size()));
         double sum = 0;
-        for (double a : ang) { sum += a; r.angleMax = std::max(r.angleMax, a); }
+        for (double a : ang) {
+            sum += a;
+            r.angleMax = std::max(r.angleMax, a);
+        }
         r.angleMean = sum / double(ang.size());
         r.angleP95 = percentile(ang, 0.95);
         rows.push_back(r);
@@ -155,11 +161,15 @@ std::vector<AccuracyRow> measureAccuracy(const TestField& field, const std::vect
 }
 
 std::vector<SpeedRow> measureSpeed(const std::string& name, const openvdb::FloatGrid& grid,
-                                   const openvdb::FloatGrid* coefficients, const std::vector<Method>& methods,
-                                   std::size_t points, openvdb::util::NullInterrupter* progress)
+                                   const openvdb::FloatGrid* coefficients,
+                                   const std::vector<Method>& methods, std::size_t points,
+                                   openvdb::util::NullInterrupter* progress)
 {
     openvdb::FloatGrid::Ptr own;
-    if (!coefficients) { own = buildCoefficients(grid); coefficients = own.get(); }
+    if (!coefficients) {
+        own = buildCoefficients(grid);
+        coefficients = own.get();
+    }
     openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
     const auto rnd = randomIndexPoints(box, points, 3);
     const auto ray = rayIndexPoints(box, points, 5);
@@ -167,15 +177,21 @@ std::vector<SpeedRow> measureSpeed(const std::string& name, const openvdb::Float
     for (std::size_t m = 0; m < methods.size(); ++m) {
         tick(progress, int(100 * m / methods.size()));
         Sampler s(grid, coefficients, methods[m].filter, methods[m].gradient, Precision::Float);
-        // Value-only cost is the filter's with no gradient estimator (a wider gradient stencil is not gathered).
+        // Value-only cost is the filter's with no gradient estimator (a wider gradient stencil is
+        // not gathered).
         Sampler sv(grid, coefficients, methods[m].filter, Gradient::None, Precision::Float);
         SpeedRow r;
         r.grid = name;
         r.method = methods[m];
         auto value = [&](const Vec3d& p) { return double(sv.value(p)); };
-        auto sample = [&](const Vec3d& p) { const Sample q = s.sample(p); return double(q.value + q.gradient[0]); };
+        auto sample = [&](const Vec3d& p) {
+            const Sample q = s.sample(p);
+            return double(q.value + q.gradient[0]);
+        };
         // warm-up
-        nsPerCall(std::vector<Vec3d>(rnd.begin(), rnd.begin() + std::min<std::size_t>(rnd.size(), 2000)), value);
+        nsPerCall(
+            std::vector<Vec3d>(rnd.begin(), rnd.begin() + std::min<std::size_t>(rnd.size(), 2000)),
+            value);
         r.nsValueRandom = nsPerCall(rnd, value);
         r.nsSampleRandom = nsPerCall(rnd, sample);
         r.nsValueRay = nsPerCall(ray, value);
@@ -185,7 +201,8 @@ std::vector<SpeedRow> measureSpeed(const std::string& name, const openvdb::Float
     return rows;
 }
 
-GridRow measureGrid(const std::string& name, const openvdb::FloatGrid& grid, openvdb::FloatGrid::Ptr* coefficients)
+GridRow measureGrid(const std::string& name, const openvdb::FloatGrid& grid,
+                    openvdb::FloatGrid::Ptr* coefficients)
 {
     GridRow r;
     r.name = name;
@@ -201,7 +218,8 @@ GridRow measureGrid(const std::string& name, const openvdb::FloatGrid& grid, ope
     return r;
 }
 
-std::vector<PrecisionRow> measurePrecision(const openvdb::FloatGrid& grid, const openvdb::FloatGrid& coefficients,
+std::vector<PrecisionRow> measurePrecision(const openvdb::FloatGrid& grid,
+                                           const openvdb::FloatGrid& coefficients,
                                            const std::vector<Method>& methods, std::size_t points)
 {
     const double range = std::max(1e-30, dataRange(grid));
@@ -254,10 +272,14 @@ double theoryOrder(const Method& m, bool ofValue)
 {
     if (ofValue) {
         switch (m.filter) {
-        case Filter::BSplineInterp: return 4.0;
-        case Filter::BSplineApprox: return 2.0;
-        case Filter::CatmullRom: return 3.0;
-        default: return 0.0;
+        case Filter::BSplineInterp:
+            return 4.0;
+        case Filter::BSplineApprox:
+            return 2.0;
+        case Filter::CatmullRom:
+            return 3.0;
+        default:
+            return 0.0;
         }
     }
     if (m.filter == Filter::BSplineInterp && m.gradient == Gradient::Analytic) return 3.0;
@@ -275,12 +297,15 @@ std::vector<ConvergenceRow> convergenceCases(bool all)
     std::vector<ConvergenceRow> rows;
     auto add = [&](Filter f, Gradient g, bool ofValue, bool oneD) {
         for (const auto& r : rows)
-            if (r.method.filter == f && r.method.gradient == g && r.ofValue == ofValue && r.oneD == oneD) return;
+            if (r.method.filter == f && r.method.gradient == g && r.ofValue == ofValue
+                && r.oneD == oneD)
+                return;
         ConvergenceRow r;
         r.method = {f, g};
         r.ofValue = ofValue;
         r.oneD = oneD;
-        r.samplesPerWavelength = oneD ? std::vector<int>{48, 96, 192} : std::vector<int>{12, 24, 48};
+        r.samplesPerWavelength =
+            oneD ? std::vector<int>{48, 96, 192} : std::vector<int>{12, 24, 48};
         r.theory = theoryOrder(r.method, ofValue);
         rows.push_back(r);
     };
@@ -304,7 +329,8 @@ std::vector<ConvergenceRow> convergenceCases(bool all)
 }
 
 /// sineField sampled at n samples per wavelength (spacing h = 1/n) on [0,1]^3 (on [0,1] x {0} x {0}
-/// when @a oneD) and 24 voxels beyond, so the grid edge does not pollute the error (docs/bspline.md §5).
+/// when @a oneD) and 24 voxels beyond, so the grid edge does not pollute the error (docs/bspline.md
+/// §5).
 openvdb::FloatGrid::Ptr sampledSine(int n, bool oneD)
 {
     const double h = 1.0 / n;
@@ -315,7 +341,8 @@ openvdb::FloatGrid::Ptr sampledSine(int n, bool oneD)
         for (int i = -margin; i <= n + margin; ++i)
             for (int j = -margin; j <= ny + margin; ++j)
                 for (int k = -margin; k <= ny + margin; ++k)
-                    acc.setValue(openvdb::Coord(i, j, k), float(sineField(Vec3d(i, j, k) * h, oneD)));
+                    acc.setValue(openvdb::Coord(i, j, k),
+                                 float(sineField(Vec3d(i, j, k) * h, oneD)));
     }
     grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
     return grid;
@@ -328,7 +355,8 @@ std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInte
     std::vector<ConvergenceRow> rows = convergenceCases(all);
     int done = 0;
     for (bool oneD : {false, true}) {
-        const std::vector<int> ns = oneD ? std::vector<int>{48, 96, 192} : std::vector<int>{12, 24, 48};
+        const std::vector<int> ns =
+            oneD ? std::vector<int>{48, 96, 192} : std::vector<int>{12, 24, 48};
         for (int n : ns) {
             tick(progress, 100 * done++ / 6);
             const openvdb::FloatGrid::Ptr grid = sampledSine(n, oneD);
@@ -339,7 +367,8 @@ std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInte
             for (auto& p : pts) p = oneD ? Vec3d(u(rng), 0.0, 0.0) : Vec3d(u(rng), u(rng), u(rng));
             for (auto& r : rows) {
                 if (r.oneD != oneD) continue;
-                Sampler s(*grid, coeffs.get(), r.method.filter, r.method.gradient, Precision::Double);
+                Sampler s(*grid, coeffs.get(), r.method.filter, r.method.gradient,
+                          Precision::Double);
                 double e2 = 0;
                 for (const Vec3d& w : pts) {
                     const Sample q = s.sampleWorld(w);
@@ -358,7 +387,8 @@ std::vector<ConvergenceRow> measureConvergence(bool all, openvdb::util::NullInte
     return rows;
 }
 
-std::vector<ToleranceRow> measureTolerance(const openvdb::FloatGrid& grid, const std::vector<double>& tolerances,
+std::vector<ToleranceRow> measureTolerance(const openvdb::FloatGrid& grid,
+                                           const std::vector<double>& tolerances,
                                            std::size_t points)
 {
     CoefficientOptions refOpt;
@@ -391,19 +421,23 @@ std::vector<ToleranceRow> measureTolerance(const openvdb::FloatGrid& grid, const
     return rows;
 }
 
-GradientComparison compareGradients(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients, float iso,
-                                    int size, const std::string& png)
+GradientComparison compareGradients(const openvdb::FloatGrid& grid,
+                                    const openvdb::FloatGrid* coefficients, float iso, int size,
+                                    const std::string& png)
 {
     GradientComparison out;
     out.gradients = {"central", "improved-central", "analytic"};
-    // Frame the part of the volume above the iso value (its bounding sphere), seen from the side (+x, z up).
+    // Frame the part of the volume above the iso value (its bounding sphere), seen from the side
+    // (+x, z up).
     openvdb::CoordBBox isoBox;
     for (auto it = grid.cbeginValueOn(); it; ++it)
         if (*it >= iso) isoBox.expand(it.getBoundingBox());
     if (isoBox.empty()) isoBox = grid.evalActiveVoxelBoundingBox();
     const Vec3d c = grid.transform().indexToWorld(isoBox.getCenter());
-    const double radius =
-        0.5 * (grid.transform().indexToWorld(isoBox.max().asVec3d()) - grid.transform().indexToWorld(isoBox.min().asVec3d())).length();
+    const double radius = 0.5
+                          * (grid.transform().indexToWorld(isoBox.max().asVec3d())
+                             - grid.transform().indexToWorld(isoBox.min().asVec3d()))
+                                .length();
     std::vector<RenderImage> imgs;
     for (const std::string& g : out.gradients) {
         RenderOptions opt;
@@ -419,7 +453,8 @@ GradientComparison compareGradients(const openvdb::FloatGrid& grid, const openvd
         imgs.push_back(render(grid, coefficients, opt, &st));
         out.renderMs.push_back(1e3 * st.totalSeconds);
     }
-    // Panels: central | improved-central | analytic | 4 |central - analytic| | 4 |improved - analytic|.
+    // Panels: central | improved-central | analytic | 4 |central - analytic| | 4 |improved -
+    // analytic|.
     RenderImage all;
     const int panels = 5;
     all.resize(panels * size, size, false, false);
@@ -432,15 +467,21 @@ GradientComparison compareGradients(const openvdb::FloatGrid& grid, const openvd
             double ec = 0, ei = 0;
             for (int c = 0; c < 3; ++c) {
                 const float a = imgs[2].rgba[4 * p + c];
-                const float d1 = std::abs(imgs[0].rgba[4 * p + c] - a), d2 = std::abs(imgs[1].rgba[4 * p + c] - a);
+                const float d1 = std::abs(imgs[0].rgba[4 * p + c] - a),
+                            d2 = std::abs(imgs[1].rgba[4 * p + c] - a);
                 ec += d1 / 3.0;
                 ei += d2 / 3.0;
-                for (int k = 0; k < 3; ++k) all.rgba[4 * all.pixel(k * size + x, y) + c] = imgs[k].rgba[4 * p + c];
+                for (int k = 0; k < 3; ++k)
+                    all.rgba[4 * all.pixel(k * size + x, y) + c] = imgs[k].rgba[4 * p + c];
                 all.rgba[4 * all.pixel(3 * size + x, y) + c] = std::min(1.0f, 4.0f * d1);
                 all.rgba[4 * all.pixel(4 * size + x, y) + c] = std::min(1.0f, 4.0f * d2);
             }
             for (int k = 0; k < panels; ++k) all.rgba[4 * all.pixel(k * size + x, y) + 3] = 1.0f;
-            if (hit) { dc += ec; di += ei; ++hits; }
+            if (hit) {
+                dc += ec;
+                di += ei;
+                ++hits;
+            }
         }
     out.meanDiffCentral = hits ? dc / double(hits) : 0.0;
     out.meanDiffImproved = hits ? di / double(hits) : 0.0;

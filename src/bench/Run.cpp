@@ -23,9 +23,18 @@ namespace {
 
 struct Phase {
     openvdb::util::NullInterrupter* p;
-    Phase(openvdb::util::NullInterrupter* pr, const std::string& name) : p(pr) { if (p) p->start(name.c_str()); }
-    ~Phase() { if (p) p->end(); }
-    void check() { if (p && p->wasInterrupted()) throw Error("bench interrupted"); }
+    Phase(openvdb::util::NullInterrupter* pr, const std::string& name) : p(pr)
+    {
+        if (p) p->start(name.c_str());
+    }
+    ~Phase()
+    {
+        if (p) p->end();
+    }
+    void check()
+    {
+        if (p && p->wasInterrupted()) throw Error("bench interrupted");
+    }
 };
 
 std::string fmt(const char* f, double v)
@@ -38,11 +47,13 @@ std::string fmt(const char* f, double v)
 std::string sci(double v) { return fmt("%.2e", v); }
 
 /// Iso render time of each method on @a grid for one fixed camera (single thread).
-void addRenderTimes(std::vector<SpeedRow>& rows, const openvdb::FloatGrid& grid, const openvdb::FloatGrid& coeffs,
-                    float iso, int size, openvdb::util::NullInterrupter* progress)
+void addRenderTimes(std::vector<SpeedRow>& rows, const openvdb::FloatGrid& grid,
+                    const openvdb::FloatGrid& coeffs, float iso, int size,
+                    openvdb::util::NullInterrupter* progress)
 {
     for (std::size_t i = 0; i < rows.size(); ++i) {
-        if (progress && progress->wasInterrupted(int(100 * i / rows.size()))) throw Error("bench interrupted");
+        if (progress && progress->wasInterrupted(int(100 * i / rows.size())))
+            throw Error("bench interrupted");
         RenderOptions opt;
         opt.mode = RenderMode::Iso;
         opt.iso = iso;
@@ -70,7 +81,8 @@ void analyticSections(const BenchOptions& opt, BenchResults& r)
     const auto methods = allMethods();
     const std::size_t nValue = opt.quick ? 4000 : 40000, nIso = opt.quick ? 2000 : 20000;
     const std::size_t nSpeed = opt.quick ? 100000 : 1000000;
-    std::vector<TestField> fields{marschnerLobb(41), marschnerLobb(81), sphereDistance(), bandLimited()};
+    std::vector<TestField> fields{marschnerLobb(41), marschnerLobb(81), sphereDistance(),
+                                  bandLimited()};
     if (!opt.quick) fields.insert(fields.begin() + 2, marschnerLobb(161));
     openvdb::FloatGrid::Ptr ml41, ml41Coeffs;
     for (const TestField& f : fields) {
@@ -80,11 +92,15 @@ void analyticSections(const BenchOptions& opt, BenchResults& r)
         r.grids.push_back(measureGrid(f.name, *grid, &c));
         const auto rows = measureAccuracy(f, methods, nValue, nIso, opt.progress);
         r.accuracy.insert(r.accuracy.end(), rows.begin(), rows.end());
-        if (!ml41) { ml41 = grid; ml41Coeffs = c; }
+        if (!ml41) {
+            ml41 = grid;
+            ml41Coeffs = c;
+        }
     }
     {
         Phase ph(opt.progress, "bench: speed on " + fields[0].name);
-        auto rows = measureSpeed(fields[0].name, *ml41, ml41Coeffs.get(), methods, nSpeed, opt.progress);
+        auto rows =
+            measureSpeed(fields[0].name, *ml41, ml41Coeffs.get(), methods, nSpeed, opt.progress);
         Phase ph2(opt.progress, "bench: render times");
         addRenderTimes(rows, *ml41, *ml41Coeffs, 0.5f, opt.quick ? 96 : 256, opt.progress);
         r.speed.insert(r.speed.end(), rows.begin(), rows.end());
@@ -104,7 +120,8 @@ void analyticSections(const BenchOptions& opt, BenchResults& r)
         TestField f = marschnerLobb(41);
         f.margin = 0; // the 41^3 block inside background 0: the halo is what the tolerance buys
         auto grid = sampleField(f);
-        r.tolerance = measureTolerance(*grid, {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7}, opt.quick ? 20000 : 200000);
+        r.tolerance = measureTolerance(*grid, {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7},
+                                       opt.quick ? 20000 : 200000);
     }
 }
 
@@ -120,7 +137,8 @@ void realVolumeSections(const BenchOptions& opt, BenchResults& r)
     }
     for (const std::string& path : opt.dataFiles) {
         auto grids = readGrids(path);
-        real.emplace_back(std::filesystem::path(path).filename().string(), selectFloatGrid(grids, "", path));
+        real.emplace_back(std::filesystem::path(path).filename().string(),
+                          selectFloatGrid(grids, "", path));
     }
     openvdb::FloatGrid::Ptr ctCoeffs;
     for (auto& [name, grid] : real) {
@@ -128,7 +146,8 @@ void realVolumeSections(const BenchOptions& opt, BenchResults& r)
         openvdb::FloatGrid::Ptr c;
         r.grids.push_back(measureGrid(name, *grid, &c));
         if (grid == ct) ctCoeffs = c;
-        const auto rows = measureSpeed(name, *grid, c.get(), allMethods(), nSpeed / 2, opt.progress);
+        const auto rows =
+            measureSpeed(name, *grid, c.get(), allMethods(), nSpeed / 2, opt.progress);
         r.speed.insert(r.speed.end(), rows.begin(), rows.end());
     }
     if (!ct) {
@@ -138,10 +157,11 @@ void realVolumeSections(const BenchOptions& opt, BenchResults& r)
     Phase ph(opt.progress, "bench: Fig. 5 renders");
     ph.check();
     std::filesystem::create_directories(opt.outDir);
-    r.figure5 = compareGradients(*ct, ctCoeffs.get(), opt.ctIso, opt.quick ? 256 : 512,
-                                 (std::filesystem::path(opt.outDir) / "fig5_gradients.png").string());
-    r.figure5.note = "iso " + fmt("%g", opt.ctIso) + " of " + std::filesystem::path(opt.ctFile).filename().string()
-                     + ", bspline-interp";
+    r.figure5 =
+        compareGradients(*ct, ctCoeffs.get(), opt.ctIso, opt.quick ? 256 : 512,
+                         (std::filesystem::path(opt.outDir) / "fig5_gradients.png").string());
+    r.figure5.note = "iso " + fmt("%g", opt.ctIso) + " of "
+                     + std::filesystem::path(opt.ctFile).filename().string() + ", bspline-interp";
 }
 
 } // namespace
@@ -172,28 +192,31 @@ const PrecisionRow* precisionOf(const BenchResults& r, const Method& m)
 const SpeedRow* speedOf(const BenchResults& r, const std::string& grid, const Method& m)
 {
     for (const auto& s : r.speed)
-        if (s.grid == grid && s.method.filter == m.filter && s.method.gradient == m.gradient) return &s;
+        if (s.grid == grid && s.method.filter == m.filter && s.method.gradient == m.gradient)
+            return &s;
     return nullptr;
 }
 
 void mlTable(std::ostringstream& o, const BenchResults& r)
 {
-    o << "### Marschner-Lobb 41^3 (float evaluation; ns/sample single thread; render " << (r.quick ? 96 : 256)
-      << "^2 iso 0.5, 1 thread)\n\n";
-    o << "| filter | gradient | value RMS | value max | normal mean ° | p95 ° | max ° | ns value | ns value+grad "
+    o << "### Marschner-Lobb 41^3 (float evaluation; ns/sample single thread; render "
+      << (r.quick ? 96 : 256) << "^2 iso 0.5, 1 thread)\n\n";
+    o << "| filter | gradient | value RMS | value max | normal mean ° | p95 ° | max ° | ns value | "
+         "ns value+grad "
          "| ns v+g (rays) | render ms | float-double value | float-double grad |\n";
     o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& a : r.accuracy) {
         if (a.field != kMl41) continue;
         const SpeedRow* s = speedOf(r, kMl41, a.method);
         const PrecisionRow* p = precisionOf(r, a.method);
-        o << "| " << filterName(a.method.filter) << " | " << gradientName(a.method.gradient) << " | "
-          << sci(a.valueRms) << " | " << sci(a.valueMax) << " | " << fmt("%.2f", a.angleMean) << " | "
-          << fmt("%.2f", a.angleP95) << " | " << fmt("%.1f", a.angleMax) << " | "
-          << (s ? fmt("%.0f", s->nsValueRandom) : "-") << " | " << (s ? fmt("%.0f", s->nsSampleRandom) : "-")
-          << " | " << (s ? fmt("%.0f", s->nsSampleRay) : "-") << " | "
-          << (s && s->renderMs >= 0 ? fmt("%.0f", s->renderMs) : "-") << " | " << (p ? sci(p->valueMax) : "-")
-          << " | " << (p ? sci(p->gradientMax) : "-") << " |\n";
+        o << "| " << filterName(a.method.filter) << " | " << gradientName(a.method.gradient)
+          << " | " << sci(a.valueRms) << " | " << sci(a.valueMax) << " | "
+          << fmt("%.2f", a.angleMean) << " | " << fmt("%.2f", a.angleP95) << " | "
+          << fmt("%.1f", a.angleMax) << " | " << (s ? fmt("%.0f", s->nsValueRandom) : "-") << " | "
+          << (s ? fmt("%.0f", s->nsSampleRandom) : "-") << " | "
+          << (s ? fmt("%.0f", s->nsSampleRay) : "-") << " | "
+          << (s && s->renderMs >= 0 ? fmt("%.0f", s->renderMs) : "-") << " | "
+          << (p ? sci(p->valueMax) : "-") << " | " << (p ? sci(p->gradientMax) : "-") << " |\n";
     }
 }
 
@@ -222,23 +245,27 @@ void otherFieldsTable(std::ostringstream& o, const BenchResults& r)
 void gridsTable(std::ostringstream& o, const BenchResults& r)
 {
     o << "\n### Grids: memory (memUsage) and coefficient build time (all threads)\n\n"
-         "| grid | active bbox | data voxels | data MB | coeff voxels | coeff MB | coeff/data | build ms |\n"
+         "| grid | active bbox | data voxels | data MB | coeff voxels | coeff MB | coeff/data | "
+         "build ms |\n"
          "|---|---|---|---|---|---|---|---|\n";
     for (const auto& g : r.grids)
-        o << "| " << g.name << " | " << g.dims.x() << "x" << g.dims.y() << "x" << g.dims.z() << " | " << g.dataVoxels
-          << " | " << fmt("%.2f", g.dataBytes / 1048576.0) << " | " << g.coeffVoxels << " | "
-          << fmt("%.2f", g.coeffBytes / 1048576.0) << " | " << fmt("%.2f", double(g.coeffBytes) / double(g.dataBytes))
-          << " | " << fmt("%.0f", 1e3 * g.coeffSeconds) << " |\n";
+        o << "| " << g.name << " | " << g.dims.x() << "x" << g.dims.y() << "x" << g.dims.z()
+          << " | " << g.dataVoxels << " | " << fmt("%.2f", g.dataBytes / 1048576.0) << " | "
+          << g.coeffVoxels << " | " << fmt("%.2f", g.coeffBytes / 1048576.0) << " | "
+          << fmt("%.2f", double(g.coeffBytes) / double(g.dataBytes)) << " | "
+          << fmt("%.0f", 1e3 * g.coeffSeconds) << " |\n";
 }
 
 void realSpeedTable(std::ostringstream& o, const BenchResults& r)
 {
     std::vector<std::string> realGrids;
     for (const auto& s : r.speed)
-        if (s.grid != kMl41 && std::find(realGrids.begin(), realGrids.end(), s.grid) == realGrids.end())
+        if (s.grid != kMl41
+            && std::find(realGrids.begin(), realGrids.end(), s.grid) == realGrids.end())
             realGrids.push_back(s.grid);
     if (realGrids.empty()) return;
-    o << "\n### Speed on real volumes: ns value / ns value+grad (random) / ns value+grad (rays)\n\n| filter | gradient |";
+    o << "\n### Speed on real volumes: ns value / ns value+grad (random) / ns value+grad "
+         "(rays)\n\n| filter | gradient |";
     for (const auto& g : realGrids) o << " " << g << " |";
     o << "\n|---|---|";
     for (std::size_t i = 0; i < realGrids.size(); ++i) o << "---|";
@@ -247,9 +274,10 @@ void realSpeedTable(std::ostringstream& o, const BenchResults& r)
         o << "| " << filterName(m.filter) << " | " << gradientName(m.gradient) << " |";
         for (const auto& g : realGrids) {
             const SpeedRow* s = speedOf(r, g, m);
-            o << " " << (s ? fmt("%.0f", s->nsValueRandom) + " / " + fmt("%.0f", s->nsSampleRandom) + " / "
-                               + fmt("%.0f", s->nsSampleRay)
-                           : "-")
+            o << " "
+              << (s ? fmt("%.0f", s->nsValueRandom) + " / " + fmt("%.0f", s->nsSampleRandom) + " / "
+                          + fmt("%.0f", s->nsSampleRay)
+                    : "-")
               << " |";
         }
         o << "\n";
@@ -259,18 +287,23 @@ void realSpeedTable(std::ostringstream& o, const BenchResults& r)
 void convergenceAndToleranceTables(std::ostringstream& o, const BenchResults& r)
 {
     o << "\n### Convergence (RMS error, sine product, h = 1/n, double evaluation)\n\n"
-         "| filter | gradient | error of | n | errors | fitted order | theory |\n|---|---|---|---|---|---|---|\n";
+         "| filter | gradient | error of | n | errors | fitted order | theory "
+         "|\n|---|---|---|---|---|---|---|\n";
     for (const auto& c : r.convergence) {
-        o << "| " << filterName(c.method.filter) << " | " << (c.ofValue ? "-" : gradientName(c.method.gradient))
-          << " | " << (c.ofValue ? "value" : "gradient") << (c.oneD ? " (1D field)" : "") << " | ";
+        o << "| " << filterName(c.method.filter) << " | "
+          << (c.ofValue ? "-" : gradientName(c.method.gradient)) << " | "
+          << (c.ofValue ? "value" : "gradient") << (c.oneD ? " (1D field)" : "") << " | ";
         for (std::size_t i = 0; i < c.samplesPerWavelength.size(); ++i)
             o << (i ? "," : "") << c.samplesPerWavelength[i];
         o << " | ";
         for (std::size_t i = 0; i < c.errors.size(); ++i) o << (i ? " " : "") << sci(c.errors[i]);
-        o << " | " << fmt("%.2f", c.order) << " | " << (c.theory > 0 ? fmt("%.0f", c.theory) : "-") << " |\n";
+        o << " | " << fmt("%.2f", c.order) << " | " << (c.theory > 0 ? fmt("%.0f", c.theory) : "-")
+          << " |\n";
     }
-    o << "\n### Coefficient tolerance sweep (Marschner-Lobb 41^3 block in background 0; error vs 1e-9, relative to "
-         "the data range)\n\n| tolerance | halo | active voxels | MB | build ms | max error |\n|---|---|---|---|---|---|\n";
+    o << "\n### Coefficient tolerance sweep (Marschner-Lobb 41^3 block in background 0; error vs "
+         "1e-9, relative to "
+         "the data range)\n\n| tolerance | halo | active voxels | MB | build ms | max error "
+         "|\n|---|---|---|---|---|---|\n";
     for (const auto& t : r.tolerance)
         o << "| " << fmt("%.0e", t.tolerance) << " | " << t.halo << " | " << t.activeVoxels << " | "
           << fmt("%.2f", t.bytes / 1048576.0) << " | " << fmt("%.0f", 1e3 * t.buildSeconds) << " | "
@@ -289,10 +322,12 @@ std::string markdownReport(const BenchResults& r)
     convergenceAndToleranceTables(o, r);
     o << "\n### Fig. 5 of the paper: " << r.figure5.note << "\n\n";
     if (!r.figure5.image.empty()) {
-        o << "`" << r.figure5.image << "`: central | improved-central | analytic | 4x|central-analytic| | "
-             "4x|improved-analytic|. Mean |RGB difference| to analytic over surface pixels: central "
-          << fmt("%.4f", r.figure5.meanDiffCentral) << ", improved-central " << fmt("%.4f", r.figure5.meanDiffImproved)
-          << "; render ms";
+        o << "`" << r.figure5.image
+          << "`: central | improved-central | analytic | 4x|central-analytic| | "
+             "4x|improved-analytic|. Mean |RGB difference| to analytic over surface pixels: "
+             "central "
+          << fmt("%.4f", r.figure5.meanDiffCentral) << ", improved-central "
+          << fmt("%.4f", r.figure5.meanDiffImproved) << "; render ms";
         for (double ms : r.figure5.renderMs) o << " " << fmt("%.0f", ms);
         o << "\n";
     }
@@ -312,50 +347,57 @@ void writeCsv(const BenchResults& r, const std::string& dir)
     };
     {
         auto f = open("accuracy.csv");
-        f << "field,filter,gradient,value_rms,value_max,gradient_rel_rms,angle_mean_deg,angle_p95_deg,angle_max_deg\n";
+        f << "field,filter,gradient,value_rms,value_max,gradient_rel_rms,angle_mean_deg,angle_p95_"
+             "deg,angle_max_deg\n";
         for (const auto& a : r.accuracy)
-            f << a.field << "," << filterName(a.method.filter) << "," << gradientName(a.method.gradient) << ","
-              << a.valueRms << "," << a.valueMax << "," << a.gradientRms << "," << a.angleMean << "," << a.angleP95
-              << "," << a.angleMax << "\n";
+            f << a.field << "," << filterName(a.method.filter) << ","
+              << gradientName(a.method.gradient) << "," << a.valueRms << "," << a.valueMax << ","
+              << a.gradientRms << "," << a.angleMean << "," << a.angleP95 << "," << a.angleMax
+              << "\n";
     }
     {
         auto f = open("speed.csv");
-        f << "grid,filter,gradient,ns_value_random,ns_sample_random,ns_value_ray,ns_sample_ray,render_ms\n";
+        f << "grid,filter,gradient,ns_value_random,ns_sample_random,ns_value_ray,ns_sample_ray,"
+             "render_ms\n";
         for (const auto& s : r.speed)
-            f << s.grid << "," << filterName(s.method.filter) << "," << gradientName(s.method.gradient) << ","
-              << s.nsValueRandom << "," << s.nsSampleRandom << "," << s.nsValueRay << "," << s.nsSampleRay << ","
+            f << s.grid << "," << filterName(s.method.filter) << ","
+              << gradientName(s.method.gradient) << "," << s.nsValueRandom << ","
+              << s.nsSampleRandom << "," << s.nsValueRay << "," << s.nsSampleRay << ","
               << s.renderMs << "\n";
     }
     {
         auto f = open("precision.csv");
         f << "filter,gradient,value_max_rel,gradient_max_rel\n";
         for (const auto& p : r.precision)
-            f << filterName(p.method.filter) << "," << gradientName(p.method.gradient) << "," << p.valueMax << ","
-              << p.gradientMax << "\n";
+            f << filterName(p.method.filter) << "," << gradientName(p.method.gradient) << ","
+              << p.valueMax << "," << p.gradientMax << "\n";
     }
     {
         auto f = open("grids.csv");
-        f << "grid,dim_x,dim_y,dim_z,data_voxels,data_bytes,coeff_voxels,coeff_bytes,coeff_seconds\n";
+        f << "grid,dim_x,dim_y,dim_z,data_voxels,data_bytes,coeff_voxels,coeff_bytes,coeff_"
+             "seconds\n";
         for (const auto& g : r.grids)
-            f << g.name << "," << g.dims.x() << "," << g.dims.y() << "," << g.dims.z() << "," << g.dataVoxels << ","
-              << g.dataBytes << "," << g.coeffVoxels << "," << g.coeffBytes << "," << g.coeffSeconds << "\n";
+            f << g.name << "," << g.dims.x() << "," << g.dims.y() << "," << g.dims.z() << ","
+              << g.dataVoxels << "," << g.dataBytes << "," << g.coeffVoxels << "," << g.coeffBytes
+              << "," << g.coeffSeconds << "\n";
     }
     {
         auto f = open("convergence.csv");
         f << "filter,gradient,quantity,field,n,h,error,fitted_order,theory\n";
         for (const auto& c : r.convergence)
             for (std::size_t i = 0; i < c.errors.size(); ++i)
-                f << filterName(c.method.filter) << "," << (c.ofValue ? "none" : gradientName(c.method.gradient))
-                  << "," << (c.ofValue ? "value" : "gradient") << "," << (c.oneD ? "sine-1d" : "sine-3d") << ","
-                  << c.samplesPerWavelength[i] << "," << 1.0 / c.samplesPerWavelength[i] << "," << c.errors[i] << ","
-                  << c.order << "," << c.theory << "\n";
+                f << filterName(c.method.filter) << ","
+                  << (c.ofValue ? "none" : gradientName(c.method.gradient)) << ","
+                  << (c.ofValue ? "value" : "gradient") << "," << (c.oneD ? "sine-1d" : "sine-3d")
+                  << "," << c.samplesPerWavelength[i] << "," << 1.0 / c.samplesPerWavelength[i]
+                  << "," << c.errors[i] << "," << c.order << "," << c.theory << "\n";
     }
     {
         auto f = open("tolerance.csv");
         f << "tolerance,halo,active_voxels,bytes,build_seconds,max_error_rel\n";
         for (const auto& t : r.tolerance)
-            f << t.tolerance << "," << t.halo << "," << t.activeVoxels << "," << t.bytes << "," << t.buildSeconds
-              << "," << t.maxError << "\n";
+            f << t.tolerance << "," << t.halo << "," << t.activeVoxels << "," << t.bytes << ","
+              << t.buildSeconds << "," << t.maxError << "\n";
     }
 }
 

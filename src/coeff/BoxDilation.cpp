@@ -36,7 +36,8 @@ inline void orShifted(int axis, int s, const Word* in, Word* out)
         const int bits = 8 * (s < 0 ? -s : s);
         for (int x = 0; x < kWords; ++x) out[x] |= s >= 0 ? in[x] << bits : in[x] >> bits;
     } else {
-        const Word keep = s >= 0 ? byteBits((unsigned char)(0xFFu << s)) : byteBits((unsigned char)(0xFFu >> -s));
+        const Word keep =
+            s >= 0 ? byteBits((unsigned char)(0xFFu << s)) : byteBits((unsigned char)(0xFFu >> -s));
         for (int x = 0; x < kWords; ++x) out[x] |= (s >= 0 ? in[x] << s : in[x] >> -s) & keep;
     }
 }
@@ -57,25 +58,30 @@ std::vector<LeafMask> dilateAlong(const std::vector<LeafMask>& cells, int axis, 
     targets.erase(std::unique(targets.begin(), targets.end()), targets.end());
     std::vector<LeafMask> out(targets.size());
     auto less = [](const LeafMask& a, const openvdb::Coord& b) { return a.first < b; };
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, targets.size(), 512), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            Mask m(false);
-            // the mask's 8 words, in order
-            Word* w = &m.template getWord<Word>(0);
-            for (int d = -R; d <= R; ++d) {
-                openvdb::Coord src = targets[i];
-                src[axis] -= d;
-                auto it = std::lower_bound(cells.begin(), cells.end(), src, less);
-                if (it == cells.end() || it->first != src) continue;
-                const int lo = std::max(-7, -H - 8 * d), hi = std::min(7, H - 8 * d);
-                Word in[kWords];
-                for (int x = 0; x < kWords; ++x) in[x] = it->second.template getWord<Word>(Index(x));
-                for (int s = lo; s <= hi; ++s) orShifted(axis, s, in, w);
-            }
-            out[i] = LeafMask(targets[i], m);
-        }
-    });
-    out.erase(std::remove_if(out.begin(), out.end(), [](const LeafMask& c) { return c.second.isOff(); }), out.end());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, targets.size(), 512),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                              Mask m(false);
+                              // the mask's 8 words, in order
+                              Word* w = &m.template getWord<Word>(0);
+                              for (int d = -R; d <= R; ++d) {
+                                  openvdb::Coord src = targets[i];
+                                  src[axis] -= d;
+                                  auto it = std::lower_bound(cells.begin(), cells.end(), src, less);
+                                  if (it == cells.end() || it->first != src) continue;
+                                  const int lo = std::max(-7, -H - 8 * d),
+                                            hi = std::min(7, H - 8 * d);
+                                  Word in[kWords];
+                                  for (int x = 0; x < kWords; ++x)
+                                      in[x] = it->second.template getWord<Word>(Index(x));
+                                  for (int s = lo; s <= hi; ++s) orShifted(axis, s, in, w);
+                              }
+                              out[i] = LeafMask(targets[i], m);
+                          }
+                      });
+    out.erase(
+        std::remove_if(out.begin(), out.end(), [](const LeafMask& c) { return c.second.isOff(); }),
+        out.end());
     return out;
 }
 
@@ -87,7 +93,8 @@ std::vector<LeafMask> boxDilatedLeafMasks(const openvdb::FloatTree& tree, int H)
     for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) {
         if (leaf->isEmpty()) continue;
         const openvdb::Coord o = leaf->origin();
-        cells.emplace_back(openvdb::Coord(o.x() >> 3, o.y() >> 3, o.z() >> 3), leaf->getValueMask());
+        cells.emplace_back(openvdb::Coord(o.x() >> 3, o.y() >> 3, o.z() >> 3),
+                           leaf->getValueMask());
     }
     auto tile = tree.cbeginValueOn();
     tile.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
@@ -99,7 +106,8 @@ std::vector<LeafMask> boxDilatedLeafMasks(const openvdb::FloatTree& tree, int H)
                 for (int z = bb.min().z(); z <= bb.max().z(); z += 8)
                     cells.emplace_back(openvdb::Coord(x >> 3, y >> 3, z >> 3), Mask(true));
     }
-    tbb::parallel_sort(cells.begin(), cells.end(), [](const LeafMask& a, const LeafMask& b) { return a.first < b.first; });
+    tbb::parallel_sort(cells.begin(), cells.end(),
+                       [](const LeafMask& a, const LeafMask& b) { return a.first < b.first; });
     if (H <= 0) return cells;
     for (int axis : {2, 1, 0}) cells = dilateAlong(cells, axis, H);
     return cells;

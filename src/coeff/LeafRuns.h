@@ -41,18 +41,22 @@ inline void runsAlong(std::vector<openvdb::Coord> cells, int axis, std::vector<R
                       std::vector<std::size_t>& columns)
 {
     const int ua = axis == 0 ? 1 : 0, va = axis == 2 ? 1 : 2;
-    tbb::parallel_sort(cells.begin(), cells.end(), [&](const openvdb::Coord& p, const openvdb::Coord& q) {
-        if (p[va] != q[va]) return p[va] < q[va];
-        if (p[ua] != q[ua]) return p[ua] < q[ua];
-        return p[axis] < q[axis];
-    });
+    tbb::parallel_sort(cells.begin(), cells.end(),
+                       [&](const openvdb::Coord& p, const openvdb::Coord& q) {
+                           if (p[va] != q[va]) return p[va] < q[va];
+                           if (p[ua] != q[ua]) return p[ua] < q[ua];
+                           return p[axis] < q[axis];
+                       });
     cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
     runs.clear();
     columns.clear();
     for (std::size_t i = 0; i < cells.size(); ++i) {
         const openvdb::Coord& c = cells[i];
         const bool sameColumn = !runs.empty() && runs.back().u == c[ua] && runs.back().v == c[va];
-        if (sameColumn && runs.back().a1 + 1 == c[axis]) { runs.back().a1 = c[axis]; continue; }
+        if (sameColumn && runs.back().a1 + 1 == c[axis]) {
+            runs.back().a1 = c[axis];
+            continue;
+        }
         if (!sameColumn) columns.push_back(runs.size());
         runs.push_back(Run{c[ua], c[va], c[axis], c[axis]});
     }
@@ -67,13 +71,21 @@ inline void movePlane(int axis, int p, std::conditional_t<ToLeaf, float*, const 
                       std::conditional_t<ToLeaf, const float*, float*> line)
 {
     auto move = [&](int leafAt, int lineAt, int count) {
-        if constexpr (ToLeaf) std::memcpy(leaf + leafAt, line + lineAt, sizeof(float) * std::size_t(count));
-        else std::memcpy(line + lineAt, leaf + leafAt, sizeof(float) * std::size_t(count));
+        if constexpr (ToLeaf)
+            std::memcpy(leaf + leafAt, line + lineAt, sizeof(float) * std::size_t(count));
+        else
+            std::memcpy(line + lineAt, leaf + leafAt, sizeof(float) * std::size_t(count));
     };
     switch (axis) {
-    case 0: move(p << 6, 0, 64); break;
-    case 1: for (int hi = 0; hi < 8; ++hi) move((hi << 6) | (p << 3), hi * 8, 8); break;
-    default: for (int l = 0; l < 64; ++l) move((l << 3) | p, l, 1); break;
+    case 0:
+        move(p << 6, 0, 64);
+        break;
+    case 1:
+        for (int hi = 0; hi < 8; ++hi) move((hi << 6) | (p << 3), hi * 8, 8);
+        break;
+    default:
+        for (int l = 0; l < 64; ++l) move((l << 3) | p, l, 1);
+        break;
     }
 }
 
@@ -94,15 +106,18 @@ void gatherRun(const SourceT& leafData, int axis, const Run& r, int H, float* bu
             data = leafData(leafOrigin(axis, r.u, r.v, li), tile);
         }
         float* dst = buf + std::size_t(x - start) * 64;
-        if (data) movePlane<false>(axis, x & 7, data, dst);
-        else std::fill(dst, dst + 64, tile);
+        if (data)
+            movePlane<false>(axis, x & 7, data, dst);
+        else
+            std::fill(dst, dst + 64, tile);
     }
 }
 
 /// Writes the centre of a filtered run (its own leaves, not the halos) from buf into the
 /// buffers @a leafOut(origin) returns; false if a written value is not finite (when checked).
 template <typename DestT>
-bool scatterRun(const DestT& leafOut, int axis, const Run& r, int H, const float* buf, bool checkFinite)
+bool scatterRun(const DestT& leafOut, int axis, const Run& r, int H, const float* buf,
+                bool checkFinite)
 {
     bool ok = true;
     for (int a = r.a0; a <= r.a1; ++a) {

@@ -13,10 +13,11 @@ namespace detail {
 
 /// Filters m parallel lines of length n. Element k of line l is base[l + k*s].
 /// run and prev are scratch arrays of m doubles. Only elements k >= @a lo are needed: the
-/// anticausal pass, which runs from n-1 down, stops there (elements below keep their causal values).
+/// anticausal pass, which runs from n-1 down, stops there (elements below keep their causal
+/// values).
 template <typename T>
-inline void filterLines(T* base, std::size_t n, std::ptrdiff_t s, std::size_t m, const PrefilterOptions& opt,
-                 double* run, double* prev, std::size_t lo = 0)
+inline void filterLines(T* base, std::size_t n, std::ptrdiff_t s, std::size_t m,
+                        const PrefilterOptions& opt, double* run, double* prev, std::size_t lo = 0)
 {
     const double z = kBSplinePole;
     const int H = causalHorizon(opt.tolerance);
@@ -35,7 +36,8 @@ inline void filterLines(T* base, std::size_t n, std::ptrdiff_t s, std::size_t m,
                 for (std::size_t l = 0; l < m; ++l) run[l] += zk * double(p[l]);
             }
         } else {
-            // exact closed form [c0 + z^(N-1) c[N-1] + sum (z^k + z^(2N-2-k)) c[k]] / (1 - z^(2N-2))
+            // exact closed form [c0 + z^(N-1) c[N-1] + sum (z^k + z^(2N-2-k)) c[k]] / (1 -
+            // z^(2N-2))
             const double zn1 = std::pow(z, double(n - 1)), z2n2 = zn1 * zn1;
             const T* last = at(n - 1);
             for (std::size_t l = 0; l < m; ++l) run[l] = double(base[l]) + zn1 * double(last[l]);
@@ -64,7 +66,10 @@ inline void filterLines(T* base, std::size_t n, std::ptrdiff_t s, std::size_t m,
     }
 
     // ---- causal pass: c+[k] = g[k] + z c+[k-1]; stored (ungained) in place
-    for (std::size_t l = 0; l < m; ++l) { prev[l] = run[l]; base[l] = T(run[l]); }
+    for (std::size_t l = 0; l < m; ++l) {
+        prev[l] = run[l];
+        base[l] = T(run[l]);
+    }
     for (std::size_t k = 1; k < n; ++k) {
         T* p = at(k);
         for (std::size_t l = 0; l < m; ++l) {

@@ -42,8 +42,7 @@ namespace {
 
 using detail::filterLines;
 
-template <typename T>
-bool allFinite(const T* data, std::size_t count, std::ptrdiff_t stride)
+template <typename T> bool allFinite(const T* data, std::size_t count, std::ptrdiff_t stride)
 {
     bool ok = true;
     for (std::size_t k = 0; k < count; ++k) ok &= std::isfinite(data[std::ptrdiff_t(k) * stride]);
@@ -51,7 +50,8 @@ bool allFinite(const T* data, std::size_t count, std::ptrdiff_t stride)
 }
 
 template <typename T>
-void prefilterVolumeT(T* data, std::size_t nx, std::size_t ny, std::size_t nz, const PrefilterOptions& opt)
+void prefilterVolumeT(T* data, std::size_t nx, std::size_t ny, std::size_t nz,
+                      const PrefilterOptions& opt)
 {
     if (nx == 0 || ny == 0 || nz == 0) return;
     const std::size_t nxy = nx * ny;
@@ -68,7 +68,8 @@ void prefilterVolumeT(T* data, std::size_t nx, std::size_t ny, std::size_t nz, c
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nz, 1), [&](const auto& r) {
             std::vector<double> run(nx), prev(nx);
             for (std::size_t k = r.begin(); k != r.end(); ++k)
-                filterLines(data + k * nxy, ny, std::ptrdiff_t(nx), nx, opt, run.data(), prev.data());
+                filterLines(data + k * nxy, ny, std::ptrdiff_t(nx), nx, opt, run.data(),
+                            prev.data());
         });
     }
     // z: per y, all nx lines at once
@@ -76,7 +77,8 @@ void prefilterVolumeT(T* data, std::size_t nx, std::size_t ny, std::size_t nz, c
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ny, 1), [&](const auto& r) {
             std::vector<double> run(nx), prev(nx);
             for (std::size_t j = r.begin(); j != r.end(); ++j)
-                filterLines(data + j * nx, nz, std::ptrdiff_t(nxy), nx, opt, run.data(), prev.data());
+                filterLines(data + j * nx, nz, std::ptrdiff_t(nxy), nx, opt, run.data(),
+                            prev.data());
         });
     }
     std::atomic<bool> ok{true};
@@ -84,8 +86,10 @@ void prefilterVolumeT(T* data, std::size_t nx, std::size_t ny, std::size_t nz, c
         if (!allFinite(data + r.begin(), r.size(), 1)) ok = false;
     });
     if (!ok)
-        throw Error("B-spline prefilter produced non-finite coefficients: the input holds NaN/Inf or values "
-                    "too large for the coefficient type (|f| must stay below FLT_MAX/27 for float)");
+        throw Error(
+            "B-spline prefilter produced non-finite coefficients: the input holds NaN/Inf or "
+            "values "
+            "too large for the coefficient type (|f| must stay below FLT_MAX/27 for float)");
 }
 
 } // namespace
@@ -98,18 +102,23 @@ void prefilterLine(T* data, std::size_t n, std::ptrdiff_t stride, const Prefilte
     double run, prev;
     filterLines(data, n, stride, 1, opt, &run, &prev);
     if (!allFinite(data, n, stride))
-        throw Error("B-spline prefilter produced non-finite coefficients (NaN/Inf in the input or overflow)");
+        throw Error("B-spline prefilter produced non-finite coefficients (NaN/Inf in the input or "
+                    "overflow)");
 }
 
-template void prefilterLine<float, double>(float*, std::size_t, std::ptrdiff_t, const PrefilterOptions&);
-template void prefilterLine<double, double>(double*, std::size_t, std::ptrdiff_t, const PrefilterOptions&);
+template void prefilterLine<float, double>(float*, std::size_t, std::ptrdiff_t,
+                                           const PrefilterOptions&);
+template void prefilterLine<double, double>(double*, std::size_t, std::ptrdiff_t,
+                                            const PrefilterOptions&);
 
-void prefilterVolume(float* data, std::size_t nx, std::size_t ny, std::size_t nz, const PrefilterOptions& opt)
+void prefilterVolume(float* data, std::size_t nx, std::size_t ny, std::size_t nz,
+                     const PrefilterOptions& opt)
 {
     prefilterVolumeT(data, nx, ny, nz, opt);
 }
 
-void prefilterVolume(double* data, std::size_t nx, std::size_t ny, std::size_t nz, const PrefilterOptions& opt)
+void prefilterVolume(double* data, std::size_t nx, std::size_t ny, std::size_t nz,
+                     const PrefilterOptions& opt)
 {
     prefilterVolumeT(data, nx, ny, nz, opt);
 }

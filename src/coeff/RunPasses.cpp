@@ -59,7 +59,8 @@ private:
     bool filterColumns(Scratch& s, int axis, std::size_t c0, std::size_t c1, const SourceT& source,
                        const DestT& dest, bool checkFinite);
     std::vector<Slab> slabs() const;
-    void xyPassesOf(Scratch& s, const Slab& sl, openvdb::tree::ValueAccessor<const openvdb::FloatTree>& dacc,
+    void xyPassesOf(Scratch& s, const Slab& sl,
+                    openvdb::tree::ValueAccessor<const openvdb::FloatTree>& dacc,
                     openvdb::tree::ValueAccessor<openvdb::FloatTree>& oacc,
                     openvdb::tree::ValueAccessor<openvdb::FloatTree>& sacc);
     void xyPasses();
@@ -95,9 +96,11 @@ LinePasses::LinePasses(const openvdb::FloatGrid& data, openvdb::FloatGrid& out, 
     }
     std::sort(outCells.begin(), outCells.end());
     const int R = (H + kLeafDim - 1) / kLeafDim;
-    const std::vector<openvdb::Coord> syz = dilatedCells(outCells, R, true), sz = dilatedCells(outCells, R, false);
+    const std::vector<openvdb::Coord> syz = dilatedCells(outCells, R, true),
+                                      sz = dilatedCells(outCells, R, false);
     std::vector<openvdb::Coord> extra;
-    std::set_difference(sz.begin(), sz.end(), outCells.begin(), outCells.end(), std::back_inserter(extra));
+    std::set_difference(sz.begin(), sz.end(), outCells.begin(), outCells.end(),
+                        std::back_inserter(extra));
     addLeaves(mSide, extra, mBackground, false);
     runsAlong(syz, 0, mRuns[0], mCols[0]);
     runsAlong(sz, 1, mRuns[1], mCols[1]);
@@ -108,14 +111,15 @@ LinePasses::LinePasses(const openvdb::FloatGrid& data, openvdb::FloatGrid& out, 
 void LinePasses::progress(std::size_t columns)
 {
     const std::size_t n = mDone += columns;
-    if (mInterrupter && mInterrupter->wasInterrupted(int(100 * n / std::max<std::size_t>(1, mTotalColumns))))
+    if (mInterrupter
+        && mInterrupter->wasInterrupted(int(100 * n / std::max<std::size_t>(1, mTotalColumns))))
         mCancelled = true;
 }
 
 // Filters the columns [c0, c1) of a pass: every run of a column is read before any is written.
 template <typename SourceT, typename DestT>
-bool LinePasses::filterColumns(Scratch& s, int axis, std::size_t c0, std::size_t c1, const SourceT& source,
-                               const DestT& dest, bool checkFinite)
+bool LinePasses::filterColumns(Scratch& s, int axis, std::size_t c0, std::size_t c1,
+                               const SourceT& source, const DestT& dest, bool checkFinite)
 {
     const std::vector<Run>& rs = mRuns[axis];
     const std::vector<std::size_t>& cs = mCols[axis];
@@ -136,7 +140,8 @@ bool LinePasses::filterColumns(Scratch& s, int axis, std::size_t c0, std::size_t
             filterLines(line, n, 64, 64, mLineOpt, s.run.data(), s.prev.data(), std::size_t(H));
         }
         for (std::size_t i = cs[c]; i < cs[c + 1]; ++i)
-            ok &= scatterRun(dest, axis, rs[i], H, s.buf.data() + s.offsets[i - cs[c]], checkFinite);
+            ok &=
+                scatterRun(dest, axis, rs[i], H, s.buf.data() + s.offsets[i - cs[c]], checkFinite);
     }
     return ok;
 }
@@ -163,7 +168,8 @@ std::vector<Slab> LinePasses::slabs() const
 
 // The x pass of one slab into the thread's slab store, then its y pass into the output and the
 // side tree.
-void LinePasses::xyPassesOf(Scratch& s, const Slab& sl, openvdb::tree::ValueAccessor<const openvdb::FloatTree>& dacc,
+void LinePasses::xyPassesOf(Scratch& s, const Slab& sl,
+                            openvdb::tree::ValueAccessor<const openvdb::FloatTree>& dacc,
                             openvdb::tree::ValueAccessor<openvdb::FloatTree>& oacc,
                             openvdb::tree::ValueAccessor<openvdb::FloatTree>& sacc)
 {
@@ -171,7 +177,8 @@ void LinePasses::xyPassesOf(Scratch& s, const Slab& sl, openvdb::tree::ValueAcce
     s.slabCells.clear();
     for (std::size_t c = sl.x0; c < sl.x1; ++c)
         for (std::size_t i = mCols[0][c]; i < mCols[0][c + 1]; ++i)
-            for (int a = mRuns[0][i].a0; a <= mRuns[0][i].a1; ++a) s.slabCells.emplace_back(a, mRuns[0][i].u, 0);
+            for (int a = mRuns[0][i].a0; a <= mRuns[0][i].a1; ++a)
+                s.slabCells.emplace_back(a, mRuns[0][i].u, 0);
     if (s.slab.size() < s.slabCells.size() * 512) s.slab.resize(s.slabCells.size() * 512);
     auto slot = [&](const openvdb::Coord& o) -> float* { // o: leaf origin in the slab
         const openvdb::Coord key(o.x() >> 3, o.y() >> 3, 0);
@@ -205,32 +212,40 @@ void LinePasses::xyPassesOf(Scratch& s, const Slab& sl, openvdb::tree::ValueAcce
 void LinePasses::xyPasses()
 {
     const std::vector<Slab> all = slabs();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, all.size(), 1), [&](const tbb::blocked_range<std::size_t>& range) {
-        Scratch& s = mScratch.local();
-        openvdb::tree::ValueAccessor<const openvdb::FloatTree> dacc(mData.tree());
-        openvdb::tree::ValueAccessor<openvdb::FloatTree> oacc(mOut.tree()), sacc(mSide);
-        for (std::size_t si = range.begin(); si != range.end() && !mCancelled; ++si) xyPassesOf(s, all[si], dacc, oacc, sacc);
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, all.size(), 1),
+        [&](const tbb::blocked_range<std::size_t>& range) {
+            Scratch& s = mScratch.local();
+            openvdb::tree::ValueAccessor<const openvdb::FloatTree> dacc(mData.tree());
+            openvdb::tree::ValueAccessor<openvdb::FloatTree> oacc(mOut.tree()), sacc(mSide);
+            for (std::size_t si = range.begin(); si != range.end() && !mCancelled; ++si)
+                xyPassesOf(s, all[si], dacc, oacc, sacc);
+        });
 }
 
 void LinePasses::zPass()
 {
     const openvdb::FloatTree& outTree = mOut.tree();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mCols[2].size() - 1, 4), [&](const tbb::blocked_range<std::size_t>& range) {
-        if (mCancelled) return;
-        Scratch& s = mScratch.local();
-        openvdb::tree::ValueAccessor<const openvdb::FloatTree> oc(outTree), sc(mSide);
-        openvdb::tree::ValueAccessor<openvdb::FloatTree> oacc(mOut.tree());
-        auto fromXY = [&](const openvdb::Coord& o, float& tile) -> const float* {
-            if (const LeafT* l = oc.probeConstLeaf(o)) return l->buffer().data();
-            if (const LeafT* l = sc.probeConstLeaf(o)) return l->buffer().data();
-            tile = oc.getValue(o);
-            return nullptr;
-        };
-        auto toOut = [&](const openvdb::Coord& o) { return oacc.probeLeaf(o)->buffer().data(); };
-        if (!filterColumns(s, 2, range.begin(), range.end(), fromXY, toOut, true)) mFinite = false;
-        progress(range.size());
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mCols[2].size() - 1, 4),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                          if (mCancelled) return;
+                          Scratch& s = mScratch.local();
+                          openvdb::tree::ValueAccessor<const openvdb::FloatTree> oc(outTree),
+                              sc(mSide);
+                          openvdb::tree::ValueAccessor<openvdb::FloatTree> oacc(mOut.tree());
+                          auto fromXY = [&](const openvdb::Coord& o, float& tile) -> const float* {
+                              if (const LeafT* l = oc.probeConstLeaf(o)) return l->buffer().data();
+                              if (const LeafT* l = sc.probeConstLeaf(o)) return l->buffer().data();
+                              tile = oc.getValue(o);
+                              return nullptr;
+                          };
+                          auto toOut = [&](const openvdb::Coord& o) {
+                              return oacc.probeLeaf(o)->buffer().data();
+                          };
+                          if (!filterColumns(s, 2, range.begin(), range.end(), fromXY, toOut, true))
+                              mFinite = false;
+                          progress(range.size());
+                      });
 }
 
 bool LinePasses::run()

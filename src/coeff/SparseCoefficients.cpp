@@ -50,7 +50,10 @@ RangeScan scanValues(const openvdb::FloatGrid& grid)
                 const float* v = leaf->buffer().data();
                 for (openvdb::Index i = 0; i < openvdb::FloatTree::LeafNodeType::SIZE; ++i) {
                     if (!std::isfinite(v[i])) {
-                        if (acc.finite) { acc.finite = false; acc.firstBad = leaf->offsetToGlobalCoord(i); }
+                        if (acc.finite) {
+                            acc.finite = false;
+                            acc.firstBad = leaf->offsetToGlobalCoord(i);
+                        }
                         continue;
                     }
                     acc.maxDev = std::max(acc.maxDev, std::abs(double(v[i]) - b));
@@ -60,7 +63,10 @@ RangeScan scanValues(const openvdb::FloatGrid& grid)
         },
         [](RangeScan a, const RangeScan& c) {
             a.maxDev = std::max(a.maxDev, c.maxDev);
-            if (a.finite && !c.finite) { a.finite = false; a.firstBad = c.firstBad; }
+            if (a.finite && !c.finite) {
+                a.finite = false;
+                a.firstBad = c.firstBad;
+            }
             return a;
         });
     // tiles (root and internal nodes), active or not
@@ -69,12 +75,17 @@ RangeScan scanValues(const openvdb::FloatGrid& grid)
     for (; it; ++it) {
         const float v = *it;
         if (!std::isfinite(v)) {
-            if (r.finite) { r.finite = false; r.firstBad = it.getCoord(); }
+            if (r.finite) {
+                r.finite = false;
+                r.firstBad = it.getCoord();
+            }
             continue;
         }
         r.maxDev = std::max(r.maxDev, std::abs(double(v) - b));
     }
-    if (!std::isfinite(b)) { r.finite = false; }
+    if (!std::isfinite(b)) {
+        r.finite = false;
+    }
     return r;
 }
 
@@ -89,16 +100,19 @@ std::string coordString(const openvdb::Coord& c)
 
 double dataRange(const openvdb::FloatGrid& grid) { return scanValues(grid).maxDev; }
 
-openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const CoefficientOptions& opt,
+openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data,
+                                          const CoefficientOptions& opt,
                                           openvdb::util::NullInterrupter* interrupter)
 {
     const RangeScan scan = scanValues(data);
     if (!scan.finite)
         throw Error("grid '" + data.getName() + "' holds a non-finite value (first at voxel "
-                    + coordString(scan.firstBad) + ", or a non-finite background): B-spline coefficients "
-                    "need finite data; convert with --nan zero|background");
+                    + coordString(scan.firstBad)
+                    + ", or a non-finite background): B-spline coefficients "
+                      "need finite data; convert with --nan zero|background");
     if (!(opt.relTolerance > 0.0) && opt.halo <= 0)
-        throw Error("coefficient tolerance must be > 0 (got " + std::to_string(opt.relTolerance) + ")");
+        throw Error("coefficient tolerance must be > 0 (got " + std::to_string(opt.relTolerance)
+                    + ")");
     const int H = opt.halo > 0 ? opt.halo : coefficientHalo(opt.relTolerance);
 
     if (interrupter) interrupter->start("B-spline coefficients");
@@ -113,12 +127,14 @@ openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const 
     if (interrupter) interrupter->end();
     if (!passes.completed) throw Error("B-spline coefficient computation was cancelled");
     if (!passes.finite)
-        throw Error("B-spline coefficients of grid '" + data.getName() + "' overflowed float (|f - background| "
-                    "must stay below about FLT_MAX/27)");
+        throw Error("B-spline coefficients of grid '" + data.getName()
+                    + "' overflowed float (|f - background| "
+                      "must stay below about FLT_MAX/27)");
 
     out->insertMeta(coeffmeta::kSource, openvdb::StringMetadata(data.getName()));
     out->insertMeta(coeffmeta::kKind, openvdb::StringMetadata("bspline-interp"));
-    out->insertMeta(coeffmeta::kTolerance, openvdb::DoubleMetadata(opt.halo > 0 ? 0.0 : opt.relTolerance));
+    out->insertMeta(coeffmeta::kTolerance,
+                    openvdb::DoubleMetadata(opt.halo > 0 ? 0.0 : opt.relTolerance));
     out->insertMeta(coeffmeta::kHalo, openvdb::Int32Metadata(H));
     out->insertMeta(coeffmeta::kRange, openvdb::DoubleMetadata(scan.maxDev));
     if (opt.region) out->insertMeta(coeffmeta::kPartial, openvdb::BoolMetadata(true));
@@ -132,21 +148,26 @@ bool coefficientInfo(const openvdb::GridBase& grid, CoefficientInfo& info)
     if (!src || !kind) return false;
     info.sourceGrid = src->value();
     info.kind = kind->value();
-    if (auto t = grid.getMetadata<openvdb::DoubleMetadata>(coeffmeta::kTolerance)) info.relTolerance = t->value();
+    if (auto t = grid.getMetadata<openvdb::DoubleMetadata>(coeffmeta::kTolerance))
+        info.relTolerance = t->value();
     if (auto h = grid.getMetadata<openvdb::Int32Metadata>(coeffmeta::kHalo)) info.halo = h->value();
-    if (auto r = grid.getMetadata<openvdb::DoubleMetadata>(coeffmeta::kRange)) info.dataRange = r->value();
-    if (auto q = grid.getMetadata<openvdb::BoolMetadata>(coeffmeta::kPartial)) info.partial = q->value();
+    if (auto r = grid.getMetadata<openvdb::DoubleMetadata>(coeffmeta::kRange))
+        info.dataRange = r->value();
+    if (auto q = grid.getMetadata<openvdb::BoolMetadata>(coeffmeta::kPartial))
+        info.partial = q->value();
     return true;
 }
 
-openvdb::FloatGrid::Ptr findCoefficients(const openvdb::GridPtrVec& grids, const std::string& sourceName,
-                                         double maxRelTolerance)
+openvdb::FloatGrid::Ptr findCoefficients(const openvdb::GridPtrVec& grids,
+                                         const std::string& sourceName, double maxRelTolerance)
 {
     for (const auto& g : grids) {
         CoefficientInfo info;
         if (!g || !coefficientInfo(*g, info)) continue;
-        if (info.sourceGrid != sourceName || info.kind != "bspline-interp" || info.partial) continue;
-        const double achieved = info.relTolerance > 0.0 ? info.relTolerance : 21.3 * std::pow(-kBSplinePole, info.halo);
+        if (info.sourceGrid != sourceName || info.kind != "bspline-interp" || info.partial)
+            continue;
+        const double achieved =
+            info.relTolerance > 0.0 ? info.relTolerance : 21.3 * std::pow(-kBSplinePole, info.halo);
         if (achieved > maxRelTolerance * (1.0 + 1e-12)) continue;
         if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return fg;
     }

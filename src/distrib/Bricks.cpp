@@ -15,7 +15,8 @@ constexpr int kBlock = 8;
 constexpr int kFar = 1 << 30; // "infinitely far" face of an owned region, in voxels
 } // namespace
 
-std::vector<BlockCount> activeBlockCounts(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& within)
+std::vector<BlockCount> activeBlockCounts(const openvdb::FloatGrid& grid,
+                                          const openvdb::CoordBBox& within)
 {
     std::vector<BlockCount> out;
     const openvdb::CoordBBox blocks = blockAligned(within);
@@ -40,23 +41,28 @@ std::vector<BlockCount> activeBlockCounts(const openvdb::FloatGrid& grid, const 
                     out.push_back({o, std::uint64_t(kBlock * kBlock * kBlock)});
                 }
     }
-    std::sort(out.begin(), out.end(), [](const BlockCount& a, const BlockCount& b) { return a.origin < b.origin; });
+    std::sort(out.begin(), out.end(),
+              [](const BlockCount& a, const BlockCount& b) { return a.origin < b.origin; });
     return out;
 }
 
 openvdb::CoordBBox blockAligned(const openvdb::CoordBBox& box)
 {
     if (box.empty()) return openvdb::CoordBBox();
-    const openvdb::Coord lo(box.min().x() & ~(kBlock - 1), box.min().y() & ~(kBlock - 1), box.min().z() & ~(kBlock - 1));
-    const openvdb::Coord hi((box.max().x() & ~(kBlock - 1)) + kBlock - 1, (box.max().y() & ~(kBlock - 1)) + kBlock - 1,
+    const openvdb::Coord lo(box.min().x() & ~(kBlock - 1), box.min().y() & ~(kBlock - 1),
+                            box.min().z() & ~(kBlock - 1));
+    const openvdb::Coord hi((box.max().x() & ~(kBlock - 1)) + kBlock - 1,
+                            (box.max().y() & ~(kBlock - 1)) + kBlock - 1,
                             (box.max().z() & ~(kBlock - 1)) + kBlock - 1);
     return openvdb::CoordBBox(lo, hi);
 }
 
-std::vector<openvdb::CoordBBox> splitBricks(const std::vector<BlockCount>& blocks, const openvdb::CoordBBox& activeBox,
-                                            int n)
+std::vector<openvdb::CoordBBox> splitBricks(const std::vector<BlockCount>& blocks,
+                                            const openvdb::CoordBBox& activeBox, int n)
 {
-    if (n < 1) throw Error("splitBricks: the number of bricks must be at least 1 (got " + std::to_string(n) + ")");
+    if (n < 1)
+        throw Error("splitBricks: the number of bricks must be at least 1 (got " + std::to_string(n)
+                    + ")");
     std::vector<openvdb::CoordBBox> out(static_cast<std::size_t>(n));
     const openvdb::CoordBBox all = blockAligned(activeBox);
     if (all.empty()) return out;
@@ -81,7 +87,8 @@ std::vector<openvdb::CoordBBox> splitBricks(const std::vector<BlockCount>& block
             // Active voxels per block plane along the axis.
             const int planes = dim[axis] / kBlock;
             std::vector<std::uint64_t> perPlane(std::size_t(planes), 0);
-            for (const BlockCount& b : mine) perPlane[std::size_t((b.origin[axis] - box.min()[axis]) / kBlock)] += b.voxels;
+            for (const BlockCount& b : mine)
+                perPlane[std::size_t((b.origin[axis] - box.min()[axis]) / kBlock)] += b.voxels;
             // Cut before plane c (1..planes-1): the share below closest to below/ranks; without
             // active voxels, the middle.
             int best = planes / 2;
@@ -91,7 +98,10 @@ std::vector<openvdb::CoordBBox> splitBricks(const std::vector<BlockCount>& block
                 std::uint64_t acc = perPlane[0];
                 for (int c = 1; c < planes; ++c) {
                     const double err = std::abs(double(acc) - target);
-                    if (err < bestErr) { bestErr = err; best = c; }
+                    if (err < bestErr) {
+                        bestErr = err;
+                        best = c;
+                    }
                     acc += perPlane[std::size_t(c)];
                 }
             }
@@ -138,7 +148,8 @@ int brickHalo(double relTolerance, Filter f, Gradient g)
 {
     const int coeff = needsCoefficients(f) ? coefficientHalo(relTolerance) : 0;
     const auto s = stencilSupport(f, g);
-    const int stencil = std::max(std::abs(s.first), std::abs(s.second)) + (f == Filter::Nearest ? 1 : 0);
+    const int stencil =
+        std::max(std::abs(s.first), std::abs(s.second)) + (f == Filter::Nearest ? 1 : 0);
     // + 1: iso evaluates the lattice point after a brick's last one (less than a voxel outside).
     return std::max(coeff + stencil + 1, kBlock + stencil + 2);
 }
@@ -151,17 +162,21 @@ openvdb::CoordBBox haloBox(const openvdb::CoordBBox& brick, int halo)
     return b;
 }
 
-openvdb::FloatGrid::Ptr buildBrickCoefficients(const openvdb::FloatGrid& data, const openvdb::CoordBBox& brick, int halo,
+openvdb::FloatGrid::Ptr buildBrickCoefficients(const openvdb::FloatGrid& data,
+                                               const openvdb::CoordBBox& brick, int halo,
                                                const CoefficientOptions& opt)
 {
     openvdb::FloatGrid::Ptr local = data.deepCopy();
     const openvdb::CoordBBox box = haloBox(brick, halo);
-    if (box.empty()) local->tree().clear();
-    else local->tree().clip(box);
+    if (box.empty())
+        local->tree().clear();
+    else
+        local->tree().clip(box);
     return buildCoefficients(*local, opt);
 }
 
-openvdb::CoordBBox stencilNodeBox(const openvdb::FloatGrid& stencilGrid, const openvdb::CoordBBox& owned)
+openvdb::CoordBBox stencilNodeBox(const openvdb::FloatGrid& stencilGrid,
+                                  const openvdb::CoordBBox& owned)
 {
     openvdb::CoordBBox nodes;
     if (owned.empty()) return nodes;
@@ -208,7 +223,10 @@ openvdb::CoordBBox latticeBoxFromNodes(const openvdb::CoordBBox& nodes, Filter f
     if (nodes.empty()) return openvdb::CoordBBox();
     // The marcher's value stencil: the filter's, one voxel wider for Nearest.
     auto s = stencilSupport(f, Gradient::None);
-    if (f == Filter::Nearest) { s.first -= 1; s.second += 1; }
+    if (f == Filter::Nearest) {
+        s.first -= 1;
+        s.second += 1;
+    }
     return openvdb::CoordBBox(nodes.min().offsetBy(-s.second), nodes.max().offsetBy(-s.first + 1));
 }
 

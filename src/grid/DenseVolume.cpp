@@ -39,8 +39,9 @@ openvdb::math::Transform::Ptr makeTransform(const VolumeGeometry& g)
     const double volume = g.spacing[0] * g.spacing[1] * g.spacing[2];
     if (volume < 3.0 * openvdb::math::Tolerance<double>::value())
         throw Error("voxel size " + vecText(g.spacing) + " is too small for OpenVDB (voxel volume "
-                    + std::to_string(volume) + " below its limit 3e-15): express the spacing in smaller units, "
-                    "e.g. micrometres instead of metres");
+                    + std::to_string(volume)
+                    + " below its limit 3e-15): express the spacing in smaller units, "
+                      "e.g. micrometres instead of metres");
 
     if (g.direction.eq(openvdb::Mat3d::identity())) {
         openvdb::math::MapBase::Ptr map(new openvdb::math::ScaleTranslateMap(g.spacing, g.origin));
@@ -50,7 +51,8 @@ openvdb::math::Transform::Ptr makeTransform(const VolumeGeometry& g)
     // Singularity test relative to the column lengths, so it does not depend on the units.
     double norms = 1.0;
     for (int c = 0; c < 3; ++c) {
-        const double n = openvdb::Vec3d(g.direction(0, c), g.direction(1, c), g.direction(2, c)).length();
+        const double n =
+            openvdb::Vec3d(g.direction(0, c), g.direction(1, c), g.direction(2, c)).length();
         norms *= n;
     }
     const double det = g.direction.det();

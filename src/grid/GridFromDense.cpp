@@ -32,7 +32,8 @@ void checkDims(const std::array<std::size_t, 3>& d, const std::string& file)
     constexpr std::size_t maxDim = std::size_t(std::numeric_limits<std::int32_t>::max());
     if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
         throw Error(file, "volume of " + dimsText(d)
-                    + " voxels does not fit VDB index coordinates: expected each dimension <= 2147483647");
+                              + " voxels does not fit VDB index coordinates: expected each "
+                                "dimension <= 2147483647");
 }
 
 void checkShape(const DenseVolume& vol)
@@ -40,8 +41,9 @@ void checkShape(const DenseVolume& vol)
     const auto& d = vol.dims;
     checkDims(d, vol.sourceFile);
     if (vol.values.size() != d[0] * d[1] * d[2])
-        throw Error(vol.sourceFile, "volume holds " + std::to_string(vol.values.size()) + " values but its dims "
-                    + dimsText(d) + " need " + std::to_string(d[0] * d[1] * d[2]));
+        throw Error(vol.sourceFile, "volume holds " + std::to_string(vol.values.size())
+                                        + " values but its dims " + dimsText(d) + " need "
+                                        + std::to_string(d[0] * d[1] * d[2]));
 }
 
 DenseVolumeView viewOf(const DenseVolume& vol)
@@ -71,7 +73,10 @@ NonFiniteReport findNonFinite(const DenseVolume& vol)
 NonFiniteReport findNonFinite(const DenseVolumeView& view)
 {
     const std::size_t size = view.dims[0] * view.dims[1] * view.dims[2];
-    struct Acc { std::size_t count = 0; std::size_t first = std::numeric_limits<std::size_t>::max(); };
+    struct Acc {
+        std::size_t count = 0;
+        std::size_t first = std::numeric_limits<std::size_t>::max();
+    };
     const float* v = view.values;
     const Acc acc = tbb::parallel_reduce(
         tbb::blocked_range<std::size_t>(0, size, 1 << 16), Acc(),
@@ -106,7 +111,9 @@ BackgroundChoice defaultBackground(double lo, std::vector<float> faces)
         c.rule = "zero";
         return c;
     }
-    faces.erase(std::remove_if(faces.begin(), faces.end(), [](float v) { return !std::isfinite(v); }), faces.end());
+    faces.erase(
+        std::remove_if(faces.begin(), faces.end(), [](float v) { return !std::isfinite(v); }),
+        faces.end());
     std::sort(faces.begin(), faces.end());
     float mode = 0.0f;
     std::size_t best = 0;
@@ -141,7 +148,7 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolumeView& vol, const GridOpti
         throw Error(vol.sourceFile, "background value is not finite: expected a finite number");
     if (!std::isfinite(opt.tolerance) || opt.tolerance < 0.0f)
         throw Error(vol.sourceFile, "tolerance " + std::to_string(opt.tolerance)
-                    + " is invalid: expected a finite number >= 0");
+                                        + " is invalid: expected a finite number >= 0");
     if (opt.name.empty())
         throw Error(vol.sourceFile, "empty grid name: expected a name such as \"density\"");
 
@@ -159,8 +166,9 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolumeView& vol, const GridOpti
     if (nf.count > 0) {
         if (opt.nonFinite == NonFinitePolicy::Error) {
             std::ostringstream s;
-            s << nf.count << " non-finite sample" << (nf.count == 1 ? "" : "s") << " (NaN or Inf), the first at voxel ("
-              << nf.first[0] << "," << nf.first[1] << "," << nf.first[2]
+            s << nf.count << " non-finite sample" << (nf.count == 1 ? "" : "s")
+              << " (NaN or Inf), the first at voxel (" << nf.first[0] << "," << nf.first[1] << ","
+              << nf.first[2]
               << "): expected finite values (replace them with the zero or background policy)";
             throw Error(vol.sourceFile, s.str());
         }
@@ -192,7 +200,8 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolumeView& vol, const GridOpti
             throw Error(vol.sourceFile, "interrupted while building the sparse grid");
         }
         const std::size_t k1 = std::min(nz, k0 + slab) - 1;
-        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)), openvdb::Coord(int(nx - 1), int(ny - 1), int(k1)));
+        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)),
+                                     openvdb::Coord(int(nx - 1), int(ny - 1), int(k1)));
         // copyFromDense only reads the array; Dense wants a mutable pointer.
         XyzDense dense(box, const_cast<float*>(data + k0 * nx * ny));
         openvdb::tools::copyFromDense(dense, *grid, opt.tolerance);
@@ -204,11 +213,13 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolumeView& vol, const GridOpti
     return grid;
 }
 
-std::vector<float> denseFromGrid(const openvdb::FloatGrid& grid, const openvdb::Coord& min, const openvdb::Coord& dims)
+std::vector<float> denseFromGrid(const openvdb::FloatGrid& grid, const openvdb::Coord& min,
+                                 const openvdb::Coord& dims)
 {
     if (dims[0] <= 0 || dims[1] <= 0 || dims[2] <= 0)
-        throw Error("denseFromGrid: box dims " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) + " x "
-                    + std::to_string(dims[2]) + ": expected positive dimensions");
+        throw Error("denseFromGrid: box dims " + std::to_string(dims[0]) + " x "
+                    + std::to_string(dims[1]) + " x " + std::to_string(dims[2])
+                    + ": expected positive dimensions");
     std::vector<float> out(std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]));
     const openvdb::CoordBBox box(min, min + dims.offsetBy(-1));
     XyzDense dense(box, out.data());

@@ -55,7 +55,9 @@ public:
 protected:
     pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override
     {
-        char* base = dir == std::ios_base::beg ? eback() : dir == std::ios_base::cur ? gptr() : egptr();
+        char* base = dir == std::ios_base::beg   ? eback()
+                     : dir == std::ios_base::cur ? gptr()
+                                                 : egptr();
         const off_type at = (base - eback()) + off;
         if (at < 0 || at > egptr() - eback()) return pos_type(off_type(-1));
         setg(eback(), eback() + at, egptr());
@@ -70,7 +72,8 @@ protected:
 /// Bytes of one leaf's buffer record starting at @a p (of which @a avail are at hand), as
 /// LeafNode::readBuffers consumes them from a seekable stream of the current format; 0 when
 /// the record does not end within @a avail bytes.
-std::size_t leafRecordBytes(const char* p, std::size_t avail, const LeafT& leaf, std::uint32_t compression, bool half)
+std::size_t leafRecordBytes(const char* p, std::size_t avail, const LeafT& leaf,
+                            std::uint32_t compression, bool half)
 {
     namespace io = openvdb::io;
     std::size_t at = 64; // the value mask (the topology's copy is the one used)
@@ -78,18 +81,20 @@ std::size_t leafRecordBytes(const char* p, std::size_t avail, const LeafT& leaf,
     const std::int8_t meta = std::int8_t(p[at]);
     at += 1;
     if (meta < io::NO_MASK_OR_INACTIVE_VALS || meta > io::NO_MASK_AND_ALL_VALS)
-        throw Error("leaf at " + std::to_string(leaf.origin().x()) + "," + std::to_string(leaf.origin().y()) + ","
-                    + std::to_string(leaf.origin().z()) + " has an unknown compression metadata byte "
-                    + std::to_string(int(meta)));
+        throw Error("leaf at " + std::to_string(leaf.origin().x()) + ","
+                    + std::to_string(leaf.origin().y()) + "," + std::to_string(leaf.origin().z())
+                    + " has an unknown compression metadata byte " + std::to_string(int(meta)));
     if (meta == io::NO_MASK_AND_ONE_INACTIVE_VAL || meta == io::MASK_AND_ONE_INACTIVE_VAL)
         at += sizeof(float);
     else if (meta == io::MASK_AND_TWO_INACTIVE_VALS)
         at += 2 * sizeof(float);
-    if (meta == io::MASK_AND_NO_INACTIVE_VALS || meta == io::MASK_AND_ONE_INACTIVE_VAL || meta == io::MASK_AND_TWO_INACTIVE_VALS)
+    if (meta == io::MASK_AND_NO_INACTIVE_VALS || meta == io::MASK_AND_ONE_INACTIVE_VAL
+        || meta == io::MASK_AND_TWO_INACTIVE_VALS)
         at += 64; // the selection mask
-    const std::size_t values = ((compression & io::COMPRESS_ACTIVE_MASK) && meta != io::NO_MASK_AND_ALL_VALS)
-                                   ? std::size_t(leaf.getValueMask().countOn())
-                                   : std::size_t(LeafT::SIZE);
+    const std::size_t values =
+        ((compression & io::COMPRESS_ACTIVE_MASK) && meta != io::NO_MASK_AND_ALL_VALS)
+            ? std::size_t(leaf.getValueMask().countOn())
+            : std::size_t(LeafT::SIZE);
     const std::size_t raw = values * (half ? 2 : sizeof(float));
     if (half && values < 1) return avail >= at ? at : 0; // the half reader reads nothing then
     std::size_t data = raw;
@@ -102,7 +107,8 @@ std::size_t leafRecordBytes(const char* p, std::size_t avail, const LeafT& leaf,
         // blosc adds a 16-byte header.
         const std::int64_t bound = std::int64_t(raw) + 64;
         if (n < -bound || n > bound)
-            throw Error("leaf at " + std::to_string(leaf.origin().x()) + "," + std::to_string(leaf.origin().y()) + ","
+            throw Error("leaf at " + std::to_string(leaf.origin().x()) + ","
+                        + std::to_string(leaf.origin().y()) + ","
                         + std::to_string(leaf.origin().z()) + " declares a " + std::to_string(n)
                         + "-byte block for " + std::to_string(raw) + " bytes of values");
         data = std::size_t(n <= 0 ? -n : n);
@@ -118,10 +124,12 @@ public:
     ParallelFloatGrid() = default;
     ParallelFloatGrid(const openvdb::FloatGrid& grid, openvdb::ShallowCopy)
         : openvdb::FloatGrid(const_cast<openvdb::FloatGrid&>(grid), openvdb::ShallowCopy())
-    {
-    }
+    {}
 
-    static openvdb::GridBase::Ptr factory() { return openvdb::GridBase::Ptr(new ParallelFloatGrid); }
+    static openvdb::GridBase::Ptr factory()
+    {
+        return openvdb::GridBase::Ptr(new ParallelFloatGrid);
+    }
 
     /// Replaces the registry's factory of float grids (the type name stays FloatGrid's).
     static void registerType()
@@ -153,21 +161,23 @@ public:
                                                     }
                                                     return next++;
                                                 })
-                & tbb::make_filter<std::size_t, std::string>(tbb::filter_mode::parallel,
-                                                             [&](std::size_t r) {
-                                                                 std::ostringstream bytes;
-                                                                 bytes.copyfmt(os);
-                                                                 bytes.exceptions(std::ios::goodbit);
-                                                                 const std::size_t end = std::min(count, (r + 1) * run);
-                                                                 for (std::size_t i = r * run; i < end; ++i)
-                                                                     leaves.leaf(i).writeBuffers(bytes, toHalf);
-                                                                 return bytes.str();
-                                                             })
-                & tbb::make_filter<std::string, void>(tbb::filter_mode::serial_in_order, [&](const std::string& bytes) {
-                      if (failed) return;
-                      os.write(bytes.data(), std::streamsize(bytes.size()));
-                      failed = !os;
-                  }));
+                & tbb::make_filter<std::size_t, std::string>(
+                    tbb::filter_mode::parallel,
+                    [&](std::size_t r) {
+                        std::ostringstream bytes;
+                        bytes.copyfmt(os);
+                        bytes.exceptions(std::ios::goodbit);
+                        const std::size_t end = std::min(count, (r + 1) * run);
+                        for (std::size_t i = r * run; i < end; ++i)
+                            leaves.leaf(i).writeBuffers(bytes, toHalf);
+                        return bytes.str();
+                    })
+                & tbb::make_filter<std::string, void>(
+                    tbb::filter_mode::serial_in_order, [&](const std::string& bytes) {
+                        if (failed) return;
+                        os.write(bytes.data(), std::streamsize(bytes.size()));
+                        failed = !os;
+                    }));
     }
 
     void readBuffers(std::istream& is) override
@@ -188,14 +198,17 @@ public:
         is.seekg(0, std::ios_base::end);
         const std::streamoff fileEnd = is.tellg();
         is.seekg(start);
-        if (fileEnd < start || !is) throw Error("cannot find the end of the file while reading voxel buffers");
-        // A chunk of the file (uninitialized: only bytes read are used), no larger than what is left.
-        std::size_t capacity = std::max<std::size_t>(1, std::min<std::size_t>(gChunkBytes, std::size_t(fileEnd - start)));
+        if (fileEnd < start || !is)
+            throw Error("cannot find the end of the file while reading voxel buffers");
+        // A chunk of the file (uninitialized: only bytes read are used), no larger than what is
+        // left.
+        std::size_t capacity = std::max<std::size_t>(
+            1, std::min<std::size_t>(gChunkBytes, std::size_t(fileEnd - start)));
         std::unique_ptr<char[]> bytes(new char[capacity]);
-        std::size_t filled = 0;                          // bytes of the chunk read
-        std::streamoff consumed = 0;                     // file bytes before the chunk
+        std::size_t filled = 0;      // bytes of the chunk read
+        std::streamoff consumed = 0; // file bytes before the chunk
         bool atEnd = false;
-        std::vector<std::size_t> frame;                  // start of each framed leaf, then the end
+        std::vector<std::size_t> frame; // start of each framed leaf, then the end
         std::size_t next = 0;
         while (next < count) {
             if (!atEnd && filled < capacity) {
@@ -209,7 +222,8 @@ public:
             std::size_t at = 0;
             const std::size_t first = next;
             while (next < count) {
-                const std::size_t n = leafRecordBytes(bytes.get() + at, filled - at, leaves.leaf(next), compression, half);
+                const std::size_t n = leafRecordBytes(bytes.get() + at, filled - at,
+                                                      leaves.leaf(next), compression, half);
                 if (n == 0) break;
                 frame.push_back(at);
                 at += n;
@@ -217,8 +231,8 @@ public:
             }
             if (frame.empty()) {
                 if (atEnd)
-                    throw Error("the file ends inside the voxel buffer of leaf " + std::to_string(next) + " of "
-                                + std::to_string(count));
+                    throw Error("the file ends inside the voxel buffer of leaf "
+                                + std::to_string(next) + " of " + std::to_string(count));
                 std::unique_ptr<char[]> larger(new char[capacity * 2]);
                 std::memcpy(larger.get(), bytes.get(), filled);
                 bytes = std::move(larger);
@@ -226,26 +240,30 @@ public:
                 continue;
             }
             frame.push_back(at);
-            tbb::parallel_for(tbb::blocked_range<std::size_t>(first, next, 64), [&](const tbb::blocked_range<std::size_t>& r) {
-                MemoryBuffer mem(bytes.get(), bytes.get() + filled);
-                std::istream in(&mem);
-                in.copyfmt(is); // format version, compression, background, grid class
-                in.exceptions(std::ios::goodbit);
-                // its leaf counter is per stream
-                io::StreamMetadata::Ptr local(new io::StreamMetadata(*meta));
-                io::setStreamMetadataPtr(in, local, /*transfer=*/false);
-                for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                    const std::size_t f = i - first;
-                    in.seekg(std::streamoff(frame[f]));
-                    local->setLeaf(firstLeaf + i);
-                    leaves.leaf(i).readBuffers(in, half);
-                    if (!in || in.tellg() != std::streamoff(frame[f + 1]))
-                        throw Error("the voxel buffer of leaf " + std::to_string(i) + " of " + std::to_string(count)
-                                    + " does not end where its framing does: expected a well-formed leaf record");
-                }
-                io::StreamMetadata::Ptr none;
-                io::setStreamMetadataPtr(in, none, false);
-            });
+            tbb::parallel_for(
+                tbb::blocked_range<std::size_t>(first, next, 64),
+                [&](const tbb::blocked_range<std::size_t>& r) {
+                    MemoryBuffer mem(bytes.get(), bytes.get() + filled);
+                    std::istream in(&mem);
+                    in.copyfmt(is); // format version, compression, background, grid class
+                    in.exceptions(std::ios::goodbit);
+                    // its leaf counter is per stream
+                    io::StreamMetadata::Ptr local(new io::StreamMetadata(*meta));
+                    io::setStreamMetadataPtr(in, local, /*transfer=*/false);
+                    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        const std::size_t f = i - first;
+                        in.seekg(std::streamoff(frame[f]));
+                        local->setLeaf(firstLeaf + i);
+                        leaves.leaf(i).readBuffers(in, half);
+                        if (!in || in.tellg() != std::streamoff(frame[f + 1]))
+                            throw Error("the voxel buffer of leaf " + std::to_string(i) + " of "
+                                        + std::to_string(count)
+                                        + " does not end where its framing does: expected a "
+                                          "well-formed leaf record");
+                    }
+                    io::StreamMetadata::Ptr none;
+                    io::setStreamMetadataPtr(in, none, false);
+                });
             std::memmove(bytes.get(), bytes.get() + at, filled - at);
             filled -= at;
             consumed += std::streamoff(at);
@@ -261,7 +279,8 @@ public:
 std::uint32_t measuredCompression(const openvdb::FloatGrid& grid)
 {
     namespace io = openvdb::io;
-    const std::uint32_t blosc = io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK, plain = io::COMPRESS_ACTIVE_MASK;
+    const std::uint32_t blosc = io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK,
+                        plain = io::COMPRESS_ACTIVE_MASK;
     if (!io::Archive::hasBloscCompression()) return plain;
     const openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.constTree());
     const std::size_t count = leaves.leafCount();
@@ -275,7 +294,8 @@ std::uint32_t measuredCompression(const openvdb::FloatGrid& grid)
         io::setDataCompression(os, flags);
         const float background = grid.background();
         io::setGridBackgroundValuePtr(os, &background);
-        for (std::size_t k = 0; k < samples; ++k) leaves.leaf(k * count / samples).writeBuffers(os, grid.saveFloatAsHalf());
+        for (std::size_t k = 0; k < samples; ++k)
+            leaves.leaf(k * count / samples).writeBuffers(os, grid.saveFloatAsHalf());
         io::StreamMetadata::Ptr none;
         io::setStreamMetadataPtr(os, none, false);
         return double(os.tellp());

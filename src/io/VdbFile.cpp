@@ -51,9 +51,11 @@ VdbFileContents readVdbFile(const std::string& path)
         ++unchecked;
     }
     if (unchecked > 0 && !layout.hasGridOffsets)
-        throw Error(path, "holds a grid of type " + uncheckedTypes
-                              + " in a stream archive (no grid offsets): expected grids of the standard "
-                                "float, double, integer, vector, bool or mask types, or a file written by io::File");
+        throw Error(path,
+                    "holds a grid of type " + uncheckedTypes
+                        + " in a stream archive (no grid offsets): expected grids of the standard "
+                          "float, double, integer, vector, bool or mask types, or a file written "
+                          "by io::File");
     VdbFileContents out;
     try {
         openvdb::io::File file(path);
@@ -80,25 +82,29 @@ VdbFileContents readVdbFile(const std::string& path)
         }
         out.metadata = file.getMetadata();
         auto readTree = [&](std::size_t i, openvdb::io::File& from) {
-            out.grids[i] = from.readGrid(openvdb::io::GridDescriptor::nameAsString(layout.grids[i].storedName));
+            out.grids[i] = from.readGrid(
+                openvdb::io::GridDescriptor::nameAsString(layout.grids[i].storedName));
         };
         if (trees.size() == 1) readTree(trees[0], file);
         file.close();
         if (trees.size() > 1)
-            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, trees.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-                for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                    openvdb::io::File own(path);
-                    own.open(/*delayLoad=*/false);
-                    readTree(trees[k], own);
-                    own.close();
-                }
-            });
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, trees.size(), 1),
+                              [&](const tbb::blocked_range<std::size_t>& r) {
+                                  for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                                      openvdb::io::File own(path);
+                                      own.open(/*delayLoad=*/false);
+                                      readTree(trees[k], own);
+                                      own.close();
+                                  }
+                              });
     } catch (const Error&) {
         throw;
     } catch (const openvdb::Exception& e) {
-        throw Error(path, std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
+        throw Error(path,
+                    std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
     } catch (const std::exception& e) {
-        throw Error(path, std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
+        throw Error(path,
+                    std::string("cannot read the VDB file (truncated or corrupt?): ") + e.what());
     }
     if (!out.metadata) out.metadata.reset(new openvdb::MetaMap);
     return out;
@@ -115,13 +121,18 @@ VdbFileContents readVdbMetadata(const std::string& path)
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
         for (const auto& g : layout.grids)
-            out.grids.push_back(file.readGridMetadata(openvdb::io::GridDescriptor::nameAsString(g.storedName)));
+            out.grids.push_back(
+                file.readGridMetadata(openvdb::io::GridDescriptor::nameAsString(g.storedName)));
         out.metadata = file.getMetadata();
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw Error(path, std::string("cannot read the VDB file's metadata (truncated or corrupt?): ") + e.what());
+        throw Error(path,
+                    std::string("cannot read the VDB file's metadata (truncated or corrupt?): ")
+                        + e.what());
     } catch (const std::exception& e) {
-        throw Error(path, std::string("cannot read the VDB file's metadata (truncated or corrupt?): ") + e.what());
+        throw Error(path,
+                    std::string("cannot read the VDB file's metadata (truncated or corrupt?): ")
+                        + e.what());
     }
     if (!out.metadata) out.metadata.reset(new openvdb::MetaMap);
     return out;
@@ -136,46 +147,62 @@ openvdb::FloatGrid::Ptr readFloatGridClipped(const std::string& path, const std:
     for (const auto& g : layout.grids)
         if (openvdb::io::GridDescriptor::nameAsString(g.storedName) == name) found = &g;
     if (!found) throw Error(path, "no grid named '" + name + "'");
-    if (!found->treeChecked) throw Error(path, "grid '" + name + "' holds " + found->gridType + " values: expected a float grid");
+    if (!found->treeChecked)
+        throw Error(path, "grid '" + name + "' holds " + found->gridType
+                              + " values: expected a float grid");
     openvdb::GridBase::Ptr base;
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
-        // The world box of the index box's voxels (a superset for rotated transforms), then the exact clip.
+        // The world box of the index box's voxels (a superset for rotated transforms), then the
+        // exact clip.
         const openvdb::GridBase::Ptr meta = file.readGridMetadata(name);
         openvdb::BBoxd world;
-        // An empty box still reads the background and the transform: one voxel's box, cleared below.
-        const openvdb::CoordBBox readBox = box.empty() ? openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0)) : box;
-        const openvdb::Vec3d lo = readBox.min().asVec3d() - openvdb::Vec3d(0.5), hi = readBox.max().asVec3d() + openvdb::Vec3d(0.5);
+        // An empty box still reads the background and the transform: one voxel's box, cleared
+        // below.
+        const openvdb::CoordBBox readBox =
+            box.empty() ? openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0)) : box;
+        const openvdb::Vec3d lo = readBox.min().asVec3d() - openvdb::Vec3d(0.5),
+                             hi = readBox.max().asVec3d() + openvdb::Vec3d(0.5);
         for (int c = 0; c < 8; ++c)
-            world.expand(meta->indexToWorld(openvdb::Vec3d((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2])));
+            world.expand(meta->indexToWorld(openvdb::Vec3d(
+                (c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2])));
         base = file.readGrid(name, world);
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw Error(path, std::string("cannot read grid '") + name + "' (truncated or corrupt?): " + e.what());
+        throw Error(path, std::string("cannot read grid '") + name
+                              + "' (truncated or corrupt?): " + e.what());
     } catch (const std::exception& e) {
-        throw Error(path, std::string("cannot read grid '") + name + "' (truncated or corrupt?): " + e.what());
+        throw Error(path, std::string("cannot read grid '") + name
+                              + "' (truncated or corrupt?): " + e.what());
     }
     openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
-    if (!grid) throw Error(path, "grid '" + name + "' holds " + base->valueType() + " values: expected a float grid");
-    if (box.empty()) grid->tree().clear();
-    else grid->tree().clip(box);
+    if (!grid)
+        throw Error(path, "grid '" + name + "' holds " + base->valueType()
+                              + " values: expected a float grid");
+    if (box.empty())
+        grid->tree().clear();
+    else
+        grid->tree().clip(box);
     return grid;
 }
 
 openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,
                                         const std::string& path)
 {
-    if (grids.empty()) throw Error(path, "the file holds no grids: expected at least one float grid");
+    if (grids.empty())
+        throw Error(path, "the file holds no grids: expected at least one float grid");
     if (name.empty()) {
         for (const auto& g : grids)
             if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return f;
-        throw Error(path, "no float grid among " + describeGrids(grids) + ": expected a float grid");
+        throw Error(path,
+                    "no float grid among " + describeGrids(grids) + ": expected a float grid");
     }
     for (const auto& g : grids) {
         if (g->getName() != name) continue;
         if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return f;
-        throw Error(path, "grid '" + name + "' holds " + g->valueType() + " values: expected a float grid");
+        throw Error(path, "grid '" + name + "' holds " + g->valueType()
+                              + " values: expected a float grid");
     }
     throw Error(path, "no grid named '" + name + "'; the file holds " + describeGrids(grids));
 }

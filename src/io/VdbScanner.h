@@ -16,7 +16,8 @@ namespace detail {
 /// The little-endian uint32 at @a p.
 inline std::uint32_t le32(const unsigned char* p)
 {
-    return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+    return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16
+           | std::uint32_t(p[3]) << 24;
 }
 
 /// The sizes in a blosc frame's 16-byte header (version, versionlz, flags, typesize, then
@@ -25,7 +26,10 @@ struct BloscSizes {
     std::uint32_t nbytes; ///< uncompressed bytes
     std::uint32_t cbytes; ///< compressed bytes, header included
 };
-inline BloscSizes bloscSizes(const unsigned char* header) { return {le32(header + 4), le32(header + 12)}; }
+inline BloscSizes bloscSizes(const unsigned char* header)
+{
+    return {le32(header + 4), le32(header + 12)};
+}
 
 /// Reads little-endian integers, byte runs and length-prefixed strings from a mapped file,
 /// bounded by the current section's end (at most the file size).
@@ -57,7 +61,8 @@ public:
     }
     /// Fails unless @a n more bytes lie within the section; the position stays.
     void require(std::uint64_t n, const std::string& what) const { need(n, what); }
-    /// A length-prefixed string of at most @a maxLen bytes (longer ones are skipped and read as "").
+    /// A length-prefixed string of at most @a maxLen bytes (longer ones are skipped and read as
+    /// "").
     std::string readString(const std::string& what, std::uint32_t maxLen)
     {
         const std::uint32_t n = read<std::uint32_t>(what);
@@ -73,10 +78,12 @@ public:
     [[noreturn]] void truncated(const std::string& what) const
     {
         if (mEnd < mSize)
-            throw Error(mPath, "corrupt VDB file: " + what + " extends past its section's end (byte "
-                                   + std::to_string(mEnd) + " of the " + std::to_string(mSize) + "-byte file)");
-        throw Error(mPath, "truncated or corrupt VDB file: " + what + " extends past the end of the "
-                               + std::to_string(mSize) + "-byte file");
+            throw Error(mPath, "corrupt VDB file: " + what
+                                   + " extends past its section's end (byte " + std::to_string(mEnd)
+                                   + " of the " + std::to_string(mSize) + "-byte file)");
+        throw Error(mPath, "truncated or corrupt VDB file: " + what
+                               + " extends past the end of the " + std::to_string(mSize)
+                               + "-byte file");
     }
     [[noreturn]] void corrupt(const std::string& what) const
     {
@@ -114,10 +121,13 @@ inline std::uint32_t popcount(const unsigned char* p, std::size_t n)
 
 /// Fails unless each of @a n bytes is 0 or 1: OpenVDB reads them into bools (any other byte is
 /// undefined behaviour, found by fuzz_vdb under UBSan).
-inline void checkBools(Scanner& in, const unsigned char* p, std::uint64_t n, const std::string& what)
+inline void checkBools(Scanner& in, const unsigned char* p, std::uint64_t n,
+                       const std::string& what)
 {
     for (std::uint64_t i = 0; i < n; ++i)
-        if (p[i] > 1) in.corrupt(what + " holds byte " + std::to_string(p[i]) + " where a bool (0 or 1) is stored");
+        if (p[i] > 1)
+            in.corrupt(what + " holds byte " + std::to_string(p[i])
+                       + " where a bool (0 or 1) is stored");
 }
 
 } // namespace detail

@@ -13,8 +13,9 @@ namespace detail {
 struct VdbGridLayout {
     /// the grid's unique name as stored (duplicates carry a "\x1e" N suffix)
     std::string storedName;
-    std::string gridType;   ///< the tree type, without a "_HalfFloat" suffix
-    bool treeChecked = false; ///< true when every node and voxel buffer of the tree was checked (or it is an instance)
+    std::string gridType;     ///< the tree type, without a "_HalfFloat" suffix
+    bool treeChecked = false; ///< true when every node and voxel buffer of the tree was checked (or
+                              ///< it is an instance)
     bool instance = false;    ///< true for an instance (the grid shares another grid's tree)
 };
 
@@ -22,7 +23,7 @@ struct VdbGridLayout {
 struct VdbFileLayout {
     /// the seekable layout io::File writes (grids can be read one by one)
     bool hasGridOffsets = false;
-    std::vector<VdbGridLayout> grids;   ///< in file order
+    std::vector<VdbGridLayout> grids; ///< in file order
 };
 
 /// @brief Walks a .vdb file's header, metadata, transforms, tree topology and voxel-buffer

@@ -13,13 +13,20 @@ namespace detail {
 
 bool treeLayout(const std::string& gridType, TreeLayout& out)
 {
-    struct Row { const char* name; std::size_t value, half; TreeLayout::Leaf leaf; };
-    static const Row table[] = {
-        {"Tree_float_5_4_3", 4, 2, TreeLayout::Values}, {"Tree_double_5_4_3", 8, 2, TreeLayout::Values},
-        {"Tree_int32_5_4_3", 4, 0, TreeLayout::Values}, {"Tree_int64_5_4_3", 8, 0, TreeLayout::Values},
-        {"Tree_vec3s_5_4_3", 12, 6, TreeLayout::Values}, {"Tree_vec3d_5_4_3", 24, 6, TreeLayout::Values},
-        {"Tree_vec3i_5_4_3", 12, 0, TreeLayout::Values}, {"Tree_bool_5_4_3", 1, 0, TreeLayout::Bool},
-        {"Tree_mask_5_4_3", 1, 0, TreeLayout::Mask}};
+    struct Row {
+        const char* name;
+        std::size_t value, half;
+        TreeLayout::Leaf leaf;
+    };
+    static const Row table[] = {{"Tree_float_5_4_3", 4, 2, TreeLayout::Values},
+                                {"Tree_double_5_4_3", 8, 2, TreeLayout::Values},
+                                {"Tree_int32_5_4_3", 4, 0, TreeLayout::Values},
+                                {"Tree_int64_5_4_3", 8, 0, TreeLayout::Values},
+                                {"Tree_vec3s_5_4_3", 12, 6, TreeLayout::Values},
+                                {"Tree_vec3d_5_4_3", 24, 6, TreeLayout::Values},
+                                {"Tree_vec3i_5_4_3", 12, 0, TreeLayout::Values},
+                                {"Tree_bool_5_4_3", 1, 0, TreeLayout::Bool},
+                                {"Tree_mask_5_4_3", 1, 0, TreeLayout::Mask}};
     for (const Row& r : table) {
         if (gridType == r.name) {
             out.valueSize = r.value;
@@ -43,8 +50,8 @@ struct RootChild {
 class TreeWalker
 {
 public:
-    TreeWalker(Scanner& in, const TreeLayout& layout, std::uint32_t version, std::uint32_t compression, bool half,
-               const std::string& what)
+    TreeWalker(Scanner& in, const TreeLayout& layout, std::uint32_t version,
+               std::uint32_t compression, bool half, const std::string& what)
         : mIn(in), mL(layout), mVersion(version), mCompression(compression), mWhat(what)
     {
         mValueBytes = layout.valueSize;
@@ -57,21 +64,25 @@ public:
     {
         const std::int32_t bufferCount = mIn.read<std::int32_t>(mWhat + " tree");
         if (bufferCount != 1)
-            mIn.corrupt(mWhat + " tree has buffer count " + std::to_string(bufferCount) + ": expected 1");
+            mIn.corrupt(mWhat + " tree has buffer count " + std::to_string(bufferCount)
+                        + ": expected 1");
         skipValues(1, mWhat + " background");
         const std::uint32_t tiles = mIn.read<std::uint32_t>(mWhat + " root");
         const std::uint32_t children = mIn.read<std::uint32_t>(mWhat + " root");
         // A tile: origin + value + active flag; a child: origin + two node masks of 4096 bytes.
         // Checked up front: OpenVDB loops over the counts and inserts each before it notices the
         // stream ended.
-        const std::uint64_t least = std::uint64_t(tiles) * (12 + mValueBytes + 1) + std::uint64_t(children) * (12 + 8192);
-        mIn.require(least, mWhat + " root (" + std::to_string(tiles) + " tiles, " + std::to_string(children) + " children)");
+        const std::uint64_t least =
+            std::uint64_t(tiles) * (12 + mValueBytes + 1) + std::uint64_t(children) * (12 + 8192);
+        mIn.require(least, mWhat + " root (" + std::to_string(tiles) + " tiles, "
+                               + std::to_string(children) + " children)");
         std::vector<std::array<std::int32_t, 3>> keys;
         keys.reserve(std::size_t(tiles) + children);
         for (std::uint32_t t = 0; t < tiles; ++t) {
             keys.push_back(rootKey("root tile"));
             skipValues(1, mWhat + " root tile value");
-            checkBools(mIn, mIn.bytes(1, mWhat + " root tile"), 1, mWhat + " root tile's active flag");
+            checkBools(mIn, mIn.bytes(1, mWhat + " root tile"), 1,
+                       mWhat + " root tile's active flag");
         }
         mChildren.reserve(children);
         for (std::uint32_t c = 0; c < children; ++c) {
@@ -87,8 +98,9 @@ public:
         std::sort(keys.begin(), keys.end());
         const auto dup = std::adjacent_find(keys.begin(), keys.end());
         if (dup != keys.end())
-            mIn.corrupt(mWhat + " root holds two nodes at origin (" + std::to_string((*dup)[0]) + ", "
-                        + std::to_string((*dup)[1]) + ", " + std::to_string((*dup)[2]) + ")");
+            mIn.corrupt(mWhat + " root holds two nodes at origin (" + std::to_string((*dup)[0])
+                        + ", " + std::to_string((*dup)[1]) + ", " + std::to_string((*dup)[2])
+                        + ")");
     }
 
     void buffers()
@@ -107,8 +119,9 @@ private:
         for (auto& v : k) v = mIn.read<std::int32_t>(mWhat + " " + node);
         for (const std::int32_t v : k)
             if ((v & 4095) != 0)
-                mIn.corrupt(mWhat + " " + node + " origin (" + std::to_string(k[0]) + ", " + std::to_string(k[1]) + ", "
-                            + std::to_string(k[2]) + ") is not a multiple of 4096");
+                mIn.corrupt(mWhat + " " + node + " origin (" + std::to_string(k[0]) + ", "
+                            + std::to_string(k[1]) + ", " + std::to_string(k[2])
+                            + ") is not a multiple of 4096");
         return k;
     }
 
@@ -116,11 +129,15 @@ private:
     {
         const std::uint64_t numValues = std::uint64_t(1) << (3 * log2Dim);
         const std::uint64_t maskBytes = numValues / 8;
-        const std::string what = mWhat + (log2Dim == 5 ? " upper internal node" : " lower internal node");
-        const std::uint32_t childCount = popcount(mIn.bytes(maskBytes, what + " child mask"), maskBytes);
-        const std::uint32_t valueOn = popcount(mIn.bytes(maskBytes, what + " value mask"), maskBytes);
+        const std::string what =
+            mWhat + (log2Dim == 5 ? " upper internal node" : " lower internal node");
+        const std::uint32_t childCount =
+            popcount(mIn.bytes(maskBytes, what + " child mask"), maskBytes);
+        const std::uint32_t valueOn =
+            popcount(mIn.bytes(maskBytes, what + " value mask"), maskBytes);
         const bool oldVersion = mVersion < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION;
-        values(oldVersion ? numValues - childCount : numValues, valueOn, maskBytes, mDataBytes, what);
+        values(oldVersion ? numValues - childCount : numValues, valueOn, maskBytes, mDataBytes,
+               what);
         for (std::uint32_t c = 0; c < childCount; ++c) {
             if (log2Dim == 5) {
                 internalTopology(4);
@@ -135,12 +152,13 @@ private:
     {
         const std::string what = mWhat + " leaf buffer";
         if (mL.leaf == TreeLayout::Mask) return mIn.skip(64 + 12, what); // the mask and the origin
-        if (mL.leaf == TreeLayout::Bool) return mIn.skip(64 + 12 + 64, what); // value mask, origin, values
+        if (mL.leaf == TreeLayout::Bool)
+            return mIn.skip(64 + 12 + 64, what); // value mask, origin, values
         const std::uint32_t again = popcount(mIn.bytes(64, what + " mask"), 64);
         // OpenVDB reads the count of stored values from one of the two copies of the mask.
         if (again != active)
-            mIn.corrupt(what + ": its value mask has " + std::to_string(again) + " active voxels where the topology has "
-                        + std::to_string(active));
+            mIn.corrupt(what + ": its value mask has " + std::to_string(again)
+                        + " active voxels where the topology has " + std::to_string(active));
         int numBuffers = 1;
         if (mVersion < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) {
             mIn.skip(12, what + " origin");
@@ -148,7 +166,8 @@ private:
         }
         values(512, active, 64, mDataBytes, what);
         // Auxiliary buffers of old files: all 512 values, zip-compressed or raw.
-        const std::uint32_t aux = (mCompression & openvdb::io::COMPRESS_ZIP) ? openvdb::io::COMPRESS_ZIP : 0;
+        const std::uint32_t aux =
+            (mCompression & openvdb::io::COMPRESS_ZIP) ? openvdb::io::COMPRESS_ZIP : 0;
         for (int b = 1; b < numBuffers; ++b) block(aux, 512 * mDataBytes, what + " (auxiliary)");
     }
 
@@ -159,10 +178,13 @@ private:
     {
         using namespace openvdb::io;
         int meta = NO_MASK_AND_ALL_VALS;
-        if (mVersion >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) meta = mIn.read<std::int8_t>(what);
-        if (meta == NO_MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_TWO_INACTIVE_VALS)
+        if (mVersion >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
+            meta = mIn.read<std::int8_t>(what);
+        if (meta == NO_MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_ONE_INACTIVE_VAL
+            || meta == MASK_AND_TWO_INACTIVE_VALS)
             skipValues(meta == MASK_AND_TWO_INACTIVE_VALS ? 2 : 1, what + " inactive values");
-        if (meta == MASK_AND_NO_INACTIVE_VALS || meta == MASK_AND_ONE_INACTIVE_VAL || meta == MASK_AND_TWO_INACTIVE_VALS)
+        if (meta == MASK_AND_NO_INACTIVE_VALS || meta == MASK_AND_ONE_INACTIVE_VAL
+            || meta == MASK_AND_TWO_INACTIVE_VALS)
             mIn.skip(maskBytes, what + " selection mask");
         std::uint64_t count = destCount;
         if ((mCompression & COMPRESS_ACTIVE_MASK) && meta != NO_MASK_AND_ALL_VALS
@@ -185,10 +207,11 @@ private:
         const std::int64_t n = mIn.read<std::int64_t>(what + " block size");
         if (n <= 0) {
             // Stored uncompressed: OpenVDB 10 copies -n bytes into a buffer of the node's size.
-            const std::uint64_t stored = n == INT64_MIN ? std::uint64_t(1) << 63 : std::uint64_t(-n);
+            const std::uint64_t stored =
+                n == INT64_MIN ? std::uint64_t(1) << 63 : std::uint64_t(-n);
             if (stored != bytes)
-                mIn.corrupt(what + " declares " + std::to_string(stored) + " uncompressed bytes, expected "
-                            + std::to_string(bytes));
+                mIn.corrupt(what + " declares " + std::to_string(stored)
+                            + " uncompressed bytes, expected " + std::to_string(bytes));
             const unsigned char* p = mIn.bytes(stored, what + " values");
             if (mBools) checkBools(mIn, p, stored, what + " values");
             return;
@@ -196,14 +219,16 @@ private:
         const std::uint64_t size = std::uint64_t(n);
         if (blosc) {
             // cbytes may not exceed the block OpenVDB reads.
-            if (size < 16) mIn.corrupt(what + " holds a " + std::to_string(size) + "-byte blosc block: expected at least its 16-byte header");
+            if (size < 16)
+                mIn.corrupt(what + " holds a " + std::to_string(size)
+                            + "-byte blosc block: expected at least its 16-byte header");
             const auto [nbytes, cbytes] = bloscSizes(mIn.bytes(size, what + " blosc block"));
             if (nbytes != bytes)
-                mIn.corrupt(what + " holds a blosc block of " + std::to_string(nbytes) + " bytes, expected "
-                            + std::to_string(bytes));
+                mIn.corrupt(what + " holds a blosc block of " + std::to_string(nbytes)
+                            + " bytes, expected " + std::to_string(bytes));
             if (cbytes > size || cbytes < 16)
-                mIn.corrupt(what + " blosc header claims " + std::to_string(cbytes) + " compressed bytes in a "
-                            + std::to_string(size) + "-byte block");
+                mIn.corrupt(what + " blosc header claims " + std::to_string(cbytes)
+                            + " compressed bytes in a " + std::to_string(size) + "-byte block");
             return;
         }
         mIn.skip(size, what + " zip block"); // zlib's uncompress is bounded by both sizes
@@ -228,15 +253,14 @@ private:
 
 } // namespace
 
-void checkTree(Scanner& in, const TreeLayout& layout, std::uint32_t version, std::uint32_t compression, bool half,
-               const std::string& what, std::uint64_t end)
+void checkTree(Scanner& in, const TreeLayout& layout, std::uint32_t version,
+               std::uint32_t compression, bool half, const std::string& what, std::uint64_t end)
 {
     TreeWalker walker(in, layout, version, compression, half, what);
     walker.topology();
     in.limit(end);
     walker.buffers();
 }
-
 
 } // namespace detail
 } // namespace splinevdb

@@ -29,9 +29,8 @@ bool treeLayout(const std::string& gridType, TreeLayout& out);
 /// @a compression is the grid's (io::COMPRESS_* flags), @a half true when its values are saved
 /// as half floats. Throws Error, naming the file and @a what, at the first thing OpenVDB 10
 /// would read out of bounds, allocate absurdly for, or read misaligned.
-void checkTree(Scanner& in, const TreeLayout& layout, std::uint32_t version, std::uint32_t compression, bool half,
-               const std::string& what, std::uint64_t end);
-
+void checkTree(Scanner& in, const TreeLayout& layout, std::uint32_t version,
+               std::uint32_t compression, bool half, const std::string& what, std::uint64_t end);
 
 } // namespace detail
 } // namespace splinevdb

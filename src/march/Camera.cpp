@@ -12,17 +12,23 @@ namespace {
 
 glm::dvec3 toGlm(const openvdb::Vec3d& v) { return glm::dvec3(v[0], v[1], v[2]); }
 openvdb::Vec3d fromGlm(const glm::dvec3& v) { return openvdb::Vec3d(v.x, v.y, v.z); }
-bool finite(const openvdb::Vec3d& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
+bool finite(const openvdb::Vec3d& v)
+{
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
 
 } // namespace
 
 Camera::Camera(const CameraOptions& opt, const openvdb::BBoxd& worldBox)
-    : mProjection(opt.projection), mFovY(opt.fovY), mFrameWidth(opt.frameWidth), mWidth(opt.width), mHeight(opt.height)
+    : mProjection(opt.projection), mFovY(opt.fovY), mFrameWidth(opt.frameWidth), mWidth(opt.width),
+      mHeight(opt.height)
 {
-    if (mWidth <= 0 || mHeight <= 0) throw Error("camera: the image size must be positive, got "
-                                                 + std::to_string(mWidth) + "x" + std::to_string(mHeight));
+    if (mWidth <= 0 || mHeight <= 0)
+        throw Error("camera: the image size must be positive, got " + std::to_string(mWidth) + "x"
+                    + std::to_string(mHeight));
     if (!(mFovY > 0.0 && mFovY < 180.0)) throw Error("camera: --fov must be in (0,180) degrees");
-    if (mFrameWidth < 0.0 || !std::isfinite(mFrameWidth)) throw Error("camera: --frame must be positive");
+    if (mFrameWidth < 0.0 || !std::isfinite(mFrameWidth))
+        throw Error("camera: --frame must be positive");
     const double aspect = double(mWidth) / double(mHeight);
 
     glm::dvec3 bmin(0.0), bmax(0.0);
@@ -34,7 +40,8 @@ Camera::Camera(const CameraOptions& opt, const openvdb::BBoxd& worldBox)
     const double radius = std::max(0.5 * glm::length(bmax - bmin), 1e-6);
 
     const double tanHalf = std::tan(glm::radians(mFovY) * 0.5);
-    // Distance at which the bounding sphere fits both the vertical and the horizontal field of view.
+    // Distance at which the bounding sphere fits both the vertical and the horizontal field of
+    // view.
     const double fitTan = std::min(tanHalf, tanHalf * aspect);
     const double dist = radius / std::sin(std::atan(fitTan)) * 1.02;
 
@@ -43,9 +50,12 @@ Camera::Camera(const CameraOptions& opt, const openvdb::BBoxd& worldBox)
     if (opt.eye) {
         eye = toGlm(*opt.eye);
     } else {
-        eye = lookat + glm::dvec3(0.0, 0.0, 1.0) * (mProjection == Projection::Orthographic ? dist + radius : dist);
+        eye = lookat
+              + glm::dvec3(0.0, 0.0, 1.0)
+                    * (mProjection == Projection::Orthographic ? dist + radius : dist);
     }
-    if (!finite(fromGlm(eye)) || !finite(fromGlm(lookat))) throw Error("camera: non-finite eye or lookat");
+    if (!finite(fromGlm(eye)) || !finite(fromGlm(lookat)))
+        throw Error("camera: non-finite eye or lookat");
     glm::dvec3 fwd = lookat - eye;
     const double fl = glm::length(fwd);
     if (!(fl > 0.0)) throw Error("camera: --eye and --lookat are the same point");
@@ -68,8 +78,9 @@ Camera::Camera(const CameraOptions& opt, const openvdb::BBoxd& worldBox)
     mUp = fromGlm(glm::normalize(up));
     mTanHalf = tanHalf;
     if (mFrameWidth == 0.0) {
-        mFrameWidth = mProjection == Projection::Orthographic ? 2.0 * radius * std::max(aspect, 1.0) * 1.02
-                                                              : 2.0 * fl * tanHalf * aspect;
+        mFrameWidth = mProjection == Projection::Orthographic
+                          ? 2.0 * radius * std::max(aspect, 1.0) * 1.02
+                          : 2.0 * fl * tanHalf * aspect;
     }
 }
 

@@ -21,7 +21,8 @@ namespace detail {
 /// the piece covers [x0, x1) x [y0, y1) x [z0, z1); @a data is its leaf's buffer (indexed by
 /// LeafNode offset), or null when there is no leaf and @a value holds the tile or background value.
 template <typename AccessorT, typename Fn>
-inline void forEachLeafPiece(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz, Fn&& fn)
+inline void forEachLeafPiece(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, int nz,
+                             Fn&& fn)
 {
     using LeafT = openvdb::FloatTree::LeafNodeType;
     constexpr int kDim = int(LeafT::DIM), kMask = kDim - 1;
@@ -33,8 +34,11 @@ inline void forEachLeafPiece(AccessorT& acc, const openvdb::Coord& o, int nx, in
             for (int z0 = o[2]; z0 < o[2] + n[2];) {
                 const int z1 = std::min(o[2] + n[2], (z0 & ~kMask) + kDim);
                 const openvdb::Coord c(x0, y0, z0);
-                if (const LeafT* leaf = acc.probeConstLeaf(c)) fn(leaf->buffer().data(), 0.0f, x0, x1, y0, y1, z0, z1);
-                else fn(static_cast<const float*>(nullptr), float(acc.getValue(c)), x0, x1, y0, y1, z0, z1);
+                if (const LeafT* leaf = acc.probeConstLeaf(c))
+                    fn(leaf->buffer().data(), 0.0f, x0, x1, y0, y1, z0, z1);
+                else
+                    fn(static_cast<const float*>(nullptr), float(acc.getValue(c)), x0, x1, y0, y1,
+                       z0, z1);
                 z0 = z1;
             }
             y0 = y1;
@@ -49,19 +53,28 @@ inline void gatherBox(AccessorT& acc, const openvdb::Coord& o, int nx, int ny, i
 {
     constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
     constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
-    forEachLeafPiece(acc, o, nx, ny, nz, [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
-        const std::size_t run = std::size_t(z1 - z0);
-        for (int x = x0; x < x1; ++x)
-            for (int y = y0; y < y1; ++y) {
-                float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz + (z0 - o[2]);
-                if (buf) std::memcpy(dst, buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog) + (z0 & kMask), sizeof(float) * run);
-                else std::fill(dst, dst + run, v);
-            }
-    });
+    forEachLeafPiece(
+        acc, o, nx, ny, nz,
+        [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
+            const std::size_t run = std::size_t(z1 - z0);
+            for (int x = x0; x < x1; ++x)
+                for (int y = y0; y < y1; ++y) {
+                    float* dst = out + (std::size_t(x - o[0]) * ny + std::size_t(y - o[1])) * nz
+                                 + (z0 - o[2]);
+                    if (buf)
+                        std::memcpy(dst,
+                                    buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog)
+                                        + (z0 & kMask),
+                                    sizeof(float) * run);
+                    else
+                        std::fill(dst, dst + run, v);
+                }
+        });
 }
 
 /// Running range [lo, hi] of float values, whole runs of 8 in SSE2 vectors where available.
-/// NaNs are skipped, as std::min(lo, v) / std::max(hi, v) skip them: min(v, lo) keeps lo for a NaN v.
+/// NaNs are skipped, as std::min(lo, v) / std::max(hi, v) skip them: min(v, lo) keeps lo for a NaN
+/// v.
 struct RangeFold {
     float lo, hi;
 #ifdef __SSE2__
@@ -107,7 +120,8 @@ struct RangeFold {
     }
 };
 
-/// Folds the @a n values at @a p into [lo, hi] (NaNs skipped, as std::min(lo, v) / std::max(hi, v) do).
+/// Folds the @a n values at @a p into [lo, hi] (NaNs skipped, as std::min(lo, v) / std::max(hi, v)
+/// do).
 inline void foldRange(const float* p, std::size_t n, float& lo, float& hi)
 {
     RangeFold f(lo, hi);
@@ -127,16 +141,23 @@ inline void rangeOfBox(AccessorT& acc, const openvdb::CoordBBox& box, float& lo,
         constexpr int kMask = int(openvdb::FloatTree::LeafNodeType::DIM) - 1;
         constexpr int kLog = int(openvdb::FloatTree::LeafNodeType::LOG2DIM);
         const openvdb::Coord d = box.dim();
-        forEachLeafPiece(acc, box.min(), d.x(), d.y(), d.z(), [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
-            if (!buf) { f.add(v); return; }
-            for (int x = x0; x < x1; ++x)
-                for (int y = y0; y < y1; ++y) {
-                    const float* row = buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog);
-                    if (z1 - z0 == kMask + 1) f.add8(row); // a whole leaf row
-                    else
-                        for (int z = z0; z < z1; ++z) f.add(row[z & kMask]);
+        forEachLeafPiece(
+            acc, box.min(), d.x(), d.y(), d.z(),
+            [&](const float* buf, float v, int x0, int x1, int y0, int y1, int z0, int z1) {
+                if (!buf) {
+                    f.add(v);
+                    return;
                 }
-        });
+                for (int x = x0; x < x1; ++x)
+                    for (int y = y0; y < y1; ++y) {
+                        const float* row =
+                            buf + ((x & kMask) << (2 * kLog)) + ((y & kMask) << kLog);
+                        if (z1 - z0 == kMask + 1)
+                            f.add8(row); // a whole leaf row
+                        else
+                            for (int z = z0; z < z1; ++z) f.add(row[z & kMask]);
+                    }
+            });
     }
     f.result(lo, hi);
 }

@@ -27,7 +27,8 @@ class IsoIntegrator
 {
 public:
     static constexpr bool kQuietHasSide = true;
-    explicit IsoIntegrator(const RayContext& c) : C(c), mFrame(lightFrame(c.ray.d, c.S.opt.shading)) {}
+    explicit IsoIntegrator(const RayContext& c) : C(c), mFrame(lightFrame(c.ray.d, c.S.opt.shading))
+    {}
     bool done() const { return mDone; }
     /// A quiet run contiguous with the last point is skipped when its side is the last point's sign
     /// (else the crossing between them needs the values).
@@ -87,25 +88,39 @@ inline void IsoIntegrator::refineAndShade(double a, float fa, double b, float fb
     double x = falsi();
     Sample sx;
     for (int it = 0; it < 64; ++it) {
-        sx = grad ? C.smp.sample(C.ray.posAt(x)) : Sample{C.smp.value(C.ray.posAt(x)), openvdb::Vec3f(0.0f)};
+        sx = grad ? C.smp.sample(C.ray.posAt(x))
+                  : Sample{C.smp.value(C.ray.posAt(x)), openvdb::Vec3f(0.0f)};
         ++C.st.refineSamples;
         const float fx = sx.value - O.iso;
         if (fx == 0.0f) break;
         if ((fx < 0.0f) == (fa < 0.0f)) {
-            a = x; fa = fx; ga = fx;
+            a = x;
+            fa = fx;
+            ga = fx;
             if (side == -1) gb *= 0.5;
             side = -1;
         } else {
-            b = x; fb = fx; gb = fx;
+            b = x;
+            fb = fx;
+            gb = fx;
             if (side == 1) ga *= 0.5;
             side = 1;
         }
         // derivative along the ray per unit t: index-space gradient . index-space direction
-        const double dfdt = double(sx.gradient[0]) * di[0] + double(sx.gradient[1]) * di[1] + double(sx.gradient[2]) * di[2];
+        const double dfdt = double(sx.gradient[0]) * di[0] + double(sx.gradient[1]) * di[1]
+                            + double(sx.gradient[2]) * di[2];
         const double xn = x - double(fx) / dfdt;
-        const bool newtonOk = grad && std::isfinite(xn) && xn >= a && xn <= b && ((fb > fa) == (dfdt > 0.0));
-        if (newtonOk && std::abs(xn - x) <= S.refineTol) { x = xn; break; }
-        if ((b - a) <= S.refineTol) { x = std::min(std::max(xn, a), b); if (!newtonOk) x = falsi(); break; }
+        const bool newtonOk =
+            grad && std::isfinite(xn) && xn >= a && xn <= b && ((fb > fa) == (dfdt > 0.0));
+        if (newtonOk && std::abs(xn - x) <= S.refineTol) {
+            x = xn;
+            break;
+        }
+        if ((b - a) <= S.refineTol) {
+            x = std::min(std::max(xn, a), b);
+            if (!newtonOk) x = falsi();
+            break;
+        }
         x = newtonOk ? xn : falsi();
     }
     const openvdb::Vec3d gw = C.smp.gradientToWorld(openvdb::Vec3d(sx.gradient));
@@ -122,9 +137,11 @@ class DvrIntegrator
 public:
     static constexpr bool kQuietHasSide = false;
     explicit DvrIntegrator(const RayContext& c)
-        : C(c), mFrame(lightFrame(c.ray.d, c.S.opt.shading)), mFastShade(c.S.shaded && c.S.gradientLinear)
+        : C(c), mFrame(lightFrame(c.ray.d, c.S.opt.shading)),
+          mFastShade(c.S.shaded && c.S.gradientLinear)
     {
-        if (mFastShade) mShader.emplace(c.ray.d, mFrame, c.S.opt.normals, c.S.gradientMatrix, c.S.opt.shading);
+        if (mFastShade)
+            mShader.emplace(c.ray.d, mFrame, c.S.opt.normals, c.S.gradientMatrix, c.S.opt.shading);
     }
     bool done() const { return mDone; }
     bool skipsQuiet(bool) const { return true; }
@@ -153,18 +170,27 @@ public:
     void finish() { C.res.rgba = openvdb::Vec4f(mC[0], mC[1], mC[2], 1.0f - mT); }
 
 private:
-    SPLINEVDB_MARCH_INLINE void accumulate(const openvdb::Vec4f& e, double t, const openvdb::Vec3d& p, Sample& s, bool haveSample)
+    SPLINEVDB_MARCH_INLINE void accumulate(const openvdb::Vec4f& e, double t,
+                                           const openvdb::Vec3d& p, Sample& s, bool haveSample)
     {
         const Setup& S = C.S;
         const MarchOptions& O = S.opt;
         // Opacity for the step: 1 - (1 - a)^step (the default half-voxel step is a square root).
         const float keep = 1.0f - std::min(e[3], 0.999999f);
-        const float a = 1.0f - (S.stepVoxels == 0.5f ? std::sqrt(keep) : S.stepVoxels == 1.0f ? keep : std::pow(keep, S.stepVoxels));
+        const float a = 1.0f
+                        - (S.stepVoxels == 0.5f   ? std::sqrt(keep)
+                           : S.stepVoxels == 1.0f ? keep
+                                                  : std::pow(keep, S.stepVoxels));
         openvdb::Vec3f c(e[0], e[1], e[2]);
         if (S.shaded) {
             if (!haveSample) s = C.smp.sample(p);
-            const openvdb::Vec3f lit = mFastShade ? (*mShader)(c, s.gradient)
-                                                  : blinnPhong(c, surfaceNormal(C.smp.gradientToWorld(openvdb::Vec3d(s.gradient)), O.normals, C.ray.d, true), mFrame, O.shading);
+            const openvdb::Vec3f lit =
+                mFastShade
+                    ? (*mShader)(c, s.gradient)
+                    : blinnPhong(c,
+                                 surfaceNormal(C.smp.gradientToWorld(openvdb::Vec3d(s.gradient)),
+                                               O.normals, C.ray.d, true),
+                                 mFrame, O.shading);
             float w = s.gradient.length() / S.gradRef;
             w = std::isfinite(w) ? std::min(std::max(w, 0.0f), 1.0f) : 0.0f;
             c = c * (1.0f - w) + lit * w;
@@ -173,7 +199,9 @@ private:
         mT *= 1.0f - a;
         if (!std::isfinite(C.res.depth) && mT <= 0.5f) {
             C.res.depth = float(t);
-            if (S.shaded) C.res.normal = openvdb::Vec3f(surfaceNormal(C.smp.gradientToWorld(openvdb::Vec3d(s.gradient)), O.normals, C.ray.d, true));
+            if (S.shaded)
+                C.res.normal = openvdb::Vec3f(surfaceNormal(
+                    C.smp.gradientToWorld(openvdb::Vec3d(s.gradient)), O.normals, C.ray.d, true));
         }
         if (1.0f - mT >= float(O.earlyAlpha)) mDone = true;
     }

@@ -33,7 +33,10 @@ using RayT = openvdb::math::Ray<double>;
 /// floor of a position known to lie well inside int range, without a libm call.
 inline openvdb::Coord floorCoord(const openvdb::Vec3d& p)
 {
-    auto f = [](double x) { const int i = int(x); return i - (x < double(i) ? 1 : 0); };
+    auto f = [](double x) {
+        const int i = int(x);
+        return i - (x < double(i) ? 1 : 0);
+    };
     return openvdb::Coord(f(p[0]), f(p[1]), f(p[2]));
 }
 
@@ -44,8 +47,7 @@ class QuietCursor
 public:
     QuietCursor(const skipmask::Cells* cells, openvdb::Int32Grid::ConstAccessor* acc)
         : mAcc(acc), mCells(cells), mVoxels(acc && cells->hasVoxels)
-    {
-    }
+    {}
     explicit operator bool() const { return mAcc != nullptr; }
 
     /// Side of the quiet cell holding the index position @a p, with its floor position @a ip:
@@ -69,7 +71,8 @@ public:
         const skipmask::SubCells& sc = mCells->subCells[std::size_t(idx)];
         if (!((sc.interesting >> bit) & 1)) {
             below = (sc.below >> bit) & 1;
-            // The 4^3 quadrant of the block around it, when all of its 8 sub-cells are quiet on the same side.
+            // The 4^3 quadrant of the block around it, when all of its 8 sub-cells are quiet on the
+            // same side.
             const std::uint64_t quad = skipmask::quadrantOf(bit);
             return !(sc.interesting & quad) && (sc.below & quad) == (below ? quad : 0) ? 4 : 2;
         }
@@ -92,10 +95,10 @@ private:
 template <typename I> class LatticeWalker
 {
 public:
-    LatticeWalker(const RayLattice& ray, QuietCursor cursor, I& integrator, RayStats& st, std::int64_t kLo, std::int64_t kHi)
+    LatticeWalker(const RayLattice& ray, QuietCursor cursor, I& integrator, RayStats& st,
+                  std::int64_t kLo, std::int64_t kHi)
         : R(ray), mCursor(cursor), mI(integrator), mSt(st), mKLo(kLo), mKHi(kHi), mLast(kLo - 2)
-    {
-    }
+    {}
 
     /// Every owned point (no skipping).
     void all() { visit(0, R.K); }
@@ -113,12 +116,14 @@ public:
             if (s1 < s0) continue;
             mSt.lengthMarched += std::max(0.0, std::min(s1, hi) - std::max(s0, lo));
             // The lattice points in the span plus one on each side.
-            visit(std::int64_t(std::floor((s0 - R.t0) / R.dt)), std::int64_t(std::ceil((s1 - R.t0) / R.dt)));
+            visit(std::int64_t(std::floor((s0 - R.t0) / R.dt)),
+                  std::int64_t(std::ceil((s1 - R.t0) / R.dt)));
         }
     }
 
 private:
-    /// Ray parameter from the origin to the exit of the aligned cell of side @a cell holding floor position @a ip.
+    /// Ray parameter from the origin to the exit of the aligned cell of side @a cell holding floor
+    /// position @a ip.
     double cellExit(const openvdb::Coord& ip, int cell) const
     {
         double te = std::numeric_limits<double>::max();
@@ -135,7 +140,8 @@ private:
     std::int64_t lastInQuietCell(std::int64_t k, const openvdb::Coord& ip, int cell) const
     {
         const double te = cellExit(ip, cell);
-        // te > t_k >= t0 here (up to rounding, which the comparison below absorbs): truncation is floor
+        // te > t_k >= t0 here (up to rounding, which the comparison below absorbs): truncation is
+        // floor
         const double kk = std::min((te - R.t0) * R.invDt, double(R.K));
         const std::int64_t ke = kk > 0.0 ? std::int64_t(kk) : 0;
         return ke > k ? ke : k;

@@ -21,12 +21,12 @@ struct Setup {
     MarchOptions opt;
     openvdb::math::Transform::ConstPtr xform;
     openvdb::math::MapBase::ConstPtr map; // xform's map, held once (baseMap() copies a shared_ptr)
-    double voxel = 1.0;    // smallest voxel side, world units
-    double dt = 0.5;       // lattice step, world units
+    double voxel = 1.0;                   // smallest voxel side, world units
+    double dt = 0.5;                      // lattice step, world units
     double refineTol = 1e-4;
-    float gradRef = 1.0f;  // DVR |grad| per voxel for full shading
+    float gradRef = 1.0f; // DVR |grad| per voxel for full shading
     float stepVoxels = 0.5f;
-    bool shaded = false;   // the sampler has a gradient (DVR shading, iso normals)
+    bool shaded = false; // the sampler has a gradient (DVR shading, iso normals)
     // shaded, and sample().value is value() (Sampler::sampleValueIsValue)
     bool valueFromSample = false;
     // the grid's map is linear: DVR shades with a GradientShader of gradientMatrix
@@ -37,11 +37,11 @@ struct Setup {
 /// One ray's lattice (docs/bspline.md §9): index-space ray oi + di t with t the world distance
 /// along the unit direction d, lattice points t_k = t0 + k dt for k = 0..K.
 struct RayLattice {
-    openvdb::Vec3d d;        // unit world direction
-    openvdb::Vec3d oi, di;   // index-space origin and direction (no component exactly 0)
-    openvdb::Vec3d inv;      // 1 / di
+    openvdb::Vec3d d;      // unit world direction
+    openvdb::Vec3d oi, di; // index-space origin and direction (no component exactly 0)
+    openvdb::Vec3d inv;    // 1 / di
     double t0 = 0.0, t1 = 0.0, dt = 0.5, invDt = 2.0;
-    std::int64_t K = 0;      // last lattice index: floor((t1 - t0) / dt)
+    std::int64_t K = 0; // last lattice index: floor((t1 - t0) / dt)
     double tAt(std::int64_t k) const { return t0 + double(k) * dt; }
     openvdb::Vec3d posAt(double t) const { return oi + di * t; }
 };

@@ -39,18 +39,20 @@ struct Shared : march::Setup {
 
 /// Sets up the lattice of the world ray origin + t dir in the index box @a box (continuous
 /// [min, max]); false when the ray misses it (or is not finite).
-bool rayLattice(const Shared& S, const openvdb::Vec3d& origin, const openvdb::Vec3d& dirIn, const openvdb::CoordBBox& box,
-                march::RayLattice& R)
+bool rayLattice(const Shared& S, const openvdb::Vec3d& origin, const openvdb::Vec3d& dirIn,
+                const openvdb::CoordBBox& box, march::RayLattice& R)
 {
     const double dl = dirIn.length();
     if (!(dl > 0.0) || !std::isfinite(dl) || box.empty()) return false;
     R.d = dirIn / dl;
-    if (!std::isfinite(origin[0]) || !std::isfinite(origin[1]) || !std::isfinite(origin[2])) return false;
+    if (!std::isfinite(origin[0]) || !std::isfinite(origin[1]) || !std::isfinite(origin[2]))
+        return false;
 
     // Index-space ray whose parameter is the world distance along d.
     R.oi = S.xform->worldToIndex(origin);
     R.di = S.map->applyInverseJacobian(R.d);
-    for (int a = 0; a < 3; ++a) // axis-parallel rays: a vanishing component keeps every division finite
+    for (int a = 0; a < 3;
+         ++a) // axis-parallel rays: a vanishing component keeps every division finite
         if (std::abs(R.di[a]) < 1e-15) R.di[a] = std::signbit(R.di[a]) ? -1e-15 : 1e-15;
 
     // Clip to the box.
@@ -77,8 +79,8 @@ bool rayLattice(const Shared& S, const openvdb::Vec3d& origin, const openvdb::Ve
 /// [tLo, tHi] of the ray inside the owned box. Membership is decided on the points' own index
 /// positions (posAt), which are monotonic in k per axis, so the owned points are contiguous; the
 /// box's parameters only give the first guess.
-void ownedRange(const march::RayLattice& R, const RaySegment& seg, std::int64_t& kLo, std::int64_t& kHi, double& tLo,
-                double& tHi)
+void ownedRange(const march::RayLattice& R, const RaySegment& seg, std::int64_t& kLo,
+                std::int64_t& kHi, double& tLo, double& tHi)
 {
     auto owns = [&](std::int64_t k) {
         const openvdb::Vec3d p = R.posAt(R.tAt(k));
@@ -89,7 +91,8 @@ void ownedRange(const march::RayLattice& R, const RaySegment& seg, std::int64_t&
     tLo = R.t0;
     tHi = R.t1;
     for (int a = 0; a < 3; ++a) {
-        double ta = (seg.ownedMin[a] - R.oi[a]) * R.inv[a], tb = (seg.ownedMax[a] - R.oi[a]) * R.inv[a];
+        double ta = (seg.ownedMin[a] - R.oi[a]) * R.inv[a],
+               tb = (seg.ownedMax[a] - R.oi[a]) * R.inv[a];
         if (ta > tb) std::swap(ta, tb);
         if (ta > tLo) tLo = ta; // (a NaN leaves the guess alone)
         if (tb < tHi) tHi = tb;
@@ -107,8 +110,9 @@ void ownedRange(const march::RayLattice& R, const RaySegment& seg, std::int64_t&
 
 /// Marches the owned points [kLo, kHi] of one ray with integrator I.
 template <typename I>
-void marchRay(const Shared& S, Sampler& smp, Intersector* inter, openvdb::Int32Grid::ConstAccessor* cellAcc,
-              const march::RayLattice& R, std::int64_t kLo, std::int64_t kHi, double tLo, double tHi, RayStats& st,
+void marchRay(const Shared& S, Sampler& smp, Intersector* inter,
+              openvdb::Int32Grid::ConstAccessor* cellAcc, const march::RayLattice& R,
+              std::int64_t kLo, std::int64_t kHi, double tLo, double tHi, RayStats& st,
               RayResult& res)
 {
     I integrator(march::RayContext{S, smp, R, st, res});
@@ -132,19 +136,24 @@ struct RayMarcher::Impl {
     {
         if (shared->master) inter.reset(new Intersector(*shared->master));
         if (shared->skip && shared->skip->cells())
-            cellAcc.reset(new openvdb::Int32Grid::ConstAccessor(shared->skip->cells()->index->getConstAccessor()));
+            cellAcc.reset(new openvdb::Int32Grid::ConstAccessor(
+                shared->skip->cells()->index->getConstAccessor()));
     }
     std::shared_ptr<const Shared> shared;
     Sampler sampler;
     std::unique_ptr<Intersector> inter;
-    std::unique_ptr<openvdb::Int32Grid::ConstAccessor> cellAcc; // per-block bounds inside the mask's blocks
+    std::unique_ptr<openvdb::Int32Grid::ConstAccessor>
+        cellAcc; // per-block bounds inside the mask's blocks
 };
 
 RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
 {
-    if (!(opt.stepVoxels > 0.0) || !std::isfinite(opt.stepVoxels)) throw Error("--step must be a positive number of voxels");
-    if (opt.mode == RenderMode::Dvr && opt.tf.empty()) throw Error("dvr mode needs a non-empty transfer function");
-    if (opt.mode == RenderMode::Mip && !(opt.mipHi > opt.mipLo)) throw Error("mip window must have hi > lo");
+    if (!(opt.stepVoxels > 0.0) || !std::isfinite(opt.stepVoxels))
+        throw Error("--step must be a positive number of voxels");
+    if (opt.mode == RenderMode::Dvr && opt.tf.empty())
+        throw Error("dvr mode needs a non-empty transfer function");
+    if (opt.mode == RenderMode::Mip && !(opt.mipHi > opt.mipLo))
+        throw Error("mip window must have hi > lo");
     auto s = std::make_shared<Shared>();
     s->opt = opt;
     const openvdb::FloatGrid& sg = sampler.stencilGrid();
@@ -161,15 +170,18 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     if (opt.mode == RenderMode::Dvr) {
         const auto& p = opt.tf.points();
         const float span = p.back().value - p.front().value;
-        s->gradRef = opt.gradientShadingScale > 0.0f ? opt.gradientShadingScale : std::max(0.05f * span, 1e-20f);
+        s->gradRef = opt.gradientShadingScale > 0.0f ? opt.gradientShadingScale
+                                                     : std::max(0.05f * span, 1e-20f);
     }
 
     const SkipMask::Predicate pred = interestingValues(opt.mode, opt.iso, s->opt.tf, opt.mipLo);
     if (opt.skip) {
-        // Per-position bounds: a DVR or MIP sample in a quiet position adds nothing, an iso sample's
-        // sign is its bound's side. (No derivative bounds: with the positions' bounds a walk over
-        // them proved 0.1 lattice points per ray on the d=256 sphere and cost more than it saved.)
-        s->skip.reset(new SkipMask(sg, sampler.filter(), pred, opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
+        // Per-position bounds: a DVR or MIP sample in a quiet position adds nothing, an iso
+        // sample's sign is its bound's side. (No derivative bounds: with the positions' bounds a
+        // walk over them proved 0.1 lattice points per ray on the d=256 sphere and cost more than
+        // it saved.)
+        s->skip.reset(new SkipMask(sg, sampler.filter(), pred,
+                                   opt.mode == RenderMode::Iso ? opt.iso : 0.0f, true));
         s->bounds = s->skip->bounds();
         if (!s->skip->mask()->tree().empty() && !s->bounds.empty()) {
             // Rays are clipped to the marked blocks' box (every span lies in it), so that a ray
@@ -186,7 +198,9 @@ RayMarcher::RayMarcher(const Sampler& sampler, const MarchOptions& opt)
     mImpl.reset(new Impl(std::move(s), sampler));
 }
 
-RayMarcher::RayMarcher(const RayMarcher& other) : mImpl(new Impl(other.mImpl->shared, other.mImpl->sampler)) {}
+RayMarcher::RayMarcher(const RayMarcher& other)
+    : mImpl(new Impl(other.mImpl->shared, other.mImpl->sampler))
+{}
 
 RayMarcher::~RayMarcher() = default;
 
@@ -194,19 +208,20 @@ const SkipMask* RayMarcher::skipMask() const { return mImpl->shared->skip.get();
 const openvdb::CoordBBox& RayMarcher::bounds() const { return mImpl->shared->bounds; }
 const MarchOptions& RayMarcher::options() const { return mImpl->shared->opt; }
 
-RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, RayStats* stats)
+RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir,
+                            RayStats* stats)
 {
     return traceLattice(origin, dir, nullptr, stats);
 }
 
-RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, const RaySegment& segment,
-                            RayStats* stats)
+RayResult RayMarcher::trace(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir,
+                            const RaySegment& segment, RayStats* stats)
 {
     return traceLattice(origin, dir, &segment, stats);
 }
 
-RayResult RayMarcher::traceLattice(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir, const RaySegment* segment,
-                                   RayStats* statsOut)
+RayResult RayMarcher::traceLattice(const openvdb::Vec3d& origin, const openvdb::Vec3d& dir,
+                                   const RaySegment* segment, RayStats* statsOut)
 {
     const Shared& S = *mImpl->shared;
     RayStats st;
@@ -214,12 +229,14 @@ RayResult RayMarcher::traceLattice(const openvdb::Vec3d& origin, const openvdb::
     RayResult res;
     auto finish = [&]() {
         if (statsOut) statsOut->add(st);
-        for (int i = 0; i < 4; ++i) if (!std::isfinite(res.rgba[i])) res.rgba[i] = 0.0f;
+        for (int i = 0; i < 4; ++i)
+            if (!std::isfinite(res.rgba[i])) res.rgba[i] = 0.0f;
         return res;
     };
     const bool ownBox = segment && !segment->latticeBox.empty();
     march::RayLattice R;
-    if (S.bounds.empty() || !rayLattice(S, origin, dir, ownBox ? segment->latticeBox : S.bounds, R)) return finish();
+    if (S.bounds.empty() || !rayLattice(S, origin, dir, ownBox ? segment->latticeBox : S.bounds, R))
+        return finish();
     std::int64_t kLo = 0, kHi = R.K;
     double tLo = R.t0, tHi = R.t1;
     if (segment) {
@@ -232,9 +249,15 @@ RayResult RayMarcher::traceLattice(const openvdb::Vec3d& origin, const openvdb::
     Intersector* in = mImpl->inter.get();
     openvdb::Int32Grid::ConstAccessor* acc = mImpl->cellAcc.get();
     switch (S.opt.mode) {
-    case RenderMode::Iso: marchRay<march::IsoIntegrator>(S, smp, in, acc, R, kLo, kHi, tLo, tHi, st, res); break;
-    case RenderMode::Dvr: marchRay<march::DvrIntegrator>(S, smp, in, acc, R, kLo, kHi, tLo, tHi, st, res); break;
-    case RenderMode::Mip: marchRay<march::MipIntegrator>(S, smp, in, acc, R, kLo, kHi, tLo, tHi, st, res); break;
+    case RenderMode::Iso:
+        marchRay<march::IsoIntegrator>(S, smp, in, acc, R, kLo, kHi, tLo, tHi, st, res);
+        break;
+    case RenderMode::Dvr:
+        marchRay<march::DvrIntegrator>(S, smp, in, acc, R, kLo, kHi, tLo, tHi, st, res);
+        break;
+    case RenderMode::Mip:
+        marchRay<march::MipIntegrator>(S, smp, in, acc, R, kLo, kHi, tLo, tHi, st, res);
+        break;
     }
     return finish();
 }

@@ -42,14 +42,15 @@ openvdb::BBoxd activeWorldBox(const openvdb::FloatGrid& grid)
     const openvdb::CoordBBox ib = grid.evalActiveVoxelBoundingBox();
     openvdb::BBoxd wb;
     if (ib.empty()) return openvdb::BBoxd(openvdb::Vec3d(-1.0), openvdb::Vec3d(1.0));
-    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5), hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
+    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5),
+                         hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
     for (int c = 0; c < 8; ++c) {
-        const openvdb::Vec3d p((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]);
+        const openvdb::Vec3d p((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1],
+                               (c & 4) ? hi[2] : lo[2]);
         wb.expand(grid.indexToWorld(p));
     }
     return wb;
 }
-
 
 /// The range of the active values (voxels and tiles); false when there are none.
 /// @details One parallel pass over the leaf buffers (a few milliseconds for the 8M active
@@ -57,8 +58,13 @@ openvdb::BBoxd activeWorldBox(const openvdb::FloatGrid& grid)
 bool activeRange(const openvdb::FloatGrid& grid, float& lo, float& hi)
 {
     struct Range {
-        float lo = std::numeric_limits<float>::infinity(), hi = -std::numeric_limits<float>::infinity();
-        void add(float v) { lo = std::min(lo, v); hi = std::max(hi, v); }
+        float lo = std::numeric_limits<float>::infinity(),
+              hi = -std::numeric_limits<float>::infinity();
+        void add(float v)
+        {
+            lo = std::min(lo, v);
+            hi = std::max(hi, v);
+        }
     };
     openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.tree());
     Range r = tbb::parallel_reduce(
@@ -75,7 +81,11 @@ bool activeRange(const openvdb::FloatGrid& grid, float& lo, float& hi)
             }
             return acc;
         },
-        [](Range a, const Range& b) { a.add(b.lo); a.add(b.hi); return a; });
+        [](Range a, const Range& b) {
+            a.add(b.lo);
+            a.add(b.hi);
+            return a;
+        });
     auto it = grid.tree().cbeginValueOn();
     it.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
     for (; it; ++it) r.add(*it);
@@ -88,9 +98,11 @@ bool activeRange(const openvdb::FloatGrid& grid, float& lo, float& hi)
 openvdb::BBoxd indexToWorldBox(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& ib)
 {
     openvdb::BBoxd wb;
-    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5), hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
+    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5),
+                         hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
     for (int c = 0; c < 8; ++c) {
-        const openvdb::Vec3d p((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]);
+        const openvdb::Vec3d p((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1],
+                               (c & 4) ? hi[2] : lo[2]);
         wb.expand(grid.indexToWorld(p));
     }
     return wb;
@@ -105,37 +117,41 @@ std::string RenderStats::summary() const
     s << "grid: " << gridName << "  mode: " << renderModeName(mode);
     if (mode == RenderMode::Iso) s << "  iso: " << iso;
     s << "\n";
-    if (coefficientsFromFile) s << "coefficients: from the file (" << coefficientVoxels << " active voxels)\n";
-    else if (coefficientsBuilt)
-    {
-        s << "coefficients: built in memory in " << coefficientSeconds << " s (" << coefficientVoxels
-          << " active voxels), " << coefficientLeaves << " leaves computed";
-        if (coefficientLeavesTotal) s << " of " << coefficientLeavesTotal << " a full build computes";
-        if (coefficientRegion) s << " (region: " << regionBlocks << " data blocks the mode can see, dilated)";
+    if (coefficientsFromFile)
+        s << "coefficients: from the file (" << coefficientVoxels << " active voxels)\n";
+    else if (coefficientsBuilt) {
+        s << "coefficients: built in memory in " << coefficientSeconds << " s ("
+          << coefficientVoxels << " active voxels), " << coefficientLeaves << " leaves computed";
+        if (coefficientLeavesTotal)
+            s << " of " << coefficientLeavesTotal << " a full build computes";
+        if (coefficientRegion)
+            s << " (region: " << regionBlocks << " data blocks the mode can see, dilated)";
         s << "\n";
-    }
-    else s << "coefficients: not needed by the filter\n";
-    s << "skip mask: " << maskLeaves << " blocks of 8^3 + " << maskTiles << " node tiles (" << maskQuietSubCells
-      << " of their 2^3 sub-cells quiet";
+    } else
+        s << "coefficients: not needed by the filter\n";
+    s << "skip mask: " << maskLeaves << " blocks of 8^3 + " << maskTiles << " node tiles ("
+      << maskQuietSubCells << " of their 2^3 sub-cells quiet";
     if (maskQuietVoxels) s << ", and " << maskQuietVoxels << " single positions in the others";
     s << "), built in " << skipBuildSeconds << " s\n";
     const double r = double(std::max<std::uint64_t>(rays.rays, 1));
     s << "rays: " << rays.rays << " in " << renderSeconds << " s = " << std::setprecision(0)
-      << (renderSeconds > 0 ? double(rays.rays) / renderSeconds : 0.0) << " rays/s" << std::setprecision(2)
-      << ", samples/ray " << double(rays.samples) / r << " (+" << double(rays.refineSamples) / r << " refinement; " << double(rays.visible) / r << " visible)"
-      << ", spans/ray " << double(rays.spans) / r << "; not evaluated/ray: " << double(rays.quiet) / r
-      << " in quiet sub-cells or positions\n";
-    const double skipped = rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;
-    s << "ray length skipped: " << std::setprecision(1) << 100.0 * skipped << "% of the length inside the field's bounds\n";
+      << (renderSeconds > 0 ? double(rays.rays) / renderSeconds : 0.0) << " rays/s"
+      << std::setprecision(2) << ", samples/ray " << double(rays.samples) / r << " (+"
+      << double(rays.refineSamples) / r << " refinement; " << double(rays.visible) / r
+      << " visible)"
+      << ", spans/ray " << double(rays.spans) / r
+      << "; not evaluated/ray: " << double(rays.quiet) / r << " in quiet sub-cells or positions\n";
+    const double skipped =
+        rays.lengthInBounds > 0 ? 1.0 - rays.lengthMarched / rays.lengthInBounds : 0.0;
+    s << "ray length skipped: " << std::setprecision(1) << 100.0 * skipped
+      << "% of the length inside the field's bounds\n";
     if (bandWidenedTo > 0)
-        s << "level set band widened from " << bandWidenedFrom << " to " << bandWidenedTo << " voxels (LevelSetTracker::resize) in "
-          << bandSeconds << " s\n";
+        s << "level set band widened from " << bandWidenedFrom << " to " << bandWidenedTo
+          << " voxels (LevelSetTracker::resize) in " << bandSeconds << " s\n";
     if (nonFinitePixels) s << "WARNING: " << nonFinitePixels << " non-finite pixels were zeroed\n";
     s << std::setprecision(3) << "total: " << totalSeconds << " s\n";
     return s.str();
 }
-
-
 
 namespace {
 
@@ -143,15 +159,15 @@ namespace {
 /// skip mask) and the framing box.
 struct SceneState {
     RenderOptions opt;
-    openvdb::FloatGrid::Ptr widened;        // the level set rebuilt wider, if it was
-    openvdb::FloatGrid::Ptr built;          // coefficients built here, if they were
+    openvdb::FloatGrid::Ptr widened; // the level set rebuilt wider, if it was
+    openvdb::FloatGrid::Ptr built;   // coefficients built here, if they were
     const openvdb::FloatGrid* grid = nullptr;
     std::unique_ptr<Sampler> sampler;
     std::unique_ptr<RayMarcher> marcher;
     openvdb::BBoxd frameBox;
     // the visible blocks' index box frameBox came from (empty: the active box)
     openvdb::CoordBBox visibleBox;
-    RenderStats stats;                      // the scene's part of every frame's statistics
+    RenderStats stats; // the scene's part of every frame's statistics
 };
 
 /// A narrow-band level set is a distance field only within its band: rebuilds it wider (into
@@ -159,7 +175,8 @@ struct SceneState {
 /// it did (coefficients given for the narrow band then no longer apply).
 bool widenBand(const openvdb::FloatGrid& gridIn, const RenderOptions& opt, SceneState& m)
 {
-    if (!(opt.levelSetHalfWidth > 0.0 && gridIn.getGridClass() == openvdb::GRID_LEVEL_SET && gridIn.hasUniformVoxels()))
+    if (!(opt.levelSetHalfWidth > 0.0 && gridIn.getGridClass() == openvdb::GRID_LEVEL_SET
+          && gridIn.hasUniformVoxels()))
         return false;
     const double vox = gridIn.voxelSize()[0];
     const double have = std::abs(double(gridIn.background())) / vox;
@@ -176,24 +193,30 @@ bool widenBand(const openvdb::FloatGrid& gridIn, const RenderOptions& opt, Scene
 
 /// Warnings about values that make an image empty or misleading (background inside the range,
 /// an iso value outside it, no active voxels, one value only).
-void valueWarnings(const openvdb::FloatGrid& grid, bool levelSet, bool haveActive, float vmin, float vmax,
-                   RenderStats& st)
+void valueWarnings(const openvdb::FloatGrid& grid, bool levelSet, bool haveActive, float vmin,
+                   float vmax, RenderStats& st)
 {
     const float bg = grid.background();
-    auto text = [](double v) { std::ostringstream s; s << v; return s.str(); };
+    auto text = [](double v) {
+        std::ostringstream s;
+        s << v;
+        return s.str();
+    };
     if (!levelSet && haveActive && bg > vmin && bg < vmax)
-        st.warnings.push_back("grid '" + st.gridName + "': its background " + text(bg)
-                              + " lies inside its values' range [" + text(vmin) + ", " + text(vmax)
-                              + "]: MIP cannot show values below it, DVR and iso see the inactive region as "
-                              + text(bg) + " (convert with --background set to the value of the empty region, "
-                              "e.g. air)");
+        st.warnings.push_back(
+            "grid '" + st.gridName + "': its background " + text(bg)
+            + " lies inside its values' range [" + text(vmin) + ", " + text(vmax)
+            + "]: MIP cannot show values below it, DVR and iso see the inactive region as "
+            + text(bg)
+            + " (convert with --background set to the value of the empty region, "
+              "e.g. air)");
     float lo = std::min(vmin, bg), hi = std::max(vmax, bg);
     // inside holds -|background|
     if (levelSet) lo = std::min(lo, -std::abs(bg)), hi = std::max(hi, std::abs(bg));
     if (st.mode == RenderMode::Iso && !(st.iso >= lo && st.iso <= hi))
         st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
-                              + " lies outside the values the grid holds [" + text(lo) + ", " + text(hi)
-                              + "]: no surface, the image is empty");
+                              + " lies outside the values the grid holds [" + text(lo) + ", "
+                              + text(hi) + "]: no surface, the image is empty");
     else if (st.mode == RenderMode::Iso && (st.iso == lo || st.iso == hi) && lo < hi)
         st.warnings.push_back("grid '" + st.gridName + "': the iso value " + text(st.iso)
                               + " is the grid's " + (st.iso == lo ? "smallest" : "largest")
@@ -201,15 +224,17 @@ void valueWarnings(const openvdb::FloatGrid& grid, bool levelSet, bool haveActiv
     if (!haveActive)
         st.warnings.push_back("grid '" + st.gridName + "': no active voxels: the image is empty");
     else if (st.mode != RenderMode::Iso && vmin == vmax)
-        st.warnings.push_back("grid '" + st.gridName + "': every active value is " + text(vmin) + ": "
-                              + renderModeName(st.mode) + " maps the range [" + text(vmin) + ", " + text(vmax)
+        st.warnings.push_back("grid '" + st.gridName + "': every active value is " + text(vmin)
+                              + ": " + renderModeName(st.mode) + " maps the range [" + text(vmin)
+                              + ", " + text(vmax)
                               + "] and shows nothing but the filter's overshoot around the voxels "
                                 "(render --mode iso, or give the grid more than one value)");
 }
 
 /// The coefficients the filter samples: @a given (read from a file), or built here for the
 /// region the mode can see (into @a m.built); null when the filter needs none.
-const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* given,
+const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid,
+                                            const openvdb::FloatGrid* given,
                                             const RenderOptions& opt, const TransferFunction& tf,
                                             SceneState& m)
 {
@@ -221,7 +246,8 @@ const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid, cons
         double countSeconds = 0.0;
         CoefficientOptions co;
         co.relTolerance = opt.coefficientTolerance;
-        // Model only what the scene requires: coefficients near the iso value / where the TF is not transparent.
+        // Model only what the scene requires: coefficients near the iso value / where the TF is not
+        // transparent.
         SkipMask::Predicate pred;
         if (st.mode != RenderMode::Mip) pred = interestingValues(st.mode, st.iso, tf, 0.0f);
         openvdb::MaskGrid::Ptr region;
@@ -250,8 +276,8 @@ const openvdb::FloatGrid* sceneCoefficients(const openvdb::FloatGrid& grid, cons
     return coeff;
 }
 
-MarchOptions marchOptionsOf(const RenderOptions& opt, const RenderStats& st, bool levelSet, const TransferFunction& tf,
-                            float vmin, float vmax)
+MarchOptions marchOptionsOf(const RenderOptions& opt, const RenderStats& st, bool levelSet,
+                            const TransferFunction& tf, float vmin, float vmax)
 {
     MarchOptions mo;
     mo.mode = st.mode;
@@ -282,7 +308,8 @@ void frameScene(const openvdb::FloatGrid& grid, const RenderOptions& opt, const 
         sm = own.get();
     }
     if (sm->backgroundInteresting()) return;
-    // The candidate blocks are whole, dilated blocks: clip them to the active box, as MIP frames it.
+    // The candidate blocks are whole, dilated blocks: clip them to the active box, as MIP frames
+    // it.
     openvdb::CoordBBox ib = sm->candidateBox();
     const openvdb::CoordBBox active = grid.evalActiveVoxelBoundingBox();
     if (!active.empty()) ib.intersect(active);
@@ -309,8 +336,8 @@ RenderScene::RenderScene(const openvdb::FloatGrid& gridIn, const openvdb::FloatG
     m.grid = &grid;
     st.gridName = grid.getName();
     if (!isValidPair(opt.filter, opt.gradient))
-        throw Error(std::string("--gradient ") + gradientName(opt.gradient) + " is not defined for --filter "
-                    + filterName(opt.filter));
+        throw Error(std::string("--gradient ") + gradientName(opt.gradient)
+                    + " is not defined for --filter " + filterName(opt.filter));
     // Anisotropic voxels need nothing here: the hierarchical DDA runs in index space.
     const bool levelSet = grid.getGridClass() == openvdb::GRID_LEVEL_SET;
     st.mode = opt.mode ? *opt.mode : (levelSet ? RenderMode::Iso : RenderMode::Dvr);
@@ -353,21 +380,24 @@ const openvdb::CoordBBox& RenderScene::visibleIndexBox() const { return mImpl->v
 
 const RayMarcher& RenderScene::marcher() const { return *mImpl->marcher; }
 
-Camera RenderScene::camera(const CameraOptions& camera) const { return Camera(camera, mImpl->frameBox); }
+Camera RenderScene::camera(const CameraOptions& camera) const
+{
+    return Camera(camera, mImpl->frameBox);
+}
 
 RenderImage RenderScene::render(const CameraOptions& camera, RenderStats* statsOut) const
 {
     return renderPart(camera, nullptr, mImpl->frameBox, statsOut);
 }
 
-RenderImage RenderScene::render(const CameraOptions& camera, const RaySegment& segment, const openvdb::BBoxd& frameBox,
-                                RenderStats* statsOut) const
+RenderImage RenderScene::render(const CameraOptions& camera, const RaySegment& segment,
+                                const openvdb::BBoxd& frameBox, RenderStats* statsOut) const
 {
     return renderPart(camera, &segment, frameBox, statsOut);
 }
 
-RenderImage RenderScene::renderPart(const CameraOptions& camera, const RaySegment* segment, const openvdb::BBoxd& frameBox,
-                                    RenderStats* statsOut) const
+RenderImage RenderScene::renderPart(const CameraOptions& camera, const RaySegment* segment,
+                                    const openvdb::BBoxd& frameBox, RenderStats* statsOut) const
 {
     const auto tStart = std::chrono::steady_clock::now();
     const Impl& m = *mImpl;
@@ -387,36 +417,47 @@ RenderImage RenderScene::renderPart(const CameraOptions& camera, const RaySegmen
     const auto tRender = std::chrono::steady_clock::now();
     tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
-            RayMarcher local(marcher); // own Sampler and intersector
-            RayStats ls;
-            for (int t = r.begin(); t != r.end(); ++t) {
-                const int x0 = (t % tx) * ts, y0 = (t / tx) * ts;
-                const int x1 = std::min(x0 + ts, cam.width()), y1 = std::min(y0 + ts, cam.height());
-                for (int y = y0; y < y1; ++y)
-                    for (int x = x0; x < x1; ++x) {
-                        openvdb::Vec3d o, d;
-                        cam.pixelRay(x, y, o, d);
-                        const RayResult rr = segment ? local.trace(o, d, *segment, &ls) : local.trace(o, d, &ls);
-                        const std::size_t i = img.pixel(x, y);
-                        for (int c = 0; c < 4; ++c) {
-                            float v = rr.rgba[c];
-                            if (!std::isfinite(v)) { v = 0.0f; ++nonFinite; }
-                            img.rgba[4 * i + c] = v;
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
+                RayMarcher local(marcher); // own Sampler and intersector
+                RayStats ls;
+                for (int t = r.begin(); t != r.end(); ++t) {
+                    const int x0 = (t % tx) * ts, y0 = (t / tx) * ts;
+                    const int x1 = std::min(x0 + ts, cam.width()),
+                              y1 = std::min(y0 + ts, cam.height());
+                    for (int y = y0; y < y1; ++y)
+                        for (int x = x0; x < x1; ++x) {
+                            openvdb::Vec3d o, d;
+                            cam.pixelRay(x, y, o, d);
+                            const RayResult rr =
+                                segment ? local.trace(o, d, *segment, &ls) : local.trace(o, d, &ls);
+                            const std::size_t i = img.pixel(x, y);
+                            for (int c = 0; c < 4; ++c) {
+                                float v = rr.rgba[c];
+                                if (!std::isfinite(v)) {
+                                    v = 0.0f;
+                                    ++nonFinite;
+                                }
+                                img.rgba[4 * i + c] = v;
+                            }
+                            if (opt.aovNormal)
+                                for (int c = 0; c < 3; ++c)
+                                    img.normal[3 * i + c] =
+                                        std::isfinite(rr.normal[c]) ? rr.normal[c] : 0.0f;
+                            if (opt.aovDepth)
+                                img.depth[i] = std::isnan(rr.depth)
+                                                   ? std::numeric_limits<float>::infinity()
+                                                   : rr.depth;
                         }
-                        if (opt.aovNormal)
-                            for (int c = 0; c < 3; ++c) img.normal[3 * i + c] = std::isfinite(rr.normal[c]) ? rr.normal[c] : 0.0f;
-                        if (opt.aovDepth) img.depth[i] = std::isnan(rr.depth) ? std::numeric_limits<float>::infinity() : rr.depth;
+                    const int done = ++tilesDone;
+                    if (opt.progress) {
+                        std::unique_lock<std::mutex> lock(progressMutex, std::try_to_lock);
+                        if (lock.owns_lock()) opt.progress(double(done) / double(ntiles));
                     }
-                const int done = ++tilesDone;
-                if (opt.progress) {
-                    std::unique_lock<std::mutex> lock(progressMutex, std::try_to_lock);
-                    if (lock.owns_lock()) opt.progress(double(done) / double(ntiles));
                 }
-            }
-            std::lock_guard<std::mutex> lock(statsMutex);
-            st.rays.add(ls);
-        });
+                std::lock_guard<std::mutex> lock(statsMutex);
+                st.rays.add(ls);
+            });
     });
     st.renderSeconds = since(tRender);
     st.nonFinitePixels = nonFinite;
@@ -426,8 +467,8 @@ RenderImage RenderScene::renderPart(const CameraOptions& camera, const RaySegmen
     return img;
 }
 
-RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients, const RenderOptions& opt,
-                   RenderStats* statsOut)
+RenderImage render(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* coefficients,
+                   const RenderOptions& opt, RenderStats* statsOut)
 {
     const auto tStart = std::chrono::steady_clock::now();
     const RenderScene scene(grid, coefficients, opt);
@@ -465,7 +506,8 @@ std::string frameName(const std::string& path, int index, int count)
     return path.substr(0, dot) + "_" + number.str() + path.substr(dot);
 }
 
-std::unique_ptr<RenderScene> RenderScene::fromGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt,
+std::unique_ptr<RenderScene> RenderScene::fromGrids(const openvdb::GridPtrVec& grids,
+                                                    const RenderOptions& opt,
                                                     const std::string& path, RenderStats* stats)
 {
     openvdb::FloatGrid::Ptr grid;
@@ -474,17 +516,21 @@ std::unique_ptr<RenderScene> RenderScene::fromGrids(const openvdb::GridPtrVec& g
         for (const auto& g : grids) {
             CoefficientInfo info;
             if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g))
-                if (!coefficientInfo(*fg, info)) { grid = fg; break; }
+                if (!coefficientInfo(*fg, info)) {
+                    grid = fg;
+                    break;
+                }
         }
     }
     if (!grid) grid = selectFloatGrid(grids, opt.gridName, path);
     openvdb::FloatGrid::Ptr coeff;
-    if (needsCoefficients(opt.filter)) coeff = findCoefficients(grids, grid->getName(), opt.coefficientTolerance);
+    if (needsCoefficients(opt.filter))
+        coeff = findCoefficients(grids, grid->getName(), opt.coefficientTolerance);
     return std::make_unique<RenderScene>(*grid, coeff.get(), opt, stats);
 }
 
-RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt, const std::string& path,
-                        RenderStats* stats)
+RenderImage renderGrids(const openvdb::GridPtrVec& grids, const RenderOptions& opt,
+                        const std::string& path, RenderStats* stats)
 {
     const auto tStart = std::chrono::steady_clock::now();
     const std::unique_ptr<RenderScene> scene = RenderScene::fromGrids(grids, opt, path);

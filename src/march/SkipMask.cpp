@@ -16,9 +16,12 @@ namespace splinevdb {
 const char* renderModeName(RenderMode m)
 {
     switch (m) {
-    case RenderMode::Iso: return "iso";
-    case RenderMode::Dvr: return "dvr";
-    case RenderMode::Mip: return "mip";
+    case RenderMode::Iso:
+        return "iso";
+    case RenderMode::Dvr:
+        return "dvr";
+    case RenderMode::Mip:
+        return "mip";
     }
     return "?";
 }
@@ -31,12 +34,16 @@ RenderMode parseRenderMode(const std::string& name)
     throw Error("unknown render mode '" + name + "': expected iso, dvr or mip");
 }
 
-SkipMask::Predicate interestingValues(RenderMode mode, float iso, const TransferFunction& tf, float mipLo)
+SkipMask::Predicate interestingValues(RenderMode mode, float iso, const TransferFunction& tf,
+                                      float mipLo)
 {
     switch (mode) {
-    case RenderMode::Iso: return [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
-    case RenderMode::Dvr: return [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
-    case RenderMode::Mip: break;
+    case RenderMode::Iso:
+        return [iso](float lo, float hi) { return lo <= iso && iso <= hi; };
+    case RenderMode::Dvr:
+        return [&tf](float lo, float hi) { return tf.mayBeVisible(lo, hi); };
+    case RenderMode::Mip:
+        break;
     }
     return [mipLo](float, float hi) { return hi > mipLo; };
 }
@@ -58,7 +65,7 @@ double seconds(std::chrono::steady_clock::time_point t0)
 /// bounds (cubicBounds), which hold on their closed cells and so on the sub-cell's closed box;
 /// they are finite, or unbounded for a block with a value that is not finite, so need no NaN test.
 SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, double widen,
-                              const Predicate& interesting, float reference)
+                    const Predicate& interesting, float reference)
 {
     SubCells out;
     out.interesting = 0;
@@ -76,8 +83,10 @@ SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, doubl
         } else {
             bd = widened(pr.subCell(bit), widen);
         }
-        if (interesting(bd.lo, bd.hi)) out.interesting |= std::uint64_t(1) << bit;
-        else if (bd.hi < reference) out.below |= std::uint64_t(1) << bit;
+        if (interesting(bd.lo, bd.hi))
+            out.interesting |= std::uint64_t(1) << bit;
+        else if (bd.hi < reference)
+            out.below |= std::uint64_t(1) << bit;
     }
     return out;
 }
@@ -86,7 +95,8 @@ SubCells subCellsOf(const PositionRanges& pr, const PositionRanges* tight, doubl
 /// its interesting sub-cells @a cells, from @a tight (cubicBounds) for the cubic B-splines, else
 /// from the stencil ranges @a pr; @a quiet counts the positions found not interesting.
 VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* tight, std::uint64_t cells,
-                                double widen, const Predicate& interesting, float reference, std::size_t& quiet)
+                      double widen, const Predicate& interesting, float reference,
+                      std::size_t& quiet)
 {
     VoxelBits out;
     for (int bit = 0; bit < 64; ++bit) {
@@ -113,7 +123,8 @@ VoxelBits voxelBitsOf(const PositionRanges& pr, const PositionRanges* tight, std
                 }
             }
             const std::uint64_t b = std::uint64_t(1) << ((c.y() << 3) | c.z());
-            if (on) out.interesting[c.x()] |= b;
+            if (on)
+                out.interesting[c.x()] |= b;
             else {
                 ++quiet;
                 if (hi < reference) out.below[c.x()] |= b;
@@ -133,10 +144,12 @@ bool allOn(const VoxelBits& v)
 /// Sub-cells over the whole block at @a origin (not clipped to the bounds: the marcher may sample
 /// a floor position just outside, on the far face of the bounds) from one gather of the block's
 /// values;
-/// with @a voxels, its per-position bounds appended to @a voxelBits (@a quietVoxels counts the quiet ones).
-SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen, const Coord& origin,
-                               const Predicate& interesting, float reference, BlockValues& b, bool voxels,
-                               std::vector<VoxelBits>& voxelBits, std::size_t& quietVoxels)
+/// with @a voxels, its per-position bounds appended to @a voxelBits (@a quietVoxels counts the
+/// quiet ones).
+SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double widen,
+                     const Coord& origin, const Predicate& interesting, float reference,
+                     BlockValues& b, bool voxels, std::vector<VoxelBits>& voxelBits,
+                     std::size_t& quietVoxels)
 {
     const auto s = valueSupport(f);
     b.o = origin.offsetBy(s.first);
@@ -150,7 +163,8 @@ SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double wi
     if (cubic) cubicBounds(b, pr, tight);
     SubCells out = subCellsOf(pr, cubic ? &tight : nullptr, widen, interesting, reference);
     if (voxels)
-        voxelBits.push_back(voxelBitsOf(pr, cubic ? &tight : nullptr, out.interesting, widen, interesting, reference, quietVoxels));
+        voxelBits.push_back(voxelBitsOf(pr, cubic ? &tight : nullptr, out.interesting, widen,
+                                        interesting, reference, quietVoxels));
     return out;
 }
 
@@ -158,10 +172,12 @@ SubCells blockBounds(openvdb::FloatGrid::ConstAccessor& acc, Filter f, double wi
 std::vector<Coord> regionsOf(const CoordBBox& box, int dim)
 {
     std::vector<Coord> out;
-    const Coord lo(box.min().x() & ~(dim - 1), box.min().y() & ~(dim - 1), box.min().z() & ~(dim - 1));
+    const Coord lo(box.min().x() & ~(dim - 1), box.min().y() & ~(dim - 1),
+                   box.min().z() & ~(dim - 1));
     for (openvdb::Int64 x = lo.x(); x <= box.max().x(); x += dim)
         for (openvdb::Int64 y = lo.y(); y <= box.max().y(); y += dim)
-            for (openvdb::Int64 z = lo.z(); z <= box.max().z(); z += dim) out.emplace_back(int(x), int(y), int(z));
+            for (openvdb::Int64 z = lo.z(); z <= box.max().z(); z += dim)
+                out.emplace_back(int(x), int(y), int(z));
     return out;
 }
 
@@ -169,11 +185,14 @@ std::vector<Coord> regionsOf(const CoordBBox& box, int dim)
 struct Local {
     std::vector<Coord> leaves, tiles;
     std::vector<SubCells> subs;
-    std::vector<std::pair<Coord, bool>> quiet; // unmarked blocks whose whole bound is quiet: (origin, below)
-    std::vector<std::pair<CoordBBox, bool>> quietRegions; // block-index boxes of quiet 128^3 regions
-    std::unique_ptr<BlockValues> values{new BlockValues}; // a block's values, gathered for its bounds
-    std::vector<VoxelBits> voxelBits;                     // of the blocks of subs, with voxels
-    CoordBBox candidates;                                 // of the blocks left out as quiet throughout
+    std::vector<std::pair<Coord, bool>>
+        quiet; // unmarked blocks whose whole bound is quiet: (origin, below)
+    std::vector<std::pair<CoordBBox, bool>>
+        quietRegions; // block-index boxes of quiet 128^3 regions
+    std::unique_ptr<BlockValues> values{
+        new BlockValues};             // a block's values, gathered for its bounds
+    std::vector<VoxelBits> voxelBits; // of the blocks of subs, with voxels
+    CoordBBox candidates;             // of the blocks left out as quiet throughout
     std::size_t evaluated = 0, quietVoxels = 0;
 };
 
@@ -202,14 +221,17 @@ struct Builder {
         std::vector<Coord> level1;
         for (const Coord& c2 : regionsOf(fb, int(Int2T::DIM))) {
             const CoordBBox r2 = clipped(c2, int(Int2T::DIM));
-            // A root tile is bounded here (cheaply: its value and the faces of its neighbours); a node's
-            // level-1 regions are bounded in parallel (the node's own bound would read all of
-            // its values on one thread, and prune only a node without an interesting value).
+            // A root tile is bounded here (cheaply: its value and the faces of its neighbours); a
+            // node's level-1 regions are bounded in parallel (the node's own bound would read all
+            // of its values on one thread, and prune only a node without an interesting value).
             if (!tree.root().template probeConstNode<Int2T>(c2)) {
                 const Bound b2 = boundOf(tree, f, widen, r2);
                 ++evaluated;
                 if (!interesting(b2.lo, b2.hi)) continue;
-                if (b2.stored.lo == b2.stored.hi) { mt.addTile(3, c2, true, true); continue; } // root tile, 4096^3
+                if (b2.stored.lo == b2.stored.hi) {
+                    mt.addTile(3, c2, true, true);
+                    continue;
+                } // root tile, 4096^3
             }
             for (const Coord& c1 : regionsOf(r2, int(Int1T::DIM))) level1.push_back(c1);
         }
@@ -226,33 +248,42 @@ struct Builder {
             // Its blocks are quiet alike, on the bound's side: the blocks wholly inside the
             // bounded box (a floor position on the far face of the bounds lies outside it).
             if (reference) {
-                const Coord lo((r1.min().x() + 7) >> 3, (r1.min().y() + 7) >> 3, (r1.min().z() + 7) >> 3);
-                const Coord hi(((r1.max().x() + 1) >> 3) - 1, ((r1.max().y() + 1) >> 3) - 1, ((r1.max().z() + 1) >> 3) - 1);
+                const Coord lo((r1.min().x() + 7) >> 3, (r1.min().y() + 7) >> 3,
+                               (r1.min().z() + 7) >> 3);
+                const Coord hi(((r1.max().x() + 1) >> 3) - 1, ((r1.max().y() + 1) >> 3) - 1,
+                               ((r1.max().z() + 1) >> 3) - 1);
                 const CoordBBox bb(lo, hi);
                 if (!bb.empty()) L.quietRegions.emplace_back(bb, b1.hi < *reference);
             }
             return;
         }
-        if (b1.stored.lo == b1.stored.hi) { L.tiles.push_back(c1); return; }
+        if (b1.stored.lo == b1.stored.hi) {
+            L.tiles.push_back(c1);
+            return;
+        }
         const std::size_t before = L.leaves.size();
         blocks(r1, L);
         if (reference) cells(before, L);
         // Every block of a whole 128^3 region is interesting: one tile instead of 4096 leaves
         // (unless sub-cells are wanted: they need the blocks).
-        if (!reference && L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES) && r1.volume() == Int1T::NUM_VOXELS) {
+        if (!reference && L.leaves.size() - before == std::size_t(Int1T::NUM_VALUES)
+            && r1.volume() == Int1T::NUM_VOXELS) {
             L.leaves.resize(before);
             L.tiles.push_back(c1);
         }
     }
 
-    /// The 8^3 blocks of the region @a r1: interesting ones to L.leaves, quiet ones (with a reference) to L.quiet.
+    /// The 8^3 blocks of the region @a r1: interesting ones to L.leaves, quiet ones (with a
+    /// reference) to L.quiet.
     void blocks(const CoordBBox& r1, Local& L) const
     {
         openvdb::FloatGrid::ConstAccessor bacc = grid.getConstAccessor();
         const auto sup = valueSupport(f);
         for (const Coord& c0 : regionsOf(r1, int(LeafT::DIM))) {
             const CoordBBox fb0 = clipped(c0, int(LeafT::DIM));
-            const Bound b0 = widened(rangeBox(bacc, CoordBBox(fb0.min().offsetBy(sup.first), fb0.max().offsetBy(sup.second))), widen);
+            const Bound b0 = widened(rangeBox(bacc, CoordBBox(fb0.min().offsetBy(sup.first),
+                                                              fb0.max().offsetBy(sup.second))),
+                                     widen);
             ++L.evaluated;
             if (interesting(b0.lo, b0.hi)) {
                 L.leaves.push_back(c0);
@@ -262,26 +293,30 @@ struct Builder {
                 Bound bf = b0;
                 const CoordBBox whole(c0, c0.offsetBy(int(LeafT::DIM) - 1));
                 if (fb0 != whole)
-                    bf = widened(rangeBox(bacc, CoordBBox(whole.min().offsetBy(sup.first), whole.max().offsetBy(sup.second))), widen);
+                    bf = widened(rangeBox(bacc, CoordBBox(whole.min().offsetBy(sup.first),
+                                                          whole.max().offsetBy(sup.second))),
+                                 widen);
                 if (!interesting(bf.lo, bf.hi)) L.quiet.emplace_back(c0, bf.hi < *reference);
             }
         }
     }
 
     /// Sub-cell (and position) bounds of the blocks L.leaves[before..]; a block whose sub-cells are
-    /// all quiet on one side becomes a quiet block, not marked, so that the hierarchical DDA passes it.
+    /// all quiet on one side becomes a quiet block, not marked, so that the hierarchical DDA passes
+    /// it.
     void cells(std::size_t before, Local& L) const
     {
         openvdb::FloatGrid::ConstAccessor sacc = grid.getConstAccessor();
         for (std::size_t j = before; j < L.leaves.size(); ++j)
-            L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference, *L.values, voxels,
-                                         L.voxelBits, L.quietVoxels));
+            L.subs.push_back(blockBounds(sacc, f, widen, L.leaves[j], interesting, *reference,
+                                         *L.values, voxels, L.voxelBits, L.quietVoxels));
         std::size_t w = before;
         for (std::size_t j = before; j < L.leaves.size(); ++j) {
             const SubCells& sc = L.subs[j];
             if (sc.interesting == 0 && (sc.below == 0 || sc.below == ~std::uint64_t(0))) {
                 L.quiet.emplace_back(L.leaves[j], sc.below != 0);
-                L.candidates.expand(CoordBBox(L.leaves[j], L.leaves[j].offsetBy(int(LeafT::DIM) - 1)));
+                L.candidates.expand(
+                    CoordBBox(L.leaves[j], L.leaves[j].offsetBy(int(LeafT::DIM) - 1)));
                 continue;
             }
             L.leaves[w] = L.leaves[j];
@@ -295,7 +330,8 @@ struct Builder {
     }
 };
 
-/// Records one thread's sub-cell bounds and quiet blocks in @a cells; returns the number of quiet sub-cells.
+/// Records one thread's sub-cell bounds and quiet blocks in @a cells; returns the number of quiet
+/// sub-cells.
 std::size_t mergeCells(const Local& L, bool voxels, skipmask::Cells& cells)
 {
     std::size_t quietSubCells = 0;
@@ -304,7 +340,8 @@ std::size_t mergeCells(const Local& L, bool voxels, skipmask::Cells& cells)
         const SubCells& sc = L.subs[j];
         if (sc.interesting == ~std::uint64_t(0) && (!voxels || allOn(L.voxelBits[j])))
             continue; // nothing to skip: leave it unknown
-        ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3), int(cells.subCells.size()));
+        ia.setValue(Coord(L.leaves[j].x() >> 3, L.leaves[j].y() >> 3, L.leaves[j].z() >> 3),
+                    int(cells.subCells.size()));
         cells.subCells.push_back(sc);
         if (voxels) cells.voxels.push_back(L.voxelBits[j]);
         quietSubCells += std::size_t(64 - __builtin_popcountll(sc.interesting));
@@ -312,9 +349,11 @@ std::size_t mergeCells(const Local& L, bool voxels, skipmask::Cells& cells)
     using skipmask::kQuietBlockAbove;
     using skipmask::kQuietBlockBelow;
     for (const auto& q : L.quiet)
-        ia.setValue(Coord(q.first.x() >> 3, q.first.y() >> 3, q.first.z() >> 3), q.second ? kQuietBlockBelow : kQuietBlockAbove);
+        ia.setValue(Coord(q.first.x() >> 3, q.first.y() >> 3, q.first.z() >> 3),
+                    q.second ? kQuietBlockBelow : kQuietBlockAbove);
     for (const auto& q : L.quietRegions)
-        cells.index->tree().sparseFill(q.first, q.second ? kQuietBlockBelow : kQuietBlockAbove, true);
+        cells.index->tree().sparseFill(q.first, q.second ? kQuietBlockBelow : kQuietBlockAbove,
+                                       true);
     return quietSubCells;
 }
 
@@ -325,14 +364,14 @@ SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predic
     build(stencilGrid, f, interesting, nullptr, false);
 }
 
-SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, float reference,
-                   bool withVoxels)
+SkipMask::SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting,
+                   float reference, bool withVoxels)
 {
     build(stencilGrid, f, interesting, &reference, withVoxels);
 }
 
-void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, const float* reference,
-                     bool withVoxels)
+void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting,
+                     const float* reference, bool withVoxels)
 {
     const auto t0 = std::chrono::steady_clock::now();
     const FloatTree& tree = stencilGrid.tree();
@@ -340,7 +379,10 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     const CoordBBox fb = floorBounds(stencilGrid, f);
     mMask = openvdb::BoolGrid::create(false);
     mMask->setName("splinevdb_skip_mask");
-    if (fb.empty()) { mBuildSeconds = seconds(t0); return; }
+    if (fb.empty()) {
+        mBuildSeconds = seconds(t0);
+        return;
+    }
     mBounds = CoordBBox(fb.min(), fb.max().offsetBy(1));
 
     {
@@ -363,10 +405,12 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
     std::size_t evaluated = 0;
     const std::vector<Coord> level1 = B.levelTwo(mt, evaluated);
     tbb::enumerable_thread_specific<Local> locals;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, level1.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-        Local& L = locals.local();
-        for (std::size_t i = r.begin(); i != r.end(); ++i) B.levelOne(level1[i], L);
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, level1.size(), 1),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          Local& L = locals.local();
+                          for (std::size_t i = r.begin(); i != r.end(); ++i)
+                              B.levelOne(level1[i], L);
+                      });
 
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mt);
     if (reference) {
@@ -378,7 +422,8 @@ void SkipMask::build(const openvdb::FloatGrid& stencilGrid, Filter f, const Pred
         evaluated += L.evaluated;
         mQuietVoxels += L.quietVoxels;
         if (reference) mQuietSubCells += mergeCells(L, voxels, *mCells);
-        for (const Coord& c : L.tiles) mt.addTile(2, c, true, true); // tile of a level-2 node, 128^3
+        for (const Coord& c : L.tiles)
+            mt.addTile(2, c, true, true); // tile of a level-2 node, 128^3
         for (const Coord& c : L.leaves) {
             acc.touchLeaf(c)->setValuesOn();
             ++mLeafCount;

@@ -24,7 +24,8 @@ constexpr int kQuietBlockAbove = -2;
 constexpr int kQuietBlockBelow = -3;
 
 /// The 4x4x4 sub-cells of 2^3 floor positions inside one marked 8^3 block.
-/// Bit (sx << 4) | (sy << 2) | sz stands for the floor positions origin + 2 * (sx, sy, sz) + {0,1}^3.
+/// Bit (sx << 4) | (sy << 2) | sz stands for the floor positions origin + 2 * (sx, sy, sz) +
+/// {0,1}^3.
 struct SubCells {
     std::uint64_t interesting = ~std::uint64_t(0); ///< the sub-cell's bound is interesting
     std::uint64_t below = 0;                       ///< quiet and its bound lies below the reference
@@ -56,9 +57,9 @@ struct VoxelBits {
 struct Cells {
     /// per block (origin >> 3): index into subCells, a sentinel, or -1
     openvdb::Int32Grid::Ptr index;
-    std::vector<SubCells> subCells;   ///< of the blocks with a quiet sub-cell or position
-    std::vector<VoxelBits> voxels;    ///< indexed like subCells; empty unless built with voxels
-    bool hasVoxels = false;           ///< built with per-position bounds
+    std::vector<SubCells> subCells; ///< of the blocks with a quiet sub-cell or position
+    std::vector<VoxelBits> voxels;  ///< indexed like subCells; empty unless built with voxels
+    bool hasVoxels = false;         ///< built with per-position bounds
 };
 
 /// Bit of SubCells for floor position @a ip (of its 8^3 block).
@@ -72,16 +73,21 @@ constexpr std::uint64_t quadrantMask(int q)
 {
     std::uint64_t m = 0;
     for (int d = 0; d < 8; ++d) {
-        const int sx = 2 * ((q >> 2) & 1) + ((d >> 2) & 1), sy = 2 * ((q >> 1) & 1) + ((d >> 1) & 1), sz = 2 * (q & 1) + (d & 1);
+        const int sx = 2 * ((q >> 2) & 1) + ((d >> 2) & 1),
+                  sy = 2 * ((q >> 1) & 1) + ((d >> 1) & 1), sz = 2 * (q & 1) + (d & 1);
         m |= std::uint64_t(1) << ((sx << 4) | (sy << 2) | sz);
     }
     return m;
 }
 /// quadrantMask of each quadrant.
-constexpr std::uint64_t kQuadrant[8] = {quadrantMask(0), quadrantMask(1), quadrantMask(2), quadrantMask(3),
-                                        quadrantMask(4), quadrantMask(5), quadrantMask(6), quadrantMask(7)};
+constexpr std::uint64_t kQuadrant[8] = {quadrantMask(0), quadrantMask(1), quadrantMask(2),
+                                        quadrantMask(3), quadrantMask(4), quadrantMask(5),
+                                        quadrantMask(6), quadrantMask(7)};
 /// The quadrant of the block holding sub-cell @a bit.
-inline std::uint64_t quadrantOf(int bit) { return kQuadrant[((bit >> 3) & 4) | ((bit >> 2) & 2) | ((bit >> 1) & 1)]; }
+inline std::uint64_t quadrantOf(int bit)
+{
+    return kQuadrant[((bit >> 3) & 4) | ((bit >> 2) & 2) | ((bit >> 1) & 1)];
+}
 
 } // namespace skipmask
 } // namespace splinevdb

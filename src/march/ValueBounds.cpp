@@ -42,8 +42,10 @@ template <typename NodeT> void rangeNode(const NodeT& node, const CoordBBox& box
             for (int z = lo.z(); z <= b.max().z(); z += D) {
                 const Coord c(x, y, z);
                 const openvdb::Index n = NodeT::coordToOffset(c);
-                if (node.isChildMaskOn(n)) rangeNode(*node.template probeConstNode<ChildT>(c), box, r);
-                else include(r, node.getValue(c));
+                if (node.isChildMaskOn(n))
+                    rangeNode(*node.template probeConstNode<ChildT>(c), box, r);
+                else
+                    include(r, node.getValue(c));
             }
 }
 
@@ -60,8 +62,10 @@ ValueRange rangeTree(const FloatTree& tree, const CoordBBox& box)
         for (openvdb::Int64 y = lo.y(); y <= box.max().y(); y += D)
             for (openvdb::Int64 z = lo.z(); z <= box.max().z(); z += D) {
                 const Coord c{int(x), int(y), int(z)};
-                if (const Int2T* n = root.template probeConstNode<Int2T>(c)) rangeNode(*n, box, r);
-                else include(r, root.getValue(c));
+                if (const Int2T* n = root.template probeConstNode<Int2T>(c))
+                    rangeNode(*n, box, r);
+                else
+                    include(r, root.getValue(c));
             }
     return r;
 }
@@ -69,7 +73,10 @@ ValueRange rangeTree(const FloatTree& tree, const CoordBBox& box)
 std::pair<int, int> valueSupport(Filter f)
 {
     auto s = stencilSupport(f, Gradient::None);
-    if (!filterTraits(f).continuous) { s.first -= 1; s.second += 1; }
+    if (!filterTraits(f).continuous) {
+        s.first -= 1;
+        s.second += 1;
+    }
     return s;
 }
 
@@ -108,7 +115,11 @@ void positionRanges(const BlockValues& b, PositionRanges& out)
     constexpr float inf = std::numeric_limits<float>::infinity();
     const int n = b.nz;
     const int W = n - 8 + 1; // one floor position plus the stencil's reach
-    auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
+    auto load = [](const float* p) {
+        v4 v;
+        std::memcpy(&v, p, sizeof(v));
+        return v;
+    };
     auto lo4 = [](v4 l, v4 v) { return v < l ? v : l; };
     auto hi4 = [](v4 h, v4 v) { return h < v ? v : h; };
     const v4 pinf = {inf, inf, inf, inf}, ninf = -pinf;
@@ -154,7 +165,11 @@ void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges&
     constexpr int K = BlockValues::kMax;
     constexpr float inf = std::numeric_limits<float>::infinity();
     const int n = b.nz; // 8 + 3
-    auto load = [](const float* p) { v4 v; std::memcpy(&v, p, sizeof(v)); return v; };
+    auto load = [](const float* p) {
+        v4 v;
+        std::memcpy(&v, p, sizeof(v));
+        return v;
+    };
     auto vmin = [](v4 x, v4 y) { return x < y ? x : y; };
     auto vmax = [](v4 x, v4 y) { return x < y ? y : x; };
     auto vabs = [](v4 x) { return x < -x ? -x : x; };
@@ -178,12 +193,14 @@ void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges&
         }
     }
     const float s6 = 1.0f / 6.0f, s3 = 1.0f / 3.0f;
-    // The least and the greatest Bezier control point of the pieces with coefficients c0..c3 (lane-wise).
+    // The least and the greatest Bezier control point of the pieces with coefficients c0..c3
+    // (lane-wise).
     struct Ctrl {
         v4 b[4];
     };
     auto ctrl = [&](v4 c0, v4 c1, v4 c2, v4 c3) {
-        return Ctrl{{(c0 + 4.0f * c1 + c2) * s6, (2.0f * c1 + c2) * s3, (c1 + 2.0f * c2) * s3, (c1 + 4.0f * c2 + c3) * s6}};
+        return Ctrl{{(c0 + 4.0f * c1 + c2) * s6, (2.0f * c1 + c2) * s3, (c1 + 2.0f * c2) * s3,
+                     (c1 + 4.0f * c2 + c3) * s6}};
     };
     auto lower = [&](const Ctrl& k) { return vmin(vmin(k.b[0], k.b[1]), vmin(k.b[2], k.b[3])); };
     auto upper = [&](const Ctrl& k) { return vmax(vmax(k.b[0], k.b[1]), vmax(k.b[2], k.b[3])); };
@@ -193,7 +210,8 @@ void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges&
             const float* row = &b.v[(std::size_t(x) * n + y) * n];
             Row& r = zr[x][y];
             for (int q = 0; q < 2; ++q) {
-                const Ctrl k = ctrl(load(row + 4 * q), load(row + 4 * q + 1), load(row + 4 * q + 2), load(row + 4 * q + 3));
+                const Ctrl k = ctrl(load(row + 4 * q), load(row + 4 * q + 1), load(row + 4 * q + 2),
+                                    load(row + 4 * q + 3));
                 r.l[q] = lower(k);
                 r.h[q] = upper(k);
             }
@@ -210,8 +228,10 @@ void cubicBounds(const BlockValues& b, const PositionRanges& pr, PositionRanges&
     for (int x0 = 0; x0 < 8; ++x0)
         for (int y0 = 0; y0 < 8; ++y0)
             for (int q = 0; q < 2; ++q) {
-                const v4 lo = lower(ctrl(yr[x0][y0].l[q], yr[x0 + 1][y0].l[q], yr[x0 + 2][y0].l[q], yr[x0 + 3][y0].l[q]));
-                const v4 hi = upper(ctrl(yr[x0][y0].h[q], yr[x0 + 1][y0].h[q], yr[x0 + 2][y0].h[q], yr[x0 + 3][y0].h[q]));
+                const v4 lo = lower(ctrl(yr[x0][y0].l[q], yr[x0 + 1][y0].l[q], yr[x0 + 2][y0].l[q],
+                                         yr[x0 + 3][y0].l[q]));
+                const v4 hi = upper(ctrl(yr[x0][y0].h[q], yr[x0 + 1][y0].h[q], yr[x0 + 2][y0].h[q],
+                                         yr[x0 + 3][y0].h[q]));
                 const auto& P = pr.r[x0][y0];
                 const v4 e = 1.1e-5f * vmax(vabs(P.l[q]), vabs(P.h[q]));
                 tight.r[x0][y0].l[q] = lo - e;
@@ -246,7 +266,8 @@ double boundsWidening(Filter f)
     return L * L * L;
 }
 
-ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f, const openvdb::CoordBBox& floorBox)
+ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f,
+                               const openvdb::CoordBBox& floorBox)
 {
     const bounds::Bound b = bounds::boundOf(stencilGrid.tree(), f, boundsWidening(f), floorBox);
     return ValueRange(b);

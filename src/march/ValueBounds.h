@@ -47,19 +47,22 @@ inline ValueRange rangeBox(openvdb::FloatGrid::ConstAccessor& acc, const CoordBB
     detail::rangeOfBox(acc, box, r.lo, r.hi);
     return r;
 }
-/// Exact range of the values (voxels, tiles and background) of @a tree over the inclusive box @a box, walked down from the root.
+/// Exact range of the values (voxels, tiles and background) of @a tree over the inclusive box @a
+/// box, walked down from the root.
 ValueRange rangeTree(const FloatTree& tree, const CoordBBox& box);
 
 /// Value stencil of a filter, widened by one voxel for a discontinuous one (Nearest: its
 /// reconstruction jumps across block faces; the widening makes adjacent blocks' bounds overlap).
 std::pair<int, int> valueSupport(Filter f);
 
-/// The widened reconstruction bound of one floor box (lo, hi) and the raw stored range it comes from.
+/// The widened reconstruction bound of one floor box (lo, hi) and the raw stored range it comes
+/// from.
 struct Bound : ValueRange {
     ValueRange stored;
 };
 
-/// std::nextafter(x, -inf) for a float, without the library call (the bounds of every block and position go through it).
+/// std::nextafter(x, -inf) for a float, without the library call (the bounds of every block and
+/// position go through it).
 inline float nextDown(float x)
 {
     if (!(x == x) || x == -std::numeric_limits<float>::infinity()) return x;
@@ -124,7 +127,8 @@ struct PositionRanges {
     /// Position @a d (0..7) of sub-cell @a bit (skipmask::SubCells), in block coordinates.
     static Coord position(int bit, int d)
     {
-        return Coord(2 * (bit >> 4) + (d >> 2), 2 * ((bit >> 2) & 3) + ((d >> 1) & 1), 2 * (bit & 3) + (d & 1));
+        return Coord(2 * (bit >> 4) + (d >> 2), 2 * ((bit >> 2) & 3) + ((d >> 1) & 1),
+                     2 * (bit & 3) + (d & 1));
     }
     /// Range over the 2^3 floor positions of sub-cell @a bit: the union of their stencils, which is
     /// the stencil of the sub-cell.
@@ -138,7 +142,6 @@ struct PositionRanges {
         return m;
     }
 };
-
 
 /// Fills @a out with the stencil range of every floor position of the block whose values are @a b.
 void positionRanges(const BlockValues& b, PositionRanges& out);

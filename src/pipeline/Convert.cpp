@@ -34,9 +34,9 @@ namespace fs = std::filesystem;
 
 namespace splinevdb {
 
-using detail::num;
 using detail::applyValues;
 using detail::gridValueRange;
+using detail::num;
 using detail::setBackground;
 using detail::streamTiffToGrid;
 using detail::streamToGrid;
@@ -48,17 +48,25 @@ void checkOutputPath(const std::string& input, const std::string& output, bool n
 {
     if (output.empty()) throw Error("empty output path: expected a file name ending in .vdb");
     std::string ext = fs::path(output).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    if (nanovdb && ext == ".vdb") throw Error(output, "--nanovdb writes a NanoVDB file, not a .vdb: expected OUT.nvdb");
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    if (nanovdb && ext == ".vdb")
+        throw Error(output, "--nanovdb writes a NanoVDB file, not a .vdb: expected OUT.nvdb");
     if (!nanovdb && ext != ".vdb" && ext != ".nvdb")
-        throw Error(output, "output name does not end in .vdb: expected OUT.vdb (or OUT.nvdb for NanoVDB)");
+        throw Error(output,
+                    "output name does not end in .vdb: expected OUT.vdb (or OUT.nvdb for NanoVDB)");
     std::error_code ec;
-    if (fs::is_directory(output, ec)) throw Error(output, "is a directory: expected a file name ending in .vdb");
-    const fs::path dir = fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
+    if (fs::is_directory(output, ec))
+        throw Error(output, "is a directory: expected a file name ending in .vdb");
+    const fs::path dir =
+        fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
     if (!fs::is_directory(dir, ec))
-        throw Error(output, "directory " + dir.string() + " does not exist: expected an existing directory");
+        throw Error(output, "directory " + dir.string()
+                                + " does not exist: expected an existing directory");
     if (fs::exists(output, ec) && fs::exists(input, ec) && fs::equivalent(input, output, ec))
-        throw Error(output, "is the input file: refusing to overwrite the input; expected a different output");
+        throw Error(
+            output,
+            "is the input file: refusing to overwrite the input; expected a different output");
 }
 
 std::string sourceFileName(const std::string& input)
@@ -71,8 +79,6 @@ std::string sourceFileName(const std::string& input)
     return name.empty() ? input : name;
 }
 
-
-
 double defaultLevelSetBand(double relTolerance)
 {
     // Coefficients of the interpolating cubic B-spline decay like (sqrt(3) - 2)^n.
@@ -80,16 +86,15 @@ double defaultLevelSetBand(double relTolerance)
     return 2.0 + std::max(1.0, halo);
 }
 
-
 namespace {
 
 /// What the options decide before anything is read.
 struct ConvertPlan {
-    bool nano = false;           ///< NanoVDB output
+    bool nano = false;            ///< NanoVDB output
     std::vector<int> compression; ///< value grid's and coefficient grid's
     bool levelSet = false;
-    double band = 0.0;           ///< level-set half width, voxels
-    GridOptions gopt;            ///< the grid options the read uses (a level set is built from a fog volume)
+    double band = 0.0; ///< level-set half width, voxels
+    GridOptions gopt;  ///< the grid options the read uses (a level set is built from a fog volume)
     bool autoBackground = false; ///< the background follows the data's rule
 };
 
@@ -99,42 +104,55 @@ int compressionFlags(const std::string& output, const std::string& name, const c
     if (name == "auto") return kCompressionAuto;
     if (name == "blosc") {
         if (!openvdb::io::Archive::hasBloscCompression())
-            throw Error(output, std::string("this OpenVDB build has no blosc compression: expected ") + option
-                                    + " zip or none");
+            throw Error(output,
+                        std::string("this OpenVDB build has no blosc compression: expected ")
+                            + option + " zip or none");
         return int(openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
     }
     if (name == "zip") return int(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
     if (name == "none") return int(openvdb::io::COMPRESS_NONE);
-    throw Error(output, "unknown compression '" + name + "' (" + option + "): expected auto, blosc, zip or none");
+    throw Error(output, "unknown compression '" + name + "' (" + option
+                            + "): expected auto, blosc, zip or none");
 }
 
 /// Checks the options against each other and the paths; nothing is read.
-ConvertPlan planConvert(const std::string& input, const std::string& output, const ConvertOptions& opt)
+ConvertPlan planConvert(const std::string& input, const std::string& output,
+                        const ConvertOptions& opt)
 {
     checkOutputPath(input, output, opt.output.nanovdb);
     ConvertPlan plan;
-    plan.nano = opt.output.nanovdb || fs::path(output).extension() == ".nvdb" || fs::path(output).extension() == ".NVDB";
-    if (plan.nano && (opt.output.half || (!opt.output.compression.empty() && opt.output.compression != "auto")))
-        throw Error(output, "--half and --compression apply to .vdb output: expected --nanovdb-type fp16|fpn for NanoVDB");
+    plan.nano = opt.output.nanovdb || fs::path(output).extension() == ".nvdb"
+                || fs::path(output).extension() == ".NVDB";
+    if (plan.nano
+        && (opt.output.half
+            || (!opt.output.compression.empty() && opt.output.compression != "auto")))
+        throw Error(output, "--half and --compression apply to .vdb output: expected "
+                            "--nanovdb-type fp16|fpn for NanoVDB");
     if (opt.coefficients && !(opt.coeff.relTolerance > 0.0 && opt.coeff.relTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeff.relTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
-    plan.compression = {compressionFlags(output, opt.output.compression, "--compression"),
-                        compressionFlags(output, opt.output.coefficientCompression, "--coeff-compression")};
+    plan.compression = {
+        compressionFlags(output, opt.output.compression, "--compression"),
+        compressionFlags(output, opt.output.coefficientCompression, "--coeff-compression")};
     plan.levelSet = opt.grid.gridClass == openvdb::GRID_LEVEL_SET;
-    if (plan.levelSet && !opt.iso) throw Error(input, "--class levelset needs --iso V: expected the isovalue of the surface");
-    if (!plan.levelSet && (opt.iso || opt.band)) throw Error(input, "--iso and --band apply to --class levelset only");
+    if (plan.levelSet && !opt.iso)
+        throw Error(input, "--class levelset needs --iso V: expected the isovalue of the surface");
+    if (!plan.levelSet && (opt.iso || opt.band))
+        throw Error(input, "--iso and --band apply to --class levelset only");
     plan.band = opt.band.value_or(defaultLevelSetBand(opt.coeff.relTolerance));
     if (plan.levelSet && !(plan.band >= 1.0 && plan.band <= 1000.0))
-        throw Error(input, "--band " + num(plan.band) + ": expected a half width between 1 and 1000 voxels");
+        throw Error(input, "--band " + num(plan.band)
+                               + ": expected a half width between 1 and 1000 voxels");
     plan.gopt = opt.grid;
     if (plan.levelSet) plan.gopt.gridClass = openvdb::GRID_FOG_VOLUME;
     if (opt.grid.background != 0.0f)
-        throw Error(input, "ConvertOptions::grid.background is not used by convertToVdb: expected ConvertOptions::background");
+        throw Error(input, "ConvertOptions::grid.background is not used by convertToVdb: expected "
+                           "ConvertOptions::background");
     plan.autoBackground = !opt.background;
     plan.gopt.background = opt.background.value_or(0.0f);
     if (!std::isfinite(plan.gopt.background))
-        throw Error(input, "--background " + num(plan.gopt.background) + ": expected a finite number");
+        throw Error(input,
+                    "--background " + num(plan.gopt.background) + ": expected a finite number");
     return plan;
 }
 
@@ -148,15 +166,17 @@ struct ReadOutcome {
 };
 
 /// The dense path: the whole volume in memory, its value transforms, the background rule, the grid.
-void denseToGrid(const std::string& input, const ConvertOptions& opt, GridOptions& gopt, bool autoBackground,
-                 ConvertResult& res, ReadOutcome& r, openvdb::util::NullInterrupter* interrupter)
+void denseToGrid(const std::string& input, const ConvertOptions& opt, GridOptions& gopt,
+                 bool autoBackground, ConvertResult& res, ReadOutcome& r,
+                 openvdb::util::NullInterrupter* interrupter)
 {
     DenseVolume& vol = r.vol;
     vol = readVolume(input, opt.read, interrupter);
     ConsoleProgress::pauseForTest("read");
     r.hasRange = finiteRange(vol, res.minValue, res.maxValue);
     std::vector<std::uint8_t> marks; // auto background: the samples outside the threshold
-    r.transformDesc = applyValues(vol, opt.values, gopt.background, autoBackground ? &marks : nullptr);
+    r.transformDesc =
+        applyValues(vol, opt.values, gopt.background, autoBackground ? &marks : nullptr);
     if (autoBackground) {
         std::vector<float> faces;
         forEachFaceVoxel(vol.dims, [&](std::size_t i, std::size_t j, std::size_t k) {
@@ -171,13 +191,15 @@ void denseToGrid(const std::string& input, const ConvertOptions& opt, GridOption
     }
     r.grid = gridFromDense(vol, gopt, interrupter);
     res.nonFinite = opt.grid.nonFinite == NonFinitePolicy::Error ? 0 : findNonFinite(vol).count;
-    { DenseVolume().values.swap(vol.values); } // release the dense copy
+    {
+        DenseVolume().values.swap(vol.values);
+    } // release the dense copy
 }
 
 /// Reads @a input into a sparse grid: streamed by slabs where the format and the value options
 /// allow, else through a dense volume.
-ReadOutcome readToGrid(const std::string& input, const ConvertOptions& opt, ConvertPlan& plan, ConvertResult& res,
-                       openvdb::util::NullInterrupter* interrupter)
+ReadOutcome readToGrid(const std::string& input, const ConvertOptions& opt, ConvertPlan& plan,
+                       ConvertResult& res, openvdb::util::NullInterrupter* interrupter)
 {
     ReadOutcome r;
     GridOptions& gopt = plan.gopt;
@@ -186,17 +208,18 @@ ReadOutcome readToGrid(const std::string& input, const ConvertOptions& opt, Conv
     res.background = gopt.background;
     res.backgroundRule = "given";
     if (payload) {
-        r.grid = streamToGrid(input, *payload, opt, gopt, r.vol, res, r.hasRange, r.transformDesc, plan.autoBackground,
-                              interrupter);
+        r.grid = streamToGrid(input, *payload, opt, gopt, r.vol, res, r.hasRange, r.transformDesc,
+                              plan.autoBackground, interrupter);
     } else if (valuesStreamable(opt.values) && tiffStreamable(input, opt.read)) {
-        r.grid = streamTiffToGrid(input, opt, gopt, r.vol, res, r.hasRange, r.transformDesc, plan.autoBackground,
-                                  interrupter);
+        r.grid = streamTiffToGrid(input, opt, gopt, r.vol, res, r.hasRange, r.transformDesc,
+                                  plan.autoBackground, interrupter);
     } else if (valuesStreamable(opt.values) && detail::hdf5Streamable(input, opt.read)) {
         const std::unique_ptr<detail::Hdf5Volume> h5 = detail::openHdf5Volume(input, opt.read);
         r.vol = h5->meta;
         r.grid = detail::streamSlabsToGrid(
-            input, r.vol, [&](std::size_t k0, std::size_t nk, float* dst) { h5->readSlab(k0, nk, dst); }, opt, gopt, res,
-            r.hasRange, r.transformDesc, plan.autoBackground, interrupter);
+            input, r.vol,
+            [&](std::size_t k0, std::size_t nk, float* dst) { h5->readSlab(k0, nk, dst); }, opt,
+            gopt, res, r.hasRange, r.transformDesc, plan.autoBackground, interrupter);
     } else {
         denseToGrid(input, opt, gopt, plan.autoBackground, res, r, interrupter);
     }
@@ -204,8 +227,8 @@ ReadOutcome readToGrid(const std::string& input, const ConvertOptions& opt, Conv
 }
 
 /// The level set of @a grid at the options' isovalue, named and classed for the output.
-openvdb::FloatGrid::Ptr levelSetOf(const std::string& input, const openvdb::FloatGrid& grid, const ConvertOptions& opt,
-                                   double band, const ConvertResult& res)
+openvdb::FloatGrid::Ptr levelSetOf(const std::string& input, const openvdb::FloatGrid& grid,
+                                   const ConvertOptions& opt, double band, const ConvertResult& res)
 {
     openvdb::FloatGrid::Ptr ls;
     try {
@@ -214,25 +237,29 @@ openvdb::FloatGrid::Ptr levelSetOf(const std::string& input, const openvdb::Floa
         throw Error(input, std::string("cannot build the level set: ") + e.what());
     }
     if (!ls || ls->activeVoxelCount() == 0)
-        throw Error(input, "the isovalue " + num(*opt.iso) + " gives no surface: expected a value between "
-                               + num(res.minValue) + " and " + num(res.maxValue));
+        throw Error(input, "the isovalue " + num(*opt.iso)
+                               + " gives no surface: expected a value between " + num(res.minValue)
+                               + " and " + num(res.maxValue));
     ls->setName(opt.grid.name);
     ls->setGridClass(openvdb::GRID_LEVEL_SET);
     return ls;
 }
 
 /// The file-level metadata of the output (filemeta keys).
-openvdb::MetaMap fileMetadata(const std::string& input, const ConvertOptions& opt, const ConvertPlan& plan,
-                              const ConvertResult& res, const ReadOutcome& r)
+openvdb::MetaMap fileMetadata(const std::string& input, const ConvertOptions& opt,
+                              const ConvertPlan& plan, const ConvertResult& res,
+                              const ReadOutcome& r)
 {
     const DenseVolume& vol = r.vol;
     openvdb::MetaMap meta;
     meta.insertMeta(filemeta::kVersion, openvdb::StringMetadata(SPLINEVDB_VERSION));
-    meta.insertMeta(filemeta::kSourceFile, openvdb::StringMetadata(opt.keepSourcePath ? input : sourceFileName(input)));
+    meta.insertMeta(filemeta::kSourceFile,
+                    openvdb::StringMetadata(opt.keepSourcePath ? input : sourceFileName(input)));
     meta.insertMeta(filemeta::kSourceFormat, openvdb::StringMetadata(res.sourceFormat));
     meta.insertMeta(filemeta::kSourceType, openvdb::StringMetadata(res.sourceType));
     meta.insertMeta(filemeta::kSourceDims,
-                    openvdb::Vec3IMetadata(openvdb::Vec3i(int(res.dims[0]), int(res.dims[1]), int(res.dims[2]))));
+                    openvdb::Vec3IMetadata(
+                        openvdb::Vec3i(int(res.dims[0]), int(res.dims[1]), int(res.dims[2]))));
     meta.insertMeta(filemeta::kSourceAxes, openvdb::StringMetadata(axesName(opt.read.axes)));
     meta.insertMeta(filemeta::kWorld, openvdb::StringMetadata(res.world));
     meta.insertMeta(filemeta::kSourceSpace, openvdb::StringMetadata(vol.fileSpace));
@@ -253,8 +280,11 @@ openvdb::MetaMap fileMetadata(const std::string& input, const ConvertOptions& op
         meta.insertMeta(filemeta::kIso, openvdb::DoubleMetadata(*opt.iso));
         meta.insertMeta(filemeta::kBand, openvdb::DoubleMetadata(plan.band));
     }
-    if (!r.transformDesc.empty()) meta.insertMeta(filemeta::kValueTransform, openvdb::StringMetadata(r.transformDesc));
-    if (res.nonFinite > 0) meta.insertMeta(filemeta::kNonFinite, openvdb::Int64Metadata(openvdb::Int64(res.nonFinite)));
+    if (!r.transformDesc.empty())
+        meta.insertMeta(filemeta::kValueTransform, openvdb::StringMetadata(r.transformDesc));
+    if (res.nonFinite > 0)
+        meta.insertMeta(filemeta::kNonFinite,
+                        openvdb::Int64Metadata(openvdb::Int64(res.nonFinite)));
     return meta;
 }
 
@@ -267,7 +297,8 @@ void writeOutput(const std::string& output, const ConvertOptions& opt, const Con
     try {
         if (plan.nano) {
             std::vector<openvdb::FloatGrid::ConstPtr> floats;
-            for (const auto& g : grids) floats.push_back(openvdb::gridConstPtrCast<openvdb::FloatGrid>(g));
+            for (const auto& g : grids)
+                floats.push_back(openvdb::gridConstPtrCast<openvdb::FloatGrid>(g));
             writeNanoVdbAtomic(output, floats, opt.output.nano, interrupter);
         } else {
             writeGridsAtomic(output, grids, meta, plan.compression, interrupter);
@@ -281,8 +312,8 @@ void writeOutput(const std::string& output, const ConvertOptions& opt, const Con
 
 } // namespace
 
-ConvertResult convertToVdb(const std::string& input, const std::string& output, const ConvertOptions& opt,
-                           openvdb::util::NullInterrupter* interrupter)
+ConvertResult convertToVdb(const std::string& input, const std::string& output,
+                           const ConvertOptions& opt, openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
     ConvertPlan plan = planConvert(input, output, opt);
@@ -305,8 +336,8 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         r.transformDesc += std::string(r.transformDesc.empty() ? "" : "; ") + "non-finite "
                            + (opt.grid.nonFinite == NonFinitePolicy::Zero ? "0" : "background");
     if (plan.levelSet)
-        r.transformDesc += std::string(r.transformDesc.empty() ? "" : "; ") + "levelset " + num(*opt.iso) + ","
-                           + num(plan.band);
+        r.transformDesc += std::string(r.transformDesc.empty() ? "" : "; ") + "levelset "
+                           + num(*opt.iso) + "," + num(plan.band);
     r.grid->setSaveFloatAsHalf(opt.output.half);
 
     openvdb::GridCPtrVec grids{r.grid};
@@ -323,7 +354,8 @@ ConvertResult convertToVdb(const std::string& input, const std::string& output, 
         clock.lap("coefficients");
     }
     const openvdb::MetaMap meta = fileMetadata(input, opt, plan, res, r);
-    if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted before writing " + output);
+    if (interrupter && interrupter->wasInterrupted())
+        throw Error(input, "interrupted before writing " + output);
     writeOutput(output, opt, plan, grids, meta, interrupter);
     clock.lap("write");
     res.phases = clock.times();

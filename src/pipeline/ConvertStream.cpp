@@ -31,7 +31,8 @@ namespace detail {
 namespace {
 
 /// The values of @a g on the faces of the index box [0, dims), except those on in @a marks.
-std::vector<float> gridFaceValues(const openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims,
+std::vector<float> gridFaceValues(const openvdb::FloatGrid& g,
+                                  const std::array<std::size_t, 3>& dims,
                                   const openvdb::MaskGrid* marks)
 {
     std::vector<float> faces;
@@ -47,44 +48,47 @@ std::vector<float> gridFaceValues(const openvdb::FloatGrid& g, const std::array<
 
 } // namespace
 
-
-/// Gives @a g (built with background 0 over the index box [0, dims)) the background @a b, in place: voxels
-/// within @a tol of @a b and those on in @a marks become inactive @a b, every other voxel of the box
-/// (the stored zeros included) is active with its value; wholly inactive blocks are pruned.
-void setBackground(openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims, float b, float tol,
-                   const openvdb::MaskGrid* marks)
+/// Gives @a g (built with background 0 over the index box [0, dims)) the background @a b, in place:
+/// voxels within @a tol of @a b and those on in @a marks become inactive @a b, every other voxel of
+/// the box (the stored zeros included) is active with its value; wholly inactive blocks are pruned.
+void setBackground(openvdb::FloatGrid& g, const std::array<std::size_t, 3>& dims, float b,
+                   float tol, const openvdb::MaskGrid* marks)
 {
     using Leaf = openvdb::FloatTree::LeafNodeType;
     const int nx = int(dims[0]), ny = int(dims[1]), nz = int(dims[2]), D = int(Leaf::DIM);
     std::vector<Leaf*> leaves;
     {
-        auto acc = g.getAccessor(); // every block of the box gets a leaf: tiles and empty blocks hold zeros
+        auto acc = g.getAccessor(); // every block of the box gets a leaf: tiles and empty blocks
+                                    // hold zeros
         for (int z = 0; z < nz; z += D)
             for (int y = 0; y < ny; y += D)
-                for (int x = 0; x < nx; x += D) leaves.push_back(acc.touchLeaf(openvdb::Coord(x, y, z)));
+                for (int x = 0; x < nx; x += D)
+                    leaves.push_back(acc.touchLeaf(openvdb::Coord(x, y, z)));
     }
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
-        std::unique_ptr<openvdb::MaskGrid::ConstAccessor> macc;
-        if (marks) macc.reset(new openvdb::MaskGrid::ConstAccessor(marks->getConstAccessor()));
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            Leaf& leaf = *leaves[i];
-            for (openvdb::Index n = 0; n < Leaf::SIZE; ++n) {
-                const openvdb::Coord c = leaf.offsetToGlobalCoord(n);
-                const float v = leaf.getValue(n);
-                if (c.x() >= nx || c.y() >= ny || c.z() >= nz || (macc && macc->isValueOn(c))
-                    || openvdb::math::isApproxEqual(v, b, tol))
-                    leaf.setValueOff(n, b);
-                else
-                    leaf.setValueOn(n, v);
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, leaves.size(), 16),
+        [&](const tbb::blocked_range<std::size_t>& r) {
+            std::unique_ptr<openvdb::MaskGrid::ConstAccessor> macc;
+            if (marks) macc.reset(new openvdb::MaskGrid::ConstAccessor(marks->getConstAccessor()));
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                Leaf& leaf = *leaves[i];
+                for (openvdb::Index n = 0; n < Leaf::SIZE; ++n) {
+                    const openvdb::Coord c = leaf.offsetToGlobalCoord(n);
+                    const float v = leaf.getValue(n);
+                    if (c.x() >= nx || c.y() >= ny || c.z() >= nz || (macc && macc->isValueOn(c))
+                        || openvdb::math::isApproxEqual(v, b, tol))
+                        leaf.setValueOff(n, b);
+                    else
+                        leaf.setValueOn(n, v);
+                }
             }
-        }
-    });
+        });
     g.tree().root().setBackground(b, /*updateChildNodes=*/true);
     openvdb::tools::pruneInactive(g.tree());
 }
 
-/// The range of the values @a g holds anywhere: its active values and its background (and, for a level
-/// set, the negated background of its inside).
+/// The range of the values @a g holds anywhere: its active values and its background (and, for a
+/// level set, the negated background of its inside).
 void gridValueRange(const openvdb::FloatGrid& g, double& lo, double& hi)
 {
     lo = hi = g.background();
@@ -106,16 +110,19 @@ bool valuesStreamable(const ValueOptions& v)
 namespace {
 
 /// Builds the grid from z slabs handed to it in order: each is checked for non-finite samples,
-/// transformed by the value options and copied into the grid, so peak memory is the grid plus one slab.
-class SlabSink {
+/// transformed by the value options and copied into the grid, so peak memory is the grid plus one
+/// slab.
+class SlabSink
+{
 public:
     /// With @a autoBackground the grid is built with background 0 and finish() gives it the
     /// defaultBackground() of the values as stored (gopt.background is then 0).
-    SlabSink(const std::string& input, const VolumeGeometry& geometry, const ConvertOptions& opt, const GridOptions& gopt,
-             bool autoBackground)
+    SlabSink(const std::string& input, const VolumeGeometry& geometry, const ConvertOptions& opt,
+             const GridOptions& gopt, bool autoBackground)
         : mInput(input), mOpt(opt), mGopt(gopt), mAuto(autoBackground)
     {
-        if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance) || gopt.tolerance < 0.0f || gopt.name.empty())
+        if (!std::isfinite(gopt.background) || !std::isfinite(gopt.tolerance)
+            || gopt.tolerance < 0.0f || gopt.name.empty())
             throw Error(input, "invalid background, tolerance or grid name");
         openvdb::math::Transform::Ptr xform;
         try {
@@ -130,17 +137,24 @@ public:
         mPart.sourceFile = input;
     }
 
-    /// Slices to hand over at once for slices of @a nx * @a ny samples: about 16 MB, a multiple of the leaf size.
+    /// Slices to hand over at once for slices of @a nx * @a ny samples: about 16 MB, a multiple of
+    /// the leaf size.
     static std::size_t slabSlices(std::size_t nx, std::size_t ny)
     {
         const std::size_t leaf = openvdb::FloatTree::LeafNodeType::DIM;
         const std::size_t sliceBytes = nx * ny * sizeof(float);
-        const std::size_t slab = std::max<std::size_t>(1, (std::size_t(16) << 20) / std::max<std::size_t>(1, sliceBytes)) / leaf * leaf;
+        const std::size_t slab =
+            std::max<std::size_t>(1, (std::size_t(16) << 20) / std::max<std::size_t>(1, sliceBytes))
+            / leaf * leaf;
         return std::max(slab, leaf);
     }
 
-    /// Replaces the grid's transform (TIFF: the x/y spacing of the pages is known after the first one).
-    void setGeometry(const VolumeGeometry& geometry) { mGrid->setTransform(makeTransform(geometry)); }
+    /// Replaces the grid's transform (TIFF: the x/y spacing of the pages is known after the first
+    /// one).
+    void setGeometry(const VolumeGeometry& geometry)
+    {
+        mGrid->setTransform(makeTransform(geometry));
+    }
 
     /// The slab buffer to fill: mPart.values of nx*ny*nk samples.
     DenseVolume& part() { return mPart; }
@@ -157,12 +171,14 @@ public:
             if (mNonFinite == 0) mFirst = {{nf.first[0], nf.first[1], nf.first[2] + k0}};
             mNonFinite += nf.count;
             if (mGopt.nonFinite != NonFinitePolicy::Error) {
-                const float sub = mGopt.nonFinite == NonFinitePolicy::Zero ? 0.0f : mGopt.background;
+                const float sub =
+                    mGopt.nonFinite == NonFinitePolicy::Zero ? 0.0f : mGopt.background;
                 for (float& x : part.values)
                     if (!std::isfinite(x)) x = sub;
             }
         }
-        if (mNonFinite > 0 && mGopt.nonFinite == NonFinitePolicy::Error) return; // keep counting, build nothing
+        if (mNonFinite > 0 && mGopt.nonFinite == NonFinitePolicy::Error)
+            return;                      // keep counting, build nothing
         std::vector<std::uint8_t> marks; // auto background: the samples that become the background
         if (mAuto && nf.count > 0 && mGopt.nonFinite == NonFinitePolicy::Background) {
             marks.assign(part.values.size(), 0);
@@ -172,7 +188,8 @@ public:
         if (mAuto && nf.count > 0 && mGopt.nonFinite == NonFinitePolicy::Background)
             for (float& x : part.values)
                 if (!std::isfinite(x)) x = 0.0f;
-        const std::string d0 = applyValues(part, mOpt.values, mGopt.background, mAuto ? &marks : nullptr);
+        const std::string d0 =
+            applyValues(part, mOpt.values, mGopt.background, mAuto ? &marks : nullptr);
         if (k0 == 0) mDesc = d0;
         mDims = {{nx, ny, std::max(mDims[2], k0 + nk)}};
         if (mAuto) {
@@ -183,11 +200,13 @@ public:
                 for (std::size_t m = 0; m < marks.size(); ++m) {
                     if (!marks[m]) continue;
                     part.values[m] = 0.0f;
-                    macc.setValueOn(openvdb::Coord(int(m % nx), int((m / nx) % ny), int(k0 + m / (nx * ny))));
+                    macc.setValueOn(
+                        openvdb::Coord(int(m % nx), int((m / nx) % ny), int(k0 + m / (nx * ny))));
                 }
             }
         }
-        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)), openvdb::Coord(int(nx - 1), int(ny - 1), int(k0 + nk - 1)));
+        const openvdb::CoordBBox box(openvdb::Coord(0, 0, int(k0)),
+                                     openvdb::Coord(int(nx - 1), int(ny - 1), int(k0 + nk - 1)));
         openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, part.values.data());
         openvdb::tools::copyFromDense(dense, *mGrid, mGopt.tolerance);
     }
@@ -197,8 +216,9 @@ public:
     {
         if (mNonFinite > 0 && mGopt.nonFinite == NonFinitePolicy::Error) {
             std::ostringstream s;
-            s << mNonFinite << " non-finite sample" << (mNonFinite == 1 ? "" : "s") << " (NaN or Inf), the first at voxel ("
-              << mFirst[0] << "," << mFirst[1] << "," << mFirst[2]
+            s << mNonFinite << " non-finite sample" << (mNonFinite == 1 ? "" : "s")
+              << " (NaN or Inf), the first at voxel (" << mFirst[0] << "," << mFirst[1] << ","
+              << mFirst[2]
               << "): expected finite values (replace them with the zero or background policy)";
             throw Error(mInput, s.str());
         }
@@ -207,8 +227,10 @@ public:
         if (hasRange) res.minValue = mLo, res.maxValue = mHi;
         desc = mDesc;
         if (mAuto) {
-            const BackgroundChoice c = defaultBackground(mStoredLo, gridFaceValues(*mGrid, mDims, mMarks.get()));
-            if (c.value != 0.0f) setBackground(*mGrid, mDims, c.value, mGopt.tolerance, mMarks.get());
+            const BackgroundChoice c =
+                defaultBackground(mStoredLo, gridFaceValues(*mGrid, mDims, mMarks.get()));
+            if (c.value != 0.0f)
+                setBackground(*mGrid, mDims, c.value, mGopt.tolerance, mMarks.get());
             res.background = c.value;
             res.backgroundRule = c.rule;
         }
@@ -222,7 +244,8 @@ private:
     const GridOptions& mGopt;
     openvdb::FloatGrid::Ptr mGrid;
     DenseVolume mPart;
-    double mLo = std::numeric_limits<double>::infinity(), mHi = -std::numeric_limits<double>::infinity();
+    double mLo = std::numeric_limits<double>::infinity(),
+           mHi = -std::numeric_limits<double>::infinity();
     std::size_t mNonFinite = 0;
     std::array<std::size_t, 3> mFirst{{0, 0, 0}};
     std::string mDesc;
@@ -234,11 +257,12 @@ private:
 
 } // namespace
 
-/// Reads the x-fastest block @a p in z slabs of a few MB into the grid. @a meta is the volume (no values)
-/// readVolume would give; fills the range of @a res.
-openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::RawPayload& p, const ConvertOptions& opt,
-                                     const GridOptions& gopt, const DenseVolume& meta, ConvertResult& res,
-                                     bool& hasRange, std::string& desc, bool autoBackground,
+/// Reads the x-fastest block @a p in z slabs of a few MB into the grid. @a meta is the volume (no
+/// values) readVolume would give; fills the range of @a res.
+openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::RawPayload& p,
+                                     const ConvertOptions& opt, const GridOptions& gopt,
+                                     const DenseVolume& meta, ConvertResult& res, bool& hasRange,
+                                     std::string& desc, bool autoBackground,
                                      openvdb::util::NullInterrupter* interrupter)
 {
     const std::array<std::uint64_t, 3> d{{meta.dims[0], meta.dims[1], meta.dims[2]}};
@@ -249,8 +273,9 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
     const std::uint64_t size = detail::fileSize(p.file);
     if (size < offset || size - offset < count * esize) {
         readVolume(input, opt.read); // throws the reader's own size message
-        throw Error(p.file, "holds " + std::to_string(size > offset ? size - offset : 0) + " data bytes, expected "
-                                + std::to_string(count * esize) + ": the file is truncated or the header is wrong");
+        throw Error(p.file, "holds " + std::to_string(size > offset ? size - offset : 0)
+                                + " data bytes, expected " + std::to_string(count * esize)
+                                + ": the file is truncated or the header is wrong");
     }
     constexpr std::uint64_t maxDim = std::uint64_t(std::numeric_limits<std::int32_t>::max());
     if (d[0] > maxDim || d[1] > maxDim || d[2] > maxDim)
@@ -259,9 +284,11 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
 
     const std::size_t nx = meta.dims[0], ny = meta.dims[1], nz = meta.dims[2];
     const std::size_t slab = SlabSink::slabSlices(nx, ny);
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(p.file.c_str(), "rb"), &std::fclose);
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(p.file.c_str(), "rb"),
+                                                         &std::fclose);
     if (!file) throw Error(p.file, std::string("cannot open for reading: ") + std::strerror(errno));
-    if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0) throw Error(p.file, "cannot seek to the data");
+    if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0)
+        throw Error(p.file, "cannot seek to the data");
 
     std::vector<unsigned char> bytes;
     if (interrupter) interrupter->start(("streaming " + input).c_str());
@@ -273,7 +300,8 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
         const std::size_t nk = std::min(slab, nz - k0), n = nx * ny * nk;
         bytes.resize(n * esize);
         if (std::fread(bytes.data(), esize, n, file.get()) != n)
-            throw Error(p.file, "read failed at slice " + std::to_string(k0) + ": the file ended early or is unreadable");
+            throw Error(p.file, "read failed at slice " + std::to_string(k0)
+                                    + ": the file ended early or is unreadable");
         DenseVolume& part = sink.part();
         part.dims = {{nx, ny, nk}};
         part.values.resize(n);
@@ -289,22 +317,31 @@ openvdb::FloatGrid::Ptr streamToGrid(const std::string& input, const detail::Raw
 }
 
 /// Builds the grid of @a meta from z slabs that @a read fills in order (see ConvertStream.h).
-openvdb::FloatGrid::Ptr streamSlabsToGrid(const std::string& input, const DenseVolume& meta,
-                                          const std::function<void(std::size_t, std::size_t, float*)>& read,
-                                          const ConvertOptions& opt, const GridOptions& gopt, ConvertResult& res,
-                                          bool& hasRange, std::string& desc, bool autoBackground,
-                                          openvdb::util::NullInterrupter* interrupter)
+openvdb::FloatGrid::Ptr
+streamSlabsToGrid(const std::string& input, const DenseVolume& meta,
+                  const std::function<void(std::size_t, std::size_t, float*)>& read,
+                  const ConvertOptions& opt, const GridOptions& gopt, ConvertResult& res,
+                  bool& hasRange, std::string& desc, bool autoBackground,
+                  openvdb::util::NullInterrupter* interrupter)
 {
     constexpr std::size_t maxDim = std::size_t(std::numeric_limits<std::int32_t>::max());
     const std::size_t nx = meta.dims[0], ny = meta.dims[1], nz = meta.dims[2];
     if (nx > maxDim || ny > maxDim || nz > maxDim)
-        throw Error(input, "dims " + detail::dimsText({{nx, ny, nz}}) + " do not fit VDB index coordinates");
+        throw Error(input, "dims " + detail::dimsText({{nx, ny, nz}})
+                               + " do not fit VDB index coordinates");
     SlabSink sink(input, meta.geometry, opt, gopt, autoBackground);
     const std::size_t slab = SlabSink::slabSlices(nx, ny);
     if (interrupter) interrupter->start(("streaming " + input).c_str());
-    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    struct End {
+        openvdb::util::NullInterrupter* i;
+        ~End()
+        {
+            if (i) i->end();
+        }
+    } end{interrupter};
     for (std::size_t k0 = 0; k0 < nz; k0 += slab) {
-        if (interrupter && interrupter->wasInterrupted(int(100 * k0 / nz))) throw Error(input, "interrupted while reading");
+        if (interrupter && interrupter->wasInterrupted(int(100 * k0 / nz)))
+            throw Error(input, "interrupted while reading");
         const std::size_t nk = std::min(slab, nz - k0);
         DenseVolume& part = sink.part();
         part.dims = {{nx, ny, nk}};
@@ -326,13 +363,16 @@ bool tiffStreamable(const std::string& input, const ReadOptions& r)
     } catch (const Error&) {
         return false;
     }
-    return !rawGiven && (r.spacing || r.sliceSpacing) && !(r.spacing && r.sliceSpacing) && r.series.empty();
+    return !rawGiven && (r.spacing || r.sliceSpacing) && !(r.spacing && r.sliceSpacing)
+           && r.series.empty();
 }
 
 /// Reads a TIFF stack slice by slice, handing slabs of a few MB to the grid.
-openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const ConvertOptions& opt, const GridOptions& gopt,
-                                         DenseVolume& meta, ConvertResult& res, bool& hasRange, std::string& desc,
-                                         bool autoBackground, openvdb::util::NullInterrupter* interrupter)
+openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const ConvertOptions& opt,
+                                         const GridOptions& gopt, DenseVolume& meta,
+                                         ConvertResult& res, bool& hasRange, std::string& desc,
+                                         bool autoBackground,
+                                         openvdb::util::NullInterrupter* interrupter)
 {
     const ReadOptions& r = opt.read;
     VolumeGeometry geometry;
@@ -350,9 +390,16 @@ openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const Convert
         sink.part().values.clear();
     };
     if (interrupter) interrupter->start(("streaming " + input).c_str());
-    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    struct End {
+        openvdb::util::NullInterrupter* i;
+        ~End()
+        {
+            if (i) i->end();
+        }
+    } end{interrupter};
     detail::readTiffSlices(input, r.select, nullptr, meta, [&](const float* v, std::size_t z) {
-        if (interrupter && interrupter->wasInterrupted()) throw Error(input, "interrupted while reading");
+        if (interrupter && interrupter->wasInterrupted())
+            throw Error(input, "interrupted while reading");
         DenseVolume& part = sink.part();
         const std::size_t nx = meta.dims[0], ny = meta.dims[1];
         if (slab == 0) slab = SlabSink::slabSlices(nx, ny), part.dims = {{nx, ny, 0}};
@@ -364,11 +411,11 @@ openvdb::FloatGrid::Ptr streamTiffToGrid(const std::string& input, const Convert
     flush();
     detail::tiffGeometry(meta, r, geometry);
     sink.setGeometry(meta.geometry);
-    if (meta.dims[2] == 0) gridFromDense(meta, gopt); // throws the in-memory path's message for an empty stack
+    if (meta.dims[2] == 0)
+        gridFromDense(meta, gopt); // throws the in-memory path's message for an empty stack
     return sink.finish(res, hasRange, desc);
 }
 
 } // namespace detail
-
 
 } // namespace splinevdb

@@ -20,17 +20,26 @@ std::string num(double v)
     return buf;
 }
 
-std::string vec3(const openvdb::Vec3d& v) { return num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]); }
+std::string vec3(const openvdb::Vec3d& v)
+{
+    return num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]);
+}
 
 std::string bytesText(openvdb::Index64 b)
 {
     const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
     double v = double(b);
     int u = 0;
-    while (v >= 1024.0 && u < 4) { v /= 1024.0; ++u; }
+    while (v >= 1024.0 && u < 4) {
+        v /= 1024.0;
+        ++u;
+    }
     char buf[64];
-    if (u == 0) std::snprintf(buf, sizeof buf, "%llu B", static_cast<unsigned long long>(b));
-    else std::snprintf(buf, sizeof buf, "%.1f %s (%llu bytes)", v, units[u], static_cast<unsigned long long>(b));
+    if (u == 0)
+        std::snprintf(buf, sizeof buf, "%llu B", static_cast<unsigned long long>(b));
+    else
+        std::snprintf(buf, sizeof buf, "%.1f %s (%llu bytes)", v, units[u],
+                      static_cast<unsigned long long>(b));
     return buf;
 }
 
@@ -74,11 +83,13 @@ GridSummary summarizeGrid(const openvdb::GridBase& grid)
         g.bbox = grid.evalActiveVoxelBoundingBox();
     } else {
         // The statistics io::File writes with every grid.
-        if (auto n = grid.getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT))
+        if (auto n =
+                grid.getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT))
             g.activeVoxels = openvdb::Index64(std::max<openvdb::Int64>(0, n->value()));
         auto lo = grid.getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
         auto hi = grid.getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
-        if (lo && hi) g.bbox = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
+        if (lo && hi)
+            g.bbox = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
     }
     if (g.activeVoxels == 0) g.bbox = openvdb::CoordBBox();
     const openvdb::math::Transform& xf = grid.transform();
@@ -91,15 +102,17 @@ GridSummary summarizeGrid(const openvdb::GridBase& grid)
         g.translation = m.getTranslation();
     }
     g.memoryBytes = grid.memUsage();
-    grid.apply<openvdb::GridTypes>([&g](const auto& typed) { g.background = valueText(typed.background()); });
+    grid.apply<openvdb::GridTypes>(
+        [&g](const auto& typed) { g.background = valueText(typed.background()); });
     if (g.background.empty()) g.background = "(unknown value type)";
     g.isCoefficients = coefficientInfo(grid, g.coefficients);
     for (auto it = grid.beginMeta(); it != grid.endMeta(); ++it) {
         const std::string& key = it->first;
         if (key == openvdb::GridBase::META_GRID_NAME || key == openvdb::GridBase::META_GRID_CLASS
-            || key == openvdb::GridBase::META_FILE_BBOX_MIN || key == openvdb::GridBase::META_FILE_BBOX_MAX
-            || key == openvdb::GridBase::META_FILE_MEM_BYTES || key == openvdb::GridBase::META_FILE_VOXEL_COUNT
-            || key == kMetaTreeNotLoaded)
+            || key == openvdb::GridBase::META_FILE_BBOX_MIN
+            || key == openvdb::GridBase::META_FILE_BBOX_MAX
+            || key == openvdb::GridBase::META_FILE_MEM_BYTES
+            || key == openvdb::GridBase::META_FILE_VOXEL_COUNT || key == kMetaTreeNotLoaded)
             continue;
         if (it->second) g.metadata.emplace_back(key, metadataText(*it->second));
     }
@@ -133,15 +146,19 @@ std::string formatSummary(const FileSummary& s)
         o << "grid " << n << ": " << g.name << "\n";
         o << "  class:          " << g.gridClass << "\n";
         o << "  value type:     " << g.valueType << "\n";
-        o << "  active voxels:  " << g.activeVoxels << (g.treeLoaded ? "" : " (from the file's statistics)") << "\n";
-        if (!g.treeLoaded) o << "  tree:           not read (splinevdb checks and reads only the standard tree types)\n";
+        o << "  active voxels:  " << g.activeVoxels
+          << (g.treeLoaded ? "" : " (from the file's statistics)") << "\n";
+        if (!g.treeLoaded)
+            o << "  tree:           not read (splinevdb checks and reads only the standard tree "
+                 "types)\n";
         if (g.bbox.empty()) {
             o << "  active bbox:    empty\n";
             o << "  dims (x,y,z):   0 x 0 x 0\n";
         } else {
             const openvdb::Coord d = g.bbox.dim();
-            o << "  active bbox:    [" << g.bbox.min().x() << ", " << g.bbox.min().y() << ", " << g.bbox.min().z()
-              << "] .. [" << g.bbox.max().x() << ", " << g.bbox.max().y() << ", " << g.bbox.max().z() << "] (index, inclusive)\n";
+            o << "  active bbox:    [" << g.bbox.min().x() << ", " << g.bbox.min().y() << ", "
+              << g.bbox.min().z() << "] .. [" << g.bbox.max().x() << ", " << g.bbox.max().y()
+              << ", " << g.bbox.max().z() << "] (index, inclusive)\n";
             o << "  dims (x,y,z):   " << d.x() << " x " << d.y() << " x " << d.z() << "\n";
         }
         o << "  voxel size:     " << vec3(g.voxelSize) << "\n";
@@ -149,16 +166,17 @@ std::string formatSummary(const FileSummary& s)
         if (g.linear) {
             o << "    world = M * (i, j, k) + t\n";
             for (int r = 0; r < 3; ++r)
-                o << "    M row " << r << ":    " << num(g.matrix(r, 0)) << ", " << num(g.matrix(r, 1)) << ", "
-                  << num(g.matrix(r, 2)) << "\n";
+                o << "    M row " << r << ":    " << num(g.matrix(r, 0)) << ", "
+                  << num(g.matrix(r, 1)) << ", " << num(g.matrix(r, 2)) << "\n";
             o << "    t:          " << vec3(g.translation) << "\n";
         }
         o << "  memory:         " << bytesText(g.memoryBytes) << "\n";
         o << "  background:     " << g.background << "\n";
         if (g.isCoefficients) {
             const CoefficientInfo& c = g.coefficients;
-            o << "  coefficients:   " << c.kind << " coefficients of grid '" << c.sourceGrid << "', relative tolerance "
-              << num(c.relTolerance) << ", halo " << c.halo << " voxels, data range " << num(c.dataRange) << "\n";
+            o << "  coefficients:   " << c.kind << " coefficients of grid '" << c.sourceGrid
+              << "', relative tolerance " << num(c.relTolerance) << ", halo " << c.halo
+              << " voxels, data range " << num(c.dataRange) << "\n";
         }
         if (!g.metadata.empty()) {
             o << "  metadata:\n";

@@ -10,8 +10,8 @@ const ImagePlugin& imagePlugin()
 #ifdef SPLINEVDB_IMAGE_BUILTIN
     return *splinevdb_image_plugin();
 #else
-    return plugin<ImagePlugin>("libsplinevdb_image.so", "splinevdb_image_plugin", "image plugin (OpenImageIO)",
-                               kImagePluginAbi);
+    return plugin<ImagePlugin>("libsplinevdb_image.so", "splinevdb_image_plugin",
+                               "image plugin (OpenImageIO)", kImagePluginAbi);
 #endif
 }
 

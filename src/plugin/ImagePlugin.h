@@ -29,8 +29,9 @@ namespace detail {
 void oiioWriteImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt);
 ImageChannels oiioReadImageChannels(const std::string& path);
 RenderImage oiioReadImageRGBA(const std::string& path);
-void oiioReadTiffSlices(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
-                        DenseVolume& vol, const std::function<void(const float*, std::size_t)>& slice);
+void oiioReadTiffSlices(const std::string& path, const VolumeSelect& sel,
+                        openvdb::util::NullInterrupter* interrupter, DenseVolume& vol,
+                        const std::function<void(const float*, std::size_t)>& slice);
 
 /// The plugin's entry points.
 struct ImagePlugin {
@@ -38,14 +39,15 @@ struct ImagePlugin {
     void (*writeImage)(const std::string&, const RenderImage&, const ImageWriteOptions&);
     ImageChannels (*readImageChannels)(const std::string&);
     RenderImage (*readImageRGBA)(const std::string&);
-    void (*readTiffSlices)(const std::string&, const VolumeSelect&, openvdb::util::NullInterrupter*, DenseVolume&,
-                           const std::function<void(const float*, std::size_t)>&);
+    void (*readTiffSlices)(const std::string&, const VolumeSelect&, openvdb::util::NullInterrupter*,
+                           DenseVolume&, const std::function<void(const float*, std::size_t)>&);
 };
 
 /// Version of ImagePlugin; a plugin of another version is refused.
 constexpr int kImagePluginAbi = 1;
 
-/// The plugin, loaded once (thread-safe); throws Error naming the plugin file when it cannot be loaded.
+/// The plugin, loaded once (thread-safe); throws Error naming the plugin file when it cannot be
+/// loaded.
 const ImagePlugin& imagePlugin();
 
 } // namespace detail

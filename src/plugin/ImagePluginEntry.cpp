@@ -5,7 +5,7 @@
 extern "C" const splinevdb::detail::ImagePlugin* splinevdb_image_plugin()
 {
     using namespace splinevdb::detail;
-    static const ImagePlugin plugin{kImagePluginAbi, &oiioWriteImage, &oiioReadImageChannels, &oiioReadImageRGBA,
-                                    &oiioReadTiffSlices};
+    static const ImagePlugin plugin{kImagePluginAbi, &oiioWriteImage, &oiioReadImageChannels,
+                                    &oiioReadImageRGBA, &oiioReadTiffSlices};
     return &plugin;
 }

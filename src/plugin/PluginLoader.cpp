@@ -19,7 +19,8 @@ const void* loadPluginEntry(const char* file, const char* entry, const std::stri
     if (dladdr(reinterpret_cast<void*>(&loadPluginEntry), &info) && info.dli_fname)
         path = (std::filesystem::path(info.dli_fname).parent_path() / file).string();
     // Lazy binding: OpenImageIO pulls in some 260 libraries, and binding all their functions up
-    // front costs about 45 ms of CPU that a render does not need (a missing library still fails here).
+    // front costs about 45 ms of CPU that a render does not need (a missing library still fails
+    // here).
     void* h = dlopen(path.c_str(), RTLD_LAZY | RTLD_LOCAL);
     if (!h) h = dlopen(file, RTLD_LAZY | RTLD_LOCAL);
     if (!h) {
@@ -31,7 +32,8 @@ const void* loadPluginEntry(const char* file, const char* entry, const std::stri
     const void* p = fn ? call(fn) : nullptr;
     if (!p) throw Error(path, std::string("is not a splinevdb plugin: it has no ") + entry + "()");
     if (*static_cast<const int*>(p) != abi) // the table's first member
-        throw Error(path, "is not a splinevdb " + what + " of this version (expected ABI " + std::to_string(abi) + ")");
+        throw Error(path, "is not a splinevdb " + what + " of this version (expected ABI "
+                              + std::to_string(abi) + ")");
     return p;
 }
 

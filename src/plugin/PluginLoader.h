@@ -23,9 +23,11 @@ const void* loadPluginEntry(const char* file, const char* entry, const std::stri
 
 /// The plugin table T of module @a file, loaded on the first call and kept (thread-safe; a
 /// failed load throws and is tried again by the next call).
-template <typename T> const T& plugin(const char* file, const char* entry, const char* what, int abi)
+template <typename T>
+const T& plugin(const char* file, const char* entry, const char* what, int abi)
 {
-    static const T& loaded = *static_cast<const T*>(loadPluginEntry(file, entry, what, abi, &callPluginEntry<T>));
+    static const T& loaded =
+        *static_cast<const T*>(loadPluginEntry(file, entry, what, abi, &callPluginEntry<T>));
     return loaded;
 }
 

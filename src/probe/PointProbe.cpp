@@ -41,22 +41,25 @@ openvdb::FloatGrid::Ptr selectDataGrid(const openvdb::GridPtrVec& grids, const s
     return selectFloatGrid(grids, name, path); // none: reports what the file holds
 }
 
-std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points, Space space)
+std::vector<Sample> samplePoints(const Sampler& sampler, const std::vector<openvdb::Vec3d>& points,
+                                 Space space)
 {
     const std::size_t n = points.size();
     std::vector<float> v(n), g(3 * n);
     BatchSampler(sampler).evaluate(points.data(), n, space == Space::World, v.data(), g.data());
     std::vector<Sample> out(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            out[i].value = v[i];
-            out[i].gradient = openvdb::Vec3f(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
-        }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                out[i].value = v[i];
+                out[i].gradient = openvdb::Vec3f(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+            }
+        });
     return out;
 }
 
-void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, const std::vector<Sample>& samples)
+void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points,
+                  const std::vector<Sample>& samples)
 {
     const std::size_t n = std::min(points.size(), samples.size());
     std::vector<float> v(n), g(3 * n);
@@ -67,12 +70,13 @@ void writeSamples(std::ostream& out, const std::vector<openvdb::Vec3d>& points, 
     pointtext::writeLines(out, points.data(), v.data(), g.data(), n);
 }
 
-ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const std::string& pointsName,
-                      std::ostream& out, const ProbeOptions& opt)
+ProbeReport probeFile(const std::string& vdbPath, std::istream& points,
+                      const std::string& pointsName, std::ostream& out, const ProbeOptions& opt)
 {
     if (!isValidPair(opt.filter, opt.gradient))
-        throw Error(std::string("gradient '") + gradientName(opt.gradient) + "' is not defined for filter '"
-                    + filterName(opt.filter) + "': expected another gradient (e.g. central)");
+        throw Error(std::string("gradient '") + gradientName(opt.gradient)
+                    + "' is not defined for filter '" + filterName(opt.filter)
+                    + "': expected another gradient (e.g. central)");
     if (!(opt.coeffTolerance > 0.0 && opt.coeffTolerance < 1.0))
         throw Error("coefficient tolerance " + std::to_string(opt.coeffTolerance)
                     + " is invalid: expected a relative tolerance between 0 and 1, e.g. 1e-6");
@@ -99,7 +103,9 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
             try {
                 coeff = buildCoefficients(*data, co);
             } catch (const Error& e) {
-                throw Error(vdbPath, "grid '" + data->getName() + "': cannot build its B-spline coefficients: " + e.what());
+                throw Error(vdbPath,
+                            "grid '" + data->getName()
+                                + "': cannot build its B-spline coefficients: " + e.what());
             }
             rep.builtCoefficients = true;
         }
@@ -115,8 +121,8 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
     LargeBuffer values(std::max<std::size_t>(pts.size(), 1) * sizeof(float));
     LargeBuffer gradients(std::max<std::size_t>(pts.size(), 1) * 3 * sizeof(float));
     try {
-        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World, values.as<float>(),
-                                       gradients.as<float>());
+        BatchSampler(sampler).evaluate(pts.data(), pts.size(), opt.space == Space::World,
+                                       values.as<float>(), gradients.as<float>());
     } catch (const Error&) {
         // Name the line of the first point that fails (the parallel pass names its index only).
         Sampler s(sampler);
@@ -124,7 +130,8 @@ ProbeReport probeFile(const std::string& vdbPath, std::istream& points, const st
             try {
                 opt.space == Space::Index ? s.sample(pts[n]) : s.sampleWorld(pts[n]);
             } catch (const Error& e) {
-                throw Error(pointsName, "line " + std::to_string(pointtext::lineOfPoint(text, n)) + ": " + e.what());
+                throw Error(pointsName, "line " + std::to_string(pointtext::lineOfPoint(text, n))
+                                            + ": " + e.what());
             }
         }
         throw;

@@ -31,7 +31,8 @@ ScalarType parseScalarType(const std::string& name)
 {
     for (int n = 0; n < 8; ++n)
         if (name == kTypeNames[n]) return ScalarType(n);
-    throw Error("unknown element type '" + name + "': expected one of u8, i8, u16, i16, u32, i32, f32, f64");
+    throw Error("unknown element type '" + name
+                + "': expected one of u8, i8, u16, i16, u32, i32, f32, f64");
 }
 
 const char* endianName(Endian e) { return e == Endian::Little ? "little" : "big"; }
@@ -68,13 +69,15 @@ std::uint64_t deflateExpansionBound(std::uint64_t packed)
     return packed * kRatio + kAllowance;
 }
 
-void checkDeflateCanHold(const std::string& path, std::uint64_t packed, std::uint64_t need, const std::string& what,
-                         const std::string& header)
+void checkDeflateCanHold(const std::string& path, std::uint64_t packed, std::uint64_t need,
+                         const std::string& what, const std::string& header)
 {
     if (need > deflateExpansionBound(packed))
-        throw Error(path, what + " is " + std::to_string(packed) + " bytes, which deflate can expand to at most "
-                              + std::to_string(deflateExpansionBound(packed)) + " bytes, but " + header + " needs "
-                              + std::to_string(need) + ": the file is truncated or the header is wrong");
+        throw Error(path, what + " is " + std::to_string(packed)
+                              + " bytes, which deflate can expand to at most "
+                              + std::to_string(deflateExpansionBound(packed)) + " bytes, but "
+                              + header + " needs " + std::to_string(need)
+                              + ": the file is truncated or the header is wrong");
 }
 
 std::uint64_t fileSize(const std::string& path)
@@ -91,8 +94,7 @@ std::uint64_t fileSize(const std::string& path)
 
 namespace {
 
-template <typename T>
-T load(const unsigned char* p, bool swap)
+template <typename T> T load(const unsigned char* p, bool swap)
 {
     unsigned char b[sizeof(T)];
     if (swap) {
@@ -105,10 +107,10 @@ T load(const unsigned char* p, bool swap)
     return v;
 }
 
-template <typename T>
-void convert(const unsigned char* src, std::size_t n, bool swap, float* dst)
+template <typename T> void convert(const unsigned char* src, std::size_t n, bool swap, float* dst)
 {
-    for (std::size_t m = 0; m < n; ++m) dst[m] = static_cast<float>(load<T>(src + m * sizeof(T), swap));
+    for (std::size_t m = 0; m < n; ++m)
+        dst[m] = static_cast<float>(load<T>(src + m * sizeof(T), swap));
 }
 
 bool hostIsLittle()
@@ -122,17 +124,32 @@ bool hostIsLittle()
 /// Converts the @a n elements of @a type at @a src to floats at @a dst; they are the elements from
 /// number @a first on of the file's order (x fastest, or z fastest with @a zFastest) of a
 /// @a dims volume, which names the voxel of an F64 value beyond the float range in the Error.
-void decodeChunk(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type, bool swap,
-                 float* dst, std::size_t first, const std::array<std::uint64_t, 3>& dims, bool zFastest)
+void decodeChunk(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type,
+                 bool swap, float* dst, std::size_t first, const std::array<std::uint64_t, 3>& dims,
+                 bool zFastest)
 {
     switch (type) {
-    case ScalarType::U8: convert<std::uint8_t>(src, n, swap, dst); break;
-    case ScalarType::I8: convert<std::int8_t>(src, n, swap, dst); break;
-    case ScalarType::U16: convert<std::uint16_t>(src, n, swap, dst); break;
-    case ScalarType::I16: convert<std::int16_t>(src, n, swap, dst); break;
-    case ScalarType::U32: convert<std::uint32_t>(src, n, swap, dst); break;
-    case ScalarType::I32: convert<std::int32_t>(src, n, swap, dst); break;
-    case ScalarType::F32: convert<float>(src, n, swap, dst); break;
+    case ScalarType::U8:
+        convert<std::uint8_t>(src, n, swap, dst);
+        break;
+    case ScalarType::I8:
+        convert<std::int8_t>(src, n, swap, dst);
+        break;
+    case ScalarType::U16:
+        convert<std::uint16_t>(src, n, swap, dst);
+        break;
+    case ScalarType::I16:
+        convert<std::int16_t>(src, n, swap, dst);
+        break;
+    case ScalarType::U32:
+        convert<std::uint32_t>(src, n, swap, dst);
+        break;
+    case ScalarType::I32:
+        convert<std::int32_t>(src, n, swap, dst);
+        break;
+    case ScalarType::F32:
+        convert<float>(src, n, swap, dst);
+        break;
     case ScalarType::F64:
         for (std::size_t m = 0; m < n; ++m) {
             const double v = load<double>(src + m * 8, swap);
@@ -140,9 +157,13 @@ void decodeChunk(const std::string& path, const unsigned char* src, std::size_t 
                 const std::size_t f = first + m;
                 std::size_t i, j, k;
                 if (zFastest) {
-                    k = f % dims[2]; j = (f / dims[2]) % dims[1]; i = f / (dims[2] * dims[1]);
+                    k = f % dims[2];
+                    j = (f / dims[2]) % dims[1];
+                    i = f / (dims[2] * dims[1]);
                 } else {
-                    i = f % dims[0]; j = (f / dims[0]) % dims[1]; k = f / (dims[0] * dims[1]);
+                    i = f % dims[0];
+                    j = (f / dims[0]) % dims[1];
+                    k = f / (dims[0] * dims[1]);
                 }
                 std::ostringstream s;
                 s.precision(17);
@@ -158,7 +179,8 @@ void decodeChunk(const std::string& path, const unsigned char* src, std::size_t 
 
 /// The @a dims volume @a fileOrder, indexed z + nz*(y + ny*x), as x + nx*(y + ny*z), transposed
 /// in cache-friendly tiles.
-std::vector<float> zFastestToXFastest(const std::vector<float>& fileOrder, const std::array<std::uint64_t, 3>& dims)
+std::vector<float> zFastestToXFastest(const std::vector<float>& fileOrder,
+                                      const std::array<std::uint64_t, 3>& dims)
 {
     const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
     std::vector<float> out(fileOrder.size());
@@ -174,18 +196,20 @@ std::vector<float> zFastestToXFastest(const std::vector<float>& fileOrder, const
 
 } // namespace
 
-std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, ScalarType type, Endian endian,
-                               const std::array<std::uint64_t, 3>& dims, bool zFastest,
-                               openvdb::util::NullInterrupter* interrupter)
+std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, ScalarType type,
+                               Endian endian, const std::array<std::uint64_t, 3>& dims,
+                               bool zFastest, openvdb::util::NullInterrupter* interrupter)
 {
     const std::size_t count = std::size_t(dims[0] * dims[1] * dims[2]);
     const std::size_t esize = scalarTypeSize(type);
     const bool swap = esize > 1 && ((endian == Endian::Little) != hostIsLittle());
 
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
+                                                         &std::fclose);
     if (!file) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
     if (::fseeko(file.get(), off_t(offset), SEEK_SET) != 0)
-        throw Error(path, "cannot seek to byte " + std::to_string(offset) + ": " + std::strerror(errno));
+        throw Error(path,
+                    "cannot seek to byte " + std::to_string(offset) + ": " + std::strerror(errno));
 
     std::vector<float> fileOrder(count);
     constexpr std::size_t chunk = std::size_t(1) << 20; // elements per read
@@ -199,8 +223,10 @@ std::vector<float> decodeArray(const std::string& path, std::uint64_t offset, Sc
         const std::size_t n = std::min(chunk, count - done);
         const std::size_t got = std::fread(buf.data(), esize, n, file.get());
         if (got != n) {
-            const std::string why = std::ferror(file.get()) ? std::strerror(errno) : "the file ended early";
-            throw Error(path, "read failed after " + std::to_string(offset + (done + got) * esize) + " bytes: " + why);
+            const std::string why =
+                std::ferror(file.get()) ? std::strerror(errno) : "the file ended early";
+            throw Error(path, "read failed after " + std::to_string(offset + (done + got) * esize)
+                                  + " bytes: " + why);
         }
         decodeChunk(path, buf.data(), n, type, swap, fileOrder.data() + done, done, dims, zFastest);
         done += n;
@@ -218,21 +244,35 @@ void decodeBuffer(const std::string& path, const unsigned char* src, std::size_t
 {
     const bool swap = scalarTypeSize(type) > 1 && ((endian == Endian::Little) != hostIsLittle());
     switch (type) {
-    case ScalarType::U8: convert<std::uint8_t>(src, n, swap, dst); break;
-    case ScalarType::I8: convert<std::int8_t>(src, n, swap, dst); break;
-    case ScalarType::U16: convert<std::uint16_t>(src, n, swap, dst); break;
-    case ScalarType::I16: convert<std::int16_t>(src, n, swap, dst); break;
-    case ScalarType::U32: convert<std::uint32_t>(src, n, swap, dst); break;
-    case ScalarType::I32: convert<std::int32_t>(src, n, swap, dst); break;
-    case ScalarType::F32: convert<float>(src, n, swap, dst); break;
+    case ScalarType::U8:
+        convert<std::uint8_t>(src, n, swap, dst);
+        break;
+    case ScalarType::I8:
+        convert<std::int8_t>(src, n, swap, dst);
+        break;
+    case ScalarType::U16:
+        convert<std::uint16_t>(src, n, swap, dst);
+        break;
+    case ScalarType::I16:
+        convert<std::int16_t>(src, n, swap, dst);
+        break;
+    case ScalarType::U32:
+        convert<std::uint32_t>(src, n, swap, dst);
+        break;
+    case ScalarType::I32:
+        convert<std::int32_t>(src, n, swap, dst);
+        break;
+    case ScalarType::F32:
+        convert<float>(src, n, swap, dst);
+        break;
     case ScalarType::F64:
         for (std::size_t m = 0; m < n; ++m) {
             const double v = load<double>(src + m * 8, swap);
             if (std::isfinite(v) && std::abs(v) > double(FLT_MAX)) {
                 std::ostringstream s;
                 s.precision(17);
-                s << "value " << v << " at element " << m << " is beyond the float range: expected |value| <= "
-                  << double(FLT_MAX);
+                s << "value " << v << " at element " << m
+                  << " is beyond the float range: expected |value| <= " << double(FLT_MAX);
                 throw Error(path, s.str());
             }
             dst[m] = static_cast<float>(v);

@@ -17,8 +17,10 @@ struct Header {
     std::string transferSyntax, sopClass, seriesUid, photometric;
     bool explicitVr = true, bigEndian = false;
     std::uint64_t fileSize = 0;
-    unsigned rows = 0, columns = 0, samples = 1, bitsAllocated = 0, bitsStored = 0, highBit = 0, pixelRep = 0;
-    bool hasRows = false, hasColumns = false, hasBitsAllocated = false, hasBitsStored = false, hasHighBit = false;
+    unsigned rows = 0, columns = 0, samples = 1, bitsAllocated = 0, bitsStored = 0, highBit = 0,
+             pixelRep = 0;
+    bool hasRows = false, hasColumns = false, hasBitsAllocated = false, hasBitsStored = false,
+         hasHighBit = false;
     std::optional<std::string> numberOfFrames;
     std::vector<double> position, orientation, pixelSpacing, gridOffsets;
     std::optional<double> slope, intercept, doseScaling;

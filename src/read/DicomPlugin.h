@@ -20,23 +20,26 @@ namespace splinevdb {
 namespace detail {
 
 /// The GDCM implementations (defined in the plugin).
-std::vector<std::pair<std::string, std::size_t>> gdcmListDicomSeries(const std::string& dir,
-                                                                     std::vector<std::pair<std::string, std::string>>* skipped);
+std::vector<std::pair<std::string, std::size_t>>
+gdcmListDicomSeries(const std::string& dir,
+                    std::vector<std::pair<std::string, std::string>>* skipped);
 DenseVolume gdcmReadDicomSeries(const std::string& dir, const std::string& seriesUid,
                                 openvdb::util::NullInterrupter* interrupter);
 
 /// The plugin's entry points.
 struct DicomPlugin {
     int abi;
-    std::vector<std::pair<std::string, std::size_t>> (*listSeries)(const std::string&,
-                                                                   std::vector<std::pair<std::string, std::string>>*);
-    DenseVolume (*readSeries)(const std::string&, const std::string&, openvdb::util::NullInterrupter*);
+    std::vector<std::pair<std::string, std::size_t>> (*listSeries)(
+        const std::string&, std::vector<std::pair<std::string, std::string>>*);
+    DenseVolume (*readSeries)(const std::string&, const std::string&,
+                              openvdb::util::NullInterrupter*);
 };
 
 /// Version of DicomPlugin; a plugin of another version is refused.
 constexpr int kDicomPluginAbi = 2;
 
-/// The plugin, loaded once (thread-safe); throws Error naming the plugin file when it cannot be loaded.
+/// The plugin, loaded once (thread-safe); throws Error naming the plugin file when it cannot be
+/// loaded.
 const DicomPlugin& dicomPlugin();
 
 } // namespace detail

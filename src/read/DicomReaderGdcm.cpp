@@ -51,10 +51,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using detail::dicom::Checked;
-using detail::dicom::Header;
 using detail::dicom::checkFile;
+using detail::dicom::Header;
 using detail::dicom::looksLikeDicom;
-
 
 /// GDCM's warnings and errors go to this stream instead of std::cerr; the last lines explain a
 /// failed decode in the error message.
@@ -85,7 +84,8 @@ std::string lastGdcmMessage()
 
 /// Redirects file descriptor 2 to a temporary file while it lives: GDCM's codecs (OpenJPEG's
 /// message handlers among them) print some of their errors straight to stderr.
-class StderrCapture {
+class StderrCapture
+{
 public:
     StderrCapture()
     {
@@ -128,7 +128,6 @@ private:
     int saved_ = -1;
 };
 
-
 /// The files of @a dir by series, and the DICOM files that cannot be read (with why).
 struct Scan {
     std::map<std::string, std::vector<std::string>> series;
@@ -144,16 +143,20 @@ Scan scanDirectory(const std::string& dir)
     std::error_code ec;
     for (const auto& e : fs::directory_iterator(dir, ec)) {
         std::error_code e2;
-        if (e.is_regular_file(e2)) files.push_back(e.path().string());
-        else if (e.is_directory(e2)) s.subdirectories = true;
+        if (e.is_regular_file(e2))
+            files.push_back(e.path().string());
+        else if (e.is_directory(e2))
+            s.subdirectories = true;
     }
     if (ec) throw Error(dir, "cannot list the directory: " + ec.message());
     std::sort(files.begin(), files.end());
     for (const std::string& f : files) {
         const Checked c = checkFile(f);
         if (c.why.empty()) {
-            if (c.h.seriesUid.empty()) s.skipped.emplace_back(f, "has no SeriesInstanceUID (0020,000e)");
-            else s.series[c.h.seriesUid].push_back(f);
+            if (c.h.seriesUid.empty())
+                s.skipped.emplace_back(f, "has no SeriesInstanceUID (0020,000e)");
+            else
+                s.series[c.h.seriesUid].push_back(f);
         } else if (c.image && !c.h.seriesUid.empty()) {
             s.badInSeries[c.h.seriesUid].emplace_back(f, c.why);
             s.skipped.emplace_back(f, c.why);
@@ -168,10 +171,12 @@ std::string noSeriesMessage(const std::string& dir, const Scan& s)
 {
     std::string m = "holds no readable DICOM image files";
     if (!s.skipped.empty())
-        m += " (" + std::to_string(s.skipped.size()) + " DICOM file" + (s.skipped.size() == 1 ? "" : "s") + " skipped; " +
-             fs::path(s.skipped[0].first).filename().string() + " " + s.skipped[0].second + ")";
+        m += " (" + std::to_string(s.skipped.size()) + " DICOM file"
+             + (s.skipped.size() == 1 ? "" : "s") + " skipped; "
+             + fs::path(s.skipped[0].first).filename().string() + " " + s.skipped[0].second + ")";
     m += ": expected a directory of DICOM slices";
-    if (s.subdirectories) m += " (its subdirectories may hold series: give one of them, e.g. " + dir + "/NAME)";
+    if (s.subdirectories)
+        m += " (its subdirectories may hold series: give one of them, e.g. " + dir + "/NAME)";
     return m;
 }
 
@@ -190,7 +195,8 @@ void sliceGeometry(const std::string& file, const Header& h, Decoded& d)
         d.row = openvdb::Vec3d(h.orientation[0], h.orientation[1], h.orientation[2]);
         d.col = openvdb::Vec3d(h.orientation[3], h.orientation[4], h.orientation[5]);
     } else if (!h.orientation.empty()) {
-        throw Error(file, "ImageOrientationPatient has " + std::to_string(h.orientation.size()) + " values: expected 6");
+        throw Error(file, "ImageOrientationPatient has " + std::to_string(h.orientation.size())
+                              + " values: expected 6");
     } else {
         d.row = openvdb::Vec3d(1, 0, 0), d.col = openvdb::Vec3d(0, 1, 0);
     }
@@ -198,7 +204,8 @@ void sliceGeometry(const std::string& file, const Header& h, Decoded& d)
         d.pos = openvdb::Vec3d(h.position[0], h.position[1], h.position[2]);
         d.hasPosition = true;
     } else if (!h.position.empty()) {
-        throw Error(file, "ImagePositionPatient has " + std::to_string(h.position.size()) + " values: expected 3");
+        throw Error(file, "ImagePositionPatient has " + std::to_string(h.position.size())
+                              + " values: expected 3");
     }
     if (h.pixelSpacing.size() == 2) {
         // PixelSpacing is row spacing (between rows, along y), then column spacing (along x).
@@ -206,7 +213,8 @@ void sliceGeometry(const std::string& file, const Header& h, Decoded& d)
         if (!(d.sx > 0 && d.sy > 0)) throw Error(file, "PixelSpacing must be positive");
         d.hasSpacing = true;
     } else if (!h.pixelSpacing.empty()) {
-        throw Error(file, "PixelSpacing has " + std::to_string(h.pixelSpacing.size()) + " values: expected 2");
+        throw Error(file, "PixelSpacing has " + std::to_string(h.pixelSpacing.size())
+                              + " values: expected 2");
     }
 }
 
@@ -220,7 +228,8 @@ std::vector<char> pixelBytes(const std::string& file, const Checked& c)
     reader.SetFileName(file.c_str());
     if (!reader.Read()) {
         const std::string why = lastGdcmMessage();
-        throw Error(file, "cannot be read as a DICOM file" + (why.empty() ? std::string() : " (GDCM: " + why + ")"));
+        throw Error(file, "cannot be read as a DICOM file"
+                              + (why.empty() ? std::string() : " (GDCM: " + why + ")"));
     }
     const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
     const gdcm::Tag pixelTag(0x7fe0, 0x0010);
@@ -232,24 +241,27 @@ std::vector<char> pixelBytes(const std::string& file, const Checked& c)
     if (c.frames > 1) img.SetDimension(2, unsigned(c.frames));
     const unsigned stored = h.hasBitsStored ? h.bitsStored : h.bitsAllocated;
     const unsigned high = h.hasHighBit ? h.highBit : stored - 1;
-    img.SetPixelFormat(gdcm::PixelFormat(1, std::uint16_t(h.bitsAllocated), std::uint16_t(stored), std::uint16_t(high),
-                                         std::uint16_t(h.pixelRep)));
-    img.SetPhotometricInterpretation(h.photometric == "MONOCHROME1" ? gdcm::PhotometricInterpretation::MONOCHROME1
-                                                                    : gdcm::PhotometricInterpretation::MONOCHROME2);
+    img.SetPixelFormat(gdcm::PixelFormat(1, std::uint16_t(h.bitsAllocated), std::uint16_t(stored),
+                                         std::uint16_t(high), std::uint16_t(h.pixelRep)));
+    img.SetPhotometricInterpretation(h.photometric == "MONOCHROME1"
+                                         ? gdcm::PhotometricInterpretation::MONOCHROME1
+                                         : gdcm::PhotometricInterpretation::MONOCHROME2);
     img.SetTransferSyntax(reader.GetFile().GetHeader().GetDataSetTransferSyntax());
     img.SetDataElement(ds.GetDataElement(pixelTag));
     const std::size_t n = std::size_t(h.rows) * h.columns * c.frames;
     const std::size_t bytes = h.bitsAllocated / 8;
     if (img.GetBufferLength() != n * bytes)
-        throw Error(file, "GDCM sizes the pixels at " + std::to_string(img.GetBufferLength()) + " bytes: expected " +
-                              std::to_string(n * bytes));
+        throw Error(file, "GDCM sizes the pixels at " + std::to_string(img.GetBufferLength())
+                              + " bytes: expected " + std::to_string(n * bytes));
     std::vector<char> buf(n * bytes);
     if (!h.encapsulated) {
         // Native samples are copied from the element in the file's byte order.
         const gdcm::ByteValue* bv = ds.GetDataElement(pixelTag).GetByteValue();
         if (!bv || std::uint64_t(bv->GetLength()) < buf.size())
-            throw Error(file, "holds " + std::to_string(bv ? std::uint64_t(bv->GetLength()) : std::uint64_t(0)) + " bytes of pixel data: expected " +
-                                  std::to_string(buf.size()));
+            throw Error(file,
+                        "holds "
+                            + std::to_string(bv ? std::uint64_t(bv->GetLength()) : std::uint64_t(0))
+                            + " bytes of pixel data: expected " + std::to_string(buf.size()));
         std::memcpy(buf.data(), bv->GetPointer(), buf.size());
         if (h.bigEndian) {
             // gdcm::Reader has already swapped an OW value in 16-bit words: undo that to get the
@@ -257,7 +269,8 @@ std::vector<char> pixelBytes(const std::string& file, const Checked& c)
             if (ds.GetDataElement(pixelTag).GetVR() & gdcm::VR::OW)
                 for (std::size_t m = 0; m + 1 < buf.size(); m += 2) std::swap(buf[m], buf[m + 1]);
             if (bytes > 1)
-                for (std::size_t m = 0; m < n; ++m) std::reverse(&buf[m * bytes], &buf[m * bytes] + bytes);
+                for (std::size_t m = 0; m < n; ++m)
+                    std::reverse(&buf[m * bytes], &buf[m * bytes] + bytes);
         }
     } else {
         StderrCapture capture;
@@ -266,8 +279,8 @@ std::vector<char> pixelBytes(const std::string& file, const Checked& c)
         if (!ok) {
             std::string why = lastGdcmMessage();
             if (!printed.empty()) why = printed + (why.empty() ? "" : "; " + why);
-            throw Error(file, "cannot decode the pixel data (transfer syntax " + h.transferSyntax + ")" +
-                                  (why.empty() ? std::string() : ": GDCM: " + why));
+            throw Error(file, "cannot decode the pixel data (transfer syntax " + h.transferSyntax
+                                  + ")" + (why.empty() ? std::string() : ": GDCM: " + why));
         }
     }
     return buf;
@@ -290,9 +303,17 @@ void samplesToValues(const Header& h, const std::vector<char>& buf, std::vector<
     values.resize(n);
     for (std::size_t m = 0; m < n; ++m) {
         std::uint64_t u = 0;
-        if (bytes == 1) u = std::uint8_t(buf[m]);
-        else if (bytes == 2) { std::uint16_t v; std::memcpy(&v, &buf[2 * m], 2); u = v; }
-        else { std::uint32_t v; std::memcpy(&v, &buf[4 * m], 4); u = v; }
+        if (bytes == 1)
+            u = std::uint8_t(buf[m]);
+        else if (bytes == 2) {
+            std::uint16_t v;
+            std::memcpy(&v, &buf[2 * m], 2);
+            u = v;
+        } else {
+            std::uint32_t v;
+            std::memcpy(&v, &buf[4 * m], 4);
+            u = v;
+        }
         double x;
         if (h.pixelRep == 1) {
             std::int64_t s;
@@ -300,7 +321,9 @@ void samplesToValues(const Header& h, const std::vector<char>& buf, std::vector<
                 const std::uint64_t b = (u >> shift) & mask;
                 s = std::int64_t(b) - ((b >> (stored - 1)) & 1 ? std::int64_t(mask) + 1 : 0);
             } else {
-                s = bytes == 1 ? std::int64_t(std::int8_t(u)) : bytes == 2 ? std::int64_t(std::int16_t(u)) : std::int64_t(std::int32_t(u));
+                s = bytes == 1   ? std::int64_t(std::int8_t(u))
+                    : bytes == 2 ? std::int64_t(std::int16_t(u))
+                                 : std::int64_t(std::int32_t(u));
             }
             x = double(s);
         } else {
@@ -330,8 +353,9 @@ struct Slice {
 
 /// Decodes the single-frame files of one series, checking that they share size and spacing.
 /// @a nx, @a ny get the slices' size, @a typeName the sample type's name.
-std::vector<Slice> readSlices(const std::string& dir, const std::vector<std::string>& files, std::string& typeName,
-                              unsigned& nx, unsigned& ny, openvdb::util::NullInterrupter* interrupter)
+std::vector<Slice> readSlices(const std::string& dir, const std::vector<std::string>& files,
+                              std::string& typeName, unsigned& nx, unsigned& ny,
+                              openvdb::util::NullInterrupter* interrupter)
 {
     std::vector<Slice> slices;
     for (const std::string& f : files) {
@@ -340,26 +364,31 @@ std::vector<Slice> readSlices(const std::string& dir, const std::vector<std::str
         const Checked c = checkFile(f);
         if (!c.why.empty()) throw Error(f, c.why);
         if (c.frames != 1)
-            throw Error(f, "is a multi-frame DICOM image (" + std::to_string(c.frames) +
-                               " frames) in a series directory: expected one slice per file (or convert the file alone)");
+            throw Error(f, "is a multi-frame DICOM image (" + std::to_string(c.frames)
+                               + " frames) in a series directory: expected one slice per file (or "
+                                 "convert the file alone)");
         if (slices.empty()) {
             nx = c.h.columns, ny = c.h.rows;
             typeName = std::string(c.h.pixelRep ? "i" : "u") + std::to_string(c.h.bitsAllocated);
             checkVolumeFitsMemory(dir, std::uint64_t(nx) * ny * files.size(),
-                                  std::to_string(nx) + " x " + std::to_string(ny) + " x " + std::to_string(files.size()));
+                                  std::to_string(nx) + " x " + std::to_string(ny) + " x "
+                                      + std::to_string(files.size()));
         } else if (c.h.columns != nx || c.h.rows != ny) {
-            throw Error(f, "is " + std::to_string(c.h.columns) + " x " + std::to_string(c.h.rows) + ": expected " + std::to_string(nx) +
-                               " x " + std::to_string(ny) + " like the other slices of the series");
+            throw Error(f, "is " + std::to_string(c.h.columns) + " x " + std::to_string(c.h.rows)
+                               + ": expected " + std::to_string(nx) + " x " + std::to_string(ny)
+                               + " like the other slices of the series");
         }
         Slice s;
         s.file = f;
         s.d = decode(f, c);
         if (!slices.empty()) {
             const Decoded& a = slices[0].d;
-            if (s.d.hasSpacing != a.hasSpacing || std::abs(s.d.sx - a.sx) > 1e-4 * a.sx || std::abs(s.d.sy - a.sy) > 1e-4 * a.sy) {
+            if (s.d.hasSpacing != a.hasSpacing || std::abs(s.d.sx - a.sx) > 1e-4 * a.sx
+                || std::abs(s.d.sy - a.sy) > 1e-4 * a.sy) {
                 std::ostringstream m;
-                m << "has PixelSpacing " << s.d.sy << "\\" << s.d.sx << " but " << name(slices[0].file) << " has "
-                  << a.sy << "\\" << a.sx << ": expected one pixel spacing for the series";
+                m << "has PixelSpacing " << s.d.sy << "\\" << s.d.sx << " but "
+                  << name(slices[0].file) << " has " << a.sy << "\\" << a.sx
+                  << ": expected one pixel spacing for the series";
                 throw Error(f, m.str());
             }
         }
@@ -375,18 +404,23 @@ double orderSlices(const std::string& dir, std::vector<Slice>& slices, const ope
     const openvdb::Vec3d row = slices[0].d.row, col = slices[0].d.col;
     for (Slice& s : slices) {
         if ((s.d.row - row).length() > 1e-4 || (s.d.col - col).length() > 1e-4)
-            throw Error(s.file, "has a different ImageOrientationPatient from the rest of the series: expected one orientation");
+            throw Error(s.file, "has a different ImageOrientationPatient from the rest of the "
+                                "series: expected one orientation");
         if (slices.size() > 1 && !s.d.hasPosition)
-            throw Error(s.file, "has no ImagePositionPatient: the slices of a series cannot be ordered without it");
+            throw Error(
+                s.file,
+                "has no ImagePositionPatient: the slices of a series cannot be ordered without it");
         s.along = s.d.pos.dot(normal);
     }
-    std::stable_sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
+    std::stable_sort(slices.begin(), slices.end(),
+                     [](const Slice& a, const Slice& b) { return a.along < b.along; });
     if (slices.size() < 2) return 1.0;
     for (std::size_t n = 1; n < slices.size(); ++n)
         if (slices[n].along - slices[n - 1].along < 1e-6) {
             std::ostringstream m;
-            m << "is a duplicate slice: it and " << name(slices[n - 1].file) << " are both at " << slices[n].along
-              << " mm along the slice normal (position " << slices[n].d.pos << ")";
+            m << "is a duplicate slice: it and " << name(slices[n - 1].file) << " are both at "
+              << slices[n].along << " mm along the slice normal (position " << slices[n].d.pos
+              << ")";
             throw Error(slices[n].file, m.str());
         }
     const double sz = (slices.back().along - slices.front().along) / double(slices.size() - 1);
@@ -394,12 +428,14 @@ double orderSlices(const std::string& dir, std::vector<Slice>& slices, const ope
         const double gap = slices[n].along - slices[n - 1].along;
         if (std::abs(gap - sz) > 0.01 * sz + 1e-3) {
             std::ostringstream m;
-            m << "slice gap " << gap << " mm between " << slices[n - 1].file << " and this slice differs from the mean "
-              << sz << " mm: a slice is missing or the spacing is not uniform";
+            m << "slice gap " << gap << " mm between " << slices[n - 1].file
+              << " and this slice differs from the mean " << sz
+              << " mm: a slice is missing or the spacing is not uniform";
             throw Error(slices[n].file, m.str());
         }
     }
-    const openvdb::Vec3d step = (slices.back().d.pos - slices.front().d.pos) / double(slices.size() - 1);
+    const openvdb::Vec3d step =
+        (slices.back().d.pos - slices.front().d.pos) / double(slices.size() - 1);
     const openvdb::Vec3d off = step - normal * step.dot(normal);
     if (off.length() > 1e-3 * sz + 1e-4) {
         std::ostringstream m;
@@ -419,7 +455,8 @@ DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& 
     std::vector<Slice> slices = readSlices(dir, files, typeName, nx, ny, interrupter);
     const openvdb::Vec3d row = slices[0].d.row, col = slices[0].d.col;
     openvdb::Vec3d normal = row.cross(col);
-    if (!(normal.length() > 0.5)) throw Error(slices[0].file, "has no valid ImageOrientationPatient");
+    if (!(normal.length() > 0.5))
+        throw Error(slices[0].file, "has no valid ImageOrientationPatient");
     normal.normalize();
     const double sz = orderSlices(dir, slices, normal);
 
@@ -429,10 +466,12 @@ DenseVolume stackSeries(const std::string& dir, const std::vector<std::string>& 
     vol.sourceType = typeName;
     vol.dims = {{nx, ny, slices.size()}};
     vol.values.reserve(vol.size());
-    for (const Slice& s : slices) vol.values.insert(vol.values.end(), s.d.values.begin(), s.d.values.end());
+    for (const Slice& s : slices)
+        vol.values.insert(vol.values.end(), s.d.values.begin(), s.d.values.end());
     VolumeGeometry& g = vol.geometry;
     g.spacing = openvdb::Vec3d(slices[0].d.sx, slices[0].d.sy, sz);
-    for (int r = 0; r < 3; ++r) g.direction(r, 0) = row[r], g.direction(r, 1) = col[r], g.direction(r, 2) = normal[r];
+    for (int r = 0; r < 3; ++r)
+        g.direction(r, 0) = row[r], g.direction(r, 1) = col[r], g.direction(r, 2) = normal[r];
     g.origin = slices.front().d.pos;
     vol.space = "LPS";
     vol.units = "mm";
@@ -445,14 +484,17 @@ DenseVolume readMultiFrame(const std::string& file)
     const Checked c = checkFile(file);
     if (!c.why.empty()) throw Error(file, c.why);
     if (c.frames == 1)
-        throw Error(file, "is a single DICOM slice: a DICOM series is read from the directory that holds its slices "
+        throw Error(file, "is a single DICOM slice: a DICOM series is read from the directory that "
+                          "holds its slices "
                           "(convert DIR OUT.vdb)");
     if (c.h.functionalGroups || c.h.gridOffsets.empty())
-        throw Error(file, "is a multi-frame DICOM image with " + std::to_string(c.frames) +
-                              " frames but no GridFrameOffsetVector (3004,000c): per-frame positions "
-                              "(enhanced multi-frame functional groups) are not supported");
+        throw Error(file,
+                    "is a multi-frame DICOM image with " + std::to_string(c.frames)
+                        + " frames but no GridFrameOffsetVector (3004,000c): per-frame positions "
+                          "(enhanced multi-frame functional groups) are not supported");
     checkVolumeFitsMemory(file, std::uint64_t(c.h.columns) * c.h.rows * c.frames,
-                          std::to_string(c.h.columns) + " x " + std::to_string(c.h.rows) + " x " + std::to_string(c.frames));
+                          std::to_string(c.h.columns) + " x " + std::to_string(c.h.rows) + " x "
+                              + std::to_string(c.frames));
     Decoded d = decode(file, c);
     openvdb::Vec3d normal = d.row.cross(d.col);
     if (!(normal.length() > 0.5)) throw Error(file, "has no valid ImageOrientationPatient");
@@ -463,11 +505,13 @@ DenseVolume readMultiFrame(const std::string& file)
     double dz = 1.0;
     if (o.size() > 1) {
         dz = (o.back() - o.front()) / double(o.size() - 1);
-        if (!(std::abs(dz) > 1e-6)) throw Error(file, "GridFrameOffsetVector puts all frames at one position");
+        if (!(std::abs(dz) > 1e-6))
+            throw Error(file, "GridFrameOffsetVector puts all frames at one position");
         for (std::size_t k = 1; k < o.size(); ++k)
             if (std::abs((o[k] - o[k - 1]) - dz) > 0.01 * std::abs(dz) + 1e-3)
-                throw Error(file, "GridFrameOffsetVector is not uniform (frames " + std::to_string(k - 1) + " and " +
-                                      std::to_string(k) + "): not supported");
+                throw Error(file, "GridFrameOffsetVector is not uniform (frames "
+                                      + std::to_string(k - 1) + " and " + std::to_string(k)
+                                      + "): not supported");
     }
     DenseVolume vol;
     vol.sourceFile = file;
@@ -478,7 +522,8 @@ DenseVolume readMultiFrame(const std::string& file)
     VolumeGeometry& g = vol.geometry;
     const openvdb::Vec3d along = normal * (dz < 0 ? -1.0 : 1.0);
     g.spacing = openvdb::Vec3d(d.sx, d.sy, std::abs(dz));
-    for (int r = 0; r < 3; ++r) g.direction(r, 0) = d.row[r], g.direction(r, 1) = d.col[r], g.direction(r, 2) = along[r];
+    for (int r = 0; r < 3; ++r)
+        g.direction(r, 0) = d.row[r], g.direction(r, 1) = d.col[r], g.direction(r, 2) = along[r];
     g.origin = d.pos + normal * (first == 0.0 ? 0.0 : first - d.pos.dot(normal));
     vol.space = "LPS";
     vol.units = "mm";
@@ -489,11 +534,13 @@ DenseVolume readMultiFrame(const std::string& file)
 
 namespace detail {
 
-std::vector<std::pair<std::string, std::size_t>> gdcmListDicomSeries(const std::string& dir,
-                                                                     std::vector<std::pair<std::string, std::string>>* skipped)
+std::vector<std::pair<std::string, std::size_t>>
+gdcmListDicomSeries(const std::string& dir,
+                    std::vector<std::pair<std::string, std::string>>* skipped)
 {
     std::error_code ec;
-    if (!fs::is_directory(dir, ec)) throw Error(dir, "is not a directory: expected a directory of DICOM slices");
+    if (!fs::is_directory(dir, ec))
+        throw Error(dir, "is not a directory: expected a directory of DICOM slices");
     const Scan s = scanDirectory(dir);
     if (skipped) *skipped = s.skipped;
     if (s.series.empty() && s.skipped.empty()) throw Error(dir, noSeriesMessage(dir, s));
@@ -507,32 +554,43 @@ DenseVolume gdcmReadDicomSeries(const std::string& path, const std::string& seri
 {
     std::error_code ec;
     if (!fs::is_directory(path, ec)) {
-        if (!fs::is_regular_file(path, ec)) throw Error(path, "does not exist: expected a DICOM directory or multi-frame file");
-        if (!seriesUid.empty()) throw Error(path, "--series applies to DICOM directories: this is one file");
+        if (!fs::is_regular_file(path, ec))
+            throw Error(path, "does not exist: expected a DICOM directory or multi-frame file");
+        if (!seriesUid.empty())
+            throw Error(path, "--series applies to DICOM directories: this is one file");
         return readMultiFrame(path);
     }
     const std::string& dir = path;
     const Scan scan = scanDirectory(dir);
     if (scan.series.empty()) throw Error(dir, noSeriesMessage(dir, scan));
     std::string list;
-    for (const auto& s : scan.series) list += "\n  " + s.first + " (" + std::to_string(s.second.size()) + " files)";
+    for (const auto& s : scan.series)
+        list += "\n  " + s.first + " (" + std::to_string(s.second.size()) + " files)";
     const std::vector<std::string>* files = nullptr;
     std::string uid;
     if (seriesUid.empty()) {
         if (scan.series.size() > 1)
-            throw Error(dir, "holds " + std::to_string(scan.series.size()) + " DICOM series: expected --series UID, one of:" + list);
+            throw Error(dir, "holds " + std::to_string(scan.series.size())
+                                 + " DICOM series: expected --series UID, one of:" + list);
         uid = scan.series.begin()->first;
         files = &scan.series.begin()->second;
     } else {
         auto it = scan.series.find(seriesUid);
-        if (it == scan.series.end()) throw Error(dir, "has no DICOM series " + seriesUid + ": expected one of:" + list);
+        if (it == scan.series.end())
+            throw Error(dir, "has no DICOM series " + seriesUid + ": expected one of:" + list);
         uid = it->first;
         files = &it->second;
     }
     auto bad = scan.badInSeries.find(uid);
     if (bad != scan.badInSeries.end()) throw Error(bad->second[0].first, bad->second[0].second);
     if (interrupter) interrupter->start(("reading " + dir).c_str());
-    struct End { openvdb::util::NullInterrupter* i; ~End() { if (i) i->end(); } } end{interrupter};
+    struct End {
+        openvdb::util::NullInterrupter* i;
+        ~End()
+        {
+            if (i) i->end();
+        }
+    } end{interrupter};
     return stackSeries(dir, *files, interrupter);
 }
 

@@ -20,11 +20,12 @@ namespace splinevdb {
 namespace detail {
 
 /// One 3-D numeric dataset, open for reading in z slabs.
-class Hdf5Volume {
+class Hdf5Volume
+{
 public:
     virtual ~Hdf5Volume() = default;
-    /// Reads slices k0 .. k0+nk-1 into @a dst: nx*ny*nk floats, x fastest. Throws Error naming the file
-    /// (corrupt or truncated data, float64 values beyond the float range).
+    /// Reads slices k0 .. k0+nk-1 into @a dst: nx*ny*nk floats, x fastest. Throws Error naming the
+    /// file (corrupt or truncated data, float64 values beyond the float range).
     virtual void readSlab(std::size_t k0, std::size_t nk, float* dst) = 0;
 
     DenseVolume meta;    ///< what readHdf5() returns, without the values
@@ -33,7 +34,8 @@ public:
 
 /// The HDF5 implementations (defined in the plugin).
 std::vector<Hdf5DatasetInfo> hdf5ListDatasets(const std::string& path);
-std::unique_ptr<Hdf5Volume> hdf5OpenVolume(const std::string& path, const std::string& dataset, Axes axes);
+std::unique_ptr<Hdf5Volume> hdf5OpenVolume(const std::string& path, const std::string& dataset,
+                                           Axes axes);
 
 /// The plugin's entry points.
 struct Hdf5Plugin {
@@ -45,15 +47,17 @@ struct Hdf5Plugin {
 /// Version of Hdf5Plugin; a plugin of another version is refused.
 constexpr int kHdf5PluginAbi = 1;
 
-/// The plugin, loaded once (thread-safe); throws Error naming the plugin file when it cannot be loaded.
+/// The plugin, loaded once (thread-safe); throws Error naming the plugin file when it cannot be
+/// loaded.
 const Hdf5Plugin& hdf5Plugin();
 
-/// Gives @a vol (read from dataset @a dataset of @a path) @a opt's spacing and origin in place of its attributes'
-/// and checks the geometry. Throws Error naming the file.
-void applyHdf5Geometry(const std::string& path, const std::string& dataset, const ReadOptions& opt, DenseVolume& vol);
+/// Gives @a vol (read from dataset @a dataset of @a path) @a opt's spacing and origin in place of
+/// its attributes' and checks the geometry. Throws Error naming the file.
+void applyHdf5Geometry(const std::string& path, const std::string& dataset, const ReadOptions& opt,
+                       DenseVolume& vol);
 
-/// Opens @a path's dataset as readVolume(@a path, @a opt) reads it: @a opt's spacing and origin replace the
-/// attributes'. Throws Error naming the file.
+/// Opens @a path's dataset as readVolume(@a path, @a opt) reads it: @a opt's spacing and origin
+/// replace the attributes'. Throws Error naming the file.
 std::unique_ptr<Hdf5Volume> openHdf5Volume(const std::string& path, const ReadOptions& opt);
 
 /// Whether readVolume would read @a path as an HDF5 file without complaint about the options.

@@ -32,14 +32,16 @@ std::uint64_t le(const unsigned char* p, int n)
     return v;
 }
 
-std::vector<unsigned char> readAt(std::ifstream& in, const std::string& path, std::uint64_t offset, std::uint64_t n)
+std::vector<unsigned char> readAt(std::ifstream& in, const std::string& path, std::uint64_t offset,
+                                  std::uint64_t n)
 {
     std::vector<unsigned char> b(static_cast<std::size_t>(n));
     in.clear();
     in.seekg(std::streamoff(offset));
     in.read(reinterpret_cast<char*>(b.data()), std::streamsize(n));
     if (std::uint64_t(in.gcount()) != n)
-        throw Error(path, "truncated .npz archive: expected " + std::to_string(n) + " bytes at offset " + std::to_string(offset));
+        throw Error(path, "truncated .npz archive: expected " + std::to_string(n)
+                              + " bytes at offset " + std::to_string(offset));
     return b;
 }
 
@@ -50,32 +52,45 @@ std::vector<Member> directory(std::ifstream& in, const std::string& path)
     const std::vector<unsigned char> t = readAt(in, path, size - tail, tail);
     std::ptrdiff_t eocd = -1;
     for (std::ptrdiff_t n = std::ptrdiff_t(tail) - 22; n >= 0; --n)
-        if (le(&t[std::size_t(n)], 4) == 0x06054b50) { eocd = n; break; }
-    if (eocd < 0) throw Error(path, "not a zip archive (no end-of-central-directory record): expected a .npz file from np.savez");
+        if (le(&t[std::size_t(n)], 4) == 0x06054b50) {
+            eocd = n;
+            break;
+        }
+    if (eocd < 0)
+        throw Error(path, "not a zip archive (no end-of-central-directory record): expected a .npz "
+                          "file from np.savez");
     const unsigned char* e = &t[std::size_t(eocd)];
     std::uint64_t entries = le(e + 10, 2), cdSize = le(e + 12, 4), cdOffset = le(e + 16, 4);
     if (cdOffset == 0xffffffffu || entries == 0xffff) { // zip64
         const std::uint64_t locPos = size - tail + std::uint64_t(eocd) - 20;
         const auto loc = readAt(in, path, locPos, 20);
-        if (le(loc.data(), 4) != 0x07064b50) throw Error(path, "corrupt zip64 archive: no zip64 locator");
+        if (le(loc.data(), 4) != 0x07064b50)
+            throw Error(path, "corrupt zip64 archive: no zip64 locator");
         const auto z = readAt(in, path, le(loc.data() + 8, 8), 56);
-        if (le(z.data(), 4) != 0x06064b50) throw Error(path, "corrupt zip64 archive: no zip64 end record");
-        entries = le(z.data() + 32, 8), cdSize = le(z.data() + 40, 8), cdOffset = le(z.data() + 48, 8);
+        if (le(z.data(), 4) != 0x06064b50)
+            throw Error(path, "corrupt zip64 archive: no zip64 end record");
+        entries = le(z.data() + 32, 8), cdSize = le(z.data() + 40, 8),
+        cdOffset = le(z.data() + 48, 8);
     }
-    if (cdOffset + cdSize > size) throw Error(path, "corrupt .npz archive: the central directory lies beyond the end of the file");
+    if (cdOffset + cdSize > size)
+        throw Error(path,
+                    "corrupt .npz archive: the central directory lies beyond the end of the file");
     const auto cd = readAt(in, path, cdOffset, cdSize);
     std::vector<Member> out;
     std::size_t p = 0;
     for (std::uint64_t n = 0; n < entries; ++n) {
-        if (p + 46 > cd.size() || le(&cd[p], 4) != 0x02014b50) throw Error(path, "corrupt .npz central directory");
+        if (p + 46 > cd.size() || le(&cd[p], 4) != 0x02014b50)
+            throw Error(path, "corrupt .npz central directory");
         Member m;
         m.method = std::uint16_t(le(&cd[p + 10], 2));
         m.packedSize = le(&cd[p + 20], 4);
         m.size = le(&cd[p + 24], 4);
-        const std::size_t nameLen = std::size_t(le(&cd[p + 28], 2)), extraLen = std::size_t(le(&cd[p + 30], 2)),
+        const std::size_t nameLen = std::size_t(le(&cd[p + 28], 2)),
+                          extraLen = std::size_t(le(&cd[p + 30], 2)),
                           commentLen = std::size_t(le(&cd[p + 32], 2));
         m.localOffset = le(&cd[p + 42], 4);
-        if (p + 46 + nameLen + extraLen > cd.size()) throw Error(path, "corrupt .npz central directory");
+        if (p + 46 + nameLen + extraLen > cd.size())
+            throw Error(path, "corrupt .npz central directory");
         m.name.assign(reinterpret_cast<const char*>(&cd[p + 46]), nameLen);
         // zip64 extra field: the 0xffffffff values follow in order size, packed size, offset
         for (std::size_t x = p + 46 + nameLen; x + 4 <= p + 46 + nameLen + extraLen;) {
@@ -83,8 +98,10 @@ std::vector<Member> directory(std::ifstream& in, const std::string& path)
             if (id == 1) {
                 std::size_t f = x + 4;
                 if (m.size == 0xffffffffu && f + 8 <= x + 4 + len) m.size = le(&cd[f], 8), f += 8;
-                if (m.packedSize == 0xffffffffu && f + 8 <= x + 4 + len) m.packedSize = le(&cd[f], 8), f += 8;
-                if (m.localOffset == 0xffffffffu && f + 8 <= x + 4 + len) m.localOffset = le(&cd[f], 8), f += 8;
+                if (m.packedSize == 0xffffffffu && f + 8 <= x + 4 + len)
+                    m.packedSize = le(&cd[f], 8), f += 8;
+                if (m.localOffset == 0xffffffffu && f + 8 <= x + 4 + len)
+                    m.localOffset = le(&cd[f], 8), f += 8;
             }
             x += 4 + std::size_t(len);
         }
@@ -96,7 +113,9 @@ std::vector<Member> directory(std::ifstream& in, const std::string& path)
 
 std::string arrayName(const std::string& member)
 {
-    return member.size() > 4 && member.compare(member.size() - 4, 4, ".npy") == 0 ? member.substr(0, member.size() - 4) : member;
+    return member.size() > 4 && member.compare(member.size() - 4, 4, ".npy") == 0
+               ? member.substr(0, member.size() - 4)
+               : member;
 }
 
 } // namespace
@@ -111,7 +130,8 @@ std::vector<std::string> listNpz(const std::string& path)
 }
 
 /// The member @a array names (or the only one).
-const Member& pickMember(const std::string& path, const std::vector<Member>& members, const std::string& array)
+const Member& pickMember(const std::string& path, const std::vector<Member>& members,
+                         const std::string& array)
 {
     std::string names;
     for (const Member& m : members) names += (names.empty() ? "" : ", ") + arrayName(m.name);
@@ -130,8 +150,8 @@ const Member& pickMember(const std::string& path, const std::vector<Member>& mem
 
 /// Copies (stored) or inflates (deflate) @a packed bytes of @a in from @a dataOffset into @a out;
 /// returns the bytes written.
-std::uint64_t extractMember(std::ifstream& in, const std::string& label, const Member& m, std::uint64_t dataOffset,
-                            std::FILE* out)
+std::uint64_t extractMember(std::ifstream& in, const std::string& label, const Member& m,
+                            std::uint64_t dataOffset, std::FILE* out)
 {
     in.clear();
     in.seekg(std::streamoff(dataOffset));
@@ -139,15 +159,24 @@ std::uint64_t extractMember(std::ifstream& in, const std::string& label, const M
     std::uint64_t left = m.packedSize, written = 0;
     z_stream zs{};
     if (m.method == 8 && inflateInit2(&zs, -15) != Z_OK) throw Error(label, "cannot start zlib");
-    struct End { z_stream* z; bool on; ~End() { if (on) inflateEnd(z); } } end{&zs, m.method == 8};
+    struct End {
+        z_stream* z;
+        bool on;
+        ~End()
+        {
+            if (on) inflateEnd(z);
+        }
+    } end{&zs, m.method == 8};
     int rc = Z_OK;
     while (left > 0) {
         const std::size_t n = std::size_t(std::min<std::uint64_t>(left, buf.size()));
         in.read(buf.data(), std::streamsize(n));
-        if (std::size_t(in.gcount()) != n) throw Error(label, "read failed: the archive ended early");
+        if (std::size_t(in.gcount()) != n)
+            throw Error(label, "read failed: the archive ended early");
         left -= n;
         if (m.method == 0) {
-            if (std::fwrite(buf.data(), 1, n, out) != n) throw Error(label, "cannot write a temporary file");
+            if (std::fwrite(buf.data(), 1, n, out) != n)
+                throw Error(label, "cannot write a temporary file");
             written += n;
             continue;
         }
@@ -158,9 +187,11 @@ std::uint64_t extractMember(std::ifstream& in, const std::string& label, const M
             zs.avail_out = uInt(obuf.size());
             rc = inflate(&zs, Z_NO_FLUSH);
             if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR)
-                throw Error(label, std::string("corrupt deflate data (zlib: ") + (zs.msg ? zs.msg : "error") + ")");
+                throw Error(label, std::string("corrupt deflate data (zlib: ")
+                                       + (zs.msg ? zs.msg : "error") + ")");
             const std::size_t got = obuf.size() - zs.avail_out;
-            if (std::fwrite(obuf.data(), 1, got, out) != got) throw Error(label, "cannot write a temporary file");
+            if (std::fwrite(obuf.data(), 1, got, out) != got)
+                throw Error(label, "cannot write a temporary file");
             written += got;
         } while (zs.avail_out == 0 && rc != Z_STREAM_END);
         if (rc == Z_STREAM_END) break;
@@ -178,26 +209,40 @@ DenseVolume readNpz(const std::string& path, const std::string& array, const Npy
     const Member& pick = pickMember(path, members, array);
     const std::string label = path + "[" + arrayName(pick.name) + "]";
     if (pick.method != 0 && pick.method != 8)
-        throw Error(label, "zip compression method " + std::to_string(pick.method)
-                               + " is not supported: expected stored (np.savez) or deflate (np.savez_compressed)");
+        throw Error(
+            label,
+            "zip compression method " + std::to_string(pick.method)
+                + " is not supported: expected stored (np.savez) or deflate (np.savez_compressed)");
     const auto lh = readAt(in, path, pick.localOffset, 30);
-    if (le(lh.data(), 4) != 0x04034b50) throw Error(label, "corrupt .npz archive: bad local header");
-    const std::uint64_t dataOffset = pick.localOffset + 30 + le(lh.data() + 26, 2) + le(lh.data() + 28, 2);
+    if (le(lh.data(), 4) != 0x04034b50)
+        throw Error(label, "corrupt .npz archive: bad local header");
+    const std::uint64_t dataOffset =
+        pick.localOffset + 30 + le(lh.data() + 26, 2) + le(lh.data() + 28, 2);
     if (dataOffset + pick.packedSize > detail::fileSize(path))
         throw Error(label, "truncated .npz archive: the member ends beyond the end of the file");
 
     // Extract the member to a private temporary file and read it as a .npy.
     std::string tmp = (std::filesystem::temp_directory_path() / "splinevdb-npz-XXXXXX").string();
     const int fd = ::mkstemp(&tmp[0]);
-    if (fd < 0) throw Error(label, std::string("cannot create a temporary file: ") + std::strerror(errno));
-    struct Remove { std::string p; int fd; ~Remove() { ::close(fd); std::remove(p.c_str()); } } cleanup{tmp, fd};
+    if (fd < 0)
+        throw Error(label, std::string("cannot create a temporary file: ") + std::strerror(errno));
+    struct Remove {
+        std::string p;
+        int fd;
+        ~Remove()
+        {
+            ::close(fd);
+            std::remove(p.c_str());
+        }
+    } cleanup{tmp, fd};
     std::FILE* out = ::fdopen(::dup(fd), "wb");
     if (!out) throw Error(label, "cannot write a temporary file");
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> outGuard(out, &std::fclose);
     const std::uint64_t written = extractMember(in, label, pick, dataOffset, out);
     outGuard.reset();
     if (written != pick.size)
-        throw Error(label, "member holds " + std::to_string(written) + " bytes, expected " + std::to_string(pick.size)
+        throw Error(label, "member holds " + std::to_string(written) + " bytes, expected "
+                               + std::to_string(pick.size)
                                + ": the archive is truncated or corrupt");
     DenseVolume vol;
     try {
@@ -211,6 +256,5 @@ DenseVolume readNpz(const std::string& path, const std::string& array, const Npy
     vol.sourceFormat = "npz";
     return vol;
 }
-
 
 } // namespace splinevdb

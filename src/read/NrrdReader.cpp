@@ -21,14 +21,17 @@ namespace fs = std::filesystem;
 
 namespace splinevdb {
 
-void checkVolumeFitsMemory(const std::string& path, std::uint64_t count, const std::string& dimsText)
+void checkVolumeFitsMemory(const std::string& path, std::uint64_t count,
+                           const std::string& dimsText)
 {
     const long pages = ::sysconf(_SC_PHYS_PAGES), pageSize = ::sysconf(_SC_PAGE_SIZE);
     const double memory = pages > 0 && pageSize > 0 ? double(pages) * double(pageSize) : 0.0;
     if (memory > 0.0 && double(count) * 4.0 > memory)
-        throw Error(path, "the header claims " + dimsText + " = " + std::to_string(count) + " samples ("
-                              + std::to_string(double(count) * 4.0 / 1e9) + " GB as float), more than this machine's "
-                              + std::to_string(memory / 1e9) + " GB of memory: expected a smaller volume or a correct header");
+        throw Error(path, "the header claims " + dimsText + " = " + std::to_string(count)
+                              + " samples (" + std::to_string(double(count) * 4.0 / 1e9)
+                              + " GB as float), more than this machine's "
+                              + std::to_string(memory / 1e9)
+                              + " GB of memory: expected a smaller volume or a correct header");
 }
 
 namespace {
@@ -44,33 +47,52 @@ std::string biffText()
     return s;
 }
 
-struct NrrdDeleter { void operator()(Nrrd* n) const { nrrdNuke(n); } };
-struct IoDeleter { void operator()(NrrdIoState* n) const { nrrdIoStateNix(n); } };
+struct NrrdDeleter {
+    void operator()(Nrrd* n) const { nrrdNuke(n); }
+};
+struct IoDeleter {
+    void operator()(NrrdIoState* n) const { nrrdIoStateNix(n); }
+};
 
 std::string typeName(int t)
 {
     switch (t) {
-    case nrrdTypeChar: return "i8";
-    case nrrdTypeUChar: return "u8";
-    case nrrdTypeShort: return "i16";
-    case nrrdTypeUShort: return "u16";
-    case nrrdTypeInt: return "i32";
-    case nrrdTypeUInt: return "u32";
-    case nrrdTypeLLong: return "i64";
-    case nrrdTypeULLong: return "u64";
-    case nrrdTypeFloat: return "f32";
-    case nrrdTypeDouble: return "f64";
-    default: return "";
+    case nrrdTypeChar:
+        return "i8";
+    case nrrdTypeUChar:
+        return "u8";
+    case nrrdTypeShort:
+        return "i16";
+    case nrrdTypeUShort:
+        return "u16";
+    case nrrdTypeInt:
+        return "i32";
+    case nrrdTypeUInt:
+        return "u32";
+    case nrrdTypeLLong:
+        return "i64";
+    case nrrdTypeULLong:
+        return "u64";
+    case nrrdTypeFloat:
+        return "f32";
+    case nrrdTypeDouble:
+        return "f64";
+    default:
+        return "";
     }
 }
 
 std::string spaceName(int space)
 {
     switch (space) {
-    case nrrdSpaceRightAnteriorSuperior: return "RAS";
-    case nrrdSpaceLeftAnteriorSuperior: return "LAS";
-    case nrrdSpaceLeftPosteriorSuperior: return "LPS";
-    default: return "";
+    case nrrdSpaceRightAnteriorSuperior:
+        return "RAS";
+    case nrrdSpaceLeftAnteriorSuperior:
+        return "LAS";
+    case nrrdSpaceLeftPosteriorSuperior:
+        return "LPS";
+    default:
+        return "";
     }
 }
 
@@ -108,15 +130,18 @@ std::string dataFilePath(const std::string& path, const NrrdIoState& nio, unsign
 }
 
 /// The streamable block of a raw-encoded NRRD, or nullopt.
-std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd& hdr, const NrrdIoState& nio,
-                                             const std::string& tname)
+std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd& hdr,
+                                             const NrrdIoState& nio, const std::string& tname)
 {
-    if (nio.encoding != nrrdEncodingRaw || nio.dataFNFormat || nio.dataFNArr->len > 1) return std::nullopt;
-    if (tname == "i64" || tname == "u64" || tname == "f64") return std::nullopt; // f64 overflow maps to NaN in readNrrd
+    if (nio.encoding != nrrdEncodingRaw || nio.dataFNFormat || nio.dataFNArr->len > 1)
+        return std::nullopt;
+    if (tname == "i64" || tname == "u64" || tname == "f64")
+        return std::nullopt; // f64 overflow maps to NaN in readNrrd
     detail::RawPayload p;
     p.type = parseScalarType(tname);
     const std::size_t esize = scalarTypeSize(p.type);
-    if (esize > 1 && nio.endian != airEndianLittle && nio.endian != airEndianBig) return std::nullopt;
+    if (esize > 1 && nio.endian != airEndianLittle && nio.endian != airEndianBig)
+        return std::nullopt;
     p.endian = nio.endian == airEndianBig ? Endian::Big : Endian::Little;
     std::uint64_t base = 0;
     if (nio.dataFNArr->len == 1) {
@@ -141,9 +166,10 @@ std::optional<detail::RawPayload> rawPayload(const std::string& path, const Nrrd
 }
 
 /// Before teem allocates the voxels: the data must be able to hold them (raw, hex and ascii need a
-/// least number of bytes, gzip expands at most 1032:1). bzip2 and file-name patterns are not bounded.
-void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uint64_t total, std::size_t esize,
-                       const std::string& sizes)
+/// least number of bytes, gzip expands at most 1032:1). bzip2 and file-name patterns are not
+/// bounded.
+void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uint64_t total,
+                       std::size_t esize, const std::string& sizes)
 {
     if (nio.dataFNFormat) return;
     std::uint64_t avail = 0;
@@ -153,7 +179,8 @@ void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uin
             const fs::path f = dataFilePath(path, nio, i);
             std::error_code ec;
             if (!fs::is_regular_file(f, ec))
-                throw Error(path, "data file " + f.string() + " does not exist: expected the file the header names");
+                throw Error(path, "data file " + f.string()
+                                      + " does not exist: expected the file the header names");
             avail += std::uint64_t(fs::file_size(f, ec));
         }
         where = nio.dataFNArr->len == 1 ? "the data file" : "the data files";
@@ -165,8 +192,8 @@ void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uin
     }
     const std::uint64_t need = total * esize; // total <= 2^62 / ... checked by the caller
     auto fail = [&](const std::string& why) {
-        throw Error(path, where + " holds " + std::to_string(avail) + " bytes: " + why + " (sizes " + sizes
-                              + "): the file is truncated or the header is wrong");
+        throw Error(path, where + " holds " + std::to_string(avail) + " bytes: " + why + " (sizes "
+                              + sizes + "): the file is truncated or the header is wrong");
     };
     if (nio.encoding == nrrdEncodingRaw && avail < need)
         fail("expected at least " + std::to_string(need) + " bytes of raw voxels");
@@ -174,8 +201,11 @@ void checkNrrdDataSize(const std::string& path, const NrrdIoState& nio, std::uin
         fail("expected at least " + std::to_string(2 * need) + " hex digits");
     if (nio.encoding == nrrdEncodingAscii && avail < total)
         fail("expected at least one character per value, " + std::to_string(total) + " values");
-    if (nio.encoding == nrrdEncodingGzip && avail < (need - std::min<std::uint64_t>(need, 4096)) / 1032)
-        fail(std::to_string(need) + " bytes of voxels cannot come from so little gzip data (deflate expands at most 1032:1)");
+    if (nio.encoding == nrrdEncodingGzip
+        && avail < (need - std::min<std::uint64_t>(need, 4096)) / 1032)
+        fail(std::to_string(need)
+             + " bytes of voxels cannot come from so little gzip data (deflate expands at most "
+               "1032:1)");
 }
 
 /// Which axes of the array are spatial, which one (at most) holds frames or channels.
@@ -185,20 +215,25 @@ struct NrrdAxes {
 };
 
 /// Checks the header's dimension, type and sizes before teem allocates; returns the type name.
-std::string checkNrrdHeader(const std::string& path, const Nrrd& nrrd, const NrrdIoState& nio, NrrdAxes& axes)
+std::string checkNrrdHeader(const std::string& path, const Nrrd& nrrd, const NrrdIoState& nio,
+                            NrrdAxes& axes)
 {
     const unsigned dim = nrrd.dim;
     if (dim < 2 || dim > 4)
-        throw Error(path, "NRRD dimension " + std::to_string(dim) + " is not supported: expected a 2-D, 3-D or 4-D array");
+        throw Error(path, "NRRD dimension " + std::to_string(dim)
+                              + " is not supported: expected a 2-D, 3-D or 4-D array");
     const std::string tname = typeName(nrrd.type);
     if (tname.empty())
-        throw Error(path, std::string("NRRD type '") + airEnumStr(nrrdType, nrrd.type)
-                              + "' is not supported: expected an integer or floating-point scalar type");
+        throw Error(path,
+                    std::string("NRRD type '") + airEnumStr(nrrdType, nrrd.type)
+                        + "' is not supported: expected an integer or floating-point scalar type");
     std::uint64_t total = 1;
     for (unsigned a = 0; a < dim; ++a) {
         const std::uint64_t n = nrrd.axis[a].size;
-        if (n == 0) throw Error(path, "NRRD axis " + std::to_string(a) + " has size 0: expected sizes > 0");
-        if (total > (std::uint64_t(1) << 62) / n) throw Error(path, "NRRD sizes overflow 64 bits: the header is corrupt");
+        if (n == 0)
+            throw Error(path, "NRRD axis " + std::to_string(a) + " has size 0: expected sizes > 0");
+        if (total > (std::uint64_t(1) << 62) / n)
+            throw Error(path, "NRRD sizes overflow 64 bits: the header is corrupt");
         total *= n;
         axes.sizes += (a ? " x " : "") + std::to_string(n);
     }
@@ -213,26 +248,34 @@ void classifyAxes(const std::string& path, const Nrrd& nrrd, NrrdAxes& axes)
     const unsigned dim = nrrd.dim, sdim = nrrd.spaceDim;
     for (unsigned a = 0; a < dim; ++a) {
         bool isSpace;
-        if (sdim > 0) isSpace = nrrdSpaceVecExists(sdim, nrrd.axis[a].spaceDirection);
-        else isSpace = dim < 4 || !(nrrd.axis[a].kind != nrrdKindUnknown && nrrd.axis[a].kind != nrrdKindDomain
-                                    && nrrd.axis[a].kind != nrrdKindSpace);
+        if (sdim > 0)
+            isSpace = nrrdSpaceVecExists(sdim, nrrd.axis[a].spaceDirection);
+        else
+            isSpace =
+                dim < 4
+                || !(nrrd.axis[a].kind != nrrdKindUnknown && nrrd.axis[a].kind != nrrdKindDomain
+                     && nrrd.axis[a].kind != nrrdKindSpace);
         (isSpace ? axes.spatial : axes.extra).push_back(a);
     }
     if (dim == 4 && axes.extra.empty()) axes.extra.push_back(3), axes.spatial.pop_back();
     if (axes.spatial.size() + (dim == 2 ? 1 : 0) != 3 || axes.extra.size() > 1)
-        throw Error(path, "NRRD with " + std::to_string(axes.spatial.size()) + " spatial axes (sizes " + axes.sizes
+        throw Error(path, "NRRD with " + std::to_string(axes.spatial.size())
+                              + " spatial axes (sizes " + axes.sizes
                               + "): expected 3 spatial axes and at most one frame or channel axis");
     if (sdim != 0 && sdim != 3 && !(sdim == 2 && axes.spatial.size() == 2))
-        throw Error(path, "NRRD space dimension " + std::to_string(sdim)
-                              + " is not supported: expected a 3-D space (or a 2-D space for a 2-D image)");
+        throw Error(
+            path, "NRRD space dimension " + std::to_string(sdim)
+                      + " is not supported: expected a 3-D space (or a 2-D space for a 2-D image)");
 }
 
 /// The index along the extra axis that @a sel picks (0 without one).
-std::uint64_t pickAlongExtra(const std::string& path, const Nrrd& nrrd, const NrrdAxes& axes, const VolumeSelect& sel)
+std::uint64_t pickAlongExtra(const std::string& path, const Nrrd& nrrd, const NrrdAxes& axes,
+                             const VolumeSelect& sel)
 {
     if (axes.extra.empty()) {
         if (sel.frame || sel.channel)
-            throw Error(path, "is a 3-D volume (sizes " + axes.sizes + "): --frame and --channel apply to 4-D inputs only");
+            throw Error(path, "is a 3-D volume (sizes " + axes.sizes
+                                  + "): --frame and --channel apply to 4-D inputs only");
         return 0;
     }
     const auto& ax = nrrd.axis[axes.extra[0]];
@@ -240,19 +283,22 @@ std::uint64_t pickAlongExtra(const std::string& path, const Nrrd& nrrd, const Nr
     const char* what = time ? "frame" : "channel";
     const std::optional<std::uint64_t> chosen = sel.frame ? sel.frame : sel.channel;
     if (!chosen)
-        throw Error(path, "is 4-D: axis " + std::to_string(axes.extra[0]) + " (kind '" + airEnumStr(nrrdKind, ax.kind)
-                              + "') holds " + std::to_string(ax.size) + " " + what + "s (sizes " + axes.sizes
-                              + "): expected --" + what + " N to pick one, 0 <= N < " + std::to_string(ax.size));
-    if (sel.frame && sel.channel) throw Error(path, "has one extra axis: expected only one of --frame and --channel");
-    if (*chosen >= ax.size)
-        throw Error(path, std::string(what) + " " + std::to_string(*chosen) + " is out of range: expected 0 <= N < "
+        throw Error(path, "is 4-D: axis " + std::to_string(axes.extra[0]) + " (kind '"
+                              + airEnumStr(nrrdKind, ax.kind) + "') holds "
+                              + std::to_string(ax.size) + " " + what + "s (sizes " + axes.sizes
+                              + "): expected --" + what + " N to pick one, 0 <= N < "
                               + std::to_string(ax.size));
+    if (sel.frame && sel.channel)
+        throw Error(path, "has one extra axis: expected only one of --frame and --channel");
+    if (*chosen >= ax.size)
+        throw Error(path, std::string(what) + " " + std::to_string(*chosen)
+                              + " is out of range: expected 0 <= N < " + std::to_string(ax.size));
     return *chosen;
 }
 
 /// Loads the data and copies the picked 3-D part into @a vol (x fastest).
-void loadNrrdValues(const std::string& path, const NrrdAxes& axes, std::uint64_t pick, DenseVolume& vol,
-                    openvdb::util::NullInterrupter* interrupter)
+void loadNrrdValues(const std::string& path, const NrrdAxes& axes, std::uint64_t pick,
+                    DenseVolume& vol, openvdb::util::NullInterrupter* interrupter)
 {
     if (interrupter) interrupter->start(("reading " + path).c_str());
     std::unique_ptr<Nrrd, NrrdDeleter> data(nrrdNew());
@@ -276,14 +322,18 @@ void loadNrrdValues(const std::string& path, const NrrdAxes& axes, std::uint64_t
     double (*lookup)(const void*, size_t) = nrrdDLookup[data->type];
     const void* ptr = data->data;
     const bool isF64 = data->type == nrrdTypeDouble;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vol.dims[2]), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t k = r.begin(); k != r.end(); ++k)
-            for (std::size_t j = 0; j < vol.dims[1]; ++j)
-                for (std::size_t i = 0; i < vol.dims[0]; ++i) {
-                    const double v = lookup(ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
-                    vol.at(i, j, k) = (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
-                }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, vol.dims[2]),
+        [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k)
+                for (std::size_t j = 0; j < vol.dims[1]; ++j)
+                    for (std::size_t i = 0; i < vol.dims[0]; ++i) {
+                        const double v = lookup(
+                            ptr, size_t(base + i * stride[0] + j * stride[1] + k * stride[2]));
+                        vol.at(i, j, k) =
+                            (isF64 && std::isfinite(v) && std::abs(v) > 3.4e38) ? NAN : float(v);
+                    }
+        });
 }
 
 /// A 2-D image in a 2-D space: the plane z = 0, unit normal +z.
@@ -294,12 +344,14 @@ void planeGeometry(const std::string& path, const Nrrd& hdr, const NrrdAxes& axe
         const double* d = hdr.axis[axes.spatial[c]].spaceDirection;
         const double len = std::hypot(d[0], d[1]);
         if (!std::isfinite(len) || len == 0.0)
-            throw Error(path, "NRRD space direction of axis " + std::to_string(axes.spatial[c]) + " is zero or not finite");
+            throw Error(path, "NRRD space direction of axis " + std::to_string(axes.spatial[c])
+                                  + " is zero or not finite");
         g.spacing[c] = len;
         for (int r = 0; r < 2; ++r) g.direction(r, int(c)) = d[r] / len;
         g.direction(2, int(c)) = 0.0;
     }
-    for (int r = 0; r < 2; ++r) g.origin[r] = std::isfinite(hdr.spaceOrigin[r]) ? hdr.spaceOrigin[r] : 0.0;
+    for (int r = 0; r < 2; ++r)
+        g.origin[r] = std::isfinite(hdr.spaceOrigin[r]) ? hdr.spaceOrigin[r] : 0.0;
     if (hdr.spaceUnits[0] && hdr.spaceUnits[0][0]) vol.units = hdr.spaceUnits[0];
 }
 
@@ -325,7 +377,8 @@ void spaceGeometry(const std::string& path, const Nrrd& hdr, const NrrdAxes& axe
         g.spacing[c] = len;
         for (int r = 0; r < 3; ++r) g.direction(r, c) = d[r] / len;
     }
-    for (int r = 0; r < 3; ++r) g.origin[r] = std::isfinite(hdr.spaceOrigin[r]) ? hdr.spaceOrigin[r] : 0.0;
+    for (int r = 0; r < 3; ++r)
+        g.origin[r] = std::isfinite(hdr.spaceOrigin[r]) ? hdr.spaceOrigin[r] : 0.0;
     vol.space = spaceName(hdr.space);
     if (hdr.spaceUnits[0] && hdr.spaceUnits[0][0]) vol.units = hdr.spaceUnits[0];
 }
@@ -343,7 +396,8 @@ void axisGeometry(const Nrrd& hdr, const NrrdAxes& axes, DenseVolume& vol)
     }
 }
 
-DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
+DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel,
+                         openvdb::util::NullInterrupter* interrupter,
                          std::optional<detail::RawPayload>* payload)
 {
     detail::fileSize(path); // exists, is a file
@@ -367,24 +421,30 @@ DenseVolume readNrrdImpl(const std::string& path, const VolumeSelect& sel, openv
     if (payload) {
         *payload = std::nullopt;
         bool inOrder = axes.extra.empty();
-        for (std::size_t c = 0; c < axes.spatial.size(); ++c) inOrder = inOrder && axes.spatial[c] == c;
+        for (std::size_t c = 0; c < axes.spatial.size(); ++c)
+            inOrder = inOrder && axes.spatial[c] == c;
         if (inOrder) *payload = rawPayload(path, *hdr, *nio, tname);
-        for (std::size_t c = 0; c < axes.spatial.size(); ++c) vol.dims[c] = std::size_t(hdr->axis[axes.spatial[c]].size);
+        for (std::size_t c = 0; c < axes.spatial.size(); ++c)
+            vol.dims[c] = std::size_t(hdr->axis[axes.spatial[c]].size);
         for (std::size_t c = axes.spatial.size(); c < 3; ++c) vol.dims[c] = 1;
     } else {
         loadNrrdValues(path, axes, pick, vol, interrupter);
     }
 
     // Geometry: world = origin + sum_c dir_c * index_c.
-    if (hdr->spaceDim == 2) planeGeometry(path, *hdr, axes, vol);
-    else if (hdr->spaceDim == 3) spaceGeometry(path, *hdr, axes, vol);
-    else axisGeometry(*hdr, axes, vol);
+    if (hdr->spaceDim == 2)
+        planeGeometry(path, *hdr, axes, vol);
+    else if (hdr->spaceDim == 3)
+        spaceGeometry(path, *hdr, axes, vol);
+    else
+        axisGeometry(*hdr, axes, vol);
     return vol;
 }
 
 } // namespace
 
-DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel,
+                     openvdb::util::NullInterrupter* interrupter)
 {
     return readNrrdImpl(path, sel, interrupter, nullptr);
 }

@@ -43,7 +43,8 @@ bool naturalLess(const std::string& a, const std::string& b)
 bool isTiffName(const std::string& p)
 {
     std::string e = fs::path(p).extension().string();
-    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(e.begin(), e.end(), e.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     return e == ".tif" || e == ".tiff";
 }
 
@@ -55,8 +56,11 @@ std::vector<std::string> tiffStackFiles(const std::string& path)
     std::error_code ec;
     if (fs::is_directory(path, ec)) {
         for (const auto& e : fs::directory_iterator(path, ec))
-            if (e.is_regular_file() && isTiffName(e.path().string())) files.push_back(e.path().string());
-        if (files.empty()) throw Error(path, "directory holds no .tif/.tiff files: expected a stack of TIFF slices");
+            if (e.is_regular_file() && isTiffName(e.path().string()))
+                files.push_back(e.path().string());
+        if (files.empty())
+            throw Error(path,
+                        "directory holds no .tif/.tiff files: expected a stack of TIFF slices");
     } else if (path.find_first_of("*?[") != std::string::npos) {
         glob_t g{};
         if (::glob(path.c_str(), 0, nullptr, &g) == 0)
@@ -70,14 +74,15 @@ std::vector<std::string> tiffStackFiles(const std::string& path)
     return files;
 }
 
-
-void detail::readTiffSlices(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter,
-                            DenseVolume& vol, const std::function<void(const float*, std::size_t)>& slice)
+void detail::readTiffSlices(const std::string& path, const VolumeSelect& sel,
+                            openvdb::util::NullInterrupter* interrupter, DenseVolume& vol,
+                            const std::function<void(const float*, std::size_t)>& slice)
 {
     imagePlugin().readTiffSlices(path, sel, interrupter, vol, slice);
 }
 
-DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel, openvdb::util::NullInterrupter* interrupter)
+DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel,
+                          openvdb::util::NullInterrupter* interrupter)
 {
     DenseVolume vol;
     detail::readTiffSlices(path, sel, interrupter, vol, [&vol](const float* v, std::size_t) {

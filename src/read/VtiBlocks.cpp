@@ -21,20 +21,23 @@ bool hostLittle()
 namespace {
 
 /// An uncompressed array: its byte count header (it must state @a expected bytes), then the bytes.
-std::string readPlainBytes(Reader& r, const std::string& what, u64 expected, const std::string& sizeText)
+std::string readPlainBytes(Reader& r, const std::string& what, u64 expected,
+                           const std::string& sizeText)
 {
     const std::string& path = r.path;
     ByteSource& src = r.src;
     const u64 n = r.readWord("byte count header");
     if (n != expected)
-        throw Error(path, what + ": the header says " + std::to_string(n) + " bytes, expected " + std::to_string(expected)
-                              + " for " + sizeText);
+        throw Error(path, what + ": the header says " + std::to_string(n) + " bytes, expected "
+                              + std::to_string(expected) + " for " + sizeText);
     if (src.remaining() < n)
-        throw Error(path, what + ": " + std::to_string(n) + " bytes are stated, the file holds at most "
+        throw Error(path, what + ": " + std::to_string(n)
+                              + " bytes are stated, the file holds at most "
                               + std::to_string(src.remaining()) + ": the file is truncated");
     std::string out(std::size_t(n), '\0');
     if (!src.read(reinterpret_cast<unsigned char*>(&out[0]), n))
-        throw Error(path, what + ": the data end before its " + std::to_string(n) + " bytes: the file is truncated");
+        throw Error(path, what + ": the data end before its " + std::to_string(n)
+                              + " bytes: the file is truncated");
     return out;
 }
 
@@ -46,7 +49,8 @@ struct ZlibHeader {
     std::string text;                        ///< the header for messages
 };
 
-ZlibHeader readZlibHeader(Reader& r, const std::string& what, u64 expected, const std::string& sizeText)
+ZlibHeader readZlibHeader(Reader& r, const std::string& what, u64 expected,
+                          const std::string& sizeText)
 {
     const std::string& path = r.path;
     ByteSource& src = r.src;
@@ -56,26 +60,34 @@ ZlibHeader readZlibHeader(Reader& r, const std::string& what, u64 expected, cons
     const u64 lastSize = r.readWord("compression header");
     const u64 blocks = z.blocks, blockSize = z.blockSize;
     z.last = lastSize == 0 ? blockSize : lastSize;
-    z.text = "the compression header (" + std::to_string(blocks) + " blocks of " + std::to_string(blockSize)
-             + " bytes, the last " + std::to_string(lastSize) + ")";
+    z.text = "the compression header (" + std::to_string(blocks) + " blocks of "
+             + std::to_string(blockSize) + " bytes, the last " + std::to_string(lastSize) + ")";
     bool consistent = lastSize <= blockSize;
-    if (blocks == 0) consistent = consistent && expected == 0;
+    if (blocks == 0)
+        consistent = consistent && expected == 0;
     else if (consistent) {
         consistent = blockSize > 0 && blocks - 1 <= expected / blockSize;
-        consistent = consistent && (blocks - 1) * blockSize <= expected && expected - (blocks - 1) * blockSize == z.last;
+        consistent = consistent && (blocks - 1) * blockSize <= expected
+                     && expected - (blocks - 1) * blockSize == z.last;
     }
     if (!consistent)
-        throw Error(path, what + ": " + z.text + " does not add up to the " + std::to_string(expected) + " bytes of " + sizeText
-                              + ": expected (blocks - 1) x block size + last = " + std::to_string(expected));
+        throw Error(path, what + ": " + z.text + " does not add up to the "
+                              + std::to_string(expected) + " bytes of " + sizeText
+                              + ": expected (blocks - 1) x block size + last = "
+                              + std::to_string(expected));
     if (blocks > src.remaining() / r.word)
-        throw Error(path, what + ": " + z.text + " lists more block sizes than the file holds: the file is truncated or the header is wrong");
+        throw Error(path, what + ": " + z.text
+                              + " lists more block sizes than the file holds: the file is "
+                                "truncated or the header is wrong");
     z.sizes.resize(static_cast<std::size_t>(blocks));
     u64 total = 0;
     for (u64& s : z.sizes) {
         s = r.readWord("compressed block sizes");
         if (s > src.remaining() || total > src.remaining() - s)
-            throw Error(path, what + ": the compressed blocks take more than the " + std::to_string(src.remaining())
-                                  + " bytes left in the file: it is truncated or the header is wrong");
+            throw Error(path,
+                        what + ": the compressed blocks take more than the "
+                            + std::to_string(src.remaining())
+                            + " bytes left in the file: it is truncated or the header is wrong");
         total += s;
     }
     detail::checkDeflateCanHold(path, total, expected, what + ": its compressed data", z.text);
@@ -92,14 +104,20 @@ std::string inflateBlocks(Reader& r, const std::string& what, const ZlibHeader& 
     for (u64 b = 0; b < z.blocks; ++b) {
         packed.resize(std::size_t(z.sizes[std::size_t(b)]));
         if (!r.src.read(packed.data(), packed.size()))
-            throw Error(path, what + ": the data end inside compressed block " + std::to_string(b) + ": the file is truncated");
+            throw Error(path, what + ": the data end inside compressed block " + std::to_string(b)
+                                  + ": the file is truncated");
         const u64 want = b + 1 == z.blocks ? z.last : z.blockSize;
         uLongf got = uLongf(want);
-        const int rc = uncompress(reinterpret_cast<Bytef*>(&out[std::size_t(at)]), &got, packed.data(), uLong(packed.size()));
+        const int rc = uncompress(reinterpret_cast<Bytef*>(&out[std::size_t(at)]), &got,
+                                  packed.data(), uLong(packed.size()));
         if (rc != Z_OK || got != want)
-            throw Error(path, what + ": compressed block " + std::to_string(b) + " of " + std::to_string(z.blocks) + " is corrupt (zlib: "
-                                  + (rc == Z_OK ? std::to_string(got) + " bytes" : rc == Z_BUF_ERROR ? "more data than the block size"
-                                     : rc == Z_DATA_ERROR ? "not zlib data" : std::to_string(rc)) + "): expected " + std::to_string(want) + " bytes");
+            throw Error(path, what + ": compressed block " + std::to_string(b) + " of "
+                                  + std::to_string(z.blocks) + " is corrupt (zlib: "
+                                  + (rc == Z_OK           ? std::to_string(got) + " bytes"
+                                     : rc == Z_BUF_ERROR  ? "more data than the block size"
+                                     : rc == Z_DATA_ERROR ? "not zlib data"
+                                                          : std::to_string(rc))
+                                  + "): expected " + std::to_string(want) + " bytes");
         at += want;
     }
     return out;
@@ -108,8 +126,8 @@ std::string inflateBlocks(Reader& r, const std::string& what, const ZlibHeader& 
 } // namespace
 
 /// The @a expected bytes of the array, uncompressed.
-std::string readArrayBytes(const std::string& path, ByteSource& src, const Parse& p, const ArrayDesc& a, u64 expected,
-                           const std::string& sizeText)
+std::string readArrayBytes(const std::string& path, ByteSource& src, const Parse& p,
+                           const ArrayDesc& a, u64 expected, const std::string& sizeText)
 {
     Reader r{path, src, p.headerType == "UInt64" ? std::size_t(8) : std::size_t(4),
              (p.byteOrder == "BigEndian") == hostLittle(), a.info.name};
@@ -120,8 +138,8 @@ std::string readArrayBytes(const std::string& path, ByteSource& src, const Parse
 }
 
 /// Converts component @a comp of @a n tuples of @a ncomp elements of type @a t to floats.
-void decodeComponent(const std::string& path, const unsigned char* src, u64 n, u64 ncomp, u64 comp, const VtkType& t,
-                     bool big, float* dst)
+void decodeComponent(const std::string& path, const unsigned char* src, u64 n, u64 ncomp, u64 comp,
+                     const VtkType& t, bool big, float* dst)
 {
     const Endian endian = big ? Endian::Big : Endian::Little;
     if (t.scalar && ncomp == 1) {

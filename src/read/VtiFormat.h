@@ -25,7 +25,8 @@ namespace vti {
 
 using u64 = std::uint64_t;
 
-/// A VTK element type: its name, size, and the ScalarType that decodes it (none for 64-bit integers).
+/// A VTK element type: its name, size, and the ScalarType that decodes it (none for 64-bit
+/// integers).
 struct VtkType {
     const char* vtk;
     const char* name; // splinevdb's short name
@@ -39,7 +40,7 @@ const VtkType* findType(const std::string& name);
 
 struct ArrayDesc {
     VtiArrayInfo info;
-    u64 offset = 0;        // appended: offset after the '_' marker
+    u64 offset = 0; // appended: offset after the '_' marker
     bool hasOffset = false;
     int line = 0;
 };
@@ -47,8 +48,8 @@ struct ArrayDesc {
 /// What the XML part of the file says; filled by the expat handlers.
 struct Parse {
     std::string path;
-    std::string error;        // first problem found by a handler (handlers cannot throw through expat)
-    std::string wanted;       // --array, "" = the first point array
+    std::string error;  // first problem found by a handler (handlers cannot throw through expat)
+    std::string wanted; // --array, "" = the first point array
     std::vector<std::string> stack;
     bool sawVtkFile = false, sawImageData = false;
     std::string byteOrder = "LittleEndian", headerType = "UInt32", compressor;
@@ -60,13 +61,13 @@ struct Parse {
     std::array<double, 6> pieceExtent{};
     bool hasPieceExtent = false;
     std::vector<ArrayDesc> arrays;
-    int section = 0;          // 1 in PointData, 2 in CellData of the (first) piece
-    long collecting = -1;     // index into arrays whose character data is kept
+    int section = 0;      // 1 in PointData, 2 in CellData of the (first) piece
+    long collecting = -1; // index into arrays whose character data is kept
     long selected = -1;
-    std::string text;         // the kept character data
-    bool appended = false;    // reached <AppendedData>
+    std::string text;      // the kept character data
+    bool appended = false; // reached <AppendedData>
     std::string appendedEncoding;
-    u64 appendedTagAt = 0;    // byte index of "<AppendedData"
+    u64 appendedTagAt = 0; // byte index of "<AppendedData"
     XML_Parser parser = nullptr;
 
     void fail(const std::string& what)
@@ -91,7 +92,8 @@ struct FileCloser {
 std::unique_ptr<std::FILE, FileCloser> openAndParse(const std::string& path, Parse& p, u64& size);
 
 /// The bytes of one array, read in order: from memory (base64 text) or the file (raw appended).
-class ByteSource {
+class ByteSource
+{
 public:
     virtual ~ByteSource() = default;
     /// Fills @a n bytes at @a dst; false when the data end first.
@@ -102,9 +104,12 @@ public:
 
 /// Base64 text decoded quad by quad: VTK encodes a header and its data as separate streams, each
 /// padded with '=', so a padded quad may sit in the middle. Whitespace is skipped.
-class Base64Source : public ByteSource {
+class Base64Source : public ByteSource
+{
 public:
-    Base64Source(const char* text, std::size_t size, std::string path) : mText(text), mSize(size), mPath(std::move(path)) {}
+    Base64Source(const char* text, std::size_t size, std::string path)
+        : mText(text), mSize(size), mPath(std::move(path))
+    {}
     bool read(unsigned char* dst, u64 n) override
     {
         while (n > 0) {
@@ -137,21 +142,33 @@ private:
             const unsigned char c = static_cast<unsigned char>(mText[mPos++]);
             if (std::isspace(c)) continue;
             if (c == '=') {
-                if (got < 2) throw Error(mPath, "base64 data: '=' at character " + std::to_string(mPos - 1) + " cuts a group short: expected base64 text");
+                if (got < 2)
+                    throw Error(mPath, "base64 data: '=' at character " + std::to_string(mPos - 1)
+                                           + " cuts a group short: expected base64 text");
                 v[got++] = 0;
                 ++pad;
                 continue;
             }
-            if (pad) throw Error(mPath, "base64 data: text after the '=' padding inside a group at character " + std::to_string(mPos - 1));
+            if (pad)
+                throw Error(mPath,
+                            "base64 data: text after the '=' padding inside a group at character "
+                                + std::to_string(mPos - 1));
             const int x = value(c);
             if (x < 0)
-                throw Error(mPath, std::string("base64 data: character '") + (std::isprint(c) ? std::string(1, char(c)) : "\\x" + std::to_string(int(c)))
-                                       + "' at character " + std::to_string(mPos - 1) + " of the array's data: expected base64 text (A-Z a-z 0-9 + / =)");
+                throw Error(mPath,
+                            std::string("base64 data: character '")
+                                + (std::isprint(c) ? std::string(1, char(c))
+                                                   : "\\x" + std::to_string(int(c)))
+                                + "' at character " + std::to_string(mPos - 1)
+                                + " of the array's data: expected base64 text (A-Z a-z 0-9 + / =)");
             v[got++] = x;
         }
         if (got == 0) return false;
-        if (got < 4) throw Error(mPath, "base64 data end inside a group of four characters: the data are cut short");
-        const std::uint32_t bits = std::uint32_t(v[0]) << 18 | std::uint32_t(v[1]) << 12 | std::uint32_t(v[2]) << 6 | std::uint32_t(v[3]);
+        if (got < 4)
+            throw Error(
+                mPath, "base64 data end inside a group of four characters: the data are cut short");
+        const std::uint32_t bits = std::uint32_t(v[0]) << 18 | std::uint32_t(v[1]) << 12
+                                   | std::uint32_t(v[2]) << 6 | std::uint32_t(v[3]);
         mQuad[0] = static_cast<unsigned char>(bits >> 16);
         mQuad[1] = static_cast<unsigned char>(bits >> 8);
         mQuad[2] = static_cast<unsigned char>(bits);
@@ -167,7 +184,8 @@ private:
 };
 
 /// Raw appended bytes straight from the file.
-class FileSource : public ByteSource {
+class FileSource : public ByteSource
+{
 public:
     FileSource(std::FILE* f, u64 pos, u64 end) : mFile(f), mPos(pos), mEnd(end) {}
     bool read(unsigned char* dst, u64 n) override
@@ -201,7 +219,8 @@ struct Reader {
     {
         unsigned char b[8];
         if (!src.read(b, word))
-            throw Error(path, "array " + arrayName + ": the data end inside the " + what + ": the file is truncated");
+            throw Error(path, "array " + arrayName + ": the data end inside the " + what
+                                  + ": the file is truncated");
         if (swap) std::reverse(b, b + word);
         if (word == 4) {
             std::uint32_t v;
@@ -215,12 +234,12 @@ struct Reader {
 };
 
 /// The @a expected bytes of the array, uncompressed (zlib blocks inflated, bounds checked).
-std::string readArrayBytes(const std::string& path, ByteSource& src, const Parse& p, const ArrayDesc& a, u64 expected,
-                           const std::string& sizeText);
+std::string readArrayBytes(const std::string& path, ByteSource& src, const Parse& p,
+                           const ArrayDesc& a, u64 expected, const std::string& sizeText);
 
 /// Converts component @a comp of @a n tuples of @a ncomp elements of type @a t to floats.
-void decodeComponent(const std::string& path, const unsigned char* src, u64 n, u64 ncomp, u64 comp, const VtkType& t,
-                     bool big, float* dst);
+void decodeComponent(const std::string& path, const unsigned char* src, u64 n, u64 ncomp, u64 comp,
+                     const VtkType& t, bool big, float* dst);
 
 } // namespace vti
 } // namespace detail

@@ -17,13 +17,19 @@ namespace vti {
 namespace {
 
 const VtkType kTypes[] = {
-    {"Int8", "i8", 1, ScalarType::I8, true},       {"UInt8", "u8", 1, ScalarType::U8, false},
-    {"Int16", "i16", 2, ScalarType::I16, true},    {"UInt16", "u16", 2, ScalarType::U16, false},
-    {"Int32", "i32", 4, ScalarType::I32, true},    {"UInt32", "u32", 4, ScalarType::U32, false},
-    {"Int64", "i64", 8, std::nullopt, true},       {"UInt64", "u64", 8, std::nullopt, false},
-    {"Float32", "f32", 4, ScalarType::F32, true},  {"Float64", "f64", 8, ScalarType::F64, true},
+    {"Int8", "i8", 1, ScalarType::I8, true},
+    {"UInt8", "u8", 1, ScalarType::U8, false},
+    {"Int16", "i16", 2, ScalarType::I16, true},
+    {"UInt16", "u16", 2, ScalarType::U16, false},
+    {"Int32", "i32", 4, ScalarType::I32, true},
+    {"UInt32", "u32", 4, ScalarType::U32, false},
+    {"Int64", "i64", 8, std::nullopt, true},
+    {"UInt64", "u64", 8, std::nullopt, false},
+    {"Float32", "f32", 4, ScalarType::F32, true},
+    {"Float64", "f64", 8, ScalarType::F64, true},
     // names of older files
-    {"Char", "i8", 1, ScalarType::I8, true},       {"UnsignedChar", "u8", 1, ScalarType::U8, false},
+    {"Char", "i8", 1, ScalarType::I8, true},
+    {"UnsignedChar", "u8", 1, ScalarType::U8, false},
 };
 
 } // namespace
@@ -77,18 +83,23 @@ void onVtkFile(Parse& p, const XML_Char** atts, const std::string& at)
     p.sawVtkFile = true;
     const char* type = attr(atts, "type");
     if (!type || std::strcmp(type, "ImageData") != 0)
-        return p.fail(std::string("is a VTK XML file of type ") + (type ? std::string(type).substr(0, 40) : "(none)")
-                      + ": expected type=\"ImageData\" (.vti); unstructured, polygonal and parallel (P...) files are not volumes");
+        return p.fail(std::string("is a VTK XML file of type ")
+                      + (type ? std::string(type).substr(0, 40) : "(none)")
+                      + ": expected type=\"ImageData\" (.vti); unstructured, polygonal and "
+                        "parallel (P...) files are not volumes");
     if (const char* b = attr(atts, "byte_order")) p.byteOrder = b;
     if (p.byteOrder != "LittleEndian" && p.byteOrder != "BigEndian")
-        return p.fail(at + "byte_order=\"" + p.byteOrder.substr(0, 40) + "\": expected LittleEndian or BigEndian");
+        return p.fail(at + "byte_order=\"" + p.byteOrder.substr(0, 40)
+                      + "\": expected LittleEndian or BigEndian");
     if (const char* h = attr(atts, "header_type")) p.headerType = h;
     if (p.headerType != "UInt32" && p.headerType != "UInt64")
-        return p.fail(at + "header_type=\"" + p.headerType.substr(0, 40) + "\": expected UInt32 or UInt64");
+        return p.fail(at + "header_type=\"" + p.headerType.substr(0, 40)
+                      + "\": expected UInt32 or UInt64");
     if (const char* c = attr(atts, "compressor")) p.compressor = c;
     if (!p.compressor.empty() && p.compressor != "vtkZLibDataCompressor")
         return p.fail(at + "compressor=\"" + p.compressor.substr(0, 60)
-                      + "\" is not supported: expected vtkZLibDataCompressor or none (vtkXMLWriter::SetCompressorTypeToZLib)");
+                      + "\" is not supported: expected vtkZLibDataCompressor or none "
+                        "(vtkXMLWriter::SetCompressorTypeToZLib)");
 }
 
 /// <DataArray> of the first piece: its name, type, components, format and offset; the array the
@@ -108,7 +119,8 @@ void onDataArray(Parse& p, const XML_Char** atts, int line, const std::string& a
         errno = 0;
         const unsigned long long v = std::strtoull(c, &end, 10);
         if (end == c || *end != '\0' || errno || v < 1 || v > 65536 || c[0] == '-')
-            return p.fail(at + "DataArray " + a.info.name.substr(0, 60) + ": NumberOfComponents=\"" + std::string(c).substr(0, 40)
+            return p.fail(at + "DataArray " + a.info.name.substr(0, 60) + ": NumberOfComponents=\""
+                          + std::string(c).substr(0, 40)
                           + "\": expected a whole number from 1 to 65536");
         a.info.components = v;
     }
@@ -121,15 +133,18 @@ void onDataArray(Parse& p, const XML_Char** atts, int line, const std::string& a
         const unsigned long long v = std::strtoull(o, &end, 10);
         while (end && *end == ' ') ++end;
         if (end == o || *end != '\0' || errno || o[0] == '-')
-            return p.fail(at + "DataArray " + a.info.name.substr(0, 60) + ": offset=\"" + std::string(o).substr(0, 40)
+            return p.fail(at + "DataArray " + a.info.name.substr(0, 60) + ": offset=\""
+                          + std::string(o).substr(0, 40)
                           + "\": expected a byte offset into the appended data");
         a.offset = v;
         a.hasOffset = true;
     }
     p.arrays.push_back(a);
-    const bool mine = a.info.pointData && (p.wanted.empty() ? p.selected < 0 : a.info.name == p.wanted);
+    const bool mine =
+        a.info.pointData && (p.wanted.empty() ? p.selected < 0 : a.info.name == p.wanted);
     if (mine && p.selected < 0) p.selected = long(p.arrays.size()) - 1;
-    if (long(p.arrays.size()) - 1 == p.selected && a.info.format != "appended") p.collecting = p.selected;
+    if (long(p.arrays.size()) - 1 == p.selected && a.info.format != "appended")
+        p.collecting = p.selected;
 }
 
 void XMLCALL onStart(void* user, const XML_Char* name, const XML_Char** atts)
@@ -146,8 +161,8 @@ void XMLCALL onStart(void* user, const XML_Char* name, const XML_Char** atts)
         }
         std::string why;
         if (!numbersOf(v, out, why)) {
-            p.fail(at + "<" + el + " " + key + "=\"" + std::string(v).substr(0, 80) + "\">: " + why + ": expected "
-                   + std::to_string(out.size()) + " finite numbers");
+            p.fail(at + "<" + el + " " + key + "=\"" + std::string(v).substr(0, 80) + "\">: " + why
+                   + ": expected " + std::to_string(out.size()) + " finite numbers");
             return false;
         }
         return true;
@@ -155,7 +170,9 @@ void XMLCALL onStart(void* user, const XML_Char* name, const XML_Char** atts)
     const std::string parent = p.stack.empty() ? "" : p.stack.back();
     p.stack.push_back(el);
     if (p.stack.size() == 1) {
-        if (el != "VTKFile") return p.fail(at + "the root element is <" + el.substr(0, 40) + ">: expected <VTKFile>");
+        if (el != "VTKFile")
+            return p.fail(at + "the root element is <" + el.substr(0, 40)
+                          + ">: expected <VTKFile>");
         return onVtkFile(p, atts, at);
     }
     if (el == "ImageData" && parent == "VTKFile") {
@@ -210,7 +227,8 @@ void XMLCALL onText(void* user, const XML_Char* s, int len)
 
 void parseXml(Parse& p, std::FILE* file, u64 fileSize)
 {
-    std::unique_ptr<XML_ParserStruct, void (*)(XML_Parser)> parser(XML_ParserCreate(nullptr), &XML_ParserFree);
+    std::unique_ptr<XML_ParserStruct, void (*)(XML_Parser)> parser(XML_ParserCreate(nullptr),
+                                                                   &XML_ParserFree);
     if (!parser) throw Error(p.path, "cannot create an XML parser (out of memory)");
     p.parser = parser.get();
     XML_SetUserData(p.parser, &p);
@@ -222,17 +240,21 @@ void parseXml(Parse& p, std::FILE* file, u64 fileSize)
         const std::size_t got = std::fread(buf.data(), 1, buf.size(), file);
         done += got;
         const bool last = got < buf.size() || done >= fileSize;
-        if (XML_Parse(p.parser, buf.data(), int(got), last ? XML_TRUE : XML_FALSE) != XML_STATUS_OK) {
+        if (XML_Parse(p.parser, buf.data(), int(got), last ? XML_TRUE : XML_FALSE)
+            != XML_STATUS_OK) {
             if (!p.error.empty()) throw Error(p.path, p.error);
             if (p.appended) return;
-            throw Error(p.path, "not well-formed XML at line " + std::to_string(XML_GetCurrentLineNumber(p.parser)) + ": "
-                                    + XML_ErrorString(XML_GetErrorCode(p.parser)) + ": expected a VTK XML ImageData (.vti) file");
+            throw Error(p.path, "not well-formed XML at line "
+                                    + std::to_string(XML_GetCurrentLineNumber(p.parser)) + ": "
+                                    + XML_ErrorString(XML_GetErrorCode(p.parser))
+                                    + ": expected a VTK XML ImageData (.vti) file");
         }
         if (!p.error.empty()) throw Error(p.path, p.error);
         if (p.appended) return;
         if (last) break;
     }
-    if (!p.sawVtkFile) throw Error(p.path, "holds no XML element: expected a VTK XML ImageData (.vti) file");
+    if (!p.sawVtkFile)
+        throw Error(p.path, "holds no XML element: expected a VTK XML ImageData (.vti) file");
 }
 
 std::string arrayList(const std::vector<ArrayDesc>& arrays, bool point)
@@ -240,8 +262,11 @@ std::string arrayList(const std::vector<ArrayDesc>& arrays, bool point)
     std::string s;
     for (const ArrayDesc& a : arrays) {
         if (a.info.pointData != point) continue;
-        s += (s.empty() ? "" : ", ") + (a.info.name.empty() ? std::string("(unnamed)") : a.info.name) + " (" + a.info.type
-             + (a.info.components > 1 ? ", " + std::to_string(a.info.components) + " components" : std::string()) + ")";
+        s += (s.empty() ? "" : ", ")
+             + (a.info.name.empty() ? std::string("(unnamed)") : a.info.name) + " (" + a.info.type
+             + (a.info.components > 1 ? ", " + std::to_string(a.info.components) + " components"
+                                      : std::string())
+             + ")";
     }
     return s;
 }
@@ -254,10 +279,11 @@ std::unique_ptr<std::FILE, FileCloser> openAndParse(const std::string& path, Par
     if (!file) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
     p.path = path;
     parseXml(p, file.get(), size);
-    if (!p.sawImageData) throw Error(path, "has no <ImageData> element inside <VTKFile>: expected a VTK XML ImageData file");
+    if (!p.sawImageData)
+        throw Error(
+            path, "has no <ImageData> element inside <VTKFile>: expected a VTK XML ImageData file");
     return file;
 }
-
 
 } // namespace vti
 } // namespace detail

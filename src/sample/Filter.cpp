@@ -4,26 +4,37 @@
 namespace splinevdb {
 
 namespace {
-struct FilterEntry { Filter f; const char* name; };
-constexpr FilterEntry kFilters[] = {
-    {Filter::Nearest, "nearest"},           {Filter::Trilinear, "trilinear"},
-    {Filter::CatmullRom, "catmull-rom"},    {Filter::Mitchell, "mitchell"},
-    {Filter::BSplineApprox, "bspline-approx"}, {Filter::BSplineInterp, "bspline-interp"}};
-struct GradientEntry { Gradient g; const char* name; };
-constexpr GradientEntry kGradients[] = {
-    {Gradient::None, "none"}, {Gradient::Central, "central"},
-    {Gradient::ImprovedCentral, "improved-central"}, {Gradient::Analytic, "analytic"}};
+struct FilterEntry {
+    Filter f;
+    const char* name;
+};
+constexpr FilterEntry kFilters[] = {{Filter::Nearest, "nearest"},
+                                    {Filter::Trilinear, "trilinear"},
+                                    {Filter::CatmullRom, "catmull-rom"},
+                                    {Filter::Mitchell, "mitchell"},
+                                    {Filter::BSplineApprox, "bspline-approx"},
+                                    {Filter::BSplineInterp, "bspline-interp"}};
+struct GradientEntry {
+    Gradient g;
+    const char* name;
+};
+constexpr GradientEntry kGradients[] = {{Gradient::None, "none"},
+                                        {Gradient::Central, "central"},
+                                        {Gradient::ImprovedCentral, "improved-central"},
+                                        {Gradient::Analytic, "analytic"}};
 } // namespace
 
 const char* filterName(Filter f)
 {
-    for (const auto& e : kFilters) if (e.f == f) return e.name;
+    for (const auto& e : kFilters)
+        if (e.f == f) return e.name;
     return "?";
 }
 
 const char* gradientName(Gradient g)
 {
-    for (const auto& e : kGradients) if (e.g == g) return e.name;
+    for (const auto& e : kGradients)
+        if (e.g == g) return e.name;
     return "?";
 }
 

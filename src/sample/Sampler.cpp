@@ -37,7 +37,8 @@ struct Sampler::Impl {
     Accessor acc;
     // The data's index-to-world map, held once (Transform::baseMap() returns a shared_ptr by value:
     // an atomic reference count per call, contended between threads). For a linear map the
-    // inverse transpose of the Jacobian is constant: ijt's columns are applyIJT of the unit vectors.
+    // inverse transpose of the Jacobian is constant: ijt's columns are applyIJT of the unit
+    // vectors.
     openvdb::math::MapBase::ConstPtr map;
     bool linear = false;
     openvdb::Mat3d ijt = openvdb::Mat3d::identity();
@@ -59,17 +60,19 @@ struct Sampler::Impl {
         valueConfig = makeConfig(f, Gradient::None); // values alone read the narrower stencil
         hessConfig = makeConfig(f, Gradient::Analytic);
     }
-    Config config{Filter::Nearest, Gradient::None, 2, 0, true, false}, valueConfig = config, hessConfig = config;
+    Config config{Filter::Nearest, Gradient::None, 2, 0, true, false}, valueConfig = config,
+                                                                       hessConfig = config;
     openvdb::Coord cachedOrigin{std::numeric_limits<int>::min()};
     int cachedS = 0;
     BlockCache blocks;
     alignas(32) float stencil[kMaxS * kMaxS * kMaxS + 8] = {}; // + padding read by evaluate6f
-    const float* rows[16] = {};                                  // fast path: the stencil's z rows
+    const float* rows[16] = {};                                // fast path: the stencil's z rows
     openvdb::Coord rowsOrigin{std::numeric_limits<int>::min()};
 
     /// Value, and with @a grad the gradient, with @a hess the Hessian too, of configuration @a c
     /// at index-space position @a p; throws Error when @a p is not finite or too far out.
-    template <typename T> Result<T> eval(const Config& c, const openvdb::Vec3d& p, bool grad, bool hess);
+    template <typename T>
+    Result<T> eval(const Config& c, const openvdb::Vec3d& p, bool grad, bool hess);
     /// eval<float> of a cubic B-spline configuration (c.bspline4) without Hessian.
     Result<float> evalBSpline4(const openvdb::Vec3d& p, bool grad);
     /// Fills stencil[] with the c.S^3 coefficients at origin @a o unless it holds them already.
@@ -82,43 +85,69 @@ namespace {
 /// the compile-time variant of evaluate (the 4- and 6-tap float cases to their vector forms), so
 /// the inner loops carry no flags. Forced inline into eval, the sampler's hot path.
 template <typename T>
-__attribute__((always_inline)) inline void contract(const Config& c, const float* st, const AxisWeights<T> w[3],
-                                                    bool grad, bool hess, Result<T>& r)
+__attribute__((always_inline)) inline void contract(const Config& c, const float* st,
+                                                    const AxisWeights<T> w[3], bool grad, bool hess,
+                                                    Result<T>& r)
 {
     constexpr bool f32 = std::is_same<T, float>::value;
     if (hess) {
-        if (c.S == 4) evaluate<4, T, true, true, true>(st, w, r);
-        else if (c.S == 2) evaluate<2, T, true, true, true>(st, w, r);
-        else evaluate<6, T, true, true, true>(st, w, r);
+        if (c.S == 4)
+            evaluate<4, T, true, true, true>(st, w, r);
+        else if (c.S == 2)
+            evaluate<2, T, true, true, true>(st, w, r);
+        else
+            evaluate<6, T, true, true, true>(st, w, r);
     } else if (!grad) {
         if constexpr (f32) {
-            if (c.S == 4) { evaluate4f<false, true>(st, w, r); return; }
+            if (c.S == 4) {
+                evaluate4f<false, true>(st, w, r);
+                return;
+            }
         }
-        if (c.S == 4) evaluate<4, T, false, true, false>(st, w, r);
-        else if (c.S == 2) evaluate<2, T, false, true, false>(st, w, r);
-        else evaluate<6, T, false, true, false>(st, w, r);
+        if (c.S == 4)
+            evaluate<4, T, false, true, false>(st, w, r);
+        else if (c.S == 2)
+            evaluate<2, T, false, true, false>(st, w, r);
+        else
+            evaluate<6, T, false, true, false>(st, w, r);
     } else if (c.sharedP) {
         if constexpr (f32) {
-            if (c.S == 4) { evaluate4f<true, true>(st, w, r); return; }
-            if (c.S == 6) { evaluate6f<true>(st, w, r); return; }
+            if (c.S == 4) {
+                evaluate4f<true, true>(st, w, r);
+                return;
+            }
+            if (c.S == 6) {
+                evaluate6f<true>(st, w, r);
+                return;
+            }
         }
-        if (c.S == 4) evaluate<4, T, true, true, false>(st, w, r);
-        else if (c.S == 2) evaluate<2, T, true, true, false>(st, w, r);
-        else evaluate<6, T, true, true, false>(st, w, r);
+        if (c.S == 4)
+            evaluate<4, T, true, true, false>(st, w, r);
+        else if (c.S == 2)
+            evaluate<2, T, true, true, false>(st, w, r);
+        else
+            evaluate<6, T, true, true, false>(st, w, r);
     } else {
         if constexpr (f32) {
-            if (c.S == 4) { evaluate4f<true, false>(st, w, r); return; }
+            if (c.S == 4) {
+                evaluate4f<true, false>(st, w, r);
+                return;
+            }
         }
-        if (c.S == 4) evaluate<4, T, true, false, false>(st, w, r);
-        else if (c.S == 2) evaluate<2, T, true, false, false>(st, w, r);
-        else evaluate<6, T, true, false, false>(st, w, r);
+        if (c.S == 4)
+            evaluate<4, T, true, false, false>(st, w, r);
+        else if (c.S == 2)
+            evaluate<2, T, true, false, false>(st, w, r);
+        else
+            evaluate<6, T, true, false, false>(st, w, r);
     }
 }
 
 } // namespace
 
 // evalBSpline4 and gatherStencil are forced inline: each is a step of eval, the sampler's hot path.
-__attribute__((always_inline)) inline Result<float> Sampler::Impl::evalBSpline4(const openvdb::Vec3d& p, bool grad)
+__attribute__((always_inline)) inline Result<float>
+Sampler::Impl::evalBSpline4(const openvdb::Vec3d& p, bool grad)
 {
     // The hot path of the renderer: four B-spline weights per axis straight into plain
     // arrays (no zeroed 6-tap frames), the same arithmetic as the general path.
@@ -139,17 +168,23 @@ __attribute__((always_inline)) inline Result<float> Sampler::Impl::evalBSpline4(
         cachedOrigin = openvdb::Coord(std::numeric_limits<int>::min());
     }
     Result<float> r;
-    if (grad) evaluate4fBSpline<true>(rows, a, d, r);
-    else evaluate4fBSpline<false>(rows, a, d, r);
+    if (grad)
+        evaluate4fBSpline<true>(rows, a, d, r);
+    else
+        evaluate4fBSpline<false>(rows, a, d, r);
     return r;
 }
 
-__attribute__((always_inline)) inline void Sampler::Impl::gatherStencil(const Config& c, const openvdb::Coord& o)
+__attribute__((always_inline)) inline void Sampler::Impl::gatherStencil(const Config& c,
+                                                                        const openvdb::Coord& o)
 {
     if (o == cachedOrigin && c.S == cachedS) return;
-    if (c.S == 4) blocks.gather<4>(acc, o, stencil);
-    else if (c.S == 2) blocks.gather<2>(acc, o, stencil);
-    else blocks.gather<6>(acc, o, stencil);
+    if (c.S == 4)
+        blocks.gather<4>(acc, o, stencil);
+    else if (c.S == 2)
+        blocks.gather<2>(acc, o, stencil);
+    else
+        blocks.gather<6>(acc, o, stencil);
     cachedOrigin = o;
     cachedS = c.S;
     // the fast path's rows may point into stencil[]
@@ -160,7 +195,8 @@ template <typename T>
 Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool grad, bool hess)
 {
     constexpr double kLimit = double(std::numeric_limits<int>::max() - 16);
-    if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit)) badPosition(p);
+    if (!(std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit))
+        badPosition(p);
     if constexpr (std::is_same<T, float>::value) {
         if (c.bspline4 && !hess) return evalBSpline4(p, grad);
     }
@@ -180,17 +216,19 @@ Result<T> Sampler::Impl::eval(const Config& c, const openvdb::Vec3d& p, bool gra
     return r;
 }
 
-Sampler::Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coefficients, Filter f, Gradient g,
-                 Precision p)
+Sampler::Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coefficients, Filter f,
+                 Gradient g, Precision p)
     : mData(&data), mGrid(&data), mFilter(f), mGradient(g), mPrecision(p), mImpl(nullptr)
 {
     if (!isValidPair(f, g))
-        throw Error(std::string("gradient '") + gradientName(g) + "' is not defined for filter '" + filterName(f)
+        throw Error(std::string("gradient '") + gradientName(g) + "' is not defined for filter '"
+                    + filterName(f)
                     + "' (nearest-neighbour reconstruction has no derivative; use central)");
     if (needsCoefficients(f)) {
         if (!coefficients)
-            throw Error(std::string("filter '") + filterName(f) + "' needs the B-spline coefficient grid of '"
-                        + data.getName() + "' (see buildCoefficients)");
+            throw Error(std::string("filter '") + filterName(f)
+                        + "' needs the B-spline coefficient grid of '" + data.getName()
+                        + "' (see buildCoefficients)");
         mGrid = coefficients;
     }
     mImpl = new Impl(*mGrid);
@@ -199,8 +237,8 @@ Sampler::Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coeff
 }
 
 Sampler::Sampler(const Sampler& o)
-    : mData(o.mData), mGrid(o.mGrid), mFilter(o.mFilter), mGradient(o.mGradient), mPrecision(o.mPrecision),
-      mImpl(new Impl(*o.mGrid))
+    : mData(o.mData), mGrid(o.mGrid), mFilter(o.mFilter), mGradient(o.mGradient),
+      mPrecision(o.mPrecision), mImpl(new Impl(*o.mGrid))
 {
     mImpl->configure(mFilter, mGradient);
     mImpl->setMap(mData->transform());
@@ -216,7 +254,8 @@ bool Sampler::sampleValueIsValue() const
 
 float Sampler::value(const openvdb::Vec3d& p)
 {
-    if (mPrecision == Precision::Double) return float(mImpl->eval<double>(mImpl->valueConfig, p, false, false).v);
+    if (mPrecision == Precision::Double)
+        return float(mImpl->eval<double>(mImpl->valueConfig, p, false, false).v);
     return mImpl->eval<float>(mImpl->valueConfig, p, false, false).v;
 }
 
@@ -253,12 +292,14 @@ SampleHessian Sampler::sampleHessian(const openvdb::Vec3d& p)
     auto fill = [&](const auto& r) {
         s.value = float(r.v);
         s.gradient = openvdb::Vec3f(float(r.g[0]), float(r.g[1]), float(r.g[2]));
-        s.hessian = openvdb::math::Mat3f(float(r.h[0]), float(r.h[3]), float(r.h[4]),
-                                   float(r.h[3]), float(r.h[1]), float(r.h[5]),
-                                   float(r.h[4]), float(r.h[5]), float(r.h[2]));
+        s.hessian = openvdb::math::Mat3f(float(r.h[0]), float(r.h[3]), float(r.h[4]), float(r.h[3]),
+                                         float(r.h[1]), float(r.h[5]), float(r.h[4]), float(r.h[5]),
+                                         float(r.h[2]));
     };
-    if (mPrecision == Precision::Double) fill(mImpl->eval<double>(mImpl->hessConfig, p, true, true));
-    else fill(mImpl->eval<float>(mImpl->hessConfig, p, true, true));
+    if (mPrecision == Precision::Double)
+        fill(mImpl->eval<double>(mImpl->hessConfig, p, true, true));
+    else
+        fill(mImpl->eval<float>(mImpl->hessConfig, p, true, true));
     return s;
 }
 

@@ -31,7 +31,8 @@ struct BlockCache {
     }
     template <typename AccT> void fetch(AccT& acc, int slot)
     {
-        const openvdb::Coord c = base.offsetBy(slot & 4 ? kDim : 0, slot & 2 ? kDim : 0, slot & 1 ? kDim : 0);
+        const openvdb::Coord c =
+            base.offsetBy(slot & 4 ? kDim : 0, slot & 2 ? kDim : 0, slot & 1 ? kDim : 0);
         if (const LeafT* leaf = acc.probeConstLeaf(c)) {
             data[slot] = leaf->buffer().data();
             xyMask[slot] = ~0;
@@ -49,7 +50,9 @@ struct BlockCache {
     /// @return true when rows were copied into @a spill (the stencil crosses a z block boundary).
     /// Forced inline: it is the sampler's hot path, and as one function shared by the four
     /// stencil sizes GCC left it out of line (tracing 4% slower).
-    template <int S, typename AccT> __attribute__((always_inline)) inline bool rows(AccT& acc, const openvdb::Coord& o, const float** row, float* spill)
+    template <int S, typename AccT>
+    __attribute__((always_inline)) inline bool rows(AccT& acc, const openvdb::Coord& o,
+                                                    const float** row, float* spill)
     {
         static_assert(S <= kDim, "a stencil spans at most two blocks per axis");
         const openvdb::Coord b(o.x() & ~kMask, o.y() & ~kMask, o.z() & ~kMask);
@@ -67,7 +70,8 @@ struct BlockCache {
         for (int i = 0; i < S; ++i) {
             const int xi = lx0 + i, sX = (xi >> kLog) << 2, oX = (xi & kMask) << (2 * kLog);
             for (int j = 0; j < S; ++j) {
-                const int yj = ly0 + j, slot = sX | ((yj >> kLog) << 1), xy = oX | ((yj & kMask) << kLog);
+                const int yj = ly0 + j, slot = sX | ((yj >> kLog) << 1),
+                          xy = oX | ((yj & kMask) << kLog);
                 const float* p0 = data[slot] + (xy & xyMask[slot]) + lz;
                 if (!splitZ) {
                     row[i * S + j] = p0;
@@ -87,7 +91,8 @@ struct BlockCache {
     {
         const float* row[S * S];
         if (rows<S>(acc, o, row, st)) return; // every row was copied into place
-        for (int r = 0; r < S * S; ++r) std::memcpy(st + r * S, row[r], sizeof(float) * S); // constant size: a few moves
+        for (int r = 0; r < S * S; ++r)
+            std::memcpy(st + r * S, row[r], sizeof(float) * S); // constant size: a few moves
     }
 };
 

@@ -31,10 +31,10 @@ constexpr int kMaxS = 6;
 struct Config {
     Filter filter;
     Gradient gradient;
-    int S;          // frame taps
-    int lead;       // origin = floor(x) - lead
-    bool sharedP;   // p == a
-    bool bspline4;  // cubic B-spline with no gradient or the analytic one: the fast path
+    int S;         // frame taps
+    int lead;      // origin = floor(x) - lead
+    bool sharedP;  // p == a
+    bool bspline4; // cubic B-spline with no gradient or the analytic one: the fast path
 };
 
 // The rest has internal linkage, as the code of one translation unit (Sampler.cpp): the compiler
@@ -65,12 +65,24 @@ Config makeConfig(Filter f, Gradient g)
 template <typename T> void valueWeights(Filter f, T t, T* a)
 {
     switch (f) {
-    case Filter::Nearest: a[0] = t < T(0.5) ? T(1) : T(0); a[1] = T(1) - a[0]; break;
-    case Filter::Trilinear: a[0] = T(1) - t; a[1] = t; break;
-    case Filter::CatmullRom: kernels::catmullRomWeights(t, a); break;
-    case Filter::Mitchell: kernels::bcWeights<T>(t, T(1) / T(3), T(1) / T(3), a, nullptr, nullptr); break;
+    case Filter::Nearest:
+        a[0] = t < T(0.5) ? T(1) : T(0);
+        a[1] = T(1) - a[0];
+        break;
+    case Filter::Trilinear:
+        a[0] = T(1) - t;
+        a[1] = t;
+        break;
+    case Filter::CatmullRom:
+        kernels::catmullRomWeights(t, a);
+        break;
+    case Filter::Mitchell:
+        kernels::bcWeights<T>(t, T(1) / T(3), T(1) / T(3), a, nullptr, nullptr);
+        break;
     case Filter::BSplineApprox:
-    case Filter::BSplineInterp: kernels::bsplineWeights(t, a); break;
+    case Filter::BSplineInterp:
+        kernels::bsplineWeights(t, a);
+        break;
     }
 }
 
@@ -78,10 +90,21 @@ template <typename T> void valueWeights(Filter f, T t, T* a)
 template <typename T> void analyticWeights(Filter f, T t, T* d, T* s)
 {
     switch (f) {
-    case Filter::Nearest: d[0] = d[1] = T(0); if (s) s[0] = s[1] = T(0); break;
-    case Filter::Trilinear: d[0] = T(-1); d[1] = T(1); if (s) s[0] = s[1] = T(0); break;
-    case Filter::CatmullRom: kernels::bcWeights<T>(t, T(0), T(0.5), nullptr, d, s); break;
-    case Filter::Mitchell: kernels::bcWeights<T>(t, T(1) / T(3), T(1) / T(3), nullptr, d, s); break;
+    case Filter::Nearest:
+        d[0] = d[1] = T(0);
+        if (s) s[0] = s[1] = T(0);
+        break;
+    case Filter::Trilinear:
+        d[0] = T(-1);
+        d[1] = T(1);
+        if (s) s[0] = s[1] = T(0);
+        break;
+    case Filter::CatmullRom:
+        kernels::bcWeights<T>(t, T(0), T(0.5), nullptr, d, s);
+        break;
+    case Filter::Mitchell:
+        kernels::bcWeights<T>(t, T(1) / T(3), T(1) / T(3), nullptr, d, s);
+        break;
     case Filter::BSplineApprox:
     case Filter::BSplineInterp:
         kernels::bsplineDerivWeights(t, d);
@@ -90,32 +113,42 @@ template <typename T> void analyticWeights(Filter f, T t, T* d, T* s)
     }
 }
 
-template <typename T> struct AxisWeights { T a[kMaxS], p[kMaxS], d[kMaxS], s[kMaxS]; };
+template <typename T> struct AxisWeights {
+    T a[kMaxS], p[kMaxS], d[kMaxS], s[kMaxS];
+};
 
 template <typename T> void axisWeights(const Config& c, T t, bool hess, AxisWeights<T>& w)
 {
     const int v = valueTaps(c.filter), pad = (c.S - v) / 2;
-    for (int k = 0; k < kMaxS; ++k) w.a[k] = w.p[k] = w.d[k] = w.s[k] = T(0); // fixed bound: no memset call
+    for (int k = 0; k < kMaxS; ++k)
+        w.a[k] = w.p[k] = w.d[k] = w.s[k] = T(0); // fixed bound: no memset call
     valueWeights(c.filter, t, w.a + pad);
     switch (c.gradient) {
-    case Gradient::None: break;
-    case Gradient::Analytic: analyticWeights(c.filter, t, w.d + pad, hess ? w.s + pad : nullptr); break;
+    case Gradient::None:
+        break;
+    case Gradient::Analytic:
+        analyticWeights(c.filter, t, w.d + pad, hess ? w.s + pad : nullptr);
+        break;
     case Gradient::Central: // (A(x+1) - A(x-1)) / 2
         for (int k = 0; k < c.S; ++k)
             w.d[k] = ((k > 0 ? w.a[k - 1] : T(0)) - (k + 1 < c.S ? w.a[k + 1] : T(0))) * T(0.5);
         break;
     case Gradient::ImprovedCentral: // frame is 4 taps i-1..i+2
         kernels::bsplineDerivWeights(t, w.d);
-        w.p[1] = T(1) - t; w.p[2] = t;
+        w.p[1] = T(1) - t;
+        w.p[2] = t;
         break;
     }
     if (c.sharedP)
         for (int k = 0; k < kMaxS; ++k) w.p[k] = w.a[k];
 }
 
-template <typename T> struct Result { T v = 0, g[3] = {0, 0, 0}, h[6] = {0, 0, 0, 0, 0, 0}; }; // h: xx yy zz xy xz yz
+template <typename T> struct Result {
+    T v = 0, g[3] = {0, 0, 0}, h[6] = {0, 0, 0, 0, 0, 0};
+}; // h: xx yy zz xy xz yz
 
-/// Stencil layout: st[(i*S + j)*S + k], i along x, j along y, k along z (z contiguous, as in a VDB leaf).
+/// Stencil layout: st[(i*S + j)*S + k], i along x, j along y, k along z (z contiguous, as in a VDB
+/// leaf).
 template <int S, typename T, bool grad, bool sharedP, bool hess>
 void evaluate(const float* st, const AxisWeights<T> w[3], Result<T>& r)
 {
@@ -128,10 +161,16 @@ void evaluate(const float* st, const AxisWeights<T> w[3], Result<T>& r)
             for (int k = 0; k < S; ++k) {
                 const T v = T(line[k]);
                 sa += Z.a[k] * v;
-                if (grad) { sd += Z.d[k] * v; if (!sharedP) sp += Z.p[k] * v; }
+                if (grad) {
+                    sd += Z.d[k] * v;
+                    if (!sharedP) sp += Z.p[k] * v;
+                }
                 if (hess) ss += Z.s[k] * v;
             }
-            za[i][j] = sa; zd[i][j] = sd; zp[i][j] = sharedP ? sa : sp; zs[i][j] = ss;
+            za[i][j] = sa;
+            zd[i][j] = sd;
+            zp[i][j] = sharedP ? sa : sp;
+            zs[i][j] = ss;
         }
     T v = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
     for (int i = 0; i < S; ++i) {
@@ -140,30 +179,57 @@ void evaluate(const float* st, const AxisWeights<T> w[3], Result<T>& r)
             ya_za += Y.a[j] * za[i][j];
             if (grad) {
                 yd_zp += Y.d[j] * zp[i][j];
-                if (sharedP) { yp_zd += Y.a[j] * zd[i][j]; }
-                else { yp_zp += Y.p[j] * zp[i][j]; yp_zd += Y.p[j] * zd[i][j]; }
+                if (sharedP) {
+                    yp_zd += Y.a[j] * zd[i][j];
+                } else {
+                    yp_zp += Y.p[j] * zp[i][j];
+                    yp_zd += Y.p[j] * zd[i][j];
+                }
             }
-            if (hess) { ys_za += Y.s[j] * za[i][j]; ya_zs += Y.a[j] * zs[i][j]; yd_zd += Y.d[j] * zd[i][j]; }
+            if (hess) {
+                ys_za += Y.s[j] * za[i][j];
+                ya_zs += Y.a[j] * zs[i][j];
+                yd_zd += Y.d[j] * zd[i][j];
+            }
         }
         if (sharedP) yp_zp = ya_za;
         ya_zd = yp_zd; // equal when sharedP (the only case with hess)
-        (void)ya_zd; (void)ys_za; (void)ya_zs; (void)yd_zd;
+        (void)ya_zd;
+        (void)ys_za;
+        (void)ya_zs;
+        (void)yd_zd;
         v += X.a[i] * ya_za;
-        if (grad) { gx += X.d[i] * yp_zp; gy += X.p[i] * yd_zp; gz += X.p[i] * yp_zd; }
+        if (grad) {
+            gx += X.d[i] * yp_zp;
+            gy += X.p[i] * yd_zp;
+            gz += X.p[i] * yp_zd;
+        }
         if (hess) {
-            hxx += X.s[i] * ya_za; hyy += X.a[i] * ys_za; hzz += X.a[i] * ya_zs;
-            hxy += X.d[i] * yd_zp; hxz += X.d[i] * ya_zd; hyz += X.a[i] * yd_zd;
+            hxx += X.s[i] * ya_za;
+            hyy += X.a[i] * ys_za;
+            hzz += X.a[i] * ya_zs;
+            hxy += X.d[i] * yd_zp;
+            hxz += X.d[i] * ya_zd;
+            hyz += X.a[i] * yd_zd;
         }
     }
-    r.v = v; r.g[0] = gx; r.g[1] = gy; r.g[2] = gz;
-    r.h[0] = hxx; r.h[1] = hyy; r.h[2] = hzz; r.h[3] = hxy; r.h[4] = hxz; r.h[5] = hyz;
+    r.v = v;
+    r.g[0] = gx;
+    r.g[1] = gy;
+    r.g[2] = gz;
+    r.h[0] = hxx;
+    r.h[1] = hyy;
+    r.h[2] = hzz;
+    r.h[3] = hxy;
+    r.h[4] = hxz;
+    r.h[5] = hyz;
 }
 
 /// The hot case, S = 4 in float without Hessian, written with 4-wide vectors
 /// (GCC/Clang vector extensions: SSE on x86-64, NEON on arm64) over the x taps.
-using detail::v4sf;
-using detail::load4;
 using detail::hsum;
+using detail::load4;
+using detail::v4sf;
 
 template <bool grad, bool sharedP>
 void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r)
@@ -186,7 +252,7 @@ void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r
     if (!grad) return;
     const v4sf* XP = sharedP ? xa : xp;
     const float* YP = sharedP ? Y.a : Y.p;
-    const v4sf dp = YP[0] * xd[0] + YP[1] * xd[1] + YP[2] * xd[2] + YP[3] * xd[3]; // d_x p_y
+    const v4sf dp = YP[0] * xd[0] + YP[1] * xd[1] + YP[2] * xd[2] + YP[3] * xd[3];     // d_x p_y
     const v4sf pd = Y.d[0] * XP[0] + Y.d[1] * XP[1] + Y.d[2] * XP[2] + Y.d[3] * XP[3]; // p_x d_y
     const v4sf pp = sharedP ? aa : YP[0] * XP[0] + YP[1] * XP[1] + YP[2] * XP[2] + YP[3] * XP[3];
     const v4sf zp = sharedP ? za : load4(Z.p);
@@ -199,7 +265,8 @@ void evaluate4f(const float* st, const AxisWeights<float> w[3], Result<float>& r
 /// derivative weights d per axis) on the stencil's 16 z rows row[i*4 + j], read where they lie;
 /// the same operations in the same order as evaluate4f on a gathered stencil, so the same bits.
 template <bool grad>
-void evaluate4fBSpline(const float* const* row, const float a[3][4], const float d[3][4], Result<float>& r)
+void evaluate4fBSpline(const float* const* row, const float a[3][4], const float d[3][4],
+                       Result<float>& r)
 {
     v4sf xa[4], xd[4];
     for (int j = 0; j < 4; ++j) {
@@ -248,10 +315,16 @@ void evaluate6f(const float* st, const AxisWeights<float> w[3], Result<float>& r
     V8 aa{zero, zero}, dp{zero, zero}, pd{zero, zero};
     for (int j = 0; j < 6; ++j) {
         aa = fma8(aa, Y.a[j], xa[j]);
-        if (grad) { dp = fma8(dp, Y.a[j], xd[j]); pd = fma8(pd, Y.d[j], xa[j]); }
+        if (grad) {
+            dp = fma8(dp, Y.a[j], xd[j]);
+            pd = fma8(pd, Y.d[j], xa[j]);
+        }
     }
     float za[8] = {0, 0, 0, 0, 0, 0, 0, 0}, zd[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    for (int k = 0; k < 6; ++k) { za[k] = Z.a[k]; zd[k] = Z.d[k]; }
+    for (int k = 0; k < 6; ++k) {
+        za[k] = Z.a[k];
+        zd[k] = Z.d[k];
+    }
     const V8 vza = load8(za);
     r.v = dot8(vza, aa);
     if (!grad) return;

@@ -29,14 +29,15 @@ LightFrame lightFrame(const openvdb::Vec3d& rayDir, const ShadingOptions& opt)
     return f;
 }
 
-openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const LightFrame& frame,
-                          const ShadingOptions& opt)
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n,
+                          const LightFrame& frame, const ShadingOptions& opt)
 {
     const double ndl = n.dot(frame.light);
     double diff = 0.0, spec = 0.0;
     if (ndl > 0.0) {
         diff = ndl;
-        if (frame.half != openvdb::Vec3d(0.0)) spec = detail::powShininess<double>(std::max(0.0, n.dot(frame.half)), opt.shininess);
+        if (frame.half != openvdb::Vec3d(0.0))
+            spec = detail::powShininess<double>(std::max(0.0, n.dot(frame.half)), opt.shininess);
     }
     const float d = float(opt.ambient + opt.diffuse * diff);
     const float s = float(opt.specular * spec);
@@ -46,8 +47,8 @@ openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, c
     return c;
 }
 
-openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const openvdb::Vec3d& rayDir,
-                          const ShadingOptions& opt)
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n,
+                          const openvdb::Vec3d& rayDir, const ShadingOptions& opt)
 {
     return blinnPhong(base, n, lightFrame(rayDir, opt), opt);
 }

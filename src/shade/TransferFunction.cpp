@@ -50,7 +50,8 @@ Json parseJson(const std::string& text, const std::string& file)
     try {
         return Json::parse(text, [&file](int depth, Json::parse_event_t, Json&) {
             if (depth > kMaxJsonDepth)
-                throw Error(file, "invalid JSON: nested deeper than " + std::to_string(kMaxJsonDepth)
+                throw Error(file, "invalid JSON: nested deeper than "
+                                      + std::to_string(kMaxJsonDepth)
                                       + " levels: expected a ParaView colour map (two levels)");
             return true;
         });
@@ -58,23 +59,27 @@ Json parseJson(const std::string& text, const std::string& file)
         // "[json.exception.parse_error.101] parse error at line 4, column 2: syntax error ..."
         std::string what = e.what();
         const auto at = what.find(" at line ");
-        if (at != std::string::npos) what = what.substr(at + 4);
-        else if (what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);
+        if (at != std::string::npos)
+            what = what.substr(at + 4);
+        else if (what.find("] ") != std::string::npos)
+            what = what.substr(what.find("] ") + 2);
         throw Error(file, "invalid JSON at " + what);
     }
 }
 
 /// The numbers of the array @a v, the value of @a key in @a where.
-std::vector<double> numbers(const Json& v, const std::string& file, const std::string& where, const char* key)
+std::vector<double> numbers(const Json& v, const std::string& file, const std::string& where,
+                            const char* key)
 {
     if (!v.is_array())
-        throw Error(file, where + ": \"" + key + "\" must be an array of numbers, found " + v.type_name());
+        throw Error(file, where + ": \"" + key + "\" must be an array of numbers, found "
+                              + v.type_name());
     std::vector<double> out;
     out.reserve(v.size());
     for (std::size_t i = 0; i < v.size(); ++i) {
         if (!v[i].is_number())
-            throw Error(file, where + ": \"" + key + "\" must contain only numbers, element " + std::to_string(i + 1)
-                                  + " is " + v[i].type_name());
+            throw Error(file, where + ": \"" + key + "\" must contain only numbers, element "
+                                  + std::to_string(i + 1) + " is " + v[i].type_name());
         out.push_back(v[i].get<double>());
     }
     return out;
@@ -86,10 +91,19 @@ std::array<double, N> lerpAt(const std::vector<std::array<double, N + 1>>& pts, 
 {
     std::array<double, N> r{};
     if (pts.empty()) return r;
-    auto it = std::upper_bound(pts.begin(), pts.end(), x, [](double v, const std::array<double, N + 1>& p) { return v < p[0]; });
-    if (it == pts.begin()) { for (int i = 0; i < N; ++i) r[i] = pts.front()[i + 1]; return r; }
-    if (it == pts.end()) { for (int i = 0; i < N; ++i) r[i] = pts.back()[i + 1]; return r; }
-    const auto& b = *it; const auto& a = *(it - 1);
+    auto it =
+        std::upper_bound(pts.begin(), pts.end(), x,
+                         [](double v, const std::array<double, N + 1>& p) { return v < p[0]; });
+    if (it == pts.begin()) {
+        for (int i = 0; i < N; ++i) r[i] = pts.front()[i + 1];
+        return r;
+    }
+    if (it == pts.end()) {
+        for (int i = 0; i < N; ++i) r[i] = pts.back()[i + 1];
+        return r;
+    }
+    const auto& b = *it;
+    const auto& a = *(it - 1);
     const double u = (x - a[0]) / (b[0] - a[0]);
     for (int i = 0; i < N; ++i) r[i] = a[i + 1] + u * (b[i + 1] - a[i + 1]);
     return r;
@@ -101,20 +115,25 @@ TransferFunction::TransferFunction(std::vector<TFPoint> points, bool normalized,
     : mPoints(std::move(points)), mNormalized(normalized), mName(std::move(name))
 {
     for (std::size_t i = 0; i < mPoints.size(); ++i)
-        checkPoint(mPoints[i], (mName.empty() ? std::string("transfer function") : mName) + " point " + std::to_string(i + 1));
-    std::stable_sort(mPoints.begin(), mPoints.end(), [](const TFPoint& a, const TFPoint& b) { return a.value < b.value; });
+        checkPoint(mPoints[i], (mName.empty() ? std::string("transfer function") : mName)
+                                   + " point " + std::to_string(i + 1));
+    std::stable_sort(mPoints.begin(), mPoints.end(),
+                     [](const TFPoint& a, const TFPoint& b) { return a.value < b.value; });
     // Where the opacity can be non-zero: the segments with a non-zero end, and the constant
     // continuations beyond a first or last point of non-zero opacity (merged where they touch).
     // Elsewhere both ends of the segment are 0, and so is every interpolated value.
     constexpr float inf = std::numeric_limits<float>::infinity();
     auto hull = [this](float l, float r) {
-        if (!mVisible.empty() && mVisible.back().second >= l) mVisible.back().second = std::max(mVisible.back().second, r);
-        else mVisible.emplace_back(l, r);
+        if (!mVisible.empty() && mVisible.back().second >= l)
+            mVisible.back().second = std::max(mVisible.back().second, r);
+        else
+            mVisible.emplace_back(l, r);
     };
     if (!mPoints.empty()) {
         if (mPoints.front().a > 0.0f) hull(-inf, mPoints.front().value);
         for (std::size_t i = 0; i + 1 < mPoints.size(); ++i)
-            if (mPoints[i].a > 0.0f || mPoints[i + 1].a > 0.0f) hull(mPoints[i].value, mPoints[i + 1].value);
+            if (mPoints[i].a > 0.0f || mPoints[i + 1].a > 0.0f)
+                hull(mPoints[i].value, mPoints[i + 1].value);
         if (mPoints.back().a > 0.0f) hull(mPoints.back().value, inf);
     }
 }
@@ -122,7 +141,8 @@ TransferFunction::TransferFunction(std::vector<TFPoint> points, bool normalized,
 bool TransferFunction::mayBeVisible(float lo, float hi) const
 {
     if (!(lo <= hi)) {
-        if (lo != lo || hi != hi) return !mVisible.empty(); // NaN: no claim but "nothing visible at all"
+        if (lo != lo || hi != hi)
+            return !mVisible.empty(); // NaN: no claim but "nothing visible at all"
         std::swap(lo, hi);
     }
     for (const auto& iv : mVisible)
@@ -141,15 +161,32 @@ TransferFunction TransferFunction::preset(const std::string& name)
     static const std::map<std::string, std::vector<TFPoint>> presets = {
         {"fog", {{0.0f, 1, 1, 1, 0}, {0.02f, 1, 1, 1, 0}, {1.0f, 1, 1, 1, 0.25f}}},
         {"grey", {{0.0f, 0, 0, 0, 0}, {1.0f, 1, 1, 1, 0.5f}}},
-        {"ct-soft", {{0.0f, 0, 0, 0, 0}, {0.12f, 0.55f, 0.25f, 0.15f, 0}, {0.2f, 0.85f, 0.5f, 0.4f, 0.03f},
-                     {0.35f, 0.9f, 0.65f, 0.55f, 0.06f}, {0.5f, 0.95f, 0.85f, 0.75f, 0.12f}, {1.0f, 1, 1, 0.95f, 0.4f}}},
-        {"ct-bone", {{0.0f, 0, 0, 0, 0}, {0.42f, 0.85f, 0.75f, 0.6f, 0}, {0.55f, 0.95f, 0.9f, 0.8f, 0.5f},
-                     {1.0f, 1, 1, 1, 0.95f}}},
-        {"ct-skin-bone", {{0.0f, 0, 0, 0, 0}, {0.1f, 0.8f, 0.5f, 0.4f, 0}, {0.16f, 0.9f, 0.6f, 0.5f, 0.04f},
-                          {0.3f, 0.9f, 0.6f, 0.5f, 0.02f}, {0.42f, 0.9f, 0.85f, 0.75f, 0.02f},
-                          {0.55f, 0.97f, 0.94f, 0.88f, 0.6f}, {1.0f, 1, 1, 1, 0.95f}}},
-        {"fire", {{0.0f, 0, 0, 0, 0}, {0.03f, 0.3f, 0.02f, 0, 0}, {0.3f, 0.9f, 0.25f, 0.02f, 0.08f},
-                  {0.7f, 1.0f, 0.75f, 0.2f, 0.2f}, {1.0f, 1, 1, 0.9f, 0.35f}}},
+        {"ct-soft",
+         {{0.0f, 0, 0, 0, 0},
+          {0.12f, 0.55f, 0.25f, 0.15f, 0},
+          {0.2f, 0.85f, 0.5f, 0.4f, 0.03f},
+          {0.35f, 0.9f, 0.65f, 0.55f, 0.06f},
+          {0.5f, 0.95f, 0.85f, 0.75f, 0.12f},
+          {1.0f, 1, 1, 0.95f, 0.4f}}},
+        {"ct-bone",
+         {{0.0f, 0, 0, 0, 0},
+          {0.42f, 0.85f, 0.75f, 0.6f, 0},
+          {0.55f, 0.95f, 0.9f, 0.8f, 0.5f},
+          {1.0f, 1, 1, 1, 0.95f}}},
+        {"ct-skin-bone",
+         {{0.0f, 0, 0, 0, 0},
+          {0.1f, 0.8f, 0.5f, 0.4f, 0},
+          {0.16f, 0.9f, 0.6f, 0.5f, 0.04f},
+          {0.3f, 0.9f, 0.6f, 0.5f, 0.02f},
+          {0.42f, 0.9f, 0.85f, 0.75f, 0.02f},
+          {0.55f, 0.97f, 0.94f, 0.88f, 0.6f},
+          {1.0f, 1, 1, 1, 0.95f}}},
+        {"fire",
+         {{0.0f, 0, 0, 0, 0},
+          {0.03f, 0.3f, 0.02f, 0, 0},
+          {0.3f, 0.9f, 0.25f, 0.02f, 0.08f},
+          {0.7f, 1.0f, 0.75f, 0.2f, 0.2f},
+          {1.0f, 1, 1, 0.9f, 0.35f}}},
     };
     auto it = presets.find(name);
     if (it == presets.end()) {
@@ -184,7 +221,8 @@ TransferFunction TransferFunction::fromFile(const std::string& path)
     std::string ext;
     const auto dot = path.find_last_of('.');
     if (dot != std::string::npos) ext = path.substr(dot + 1);
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     const auto first = text.find_first_not_of(" \t\r\n");
     const bool looksJson = first != std::string::npos && (text[first] == '[' || text[first] == '{');
     if (ext == "json" || (ext != "csv" && looksJson)) return parseParaViewJson(text, path);
@@ -213,32 +251,43 @@ TransferFunction TransferFunction::parseCsv(const std::string& text, const std::
             const char* b = fs.c_str();
             char* e = nullptr;
             const double d = std::strtod(b, &e);
-            if (e == b || std::string(e).find_first_not_of(" \t\r") != std::string::npos) { ok = false; break; }
+            if (e == b || std::string(e).find_first_not_of(" \t\r") != std::string::npos) {
+                ok = false;
+                break;
+            }
             v.push_back(d);
         }
         if (!ok) {
-            if (!sawData && pts.empty()) { sawData = true; continue; } // one header line
-            throw Error(file, "line " + std::to_string(lineNo) + ": expected numbers value,r,g,b,a, got '" + line + "'");
+            if (!sawData && pts.empty()) {
+                sawData = true;
+                continue;
+            } // one header line
+            throw Error(file, "line " + std::to_string(lineNo)
+                                  + ": expected numbers value,r,g,b,a, got '" + line + "'");
         }
         sawData = true;
         if (v.size() != 5)
-            throw Error(file, "line " + std::to_string(lineNo) + ": expected 5 comma-separated numbers value,r,g,b,a, got "
+            throw Error(file, "line " + std::to_string(lineNo)
+                                  + ": expected 5 comma-separated numbers value,r,g,b,a, got "
                                   + std::to_string(v.size()));
         TFPoint p{float(v[0]), float(v[1]), float(v[2]), float(v[3]), float(v[4])};
         checkPoint(p, file + ": line " + std::to_string(lineNo));
         pts.push_back(p);
     }
-    if (pts.empty()) throw Error(file, "no transfer function points (expected lines value,r,g,b,a)");
+    if (pts.empty())
+        throw Error(file, "no transfer function points (expected lines value,r,g,b,a)");
     return TransferFunction(std::move(pts), false, file);
 }
 
-TransferFunction TransferFunction::parseParaViewJson(const std::string& text, const std::string& file)
+TransferFunction TransferFunction::parseParaViewJson(const std::string& text,
+                                                     const std::string& file)
 {
     const Json root = parseJson(text, file);
     const Json* map = &root;
     std::string where = "the colour map";
     if (root.is_array()) {
-        if (root.empty()) throw Error(file, "empty JSON array: expected a ParaView colour map object");
+        if (root.empty())
+            throw Error(file, "empty JSON array: expected a ParaView colour map object");
         map = &root.front();
         where = "the first colour map of the array";
     }
@@ -246,21 +295,27 @@ TransferFunction TransferFunction::parseParaViewJson(const std::string& text, co
         throw Error(file, where + " is " + std::string(map->type_name())
                               + ": expected a ParaView colour map object with \"RGBPoints\"");
     const auto nameIt = map->find("Name");
-    if (nameIt != map->end() && nameIt->is_string()) where += " \"" + nameIt->get<std::string>() + "\"";
+    if (nameIt != map->end() && nameIt->is_string())
+        where += " \"" + nameIt->get<std::string>() + "\"";
     const auto rgbIt = map->find("RGBPoints");
-    if (rgbIt == map->end()) throw Error(file, where + " has no \"RGBPoints\": expected \"RGBPoints\": [x, r, g, b, ...]");
+    if (rgbIt == map->end())
+        throw Error(file,
+                    where + " has no \"RGBPoints\": expected \"RGBPoints\": [x, r, g, b, ...]");
     const std::vector<double> rgb = numbers(*rgbIt, file, where, "RGBPoints");
     if (rgb.size() < 4 || rgb.size() % 4 != 0)
         throw Error(file, where + ": \"RGBPoints\" must hold groups of 4 numbers x,r,g,b (found "
                               + std::to_string(rgb.size()) + " numbers)");
     std::vector<std::array<double, 4>> cpts;
-    for (std::size_t i = 0; i < rgb.size(); i += 4) cpts.push_back({rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]});
+    for (std::size_t i = 0; i < rgb.size(); i += 4)
+        cpts.push_back({rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]});
     std::vector<std::array<double, 2>> opts;
     const auto pIt = map->find("Points");
     if (pIt != map->end()) {
         const std::vector<double> p = numbers(*pIt, file, where, "Points");
         if (p.size() < 4 || p.size() % 4 != 0)
-            throw Error(file, where + ": \"Points\" must hold groups of 4 numbers x,opacity,midpoint,sharpness (found "
+            throw Error(file, where
+                                  + ": \"Points\" must hold groups of 4 numbers "
+                                    "x,opacity,midpoint,sharpness (found "
                                   + std::to_string(p.size()) + " numbers)");
         for (std::size_t i = 0; i < p.size(); i += 4) opts.push_back({p[i], p[i + 1]});
     } else {
@@ -276,7 +331,8 @@ TransferFunction TransferFunction::parseParaViewJson(const std::string& text, co
     std::sort(xs.begin(), xs.end());
     xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
     std::vector<TFPoint> pts;
-    const std::string name = nameIt != map->end() && nameIt->is_string() ? nameIt->get<std::string>() : file;
+    const std::string name =
+        nameIt != map->end() && nameIt->is_string() ? nameIt->get<std::string>() : file;
     for (double x : xs) {
         const auto c = lerpAt<3>(cpts, x);
         const auto o = lerpAt<1>(opts, x);
@@ -290,7 +346,8 @@ TransferFunction TransferFunction::parseParaViewJson(const std::string& text, co
 openvdb::Vec4f TransferFunction::operator()(float v) const
 {
     if (mPoints.empty()) return openvdb::Vec4f(0.0f);
-    auto it = std::upper_bound(mPoints.begin(), mPoints.end(), v, [](float x, const TFPoint& p) { return x < p.value; });
+    auto it = std::upper_bound(mPoints.begin(), mPoints.end(), v,
+                               [](float x, const TFPoint& p) { return x < p.value; });
     auto vec = [](const TFPoint& p) { return openvdb::Vec4f(p.r, p.g, p.b, p.a); };
     if (it == mPoints.begin()) return vec(mPoints.front());
     if (it == mPoints.end() || !(v == v)) return vec(mPoints.back());

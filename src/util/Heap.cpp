@@ -21,13 +21,19 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
     HeapSetup out;
 #if defined(__GLIBC__) && defined(__linux__) && defined(MADV_HUGEPAGE) && defined(M_TOP_PAD)
     static bool called = false;
-    if (called) { out.why = "already called"; return out; }
+    if (called) {
+        out.why = "already called";
+        return out;
+    }
     called = true;
     {
         std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
         std::string mode;
         std::getline(f, mode);
-        if (!f || mode.find("[never]") != std::string::npos) { out.why = "transparent huge pages are off"; return out; }
+        if (!f || mode.find("[never]") != std::string::npos) {
+            out.why = "transparent huge pages are off";
+            return out;
+        }
     }
     constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
     // The main arena (grown by brk) gets the advised range. On up to kSharedArenaThreads
@@ -41,7 +47,8 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
         out.sharedArena = true;
     }
     // Blocks up to the largest mmap
-    // threshold glibc allows (32 MiB) come from the heap; freed memory stays for reuse (no trimming).
+    // threshold glibc allows (32 MiB) come from the heap; freed memory stays for reuse (no
+    // trimming).
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, int(~0u >> 1));
     // Grow the heap once by the reserve: the next extension adds M_TOP_PAD beyond the request.
@@ -62,8 +69,14 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes)
     const std::uintptr_t lo = reinterpret_cast<std::uintptr_t>(p) & ~(page - 1);
     const std::uintptr_t hi = reinterpret_cast<std::uintptr_t>(end) & ~(page - 1);
     std::free(p);
-    if (hi <= lo || hi - lo < kHuge) { out.why = "the heap did not grow by the reserve (mmap used instead)"; return out; }
-    if (madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE) != 0) { out.why = "madvise(MADV_HUGEPAGE) failed"; return out; }
+    if (hi <= lo || hi - lo < kHuge) {
+        out.why = "the heap did not grow by the reserve (mmap used instead)";
+        return out;
+    }
+    if (madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE) != 0) {
+        out.why = "madvise(MADV_HUGEPAGE) failed";
+        return out;
+    }
     out.hugePages = true;
     out.bytes = std::size_t(hi - lo);
 #else
@@ -81,7 +94,8 @@ LargeBuffer::LargeBuffer(std::size_t bytes)
         const std::size_t len = (bytes + 2 * kHuge - 1) / kHuge * kHuge; // room to align the start
         void* m = mmap(nullptr, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
         if (m != MAP_FAILED) {
-            const std::uintptr_t start = (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+            const std::uintptr_t start =
+                (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
             // advice only: may be refused
             madvise(reinterpret_cast<void*>(start), bytes, MADV_HUGEPAGE);
             mMap = m;

@@ -54,7 +54,8 @@ std::uint64_t parseUnsigned(const std::string& text, const std::string& what)
     char* end = nullptr;
     errno = 0;
     const unsigned long long v = std::strtoull(t.c_str(), &end, 10);
-    if (end != t.c_str() + t.size()) throw Error(what + ": '" + text + "' is not a non-negative integer");
+    if (end != t.c_str() + t.size())
+        throw Error(what + ": '" + text + "' is not a non-negative integer");
     if (errno == ERANGE) throw Error(what + ": '" + text + "' does not fit 64 bits");
     return std::uint64_t(v);
 }
@@ -62,15 +63,19 @@ std::uint64_t parseUnsigned(const std::string& text, const std::string& what)
 std::array<double, 3> parseDoubleTriple(const std::string& text, const std::string& what)
 {
     const auto parts = splitCommas(text);
-    if (parts.size() != 3) throw Error(what + ": '" + text + "': expected three comma-separated numbers a,b,c");
-    return {{parseDouble(parts[0], what), parseDouble(parts[1], what), parseDouble(parts[2], what)}};
+    if (parts.size() != 3)
+        throw Error(what + ": '" + text + "': expected three comma-separated numbers a,b,c");
+    return {
+        {parseDouble(parts[0], what), parseDouble(parts[1], what), parseDouble(parts[2], what)}};
 }
 
 std::array<std::uint64_t, 3> parseUnsignedTriple(const std::string& text, const std::string& what)
 {
     const auto parts = splitCommas(text);
-    if (parts.size() != 3) throw Error(what + ": '" + text + "': expected three comma-separated integers X,Y,Z");
-    return {{parseUnsigned(parts[0], what), parseUnsigned(parts[1], what), parseUnsigned(parts[2], what)}};
+    if (parts.size() != 3)
+        throw Error(what + ": '" + text + "': expected three comma-separated integers X,Y,Z");
+    return {{parseUnsigned(parts[0], what), parseUnsigned(parts[1], what),
+             parseUnsigned(parts[2], what)}};
 }
 
 } // namespace splinevdb

@@ -12,8 +12,10 @@ namespace splinevdb {
 
 void PhaseTimes::add(const std::string& name, double seconds)
 {
-    if (!list.empty() && list.back().first == name) list.back().second += seconds;
-    else list.emplace_back(name, seconds);
+    if (!list.empty() && list.back().first == name)
+        list.back().second += seconds;
+    else
+        list.emplace_back(name, seconds);
 }
 
 void PhaseTimes::append(const PhaseTimes& other, const std::string& prefix)
@@ -34,10 +36,11 @@ std::string PhaseTimes::table() const
     const double t = total();
     s << std::fixed;
     for (const auto& p : list)
-        s << "  " << std::left << std::setw(22) << p.first << std::right << std::setprecision(3) << std::setw(8)
-          << p.second << " s " << std::setprecision(1) << std::setw(6) << (t > 0 ? 100.0 * p.second / t : 0.0) << "%\n";
-    s << "  " << std::left << std::setw(22) << "total" << std::right << std::setprecision(3) << std::setw(8) << t
-      << " s\n";
+        s << "  " << std::left << std::setw(22) << p.first << std::right << std::setprecision(3)
+          << std::setw(8) << p.second << " s " << std::setprecision(1) << std::setw(6)
+          << (t > 0 ? 100.0 * p.second / t : 0.0) << "%\n";
+    s << "  " << std::left << std::setw(22) << "total" << std::right << std::setprecision(3)
+      << std::setw(8) << t << " s\n";
     return s.str();
 }
 
@@ -57,7 +60,8 @@ double PhaseClock::sinceLap() const
 
 double processSeconds()
 {
-    // Field 22 of /proc/self/stat: start time in clock ticks after boot; CLOCK_BOOTTIME is the same clock.
+    // Field 22 of /proc/self/stat: start time in clock ticks after boot; CLOCK_BOOTTIME is the same
+    // clock.
     std::ifstream in("/proc/self/stat");
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     const std::size_t close = text.rfind(')'); // the command name may hold spaces

@@ -47,7 +47,8 @@ public:
         namespace io = openvdb::io;
         const std::uint32_t fileDefault = this->compression();
         auto flagsOf = [&](std::size_t i) {
-            const int c = i < compression.size() ? compression[i] : (compression.empty() ? -1 : compression.back());
+            const int c = i < compression.size() ? compression[i]
+                                                 : (compression.empty() ? -1 : compression.back());
             if (c == kCompressionAuto) {
                 if (i >= grids.size()) return fileDefault;
                 const auto* fg = dynamic_cast<const openvdb::FloatGrid*>(grids[i].get());
@@ -72,7 +73,8 @@ public:
             const openvdb::GridBase::ConstPtr& grid = grids[i];
             std::string name = grid->getName();
             if (name.empty() || nameCount[name] > 1) name = io::GridDescriptor::addSuffix(name, 0);
-            for (int n = 1; used.count(name); ++n) name = io::GridDescriptor::addSuffix(grid->getName(), n);
+            for (int n = 1; used.count(name); ++n)
+                name = io::GridDescriptor::addSuffix(grid->getName(), n);
             used.insert(name);
             io::GridDescriptor gd(name, grid->type(), grid->saveFloatAsHalf());
             setCompression(flagsOf(i));
@@ -89,21 +91,26 @@ public:
 
 } // namespace
 
-void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
-                      int compression, openvdb::util::NullInterrupter* interrupter)
+void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids,
+                      const openvdb::MetaMap& fileMeta, int compression,
+                      openvdb::util::NullInterrupter* interrupter)
 {
     writeGridsAtomic(path, grids, fileMeta, std::vector<int>{compression}, interrupter);
 }
 
-void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& fileMeta,
-                      const std::vector<int>& compression, openvdb::util::NullInterrupter* interrupter)
+void writeGridsAtomic(const std::string& path, const openvdb::GridCPtrVec& grids,
+                      const openvdb::MetaMap& fileMeta, const std::vector<int>& compression,
+                      openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
-    writeFileAtomic(path, [&](std::ostream& os) {
-        for (const auto& g : grids)
-            if (!g) throw Error("null grid in the list of grids to write");
-        CheckedWriter(path).writeTo(os, grids, fileMeta, compression);
-    }, interrupter);
+    writeFileAtomic(
+        path,
+        [&](std::ostream& os) {
+            for (const auto& g : grids)
+                if (!g) throw Error("null grid in the list of grids to write");
+            CheckedWriter(path).writeTo(os, grids, fileMeta, compression);
+        },
+        interrupter);
 }
 
 namespace {
@@ -120,14 +127,16 @@ mode_t outputMode(const std::string& path)
 
 /// Creates an empty temporary file with permissions @a mode in @a dir, beside @a target's name,
 /// and returns its path; throws Error naming @a path when it cannot.
-std::string createTemporary(const std::string& path, const fs::path& dir, const fs::path& target, mode_t mode)
+std::string createTemporary(const std::string& path, const fs::path& dir, const fs::path& target,
+                            mode_t mode)
 {
     std::string tmp = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
     std::vector<char> buf(tmp.begin(), tmp.end());
     buf.push_back('\0');
     const int fd = ::mkstemp(buf.data());
     if (fd < 0)
-        throw Error(path, "cannot create a temporary file in " + dir.string() + ": " + std::strerror(errno));
+        throw Error(path, "cannot create a temporary file in " + dir.string() + ": "
+                              + std::strerror(errno));
     tmp.assign(buf.data());
     ::fchmod(fd, mode);
     ::close(fd);
@@ -145,22 +154,28 @@ void writeThroughBuffer(const std::string& tmp, const std::function<void(std::os
     if (!os) throw Error(std::string("cannot open the temporary file: ") + std::strerror(errno));
     write(os);
     os.flush();
-    if (!os) throw Error(std::string("write failed (disk full or file size limit?): ") + std::strerror(errno));
+    if (!os)
+        throw Error(std::string("write failed (disk full or file size limit?): ")
+                    + std::strerror(errno));
     os.close();
-    if (os.fail()) throw Error(std::string("closing the temporary file failed: ") + std::strerror(errno));
+    if (os.fail())
+        throw Error(std::string("closing the temporary file failed: ") + std::strerror(errno));
 }
 
 /// Flushes file @a tmp to disk; throws Error when that fails or the file is empty.
 void syncNonEmpty(const std::string& tmp)
 {
     const int rfd = ::open(tmp.c_str(), O_RDONLY);
-    if (rfd < 0) throw Error(std::string("cannot reopen the temporary file: ") + std::strerror(errno));
+    if (rfd < 0)
+        throw Error(std::string("cannot reopen the temporary file: ") + std::strerror(errno));
     const bool synced = ::fsync(rfd) == 0;
     const int syncErr = errno;
     struct stat ts;
     const bool sized = ::fstat(rfd, &ts) == 0 && ts.st_size > 0;
     ::close(rfd);
-    if (!synced) throw Error(std::string("cannot flush the temporary file to disk: ") + std::strerror(syncErr));
+    if (!synced)
+        throw Error(std::string("cannot flush the temporary file to disk: ")
+                    + std::strerror(syncErr));
     if (!sized) throw Error("the temporary file is empty after writing");
 }
 
@@ -172,18 +187,22 @@ void writeFileAtomic(const std::string& path, const std::function<void(std::ostr
     if (path.empty()) throw Error("empty output path: expected a file name such as out.vdb");
     const fs::path target(path);
     std::error_code ec;
-    if (fs::is_directory(target, ec)) throw Error(path, "is a directory: expected a file name such as out.vdb");
+    if (fs::is_directory(target, ec))
+        throw Error(path, "is a directory: expected a file name such as out.vdb");
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     if (!fs::is_directory(dir, ec))
-        throw Error(path, "directory " + dir.string() + " does not exist: expected an existing directory");
+        throw Error(path, "directory " + dir.string()
+                              + " does not exist: expected an existing directory");
     const std::string tmp = createTemporary(path, dir, target, outputMode(path));
     try {
         writeThroughBuffer(tmp, write);
         syncNonEmpty(tmp);
         ConsoleProgress::pauseForTest("write");
-        if (interrupter && interrupter->wasInterrupted()) throw Error("interrupted: nothing written");
+        if (interrupter && interrupter->wasInterrupted())
+            throw Error("interrupted: nothing written");
         if (std::rename(tmp.c_str(), path.c_str()) != 0)
-            throw Error(std::string("cannot rename the temporary file into place: ") + std::strerror(errno));
+            throw Error(std::string("cannot rename the temporary file into place: ")
+                        + std::strerror(errno));
     } catch (const Error& e) {
         std::remove(tmp.c_str());
         throw Error(path, std::string("cannot write: ") + e.what());

@@ -21,7 +21,8 @@ std::string imageExtension(const std::string& path)
     const auto dot = name.find_last_of('.');
     if (dot == std::string::npos) return "";
     std::string ext = name.substr(dot + 1);
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     return ext;
 }
 
@@ -30,9 +31,15 @@ void writeImage(const std::string& path, const RenderImage& img, const ImageWrit
     detail::imagePlugin().writeImage(path, img, opt);
 }
 
-ImageChannels readImageChannels(const std::string& path) { return detail::imagePlugin().readImageChannels(path); }
+ImageChannels readImageChannels(const std::string& path)
+{
+    return detail::imagePlugin().readImageChannels(path);
+}
 
-RenderImage readImageRGBA(const std::string& path) { return detail::imagePlugin().readImageRGBA(path); }
+RenderImage readImageRGBA(const std::string& path)
+{
+    return detail::imagePlugin().readImageRGBA(path);
+}
 
 void loadImageIO() { detail::imagePlugin(); }
 
@@ -59,8 +66,7 @@ void preloadImageIO()
         loader.thread = std::thread([] {
             try {
                 detail::imagePlugin();
-            } catch (...) {
-            }
+            } catch (...) {}
         });
     });
 }

@@ -1,4 +1,5 @@
-// The OpenImageIO side of ImageWriter.h, built into the image plugin (see src/plugin/ImagePlugin.h).
+// The OpenImageIO side of ImageWriter.h, built into the image plugin (see
+// src/plugin/ImagePlugin.h).
 #include <splinevdb/write/ImageWriter.h>
 #include <splinevdb/util/Error.h>
 
@@ -24,7 +25,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void checkImage(const std::string& path, const std::string& ext, const RenderImage& img, const ImageWriteOptions& opt)
+void checkImage(const std::string& path, const std::string& ext, const RenderImage& img,
+                const ImageWriteOptions& opt)
 {
     if ((opt.normal || opt.depth) && ext != "exr")
         throw Error(path, "normal and depth AOVs need an EXR output (got '." + ext + "')");
@@ -32,29 +34,37 @@ void checkImage(const std::string& path, const std::string& ext, const RenderIma
         throw Error(path, "normal AOV requested but the image has no normals");
     if (opt.depth && img.depth.size() != img.rgba.size() / 4)
         throw Error(path, "depth AOV requested but the image has no depth");
-    if (img.width <= 0 || img.height <= 0 || img.rgba.size() != std::size_t(img.width) * img.height * 4)
+    if (img.width <= 0 || img.height <= 0
+        || img.rgba.size() != std::size_t(img.width) * img.height * 4)
         throw Error(path, "empty or inconsistent image");
 }
 
 /// The file's channels and their types: R, G, B (A) in half (EXR), 16-bit (TIFF) or 8-bit
 /// integers; the normal and depth AOVs in float (EXR only).
-OIIO::ImageSpec imageSpec(const std::string& ext, const RenderImage& img, const ImageWriteOptions& opt)
+OIIO::ImageSpec imageSpec(const std::string& ext, const RenderImage& img,
+                          const ImageWriteOptions& opt)
 {
     const bool exr = ext == "exr";
     std::vector<std::string> names = {"R", "G", "B"};
     if (opt.alpha) names.push_back("A");
-    if (opt.normal) { names.push_back("N.X"); names.push_back("N.Y"); names.push_back("N.Z"); }
+    if (opt.normal) {
+        names.push_back("N.X");
+        names.push_back("N.Y");
+        names.push_back("N.Z");
+    }
     if (opt.depth) names.push_back("Z");
     const int nch = int(names.size());
-    const OIIO::TypeDesc base = exr ? OIIO::TypeDesc::HALF
-                                    : (ext == "tif" || ext == "tiff") ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
+    const OIIO::TypeDesc base = exr                               ? OIIO::TypeDesc::HALF
+                                : (ext == "tif" || ext == "tiff") ? OIIO::TypeDesc::UINT16
+                                                                  : OIIO::TypeDesc::UINT8;
     OIIO::ImageSpec spec(img.width, img.height, nch, base);
     spec.channelnames = names;
     spec.alpha_channel = opt.alpha ? 3 : -1;
     spec.z_channel = opt.depth ? nch - 1 : -1;
     if (exr) {
         spec.channelformats.assign(nch, OIIO::TypeDesc::HALF);
-        for (int c = opt.alpha ? 4 : 3; c < nch; ++c) spec.channelformats[c] = OIIO::TypeDesc::FLOAT;
+        for (int c = opt.alpha ? 4 : 3; c < nch; ++c)
+            spec.channelformats[c] = OIIO::TypeDesc::FLOAT;
         spec.attribute("compression", "zip");
     }
     if (ext == "png") {
@@ -83,26 +93,30 @@ template <typename D>
 void fillPixels(D* buf, float scale, int nch, const RenderImage& img, const ImageWriteOptions& opt)
 {
     const std::size_t n = std::size_t(img.width) * img.height;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            D* d = buf + i * nch;
-            int c = 0;
-            for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
-                float v = img.rgba[4 * i + k];
-                if (!std::isfinite(v)) v = 0.0f;
-                if constexpr (std::is_same<D, float>::value) d[c++] = v;
-                else d[c++] = D(std::min(std::max(v, 0.0f), 1.0f) * scale + 0.5f);
-            }
-            if constexpr (std::is_same<D, float>::value) {
-                if (opt.normal) for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
-                if (opt.depth) d[c++] = img.depth[i];
-            }
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                              D* d = buf + i * nch;
+                              int c = 0;
+                              for (int k = 0; k < (opt.alpha ? 4 : 3); ++k) {
+                                  float v = img.rgba[4 * i + k];
+                                  if (!std::isfinite(v)) v = 0.0f;
+                                  if constexpr (std::is_same<D, float>::value)
+                                      d[c++] = v;
+                                  else
+                                      d[c++] = D(std::min(std::max(v, 0.0f), 1.0f) * scale + 0.5f);
+                              }
+                              if constexpr (std::is_same<D, float>::value) {
+                                  if (opt.normal)
+                                      for (int k = 0; k < 3; ++k) d[c++] = img.normal[3 * i + k];
+                                  if (opt.depth) d[c++] = img.depth[i];
+                              }
+                          }
+                      });
 }
 
-void convertPixels(const OIIO::ImageSpec& spec, bool exr, const RenderImage& img, const ImageWriteOptions& opt,
-                   Pixels& px)
+void convertPixels(const OIIO::ImageSpec& spec, bool exr, const RenderImage& img,
+                   const ImageWriteOptions& opt, Pixels& px)
 {
     const std::size_t n = std::size_t(img.width) * img.height;
     const int nch = spec.nchannels;
@@ -125,19 +139,23 @@ void convertPixels(const OIIO::ImageSpec& spec, bool exr, const RenderImage& img
 
 } // namespace
 
-void detail::oiioWriteImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt)
+void detail::oiioWriteImage(const std::string& path, const RenderImage& img,
+                            const ImageWriteOptions& opt)
 {
     const std::string ext = imageExtension(path);
     checkImage(path, ext, img, opt);
     auto out = OIIO::ImageOutput::create(path);
-    if (!out) throw Error(path, "unsupported image format '." + ext + "' (OpenImageIO: " + OIIO::geterror() + ")");
+    if (!out)
+        throw Error(path, "unsupported image format '." + ext
+                              + "' (OpenImageIO: " + OIIO::geterror() + ")");
     const OIIO::ImageSpec spec = imageSpec(ext, img, opt);
     Pixels px;
     convertPixels(spec, ext == "exr", img, opt, px);
 
     const fs::path target(path);
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    const fs::path tmp = dir / ("." + target.stem().string() + ".tmp" + std::to_string(::getpid()) + "." + ext);
+    const fs::path tmp =
+        dir / ("." + target.stem().string() + ".tmp" + std::to_string(::getpid()) + "." + ext);
     bool ok = out->open(tmp.string(), spec) && out->write_image(px.type, px.data);
     std::string err = ok ? "" : out->geterror();
     ok = out->close() && ok;
@@ -179,10 +197,18 @@ RenderImage detail::oiioReadImageRGBA(const std::string& path)
     int idx[4] = {-1, -1, -1, -1};
     for (std::size_t c = 0; c < nch; ++c) {
         const std::string& nm = ch.names[c];
-        if (nm == "R") idx[0] = int(c); else if (nm == "G") idx[1] = int(c); else if (nm == "B") idx[2] = int(c); else if (nm == "A") idx[3] = int(c);
+        if (nm == "R")
+            idx[0] = int(c);
+        else if (nm == "G")
+            idx[1] = int(c);
+        else if (nm == "B")
+            idx[2] = int(c);
+        else if (nm == "A")
+            idx[3] = int(c);
     }
     for (std::size_t i = 0; i < std::size_t(ch.width) * ch.height; ++i)
-        for (int k = 0; k < 4; ++k) img.rgba[4 * i + k] = idx[k] >= 0 ? ch.data[i * nch + idx[k]] : (k == 3 ? 1.0f : 0.0f);
+        for (int k = 0; k < 4; ++k)
+            img.rgba[4 * i + k] = idx[k] >= 0 ? ch.data[i * nch + idx[k]] : (k == 3 ? 1.0f : 0.0f);
     return img;
 }
 

@@ -28,10 +28,10 @@ bool uniformLeaf(const openvdb::FloatTree::LeafNodeType& leaf)
     return true;
 }
 
-/// @a g, or when it has uniform leaves (uniformLeaf()) a copy in which each is a tile of its value and
-/// activity: NanoVDB's Fp16 and FpN encoders scale a leaf's values by 1 / (max - min), which is
-/// 0 / 0 for a leaf of one value (its codes then come from converting NaN to an integer). A tile keeps
-/// the value as a full float and the same activity, so every voxel reads back exactly.
+/// @a g, or when it has uniform leaves (uniformLeaf()) a copy in which each is a tile of its value
+/// and activity: NanoVDB's Fp16 and FpN encoders scale a leaf's values by 1 / (max - min), which is
+/// 0 / 0 for a leaf of one value (its codes then come from converting NaN to an integer). A tile
+/// keeps the value as a full float and the same activity, so every voxel reads back exactly.
 openvdb::FloatGrid::ConstPtr withUniformLeavesAsTiles(const openvdb::FloatGrid::ConstPtr& g)
 {
     bool any = false;
@@ -40,8 +40,10 @@ openvdb::FloatGrid::ConstPtr withUniformLeavesAsTiles(const openvdb::FloatGrid::
     openvdb::FloatGrid::Ptr copy = g->deepCopy();
     std::vector<std::tuple<openvdb::Coord, float, bool>> tiles;
     for (auto leaf = copy->tree().cbeginLeaf(); leaf; ++leaf)
-        if (uniformLeaf(*leaf)) tiles.emplace_back(leaf->origin(), leaf->getValue(0), leaf->isValueMaskOn());
-    for (const auto& [origin, value, active] : tiles) copy->tree().addTile(1, origin, value, active);
+        if (uniformLeaf(*leaf))
+            tiles.emplace_back(leaf->origin(), leaf->getValue(0), leaf->isValueMaskOn());
+    for (const auto& [origin, value, active] : tiles)
+        copy->tree().addTile(1, origin, value, active);
     return copy;
 }
 
@@ -60,13 +62,16 @@ const char* nanoVdbPrecisionName(NanoVdbPrecision p)
     return p == NanoVdbPrecision::Float ? "float" : p == NanoVdbPrecision::Fp16 ? "fp16" : "fpn";
 }
 
-void writeNanoVdbAtomic(const std::string& path, const std::vector<openvdb::FloatGrid::ConstPtr>& grids,
+void writeNanoVdbAtomic(const std::string& path,
+                        const std::vector<openvdb::FloatGrid::ConstPtr>& grids,
                         const NanoVdbOptions& opt, openvdb::util::NullInterrupter* interrupter)
 {
     initialize();
     if (opt.precision == NanoVdbPrecision::FpN && !(opt.tolerance > 0.0 && opt.tolerance < 1.0))
-        throw Error(path, "NanoVDB fpn tolerance " + std::to_string(opt.tolerance)
-                              + ": expected a tolerance relative to the value range between 0 and 1, e.g. 1e-3");
+        throw Error(
+            path,
+            "NanoVDB fpn tolerance " + std::to_string(opt.tolerance)
+                + ": expected a tolerance relative to the value range between 0 and 1, e.g. 1e-3");
     std::vector<nanovdb::GridHandle<nanovdb::HostBuffer>> handles;
     for (const openvdb::FloatGrid::ConstPtr& g : grids) {
         if (!g) throw Error(path, "null grid in the list of grids to write");
@@ -75,7 +80,9 @@ void writeNanoVdbAtomic(const std::string& path, const std::vector<openvdb::Floa
             handles.push_back(nanovdb::openToNanoVDB(*g));
             break;
         case NanoVdbPrecision::Fp16:
-            handles.push_back(nanovdb::openToNanoVDB<nanovdb::HostBuffer, openvdb::FloatTree, nanovdb::Fp16>(*withUniformLeavesAsTiles(g)));
+            handles.push_back(
+                nanovdb::openToNanoVDB<nanovdb::HostBuffer, openvdb::FloatTree, nanovdb::Fp16>(
+                    *withUniformLeavesAsTiles(g)));
             break;
         case NanoVdbPrecision::FpN: {
             double lo = g->background(), hi = lo;
@@ -84,15 +91,18 @@ void writeNanoVdbAtomic(const std::string& path, const std::vector<openvdb::Floa
                 lo = std::min(lo, double(mm.min())), hi = std::max(hi, double(mm.max()));
             }
             nanovdb::OpenToNanoVDB<float, nanovdb::FpN, nanovdb::AbsDiff> convert;
-            // A constant grid has range 0: any positive tolerance then keeps it exactly (1 bit per leaf).
+            // A constant grid has range 0: any positive tolerance then keeps it exactly (1 bit per
+            // leaf).
             convert.oracle().setTolerance(float(std::max(opt.tolerance * (hi - lo), 1e-30)));
             handles.push_back(convert(*withUniformLeavesAsTiles(g)));
             break;
         }
         }
-        if (interrupter && interrupter->wasInterrupted()) throw Error(path, "interrupted: nothing written");
+        if (interrupter && interrupter->wasInterrupted())
+            throw Error(path, "interrupted: nothing written");
     }
-    writeFileAtomic(path, [&](std::ostream& os) { nanovdb::io::writeGrids(os, handles); }, interrupter);
+    writeFileAtomic(
+        path, [&](std::ostream& os) { nanovdb::io::writeGrids(os, handles); }, interrupter);
 }
 
 } // namespace splinevdb

@@ -15,8 +15,7 @@ inline double median(std::vector<double> v)
 }
 
 /// Wall-clock seconds that @a f takes.
-template <typename F>
-double seconds(F&& f)
+template <typename F> double seconds(F&& f)
 {
     const auto t0 = std::chrono::steady_clock::now();
     f();

@@ -58,8 +58,8 @@ Scene makeScene(std::size_t n)
     for (int i = 0; i < kN; ++i)
         for (int j = 0; j < kN; ++j)
             for (int k = 0; k < kN; ++k)
-                acc.setValue(openvdb::Coord(i, j, k),
-                             float(std::sin(0.11 * i) * std::cos(0.07 * j) * std::sin(0.05 * k + 0.3)));
+                acc.setValue(openvdb::Coord(i, j, k), float(std::sin(0.11 * i) * std::cos(0.07 * j)
+                                                            * std::sin(0.05 * k + 0.3)));
     s.coeffs = buildCoefficients(*s.data);
     std::mt19937_64 rng(1);
     std::uniform_real_distribution<double> U(2.0, kN - 3.0);
@@ -71,7 +71,9 @@ Scene makeScene(std::size_t n)
         d.normalize();
         for (int t = 0; t < 256; ++t) {
             const openvdb::Vec3d p = o + d * (0.5 * t);
-            if (p.x() < 2 || p.y() < 2 || p.z() < 2 || p.x() > kN - 3 || p.y() > kN - 3 || p.z() > kN - 3) break;
+            if (p.x() < 2 || p.y() < 2 || p.z() < 2 || p.x() > kN - 3 || p.y() > kN - 3
+                || p.z() > kN - 3)
+                break;
             s.rays.push_back(p);
         }
     }
@@ -79,17 +81,18 @@ Scene makeScene(std::size_t n)
     return s;
 }
 
-/// Bytes per second of a copy of @a bytes between two buffers (read + write counted), best of 3 (CPU time).
+/// Bytes per second of a copy of @a bytes between two buffers (read + write counted), best of 3
+/// (CPU time).
 double copyBandwidth(std::size_t bytes)
 {
     std::vector<double> a(bytes / sizeof(double), 1.0), b(a.size(), 0.0);
     double best = 1e30;
     for (int r = 0; r < 3; ++r) {
         best = std::min(best, cpuSeconds([&] {
-            double* dst = b.data();
-            const double* src = a.data();
-            for (std::size_t i = 0; i < a.size(); ++i) dst[i] = src[i];
-        }));
+                            double* dst = b.data();
+                            const double* src = a.data();
+                            for (std::size_t i = 0; i < a.size(); ++i) dst[i] = src[i];
+                        }));
         a[r] = b[a.size() - 1 - r]; // keep both buffers live
     }
     return 2.0 * double(bytes) / best;
@@ -102,9 +105,12 @@ int main(int argc, char** argv)
     std::size_t n = 1 << 20;
     int runs = 5, threads = 1;
     for (int a = 1; a + 1 < argc; a += 2) {
-        if (!std::strcmp(argv[a], "--points")) n = std::size_t(std::atoll(argv[a + 1]));
-        else if (!std::strcmp(argv[a], "--runs")) runs = std::atoi(argv[a + 1]);
-        else if (!std::strcmp(argv[a], "--threads")) threads = std::atoi(argv[a + 1]);
+        if (!std::strcmp(argv[a], "--points"))
+            n = std::size_t(std::atoll(argv[a + 1]));
+        else if (!std::strcmp(argv[a], "--runs"))
+            runs = std::atoi(argv[a + 1]);
+        else if (!std::strcmp(argv[a], "--threads"))
+            threads = std::atoi(argv[a + 1]);
     }
     openvdb::initialize();
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
@@ -125,7 +131,8 @@ int main(int argc, char** argv)
         for (Case& c : cases) {
             BatchPhases ph;
             c.batch.push_back(time([&] {
-                BatchSampler(proto).evaluate(c.pts->data(), n, false, v.data(), g.data(), nullptr, &ph);
+                BatchSampler(proto).evaluate(c.pts->data(), n, false, v.data(), g.data(), nullptr,
+                                             &ph);
             }));
             // The phases are wall-clock times: their shares of this call's time.
             const double total = ph.check + ph.bin + ph.evaluate, t = c.batch.back();
@@ -152,9 +159,10 @@ int main(int argc, char** argv)
     std::printf("bandwidth_limit_ns %.2f\n", bytes / median(bw) * 1e9);
     for (const Case& c : cases) {
         const double ns = 1e9 / double(n);
-        std::printf("%s_batch_ns %.2f\n%s_sampler_ns %.2f\n", c.name, median(c.batch) * ns, c.name, median(c.single) * ns);
-        std::printf("%s_check_ns %.2f\n%s_bin_ns %.2f\n%s_evaluate_ns %.2f\n", c.name, median(c.check) * ns, c.name,
-                    median(c.bin) * ns, c.name, median(c.eval) * ns);
+        std::printf("%s_batch_ns %.2f\n%s_sampler_ns %.2f\n", c.name, median(c.batch) * ns, c.name,
+                    median(c.single) * ns);
+        std::printf("%s_check_ns %.2f\n%s_bin_ns %.2f\n%s_evaluate_ns %.2f\n", c.name,
+                    median(c.check) * ns, c.name, median(c.bin) * ns, c.name, median(c.eval) * ns);
     }
     if (sink == 12345.0f) std::printf("#\n");
     return 0;

@@ -43,9 +43,12 @@ int main(int argc, char** argv)
         for (int k = 0; k < n; ++k)
             for (int j = 0; j < n; ++j)
                 for (int i = 0; i < n; ++i) {
-                    const float v = values[std::size_t(i) + std::size_t(n) * (std::size_t(j) + std::size_t(n) * k)];
+                    const float v =
+                        values[std::size_t(i)
+                               + std::size_t(n) * (std::size_t(j) + std::size_t(n) * k)];
                     d.setValue(openvdb::Coord(i, j, k), v);
-                    const double dist = std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c));
+                    const double dist =
+                        std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c));
                     if (std::abs(dist - r) < 1.5) s.setValue(openvdb::Coord(i, j, k), v);
                 }
     }
@@ -60,20 +63,27 @@ int main(int argc, char** argv)
             std::vector<float>* padded = new std::vector<float>(std::size_t(m) * m * m, 0.0f);
             for (int k = 0; k < n; ++k)
                 for (int j = 0; j < n; ++j)
-                    std::copy_n(&values[std::size_t(n) * (std::size_t(j) + std::size_t(n) * k)], n,
-                                &(*padded)[std::size_t(H) + std::size_t(m) * (std::size_t(j + H) + std::size_t(m) * (k + H))]);
+                    std::copy_n(
+                        &values[std::size_t(n) * (std::size_t(j) + std::size_t(n) * k)], n,
+                        &(*padded)[std::size_t(H)
+                                   + std::size_t(m)
+                                         * (std::size_t(j + H) + std::size_t(m) * (k + H))]);
             splinevdb::PrefilterOptions po;
             po.boundary = splinevdb::Boundary::Constant;
             splinevdb::prefilterVolume(padded->data(), m, m, m, po);
         }));
-        sparse.push_back(seconds([&] { keep.push_back(splinevdb::buildCoefficients(*dense, co)); }));
+        sparse.push_back(
+            seconds([&] { keep.push_back(splinevdb::buildCoefficients(*dense, co)); }));
         thin.push_back(seconds([&] { keep.push_back(splinevdb::buildCoefficients(*shell, co)); }));
     }
     const double p = median(prefilter), s = median(sparse), t = median(thin);
     std::printf("%d^3 block (halo %d), median of %d alternated runs:\n", n, H, runs);
     std::printf("  prefilterVolume of the padded %d^3 array:  %.3f s\n", m, p);
-    std::printf("  buildCoefficients of the dense grid:         %.3f s = %.2fx the dense prefilter (goal <= 1.5)\n", s, s / p);
-    std::printf("  buildCoefficients of a shell (%llu of %llu voxels active): %.3f s = %.2fx the dense grid's\n",
+    std::printf("  buildCoefficients of the dense grid:         %.3f s = %.2fx the dense prefilter "
+                "(goal <= 1.5)\n",
+                s, s / p);
+    std::printf("  buildCoefficients of a shell (%llu of %llu voxels active): %.3f s = %.2fx the "
+                "dense grid's\n",
                 static_cast<unsigned long long>(shell->activeVoxelCount()),
                 static_cast<unsigned long long>(dense->activeVoxelCount()), t, t / s);
     std::fflush(stdout);

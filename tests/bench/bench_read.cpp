@@ -43,7 +43,8 @@ int main(int argc, char** argv)
                 openvdb::io::File file(path);
                 file.open(/*delayLoad=*/false);
                 openvdb::GridPtrVec grids;
-                for (auto name = file.beginName(); name != file.endName(); ++name) grids.push_back(file.readGrid(*name));
+                for (auto name = file.beginName(); name != file.endName(); ++name)
+                    grids.push_back(file.readGrid(*name));
                 file.close();
                 keep.push_back(grids);
             }));
@@ -58,7 +59,8 @@ int main(int argc, char** argv)
     const double o = median(ours), t = median(theirs);
     std::printf("%s, median of %d alternated runs:\n", path.c_str(), runs);
     std::printf("  openvdb::io::File read:        %.3f s\n", t);
-    std::printf("  splinevdb::readGrids:          %.3f s (structure check alone %.3f s)\n", o, median(check));
+    std::printf("  splinevdb::readGrids:          %.3f s (structure check alone %.3f s)\n", o,
+                median(check));
     std::printf("  readGrids / io::File:          %.2fx (goal <= 1.3)\n", o / t);
     std::fflush(stdout);
     std::_Exit(0);

@@ -37,7 +37,8 @@ struct Scene {
         auto acc = data->getAccessor();
         for (int i = 0; i < kN; ++i)
             for (int j = 0; j < kN; ++j)
-                for (int k = 0; k < kN; ++k) acc.setValue(openvdb::Coord(i, j, k), smoothValue(i, j, k));
+                for (int k = 0; k < kN; ++k)
+                    acc.setValue(openvdb::Coord(i, j, k), smoothValue(i, j, k));
         coeffs = buildCoefficients(*data);
         std::mt19937_64 rng(1);
         std::uniform_real_distribution<double> U(2.0, kN - 3.0);
@@ -50,7 +51,9 @@ struct Scene {
             d.normalize();
             for (int s = 0; s < 256; ++s) {
                 const openvdb::Vec3d p = o + d * (0.5 * s);
-                if (p.x() < 2 || p.y() < 2 || p.z() < 2 || p.x() > kN - 3 || p.y() > kN - 3 || p.z() > kN - 3) break;
+                if (p.x() < 2 || p.y() < 2 || p.z() < 2 || p.x() > kN - 3 || p.y() > kN - 3
+                    || p.z() > kN - 3)
+                    break;
                 coherent.push_back(p);
             }
         }
@@ -74,7 +77,8 @@ void BM_PrefilterVolume256(benchmark::State& state)
     std::vector<float> work(src.size());
     std::unique_ptr<tbb::global_control> threads;
     if (state.range(0) > 0)
-        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, state.range(0));
+        threads = std::make_unique<tbb::global_control>(
+            tbb::global_control::max_allowed_parallelism, state.range(0));
     PrefilterOptions o;
     o.tolerance = 1e-7;
     for (auto _ : state) {
@@ -86,7 +90,12 @@ void BM_PrefilterVolume256(benchmark::State& state)
     }
     state.SetItemsProcessed(state.iterations() * std::int64_t(src.size()));
 }
-BENCHMARK(BM_PrefilterVolume256)->Arg(1)->Arg(0)->ArgNames({"threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PrefilterVolume256)
+    ->Arg(1)
+    ->Arg(0)
+    ->ArgNames({"threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_BuildCoefficients(benchmark::State& state)
 {
@@ -100,7 +109,8 @@ void BM_Sample(benchmark::State& state)
 {
     Scene& s = scene();
     const Filter f = allFilters()[std::size_t(state.range(0))];
-    const Gradient g = state.range(1) < 0 ? Gradient::None : allGradients()[std::size_t(state.range(1))];
+    const Gradient g =
+        state.range(1) < 0 ? Gradient::None : allGradients()[std::size_t(state.range(1))];
     const auto& pts = state.range(2) ? s.coherent : s.random;
     if (!isValidPair(f, g)) {
         state.SkipWithError("pair not defined");
@@ -116,7 +126,8 @@ void BM_Sample(benchmark::State& state)
     }
     benchmark::DoNotOptimize(acc);
     state.SetItemsProcessed(state.iterations());
-    state.SetLabel(std::string(filterName(f)) + "/" + gradientName(g) + (state.range(2) ? "/coherent" : "/random"));
+    state.SetLabel(std::string(filterName(f)) + "/" + gradientName(g)
+                   + (state.range(2) ? "/coherent" : "/random"));
 }
 
 void sampleArgs(benchmark::internal::Benchmark* b)
@@ -124,7 +135,8 @@ void sampleArgs(benchmark::internal::Benchmark* b)
     for (int coherent = 0; coherent <= 1; ++coherent)
         for (int f = 0; f < int(allFilters().size()); ++f)
             for (int g = -1; g < int(allGradients().size()); ++g) {
-                if (!isValidPair(allFilters()[std::size_t(f)], g < 0 ? Gradient::None : allGradients()[std::size_t(g)]))
+                if (!isValidPair(allFilters()[std::size_t(f)],
+                                 g < 0 ? Gradient::None : allGradients()[std::size_t(g)]))
                     continue;
                 b->Args({f, g, coherent});
             }

@@ -1,6 +1,7 @@
 // The bench's own numbers (the quick bench's computations, through the library API): the error
 // ordering on Marschner-Lobb 41^3 is the expected one, the fitted convergence orders are within
-// 0.1 of the theory (docs/bspline.md §6), and the closed forms it measures against are right. No timed assertions.
+// 0.1 of the theory (docs/bspline.md §6), and the closed forms it measures against are right. No
+// timed assertions.
 #include <splinevdb/bench/Bench.h>
 #include <splinevdb/sample/Sampler.h>
 
@@ -46,9 +47,10 @@ TEST(BenchFields, ClosedFormsAreConsistent)
         const auto pts = f.isoPoints(200, 3);
         ASSERT_EQ(pts.size(), 200u);
         for (const Vec3d& p : pts) {
-            EXPECT_NEAR(f.value(p), f.iso, 1e-12) << f.name;   // exactly on the surface
+            EXPECT_NEAR(f.value(p), f.iso, 1e-12) << f.name; // exactly on the surface
             const Vec3d g = f.gradient(p), n = numericGradient(f, p);
-            EXPECT_LT((g - n).length(), 1e-5 * std::max(1.0, n.length())) << f.name; // analytic gradient
+            EXPECT_LT((g - n).length(), 1e-5 * std::max(1.0, n.length()))
+                << f.name; // analytic gradient
         }
     }
     // Marschner-Lobb gradient at r = 0 is finite (sinc form).
@@ -63,7 +65,8 @@ TEST(BenchFields, SampledGridHitsTheNodes)
     EXPECT_DOUBLE_EQ(f.spacing, 0.05);
     // Voxel (i,j,k) holds rho at -1 + 0.05 (i,j,k) (docs/bspline.md §5), margin included.
     auto acc = grid->getConstAccessor();
-    for (const openvdb::Coord c : {openvdb::Coord(0, 0, 0), openvdb::Coord(40, 20, 7), openvdb::Coord(-16, 56, 3)}) {
+    for (const openvdb::Coord c :
+         {openvdb::Coord(0, 0, 0), openvdb::Coord(40, 20, 7), openvdb::Coord(-16, 56, 3)}) {
         const Vec3d w = grid->transform().indexToWorld(c);
         EXPECT_NEAR(w[0], -1 + 0.05 * c.x(), 1e-12);
         EXPECT_NEAR(acc.getValue(c), f.value(w), 1e-6);
@@ -88,22 +91,28 @@ TEST(BenchNumbers, MarschnerLobbOrderingMatchesTheory)
     const AccuracyRow& approx = row(rows, Filter::BSplineApprox, Gradient::Analytic);
     for (const auto& r : rows) {
         std::printf("%-32s value RMS %.3e max %.3e  normal mean %6.2f p95 %6.2f max %6.1f deg\n",
-                    methodName(r.method).c_str(), r.valueRms, r.valueMax, r.angleMean, r.angleP95, r.angleMax);
-        // Interpolating B-spline best: lowest value error of every filter, lowest normal error of every pair.
+                    methodName(r.method).c_str(), r.valueRms, r.valueMax, r.angleMean, r.angleP95,
+                    r.angleMax);
+        // Interpolating B-spline best: lowest value error of every filter, lowest normal error of
+        // every pair.
         if (r.method.filter != Filter::BSplineInterp) {
             EXPECT_LT(interp.valueRms, r.valueRms) << methodName(r.method);
             EXPECT_LT(interp.valueMax, r.valueMax) << methodName(r.method);
         }
-        if (r.method.filter != interp.method.filter || r.method.gradient != interp.method.gradient) {
+        if (r.method.filter != interp.method.filter
+            || r.method.gradient != interp.method.gradient) {
             EXPECT_LT(interp.angleMean, r.angleMean) << methodName(r.method);
         }
-        // Approximating B-spline worst in value among the filters that reconstruct (order >= 2; nearest is order 1).
+        // Approximating B-spline worst in value among the filters that reconstruct (order >= 2;
+        // nearest is order 1).
         if (r.method.filter != Filter::BSplineApprox && r.method.filter != Filter::Nearest) {
             EXPECT_GT(approx.valueRms, r.valueRms) << methodName(r.method);
         }
     }
-    // The paper's point on the interpolating spline: analytic < improved central < central (normal error).
-    EXPECT_LT(interp.angleMean, row(rows, Filter::BSplineInterp, Gradient::ImprovedCentral).angleMean);
+    // The paper's point on the interpolating spline: analytic < improved central < central (normal
+    // error).
+    EXPECT_LT(interp.angleMean,
+              row(rows, Filter::BSplineInterp, Gradient::ImprovedCentral).angleMean);
     EXPECT_LT(row(rows, Filter::BSplineInterp, Gradient::ImprovedCentral).angleMean,
               row(rows, Filter::BSplineInterp, Gradient::Central).angleMean);
 }
@@ -116,7 +125,8 @@ TEST(BenchNumbers, ConvergenceOrdersWithinTenthOfTheory)
         std::printf("%-32s %-8s order %.3f (theory %.0f)\n", methodName(c.method).c_str(),
                     c.ofValue ? "value" : "gradient", c.order, c.theory);
         ASSERT_GT(c.theory, 0.0);
-        EXPECT_NEAR(c.order, c.theory, 0.1) << methodName(c.method) << (c.ofValue ? " value" : " gradient");
+        EXPECT_NEAR(c.order, c.theory, 0.1)
+            << methodName(c.method) << (c.ofValue ? " value" : " gradient");
         ++checked;
     }
     // interp value/gradient, approx value/gradient, 2 central differences, Catmull-Rom
@@ -164,12 +174,15 @@ TEST(BenchCli, QuickWritesTableCsvAndPlots)
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_NE(r.out.find("| filter | gradient | value RMS"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("| bspline-interp | analytic |"), std::string::npos);
-    EXPECT_EQ(r.err.find('%'), std::string::npos) << "progress printed although stderr is not a terminal: " << r.err;
-    for (const char* f : {"accuracy.csv", "speed.csv", "precision.csv", "grids.csv", "convergence.csv", "tolerance.csv"})
+    EXPECT_EQ(r.err.find('%'), std::string::npos)
+        << "progress printed although stderr is not a terminal: " << r.err;
+    for (const char* f : {"accuracy.csv", "speed.csv", "precision.csv", "grids.csv",
+                          "convergence.csv", "tolerance.csv"})
         EXPECT_TRUE(testsupport::exists(dir + "/out/" + f)) << f;
     // One accuracy row per field x valid pair, plus the header.
     const std::string acc = testsupport::readFile(dir + "/out/accuracy.csv");
-    EXPECT_EQ(std::count(acc.begin(), acc.end(), '\n'), std::ptrdiff_t(1 + 4 * allMethods().size()));
+    EXPECT_EQ(std::count(acc.begin(), acc.end(), '\n'),
+              std::ptrdiff_t(1 + 4 * allMethods().size()));
     if (!py.empty()) {
         for (const char* f : {"pareto.png", "convergence.png", "tolerance.png"})
             EXPECT_TRUE(testsupport::exists(dir + "/out/" + f)) << f;

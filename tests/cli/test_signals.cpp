@@ -1,7 +1,7 @@
 // SIGINT, SIGTERM and SIGHUP during a real conversion: the run ends with exit 128 + the signal,
 // removes its temporary file and leaves an existing output untouched, whatever the phase.
-// The phases are reached with the SPLINEVDB_TEST_PAUSE hook (the CLI says "paused at PHASE" and waits
-// for the signal), and without it: after a delay, and when the temporary output file appears.
+// The phases are reached with the SPLINEVDB_TEST_PAUSE hook (the CLI says "paused at PHASE" and
+// waits for the signal), and without it: after a delay, and when the temporary output file appears.
 #include "TestSupport.h"
 
 #include <gtest/gtest.h>
@@ -27,7 +27,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// A float raw volume of n^3 samples: a noisy ball (noise keeps the grid dense, so the write takes a while).
+/// A float raw volume of n^3 samples: a noisy ball (noise keeps the grid dense, so the write takes
+/// a while).
 void writeVolume(const std::string& path, int n)
 {
     std::vector<float> v(std::size_t(n) * n * n);
@@ -36,18 +37,23 @@ void writeVolume(const std::string& path, int n)
     for (int k = 0; k < n; ++k)
         for (int j = 0; j < n; ++j)
             for (int i = 0; i < n; ++i) {
-                const float r = std::sqrt(float((i - n / 2) * (i - n / 2) + (j - n / 2) * (j - n / 2) + (k - n / 2) * (k - n / 2)));
-                v[std::size_t(i) + std::size_t(n) * (std::size_t(j) + std::size_t(n) * std::size_t(k))] =
+                const float r =
+                    std::sqrt(float((i - n / 2) * (i - n / 2) + (j - n / 2) * (j - n / 2)
+                                    + (k - n / 2) * (k - n / 2)));
+                v[std::size_t(i)
+                  + std::size_t(n) * (std::size_t(j) + std::size_t(n) * std::size_t(k))] =
                     (r < 0.4f * float(n) ? 100.0f : 1.0f) + noise(rng);
             }
-    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
 }
 
 std::vector<std::string> tempFiles(const std::string& dir)
 {
     std::vector<std::string> out;
     for (const auto& e : fs::directory_iterator(dir))
-        if (e.path().filename().string().find(".tmp-") != std::string::npos) out.push_back(e.path().string());
+        if (e.path().filename().string().find(".tmp-") != std::string::npos)
+            out.push_back(e.path().string());
     return out;
 }
 
@@ -56,7 +62,8 @@ struct Child {
     int err = -1; // read end of the child's stderr
 };
 
-/// Starts the CLI with @a args, SPLINEVDB_TEST_PAUSE=@a pause (unset when empty) and default signal dispositions.
+/// Starts the CLI with @a args, SPLINEVDB_TEST_PAUSE=@a pause (unset when empty) and default signal
+/// dispositions.
 Child spawn(const std::vector<std::string>& args, const std::string& pause)
 {
     int fds[2];
@@ -70,8 +77,10 @@ Child spawn(const std::vector<std::string>& args, const std::string& pause)
         sigset_t none;
         sigemptyset(&none);
         ::sigprocmask(SIG_SETMASK, &none, nullptr);
-        if (pause.empty()) ::unsetenv("SPLINEVDB_TEST_PAUSE");
-        else ::setenv("SPLINEVDB_TEST_PAUSE", pause.c_str(), 1);
+        if (pause.empty())
+            ::unsetenv("SPLINEVDB_TEST_PAUSE");
+        else
+            ::setenv("SPLINEVDB_TEST_PAUSE", pause.c_str(), 1);
         std::vector<char*> argv;
         const std::string cli = testsupport::cliPath();
         argv.push_back(const_cast<char*>(cli.c_str()));
@@ -114,13 +123,17 @@ int finish(const Child& c, std::string& text)
     return status;
 }
 
-const char* signalName(int sig) { return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP"; }
+const char* signalName(int sig)
+{
+    return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP";
+}
 
 /// The checks after a run stopped by @a sig.
-void expectInterrupted(int status, int sig, const std::string& err, const std::string& dir, const std::string& out,
-                       const std::string& old)
+void expectInterrupted(int status, int sig, const std::string& err, const std::string& dir,
+                       const std::string& out, const std::string& old)
 {
-    ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << ": " << err;
+    ASSERT_TRUE(WIFEXITED(status))
+        << "killed by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << ": " << err;
     EXPECT_EQ(WEXITSTATUS(status), 128 + sig) << err;
     EXPECT_TRUE(testsupport::contains(err, "interrupted")) << err;
     EXPECT_TRUE(tempFiles(dir).empty()) << "temporary file left: " << tempFiles(dir).front();
@@ -132,9 +145,11 @@ void expectInterrupted(int status, int sig, const std::string& err, const std::s
 TEST(Signals, EachSignalAtEachPhaseLeavesNoTraceAndTheOldOutput)
 {
     const std::string dir = testsupport::tempDir("signals_phases");
-    const std::string in = dir + "/in.raw", out = dir + "/out.vdb", old = "an older output that must survive\n";
+    const std::string in = dir + "/in.raw", out = dir + "/out.vdb",
+                      old = "an older output that must survive\n";
     writeVolume(in, 96);
-    const std::vector<std::string> args{"convert", "-q", in, out, "--dims", "96,96,96", "--type", "f32", "--coefficients"};
+    const std::vector<std::string> args{
+        "convert", "-q", in, out, "--dims", "96,96,96", "--type", "f32", "--coefficients"};
     for (const char* phase : {"read", "build", "write"}) {
         for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
             SCOPED_TRACE(std::string(phase) + " " + signalName(sig));
@@ -167,24 +182,36 @@ TEST(Signals, EachSignalAtEachPhaseLeavesNoTraceAndTheOldOutput)
 
 TEST(Signals, AtARealMomentOfTheRun)
 {
-    // No hook: the signal comes after a delay (reading or building) or as soon as the temporary file
-    // appears (writing), on a volume large enough that the run lasts well over a second.
+    // No hook: the signal comes after a delay (reading or building) or as soon as the temporary
+    // file appears (writing), on a volume large enough that the run lasts well over a second.
     const std::string dir = testsupport::tempDir("signals_timed");
     const std::string in = dir + "/in.raw", out = dir + "/out.vdb", old = "an older output\n";
     writeVolume(in, 200);
-    const std::vector<std::string> args{"convert", "-q", in, out, "--dims", "200,200,200", "--type", "f32",
-                                        "--compression", "none", "--coefficients"};
+    const std::vector<std::string> args{"convert",
+                                        "-q",
+                                        in,
+                                        out,
+                                        "--dims",
+                                        "200,200,200",
+                                        "--type",
+                                        "f32",
+                                        "--compression",
+                                        "none",
+                                        "--coefficients"};
     for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
         // ms after the input is opened (0: while it is read); -1: when the temporary file appears
         for (const int when : {0, 250, -1}) {
-            SCOPED_TRACE(std::string(signalName(sig)) + (when < 0 ? " at the temporary file" : " " + std::to_string(when) + " ms after the input is opened"));
+            SCOPED_TRACE(std::string(signalName(sig))
+                         + (when < 0
+                                ? " at the temporary file"
+                                : " " + std::to_string(when) + " ms after the input is opened"));
             std::ofstream(out, std::ios::binary | std::ios::trunc) << old;
             Child c = spawn(args, "");
             ASSERT_GT(c.pid, 0);
             std::string err;
             if (when >= 0) {
-                // The process is running (past its start-up, which may take a while on a loaded machine)
-                // once it holds the input open.
+                // The process is running (past its start-up, which may take a while on a loaded
+                // machine) once it holds the input open.
                 const std::string fdDir = "/proc/" + std::to_string(c.pid) + "/fd";
                 auto opened = [&] {
                     std::error_code ec;
@@ -196,13 +223,15 @@ TEST(Signals, AtARealMomentOfTheRun)
                 };
                 const auto t0 = std::chrono::steady_clock::now();
                 bool seen = false;
-                while (!(seen = opened()) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+                while (!(seen = opened())
+                       && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
                     std::this_thread::sleep_for(std::chrono::microseconds(100));
                 ASSERT_TRUE(seen) << "the input was never seen open";
                 std::this_thread::sleep_for(std::chrono::milliseconds(when));
             } else {
                 const auto t0 = std::chrono::steady_clock::now();
-                while (tempFiles(dir).empty() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+                while (tempFiles(dir).empty()
+                       && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
                     std::this_thread::sleep_for(std::chrono::microseconds(200));
                 ASSERT_FALSE(tempFiles(dir).empty()) << "no temporary file appeared";
             }

@@ -16,7 +16,9 @@ openvdb::MaskTree reference(const openvdb::FloatTree& tree, int H)
 {
     openvdb::MaskTree m(false);
     m.topologyUnion(tree);
-    if (H > 0) openvdb::tools::dilateActiveValues(m, H, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::EXPAND_TILES);
+    if (H > 0)
+        openvdb::tools::dilateActiveValues(m, H, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                           openvdb::tools::EXPAND_TILES);
     return m;
 }
 
@@ -44,9 +46,11 @@ TEST(BoxDilation, MatchesIteratedNeighbourDilation)
     std::mt19937 rng(7);
     std::uniform_int_distribution<int> pos(-40, 40);
     openvdb::FloatTree tree(0.0f);
-    for (int i = 0; i < 60; ++i) tree.setValueOn(openvdb::Coord(pos(rng), pos(rng), pos(rng)), 1.0f);
+    for (int i = 0; i < 60; ++i)
+        tree.setValueOn(openvdb::Coord(pos(rng), pos(rng), pos(rng)), 1.0f);
     // a dense block, a lone voxel at a leaf corner, an inactive leaf
-    tree.fill(openvdb::CoordBBox(openvdb::Coord(100, 3, -9), openvdb::Coord(120, 30, 4)), 2.0f, true);
+    tree.fill(openvdb::CoordBBox(openvdb::Coord(100, 3, -9), openvdb::Coord(120, 30, 4)), 2.0f,
+              true);
     tree.setValueOn(openvdb::Coord(-65, 71, 7), 3.0f);
     tree.setValueOff(openvdb::Coord(300, 300, 300), 4.0f);
     for (int H : {0, 1, 3, 7, 8, 9, 13, 17}) expectSameSet(tree, H);

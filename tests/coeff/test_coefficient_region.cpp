@@ -20,9 +20,13 @@ openvdb::FloatGrid::Ptr twoBlobs()
 {
     return fixtures::gridFromFunction(
         [](int i, int j, int k) {
-            auto bump = [](double r, double peak) { return r < 6.0 ? peak * (1.0 - r / 6.0) : 0.0; };
-            const double a = std::sqrt(double((i - 8) * (i - 8) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
-            const double b = std::sqrt(double((i - 72) * (i - 72) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
+            auto bump = [](double r, double peak) {
+                return r < 6.0 ? peak * (1.0 - r / 6.0) : 0.0;
+            };
+            const double a =
+                std::sqrt(double((i - 8) * (i - 8) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
+            const double b =
+                std::sqrt(double((i - 72) * (i - 72) + (j - 8) * (j - 8) + (k - 8) * (k - 8)));
             return bump(a, 1.0) + bump(b, 0.2);
         },
         Coord(0, 0, 0), Coord(80, 16, 16));
@@ -36,7 +40,8 @@ TEST(CoefficientRegion, NullWhenTheBackgroundCanMatter)
 {
     auto g = twoBlobs();
     std::size_t candidates = 7;
-    EXPECT_EQ(splinevdb::coefficientRegion(*g, [](float lo, float hi) { return lo <= 0.0f && 0.0f <= hi; }, candidates),
+    EXPECT_EQ(splinevdb::coefficientRegion(
+                  *g, [](float lo, float hi) { return lo <= 0.0f && 0.0f <= hi; }, candidates),
               nullptr);
     EXPECT_EQ(candidates, 0u);
 }
@@ -50,11 +55,13 @@ TEST(CoefficientRegion, KeepsTheBlocksThatCanCrossAndTheirNeighbours)
     EXPECT_GT(candidates, 0u);
     EXPECT_LT(candidates, g->tree().leafCount()); // the faint blob's leaves are not candidates
     const auto acc = region->getConstAccessor();
-    // every voxel where the data crosses 0.5 within a cell is in the region, with 3 voxels around it
+    // every voxel where the data crosses 0.5 within a cell is in the region, with 3 voxels around
+    // it
     for (auto it = g->cbeginValueOn(); it; ++it) {
         if (std::abs(*it - 0.5f) > 0.1f) continue;
         for (int d = -3; d <= 3; d += 3)
-            EXPECT_TRUE(acc.isValueOn(it.getCoord().offsetBy(d))) << it.getCoord() << " offset " << d;
+            EXPECT_TRUE(acc.isValueOn(it.getCoord().offsetBy(d)))
+                << it.getCoord() << " offset " << d;
     }
     // the faint blob, 64 voxels away, is not
     EXPECT_FALSE(acc.isValueOn(Coord(72, 8, 8)));
@@ -69,7 +76,9 @@ TEST(CoefficientRegion, FullBuildLeavesCoverTheDataDilatedByTheHalo)
     // a build without region makes exactly these leaves
     splinevdb::CoefficientOptions opt;
     const int H = splinevdb::coefficientHalo(opt.relTolerance);
-    EXPECT_EQ(splinevdb::fullBuildLeaves(*g, H), splinevdb::buildCoefficients(*g, opt)->tree().leafCount()) << "H " << H;
+    EXPECT_EQ(splinevdb::fullBuildLeaves(*g, H),
+              splinevdb::buildCoefficients(*g, opt)->tree().leafCount())
+        << "H " << H;
 }
 
 TEST(CoefficientRegion, DroppedLeavesReadAsTheData)

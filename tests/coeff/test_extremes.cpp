@@ -33,7 +33,8 @@ double interpolationError(const std::vector<float>& f, const std::vector<float>&
     double err = 0, range = 0;
     for (float v : f) range = std::max(range, std::abs(double(v)));
     for (std::size_t k = 0; k < n; ++k)
-        err = std::max(err, std::abs((m(long(k) - 1) + 4 * m(long(k)) + m(long(k) + 1)) / 6 - f[k]));
+        err =
+            std::max(err, std::abs((m(long(k) - 1) + 4 * m(long(k)) + m(long(k) + 1)) / 6 - f[k]));
     return err / range;
 }
 
@@ -43,7 +44,8 @@ TEST(Extremes, HugeTinyAndSubnormalLinesKeepTheirRelativeAccuracy)
 {
     for (double scale : {1e37, 1e-30, 1e-40 /* subnormal in float */, 1.0}) {
         std::vector<float> f(200);
-        for (std::size_t k = 0; k < f.size(); ++k) f[k] = float(scale * (1.5 + std::sin(0.37 * double(k))));
+        for (std::size_t k = 0; k < f.size(); ++k)
+            f[k] = float(scale * (1.5 + std::sin(0.37 * double(k))));
         std::vector<float> c = f;
         prefilterLine(c.data(), c.size(), 1);
         for (float v : c) ASSERT_TRUE(std::isfinite(v));
@@ -61,7 +63,8 @@ TEST(Extremes, OverflowIsAnErrorNotAnInfinity)
         std::vector<float> v(n * n * n);
         for (std::size_t k = 0; k < n; ++k)
             for (std::size_t j = 0; j < n; ++j)
-                for (std::size_t i = 0; i < n; ++i) v[i + n * (j + n * k)] = ((i + j + k) % 2 ? -amp : amp);
+                for (std::size_t i = 0; i < n; ++i)
+                    v[i + n * (j + n * k)] = ((i + j + k) % 2 ? -amp : amp);
         if (amp == 1e37f) {
             prefilterVolume(v.data(), n, n, n);
             EXPECT_NEAR(v[0] / 27e37f, 1.0f, 1e-5f);
@@ -88,7 +91,8 @@ TEST(Extremes, MixedMagnitudesStayFiniteAndBounded)
     Sampler s(*grid, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
     for (int i = 0; i < 60; ++i) {
         const Sample r = s.sample(Vec3d(i, 0, 0));
-        ASSERT_TRUE(std::isfinite(r.value) && std::isfinite(r.gradient[0]) && std::isfinite(r.gradient[1]));
+        ASSERT_TRUE(std::isfinite(r.value) && std::isfinite(r.gradient[0])
+                    && std::isfinite(r.gradient[1]));
         const double err = std::abs(double(r.value) - acc.getValue(Coord(i, 0, 0)));
         EXPECT_LE(err, o.relTolerance * 1e30) << i;
         const int d = i - 4;
@@ -101,14 +105,16 @@ TEST(Extremes, MixedMagnitudesStayFiniteAndBounded)
 TEST(Extremes, ThinGridsOfOneTwoThreeVoxels)
 {
     for (int thickness : {1, 2, 3}) {
-        auto grid = fixtures::gridFromFunction([](int i, int j, int) { return 1.0 + 0.1 * i - 0.05 * j; },
-                                               Coord(0, 0, 0), Coord(20, 20, thickness - 1), 0.5f);
+        auto grid =
+            fixtures::gridFromFunction([](int i, int j, int) { return 1.0 + 0.1 * i - 0.05 * j; },
+                                       Coord(0, 0, 0), Coord(20, 20, thickness - 1), 0.5f);
         auto coeffs = buildCoefficients(*grid);
         Sampler s(*grid, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
         auto acc = grid->getConstAccessor();
         for (int k = -1; k <= thickness; ++k)
             for (int i = 2; i < 19; i += 4)
-                ASSERT_NEAR(s.value(Vec3d(i, 7, k)), acc.getValue(Coord(i, 7, k)), 5e-6) << thickness;
+                ASSERT_NEAR(s.value(Vec3d(i, 7, k)), acc.getValue(Coord(i, 7, k)), 5e-6)
+                    << thickness;
     }
 }
 
@@ -117,10 +123,13 @@ TEST(Extremes, FarFromTheOriginAndNegativeCoordinates)
     const int far = (1 << 30) - 40;
     for (const Coord c : {Coord(far, -far, 12), Coord(-37, -5, -90)}) {
         auto grid = fixtures::gridFromFunction(
-            [&](int i, int j, int k) { return std::sin(0.3 * (i - c.x())) + 0.1 * (j - c.y()) + 0.01 * (k - c.z()); },
+            [&](int i, int j, int k) {
+                return std::sin(0.3 * (i - c.x())) + 0.1 * (j - c.y()) + 0.01 * (k - c.z());
+            },
             c, c.offsetBy(15, 15, 15));
         auto coeffs = buildCoefficients(*grid);
-        Sampler s(*grid, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic, Precision::Double);
+        Sampler s(*grid, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic,
+                  Precision::Double);
         auto acc = grid->getConstAccessor();
         for (int i = 0; i < 16; i += 3) {
             const Coord q = c.offsetBy(i, 7, 9);
@@ -142,11 +151,12 @@ TEST(Extremes, VoxelSizesFromMicrometresToMegametres)
         makeTransform(tiny);
         FAIL() << "expected an error for 1e-6 voxels";
     } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("too small for OpenVDB"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("too small for OpenVDB"), std::string::npos)
+            << e.what();
     }
     for (double h : {2e-5, 1e6}) {
-        auto grid = fixtures::gridFromFunction([](int i, int j, int k) { return 2.0 * i - j + 0.5 * k; },
-                                               Coord(-20), Coord(20));
+        auto grid = fixtures::gridFromFunction(
+            [](int i, int j, int k) { return 2.0 * i - j + 0.5 * k; }, Coord(-20), Coord(20));
         VolumeGeometry geo;
         geo.spacing = Vec3d(h);
         grid->setTransform(makeTransform(geo));
@@ -164,8 +174,8 @@ TEST(Extremes, VoxelSizesFromMicrometresToMegametres)
 TEST(Extremes, SamplerNeverReturnsNaNFromFiniteCoefficients)
 {
     // large finite coefficients of both signs: sums of up to 216 taps stay finite
-    auto grid = fixtures::gridFromFunction([](int i, int j, int k) { return ((i + j + k) % 2 ? -1e36 : 1e36); },
-                                           Coord(0), Coord(11));
+    auto grid = fixtures::gridFromFunction(
+        [](int i, int j, int k) { return ((i + j + k) % 2 ? -1e36 : 1e36); }, Coord(0), Coord(11));
     auto coeffs = buildCoefficients(*grid);
     const auto pts = fixtures::randomPoints(2000, Vec3d(-3), Vec3d(14), 21);
     for (Filter f : allFilters())
@@ -174,8 +184,10 @@ TEST(Extremes, SamplerNeverReturnsNaNFromFiniteCoefficients)
             Sampler s(*grid, coeffs.get(), f, g);
             for (const auto& p : pts) {
                 const Sample r = s.sample(p);
-                ASSERT_TRUE(std::isfinite(r.value)) << filterName(f) << " " << gradientName(g) << " " << p;
-                ASSERT_TRUE(std::isfinite(r.gradient[0]) && std::isfinite(r.gradient[1]) && std::isfinite(r.gradient[2]));
+                ASSERT_TRUE(std::isfinite(r.value))
+                    << filterName(f) << " " << gradientName(g) << " " << p;
+                ASSERT_TRUE(std::isfinite(r.gradient[0]) && std::isfinite(r.gradient[1])
+                            && std::isfinite(r.gradient[2]));
             }
         }
 }
@@ -183,7 +195,8 @@ TEST(Extremes, SamplerNeverReturnsNaNFromFiniteCoefficients)
 TEST(Extremes, ConstantVolumesAndSingleVoxels)
 {
     // a constant active block over a different background: the spline is the constant inside
-    auto grid = fixtures::gridFromFunction([](int, int, int) { return 7.0; }, Coord(0), Coord(39), -1.0f);
+    auto grid =
+        fixtures::gridFromFunction([](int, int, int) { return 7.0; }, Coord(0), Coord(39), -1.0f);
     auto coeffs = buildCoefficients(*grid);
     Sampler s(*grid, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
     const Sample r = s.sample(Vec3d(19.3, 20.7, 18.1));

@@ -73,19 +73,22 @@ TEST(Prefilter, AlternatingSignGainsThree)
         std::vector<double> v(n);
         for (std::size_t k = 0; k < n; ++k) v[k] = (k % 2) ? -1.0 : 1.0;
         prefilterLine(v.data(), n, 1, mirror());
-        for (std::size_t k = 0; k < n; ++k) EXPECT_NEAR(v[k], 3.0 * ((k % 2) ? -1.0 : 1.0), 1e-12) << n;
+        for (std::size_t k = 0; k < n; ++k)
+            EXPECT_NEAR(v[k], 3.0 * ((k % 2) ? -1.0 : 1.0), 1e-12) << n;
     }
     // 3D: 27 (-1)^(i+j+k)
     const std::size_t nx = 5, ny = 4, nz = 3;
     std::vector<double> vol(nx * ny * nz);
     for (std::size_t k = 0; k < nz; ++k)
         for (std::size_t j = 0; j < ny; ++j)
-            for (std::size_t i = 0; i < nx; ++i) vol[i + nx * (j + ny * k)] = ((i + j + k) % 2) ? -1.0 : 1.0;
+            for (std::size_t i = 0; i < nx; ++i)
+                vol[i + nx * (j + ny * k)] = ((i + j + k) % 2) ? -1.0 : 1.0;
     prefilterVolume(vol.data(), nx, ny, nz, mirror());
     for (std::size_t k = 0; k < nz; ++k)
         for (std::size_t j = 0; j < ny; ++j)
             for (std::size_t i = 0; i < nx; ++i)
-                EXPECT_NEAR(vol[i + nx * (j + ny * k)], 27.0 * (((i + j + k) % 2) ? -1.0 : 1.0), 1e-11);
+                EXPECT_NEAR(vol[i + nx * (j + ny * k)], 27.0 * (((i + j + k) % 2) ? -1.0 : 1.0),
+                            1e-11);
 }
 
 TEST(Prefilter, ImpulseResponse)
@@ -132,7 +135,8 @@ TEST(Prefilter, InterpolationConditionAllLengthsAndBoundaries)
         for (auto& x : f) x = U(rng);
         std::vector<double> c = f;
         prefilterLine(c.data(), n, 1, mirror());
-        for (std::size_t k = 0; k < n; ++k) EXPECT_NEAR(splineAtNode(c, long(k)), f[k], 1e-12) << "n=" << n;
+        for (std::size_t k = 0; k < n; ++k)
+            EXPECT_NEAR(splineAtNode(c, long(k)), f[k], 1e-12) << "n=" << n;
 
         // periodic: (c[k-1] + 4c[k] + c[k+1]) / 6 = f[k] with wrap-around
         if (n >= 2) {
@@ -157,10 +161,11 @@ TEST(Prefilter, InterpolationConditionAllLengthsAndBoundaries)
             o.background = b;
             std::vector<double> ref = big; // padded line, exact constant-extension init
             prefilterLine(ref.data(), ref.size(), 1, o);
-            std::vector<double> c2 = f;     // the data alone
+            std::vector<double> c2 = f; // the data alone
             prefilterLine(c2.data(), n, 1, o);
             // same coefficients on the data whether or not the background padding is explicit
-            for (std::size_t k = 0; k < n; ++k) EXPECT_NEAR(c2[k], ref[pad + k], 1e-12) << "constant n=" << n;
+            for (std::size_t k = 0; k < n; ++k)
+                EXPECT_NEAR(c2[k], ref[pad + k], 1e-12) << "constant n=" << n;
             for (std::size_t k = 1; k + 1 < ref.size(); ++k) {
                 const double s = (ref[k - 1] + 4 * ref[k] + ref[k + 1]) / 6;
                 EXPECT_NEAR(s, big[k], 1e-12);
@@ -192,11 +197,14 @@ TEST(Prefilter, VolumeIsSeparableLinePasses)
     for (auto& v : vol) v = U(rng);
     std::vector<double> ref = vol;
     for (std::size_t k = 0; k < nz; ++k)
-        for (std::size_t j = 0; j < ny; ++j) prefilterLine(&ref[nx * (j + ny * k)], nx, 1, mirror());
+        for (std::size_t j = 0; j < ny; ++j)
+            prefilterLine(&ref[nx * (j + ny * k)], nx, 1, mirror());
     for (std::size_t k = 0; k < nz; ++k)
-        for (std::size_t i = 0; i < nx; ++i) prefilterLine(&ref[i + nx * ny * k], ny, std::ptrdiff_t(nx), mirror());
+        for (std::size_t i = 0; i < nx; ++i)
+            prefilterLine(&ref[i + nx * ny * k], ny, std::ptrdiff_t(nx), mirror());
     for (std::size_t j = 0; j < ny; ++j)
-        for (std::size_t i = 0; i < nx; ++i) prefilterLine(&ref[i + nx * j], nz, std::ptrdiff_t(nx * ny), mirror());
+        for (std::size_t i = 0; i < nx; ++i)
+            prefilterLine(&ref[i + nx * j], nz, std::ptrdiff_t(nx * ny), mirror());
     prefilterVolume(vol.data(), nx, ny, nz, mirror());
     for (std::size_t n = 0; n < vol.size(); ++n) EXPECT_NEAR(vol[n], ref[n], 1e-13);
 }

@@ -134,7 +134,8 @@ ConstantVolume readConstantVolume()
     std::size_t n = 2;
     for (; n < 2 + v.nx * v.ny * v.nz; ++n) v.f.push_back(std::strtod(lines[n].c_str(), nullptr));
     std::istringstream cb(lines[n++]);
-    cb >> tag >> v.box0[0] >> v.box0[1] >> v.box0[2] >> v.boxDims[0] >> v.boxDims[1] >> v.boxDims[2];
+    cb >> tag >> v.box0[0] >> v.box0[1] >> v.box0[2] >> v.boxDims[0] >> v.boxDims[1]
+        >> v.boxDims[2];
     EXPECT_EQ(tag, "cbox");
     for (; n < lines.size(); ++n) v.c.push_back(std::strtod(lines[n].c_str(), nullptr));
     EXPECT_EQ(v.c.size(), v.boxDims[0] * v.boxDims[1] * v.boxDims[2]);
@@ -149,7 +150,8 @@ double maxAbs(const std::vector<double>& v)
 }
 
 template <typename T>
-double runLine(const LineCase& lc, const PrefilterOptions& opt, std::ptrdiff_t stride, std::vector<T>& out)
+double runLine(const LineCase& lc, const PrefilterOptions& opt, std::ptrdiff_t stride,
+               std::vector<T>& out)
 {
     // the line at the given stride inside a buffer whose other entries must stay untouched
     const T junk = T(12345.5);
@@ -163,14 +165,14 @@ double runLine(const LineCase& lc, const PrefilterOptions& opt, std::ptrdiff_t s
             out[k / std::size_t(stride)] = buf[k];
             err = std::max(err, std::abs(double(buf[k]) - lc.c[k / std::size_t(stride)]));
         } else {
-            EXPECT_EQ(buf[k], junk) << lc.mode << " N=" << lc.n << ": entry " << k << " off the line was written";
+            EXPECT_EQ(buf[k], junk)
+                << lc.mode << " N=" << lc.n << ": entry " << k << " off the line was written";
         }
     }
     return err;
 }
 
-template <typename T>
-void checkLines(double relTol, double tolerance, const char* label)
+template <typename T> void checkLines(double relTol, double tolerance, const char* label)
 {
     const auto cases = readLines();
     ASSERT_EQ(cases.size(), 21u);
@@ -185,8 +187,9 @@ void checkLines(double relTol, double tolerance, const char* label)
             std::vector<T> out;
             const double err = runLine<T>(lc, opt, stride, out);
             worst = std::max(worst, err / R);
-            EXPECT_LE(err, relTol * R) << label << " " << lc.mode << " N=" << lc.n << " stride " << stride
-                                      << ": max |c - scipy| = " << err << " (R = " << R << ")";
+            EXPECT_LE(err, relTol * R)
+                << label << " " << lc.mode << " N=" << lc.n << " stride " << stride
+                << ": max |c - scipy| = " << err << " (R = " << R << ")";
         }
     }
     std::printf("[scipy] %s: max |c - scipy| / R = %.3g (bound %.1g)\n", label, worst, relTol);
@@ -232,13 +235,16 @@ void checkVolume(Boundary boundary, double relTolOfMaxCoeff, double tolerance, c
     std::size_t worstAt = 0;
     for (std::size_t n = 0; n < ref.size(); ++n) {
         const double e = std::abs(double(data[n]) - ref[n]);
-        if (e > err) { err = e; worstAt = n; }
+        if (e > err) {
+            err = e;
+            worstAt = n;
+        }
     }
     EXPECT_LE(err, relTolOfMaxCoeff * cmax)
-        << label << ": max |c - scipy| = " << err << " at element " << worstAt << " (library " << data[worstAt]
-        << ", scipy " << ref[worstAt] << "), max|c| = " << cmax;
-    std::printf("[scipy] %s: max |c - scipy| = %.3g = %.3g max|c| = %.3g R (bound %.1g max|c|)\n", label, err,
-                err / cmax, err / R, relTolOfMaxCoeff);
+        << label << ": max |c - scipy| = " << err << " at element " << worstAt << " (library "
+        << data[worstAt] << ", scipy " << ref[worstAt] << "), max|c| = " << cmax;
+    std::printf("[scipy] %s: max |c - scipy| = %.3g = %.3g max|c| = %.3g R (bound %.1g max|c|)\n",
+                label, err, err / cmax, err / R, relTolOfMaxCoeff);
 }
 
 } // namespace
@@ -269,8 +275,7 @@ namespace {
 /// reference's coefficient box. The constant boundary continues b beyond the padded
 /// box, so the padding changes nothing but makes the coefficients outside the data
 /// box (which differ from b by up to |z|^d) available for comparison.
-template <typename T>
-void checkConstantVolume(double relTolOfMaxCoeff, const char* label)
+template <typename T> void checkConstantVolume(double relTolOfMaxCoeff, const char* label)
 {
     const ConstantVolume v = readConstantVolume();
     ASSERT_EQ(v.f.size(), 9u * 8u * 7u);
@@ -292,8 +297,12 @@ void checkConstantVolume(double relTolOfMaxCoeff, const char* label)
     std::size_t worstAt = 0;
     for (std::size_t n = 0; n < v.c.size(); ++n) {
         const double e = std::abs(double(data[n]) - v.c[n]);
-        if (e > err) { err = e; worstAt = n; }
-        const int i = int(n % mx) + v.box0[0], j = int(n / mx % my) + v.box0[1], k = int(n / (mx * my)) + v.box0[2];
+        if (e > err) {
+            err = e;
+            worstAt = n;
+        }
+        const int i = int(n % mx) + v.box0[0], j = int(n / mx % my) + v.box0[1],
+                  k = int(n / (mx * my)) + v.box0[2];
         if (i < 0 || j < 0 || k < 0 || i >= int(v.nx) || j >= int(v.ny) || k >= int(v.nz))
             outside = std::max(outside, std::abs(v.c[n] - v.background));
     }
@@ -303,8 +312,8 @@ void checkConstantVolume(double relTolOfMaxCoeff, const char* label)
     EXPECT_LE(err, relTolOfMaxCoeff * cmax)
         << label << ": max |c - scipy| = " << err << " at box element " << worstAt << " (library "
         << data[worstAt] << ", scipy " << v.c[worstAt] << ")";
-    std::printf("[scipy] %s: max |c - scipy| = %.3g = %.3g max|c| = %.3g R (bound %.1g max|c|)\n", label, err,
-                err / cmax, err / R, relTolOfMaxCoeff);
+    std::printf("[scipy] %s: max |c - scipy| = %.3g = %.3g max|c| = %.3g R (bound %.1g max|c|)\n",
+                label, err, err / cmax, err / R, relTolOfMaxCoeff);
 }
 
 } // namespace
@@ -329,16 +338,18 @@ TEST(ScipyReference, GeneratorReproducesCommittedFiles)
     const auto r = testsupport::run(py + " " + script + " --out " + out);
     ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
     // the header line naming the versions, as the script writes it
-    const auto version = testsupport::run(
-        py + " -c \"import scipy, numpy; print('# scipy %s, numpy %s (' % (scipy.__version__, numpy.__version__))\"");
+    const auto version = testsupport::run(py
+                                          + " -c \"import scipy, numpy; print('# scipy %s, numpy "
+                                            "%s (' % (scipy.__version__, numpy.__version__))\"");
     ASSERT_EQ(version.exitCode, 0) << version.err;
     const std::string versionLine = version.out.substr(0, version.out.find('\n'));
     // "scipy X, numpy Y"
     const std::string versions = versionLine.substr(2, versionLine.size() - 4);
     const bool sameVersions =
-        testsupport::readFile(scipyDir() + "/prefilter_1d.txt").find(versionLine) != std::string::npos;
-    for (const char* name : {"prefilter_1d.txt", "volume_random.txt", "points_mirror.txt", "volume_constant.txt",
-                             "points_constant.txt"}) {
+        testsupport::readFile(scipyDir() + "/prefilter_1d.txt").find(versionLine)
+        != std::string::npos;
+    for (const char* name : {"prefilter_1d.txt", "volume_random.txt", "points_mirror.txt",
+                             "volume_constant.txt", "points_constant.txt"}) {
         const std::string committed = testsupport::readFile(scipyDir() + "/" + name);
         const std::string fresh = testsupport::readFile(out + "/" + name);
         ASSERT_FALSE(committed.empty()) << name;
@@ -355,14 +366,20 @@ TEST(ScipyReference, GeneratorReproducesCommittedFiles)
                 while (sa >> ta && sb >> tb) {
                     char* ea = nullptr;
                     char* eb = nullptr;
-                    const double va = std::strtod(ta.c_str(), &ea), vb = std::strtod(tb.c_str(), &eb);
-                    if (*ea || *eb) { EXPECT_EQ(ta, tb) << name << " line " << n; continue; }
-                    EXPECT_NEAR(va, vb, 1e-10 * std::max(1.0, std::abs(va))) << name << " line " << n;
+                    const double va = std::strtod(ta.c_str(), &ea),
+                                 vb = std::strtod(tb.c_str(), &eb);
+                    if (*ea || *eb) {
+                        EXPECT_EQ(ta, tb) << name << " line " << n;
+                        continue;
+                    }
+                    EXPECT_NEAR(va, vb, 1e-10 * std::max(1.0, std::abs(va)))
+                        << name << " line " << n;
                 }
             }
         }
     }
     std::printf("[scipy] regenerated with %s (%s): %s\n", py.c_str(), versions.c_str(),
-                sameVersions ? "same versions as the committed files, compared byte for byte"
-                             : "other versions than the committed files, numbers compared to 1e-10");
+                sameVersions
+                    ? "same versions as the committed files, compared byte for byte"
+                    : "other versions than the committed files, numbers compared to 1e-10");
 }

@@ -23,7 +23,8 @@ using openvdb::Coord;
 
 namespace {
 
-/// A sparse blob: random values inside a ball of radius r around c, background elsewhere (inactive).
+/// A sparse blob: random values inside a ball of radius r around c, background elsewhere
+/// (inactive).
 openvdb::FloatGrid::Ptr blob(const Coord& c, int r, float background, unsigned seed)
 {
     auto grid = openvdb::FloatGrid::create(background);
@@ -38,18 +39,22 @@ openvdb::FloatGrid::Ptr blob(const Coord& c, int r, float background, unsigned s
 }
 
 struct DenseComparison {
-    double maxError = 0;      ///< max |sparse - dense| over the box
+    double maxError = 0;       ///< max |sparse - dense| over the box
     double maxCoefficient = 0; ///< max |dense coefficient - background|
     /// Allowed error: the truncation tolerance plus the rounding of float storage.
-    double allowed(double tol, double range) const { return tol * range + 4 * FLT_EPSILON * maxCoefficient; }
+    double allowed(double tol, double range) const
+    {
+        return tol * range + 4 * FLT_EPSILON * maxCoefficient;
+    }
 };
 
 /// Dense global transform (double) of a grid's field over box [lo, hi], the field
 /// continued by its background outside the box (the box must contain all of the
 /// field that differs from the background).
 /// Only coefficients inside @a only (when given) are compared.
-DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::FloatGrid& coeffs, const Coord& lo,
-                               const Coord& hi, const openvdb::CoordBBox* only = nullptr)
+DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::FloatGrid& coeffs,
+                               const Coord& lo, const Coord& hi,
+                               const openvdb::CoordBBox* only = nullptr)
 {
     const Coord dim = hi - lo + Coord(1);
     std::vector<double> vol(std::size_t(dim.x()) * dim.y() * dim.z());
@@ -57,11 +62,13 @@ DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::Fl
     for (int k = 0; k < dim.z(); ++k)
         for (int j = 0; j < dim.y(); ++j)
             for (int i = 0; i < dim.x(); ++i)
-                vol[i + std::size_t(dim.x()) * (j + std::size_t(dim.y()) * k)] = acc.getValue(lo.offsetBy(i, j, k));
+                vol[i + std::size_t(dim.x()) * (j + std::size_t(dim.y()) * k)] =
+                    acc.getValue(lo.offsetBy(i, j, k));
     PrefilterOptions o;
     o.boundary = Boundary::Constant;
     o.background = data.background();
-    prefilterVolume(vol.data(), std::size_t(dim.x()), std::size_t(dim.y()), std::size_t(dim.z()), o);
+    prefilterVolume(vol.data(), std::size_t(dim.x()), std::size_t(dim.y()), std::size_t(dim.z()),
+                    o);
     auto cacc = coeffs.getConstAccessor();
     DenseComparison r;
     for (int k = 0; k < dim.z(); ++k)
@@ -69,7 +76,8 @@ DenseComparison compareToDense(const openvdb::FloatGrid& data, const openvdb::Fl
             for (int i = 0; i < dim.x(); ++i) {
                 const double d = vol[i + std::size_t(dim.x()) * (j + std::size_t(dim.y()) * k)];
                 if (only && !only->isInside(lo.offsetBy(i, j, k))) continue;
-                r.maxError = std::max(r.maxError, std::abs(double(cacc.getValue(lo.offsetBy(i, j, k))) - d));
+                r.maxError =
+                    std::max(r.maxError, std::abs(double(cacc.getValue(lo.offsetBy(i, j, k))) - d));
                 r.maxCoefficient = std::max(r.maxCoefficient, std::abs(d - data.background()));
             }
     return r;
@@ -90,8 +98,9 @@ TEST(SparseCoefficients, EqualToGlobalDenseTransformWithinTolerance)
         const int H = coefficientHalo(tol);
         // the dense box reaches 40 voxels beyond the data: beyond the halo the
         // dense coefficients are not stored, and must be within tolerance of b
-        const DenseComparison c = compareToDense(*data, *coeffs, Coord(3 - 9 - 40, -5 - 9 - 40, 10 - 9 - 40),
-                                                 Coord(3 + 9 + 40, -5 + 9 + 40, 10 + 9 + 40));
+        const DenseComparison c =
+            compareToDense(*data, *coeffs, Coord(3 - 9 - 40, -5 - 9 - 40, 10 - 9 - 40),
+                           Coord(3 + 9 + 40, -5 + 9 + 40, 10 + 9 + 40));
         EXPECT_LE(c.maxError, c.allowed(tol, range)) << "tolerance " << tol << " halo " << H;
         EXPECT_EQ(coeffs->background(), 0.3f);
         CoefficientInfo info;
@@ -109,7 +118,8 @@ TEST(SparseCoefficients, SeparateBlobsGiveSeveralRunsPerLine)
     // coefficient still equals the global dense transform within the tolerance.
     openvdb::initialize();
     auto data = blob(Coord(0, 0, 0), 6, -0.2f, 11);
-    for (const Coord& c : {Coord(70, 3, -2), Coord(-4, 66, 5), Coord(2, -5, 71), Coord(64, 60, 0)}) {
+    for (const Coord& c :
+         {Coord(70, 3, -2), Coord(-4, 66, 5), Coord(2, -5, 71), Coord(64, 60, 0)}) {
         auto other = blob(c, 5, -0.2f, unsigned(c.x() + c.y() + c.z()));
         auto acc = data->getAccessor();
         for (auto v = other->cbeginValueOn(); v; ++v) acc.setValue(v.getCoord(), *v);
@@ -136,7 +146,8 @@ TEST(SparseCoefficients, TheHaloMeetsTheToleranceWhereTheDataIsCut)
         auto acc = data->getAccessor();
         for (int i = -26; i <= 34; ++i)
             for (int j = -26; j <= 34; ++j)
-                for (int k = -26; k <= 34; ++k) acc.setValue(Coord(i, j, k), 0.3f + (((i + j + k) & 1) ? -1.0f : 1.0f));
+                for (int k = -26; k <= 34; ++k)
+                    acc.setValue(Coord(i, j, k), 0.3f + (((i + j + k) & 1) ? -1.0f : 1.0f));
     }
     const double range = dataRange(*data);
     const openvdb::CoordBBox leaf(Coord(0), Coord(7));
@@ -198,7 +209,8 @@ TEST(SparseCoefficients, CostFollowsActiveVoxelsNotTheBoundingBox)
     // takes the sorting path: the near blob's coefficients are the same bits either way.
     auto facc = cf->getConstAccessor();
     std::size_t compared = 0;
-    for (auto v = cn->cbeginValueOn(); v; ++v, ++compared) ASSERT_EQ(facc.getValue(v.getCoord()), *v) << v.getCoord();
+    for (auto v = cn->cbeginValueOn(); v; ++v, ++compared)
+        ASSERT_EQ(facc.getValue(v.getCoord()), *v) << v.getCoord();
     EXPECT_EQ(compared, std::size_t(cn->activeVoxelCount()));
 }
 
@@ -213,7 +225,8 @@ TEST(SparseCoefficients, InterpolatesTheDataThroughTheSampler)
     for (int i = 0; i <= 20; ++i)
         for (int j = 0; j <= 20; ++j)
             for (int k = 0; k <= 20; ++k)
-                err = std::max(err, double(std::abs(s.value(openvdb::Vec3d(i, j, k)) - acc.getValue(Coord(i, j, k)))));
+                err = std::max(err, double(std::abs(s.value(openvdb::Vec3d(i, j, k))
+                                                    - acc.getValue(Coord(i, j, k)))));
     EXPECT_LE(err, 3e-6);
 }
 
@@ -221,7 +234,8 @@ TEST(SparseCoefficients, LevelSetWithInteriorTiles)
 {
     openvdb::initialize();
     // a narrow-band level set: inside it is -background, held in inactive tiles
-    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(30.0f, openvdb::Vec3f(0), 1.0f, 3.0f);
+    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(30.0f, openvdb::Vec3f(0),
+                                                                       1.0f, 3.0f);
     CoefficientOptions o;
     o.relTolerance = 1e-4;
     auto coeffs = buildCoefficients(*ls, o);
@@ -233,7 +247,8 @@ TEST(SparseCoefficients, LevelSetWithInteriorTiles)
     // deep inside, the coefficients are the interior value, and the spline too
     Sampler s(*ls, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
     EXPECT_NEAR(s.value(openvdb::Vec3d(0.3, -2.1, 1.7)), -ls->background(), 1e-5);
-    EXPECT_TRUE(coeffs->tree().hasActiveTiles() || coeffs->tree().leafCount() < ls->tree().leafCount() * 20);
+    EXPECT_TRUE(coeffs->tree().hasActiveTiles()
+                || coeffs->tree().leafCount() < ls->tree().leafCount() * 20);
 }
 
 TEST(SparseCoefficients, NonFiniteDataIsRejectedWithTheVoxel)
@@ -291,7 +306,8 @@ TEST(SparseCoefficients, RegionOfInterestComputesOnlyWhatIsAsked)
     auto fa = full->getConstAccessor();
     for (int i = 0; i < 8; ++i)
         for (int j = 0; j < 8; ++j)
-            for (int k = 0; k < 8; ++k) ASSERT_EQ(pa.getValue(Coord(i, j, k)), fa.getValue(Coord(i, j, k)));
+            for (int k = 0; k < 8; ++k)
+                ASSERT_EQ(pa.getValue(Coord(i, j, k)), fa.getValue(Coord(i, j, k)));
     CoefficientInfo info;
     ASSERT_TRUE(coefficientInfo(*part, info));
     EXPECT_TRUE(info.partial);

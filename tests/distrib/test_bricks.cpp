@@ -25,7 +25,8 @@ namespace {
 openvdb::FloatGrid::Ptr sphere()
 {
     openvdb::initialize();
-    return openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(24.0f, openvdb::Vec3f(3.0f, -2.0f, 1.0f), 1.0f, 3.0f);
+    return openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
+        24.0f, openvdb::Vec3f(3.0f, -2.0f, 1.0f), 1.0f, 3.0f);
 }
 
 /// A dense smooth field (every voxel active) whose coefficients' support reaches far.
@@ -37,7 +38,9 @@ openvdb::FloatGrid::Ptr denseField()
     for (int i = 0; i < 48; ++i)
         for (int j = 0; j < 40; ++j)
             for (int k = 0; k < 32; ++k)
-                acc.setValue(openvdb::Coord(i, j, k), float(1.0 + std::sin(0.9 * i) * std::cos(1.3 * j) + 0.5 * std::sin(2.1 * k + i)));
+                acc.setValue(openvdb::Coord(i, j, k),
+                             float(1.0 + std::sin(0.9 * i) * std::cos(1.3 * j)
+                                   + 0.5 * std::sin(2.1 * k + i)));
     return g;
 }
 
@@ -74,8 +77,10 @@ TEST(Bricks, SplitPartitionsTheAlignedBoxBalancedByActiveVoxels)
             volume += b.volume();
             const std::uint64_t v = voxelsIn(blocks, b);
             counted += v;
-            // balanced: within a third of the fair share (the cuts are on block planes of a sphere's band)
-            EXPECT_NEAR(double(v), double(total) / n, double(total) / n / 3.0) << n << " bricks, brick " << a;
+            // balanced: within a third of the fair share (the cuts are on block planes of a
+            // sphere's band)
+            EXPECT_NEAR(double(v), double(total) / n, double(total) / n / 3.0)
+                << n << " bricks, brick " << a;
             for (int o = a + 1; o < n; ++o) EXPECT_FALSE(b.hasOverlap(bricks[std::size_t(o)]));
         }
         EXPECT_EQ(volume, all.volume());
@@ -111,7 +116,8 @@ TEST(Bricks, OwnedRegionsHoldEveryPositionOnce)
     std::uniform_real_distribution<double> u(-80.0, 80.0);
     for (int s = 0; s < 20000; ++s) {
         openvdb::Vec3d p(u(rng), u(rng), u(rng));
-        if (s % 4 == 0) p = openvdb::Vec3d(std::floor(p[0]), std::floor(p[1]), std::floor(p[2])); // on faces
+        if (s % 4 == 0)
+            p = openvdb::Vec3d(std::floor(p[0]), std::floor(p[1]), std::floor(p[2])); // on faces
         int owners = 0;
         for (const OwnedRegion& o : owned) {
             bool in = true;
@@ -141,13 +147,15 @@ TEST(Bricks, BrickCoefficientsEqualTheFullBuildWithinTheTolerance)
         double m = 0.0;
         auto fa = full->getConstAccessor();
         auto ba = bc->getConstAccessor();
-        for (auto it = used.begin(); it; ++it) m = std::max(m, double(std::abs(fa.getValue(*it) - ba.getValue(*it))));
+        for (auto it = used.begin(); it; ++it)
+            m = std::max(m, double(std::abs(fa.getValue(*it) - ba.getValue(*it))));
         return m;
     };
     for (const auto& b : bricks) {
         const double err = worst(b, halo);
         EXPECT_LE(err, 2.0 * tol * range) << b;
-        // Negative control: a halo of 3 voxels truncates the prefilter's support well above the tolerance.
+        // Negative control: a halo of 3 voxels truncates the prefilter's support well above the
+        // tolerance.
         const double truncated = worst(b, 3);
         EXPECT_GT(truncated, 10.0 * tol * range) << b;
     }
@@ -168,10 +176,12 @@ TEST(Bricks, LatticeBoxFromTheBricksIsTheMarchersBounds)
         for (int n : {1, 2, 4}) {
             openvdb::CoordBBox nodes;
             for (const auto& b : splitBricks(activeBlockCounts(*g, active), active, n)) {
-                const openvdb::CoordBBox part = stencilNodeBox(stencil, ownedRegion(b, active).voxels);
+                const openvdb::CoordBBox part =
+                    stencilNodeBox(stencil, ownedRegion(b, active).voxels);
                 if (!part.empty()) nodes.expand(part);
             }
-            EXPECT_EQ(latticeBoxFromNodes(nodes, f), m.bounds()) << filterName(f) << ", " << n << " bricks";
+            EXPECT_EQ(latticeBoxFromNodes(nodes, f), m.bounds())
+                << filterName(f) << ", " << n << " bricks";
         }
     }
 }
@@ -229,7 +239,8 @@ double segmentsAgainstWhole(RenderMode mode, int n, double earlyAlpha)
     for (std::size_t b = 0; b < bricks.size(); ++b) {
         views[b].rgba = parts[b].rgba.data();
         views[b].depth = parts[b].depth.data();
-        if (mode == RenderMode::Dvr) views[b].order = rayOrderKeys(cam, g->transform(), ownedRegion(bricks[b], active));
+        if (mode == RenderMode::Dvr)
+            views[b].order = rayOrderKeys(cam, g->transform(), ownedRegion(bricks[b], active));
     }
     const RenderImage comp = composite(mode, views, cam.width(), cam.height(), false, true);
     double worst = 0.0, visible = 0.0;

@@ -1,7 +1,8 @@
 // `splinevdb-mpi render` under mpirun against `splinevdb render`: 1 to 4 ranks give the single
 // process's image (iso and MIP equal in every 8-bit channel, DVR within 1e-4 in EXR with early ray
 // termination off, and within 1 - earlyAlpha with it on), on a rotated anisotropic fog blob whose
-// isosurface crosses the brick boundaries, a level set sphere, and a one-block grid (3 of 4 bricks empty).
+// isosurface crosses the brick boundaries, a level set sphere, and a one-block grid (3 of 4 bricks
+// empty).
 #include "TestSupport.h"
 
 #include <splinevdb/write/ImageWriter.h>
@@ -18,9 +19,10 @@ std::string q(const std::string& s) { return "'" + s + "'"; }
 
 std::string mpiTool() { return SPLINEVDB_MPI_TOOL; }
 
-#define REQUIRE_MPI()                                                                                     \
-    if (mpiTool().empty() || std::string(SPLINEVDB_MPIEXEC).empty())                                     \
-    GTEST_SKIP() << "MPI was not found at configure time (apt-get install openmpi-bin libopenmpi-dev): skipped"
+#define REQUIRE_MPI()                                                                              \
+    if (mpiTool().empty() || std::string(SPLINEVDB_MPIEXEC).empty())                               \
+    GTEST_SKIP() << "MPI was not found at configure time (apt-get install openmpi-bin "            \
+                    "libopenmpi-dev): skipped"
 
 void writeGrid(const openvdb::FloatGrid::Ptr& g, const std::string& path)
 {
@@ -41,7 +43,8 @@ std::string writeBlob(const std::string& dir)
         for (int j = 0; j < 36; ++j)
             for (int k = 0; k < 30; ++k) {
                 const double x = (i - 21.5) / 15.0, y = (j - 17.5) / 12.0, z = (k - 14.5) / 10.0;
-                const double v = std::exp(-2.0 * (x * x + y * y + z * z)) * (0.75 + 0.25 * std::sin(0.4 * i + 0.3 * j));
+                const double v = std::exp(-2.0 * (x * x + y * y + z * z))
+                                 * (0.75 + 0.25 * std::sin(0.4 * i + 0.3 * j));
                 if (v > 0.02) acc.setValue(openvdb::Coord(i, j, k), float(v));
             }
     openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
@@ -58,7 +61,8 @@ std::string writeBlob(const std::string& dir)
 std::string writeSphere(const std::string& dir)
 {
     openvdb::initialize();
-    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(20.0f, openvdb::Vec3f(3.0f, -2.0f, 1.0f), 1.0f, 3.0f);
+    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
+        20.0f, openvdb::Vec3f(3.0f, -2.0f, 1.0f), 1.0f, 3.0f);
     ls->setName("sphere");
     const std::string path = dir + "/sphere.vdb";
     writeGrid(ls, path);
@@ -74,7 +78,8 @@ std::string writeOneBlock(const std::string& dir)
     auto acc = g->getAccessor();
     for (int i = 8; i < 16; ++i)
         for (int j = 0; j < 8; ++j)
-            for (int k = 0; k < 8; ++k) acc.setValue(openvdb::Coord(i, j, k), float(1 + ((i + j + k) % 3)) / 3.0f);
+            for (int k = 0; k < 8; ++k)
+                acc.setValue(openvdb::Coord(i, j, k), float(1 + ((i + j + k) % 3)) / 3.0f);
     const std::string path = dir + "/block.vdb";
     writeGrid(g, path);
     return path;
@@ -83,14 +88,18 @@ std::string writeOneBlock(const std::string& dir)
 /// Renders @a in to @a out with `splinevdb render` (ranks 0) or under mpirun with @a ranks.
 void render(const std::string& in, const std::string& out, const std::string& flags, int ranks)
 {
-    const std::string cmd = ranks == 0 ? q(testsupport::cliPath()) + " render " + q(in) + " " + q(out) + " " + flags + " -q"
-                                       : q(SPLINEVDB_MPIEXEC) + " --oversubscribe --allow-run-as-root -np " + std::to_string(ranks)
-                                             + " " + q(mpiTool()) + " render " + q(in) + " " + q(out) + " " + flags + " -q";
+    const std::string cmd =
+        ranks == 0
+            ? q(testsupport::cliPath()) + " render " + q(in) + " " + q(out) + " " + flags + " -q"
+            : q(SPLINEVDB_MPIEXEC) + " --oversubscribe --allow-run-as-root -np "
+                  + std::to_string(ranks) + " " + q(mpiTool()) + " render " + q(in) + " " + q(out)
+                  + " " + flags + " -q";
     const testsupport::RunResult r = testsupport::run(cmd);
     ASSERT_EQ(r.exitCode, 0) << cmd << "\n" << r.err;
 }
 
-/// Largest channel difference of two images (8-bit PNG as k/255, or EXR floats); also checks their sizes.
+/// Largest channel difference of two images (8-bit PNG as k/255, or EXR floats); also checks their
+/// sizes.
 double maxDifference(const std::string& a, const std::string& b)
 {
     const splinevdb::RenderImage x = splinevdb::readImageRGBA(a), y = splinevdb::readImageRGBA(b);
@@ -98,7 +107,8 @@ double maxDifference(const std::string& a, const std::string& b)
     EXPECT_EQ(x.height, y.height);
     if (x.rgba.size() != y.rgba.size()) return 1e30;
     double m = 0.0;
-    for (std::size_t i = 0; i < x.rgba.size(); ++i) m = std::max(m, double(std::abs(x.rgba[i] - y.rgba[i])));
+    for (std::size_t i = 0; i < x.rgba.size(); ++i)
+        m = std::max(m, double(std::abs(x.rgba[i] - y.rgba[i])));
     return m;
 }
 
@@ -111,8 +121,8 @@ double coverage(const std::string& path)
     return double(n) / double(std::max<std::size_t>(1, x.rgba.size() / 4));
 }
 
-void compareRanks(const std::string& in, const std::string& flags, const std::string& ext, double tolerance,
-                  const std::string& dir, double minCoverage = 0.05)
+void compareRanks(const std::string& in, const std::string& flags, const std::string& ext,
+                  double tolerance, const std::string& dir, double minCoverage = 0.05)
 {
     const std::string single = dir + "/single." + ext;
     render(in, single, flags, 0);
@@ -154,7 +164,8 @@ TEST(MpiRender, DvrWithin1e4WithoutEarlyTermination)
     const std::string dir = testsupport::tempDir("mpi_dvr_blob");
     // Early ray termination off (--early-alpha above 1): every brick accumulates all its samples,
     // so the composite is the single process's sum up to float rounding.
-    compareRanks(writeBlob(dir), "--mode dvr --tf grey --res 64x56 --early-alpha 2", "exr", 1e-4, dir);
+    compareRanks(writeBlob(dir), "--mode dvr --tf grey --res 64x56 --early-alpha 2", "exr", 1e-4,
+                 dir);
 }
 
 TEST(MpiRender, DvrWithEarlyTerminationWithinItsBound)
@@ -163,13 +174,15 @@ TEST(MpiRender, DvrWithEarlyTerminationWithinItsBound)
     const std::string dir = testsupport::tempDir("mpi_dvr_early");
     // With early termination a brick behind does not know the opacity in front of it: it adds what
     // the single process left out after its opacity reached earlyAlpha, at most the transmittance
-    // left then, 1 - earlyAlpha (colours are at most 1). An opaque transfer function makes rays terminate.
+    // left then, 1 - earlyAlpha (colours are at most 1). An opaque transfer function makes rays
+    // terminate.
     const std::string tf = dir + "/opaque.csv";
     {
         std::ofstream f(tf);
         f << "0,1,1,1,0\n0.1,1,0.8,0.6,0.9\n1,1,1,1,1\n";
     }
-    compareRanks(writeBlob(dir), "--mode dvr --tf " + q(tf) + " --res 64x56 --early-alpha 0.9", "exr", 0.1 + 1e-4, dir);
+    compareRanks(writeBlob(dir), "--mode dvr --tf " + q(tf) + " --res 64x56 --early-alpha 0.9",
+                 "exr", 0.1 + 1e-4, dir);
 }
 
 TEST(MpiRender, EmptyBricksTakePart)
@@ -177,7 +190,8 @@ TEST(MpiRender, EmptyBricksTakePart)
     REQUIRE_MPI();
     const std::string dir = testsupport::tempDir("mpi_empty_bricks");
     const std::string in = writeOneBlock(dir);
-    compareRanks(in, "--mode iso --iso 0.5 --res 32x32 --eye 12,4,60 --lookat 12,4,4", "png", 0.0, dir, 0.01);
+    compareRanks(in, "--mode iso --iso 0.5 --res 32x32 --eye 12,4,60 --lookat 12,4,4", "png", 0.0,
+                 dir, 0.01);
     compareRanks(in, "--mode dvr --tf grey --res 32x32 --early-alpha 2", "exr", 1e-4, dir, 0.01);
 }
 
@@ -186,8 +200,9 @@ TEST(MpiRender, BadInputFailsOnEveryRankWithoutOutput)
     REQUIRE_MPI();
     const std::string dir = testsupport::tempDir("mpi_bad");
     const std::string out = dir + "/out.png";
-    const std::string cmd = q(SPLINEVDB_MPIEXEC) + " --oversubscribe --allow-run-as-root -np 2 " + q(mpiTool())
-                            + " render " + q(dir + "/missing.vdb") + " " + q(out) + " -q";
+    const std::string cmd = q(SPLINEVDB_MPIEXEC) + " --oversubscribe --allow-run-as-root -np 2 "
+                            + q(mpiTool()) + " render " + q(dir + "/missing.vdb") + " " + q(out)
+                            + " -q";
     const testsupport::RunResult r = testsupport::run(cmd);
     EXPECT_NE(r.exitCode, 0);
     EXPECT_TRUE(testsupport::contains(r.err, "missing.vdb")) << r.err;

@@ -11,12 +11,13 @@
 
 namespace fuzzsupport {
 
-/// @brief Writes @a data to a temp file ending in @a ext (the same path per process) and returns its path.
+/// @brief Writes @a data to a temp file ending in @a ext (the same path per process) and returns
+/// its path.
 inline std::string writeTemp(const std::uint8_t* data, std::size_t size, const std::string& ext)
 {
     const char* dir = std::getenv("TMPDIR");
-    std::string path = std::string(dir && *dir ? dir : "/tmp") + "/splinevdb-fuzz-" +
-                       std::to_string(::getpid()) + ext;
+    std::string path = std::string(dir && *dir ? dir : "/tmp") + "/splinevdb-fuzz-"
+                       + std::to_string(::getpid()) + ext;
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
     return path;

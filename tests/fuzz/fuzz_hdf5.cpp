@@ -9,11 +9,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string path = fuzzsupport::writeTemp(data, size, ".h5");
     try {
         splinevdb::listHdf5Datasets(path);
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     try {
         splinevdb::readHdf5(path);
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     return 0;
 }

@@ -1,4 +1,5 @@
-// libFuzzer target: the NRRD reader (teem header parsing plus the library's checks) on a temp .nrrd file.
+// libFuzzer target: the NRRD reader (teem header parsing plus the library's checks) on a temp .nrrd
+// file.
 #include "FuzzSupport.h"
 #include <splinevdb/read/MedicalReaders.h>
 #include <exception>
@@ -8,7 +9,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string path = fuzzsupport::writeTemp(data, size, ".nrrd");
     try {
         splinevdb::readNrrd(path);
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     return 0;
 }

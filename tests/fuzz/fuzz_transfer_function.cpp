@@ -1,4 +1,5 @@
-// libFuzzer target: the transfer-function parsers (CSV and ParaView JSON), then evaluating the result.
+// libFuzzer target: the transfer-function parsers (CSV and ParaView JSON), then evaluating the
+// result.
 #include "FuzzSupport.h"
 #include <splinevdb/shade/TransferFunction.h>
 #include <exception>
@@ -17,11 +18,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string text(reinterpret_cast<const char*>(data), size);
     try {
         exercise(splinevdb::TransferFunction::parseCsv(text, "fuzz.csv"));
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     try {
         exercise(splinevdb::TransferFunction::parseParaViewJson(text, "fuzz.json"));
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     return 0;
 }

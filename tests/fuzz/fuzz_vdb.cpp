@@ -1,4 +1,5 @@
-// libFuzzer target: the .vdb loading path of `info` and `render` (readVdbFile, summarizeFile, selectFloatGrid).
+// libFuzzer target: the .vdb loading path of `info` and `render` (readVdbFile, summarizeFile,
+// selectFloatGrid).
 #include "FuzzSupport.h"
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/pipeline/GridInfo.h>
@@ -19,8 +20,10 @@ void* allocate(std::size_t n, std::size_t align)
 {
     if (n > kCap) throw std::bad_alloc();
     void* p = nullptr;
-    if (align <= alignof(std::max_align_t)) p = std::malloc(n ? n : 1);
-    else if (posix_memalign(&p, align, n ? n : 1) != 0) p = nullptr;
+    if (align <= alignof(std::max_align_t))
+        p = std::malloc(n ? n : 1);
+    else if (posix_memalign(&p, align, n ? n : 1) != 0)
+        p = nullptr;
     if (!p) throw std::bad_alloc();
     return p;
 }
@@ -31,11 +34,19 @@ void* operator new(std::size_t n, std::align_val_t a) { return allocate(n, std::
 void* operator new[](std::size_t n, std::align_val_t a) { return allocate(n, std::size_t(a)); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept
 {
-    try { return allocate(n, 0); } catch (...) { return nullptr; }
+    try {
+        return allocate(n, 0);
+    } catch (...) {
+        return nullptr;
+    }
 }
 void* operator new[](std::size_t n, const std::nothrow_t&) noexcept
 {
-    try { return allocate(n, 0); } catch (...) { return nullptr; }
+    try {
+        return allocate(n, 0);
+    } catch (...) {
+        return nullptr;
+    }
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
@@ -55,12 +66,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     try {
         const auto s = splinevdb::summarizeFile(path);
         (void)splinevdb::formatSummary(s);
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     try {
         auto contents = splinevdb::readVdbFile(path);
         (void)splinevdb::selectFloatGrid(contents.grids, "", path);
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
     return 0;
 }

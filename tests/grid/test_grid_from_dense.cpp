@@ -48,7 +48,8 @@ TEST(MakeTransform, IdentityDirectionGivesScaleTranslateMap)
     g.origin = {10.0, -20.0, 30.0};
     const auto xf = makeTransform(g);
     EXPECT_EQ(xf->mapType(), openvdb::math::ScaleTranslateMap::mapType());
-    for (const openvdb::Vec3d ijk : {openvdb::Vec3d(0, 0, 0), openvdb::Vec3d(1, 2, 3), openvdb::Vec3d(-4, 7, 11)}) {
+    for (const openvdb::Vec3d ijk :
+         {openvdb::Vec3d(0, 0, 0), openvdb::Vec3d(1, 2, 3), openvdb::Vec3d(-4, 7, 11)}) {
         const openvdb::Vec3d w = xf->indexToWorld(ijk), e = expectedWorld(g, ijk);
         for (int a = 0; a < 3; ++a) EXPECT_NEAR(w[a], e[a], 1e-12) << "axis " << a;
     }
@@ -67,10 +68,11 @@ TEST(MakeTransform, RotatedDirectionGivesAffineMapWithColumnConvention)
     g.direction = rot * perm;
     const auto xf = makeTransform(g);
     EXPECT_EQ(xf->mapType(), openvdb::math::AffineMap::mapType());
-    for (const openvdb::Vec3d ijk : {openvdb::Vec3d(1, 0, 0), openvdb::Vec3d(0, 1, 0), openvdb::Vec3d(0, 0, 1),
-                                     openvdb::Vec3d(3, -2, 7)}) {
+    for (const openvdb::Vec3d ijk : {openvdb::Vec3d(1, 0, 0), openvdb::Vec3d(0, 1, 0),
+                                     openvdb::Vec3d(0, 0, 1), openvdb::Vec3d(3, -2, 7)}) {
         const openvdb::Vec3d w = xf->indexToWorld(ijk), e = expectedWorld(g, ijk);
-        for (int a = 0; a < 3; ++a) EXPECT_NEAR(w[a], e[a], 1e-12) << "ijk " << ijk << " axis " << a;
+        for (int a = 0; a < 3; ++a)
+            EXPECT_NEAR(w[a], e[a], 1e-12) << "ijk " << ijk << " axis " << a;
         const openvdb::Vec3d back = xf->worldToIndex(w);
         for (int a = 0; a < 3; ++a) EXPECT_NEAR(back[a], ijk[a], 1e-12);
     }
@@ -80,7 +82,8 @@ TEST(MakeTransform, RotatedDirectionGivesAffineMapWithColumnConvention)
 
 TEST(MakeTransform, RejectsInvalidSpacingAndSingularDirections)
 {
-    const double bad[] = {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()};
+    const double bad[] = {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(),
+                          std::numeric_limits<double>::infinity()};
     for (double b : bad) {
         VolumeGeometry g;
         g.spacing = {1.0, b, 1.0};
@@ -119,10 +122,12 @@ TEST(GridFromDense, VoxelIJKHoldsElementIJK)
     for (std::size_t k = 0; k < 50; ++k)
         for (std::size_t j = 0; j < 13; ++j)
             for (std::size_t i = 0; i < 21; ++i)
-                ASSERT_EQ(acc.getValue(openvdb::Coord(int(i), int(j), int(k))), v.at(i, j, k)) << i << "," << j << "," << k;
+                ASSERT_EQ(acc.getValue(openvdb::Coord(int(i), int(j), int(k))), v.at(i, j, k))
+                    << i << "," << j << "," << k;
     EXPECT_FALSE(acc.isValueOn(openvdb::Coord(0, 0, 0)));
     EXPECT_EQ(acc.getValue(openvdb::Coord(21, 0, 0)), 0.0f);
-    EXPECT_EQ(grid->evalActiveVoxelBoundingBox(), openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(20, 12, 49)));
+    EXPECT_EQ(grid->evalActiveVoxelBoundingBox(),
+              openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(20, 12, 49)));
 }
 
 TEST(GridFromDense, ToleranceBackgroundClassAndTransform)
@@ -130,7 +135,7 @@ TEST(GridFromDense, ToleranceBackgroundClassAndTransform)
     DenseVolume v;
     v.dims = {{4, 3, 2}};
     v.values = {5.0f, 5.05f, 4.9f, 7.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f,
-                5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, -1.0f};
+                5.0f, 5.0f,  5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, 5.0f, -1.0f};
     v.geometry.spacing = {2.0, 2.0, 2.0};
     v.geometry.origin = {1.0, 2.0, 3.0};
     GridOptions opt;
@@ -204,7 +209,7 @@ TEST(GridFromDense, ViewOfOutsideBufferGivesTheGridOfTheVolume)
     DenseVolume v = rampVolume(9, 7, 20); // more than one leaf slab along z
     v.geometry.spacing = {0.5, 2.0, 1.5};
     v.geometry.origin = {1.0, -2.0, 3.0};
-    v.at(4, 3, 11) = 0.0f; // background: inactive
+    v.at(4, 3, 11) = 0.0f;                      // background: inactive
     const std::vector<float> buffer = v.values; // held elsewhere, as a numpy array's buffer is
     DenseVolumeView view;
     view.values = buffer.data();
@@ -217,7 +222,7 @@ TEST(GridFromDense, ViewOfOutsideBufferGivesTheGridOfTheVolume)
     EXPECT_EQ(b->transform(), a->transform());
     EXPECT_EQ(b->activeVoxelCount(), a->activeVoxelCount());
     EXPECT_EQ(b->activeVoxelCount(), v.size() - 2); // voxel (0,0,0) holds 0 too
-    for (int k = -1; k <= 20; ++k) // the volume and one voxel around it
+    for (int k = -1; k <= 20; ++k)                  // the volume and one voxel around it
         for (int j = -1; j <= 7; ++j)
             for (int i = -1; i <= 9; ++i) {
                 const openvdb::Coord c(i, j, k);

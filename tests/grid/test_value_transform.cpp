@@ -1,4 +1,5 @@
-// ValueTransform.h: rescale, threshold, normalize and invert on a DenseVolume, and its finite range.
+// ValueTransform.h: rescale, threshold, normalize and invert on a DenseVolume, and its finite
+// range.
 #include <splinevdb/grid/ValueTransform.h>
 #include <splinevdb/util/Error.h>
 
@@ -27,15 +28,16 @@ TEST(ValueTransform, AppliesRescaleThresholdNormalizeInvertInOrder)
 {
     DenseVolume vol = volumeOf({0.0f, 1.0f, 2.0f, 3.0f, 4.0f});
     ValueOptions v;
-    v.rescale = std::make_pair(2.0, 1.0);      // 1 3 5 7 9
-    v.threshold = std::make_pair(2.0, 8.0);    // -1 3 5 7 -1 (outside: the background -1)
-    v.normalize = true;                        // [3, 7] -> [0, 1]
-    v.invert = true;                           // 1 - v
+    v.rescale = std::make_pair(2.0, 1.0);   // 1 3 5 7 9
+    v.threshold = std::make_pair(2.0, 8.0); // -1 3 5 7 -1 (outside: the background -1)
+    v.normalize = true;                     // [3, 7] -> [0, 1]
+    v.invert = true;                        // 1 - v
     const std::string desc = splinevdb::applyValueOptions(vol, v, -1.0f);
     EXPECT_EQ(desc, "rescale 2,1; threshold 2,8; normalize 3,7; invert 1-v");
     const std::vector<float> expected{-1.0f, 1.0f, 0.5f, 0.0f, -1.0f};
     ASSERT_EQ(vol.values.size(), expected.size());
-    for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_FLOAT_EQ(vol.values[i], expected[i]) << i;
+    for (std::size_t i = 0; i < expected.size(); ++i)
+        EXPECT_FLOAT_EQ(vol.values[i], expected[i]) << i;
 }
 
 TEST(ValueTransform, MarksInsteadOfSettingTheBackground)
@@ -78,7 +80,8 @@ TEST(ValueTransform, BadOptionsNameTheFile)
 TEST(ValueTransform, FiniteRangeSkipsNonFiniteSamples)
 {
     double lo = 0.0, hi = 0.0;
-    EXPECT_TRUE(splinevdb::finiteRange(volumeOf({3.0f, std::nanf(""), -1.0f, std::numeric_limits<float>::infinity()}), lo, hi));
+    EXPECT_TRUE(splinevdb::finiteRange(
+        volumeOf({3.0f, std::nanf(""), -1.0f, std::numeric_limits<float>::infinity()}), lo, hi));
     EXPECT_EQ(lo, -1.0);
     EXPECT_EQ(hi, 3.0);
     EXPECT_FALSE(splinevdb::finiteRange(volumeOf({std::nanf("")}), lo, hi));

@@ -13,9 +13,12 @@ namespace vdbtestgrids {
 /// A value of type T from a random word (bools, reals, integers and 3-vectors of them).
 template <typename T> T valueFrom(std::uint32_t r)
 {
-    if constexpr (std::is_same<T, bool>::value) return (r & 1) != 0;
-    else if constexpr (std::is_floating_point<T>::value) return T(double(r % 100000) / 997.0 - 50.0);
-    else if constexpr (std::is_integral<T>::value) return T(std::int32_t(r));
+    if constexpr (std::is_same<T, bool>::value)
+        return (r & 1) != 0;
+    else if constexpr (std::is_floating_point<T>::value)
+        return T(double(r % 100000) / 997.0 - 50.0);
+    else if constexpr (std::is_integral<T>::value)
+        return T(std::int32_t(r));
     else {
         using E = typename T::value_type;
         return T(valueFrom<E>(r), valueFrom<E>(r * 2654435761u + 1), valueFrom<E>(r * 40503u + 7));
@@ -37,8 +40,10 @@ template <typename GridT> typename GridT::Ptr featureGrid(const std::string& nam
             for (int i = 0; i < 8; ++i) acc.setValue(openvdb::Coord(i, j, k), valueFrom<T>(rng()));
     for (int n = 0; n < 40; ++n) {
         const openvdb::Coord c(8 + int(rng() % 16), int(rng() % 16), int(rng() % 16));
-        if (n % 3 == 0) acc.setValueOff(c, valueFrom<T>(rng()));
-        else acc.setValue(c, valueFrom<T>(rng()));
+        if (n % 3 == 0)
+            acc.setValueOff(c, valueFrom<T>(rng()));
+        else
+            acc.setValue(c, valueFrom<T>(rng()));
     }
     acc.setValue(openvdb::Coord(4100, 5, 5), valueFrom<T>(3));
     acc.setValue(openvdb::Coord(-5000, -3, 20), valueFrom<T>(5));

@@ -16,9 +16,9 @@
 #include <sstream>
 
 using namespace splinevdb;
-using vdbtestgrids::featureGrid;
 using testsupport::contains;
 using testsupport::errorOf;
+using vdbtestgrids::featureGrid;
 
 namespace {
 
@@ -36,7 +36,10 @@ template <typename T> T at(const std::string& b, std::size_t pos)
     return v;
 }
 
-template <typename T> void put(std::string& b, std::size_t pos, T v) { std::memcpy(&b[pos], &v, sizeof(T)); }
+template <typename T> void put(std::string& b, std::size_t pos, T v)
+{
+    std::memcpy(&b[pos], &v, sizeof(T));
+}
 
 /// The position of the first occurrence of @a needle in @a b, failing the test when absent.
 std::size_t find(const std::string& b, const std::string& needle, std::size_t from = 0)
@@ -74,7 +77,8 @@ TEST(VdbStructure, RejectsStoredBlocksLargerThanTheirNode)
     for (const std::int64_t lie : {std::int64_t(-4096), std::int64_t(-1024), INT64_MIN}) {
         put<std::int64_t>(b, p, lie);
         const std::string m = errorReading(dir + "/bad.vdb", b);
-        EXPECT_TRUE(contains(m, "bad.vdb") && contains(m, "uncompressed bytes, expected 2048")) << m;
+        EXPECT_TRUE(contains(m, "bad.vdb") && contains(m, "uncompressed bytes, expected 2048"))
+            << m;
     }
 }
 
@@ -91,7 +95,8 @@ TEST(VdbStructure, RejectsBloscHeadersThatOverstateTheirBlock)
     std::size_t p = std::string::npos;
     for (std::size_t q = 0; q + 24 <= good.size(); ++q) {
         const std::int64_t n = at<std::int64_t>(good, q);
-        if (n >= 16 && n < 4096 && at<std::uint32_t>(good, q + 12) == 2048 && at<std::uint32_t>(good, q + 20) == n) {
+        if (n >= 16 && n < 4096 && at<std::uint32_t>(good, q + 12) == 2048
+            && at<std::uint32_t>(good, q + 20) == n) {
             p = q;
             break;
         }

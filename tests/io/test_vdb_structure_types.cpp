@@ -20,9 +20,9 @@
 #include <sstream>
 
 using namespace splinevdb;
-using vdbtestgrids::featureGrid;
 using testsupport::contains;
 using testsupport::errorOf;
+using vdbtestgrids::featureGrid;
 
 namespace {
 
@@ -37,14 +37,16 @@ std::string treeBytes(const openvdb::GridBase& g)
     return os.str();
 }
 
-/// @a got (read back) holds the tree of @a want (as written, half-rounded when it saves half floats).
+/// @a got (read back) holds the tree of @a want (as written, half-rounded when it saves half
+/// floats).
 void expectSameGrid(const openvdb::GridBase& want, const openvdb::GridBase::Ptr& got)
 {
     ASSERT_TRUE(got) << want.getName();
     EXPECT_EQ(got->type(), want.type()) << want.getName();
     EXPECT_EQ(got->activeVoxelCount(), want.activeVoxelCount()) << want.getName();
     got->setSaveFloatAsHalf(want.saveFloatAsHalf());
-    EXPECT_TRUE(treeBytes(*got) == treeBytes(want)) << want.getName() << ": the tree read back differs";
+    EXPECT_TRUE(treeBytes(*got) == treeBytes(want))
+        << want.getName() << ": the tree read back differs";
 }
 
 } // namespace
@@ -54,8 +56,8 @@ TEST(VdbStructure, AcceptsEveryStandardTypeCompressionAndHalfFloat)
     initialize();
     const std::string dir = testsupport::tempDir("vdbstructure_types");
     using namespace openvdb::io;
-    const int compressions[] = {COMPRESS_NONE, COMPRESS_ZIP, COMPRESS_ZIP | COMPRESS_ACTIVE_MASK, COMPRESS_BLOSC,
-                                COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK};
+    const int compressions[] = {COMPRESS_NONE, COMPRESS_ZIP, COMPRESS_ZIP | COMPRESS_ACTIVE_MASK,
+                                COMPRESS_BLOSC, COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK};
     for (const bool half : {false, true}) {
         auto f = featureGrid<openvdb::FloatGrid>("f");
         auto d = featureGrid<openvdb::DoubleGrid>("d");
@@ -84,8 +86,10 @@ TEST(VdbStructure, AcceptsEveryStandardTypeCompressionAndHalfFloat)
         // Two grids of one name: the second is stored as "f\x1e1".
         auto f2 = featureGrid<openvdb::FloatGrid>("f");
         for (const int c : compressions) {
-            const std::string path = dir + "/c" + std::to_string(c) + (half ? "_half" : "") + ".vdb";
-            writeGridsAtomic(path, {f, d, i32, i64, v3s, v3d, v3i, b, m, ls, f2}, openvdb::MetaMap(), c);
+            const std::string path =
+                dir + "/c" + std::to_string(c) + (half ? "_half" : "") + ".vdb";
+            writeGridsAtomic(path, {f, d, i32, i64, v3s, v3d, v3i, b, m, ls, f2},
+                             openvdb::MetaMap(), c);
             SCOPED_TRACE(path);
             VdbFileContents got;
             ASSERT_NO_THROW(got = readVdbFile(path));
@@ -120,4 +124,3 @@ TEST(VdbStructure, AcceptsStreamArchivesWithoutGridOffsets)
     expectSameGrid(*f, got.grids[0]);
     expectSameGrid(*v, got.grids[1]);
 }
-

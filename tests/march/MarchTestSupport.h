@@ -19,12 +19,12 @@ namespace marchtest {
 
 using namespace splinevdb;
 
-
 inline openvdb::FloatGrid::Ptr sphere(float radius, float voxel = 1.0f, float halfWidth = 3.0f,
-                               openvdb::Vec3f centre = openvdb::Vec3f(0.0f))
+                                      openvdb::Vec3f centre = openvdb::Vec3f(0.0f))
 {
     initialize();
-    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, centre, voxel, halfWidth);
+    auto g =
+        openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, centre, voxel, halfWidth);
     g->setName("sphere");
     return g;
 }
@@ -41,7 +41,8 @@ inline openvdb::FloatGrid::Ptr fogBlob(bool withTile)
         for (int j = -20; j <= 20; ++j)
             for (int k = -20; k <= 20; ++k) {
                 const double r2 = (i * i + 1.5 * j * j + k * k) / 100.0;
-                const float v = float(std::exp(-r2) + 0.3 * std::exp(-((i - 8) * (i - 8) + j * j + k * k) / 9.0));
+                const float v = float(std::exp(-r2)
+                                      + 0.3 * std::exp(-((i - 8) * (i - 8) + j * j + k * k) / 9.0));
                 if (v > 0.01f) acc.setValue(openvdb::Coord(i, j, k), v);
             }
     if (withTile) g->tree().addTile(2, openvdb::Coord(128, 0, 0), 0.4f, true); // 128^3
@@ -58,7 +59,8 @@ inline openvdb::FloatGrid::Ptr holesGrid()
     for (int i = -12; i < 12; ++i)
         for (int j = -12; j < 12; ++j)
             for (int k = -12; k < 12; ++k)
-                if (!((i + 20) % 5 < 2 && (j + 20) % 5 < 2 && (k + 20) % 5 < 2)) acc.setValue(openvdb::Coord(i, j, k), 1.0f);
+                if (!((i + 20) % 5 < 2 && (j + 20) % 5 < 2 && (k + 20) % 5 < 2))
+                    acc.setValue(openvdb::Coord(i, j, k), 1.0f);
     return g;
 }
 
@@ -73,15 +75,22 @@ inline openvdb::FloatGrid::Ptr crossesGrid()
     for (int i = -12; i < 12; ++i)
         for (int j = -12; j < 12; ++j)
             for (int k = -12; k < 12; ++k)
-                if (int(outer(i)) + int(outer(j)) + int(outer(k)) >= 2) acc.setValue(openvdb::Coord(i, j, k), 10.0f);
+                if (int(outer(i)) + int(outer(j)) + int(outer(k)) >= 2)
+                    acc.setValue(openvdb::Coord(i, j, k), 10.0f);
     return g;
 }
 
 inline bool allFinite(const RenderImage& img)
 {
-    for (float v : img.rgba) { if (!std::isfinite(v)) return false; }
-    for (float v : img.normal) { if (!std::isfinite(v)) return false; }
-    for (float v : img.depth) { if (std::isnan(v)) return false; }
+    for (float v : img.rgba) {
+        if (!std::isfinite(v)) return false;
+    }
+    for (float v : img.normal) {
+        if (!std::isfinite(v)) return false;
+    }
+    for (float v : img.depth) {
+        if (std::isnan(v)) return false;
+    }
     return true;
 }
 
@@ -89,7 +98,8 @@ inline double maxDiff(const RenderImage& a, const RenderImage& b)
 {
     EXPECT_EQ(a.rgba.size(), b.rgba.size());
     double m = 0.0;
-    for (std::size_t i = 0; i < a.rgba.size() && i < b.rgba.size(); ++i) m = std::max(m, double(std::abs(a.rgba[i] - b.rgba[i])));
+    for (std::size_t i = 0; i < a.rgba.size() && i < b.rgba.size(); ++i)
+        m = std::max(m, double(std::abs(a.rgba[i] - b.rgba[i])));
     return m;
 }
 

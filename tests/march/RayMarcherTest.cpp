@@ -35,7 +35,8 @@ TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
     };
     // (the sphere of vdb_tool -sphere d=256: a walk that crosses a quiet sub-cell must not keep the
     // budget of |f| it started with)
-    const std::vector<RayScene> scenes{{sphere(125.0f), 0.0f, 130.0f}, {fogBlob(false), 0.3f, 12.0f}};
+    const std::vector<RayScene> scenes{{sphere(125.0f), 0.0f, 130.0f},
+                                       {fogBlob(false), 0.3f, 12.0f}};
     for (const RayScene& sc : scenes) {
         SCOPED_TRACE(sc.grid->getName());
         auto c = buildCoefficients(*sc.grid);
@@ -59,7 +60,8 @@ TEST(RayMarcher, SkipFindsTheFirstHitOfPlainSteppingOnRandomRays)
             hits += std::isfinite(b.depth) ? 1 : 0;
         }
         EXPECT_GT(hits, std::size_t(kRays / 8));
-        EXPECT_LT(hits, std::size_t(kRays - kRays / 100)) << "some rays miss (grazing ones among them)";
+        EXPECT_LT(hits, std::size_t(kRays - kRays / 100))
+            << "some rays miss (grazing ones among them)";
     }
 }
 
@@ -78,7 +80,8 @@ TEST(RayMarcher, AxisAlignedRaysHitTheSphere)
                 openvdb::Vec3d d(0.0), o(0.0);
                 d[a] = sign;
                 o[a] = -sign * 50.0;
-                for (const openvdb::Vec3d off : {openvdb::Vec3d(0.0), openvdb::Vec3d(0.5), openvdb::Vec3d(3.0)}) {
+                for (const openvdb::Vec3d off :
+                     {openvdb::Vec3d(0.0), openvdb::Vec3d(0.5), openvdb::Vec3d(3.0)}) {
                     openvdb::Vec3d oo = o + off;
                     oo[a] = o[a];
                     const RayResult res = m.trace(oo, d);
@@ -88,7 +91,8 @@ TEST(RayMarcher, AxisAlignedRaysHitTheSphere)
                     EXPECT_NEAR(res.depth, expect, 2e-3) << "axis " << a << " sign " << sign;
                     EXPECT_NEAR(res.rgba[3], 1.0f, 0.0f);
                     const openvdb::Vec3d hit = oo + d * double(res.depth);
-                    EXPECT_NEAR((openvdb::Vec3d(res.normal) - hit / hit.length()).length(), 0.0, 1e-3);
+                    EXPECT_NEAR((openvdb::Vec3d(res.normal) - hit / hit.length()).length(), 0.0,
+                                1e-3);
                 }
             }
     }
@@ -110,7 +114,8 @@ TEST(RayMarcher, CameraInsideTheSphereSeesItsInside)
         const RayResult res = m.trace(openvdb::Vec3d(0.0), d);
         EXPECT_NEAR(res.depth, r, 1e-3 * 0.5);
         EXPECT_TRUE(std::isfinite(res.rgba[0]));
-        EXPECT_NEAR(openvdb::Vec3d(res.normal).dot(d), 1.0, 1e-3) << "outward normal of a level set, seen from inside";
+        EXPECT_NEAR(openvdb::Vec3d(res.normal).dot(d), 1.0, 1e-3)
+            << "outward normal of a level set, seen from inside";
     }
     // Degenerate rays: zero and non-finite directions give a transparent pixel.
     EXPECT_EQ(m.trace(openvdb::Vec3d(0.0), openvdb::Vec3d(0.0)).rgba[3], 0.0f);
@@ -120,7 +125,8 @@ TEST(RayMarcher, CameraInsideTheSphereSeesItsInside)
 
 TEST(RayMarcher, IsoRefinementAccuracyOnABSplineLevelSet)
 {
-    // Hit points within 1e-3 voxel of the analytic sphere (wide band: the spline sees a true distance field).
+    // Hit points within 1e-3 voxel of the analytic sphere (wide band: the spline sees a true
+    // distance field).
     const float r = 20.0f, h = 0.5f;
     auto g = sphere(r, h, 8.0f, openvdb::Vec3f(0.3f, -0.2f, 0.1f));
     auto c = buildCoefficients(*g);
@@ -164,8 +170,9 @@ TEST(RayMarcher, ThinShellIsNotMissed)
     RenderStats st;
     const RenderImage img = render(*g, nullptr, o, &st);
     // Every ray through the disc of radius 14 must hit.
-    const Camera cam(o.camera, openvdb::BBoxd(g->indexToWorld(g->evalActiveVoxelBoundingBox().min()),
-                                              g->indexToWorld(g->evalActiveVoxelBoundingBox().max())));
+    const Camera cam(o.camera,
+                     openvdb::BBoxd(g->indexToWorld(g->evalActiveVoxelBoundingBox().min()),
+                                    g->indexToWorld(g->evalActiveVoxelBoundingBox().max())));
     (void)cam;
     std::size_t hits = 0;
     for (std::size_t i = 3; i < img.rgba.size(); i += 4) hits += img.rgba[i] > 0.5f;

@@ -23,7 +23,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 openvdb::FloatGrid::Ptr sphere(float radius, float voxel)
 {
     initialize();
-    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, openvdb::Vec3f(0.0f), voxel, 3.0f);
+    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, openvdb::Vec3f(0.0f),
+                                                                      voxel, 3.0f);
     g->setName("sphere");
     return g;
 }
@@ -104,7 +105,8 @@ RayResult composite(RenderMode mode, std::vector<Part> parts, float mipLo, float
         out.rgba = openvdb::Vec4f(g, g, g, g);
         return out;
     }
-    std::sort(parts.begin(), parts.end(), [](const Part& a, const Part& b) { return a.order < b.order; });
+    std::sort(parts.begin(), parts.end(),
+              [](const Part& a, const Part& b) { return a.order < b.order; });
     for (const Part& p : parts) out.rgba += p.r.rgba * (1.0f - out.rgba[3]); // premultiplied 'over'
     return out;
 }
@@ -147,11 +149,13 @@ std::vector<Field> fields()
         f.iso = 0.0f;
         f.mipLo = -1.5f;
         f.mipHi = 2.0f; // above the background (1.5): no ray stops early
-        f.tf = TransferFunction({{-0.5f, 0.9f, 0.5f, 0.2f, 0.0f}, {0.0f, 0.9f, 0.5f, 0.2f, 0.6f}, {0.5f, 0.9f, 0.5f, 0.2f, 0.0f}});
+        f.tf = TransferFunction({{-0.5f, 0.9f, 0.5f, 0.2f, 0.0f},
+                                 {0.0f, 0.9f, 0.5f, 0.2f, 0.6f},
+                                 {0.5f, 0.9f, 0.5f, 0.2f, 0.0f}});
         // planes through the sphere and so through its surface, on lattice-free positions and on
         // voxel centres (x = 0, y = 0 are index planes an axis ray lies in)
-        f.tilings = {slabs(0, {0.0}), slabs(1, {-10.0, 3.25}), slabs(2, {-20.0, -5.5, 11.0}), quadrants(0.0, 0.0),
-                     slabs(0, {-28.0, 28.0})};
+        f.tilings = {slabs(0, {0.0}), slabs(1, {-10.0, 3.25}), slabs(2, {-20.0, -5.5, 11.0}),
+                     quadrants(0.0, 0.0), slabs(0, {-28.0, 28.0})};
         f.aim = 15.0;
         out.push_back(f);
     }
@@ -163,9 +167,12 @@ std::vector<Field> fields()
         f.iso = 500.0f;
         f.mipLo = 0.0f;
         f.mipHi = 1500.0f;
-        f.tf = TransferFunction({{50.0f, 0.8f, 0.6f, 0.5f, 0.0f}, {100.0f, 0.8f, 0.6f, 0.5f, 0.05f},
-                                 {700.0f, 1.0f, 1.0f, 0.9f, 0.2f}, {1200.0f, 1.0f, 1.0f, 0.9f, 0.9f}});
-        f.tilings = {slabs(0, {2.0}), slabs(2, {-6.0, 0.0, 7.5}), quadrants(-3.0, 4.0), slabs(1, {-8.0, 0.0, 8.0})};
+        f.tf = TransferFunction({{50.0f, 0.8f, 0.6f, 0.5f, 0.0f},
+                                 {100.0f, 0.8f, 0.6f, 0.5f, 0.05f},
+                                 {700.0f, 1.0f, 1.0f, 0.9f, 0.2f},
+                                 {1200.0f, 1.0f, 1.0f, 0.9f, 0.9f}});
+        f.tilings = {slabs(0, {2.0}), slabs(2, {-6.0, 0.0, 7.5}), quadrants(-3.0, 4.0),
+                     slabs(1, {-8.0, 0.0, 8.0})};
         f.aim = 18.0;
         out.push_back(f);
     }
@@ -207,10 +214,12 @@ std::vector<std::pair<openvdb::Vec3d, openvdb::Vec3d>> rays(const Field& f, int 
     return out;
 }
 
-void expectSame(const RayResult& a, const RayResult& b, RenderMode mode, float mipHi, const std::string& what)
+void expectSame(const RayResult& a, const RayResult& b, RenderMode mode, float mipHi,
+                const std::string& what)
 {
     if (mode == RenderMode::Dvr) {
-        for (int i = 0; i < 4; ++i) ASSERT_NEAR(a.rgba[i], b.rgba[i], 1e-5) << what << " channel " << i;
+        for (int i = 0; i < 4; ++i)
+            ASSERT_NEAR(a.rgba[i], b.rgba[i], 1e-5) << what << " channel " << i;
         return;
     }
     ASSERT_EQ(a.rgba, b.rgba) << what;
@@ -252,20 +261,24 @@ TEST(RaySegment, TiledPartsCompositeToTheWholeRay)
                         const RayResult ref = m.trace(o, d, &whole);
                         std::vector<Part> parts;
                         const openvdb::Vec3d oi = xf.worldToIndex(o);
-                        const openvdb::Vec3d di = xf.baseMap()->applyInverseJacobian(d / d.length());
+                        const openvdb::Vec3d di =
+                            xf.baseMap()->applyInverseJacobian(d / d.length());
                         for (const RaySegment& seg : f.tilings[ti]) {
                             Part p{m.trace(o, d, seg, &sum), entryOf(seg, oi, di)};
                             partsUsed += p.r.rgba[3] > 0.0f || std::isfinite(p.r.value) ? 1 : 0;
                             parts.push_back(p);
                         }
                         const RayResult got = composite(mode, parts, f.mipLo, f.mipHi);
-                        expectSame(got, ref, mode, f.mipHi, "tiling " + std::to_string(ti) + " ray " + std::to_string(ri));
+                        expectSame(got, ref, mode, f.mipHi,
+                                   "tiling " + std::to_string(ti) + " ray " + std::to_string(ri));
                         hits += ref.rgba[3] > 0.0f ? 1 : 0;
-                        // Without skipping every lattice point is evaluated by exactly one part (unless
-                        // the whole ray stopped early: saturated MIP, opaque DVR).
-                        const bool stopped = mode == RenderMode::Mip ? ref.value >= f.mipHi : ref.rgba[3] >= 1.0f;
+                        // Without skipping every lattice point is evaluated by exactly one part
+                        // (unless the whole ray stopped early: saturated MIP, opaque DVR).
+                        const bool stopped =
+                            mode == RenderMode::Mip ? ref.value >= f.mipHi : ref.rgba[3] >= 1.0f;
                         if (!skip && mode != RenderMode::Iso && !stopped) {
-                            ASSERT_EQ(sum.samples, whole.samples) << "tiling " << ti << " ray " << ri;
+                            ASSERT_EQ(sum.samples, whole.samples)
+                                << "tiling " << ti << " ray " << ri;
                         }
                         checked += !skip && mode != RenderMode::Iso && !stopped ? 1 : 0;
                     }
@@ -294,7 +307,8 @@ TEST(RaySegment, BoxBoundaryThroughTheIsosurfaceKeepsTheHit)
     for (double dx : {-0.6, -0.25, -0.1, 0.0, 0.1, 0.25, 0.6}) {
         SCOPED_TRACE(dx);
         std::vector<Part> parts;
-        for (const RaySegment& seg : slabs(0, {hitX + dx})) parts.push_back({m.trace(o, d, seg), 0.0});
+        for (const RaySegment& seg : slabs(0, {hitX + dx}))
+            parts.push_back({m.trace(o, d, seg), 0.0});
         const RayResult got = composite(RenderMode::Iso, parts, 0.0f, 1.0f);
         EXPECT_EQ(got.depth, ref.depth);
         EXPECT_EQ(got.rgba, ref.rgba);
@@ -330,7 +344,8 @@ TEST(RaySegment, LatticeBoxAnchorsTheLatticeAndEmptyPartsAreEmpty)
     RaySegment explicitBox = whole;
     explicitBox.latticeBox = m.bounds();
     RayStats a, b;
-    const RayResult ra = m.trace(o, d, whole, &a), rb = m.trace(o, d, explicitBox, &b), ref = m.trace(o, d);
+    const RayResult ra = m.trace(o, d, whole, &a), rb = m.trace(o, d, explicitBox, &b),
+                    ref = m.trace(o, d);
     EXPECT_EQ(ra.rgba, ref.rgba);
     EXPECT_EQ(ra.value, ref.value);
     EXPECT_EQ(rb.value, ref.value);

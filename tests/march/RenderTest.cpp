@@ -108,7 +108,8 @@ TEST(Render, SkipSpeedsUpASparseScene)
 
 TEST(Render, NoNaNWithZeroGradientsAndGrazingRays)
 {
-    // A constant block (zero gradient inside) rendered as dvr and as iso at exactly its value's edge.
+    // A constant block (zero gradient inside) rendered as dvr and as iso at exactly its value's
+    // edge.
     initialize();
     auto g = openvdb::FloatGrid::create(0.0f);
     g->setName("block");
@@ -161,7 +162,8 @@ TEST(Render, CoefficientRegionGivesTheFullBuildsImage)
     }
     for (Scene& s : scenes) {
         SCOPED_TRACE(s.name);
-        // One camera for both (default framing follows the skip mask, which the builds may differ in).
+        // One camera for both (default framing follows the skip mask, which the builds may differ
+        // in).
         if (!s.opt.camera.eye) {
             s.opt.camera.eye = openvdb::Vec3d(30, 40, 80);
             s.opt.camera.lookat = openvdb::Vec3d(0, 0, 0);
@@ -173,7 +175,8 @@ TEST(Render, CoefficientRegionGivesTheFullBuildsImage)
         const RenderImage ia = render(*s.grid, nullptr, a, &sa);
         const RenderImage ib = render(*s.grid, nullptr, b, &sb);
         // Identical on the fog scenes; on the sphere one pixel of 2304 differs by 1.3e-6 in colour
-        // with the same hit depth (measured; the cause is not traced), far below 8-bit quantisation.
+        // with the same hit depth (measured; the cause is not traced), far below 8-bit
+        // quantisation.
         EXPECT_LE(maxDiff(ia, ib), 1e-5);
         EXPECT_GT(coverage(ia), 0.001);
         EXPECT_TRUE(sa.coefficientRegion);
@@ -185,7 +188,8 @@ TEST(Render, StepSizesImageShapesAndEyesOnNodeBoundaries)
 {
     // Ray extremes: steps from 0.01 to 4 voxels, 1x1 and 4096x1 images, eyes on leaf and
     // internal-node corners and inside a leaf. Every image is finite, skip equals no-skip, and the
-    // sphere covers the same pixels at every step (it is solid: the sign change is never stepped over).
+    // sphere covers the same pixels at every step (it is solid: the sign change is never stepped
+    // over).
     auto g = sphere(20.0f);
     RenderOptions base = small(24);
     RenderStats st;
@@ -216,11 +220,13 @@ TEST(Render, StepSizesImageShapesAndEyesOnNodeBoundaries)
     EXPECT_LE(maxDiff(px, render(*g, nullptr, wide, &st)), 1e-6);
     // Eyes (index = world here) on a leaf corner, an internal-node corner (inside the sphere: the
     // ray sees its inside) and inside a leaf, looking along axes and diagonals.
-    for (const openvdb::Vec3d eye : {openvdb::Vec3d(8, 0, -16), openvdb::Vec3d(0, 0, 0), openvdb::Vec3d(3.3, -2.1, 1.7),
-                                     openvdb::Vec3d(128, 0, 0), openvdb::Vec3d(0, -128, 0)}) {
+    for (const openvdb::Vec3d eye :
+         {openvdb::Vec3d(8, 0, -16), openvdb::Vec3d(0, 0, 0), openvdb::Vec3d(3.3, -2.1, 1.7),
+          openvdb::Vec3d(128, 0, 0), openvdb::Vec3d(0, -128, 0)}) {
         Scene sc{"eye", g, base};
         sc.opt.camera.eye = eye;
-        sc.opt.camera.lookat = eye.length() > 50 ? openvdb::Vec3d(0.0) : eye + openvdb::Vec3d(1, 1, 1);
+        sc.opt.camera.lookat =
+            eye.length() > 50 ? openvdb::Vec3d(0.0) : eye + openvdb::Vec3d(1, 1, 1);
         sc.opt.camera.fovY = 90;
         expectSkipMatchesNoSkip(sc, false);
     }

@@ -31,10 +31,15 @@ TEST(SkipMask, StoredRangeMatchesBruteForce)
     std::uniform_int_distribution<int> u(-40, 200);
     auto acc = g->getConstAccessor();
     for (int n = 0; n < 50; ++n) {
-        openvdb::Coord a(u(rng), u(rng) / 4, u(rng) / 4), e(a.x() + 1 + n % 11, a.y() + 3, a.z() + 5);
+        openvdb::Coord a(u(rng), u(rng) / 4, u(rng) / 4),
+            e(a.x() + 1 + n % 11, a.y() + 3, a.z() + 5);
         const openvdb::CoordBBox box(a, e);
         float lo = 1e30f, hi = -1e30f;
-        for (auto it = box.begin(); it; ++it) { const float v = acc.getValue(*it); lo = std::min(lo, v); hi = std::max(hi, v); }
+        for (auto it = box.begin(); it; ++it) {
+            const float v = acc.getValue(*it);
+            lo = std::min(lo, v);
+            hi = std::max(hi, v);
+        }
         const ValueRange r = storedRange(*g, box);
         EXPECT_EQ(r.lo, lo);
         EXPECT_EQ(r.hi, hi);
@@ -53,7 +58,8 @@ TEST(SkipMask, ReconstructionBoundContainsSamplesForEveryFilter)
         for (int bx = -24; bx <= 16; bx += 8)
             for (int by = -24; by <= 16; by += 8) {
                 const openvdb::Coord o(bx, by, 0);
-                const ValueRange r = reconstructionBound(s.stencilGrid(), f, openvdb::CoordBBox(o, o.offsetBy(7)));
+                const ValueRange r =
+                    reconstructionBound(s.stencilGrid(), f, openvdb::CoordBBox(o, o.offsetBy(7)));
                 for (int n = 0; n < 40; ++n) {
                     const openvdb::Vec3d p(bx + u(rng), by + u(rng), u(rng));
                     const float v = s.value(p);
@@ -70,7 +76,8 @@ TEST(SkipMask, ReconstructionBoundContainsSamplesForEveryFilter)
 TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
 {
     auto g = fogBlob(true);
-    const SkipMask m(*g, Filter::Trilinear, [](float lo, float hi) { return lo <= 0.35f && 0.35f <= hi; });
+    const SkipMask m(*g, Filter::Trilinear,
+                     [](float lo, float hi) { return lo <= 0.35f && 0.35f <= hi; });
     EXPECT_GT(m.leafCount(), 0u);
     const SkipMask m2(*g, Filter::Trilinear, [](float, float hi) { return hi > 0.2f; });
     EXPECT_GT(m2.leafCount(), 0u);
@@ -78,7 +85,8 @@ TEST(SkipMask, PrunesEmptySpaceAndUsesTiles)
     const openvdb::BoolTree& t = m2.mask()->tree();
     EXPECT_TRUE(t.isValueOn(openvdb::Coord(190, 60, 60)));
     EXPECT_EQ(t.probeConstLeaf(openvdb::Coord(190, 60, 60)), nullptr) << "a tile, not a leaf";
-    EXPECT_FALSE(m.mask()->tree().isValueOn(openvdb::Coord(190, 60, 60))) << "0.35 is not in [0.4, 0.4]";
+    EXPECT_FALSE(m.mask()->tree().isValueOn(openvdb::Coord(190, 60, 60)))
+        << "0.35 is not in [0.4, 0.4]";
     EXPECT_GT(m2.tileCount(), 0u);
     const SkipMask none(*g, Filter::Trilinear, [](float, float) { return false; });
     EXPECT_EQ(none.leafCount() + none.tileCount(), 0u);
@@ -100,17 +108,21 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
         for (Filter f : allFilters()) {
             SCOPED_TRACE(std::string(filterName(f)) + " on grid " + std::to_string(gi));
             Sampler s(*grids[gi], c.get(), f, Gradient::None);
-            const SkipMask m(s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; }, iso);
+            const SkipMask m(
+                s.stencilGrid(), f, [iso](float lo, float hi) { return lo <= iso && iso <= hi; },
+                iso);
             ASSERT_TRUE(m.cells());
             EXPECT_GT(m.quietSubCells(), 0u);
             std::size_t checked = 0, quietBlocks = 0;
             std::uniform_real_distribution<double> u8(0.0, 8.0);
             for (auto it = m.cells()->index->tree().cbeginValueOn(); it; ++it) {
-                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
+                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8,
+                                       it.getCoord().z() * 8);
                 if (*it == skipmask::kQuietBlockAbove || *it == skipmask::kQuietBlockBelow) {
                     const bool below = *it == skipmask::kQuietBlockBelow;
                     for (int n = 0; n < 8; ++n) {
-                        const float v = s.value(o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
+                        const float v = s.value(
+                            o.asVec3d() + openvdb::Vec3d(u8(rng), u8(rng), u8(rng)) * 0.99999);
                         ASSERT_EQ(v < iso, below) << "quiet block " << o << ": value " << v;
                         ASSERT_NE(v, iso);
                     }
@@ -122,12 +134,16 @@ TEST(SkipMask, QuietSubCellsHoldNoInterestingSample)
                 for (int bit = 0; bit < 64; ++bit) {
                     if ((sc.interesting >> bit) & 1) continue;
                     const bool below = (sc.below >> bit) & 1;
-                    const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3), o.z() + 2 * (bit & 3));
+                    const openvdb::Vec3d cell(o.x() + 2 * (bit >> 4), o.y() + 2 * ((bit >> 2) & 3),
+                                              o.z() + 2 * (bit & 3));
                     for (int n = 0; n < 4 + 27; ++n) {
-                        const openvdb::Vec3d p = n < 4 ? cell + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999
-                                                       : cell + openvdb::Vec3d((n - 4) / 9, (n - 4) / 3 % 3, (n - 4) % 3);
+                        const openvdb::Vec3d p =
+                            n < 4
+                                ? cell + openvdb::Vec3d(u(rng), u(rng), u(rng)) * 0.99999
+                                : cell + openvdb::Vec3d((n - 4) / 9, (n - 4) / 3 % 3, (n - 4) % 3);
                         const float v = s.value(p);
-                        ASSERT_EQ(v < iso, below) << "sub-cell " << bit << " of block " << o << ": value " << v << " at " << p;
+                        ASSERT_EQ(v < iso, below) << "sub-cell " << bit << " of block " << o
+                                                  << ": value " << v << " at " << p;
                         ASSERT_NE(v, iso);
                         ++checked;
                     }
@@ -170,46 +186,57 @@ TEST(SkipMask, QuietPositionsHoldNoInterestingSample)
     for (const auto& g : grids) {
         auto c = buildCoefficients(*g);
         for (Filter f : allFilters()) {
-        for (int iso = 0; iso < 2; ++iso) {
-            SCOPED_TRACE(std::string(filterName(f)) + (g == noise ? " on noise" : g == holes ? " on holes" : g == crosses ? " on crosses" : " on the blob")
-                         + (iso ? ", iso" : ", threshold"));
-            const SkipMask::Predicate& pred = iso ? crossing : threshold;
-            Sampler s(*g, c.get(), f, Gradient::None);
-            const SkipMask m(s.stencilGrid(), f, pred, t, true);
-            ASSERT_TRUE(m.cells()->hasVoxels);
-            ASSERT_EQ(m.cells()->voxels.size(), m.cells()->subCells.size());
-            EXPECT_GT(m.quietVoxels(), 0u);
-            std::size_t checked = 0, kept = 0;
-            for (auto it = m.cells()->index->tree().cbeginValueOn(); it; ++it) {
-                if (*it < 0) continue;
-                const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8, it.getCoord().z() * 8);
-                const skipmask::SubCells& sc = m.cells()->subCells[std::size_t(*it)];
-                const skipmask::VoxelBits& vb = m.cells()->voxels[std::size_t(*it)];
-                for (int x = 0; x < 8; ++x)
-                    for (int y = 0; y < 8; ++y)
-                        for (int z = 0; z < 8; ++z) {
-                            const openvdb::Coord ip = o.offsetBy(x, y, z);
-                            const int bit = ((x >> 1) << 4) | ((y >> 1) << 2) | (z >> 1);
-                            if (vb.at(ip)) {
-                                ASSERT_TRUE((sc.interesting >> bit) & 1) << "position " << ip << " kept in a quiet sub-cell";
-                                ++kept;
-                                continue;
+            for (int iso = 0; iso < 2; ++iso) {
+                SCOPED_TRACE(std::string(filterName(f))
+                             + (g == noise     ? " on noise"
+                                : g == holes   ? " on holes"
+                                : g == crosses ? " on crosses"
+                                               : " on the blob")
+                             + (iso ? ", iso" : ", threshold"));
+                const SkipMask::Predicate& pred = iso ? crossing : threshold;
+                Sampler s(*g, c.get(), f, Gradient::None);
+                const SkipMask m(s.stencilGrid(), f, pred, t, true);
+                ASSERT_TRUE(m.cells()->hasVoxels);
+                ASSERT_EQ(m.cells()->voxels.size(), m.cells()->subCells.size());
+                EXPECT_GT(m.quietVoxels(), 0u);
+                std::size_t checked = 0, kept = 0;
+                for (auto it = m.cells()->index->tree().cbeginValueOn(); it; ++it) {
+                    if (*it < 0) continue;
+                    const openvdb::Coord o(it.getCoord().x() * 8, it.getCoord().y() * 8,
+                                           it.getCoord().z() * 8);
+                    const skipmask::SubCells& sc = m.cells()->subCells[std::size_t(*it)];
+                    const skipmask::VoxelBits& vb = m.cells()->voxels[std::size_t(*it)];
+                    for (int x = 0; x < 8; ++x)
+                        for (int y = 0; y < 8; ++y)
+                            for (int z = 0; z < 8; ++z) {
+                                const openvdb::Coord ip = o.offsetBy(x, y, z);
+                                const int bit = ((x >> 1) << 4) | ((y >> 1) << 2) | (z >> 1);
+                                if (vb.at(ip)) {
+                                    ASSERT_TRUE((sc.interesting >> bit) & 1)
+                                        << "position " << ip << " kept in a quiet sub-cell";
+                                    ++kept;
+                                    continue;
+                                }
+                                if (!((sc.interesting >> bit) & 1))
+                                    continue; // quiet with its sub-cell (tested above)
+                                for (int n = 0; n < 11; ++n) {
+                                    openvdb::Vec3d d(u(rng), u(rng), u(rng));
+                                    if (n < 8)
+                                        d = openvdb::Vec3d(n & 4 ? 1 : 0, n & 2 ? 1 : 0,
+                                                           n & 1 ? 1 : 0);
+                                    const openvdb::Vec3d p = ip.asVec3d() + d * 0.99999;
+                                    const float v = s.value(p);
+                                    ASSERT_FALSE(pred(v, v)) << "quiet position " << ip
+                                                             << ": value " << v << " at " << p;
+                                    ASSERT_EQ(v < t, vb.belowAt(ip))
+                                        << "side of quiet position " << ip << ": value " << v;
+                                    ++checked;
+                                }
                             }
-                            if (!((sc.interesting >> bit) & 1)) continue; // quiet with its sub-cell (tested above)
-                            for (int n = 0; n < 11; ++n) {
-                                openvdb::Vec3d d(u(rng), u(rng), u(rng));
-                                if (n < 8) d = openvdb::Vec3d(n & 4 ? 1 : 0, n & 2 ? 1 : 0, n & 1 ? 1 : 0);
-                                const openvdb::Vec3d p = ip.asVec3d() + d * 0.99999;
-                                const float v = s.value(p);
-                                ASSERT_FALSE(pred(v, v)) << "quiet position " << ip << ": value " << v << " at " << p;
-                                ASSERT_EQ(v < t, vb.belowAt(ip)) << "side of quiet position " << ip << ": value " << v;
-                                ++checked;
-                            }
-                        }
+                }
+                EXPECT_GT(checked, 300u);
+                EXPECT_GT(kept, 100u);
             }
-            EXPECT_GT(checked, 300u);
-            EXPECT_GT(kept, 100u);
-        }
         }
     }
 }
@@ -236,17 +263,23 @@ TEST(SkipMask, CubicBoundsKeepTheirRoundingMargin)
         SCOPED_TRACE("scale " + std::to_string(scale) + ", corner value " + std::to_string(corner));
         EXPECT_NEAR(corner, scale * (1.0 - 125.0 / 216.0), 1e-6 * scale);
         const float t = std::nextafter(corner, 0.0f);
-        const SkipMask m(s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, t, true);
+        const SkipMask m(
+            s.stencilGrid(), Filter::BSplineApprox, [t](float, float hi) { return hi > t; }, t,
+            true);
         const int idx = m.cells()->index->tree().getValue(blk);
         ASSERT_TRUE(m.mask()->tree().isValueOn(hole)) << "the hole's block is marked";
         ASSERT_GE(idx, -1) << "and not a quiet block";
         if (idx >= 0) { // (-1: no bounds kept, every position interesting)
-            ASSERT_TRUE(m.cells()->voxels[std::size_t(idx)].at(hole)) << "the hole's position holds a sample above the threshold";
-            ASSERT_TRUE(m.cells()->subCells[std::size_t(idx)].interesting & 1) << "and so does its sub-cell";
+            ASSERT_TRUE(m.cells()->voxels[std::size_t(idx)].at(hole))
+                << "the hole's position holds a sample above the threshold";
+            ASSERT_TRUE(m.cells()->subCells[std::size_t(idx)].interesting & 1)
+                << "and so does its sub-cell";
         }
         // A threshold well above the corner value makes the position quiet: the bound is not loose.
         const float t2 = corner * (1.0f + 1e-3f);
-        const SkipMask m2(s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, t2, true);
+        const SkipMask m2(
+            s.stencilGrid(), Filter::BSplineApprox, [t2](float, float hi) { return hi > t2; }, t2,
+            true);
         const int idx2 = m2.cells()->index->tree().getValue(blk);
         ASSERT_GE(idx2, 0);
         EXPECT_FALSE(m2.cells()->voxels[std::size_t(idx2)].at(hole));
@@ -270,7 +303,8 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
         auto acc = g->getAccessor();
         for (int i = -32; i < 32; ++i)
             for (int j = -32; j < 32; ++j)
-                for (int k = -32; k < 32; ++k) acc.setValue(openvdb::Coord(i, j, k), float(f(openvdb::Vec3d(i, j, k))));
+                for (int k = -32; k < 32; ++k)
+                    acc.setValue(openvdb::Coord(i, j, k), float(f(openvdb::Vec3d(i, j, k))));
     }
     auto c = buildCoefficients(*g);
     // a cell's range
@@ -281,10 +315,13 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
         // thresholds that cut through them.
         for (const float t : {2.0f, 3.3f, 5.1f}) {
             SCOPED_TRACE(std::string(filterName(flt)) + ", threshold " + std::to_string(t));
-            const float eps = 2e-3f; // rounding margin (1.1e-5 of the stencil's magnitude) plus the coefficients' tolerance
+            const float eps = 2e-3f; // rounding margin (1.1e-5 of the stencil's magnitude) plus the
+                                     // coefficients' tolerance
             for (int iso = 0; iso < 2; ++iso) {
-                const SkipMask::Predicate pred = iso ? SkipMask::Predicate([t](float lo, float hi) { return lo <= t && t <= hi; })
-                                                     : SkipMask::Predicate([t](float, float hi) { return hi > t; });
+                const SkipMask::Predicate pred =
+                    iso ? SkipMask::Predicate(
+                        [t](float lo, float hi) { return lo <= t && t <= hi; })
+                        : SkipMask::Predicate([t](float, float hi) { return hi > t; });
                 const SkipMask m(s.stencilGrid(), flt, pred, t, true);
                 ASSERT_TRUE(m.cells()->hasVoxels);
                 std::size_t quietNear = 0, keptNear = 0;
@@ -295,27 +332,37 @@ TEST(SkipMask, CubicBoundsAreExactForLinearData)
                             // the cell's exact range: centre value -+ half the sum of |grad|
                             const double mid = f(ip.asVec3d() + openvdb::Vec3d(0.5));
                             const double cmin = mid - 0.5 * slope, cmax = mid + 0.5 * slope;
-                            // quiet: its block unmarked (a quiet block), its sub-cell quiet, or its position
+                            // quiet: its block unmarked (a quiet block), its sub-cell quiet, or its
+                            // position
                             const openvdb::Coord blk(ip.x() >> 3, ip.y() >> 3, ip.z() >> 3);
                             const int idx = m.cells()->index->tree().getValue(blk);
-                            bool quiet = idx == skipmask::kQuietBlockAbove || idx == skipmask::kQuietBlockBelow;
+                            bool quiet = idx == skipmask::kQuietBlockAbove
+                                         || idx == skipmask::kQuietBlockBelow;
                             if (idx >= 0) {
-                                const int bit = (((ip.x() & 7) >> 1) << 4) | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
-                                quiet = !((m.cells()->subCells[std::size_t(idx)].interesting >> bit) & 1)
+                                const int bit = (((ip.x() & 7) >> 1) << 4)
+                                                | (((ip.y() & 7) >> 1) << 2) | ((ip.z() & 7) >> 1);
+                                quiet = !((m.cells()->subCells[std::size_t(idx)].interesting >> bit)
+                                          & 1)
                                         || !m.cells()->voxels[std::size_t(idx)].at(ip);
                             }
-                            const bool outside = iso ? (cmax < t - eps || cmin > t + eps) : cmax < t - eps;
-                            const bool inside = iso ? (cmin < t - eps && cmax > t + eps) : cmax > t + eps;
+                            const bool outside =
+                                iso ? (cmax < t - eps || cmin > t + eps) : cmax < t - eps;
+                            const bool inside =
+                                iso ? (cmin < t - eps && cmax > t + eps) : cmax > t + eps;
                             if (outside) {
-                                ASSERT_TRUE(quiet) << "position " << ip << " with range [" << cmin << ", " << cmax << "] is marked";
-                                if (cmax > t - 0.5 * slope || (iso && cmin < t + 0.5 * slope)) ++quietNear;
+                                ASSERT_TRUE(quiet) << "position " << ip << " with range [" << cmin
+                                                   << ", " << cmax << "] is marked";
+                                if (cmax > t - 0.5 * slope || (iso && cmin < t + 0.5 * slope))
+                                    ++quietNear;
                             }
                             if (inside) {
-                                ASSERT_FALSE(quiet) << "position " << ip << " with range [" << cmin << ", " << cmax << "] is quiet";
+                                ASSERT_FALSE(quiet) << "position " << ip << " with range [" << cmin
+                                                    << ", " << cmax << "] is quiet";
                                 ++keptNear;
                             }
                         }
-                EXPECT_GT(quietNear, 200u) << "positions within half a cell's range of the threshold";
+                EXPECT_GT(quietNear, 200u)
+                    << "positions within half a cell's range of the threshold";
                 EXPECT_GT(keptNear, 200u);
             }
         }

@@ -1,4 +1,5 @@
-// `splinevdb render` from the command line: outputs, AOV channels, failures, and the real files of ../shared/data.
+// `splinevdb render` from the command line: outputs, AOV channels, failures, and the real files of
+// ../shared/data.
 #include "TestSupport.h"
 
 #include <splinevdb/write/ImageWriter.h>
@@ -19,7 +20,8 @@ std::string cli() { return q(testsupport::cliPath()); }
 std::string writeScene(const std::string& dir)
 {
     openvdb::initialize();
-    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0.0f), 0.1f, 3.0f);
+    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0.0f),
+                                                                       0.1f, 3.0f);
     ls->setName("sphere");
     const std::string path = dir + "/scene.vdb";
     openvdb::io::File f(path);
@@ -60,13 +62,14 @@ TEST(RenderCli, PngAndExrWithAovs)
 {
     const std::string dir = testsupport::tempDir("render_cli_out");
     const std::string vdb = writeScene(dir);
-    auto r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/a.png") + " --res 48x40 -q");
+    auto r =
+        testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/a.png") + " --res 48x40 -q");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     ASSERT_TRUE(testsupport::exists(dir + "/a.png"));
     EXPECT_GT(coverage(dir + "/a.png"), 0.1);
 
-    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/a.exr") +
-                         " --res 48x40 --camera ortho --aov normal,depth,alpha --stats -q");
+    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/a.exr")
+                         + " --res 48x40 --camera ortho --aov normal,depth,alpha --stats -q");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_NE(r.err.find("rays/s"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("leaves computed"), std::string::npos) << r.err;
@@ -79,13 +82,16 @@ TEST(RenderCli, PngAndExrWithAovs)
     const std::size_t nc = ch.names.size();
     const std::size_t centre = (std::size_t(20) * 48 + 24) * nc;
     const auto at = [&](const char* name) {
-        return ch.data[centre + std::size_t(std::find(ch.names.begin(), ch.names.end(), name) - ch.names.begin())];
+        return ch.data[centre
+                       + std::size_t(std::find(ch.names.begin(), ch.names.end(), name)
+                                     - ch.names.begin())];
     };
     EXPECT_GT(at("N.Z"), 0.9f);
     EXPECT_TRUE(std::isfinite(at("Z")));
     EXPECT_GT(at("A"), 0.5f);
 
-    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/b.tif") + " --res 16x16 --mode dvr --tf grey -q");
+    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/b.tif")
+                         + " --res 16x16 --mode dvr --tf grey -q");
     EXPECT_EQ(r.exitCode, 0) << r.err;
     EXPECT_TRUE(testsupport::exists(dir + "/b.tif"));
 }
@@ -133,16 +139,21 @@ TEST(RenderCli, OrbitAndCameraPathWriteEveryFrameAsSingleRendersWould)
     const std::string dir = testsupport::tempDir("render_cli_frames");
     const std::string vdb = writeScene(dir);
     const std::string common = " --res 40x32 --up 0,0,1 -q";
-    // An orbit of 4 frames from an eye off the axis: frame k is the single render from the eye turned by k/4 of a turn.
-    auto r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/turn.png") + " --eye 3,0,0.5 --lookat 0,0,0 --orbit 4" + common);
+    // An orbit of 4 frames from an eye off the axis: frame k is the single render from the eye
+    // turned by k/4 of a turn.
+    auto r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/turn.png")
+                              + " --eye 3,0,0.5 --lookat 0,0,0 --orbit 4" + common);
     ASSERT_EQ(r.exitCode, 0) << r.err;
     const char* eyes[] = {"3,0,0.5", "0,3,0.5", "-3,0,0.5", "0,-3,0.5"};
     for (int k = 0; k < 4; ++k) {
-        const std::string frame = dir + "/turn_000" + std::to_string(k) + ".png", single = dir + "/single.png";
+        const std::string frame = dir + "/turn_000" + std::to_string(k) + ".png",
+                          single = dir + "/single.png";
         ASSERT_TRUE(testsupport::exists(frame)) << frame;
-        r = testsupport::run(cli() + " render " + q(vdb) + " " + q(single) + " --eye " + eyes[k] + " --lookat 0,0,0" + common);
+        r = testsupport::run(cli() + " render " + q(vdb) + " " + q(single) + " --eye " + eyes[k]
+                             + " --lookat 0,0,0" + common);
         ASSERT_EQ(r.exitCode, 0) << r.err;
-        const splinevdb::RenderImage a = splinevdb::readImageRGBA(frame), b = splinevdb::readImageRGBA(single);
+        const splinevdb::RenderImage a = splinevdb::readImageRGBA(frame),
+                                     b = splinevdb::readImageRGBA(single);
         EXPECT_TRUE(a.rgba == b.rgba) << "frame " << k;
         EXPECT_GT(coverage(frame), 0.05) << "the sphere is in view";
     }
@@ -153,12 +164,16 @@ TEST(RenderCli, OrbitAndCameraPathWriteEveryFrameAsSingleRendersWould)
         std::ofstream f(dir + "/path.txt");
         f << "# eye  lookat  up  fov\n\n3,0,0.5  0,0,0  0,0,1  40\n0 3 0.5 0 0 0 0 0 1 25\n";
     }
-    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/path.png") + " --camera-path " + q(dir + "/path.txt") + common);
+    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/path.png")
+                         + " --camera-path " + q(dir + "/path.txt") + common);
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/single.png") + " --eye 0,3,0.5 --lookat 0,0,0 --fov 25" + common);
+    r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/single.png")
+                         + " --eye 0,3,0.5 --lookat 0,0,0 --fov 25" + common);
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    EXPECT_TRUE(splinevdb::readImageRGBA(dir + "/path_0001.png").rgba == splinevdb::readImageRGBA(dir + "/single.png").rgba);
-    EXPECT_TRUE(splinevdb::readImageRGBA(dir + "/path_0000.png").rgba == splinevdb::readImageRGBA(dir + "/turn_0000.png").rgba);
+    EXPECT_TRUE(splinevdb::readImageRGBA(dir + "/path_0001.png").rgba
+                == splinevdb::readImageRGBA(dir + "/single.png").rgba);
+    EXPECT_TRUE(splinevdb::readImageRGBA(dir + "/path_0000.png").rgba
+                == splinevdb::readImageRGBA(dir + "/turn_0000.png").rgba);
     EXPECT_FALSE(testsupport::exists(dir + "/path_0002.png"));
     // Bad paths and orbits: one line naming the problem, no frame written.
     {
@@ -176,7 +191,8 @@ TEST(RenderCli, OrbitAndCameraPathWriteEveryFrameAsSingleRendersWould)
         {" --orbit 3 --eye 0,0,4 --lookat 0,0,0", "axis"},
     };
     for (const auto& [args, why] : bad) {
-        r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/bad.png") + args + common);
+        r = testsupport::run(cli() + " render " + q(vdb) + " " + q(dir + "/bad.png") + args
+                             + common);
         EXPECT_NE(r.exitCode, 0) << args;
         EXPECT_EQ(lines(r.err), 1) << args << "\n" << r.err;
         EXPECT_NE(r.err.find(why), std::string::npos) << args << "\n" << r.err;
@@ -189,12 +205,15 @@ TEST(RenderCli, SharedDataRendersWithDefaults)
     SPLINEVDB_REQUIRE_SHARED_DATA(data);
     const std::string dir = testsupport::tempDir("render_cli_shared");
     // The CT head: gzip raw int16 64x64x93, spacing 3.2,3.2,1.5, converted first.
-    auto r = testsupport::run("gunzip -c " + q(data + "/headsq_int16.raw.gz") + " > " + q(dir + "/head.raw"));
+    auto r = testsupport::run("gunzip -c " + q(data + "/headsq_int16.raw.gz") + " > "
+                              + q(dir + "/head.raw"));
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    r = testsupport::run(cli() + " convert " + q(dir + "/head.raw") + " " + q(dir + "/head.vdb") +
-                         " --dims 64,64,93 --type i16 --spacing 3.2,3.2,1.5 -q");
+    r = testsupport::run(cli() + " convert " + q(dir + "/head.raw") + " " + q(dir + "/head.vdb")
+                         + " --dims 64,64,93 --type i16 --spacing 3.2,3.2,1.5 -q");
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    struct Case { std::string in, extra; };
+    struct Case {
+        std::string in, extra;
+    };
     const std::vector<Case> cases = {
         {data + "/smoke_houdini_half.vdb", ""},
         {data + "/sphere_levelset.vdb", ""},
@@ -205,7 +224,8 @@ TEST(RenderCli, SharedDataRendersWithDefaults)
     int k = 0;
     for (const Case& c : cases) {
         const std::string out = dir + "/r" + std::to_string(k++) + ".png";
-        r = testsupport::run(cli() + " render " + q(c.in) + " " + q(out) + " --res 96x96 --stats -q" + c.extra);
+        r = testsupport::run(cli() + " render " + q(c.in) + " " + q(out) + " --res 96x96 --stats -q"
+                             + c.extra);
         ASSERT_EQ(r.exitCode, 0) << c.in << c.extra << "\n" << r.err;
         ASSERT_TRUE(testsupport::exists(out)) << c.in;
         EXPECT_EQ(r.err.find("non-finite"), std::string::npos) << r.err;

@@ -17,7 +17,8 @@ namespace {
 openvdb::FloatGrid::Ptr sphere()
 {
     openvdb::initialize();
-    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0.1f, -0.2f, 0.05f), 0.1f, 3.0f);
+    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
+        1.0f, openvdb::Vec3f(0.1f, -0.2f, 0.05f), 0.1f, 3.0f);
     g->setName("sphere");
     return g;
 }
@@ -40,8 +41,12 @@ TEST(RenderScene, FramesEqualWholeRendersOfTheSameCamera)
     const auto ls = sphere();
     auto fog = ls->deepCopy();
     openvdb::tools::sdfToFogVolume(*fog);
-    struct Case { const openvdb::FloatGrid* grid; RenderMode mode; };
-    for (const Case& c : {Case{ls.get(), RenderMode::Iso}, Case{fog.get(), RenderMode::Dvr}, Case{fog.get(), RenderMode::Mip}}) {
+    struct Case {
+        const openvdb::FloatGrid* grid;
+        RenderMode mode;
+    };
+    for (const Case& c : {Case{ls.get(), RenderMode::Iso}, Case{fog.get(), RenderMode::Dvr},
+                          Case{fog.get(), RenderMode::Mip}}) {
         RenderOptions opt;
         opt.mode = c.mode;
         opt.camera = view(openvdb::Vec3d(3.0, -4.0, 1.0));
@@ -50,7 +55,9 @@ TEST(RenderScene, FramesEqualWholeRendersOfTheSameCamera)
         EXPECT_TRUE(sceneStats.coefficientsBuilt);
         EXPECT_EQ(sceneStats.rays.rays, 0u) << "the scene traces no ray";
         std::vector<float> previous;
-        for (const openvdb::Vec3d& eye : {openvdb::Vec3d(3.0, -4.0, 1.0), openvdb::Vec3d(-2.0, 3.5, -2.0), openvdb::Vec3d(3.0, -4.0, 1.0)}) {
+        for (const openvdb::Vec3d& eye :
+             {openvdb::Vec3d(3.0, -4.0, 1.0), openvdb::Vec3d(-2.0, 3.5, -2.0),
+              openvdb::Vec3d(3.0, -4.0, 1.0)}) {
             RenderOptions whole = opt;
             whole.camera = view(eye);
             RenderStats a, b;
@@ -61,7 +68,8 @@ TEST(RenderScene, FramesEqualWholeRendersOfTheSameCamera)
             EXPECT_EQ(b.rays.rays, a.rays.rays);
             EXPECT_EQ(b.coefficientLeaves, a.coefficientLeaves);
             EXPECT_EQ(b.maskLeaves, a.maskLeaves);
-            if (!previous.empty()) EXPECT_FALSE(previous == frame.rgba) << "consecutive views differ";
+            if (!previous.empty())
+                EXPECT_FALSE(previous == frame.rgba) << "consecutive views differ";
             previous = frame.rgba;
             double alpha = 0.0;
             for (std::size_t i = 3; i < frame.rgba.size(); i += 4) alpha += frame.rgba[i];
@@ -92,8 +100,10 @@ TEST(RenderScene, OrbitEyeTurnsAboutTheUpAxisThroughTheLookAt)
     const openvdb::Vec3d quarter = orbitEye(cam, c.up, M_PI / 2);
     EXPECT_NEAR((quarter - openvdb::Vec3d(1.0, 3.0, 2.0)).length(), 0.0, 1e-12) << quarter;
     EXPECT_NEAR((orbitEye(cam, c.up, 2 * M_PI) - *c.eye).length(), 0.0, 1e-12);
-    EXPECT_NEAR((orbitEye(cam, c.up, 1.234) - *c.lookat).length(), (*c.eye - *c.lookat).length(), 1e-12);
-    EXPECT_NEAR(orbitEye(cam, c.up, 1.234).z(), c.eye->z(), 1e-12) << "the height along the axis is kept";
+    EXPECT_NEAR((orbitEye(cam, c.up, 1.234) - *c.lookat).length(), (*c.eye - *c.lookat).length(),
+                1e-12);
+    EXPECT_NEAR(orbitEye(cam, c.up, 1.234).z(), c.eye->z(), 1e-12)
+        << "the height along the axis is kept";
     EXPECT_THROW(orbitEye(cam, openvdb::Vec3d(0.0), 1.0), Error);
 }
 

@@ -1,4 +1,5 @@
-// Raw, uncompressed NRRD and MetaImage inputs convert slab by slab: the streamed grid equals the in-memory conversion.
+// Raw, uncompressed NRRD and MetaImage inputs convert slab by slab: the streamed grid equals the
+// in-memory conversion.
 #include <splinevdb/grid/GridFromDense.h>
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/pipeline/Convert.h>
@@ -25,7 +26,8 @@ constexpr int NX = 256, NY = 256, NZ = 150; // 64-slice slabs: three of them
 
 float value(int i, int j, int k)
 {
-    const double r = std::sqrt(double((i - 128) * (i - 128) + (j - 100) * (j - 100) + (k - 70) * (k - 70)));
+    const double r =
+        std::sqrt(double((i - 128) * (i - 128) + (j - 100) * (j - 100) + (k - 70) * (k - 70)));
     return r < 60 ? float(std::round(200.0 - 3.0 * r)) : 0.0f; // a ball, 0 outside
 }
 
@@ -34,11 +36,13 @@ void writeBoth(const std::string& raw, const std::string& npy, int nanAtK = -1)
     std::vector<float> v(std::size_t(NX) * NY * NZ);
     for (int k = 0; k < NZ; ++k)
         for (int j = 0; j < NY; ++j)
-            for (int i = 0; i < NX; ++i) v[std::size_t(i) + NX * (std::size_t(j) + NY * std::size_t(k))] = value(i, j, k);
+            for (int i = 0; i < NX; ++i)
+                v[std::size_t(i) + NX * (std::size_t(j) + NY * std::size_t(k))] = value(i, j, k);
     if (nanAtK >= 0) v[std::size_t(3) + NX * (std::size_t(4) + NY * std::size_t(nanAtK))] = NAN;
-    std::ofstream(raw, std::ios::binary).write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
-    std::string dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(NZ) + ", " + std::to_string(NY)
-                       + ", " + std::to_string(NX) + "), }";
+    std::ofstream(raw, std::ios::binary)
+        .write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
+    std::string dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(NZ)
+                       + ", " + std::to_string(NY) + ", " + std::to_string(NX) + "), }";
     while ((10 + dict.size() + 1) % 64) dict += ' ';
     dict += '\n';
     std::ofstream f(npy, std::ios::binary);
@@ -90,15 +94,17 @@ TEST(Streaming, RawSlabsEqualTheInMemoryConversion)
         }
         EXPECT_EQ(checked, a.activeVoxels);
         if (variant == "values") {
-            EXPECT_EQ(readVdbFile(dir + "/raw.vdb").metadata->metaValue<std::string>(filemeta::kValueTransform),
-                  readVdbFile(dir + "/npy.vdb").metadata->metaValue<std::string>(filemeta::kValueTransform));
+            EXPECT_EQ(readVdbFile(dir + "/raw.vdb")
+                          .metadata->metaValue<std::string>(filemeta::kValueTransform),
+                      readVdbFile(dir + "/npy.vdb")
+                          .metadata->metaValue<std::string>(filemeta::kValueTransform));
         }
     }
 }
 
 // The default background (the values go below 0 here) is chosen after the streamed build and set in
-// place: the grid equals the in-memory path's, which chooses it before building, samples outside the
-// threshold and --nan background replacements included.
+// place: the grid equals the in-memory path's, which chooses it before building, samples outside
+// the threshold and --nan background replacements included.
 TEST(Streaming, DefaultBackgroundEqualsTheInMemoryConversion)
 {
     const std::string dir = testsupport::tempDir("streaming_auto_background");
@@ -127,8 +133,10 @@ TEST(Streaming, DefaultBackgroundEqualsTheInMemoryConversion)
     openvdb::FloatGrid::Ptr ga = grid(dir + "/raw.vdb"), gb = grid(dir + "/npy.vdb");
     EXPECT_EQ(ga->background(), -50.0f);
     EXPECT_EQ(gb->background(), -50.0f);
-    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(3, 4, 130))) << "the NaN became the background";
-    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(128, 100, 70))) << "the core above the threshold too";
+    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(3, 4, 130)))
+        << "the NaN became the background";
+    EXPECT_FALSE(ga->tree().isValueOn(openvdb::Coord(128, 100, 70)))
+        << "the core above the threshold too";
     EXPECT_EQ(ga->tree().getValue(openvdb::Coord(128, 100, 70)), -50.0f);
     EXPECT_EQ(ga->tree().getValue(openvdb::Coord(3, 4, 130)), -50.0f);
     auto acc = gb->getConstAccessor();
@@ -141,7 +149,9 @@ TEST(Streaming, DefaultBackgroundEqualsTheInMemoryConversion)
     for (int k = 0; k < NZ; k += 7)
         for (int j = 0; j < NY; j += 5)
             for (int i = 0; i < NX; i += 3)
-                ASSERT_EQ(aa.getValue(openvdb::Coord(i, j, k)), acc.getValue(openvdb::Coord(i, j, k))) << i << "," << j << "," << k;
+                ASSERT_EQ(aa.getValue(openvdb::Coord(i, j, k)),
+                          acc.getValue(openvdb::Coord(i, j, k)))
+                    << i << "," << j << "," << k;
 }
 
 TEST(Streaming, NonFiniteInALaterSlabNamesItsVoxel)
@@ -170,7 +180,10 @@ struct Recorder : openvdb::util::NullInterrupter {
     void start(const char* name) override { names.emplace_back(name ? name : ""); }
 };
 
-std::int16_t value16(int i, int j, int k) { return std::int16_t(std::lround(value(i, j, k)) - 7 * ((i + j + k) % 3 == 0)); }
+std::int16_t value16(int i, int j, int k)
+{
+    return std::int16_t(std::lround(value(i, j, k)) - 7 * ((i + j + k) % 3 == 0));
+}
 
 template <typename T> void putSamples(std::ofstream& f, bool bigEndian)
 {
@@ -191,18 +204,23 @@ template <typename T> void putSamples(std::ofstream& f, bool bigEndian)
 /// Writes the four layouts; returns their paths.
 std::vector<std::string> writeHeaderFiles(const std::string& dir)
 {
-    const std::string sizes = std::to_string(NX) + " " + std::to_string(NY) + " " + std::to_string(NZ);
+    const std::string sizes =
+        std::to_string(NX) + " " + std::to_string(NY) + " " + std::to_string(NZ);
     {
         std::ofstream f(dir + "/attached.nrrd", std::ios::binary);
-        f << "NRRD0004\n# attached raw, big endian\ntype: short\ndimension: 3\nspace: left-posterior-superior\n"
+        f << "NRRD0004\n# attached raw, big endian\ntype: short\ndimension: 3\nspace: "
+             "left-posterior-superior\n"
           << "sizes: " << sizes << "\nspace directions: (0.9,0,0) (0,0.8,0.1) (0,0,1.5)\n"
-          << "space origin: (-10,20,30.5)\nspace units: \"mm\" \"mm\" \"mm\"\nendian: big\nencoding: raw\n\n";
+          << "space origin: (-10,20,30.5)\nspace units: \"mm\" \"mm\" \"mm\"\nendian: "
+             "big\nencoding: raw\n\n";
         putSamples<std::int16_t>(f, true);
     }
     {
         std::ofstream h(dir + "/detached.nhdr", std::ios::binary);
-        h << "NRRD0004\ntype: float\ndimension: 3\nsizes: " << sizes << "\nspacings: 0.5 0.7 2\naxis mins: 1 2 3\n"
-          << "endian: little\nencoding: raw\nline skip: 1\nbyte skip: 16\ndata file: detached.data\n";
+        h << "NRRD0004\ntype: float\ndimension: 3\nsizes: " << sizes
+          << "\nspacings: 0.5 0.7 2\naxis mins: 1 2 3\n"
+          << "endian: little\nencoding: raw\nline skip: 1\nbyte skip: 16\ndata file: "
+             "detached.data\n";
         std::ofstream f(dir + "/detached.data", std::ios::binary);
         f << "a text line\n" << std::string(16, 'x');
         putSamples<float>(f, false);
@@ -210,19 +228,22 @@ std::vector<std::string> writeHeaderFiles(const std::string& dir)
     {
         std::ofstream f(dir + "/local.mha", std::ios::binary);
         f << "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n"
-          << "TransformMatrix = 0 1 0 -1 0 0 0 0 1\nOffset = 5 -6 7\nElementSpacing = 0.6 0.6 1.25\n"
+          << "TransformMatrix = 0 1 0 -1 0 0 0 0 1\nOffset = 5 -6 7\nElementSpacing = 0.6 0.6 "
+             "1.25\n"
           << "DimSize = " << sizes << "\nElementType = MET_SHORT\nElementDataFile = LOCAL\n";
         putSamples<std::int16_t>(f, false);
     }
     {
         std::ofstream h(dir + "/detached.mhd", std::ios::binary);
-        h << "ObjectType = Image\nNDims = 3\nElementByteOrderMSB = True\nHeaderSize = 32\nElementSpacing = 1 2 3\n"
+        h << "ObjectType = Image\nNDims = 3\nElementByteOrderMSB = True\nHeaderSize = "
+             "32\nElementSpacing = 1 2 3\n"
           << "DimSize = " << sizes << "\nElementType = MET_FLOAT\nElementDataFile = detached.img\n";
         std::ofstream f(dir + "/detached.img", std::ios::binary);
         f << std::string(32, '\0');
         putSamples<float>(f, true);
     }
-    return {dir + "/attached.nrrd", dir + "/detached.nhdr", dir + "/local.mha", dir + "/detached.mhd"};
+    return {dir + "/attached.nrrd", dir + "/detached.nhdr", dir + "/local.mha",
+            dir + "/detached.mhd"};
 }
 
 } // namespace
@@ -266,7 +287,8 @@ TEST(Streaming, UncompressedNrrdAndMetaImageEqualTheInMemoryConversion)
             }
             const VdbFileContents file = readVdbFile(dir + "/out.vdb");
             EXPECT_EQ(file.metadata->metaValue<std::string>(filemeta::kSourceSpace), vol.fileSpace);
-            const auto units = file.metadata->getMetadata<openvdb::StringMetadata>(filemeta::kUnits);
+            const auto units =
+                file.metadata->getMetadata<openvdb::StringMetadata>(filemeta::kUnits);
             EXPECT_EQ(units ? units->value() : std::string(), vol.units);
         }
     }
@@ -277,7 +299,8 @@ TEST(Streaming, TruncatedPayloadGivesTheReadersError)
     const std::string dir = testsupport::tempDir("streaming_truncated");
     const std::vector<std::string> paths = writeHeaderFiles(dir);
     std::filesystem::resize_file(dir + "/detached.img", 1000);
-    const std::string viaConvert = testsupport::errorOf([&] { convertToVdb(paths[3], dir + "/out.vdb", ConvertOptions()); });
+    const std::string viaConvert =
+        testsupport::errorOf([&] { convertToVdb(paths[3], dir + "/out.vdb", ConvertOptions()); });
     const std::string viaRead = testsupport::errorOf([&] { readVolume(paths[3], ReadOptions()); });
     EXPECT_FALSE(viaRead.empty());
     EXPECT_EQ(viaConvert, viaRead);
@@ -291,12 +314,15 @@ TEST(Streaming, TiffStackSlicesEqualTheInMemoryConversion)
     // 512 x 300 slices: 24-slice slabs, so 40 slices make two of them.
     std::ofstream(dir + "/make.py")
         << "import OpenImageIO as oiio, numpy as np, os\n"
-           "d='" << dir << "'\nos.makedirs(d+'/s', exist_ok=True)\n"
+           "d='"
+        << dir
+        << "'\nos.makedirs(d+'/s', exist_ok=True)\n"
            "j,i=np.meshgrid(np.arange(300),np.arange(512),indexing='ij')\n"
            "for k in range(40):\n"
            "  r=np.sqrt((i-256.0)**2+(j-150.0)**2+((k-20)*6.0)**2)\n"
            "  a=np.where(r<120,np.round(1000-5*r),0).astype('uint16')\n"
-           "  o=oiio.ImageOutput.create('x.tif'); o.open(d+'/s/z%d.tif'%k,oiio.ImageSpec(512,300,1,'uint16'))\n"
+           "  o=oiio.ImageOutput.create('x.tif'); "
+           "o.open(d+'/s/z%d.tif'%k,oiio.ImageSpec(512,300,1,'uint16'))\n"
            "  o.write_image(np.ascontiguousarray(a.reshape(300,512,1))); o.close()\n";
     auto r = testsupport::run(py + " " + dir + "/make.py");
     ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -339,11 +365,15 @@ TEST(Streaming, TiffResolutionTagsGiveTheSliceSpacingXY)
     const std::string dir = testsupport::tempDir("streaming_tiff_tags");
     std::ofstream(dir + "/make.py")
         << "import OpenImageIO as oiio, numpy as np\n"
-           "d='" << dir << "'\n"
+           "d='"
+        << dir
+        << "'\n"
            "for name,unit in [('cm.tif','cm'),('none.tif','none'),('bare.tif','')]:\n"
            "  s=oiio.ImageSpec(6,5,1,'uint8')\n"
-           "  if unit: s.attribute('XResolution',40.0); s.attribute('YResolution',40.0); s.attribute('ResolutionUnit',unit)\n"
-           "  o=oiio.ImageOutput.create('x.tif'); o.open(d+'/'+name,s); o.write_image(np.full((5,6,1),7,'uint8')); o.close()\n";
+           "  if unit: s.attribute('XResolution',40.0); s.attribute('YResolution',40.0); "
+           "s.attribute('ResolutionUnit',unit)\n"
+           "  o=oiio.ImageOutput.create('x.tif'); o.open(d+'/'+name,s); "
+           "o.write_image(np.full((5,6,1),7,'uint8')); o.close()\n";
     auto r = testsupport::run(py + " " + dir + "/make.py");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     ReadOptions o;
@@ -357,12 +387,14 @@ TEST(Streaming, TiffResolutionTagsGiveTheSliceSpacingXY)
     c.read = o;
     convertToVdb(dir + "/cm.tif", dir + "/cm.vdb", c);
     EXPECT_EQ(grid(dir + "/cm.vdb")->transform(), *makeTransform(v.geometry));
-    EXPECT_EQ(readVdbFile(dir + "/cm.vdb").metadata->metaValue<std::string>(filemeta::kUnits), "mm");
+    EXPECT_EQ(readVdbFile(dir + "/cm.vdb").metadata->metaValue<std::string>(filemeta::kUnits),
+              "mm");
     for (const char* name : {"none.tif", "bare.tif"}) {
         const std::string msg = testsupport::errorOf([&] { readVolume(dir + "/" + name, o); });
         EXPECT_TRUE(testsupport::contains(msg, "no resolution tags")) << msg;
-        EXPECT_TRUE(testsupport::contains(testsupport::errorOf([&] { convertToVdb(dir + "/" + name, dir + "/x.vdb", c); }),
-                                          "no resolution tags"));
+        EXPECT_TRUE(testsupport::contains(
+            testsupport::errorOf([&] { convertToVdb(dir + "/" + name, dir + "/x.vdb", c); }),
+            "no resolution tags"));
     }
     EXPECT_FALSE(testsupport::exists(dir + "/x.vdb"));
     o.spacing = openvdb::Vec3d(1, 2, 3); // three values: the tags are ignored
@@ -370,7 +402,8 @@ TEST(Streaming, TiffResolutionTagsGiveTheSliceSpacingXY)
     const DenseVolume w = readVolume(dir + "/cm.tif", o);
     EXPECT_DOUBLE_EQ(w.geometry.spacing[0], 1.0);
     EXPECT_TRUE(w.units.empty());
-    const std::string msg = testsupport::errorOf([&] { readVolume(dir + "/none.tif", ReadOptions()); });
+    const std::string msg =
+        testsupport::errorOf([&] { readVolume(dir + "/none.tif", ReadOptions()); });
     EXPECT_TRUE(testsupport::contains(msg, "--spacing SZ")) << msg;
 }
 
@@ -381,13 +414,21 @@ TEST(Streaming, Hdf5HyperslabsEqualTheInMemoryConversion)
     SPLINEVDB_REQUIRE_PYTHON(py, "numpy,h5py");
     const std::string dir = testsupport::tempDir("streaming_hdf5");
     writeBoth(dir + "/v.raw", dir + "/v.npy", -1);
-    std::ofstream(dir + "/make.py") << "import numpy as np, h5py\n"
-        "a = np.fromfile('" << dir << "/v.raw', dtype='<f4').reshape(" << NZ << ", " << NY << ", " << NX << ")\n"
-        "with h5py.File('" << dir << "/zyx.h5', 'w') as f:\n"
-        "    f.create_dataset('ct', data=a.astype('i2'), chunks=(32, 64, 64), compression='gzip')\n"
-        "    f['ct'].attrs['spacing'] = [2.0, 1.0, 0.5]\n"
-        "with h5py.File('" << dir << "/xyz.h5', 'w') as f:\n"
-        "    f.create_dataset('ct', data=a.transpose(2, 1, 0).copy(), chunks=(64, 64, 50))\n";
+    std::ofstream(dir + "/make.py")
+        << "import numpy as np, h5py\n"
+           "a = np.fromfile('"
+        << dir << "/v.raw', dtype='<f4').reshape(" << NZ << ", " << NY << ", " << NX
+        << ")\n"
+           "with h5py.File('"
+        << dir
+        << "/zyx.h5', 'w') as f:\n"
+           "    f.create_dataset('ct', data=a.astype('i2'), chunks=(32, 64, 64), "
+           "compression='gzip')\n"
+           "    f['ct'].attrs['spacing'] = [2.0, 1.0, 0.5]\n"
+           "with h5py.File('"
+        << dir
+        << "/xyz.h5', 'w') as f:\n"
+           "    f.create_dataset('ct', data=a.transpose(2, 1, 0).copy(), chunks=(64, 64, 50))\n";
     const auto r = testsupport::run(py + " " + dir + "/make.py");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     for (const std::string variant : {"zyx.h5", "xyz.h5"}) {
@@ -401,7 +442,8 @@ TEST(Streaming, Hdf5HyperslabsEqualTheInMemoryConversion)
         EXPECT_EQ(rec.names[0], "streaming " + dir + "/" + variant);
         ConvertOptions n;
         n.values.threshold = o.values.threshold;
-        n.read.spacing = variant == "zyx.h5" ? openvdb::Vec3d(0.5, 1.0, 2.0) : openvdb::Vec3d(1, 1, 1);
+        n.read.spacing =
+            variant == "zyx.h5" ? openvdb::Vec3d(0.5, 1.0, 2.0) : openvdb::Vec3d(1, 1, 1);
         const ConvertResult b = convertToVdb(dir + "/v.npy", dir + "/npy.vdb", n);
         EXPECT_EQ(a.dims, b.dims);
         EXPECT_EQ(a.sourceFormat, "hdf5");
@@ -418,6 +460,8 @@ TEST(Streaming, Hdf5HyperslabsEqualTheInMemoryConversion)
             ASSERT_TRUE(acc.isValueOn(it.getCoord())) << it.getCoord();
             ASSERT_EQ(*it, acc.getValue(it.getCoord())) << it.getCoord();
         }
-        EXPECT_EQ(readVdbFile(dir + "/h5.vdb").metadata->metaValue<std::string>(filemeta::kSourceFormat), "hdf5");
+        EXPECT_EQ(
+            readVdbFile(dir + "/h5.vdb").metadata->metaValue<std::string>(filemeta::kSourceFormat),
+            "hdf5");
     }
 }

@@ -32,7 +32,8 @@ openvdb::FloatGrid::Ptr rampGrid()
     auto acc = g->getAccessor();
     for (int k = 0; k < 8; ++k)
         for (int j = 0; j < 8; ++j)
-            for (int i = 0; i < 8; ++i) acc.setValue(openvdb::Coord(i, j, k), float(i + 10 * j + 100 * k));
+            for (int i = 0; i < 8; ++i)
+                acc.setValue(openvdb::Coord(i, j, k), float(i + 10 * j + 100 * k));
     openvdb::Mat4d m = openvdb::Mat4d::identity();
     m(0, 0) = 2.0;
     g->setTransform(openvdb::math::Transform::createLinearTransform(m));
@@ -43,7 +44,8 @@ openvdb::FloatGrid::Ptr rampGrid()
 
 TEST(ReadPoints, SkipsBlankLinesAndComments)
 {
-    const auto p = parse("# header\n\n1 2 3\n  4.5\t-6e-1 , 7  # trailing comment\n\r\n-0 1e3 2\r\n");
+    const auto p =
+        parse("# header\n\n1 2 3\n  4.5\t-6e-1 , 7  # trailing comment\n\r\n-0 1e3 2\r\n");
     ASSERT_EQ(p.size(), 3u);
     EXPECT_EQ(p[0], openvdb::Vec3d(1, 2, 3));
     EXPECT_EQ(p[1], openvdb::Vec3d(4.5, -0.6, 7));
@@ -54,7 +56,8 @@ TEST(ReadPoints, SkipsBlankLinesAndComments)
 TEST(ReadPoints, MalformedLinesNameTheLine)
 {
     std::string m = errorOf([] { parse("1 2 3\n\n1 2\n"); });
-    EXPECT_TRUE(contains(m, "pts.txt") && contains(m, "line 3") && contains(m, "found 2 numbers")) << m;
+    EXPECT_TRUE(contains(m, "pts.txt") && contains(m, "line 3") && contains(m, "found 2 numbers"))
+        << m;
     m = errorOf([] { parse("1 2 3 4\n"); });
     EXPECT_TRUE(contains(m, "line 1") && contains(m, "more than three")) << m;
     m = errorOf([] { parse("1 2 3\n1 x 3\n"); });

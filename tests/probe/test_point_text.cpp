@@ -43,10 +43,13 @@ double randomDouble(std::mt19937_64& rng)
             if (std::isfinite(x)) return x;
         }
     }
-    case 1: return double(std::int64_t(rng() % 2001) - 1000);                                   // integers
+    case 1:
+        return double(std::int64_t(rng() % 2001) - 1000); // integers
     // float values
-    case 2: return double(float(std::uniform_real_distribution<double>(-300, 300)(rng)));
-    default: return std::ldexp(std::uniform_real_distribution<double>(-1, 1)(rng), int(rng() % 80) - 40);
+    case 2:
+        return double(float(std::uniform_real_distribution<double>(-300, 300)(rng)));
+    default:
+        return std::ldexp(std::uniform_real_distribution<double>(-1, 1)(rng), int(rng() % 80) - 40);
     }
 }
 
@@ -60,7 +63,8 @@ TEST(PointText, FormatIsPrintfG9)
         const double x = randomDouble(rng);
         const int len = std::snprintf(a, sizeof a, "%.9g", x);
         const char* end = pointtext::formatG9(b, x);
-        ASSERT_EQ(std::string(a, std::size_t(len)), std::string(static_cast<const char*>(b), end)) << x;
+        ASSERT_EQ(std::string(a, std::size_t(len)), std::string(static_cast<const char*>(b), end))
+            << x;
     }
     const char* end = pointtext::formatG9(b, -0.0);
     EXPECT_EQ(std::string(static_cast<const char*>(b), end), "-0");
@@ -84,8 +88,10 @@ TEST(PointText, NumbersReadAsStrtodReadsThem)
         ASSERT_EQ(p.points.size(), 1u) << tok;
         ASSERT_EQ(std::memcmp(p.points[0].asPointer(), &want, 8), 0) << tok;
     }
-    // The forms from_chars alone would read differently: underflow and subnormals (ERANGE), '+', hex.
-    for (const char* t : {"1e-400", "4.9e-324", "1e-310", "+1.5", "0x1.8p1", "-0", "0e5", ".5", "5.", "1e", "--1"}) {
+    // The forms from_chars alone would read differently: underflow and subnormals (ERANGE), '+',
+    // hex.
+    for (const char* t : {"1e-400", "4.9e-324", "1e-310", "+1.5", "0x1.8p1", "-0", "0e5", ".5",
+                          "5.", "1e", "--1"}) {
         double want;
         const bool ok = strtodAccepts(t, want);
         const std::string text = std::string(t) + ",1,2\n";
@@ -105,7 +111,8 @@ TEST(PointText, LargeInputsKeepOrderAndLineNumbersAcrossChunks)
     std::string text;
     std::size_t line = 0, bad = 0;
     for (int i = 0; i < 150000; ++i) {
-        text += std::to_string(i) + " " + std::to_string(-i) + ".5,\t" + std::to_string(i % 7) + "e-1";
+        text +=
+            std::to_string(i) + " " + std::to_string(-i) + ".5,\t" + std::to_string(i % 7) + "e-1";
         text += (i % 3 == 0) ? "  # note\r\n" : "\n";
         ++line;
         if (i % 1000 == 0) {
@@ -126,7 +133,8 @@ TEST(PointText, LargeInputsKeepOrderAndLineNumbersAcrossChunks)
     broken.insert(at, "1 2\n");
     const std::string m = errorOf([&] { pointtext::parsePoints(broken, "big.txt"); });
     EXPECT_TRUE(contains(m, "big.txt") && contains(m, "line " + std::to_string(bad) + ":")
-                && contains(m, "found 2 numbers")) << m;
+                && contains(m, "found 2 numbers"))
+        << m;
 }
 
 TEST(PointText, LinesArePrintedInOrder)
@@ -139,8 +147,9 @@ TEST(PointText, LinesArePrintedInOrder)
         pts.emplace_back(i * 0.1, -i, 1.0 / (i + 1));
         v.push_back(float(i) / 3.0f);
         for (int c = 0; c < 3; ++c) g.push_back(float(c - i) * 1e-3f);
-        std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", pts.back()[0], pts.back()[1],
-                      pts.back()[2], double(v.back()), double(g[3 * i]), double(g[3 * i + 1]), double(g[3 * i + 2]));
+        std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", pts.back()[0],
+                      pts.back()[1], pts.back()[2], double(v.back()), double(g[3 * i]),
+                      double(g[3 * i + 1]), double(g[3 * i + 2]));
         want += buf;
     }
     std::ostringstream out;

@@ -29,13 +29,16 @@ inline std::vector<unsigned char> rampI16(bool big)
         for (int j = 0; j < NY; ++j)
             for (int i = 0; i < NX; ++i) {
                 const std::uint16_t v = std::uint16_t(std::int16_t(ramp(i, j, k)));
-                if (big) out.push_back(std::uint8_t(v >> 8)), out.push_back(std::uint8_t(v & 0xff));
-                else out.push_back(std::uint8_t(v & 0xff)), out.push_back(std::uint8_t(v >> 8));
+                if (big)
+                    out.push_back(std::uint8_t(v >> 8)), out.push_back(std::uint8_t(v & 0xff));
+                else
+                    out.push_back(std::uint8_t(v & 0xff)), out.push_back(std::uint8_t(v >> 8));
             }
     return out;
 }
 
-inline void writeFile(const std::string& path, const std::string& head, const std::vector<unsigned char>& data = {})
+inline void writeFile(const std::string& path, const std::string& head,
+                      const std::vector<unsigned char>& data = {})
 {
     std::ofstream f(path, std::ios::binary);
     f << head;
@@ -50,12 +53,14 @@ inline void expectRamp(const DenseVolume& v, double slope = 1.0, double inter = 
     for (int k = 0; k < NZ; ++k)
         for (int j = 0; j < NY; ++j)
             for (int i = 0; i < NX; ++i)
-                ASSERT_NEAR(v.at(i, j, k), ramp(i, j, k) * slope + inter, 1e-4) << i << "," << j << "," << k;
+                ASSERT_NEAR(v.at(i, j, k), ramp(i, j, k) * slope + inter, 1e-4)
+                    << i << "," << j << "," << k;
 }
 
 inline void expectVec(const openvdb::Vec3d& a, const openvdb::Vec3d& b, double tol = 1e-9)
 {
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a[c], b[c], tol) << "component " << c << " of " << a << " vs " << b;
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(a[c], b[c], tol) << "component " << c << " of " << a << " vs " << b;
 }
 
 inline std::string expectError(const std::function<void()>& f)
@@ -70,7 +75,7 @@ inline std::string expectError(const std::function<void()>& f)
 }
 
 inline const std::string kNrrdOblique = "space: left-posterior-superior\n"
-                                 "space directions: (0,2,0) (-1.5,0,0) (0,0,3)\n"
-                                 "space origin: (10,20,30)\n";
+                                        "space directions: (0,2,0) (-1.5,0,0) (0,0,3)\n"
+                                        "space origin: (10,20,30)\n";
 
 } // namespace readertest

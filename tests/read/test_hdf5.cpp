@@ -1,5 +1,5 @@
-// HDF5 reader: files written here with h5py (chunked, gzip, shuffle, several types, attributes, groups)
-// and netCDF4 (NetCDF-4 is HDF5), compared with the values they were made from; bad files.
+// HDF5 reader: files written here with h5py (chunked, gzip, shuffle, several types, attributes,
+// groups) and netCDF4 (NetCDF-4 is HDF5), compared with the values they were made from; bad files.
 #include <splinevdb/read/Hdf5Reader.h>
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/util/Error.h>
@@ -21,7 +21,8 @@ namespace {
 
 constexpr int NX = 13, NY = 11, NZ = 9;
 
-/// The value of voxel (i,j,k) in every test file; types narrower than it get it modulo their range below.
+/// The value of voxel (i,j,k) in every test file; types narrower than it get it modulo their range
+/// below.
 double value(int i, int j, int k) { return i + 20 * j + 300 * k - 1000; }
 
 /// The python function that builds the same array, shape (nz, ny, nx), element [k][j][i].
@@ -49,7 +50,8 @@ template <typename F> void expectRamp(const DenseVolume& v, F f)
     ASSERT_EQ(v.dims[2], std::size_t(NZ));
     for (int k = 0; k < NZ; ++k)
         for (int j = 0; j < NY; ++j)
-            for (int i = 0; i < NX; ++i) ASSERT_EQ(v.at(i, j, k), float(f(value(i, j, k)))) << i << "," << j << "," << k;
+            for (int i = 0; i < NX; ++i)
+                ASSERT_EQ(v.at(i, j, k), float(f(value(i, j, k)))) << i << "," << j << "," << k;
 }
 
 } // namespace
@@ -74,7 +76,11 @@ for name, (dt, kw) in specs.items():
         elif dt[-2:] == 'u4': a = a + 1000
         f.create_dataset('v', data=a.astype(dt), **kw)
 )"));
-    struct Case { const char* name; const char* type; double (*f)(double); };
+    struct Case {
+        const char* name;
+        const char* type;
+        double (*f)(double);
+    };
     const Case cases[] = {
         {"i16_gzip", "i16", [](double v) { return v; }},
         {"u8_plain", "u8", [](double v) { return std::fmod(std::fmod(v, 256.0) + 256.0, 256.0); }},
@@ -119,7 +125,8 @@ with h5py.File(d + '/xyz.h5', 'w') as f:
     // Attributes are in the dataset's dimension order, here x, y, z.
     EXPECT_EQ(v.geometry.spacing, openvdb::Vec3d(0.5, 0.25, 2.0));
     // Read as zyx the shape (13, 11, 9) gives dims 9 x 11 x 13.
-    EXPECT_EQ(readVolume(dir + "/xyz.h5", ReadOptions()).dims, (std::array<std::size_t, 3>{{9, 11, 13}}));
+    EXPECT_EQ(readVolume(dir + "/xyz.h5", ReadOptions()).dims,
+              (std::array<std::size_t, 3>{{9, 11, 13}}));
 }
 
 TEST(Hdf5, AttributesGiveTheGeometryAndFlagsReplaceThem)
@@ -156,7 +163,9 @@ with h5py.File(d + '/neg.h5', 'w') as f:
     EXPECT_EQ(v.units, "um");
 
     std::string m = errorOf([&] { readVolume(dir + "/bad.h5", ReadOptions()); });
-    EXPECT_TRUE(contains(m, dir + "/bad.h5: /v: attribute 'spacing' holds 2 f64 values: expected 3 numbers")) << m;
+    EXPECT_TRUE(contains(
+        m, dir + "/bad.h5: /v: attribute 'spacing' holds 2 f64 values: expected 3 numbers"))
+        << m;
     m = errorOf([&] { readVolume(dir + "/neg.h5", ReadOptions()); });
     EXPECT_TRUE(contains(m, "neg.h5: dataset (the file's only 3-D one): invalid geometry")) << m;
     o = ReadOptions();
@@ -182,8 +191,11 @@ with h5py.File(d + '/empty.h5', 'w') as f:
     f.create_dataset('empty', shape=(0, 3, 4), dtype='f4')
 )"));
     const std::string m = errorOf([&] { readVolume(dir + "/m.h5", ReadOptions()); });
-    EXPECT_TRUE(contains(m, dir + "/m.h5: holds 2 3-D datasets (/a (9, 11, 13) i16, /group/b (9, 11, 13) f32): "
-                            "expected --dataset NAME naming one of them")) << m;
+    EXPECT_TRUE(contains(
+        m, dir
+               + "/m.h5: holds 2 3-D datasets (/a (9, 11, 13) i16, /group/b (9, 11, 13) f32): "
+                 "expected --dataset NAME naming one of them"))
+        << m;
     ReadOptions o;
     o.dataset = "/group/b";
     expectRamp(readVolume(dir + "/m.h5", o), [](double x) { return 2 * x; });
@@ -200,16 +212,21 @@ with h5py.File(d + '/empty.h5', 'w') as f:
 
     o.dataset = "/nope";
     std::string e = errorOf([&] { readVolume(dir + "/m.h5", o); });
-    EXPECT_TRUE(contains(e, "m.h5: has no dataset '/nope': found /a (9, 11, 13) i16, /group/b")) << e;
+    EXPECT_TRUE(contains(e, "m.h5: has no dataset '/nope': found /a (9, 11, 13) i16, /group/b"))
+        << e;
     o.dataset = "/plane";
     e = errorOf([&] { readVolume(dir + "/m.h5", o); });
-    EXPECT_TRUE(contains(e, "dataset /plane is 2-D, of shape (11, 13): expected a 3-D numeric dataset of shape (nz, ny, nx)")) << e;
+    EXPECT_TRUE(contains(e, "dataset /plane is 2-D, of shape (11, 13): expected a 3-D numeric "
+                            "dataset of shape (nz, ny, nx)"))
+        << e;
     o.dataset = "/labels";
     e = errorOf([&] { readVolume(dir + "/m.h5", o); });
     EXPECT_TRUE(contains(e, "dataset /labels holds enum values")) << e;
     e = errorOf([&] { readVolume(dir + "/flat.h5", ReadOptions()); });
-    EXPECT_TRUE(contains(e, "flat.h5: holds no 3-D numeric dataset (found /labels (9, 11, 13) enum, /plane (11, 13) f32): "
-                            "expected a 3-D numeric dataset of shape (nz, ny, nx)")) << e;
+    EXPECT_TRUE(contains(e, "flat.h5: holds no 3-D numeric dataset (found /labels (9, 11, 13) "
+                            "enum, /plane (11, 13) f32): "
+                            "expected a 3-D numeric dataset of shape (nz, ny, nx)"))
+        << e;
     e = errorOf([&] { readVolume(dir + "/empty.h5", ReadOptions()); });
     EXPECT_TRUE(contains(e, "empty.h5: dataset /empty is empty, of shape (0, 3, 4)")) << e;
     // --dataset on another format.

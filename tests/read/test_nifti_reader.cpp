@@ -44,10 +44,17 @@ TEST(Nifti, NibabelFilesSformScalingEndiannessNifti2AndPairs)
          "  img.set_qform(qf,code=1); img.set_sform(sf,code=2)\n"
          "  img.header.set_slope_inter(0.5,3)\n"
          "  img.header.set_xyzt_units('mm')\n"
-         "  nib.save(img,'" << dir << "/'+name)\n"
-         "q=nib.Nifti1Image(a.astype('<f4'),None); q.set_qform(np.diag([2.,3,4,1]),code=1); q.set_sform(None,code=0)\n"
-         "q.header.set_slope_inter(1,0); nib.save(q,'" << dir << "/qonly.nii')\n"
-         "t=nib.Nifti1Image(np.stack([a,a+1000],axis=3).astype('<i2'),sf); t.header.set_slope_inter(1,0); nib.save(t,'" << dir << "/t.nii')\n";
+         "  nib.save(img,'"
+      << dir
+      << "/'+name)\n"
+         "q=nib.Nifti1Image(a.astype('<f4'),None); q.set_qform(np.diag([2.,3,4,1]),code=1); "
+         "q.set_sform(None,code=0)\n"
+         "q.header.set_slope_inter(1,0); nib.save(q,'"
+      << dir
+      << "/qonly.nii')\n"
+         "t=nib.Nifti1Image(np.stack([a,a+1000],axis=3).astype('<i2'),sf); "
+         "t.header.set_slope_inter(1,0); nib.save(t,'"
+      << dir << "/t.nii')\n";
     writeFile(dir + "/make.py", s.str());
     auto r = testsupport::run(py + " " + dir + "/make.py");
     ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -67,7 +74,8 @@ TEST(Nifti, NibabelFilesSformScalingEndiannessNifti2AndPairs)
         expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)), {8, 21.5, 33});
         o.world = WorldConvention::Lps;
         v = readVolume(dir + "/" + f, o);
-        expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)), {-8, -21.5, 33});
+        expectVec(makeTransform(v.geometry)->indexToWorld(openvdb::Vec3d(1, 1, 1)),
+                  {-8, -21.5, 33});
     }
     DenseVolume q = readVolume(dir + "/qonly.nii", {});
     expectRamp(q);
@@ -85,7 +93,8 @@ TEST(Nifti, NibabelFilesSformScalingEndiannessNifti2AndPairs)
     const std::string cut = expectError([&] { readVolume(dir + "/cut.nii", {}); });
     EXPECT_NE(cut.find("cut.nii"), std::string::npos) << cut;
     writeFile(dir + "/garbage.nii", std::string(400, 'x'));
-    EXPECT_NE(expectError([&] { readVolume(dir + "/garbage.nii", {}); }).find("garbage.nii"), std::string::npos);
+    EXPECT_NE(expectError([&] { readVolume(dir + "/garbage.nii", {}); }).find("garbage.nii"),
+              std::string::npos);
 }
 
 TEST(Nifti, NibabelTestDataBigEndianNifti2And4D)
@@ -95,12 +104,18 @@ TEST(Nifti, NibabelTestDataBigEndianNifti2And4D)
     std::ostringstream s;
     s << "import nibabel as nib, numpy as np, os\n"
          "d=os.path.join(os.path.dirname(nib.__file__),'tests','data')\n"
-         "for f,fr in [('anatomical.nii',None),('example4d.nii.gz',1),('example_nifti2.nii.gz',1)]:\n"
+         "for f,fr in "
+         "[('anatomical.nii',None),('example4d.nii.gz',1),('example_nifti2.nii.gz',1)]:\n"
          "  i=nib.load(os.path.join(d,f)); a=np.asanyarray(i.dataobj).astype('f4')\n"
          "  if fr is not None: a=a[...,fr]\n"
-         "  open('" << dir << "/'+f+'.ref','wb').write(a.flatten(order='F').tobytes())\n"
+         "  open('"
+      << dir
+      << "/'+f+'.ref','wb').write(a.flatten(order='F').tobytes())\n"
          "  w=i.affine@np.array([1,2,3,1.])\n"
-         "  open('" << dir << "/'+f+'.txt','w').write('%s\\n%.12g %.12g %.12g\\n' % (os.path.join(d,f),w[0],w[1],w[2]))\n";
+         "  open('"
+      << dir
+      << "/'+f+'.txt','w').write('%s\\n%.12g %.12g %.12g\\n' % "
+         "(os.path.join(d,f),w[0],w[1],w[2]))\n";
     writeFile(dir + "/make.py", s.str());
     auto r = testsupport::run(py + " " + dir + "/make.py");
     ASSERT_EQ(r.exitCode, 0) << r.err;

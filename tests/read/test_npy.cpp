@@ -21,7 +21,8 @@ constexpr std::size_t NX = 5, NY = 4, NZ = 3;
 double ramp(std::size_t i, std::size_t j, std::size_t k) { return double(i + 10 * j + 100 * k); }
 
 /// A .npy file: magic, version, header dict padded to 64 bytes, then @a data.
-void writeNpy(const std::string& path, const std::string& dict, const std::vector<unsigned char>& data, int major = 1)
+void writeNpy(const std::string& path, const std::string& dict,
+              const std::vector<unsigned char>& data, int major = 1)
 {
     const std::size_t prefix = major == 1 ? 10 : 12;
     std::string header = dict;
@@ -42,7 +43,8 @@ void writeNpy(const std::string& path, const std::string& dict, const std::vecto
     f.write(reinterpret_cast<const char*>(data.data()), std::streamsize(data.size()));
 }
 
-/// Big-endian int16 ramp values in the memory order of an array of the given index order and memory order.
+/// Big-endian int16 ramp values in the memory order of an array of the given index order and memory
+/// order.
 std::vector<unsigned char> i16Ramp(bool zyx, bool fortran)
 {
     // The memory is x fastest when (zyx, C) or (xyz, F); z fastest otherwise.
@@ -71,7 +73,8 @@ void expectRamp(const DenseVolume& v, double bias, std::size_t nz = NZ)
     for (std::size_t k = 0; k < nz; ++k)
         for (std::size_t j = 0; j < NY; ++j)
             for (std::size_t i = 0; i < NX; ++i)
-                ASSERT_EQ(v.at(i, j, k), float(ramp(i, j, k) + bias)) << "voxel " << i << "," << j << "," << k;
+                ASSERT_EQ(v.at(i, j, k), float(ramp(i, j, k) + bias))
+                    << "voxel " << i << "," << j << "," << k;
 }
 
 using testsupport::contains;
@@ -89,7 +92,8 @@ NpyOptions axes(Axes a)
 TEST(NpyHeader, ParsesVersionDtypeOrderAndShape)
 {
     const std::string dir = testsupport::tempDir("npy_header");
-    writeNpy(dir + "/a.npy", "{'descr': '>i2', 'fortran_order': True, 'shape': (3, 4, 5), }", i16Ramp(true, true), 2);
+    writeNpy(dir + "/a.npy", "{'descr': '>i2', 'fortran_order': True, 'shape': (3, 4, 5), }",
+             i16Ramp(true, true), 2);
     const NpyHeader h = readNpyHeader(dir + "/a.npy");
     EXPECT_EQ(h.major, 2);
     EXPECT_EQ(h.descr, ">i2");
@@ -99,7 +103,8 @@ TEST(NpyHeader, ParsesVersionDtypeOrderAndShape)
     EXPECT_EQ(h.shape, (std::vector<std::uint64_t>{3, 4, 5}));
     EXPECT_EQ(h.dataOffset % 64, 0u);
     // Double quotes, no trailing comma, Python 2 longs.
-    writeNpy(dir + "/b.npy", "{\"shape\": (3L, 4L, 5L), \"fortran_order\": False, \"descr\": \"|u1\"}",
+    writeNpy(dir + "/b.npy",
+             "{\"shape\": (3L, 4L, 5L), \"fortran_order\": False, \"descr\": \"|u1\"}",
              std::vector<unsigned char>(60, 1));
     const NpyHeader b = readNpyHeader(dir + "/b.npy");
     EXPECT_EQ(b.type, ScalarType::U8);
@@ -113,9 +118,11 @@ TEST(NpyReader, AllFourOrderAxisCombinationsWithHandWrittenFiles)
     for (const bool zyx : {true, false})
         for (const bool fortran : {false, true}) {
             const std::string shape = zyx ? "(3, 4, 5)" : "(5, 4, 3)";
-            const std::string path = dir + "/" + (zyx ? "zyx" : "xyz") + (fortran ? "_F" : "_C") + ".npy";
-            writeNpy(path, "{'descr': '>i2', 'fortran_order': " + std::string(fortran ? "True" : "False")
-                               + ", 'shape': " + shape + ", }",
+            const std::string path =
+                dir + "/" + (zyx ? "zyx" : "xyz") + (fortran ? "_F" : "_C") + ".npy";
+            writeNpy(path,
+                     "{'descr': '>i2', 'fortran_order': " + std::string(fortran ? "True" : "False")
+                         + ", 'shape': " + shape + ", }",
                      i16Ramp(zyx, fortran));
             SCOPED_TRACE(path);
             const DenseVolume v = readNpy(path, axes(zyx ? Axes::ZYX : Axes::XYZ));
@@ -130,7 +137,8 @@ TEST(NpyReader, TwoDimensionalArraysAreOneSlice)
     const std::string dir = testsupport::tempDir("npy_2d");
     std::vector<unsigned char> data;
     for (std::size_t j = 0; j < NY; ++j)
-        for (std::size_t i = 0; i < NX; ++i) data.push_back(static_cast<unsigned char>(ramp(i, j, 0)));
+        for (std::size_t i = 0; i < NX; ++i)
+            data.push_back(static_cast<unsigned char>(ramp(i, j, 0)));
     writeNpy(dir + "/s.npy", "{'descr': '|u1', 'fortran_order': False, 'shape': (4, 5), }", data);
     expectRamp(readNpy(dir + "/s.npy"), 0.0, 1);
     // The same bytes as a Fortran (nx, ny) array indexed [x][y].
@@ -141,11 +149,13 @@ TEST(NpyReader, TwoDimensionalArraysAreOneSlice)
 TEST(NpyReader, RejectsWithClearMessages)
 {
     const std::string dir = testsupport::tempDir("npy_errors");
-    const auto err = [&](const std::string& name, const std::string& dict, std::size_t bytes, Axes a = Axes::ZYX) {
+    const auto err = [&](const std::string& name, const std::string& dict, std::size_t bytes,
+                         Axes a = Axes::ZYX) {
         writeNpy(dir + "/" + name, dict, std::vector<unsigned char>(bytes, 0));
         return errorOf([&] { readNpy(dir + "/" + name, axes(a)); });
     };
-    std::string m = err("bool.npy", "{'descr': '|b1', 'fortran_order': False, 'shape': (2, 2, 2), }", 8);
+    std::string m =
+        err("bool.npy", "{'descr': '|b1', 'fortran_order': False, 'shape': (2, 2, 2), }", 8);
     EXPECT_TRUE(contains(m, "bool.npy") && contains(m, "boolean") && contains(m, "astype")) << m;
     m = err("i64.npy", "{'descr': '<i8', 'fortran_order': False, 'shape': (2, 2, 2), }", 64);
     EXPECT_TRUE(contains(m, "64-bit integer")) << m;
@@ -155,11 +165,15 @@ TEST(NpyReader, RejectsWithClearMessages)
     EXPECT_TRUE(contains(m, "complex")) << m;
     m = err("obj.npy", "{'descr': '|O', 'fortran_order': False, 'shape': (2, 2, 2), }", 64);
     EXPECT_TRUE(contains(m, "not a")) << m;
-    m = err("rec.npy", "{'descr': [('a', '<f4'), ('b', '<i2')], 'fortran_order': False, 'shape': (3,), }", 18);
+    m = err("rec.npy",
+            "{'descr': [('a', '<f4'), ('b', '<i2')], 'fortran_order': False, 'shape': (3,), }", 18);
     EXPECT_TRUE(contains(m, "structured")) << m;
     m = err("4d.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4, 5), }", 480);
-    EXPECT_TRUE(contains(m, "4-D") && contains(m, "axis 0 of size 2") && contains(m, "(2, 3, 4, 5)")) << m;
-    m = err("4dx.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4, 5), }", 480, Axes::XYZ);
+    EXPECT_TRUE(contains(m, "4-D") && contains(m, "axis 0 of size 2")
+                && contains(m, "(2, 3, 4, 5)"))
+        << m;
+    m = err("4dx.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, 4, 5), }", 480,
+            Axes::XYZ);
     EXPECT_TRUE(contains(m, "axis 3 of size 5")) << m;
     m = err("1d.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (7,), }", 28);
     EXPECT_TRUE(contains(m, "1-D") && contains(m, "(7,)")) << m;
@@ -168,19 +182,27 @@ TEST(NpyReader, RejectsWithClearMessages)
     m = err("empty.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (0, 3, 4), }", 0);
     EXPECT_TRUE(contains(m, "empty array")) << m;
     m = err("short.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (3, 4, 5), }", 239);
-    EXPECT_TRUE(contains(m, "truncated") && contains(m, "240 bytes") && contains(m, "found 239")) << m;
+    EXPECT_TRUE(contains(m, "truncated") && contains(m, "240 bytes") && contains(m, "found 239"))
+        << m;
     m = err("bad.npy", "{'descr': '<f4', 'fortran_order': maybe, 'shape': (3, 4, 5), }", 240);
     EXPECT_TRUE(contains(m, "malformed")) << m;
     m = err("nokey.npy", "{'descr': '<f4', 'shape': (3, 4, 5), }", 240);
     EXPECT_TRUE(contains(m, "fortran_order")) << m;
 
-    { std::ofstream f(dir + "/magic.npy", std::ios::binary); f << "PK\x03\x04 this is a zip"; }
+    {
+        std::ofstream f(dir + "/magic.npy", std::ios::binary);
+        f << "PK\x03\x04 this is a zip";
+    }
     m = errorOf([&] { readNpy(dir + "/magic.npy"); });
     EXPECT_TRUE(contains(m, "not a .npy file")) << m;
-    writeNpy(dir + "/v4.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 1, 1), }", {0, 0, 0, 0}, 4);
+    writeNpy(dir + "/v4.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 1, 1), }",
+             {0, 0, 0, 0}, 4);
     m = errorOf([&] { readNpy(dir + "/v4.npy"); });
     EXPECT_TRUE(contains(m, "version 4.0")) << m;
-    { std::ofstream f(dir + "/cut.npy", std::ios::binary); f.write("\x93NUMPY\x01\x00\x76\x00{'descr'", 17); }
+    {
+        std::ofstream f(dir + "/cut.npy", std::ios::binary);
+        f.write("\x93NUMPY\x01\x00\x76\x00{'descr'", 17);
+    }
     m = errorOf([&] { readNpy(dir + "/cut.npy"); });
     EXPECT_TRUE(contains(m, "truncated .npy header")) << m;
     m = errorOf([&] { readNpy(dir + "/none.npy"); });
@@ -190,7 +212,8 @@ TEST(NpyReader, RejectsWithClearMessages)
 TEST(NpyReader, ReadVolumeRefusesRawOptionsForNpy)
 {
     const std::string dir = testsupport::tempDir("npy_rawopts");
-    writeNpy(dir + "/a.npy", "{'descr': '>i2', 'fortran_order': False, 'shape': (3, 4, 5), }", i16Ramp(true, false));
+    writeNpy(dir + "/a.npy", "{'descr': '>i2', 'fortran_order': False, 'shape': (3, 4, 5), }",
+             i16Ramp(true, false));
     ReadOptions opt;
     expectRamp(readVolume(dir + "/a.npy", opt), -300.0);
     opt.type = ScalarType::U8;
@@ -201,7 +224,8 @@ TEST(NpyReader, ReadVolumeRefusesRawOptionsForNpy)
     EXPECT_EQ(volumeFormat(dir + "/a.data", ""), "npy");
 }
 
-// Arrays written by numpy itself: every dtype, C and Fortran order, both axis conventions, versions 2.0/3.0.
+// Arrays written by numpy itself: every dtype, C and Fortran order, both axis conventions,
+// versions 2.0/3.0.
 TEST(NpyReader, ArraysWrittenByNumpy)
 {
     SPLINEVDB_REQUIRE_PYTHON(py, "numpy");
@@ -232,20 +256,24 @@ np.save(d + '/bool.npy', zyx > 100)
 np.save(d + '/int64.npy', zyx.astype(np.int64))
 np.save(d + '/4d.npy', np.zeros((2, 3, 4, 5), np.float32))
 )PY";
-    { std::ofstream(dir + "/make.py") << script; }
+    {
+        std::ofstream(dir + "/make.py") << script;
+    }
     const auto r = testsupport::run(py + " " + dir + "/make.py " + dir);
     ASSERT_EQ(r.exitCode, 0) << r.err;
 
     const std::vector<std::pair<std::string, double>> types = {
-        {"leu1", 0}, {"nai1", -120}, {"lei2", -300}, {"bei2", -300}, {"beu2", 0}, {"leu4", 0},
-        {"lei4", -70000}, {"beu4", 0}, {"lef4", 0.25}, {"bef4", 0.25}, {"lef8", -0.5}, {"bef8", -0.5}};
+        {"leu1", 0},    {"nai1", -120}, {"lei2", -300},   {"bei2", -300},
+        {"beu2", 0},    {"leu4", 0},    {"lei4", -70000}, {"beu4", 0},
+        {"lef4", 0.25}, {"bef4", 0.25}, {"lef8", -0.5},   {"bef8", -0.5}};
     for (const auto& t : types)
         for (const char* name : {"zyx", "xyz"})
             for (const char* order : {"C", "F"}) {
                 const std::string path = dir + "/" + name + "_" + order + "_" + t.first + ".npy";
                 SCOPED_TRACE(path);
                 EXPECT_EQ(readNpyHeader(path).fortranOrder, std::string(order) == "F");
-                expectRamp(readNpy(path, axes(std::string(name) == "zyx" ? Axes::ZYX : Axes::XYZ)), t.second);
+                expectRamp(readNpy(path, axes(std::string(name) == "zyx" ? Axes::ZYX : Axes::XYZ)),
+                           t.second);
             }
     EXPECT_EQ(readNpyHeader(dir + "/v2.npy").major, 2);
     EXPECT_EQ(readNpyHeader(dir + "/v3.npy").major, 3);

@@ -31,7 +31,9 @@ using namespace readertest;
 TEST(Nrrd, AttachedRawWithSpaceDirectionsLpsToRas)
 {
     const std::string dir = testsupport::tempDir("nrrd_raw");
-    const std::string head = "NRRD0004\ntype: short\ndimension: 3\nsizes: 5 4 3\nendian: big\nencoding: raw\n" + kNrrdOblique + "\n";
+    const std::string head =
+        "NRRD0004\ntype: short\ndimension: 3\nsizes: 5 4 3\nendian: big\nencoding: raw\n"
+        + kNrrdOblique + "\n";
     writeFile(dir + "/a.nrrd", head, rampI16(true));
     ReadOptions o;
     o.world = WorldConvention::File;
@@ -63,12 +65,14 @@ TEST(Nrrd, DetachedHeaderGzipAndBzip2)
         if (enc != "raw") {
             data = "d." + enc;
             const std::string mod = enc == "gzip" ? "gzip" : "bz2";
-            auto r = testsupport::run(py + " -c \"import " + mod + ";open('" + dir + "/" + data + "','wb').write(" + mod
-                                      + ".compress(open('" + dir + "/d.raw','rb').read()))\"");
+            auto r = testsupport::run(py + " -c \"import " + mod + ";open('" + dir + "/" + data
+                                      + "','wb').write(" + mod + ".compress(open('" + dir
+                                      + "/d.raw','rb').read()))\"");
             ASSERT_EQ(r.exitCode, 0) << r.err;
         }
-        writeFile(dir + "/h_" + enc + ".nhdr", "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 4 3\nendian: little\nencoding: "
-                                               + enc + "\nspacings: 0.5 0.25 2\ndata file: " + data + "\n");
+        writeFile(dir + "/h_" + enc + ".nhdr",
+                  "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 4 3\nendian: little\nencoding: "
+                      + enc + "\nspacings: 0.5 0.25 2\ndata file: " + data + "\n");
         ReadOptions o;
         DenseVolume v = readVolume(dir + "/h_" + enc + ".nhdr", o);
         expectRamp(v);
@@ -87,9 +91,12 @@ TEST(Nrrd, FourDNeedsAFrame)
         data.push_back(two[n]), data.push_back(two[n + 1]);
         data.push_back(7), data.push_back(0);
     }
-    writeFile(dir + "/v.nrrd", "NRRD0004\ntype: short\ndimension: 4\nsizes: 2 5 4 3\nkinds: vector domain domain domain\n"
-                               "endian: little\nencoding: raw\nspace: right-anterior-superior\n"
-                               "space directions: none (1,0,0) (0,1,0) (0,0,1)\n\n", data);
+    writeFile(
+        dir + "/v.nrrd",
+        "NRRD0004\ntype: short\ndimension: 4\nsizes: 2 5 4 3\nkinds: vector domain domain domain\n"
+        "endian: little\nencoding: raw\nspace: right-anterior-superior\n"
+        "space directions: none (1,0,0) (0,1,0) (0,0,1)\n\n",
+        data);
     const std::string msg = expectError([&] { readVolume(dir + "/v.nrrd", {}); });
     EXPECT_NE(msg.find("v.nrrd"), std::string::npos) << msg;
     EXPECT_NE(msg.find("--channel"), std::string::npos) << msg;
@@ -99,7 +106,8 @@ TEST(Nrrd, FourDNeedsAFrame)
     o.select.channel = 1;
     EXPECT_EQ(readVolume(dir + "/v.nrrd", o).at(2, 2, 2), 7.0f);
     o.select.channel = 2;
-    EXPECT_NE(expectError([&] { readVolume(dir + "/v.nrrd", o); }).find("out of range"), std::string::npos);
+    EXPECT_NE(expectError([&] { readVolume(dir + "/v.nrrd", o); }).find("out of range"),
+              std::string::npos);
 }
 
 TEST(Nrrd, BadInputsNameTheFile)
@@ -107,10 +115,16 @@ TEST(Nrrd, BadInputsNameTheFile)
     const std::string dir = testsupport::tempDir("nrrd_bad");
     std::vector<unsigned char> data = rampI16(false);
     data.resize(data.size() / 2);
-    writeFile(dir + "/short.nrrd", "NRRD0004\ntype: short\ndimension: 3\nsizes: 5 4 3\nendian: little\nencoding: raw\n\n", data);
-    writeFile(dir + "/garbage.nrrd", "NRRD0004\ntype: short\ndimension: 3\nthis is not a field\nsizes: 5 4 3\nencoding: raw\n\n",
-              rampI16(false));
-    writeFile(dir + "/huge.nrrd", "NRRD0004\ntype: float\ndimension: 3\nsizes: 10000 10000 10000\nencoding: raw\n\n");
+    writeFile(
+        dir + "/short.nrrd",
+        "NRRD0004\ntype: short\ndimension: 3\nsizes: 5 4 3\nendian: little\nencoding: raw\n\n",
+        data);
+    writeFile(
+        dir + "/garbage.nrrd",
+        "NRRD0004\ntype: short\ndimension: 3\nthis is not a field\nsizes: 5 4 3\nencoding: raw\n\n",
+        rampI16(false));
+    writeFile(dir + "/huge.nrrd",
+              "NRRD0004\ntype: float\ndimension: 3\nsizes: 10000 10000 10000\nencoding: raw\n\n");
     for (const std::string f : {"short.nrrd", "garbage.nrrd", "huge.nrrd"}) {
         const std::string msg = expectError([&] { readVolume(dir + "/" + f, {}); });
         EXPECT_NE(msg.find(f), std::string::npos) << msg;

@@ -34,30 +34,34 @@ void writeBytes(const std::string& path, const std::vector<unsigned char>& bytes
 
 /// v = i + 10 j + 100 k (plus @a bias), x fastest, as type T.
 template <typename T>
-std::vector<unsigned char> rampBytes(std::size_t nx, std::size_t ny, std::size_t nz, bool big, double bias = 0.0,
-                                     bool zFastest = false)
+std::vector<unsigned char> rampBytes(std::size_t nx, std::size_t ny, std::size_t nz, bool big,
+                                     double bias = 0.0, bool zFastest = false)
 {
     std::vector<unsigned char> out;
     if (!zFastest) {
         for (std::size_t k = 0; k < nz; ++k)
             for (std::size_t j = 0; j < ny; ++j)
-                for (std::size_t i = 0; i < nx; ++i) appendValue<T>(out, T(double(i + 10 * j + 100 * k) + bias), big);
+                for (std::size_t i = 0; i < nx; ++i)
+                    appendValue<T>(out, T(double(i + 10 * j + 100 * k) + bias), big);
     } else {
         for (std::size_t i = 0; i < nx; ++i)
             for (std::size_t j = 0; j < ny; ++j)
-                for (std::size_t k = 0; k < nz; ++k) appendValue<T>(out, T(double(i + 10 * j + 100 * k) + bias), big);
+                for (std::size_t k = 0; k < nz; ++k)
+                    appendValue<T>(out, T(double(i + 10 * j + 100 * k) + bias), big);
     }
     return out;
 }
 
-void expectRamp(const DenseVolume& v, std::size_t nx, std::size_t ny, std::size_t nz, double bias = 0.0)
+void expectRamp(const DenseVolume& v, std::size_t nx, std::size_t ny, std::size_t nz,
+                double bias = 0.0)
 {
     ASSERT_EQ(v.dims, (std::array<std::size_t, 3>{{nx, ny, nz}}));
     ASSERT_EQ(v.values.size(), nx * ny * nz);
     for (std::size_t k = 0; k < nz; ++k)
         for (std::size_t j = 0; j < ny; ++j)
             for (std::size_t i = 0; i < nx; ++i)
-                ASSERT_EQ(v.at(i, j, k), float(double(i + 10 * j + 100 * k) + bias)) << i << "," << j << "," << k;
+                ASSERT_EQ(v.at(i, j, k), float(double(i + 10 * j + 100 * k) + bias))
+                    << i << "," << j << "," << k;
 }
 
 using testsupport::contains;
@@ -217,7 +221,8 @@ TEST(ReadVolume, DispatchesOnExtensionMagicOrHint)
     EXPECT_EQ(volumeFormat(dir + "/x.bin", ""), "raw");
     EXPECT_EQ(volumeFormat(dir + "/a.weird", "npy"), "npy");
     EXPECT_TRUE(contains(errorOf([&] { volumeFormat(dir + "/a.weird", ""); }), "cannot tell"));
-    EXPECT_TRUE(contains(errorOf([&] { volumeFormat(dir + "/a.raw", "dicomx"); }), "unknown input format"));
+    EXPECT_TRUE(
+        contains(errorOf([&] { volumeFormat(dir + "/a.raw", "dicomx"); }), "unknown input format"));
     EXPECT_EQ(volumeFormat(dir + "/a.npz", ""), "npz");
 
     ReadOptions missing;
@@ -246,7 +251,8 @@ TEST(Parse, TriplesAndNumbers)
     EXPECT_THROW(parseUnsignedTriple("1,,3", "dims"), Error);
     EXPECT_THROW(parseUnsigned("18446744073709551616", "offset"), Error); // 2^64
     EXPECT_EQ(parseUnsigned("18446744073709551615", "offset"), 18446744073709551615ull);
-    EXPECT_EQ(parseDoubleTriple("0.5,-2,1e3", "spacing"), (std::array<double, 3>{{0.5, -2.0, 1000.0}}));
+    EXPECT_EQ(parseDoubleTriple("0.5,-2,1e3", "spacing"),
+              (std::array<double, 3>{{0.5, -2.0, 1000.0}}));
     EXPECT_THROW(parseDoubleTriple("1,nan,1", "spacing"), Error);
     EXPECT_THROW(parseDoubleTriple("1,inf,1", "spacing"), Error);
     EXPECT_THROW(parseDoubleTriple("1,2,3x", "spacing"), Error);

@@ -26,7 +26,8 @@ using namespace splinevdb;
 
 using namespace readertest;
 
-// ----------------------------------------------------------------- real files, same world-space field
+// ----------------------------------------------------------------- real files, same world-space
+// field
 
 namespace {
 
@@ -38,7 +39,8 @@ void expectSameWorldField(const std::string& a, const std::string& b, double tol
     EXPECT_EQ(va.space, "RAS");
     EXPECT_EQ(vb.space, "RAS");
     openvdb::FloatGrid::Ptr ga = gridFromDense(va), gb = gridFromDense(vb);
-    Sampler sa(*ga, nullptr, Filter::Trilinear, Gradient::None), sb(*gb, nullptr, Filter::Trilinear, Gradient::None);
+    Sampler sa(*ga, nullptr, Filter::Trilinear, Gradient::None),
+        sb(*gb, nullptr, Filter::Trilinear, Gradient::None);
     std::mt19937 rng(7);
     int compared = 0;
     double maxDiff = 0.0;
@@ -49,7 +51,8 @@ void expectSameWorldField(const std::string& a, const std::string& b, double tol
         const openvdb::Vec3d w = ga->transform().indexToWorld(idx);
         const openvdb::Vec3d ib = gb->transform().worldToIndex(w);
         bool inside = true;
-        for (int c = 0; c < 3; ++c) inside = inside && ib[c] >= 0 && ib[c] <= double(vb.dims[c]) - 1;
+        for (int c = 0; c < 3; ++c)
+            inside = inside && ib[c] >= 0 && ib[c] <= double(vb.dims[c]) - 1;
         if (!inside) continue;
         const float x = sa.sampleWorld(w).value, y = sb.sampleWorld(w).value;
         maxDiff = std::max(maxDiff, double(std::abs(x - y)));
@@ -106,8 +109,9 @@ TEST(RealFiles, HeadCtRaw)
     SPLINEVDB_REQUIRE_SHARED_DATA(data);
     SPLINEVDB_REQUIRE_PYTHON(py, "numpy");
     const std::string dir = testsupport::tempDir("headsq");
-    auto r = testsupport::run(py + " -c \"import gzip;open('" + dir + "/h.raw','wb').write(gzip.open('" + data
-                              + "/headsq_int16.raw.gz').read())\"");
+    auto r =
+        testsupport::run(py + " -c \"import gzip;open('" + dir + "/h.raw','wb').write(gzip.open('"
+                         + data + "/headsq_int16.raw.gz').read())\"");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     ReadOptions o;
     o.dims = std::array<std::uint64_t, 3>{{64, 64, 93}};

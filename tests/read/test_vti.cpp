@@ -1,6 +1,7 @@
-// VTK ImageData (.vti) reader: the fixtures of tests/data/vti, written by VTK's vtkXMLImageDataWriter
-// (tools/make_vti_fixtures.py) in every encoding, compared with what VTK's own reader got from them
-// (expected.txt: the values and the world positions of the corner points); selection and refusals.
+// VTK ImageData (.vti) reader: the fixtures of tests/data/vti, written by VTK's
+// vtkXMLImageDataWriter (tools/make_vti_fixtures.py) in every encoding, compared with what VTK's
+// own reader got from them (expected.txt: the values and the world positions of the corner points);
+// selection and refusals.
 #include <splinevdb/read/VolumeReader.h>
 #include <splinevdb/read/VtkImageReader.h>
 #include <splinevdb/util/Error.h>
@@ -37,7 +38,8 @@ struct Expected {
     std::vector<float> values;
 };
 
-/// An expected value as a float, converted from its exact text as the reader converts the file's type.
+/// An expected value as a float, converted from its exact text as the reader converts the file's
+/// type.
 float valueOf(const std::string& tok, const std::string& type)
 {
     if (type[0] == 'f') return float(std::strtod(tok.c_str(), nullptr));
@@ -56,7 +58,8 @@ std::vector<Expected> loadExpected()
         if (key == "file") {
             e = Expected{};
             std::string w;
-            in >> e.file >> w >> e.array >> w >> e.component >> w >> e.dims[0] >> e.dims[1] >> e.dims[2] >> w >> e.type;
+            in >> e.file >> w >> e.array >> w >> e.component >> w >> e.dims[0] >> e.dims[1]
+                >> e.dims[2] >> w >> e.type;
         } else if (key == "world") {
             std::array<int, 3> ijk{};
             openvdb::Vec3d p;
@@ -73,7 +76,10 @@ std::vector<Expected> loadExpected()
 }
 
 /// splinevdb's name of numpy's type string ("f4" -> "f32", "i2" -> "i16", "u1" -> "u8").
-std::string shortType(const std::string& np) { return np.substr(0, 1) + std::to_string(8 * std::stoi(np.substr(1))); }
+std::string shortType(const std::string& np)
+{
+    return np.substr(0, 1) + std::to_string(8 * std::stoi(np.substr(1)));
+}
 
 void expectMatches(const DenseVolume& v, const Expected& e)
 {
@@ -82,12 +88,14 @@ void expectMatches(const DenseVolume& v, const Expected& e)
     EXPECT_EQ(v.sourceType, shortType(e.type));
     EXPECT_EQ(v.space, "");
     ASSERT_EQ(v.values.size(), e.values.size());
-    for (std::size_t n = 0; n < e.values.size(); ++n) ASSERT_EQ(v.values[n], e.values[n]) << "sample " << n;
+    for (std::size_t n = 0; n < e.values.size(); ++n)
+        ASSERT_EQ(v.values[n], e.values[n]) << "sample " << n;
     const auto xf = makeTransform(v.geometry);
     for (const auto& [ijk, world] : e.corners) {
         const openvdb::Vec3d got = xf->indexToWorld(openvdb::Vec3d(ijk[0], ijk[1], ijk[2]));
         for (int a = 0; a < 3; ++a)
-            EXPECT_NEAR(got[a], world[a], 1e-12 * (1 + std::abs(world[a]))) << "corner " << ijk[0] << "," << ijk[1] << "," << ijk[2];
+            EXPECT_NEAR(got[a], world[a], 1e-12 * (1 + std::abs(world[a])))
+                << "corner " << ijk[0] << "," << ijk[1] << "," << ijk[2];
     }
 }
 
@@ -134,7 +142,8 @@ TEST(VtkImageReader, ReadVolumeDetectsTheFormatByNameAndContent)
     expectMatches(v, e);
     EXPECT_EQ(volumeFormat(fixture(e.file), ""), "vti");
     const std::string dir = testsupport::tempDir("vti_magic");
-    std::filesystem::copy_file(fixture(e.file), dir + "/volume.xml", std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::copy_file(fixture(e.file), dir + "/volume.xml",
+                               std::filesystem::copy_options::overwrite_existing);
     EXPECT_EQ(volumeFormat(dir + "/volume.xml", ""), "vti");
     EXPECT_EQ(volumeFormat(dir + "/volume.xml", "vti"), "vti");
     // The world convention: VTK states none, so ras and lps keep the file's coordinates.
@@ -163,7 +172,8 @@ TEST(VtkImageReader, StreamsOnlyUncompressedRawAppendedScalars)
     meta = detail::readVtiHeader(fixture("be_raw_f32_h64.vti"), {}, p);
     ASSERT_TRUE(p.has_value());
     EXPECT_EQ(p->endian, Endian::Big);
-    for (const char* name : {"raw_i32_zlib.vti", "base64_u16.vti", "binary_i16.vti", "ascii_f32.vti"}) {
+    for (const char* name :
+         {"raw_i32_zlib.vti", "base64_u16.vti", "binary_i16.vti", "ascii_f32.vti"}) {
         detail::readVtiHeader(fixture(name), {}, p);
         EXPECT_FALSE(p.has_value()) << name;
     }
@@ -173,11 +183,15 @@ TEST(VtkImageReader, SeveralArraysNeedANameAndComponentsAChannel)
 {
     const std::string multi = fixture("multi.vti");
     std::string e = errorOf([&] { readVti(multi); });
-    EXPECT_TRUE(contains(e, "multi.vti: has 3 point data arrays: density (Float32), temperature (Int16), velocity (Float32, 3 components): expected --array NAME")) << e;
+    EXPECT_TRUE(contains(e, "multi.vti: has 3 point data arrays: density (Float32), temperature "
+                            "(Int16), velocity (Float32, 3 components): expected --array NAME"))
+        << e;
     VtiOptions o;
     o.array = "velocity";
     e = errorOf([&] { readVti(multi, o); });
-    EXPECT_TRUE(contains(e, "velocity has 3 components per point: expected --channel N to pick one, 0 <= N < 3")) << e;
+    EXPECT_TRUE(contains(
+        e, "velocity has 3 components per point: expected --channel N to pick one, 0 <= N < 3"))
+        << e;
     o.component = 3;
     e = errorOf([&] { readVti(multi, o); });
     EXPECT_TRUE(contains(e, "component 3 is out of range")) << e;
@@ -192,7 +206,9 @@ TEST(VtkImageReader, SeveralArraysNeedANameAndComponentsAChannel)
     EXPECT_TRUE(contains(e, "vtkCellDataToPointData")) << e;
     o.array = "nothere";
     e = errorOf([&] { readVti(multi, o); });
-    EXPECT_TRUE(contains(e, "has no point data array named nothere: expected one of density (Float32)")) << e;
+    EXPECT_TRUE(
+        contains(e, "has no point data array named nothere: expected one of density (Float32)"))
+        << e;
     e = errorOf([&] { readVti(fixture("cells_only.vti")); });
     EXPECT_TRUE(contains(e, "holds cell data only (pressure (Float32))")) << e;
 
@@ -213,7 +229,8 @@ TEST(VtkImageReader, SeveralArraysNeedANameAndComponentsAChannel)
     r.select.channel.reset();
     const DenseVolume d = readVolume(multi, r);
     ASSERT_EQ(v.values.size(), d.values.size());
-    for (std::size_t n = 0; n < v.values.size(); ++n) ASSERT_EQ(v.values[n], -d.values[n]); // the generator's third component
+    for (std::size_t n = 0; n < v.values.size(); ++n)
+        ASSERT_EQ(v.values[n], -d.values[n]); // the generator's third component
     r.select.frame = 0;
     e = errorOf([&] { readVolume(multi, r); });
     EXPECT_TRUE(contains(e, "--frame does not apply to .vti files")) << e;
@@ -232,43 +249,81 @@ TEST(VtkImageReader, BadFilesNameTheProblem)
         EXPECT_NE(at, std::string::npos) << from;
         return s.replace(at, from.size(), to);
     };
-    struct Case { const char* name; std::string bytes; const char* message; };
+    struct Case {
+        const char* name;
+        std::string bytes;
+        const char* message;
+    };
     const Case cases[] = {
         {"cut.vti", ok.substr(0, ok.size() / 2), "not well-formed XML"},
-        {"poly.vti", replaced(ok, "type=\"ImageData\"", "type=\"PolyData\""), "type PolyData: expected type=\"ImageData\""},
-        {"extent.vti", replaced(ok, "WholeExtent=\"2 6", "WholeExtent=\"6 2"), "WholeExtent=\"6 2 -1 2 3 5\": expected whole numbers"},
-        {"extent_text.vti", replaced(ok, "WholeExtent=\"2 6", "WholeExtent=\"2 x"), "'x' is not a finite number"},
-        {"piece.vti", replaced(ok, "<Piece Extent=\"2 6", "<Piece Extent=\"2 5"), "the piece's Extent differs from WholeExtent"},
-        {"type.vti", replaced(ok, "type=\"Int16\"", "type=\"Int128\""), "type \"Int128\" is not supported"},
-        {"format.vti", replaced(ok, "format=\"binary\"", "format=\"hex\""), "format=\"hex\": expected ascii, binary or appended"},
-        {"byteorder.vti", replaced(ok, "byte_order=\"LittleEndian\"", "byte_order=\"Middle\""), "expected LittleEndian or BigEndian"},
-        {"header.vti", replaced(ok, "header_type=\"UInt32\"", "header_type=\"UInt16\""), "expected UInt32 or UInt64"},
-        {"lz4.vti", replaced(ok, "header_type=\"UInt32\"", "header_type=\"UInt32\" compressor=\"vtkLZ4DataCompressor\""),
+        {"poly.vti", replaced(ok, "type=\"ImageData\"", "type=\"PolyData\""),
+         "type PolyData: expected type=\"ImageData\""},
+        {"extent.vti", replaced(ok, "WholeExtent=\"2 6", "WholeExtent=\"6 2"),
+         "WholeExtent=\"6 2 -1 2 3 5\": expected whole numbers"},
+        {"extent_text.vti", replaced(ok, "WholeExtent=\"2 6", "WholeExtent=\"2 x"),
+         "'x' is not a finite number"},
+        {"piece.vti", replaced(ok, "<Piece Extent=\"2 6", "<Piece Extent=\"2 5"),
+         "the piece's Extent differs from WholeExtent"},
+        {"type.vti", replaced(ok, "type=\"Int16\"", "type=\"Int128\""),
+         "type \"Int128\" is not supported"},
+        {"format.vti", replaced(ok, "format=\"binary\"", "format=\"hex\""),
+         "format=\"hex\": expected ascii, binary or appended"},
+        {"byteorder.vti", replaced(ok, "byte_order=\"LittleEndian\"", "byte_order=\"Middle\""),
+         "expected LittleEndian or BigEndian"},
+        {"header.vti", replaced(ok, "header_type=\"UInt32\"", "header_type=\"UInt16\""),
+         "expected UInt32 or UInt64"},
+        {"lz4.vti",
+         replaced(ok, "header_type=\"UInt32\"",
+                  "header_type=\"UInt32\" compressor=\"vtkLZ4DataCompressor\""),
          "compressor=\"vtkLZ4DataCompressor\" is not supported"},
-        {"components.vti", replaced(ok, "Name=\"density\"", "Name=\"density\" NumberOfComponents=\"0\""), "NumberOfComponents=\"0\""},
+        {"components.vti",
+         replaced(ok, "Name=\"density\"", "Name=\"density\" NumberOfComponents=\"0\""),
+         "NumberOfComponents=\"0\""},
         {"base64.vti", replaced(ok, "eAAAAFDJ", "eAAA!FDJ"), "character '!'"},
-        {"count.vti", replaced(ok, "eAAAAFDJ", "fAAAAFDJ"), "the header says 124 bytes, expected 120 for WholeExtent 5 x 4 x 3 x 1 Int16"},
-        {"short.vti", replaced(replaced(ok, "WholeExtent=\"2 6 -1 2 3 5\"", "WholeExtent=\"2 6 -1 2 3 6\""), "Extent=\"2 6 -1 2 3 5\"", "Extent=\"2 6 -1 2 3 6\""),
+        {"count.vti", replaced(ok, "eAAAAFDJ", "fAAAAFDJ"),
+         "the header says 124 bytes, expected 120 for WholeExtent 5 x 4 x 3 x 1 Int16"},
+        {"short.vti",
+         replaced(replaced(ok, "WholeExtent=\"2 6 -1 2 3 5\"", "WholeExtent=\"2 6 -1 2 3 6\""),
+                  "Extent=\"2 6 -1 2 3 5\"", "Extent=\"2 6 -1 2 3 6\""),
          "the header says 120 bytes, expected 160"},
-        {"noarray.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 1\"><PointData/></Piece></ImageData></VTKFile>",
+        {"noarray.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 "
+         "1 0 1\"><PointData/></Piece></ImageData></VTKFile>",
          "holds no point data array"},
-        {"nopiece.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"></ImageData></VTKFile>", "has no <Piece>"},
+        {"nopiece.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 "
+         "1\"></ImageData></VTKFile>",
+         "has no <Piece>"},
         {"noimage.vti", "<VTKFile type=\"ImageData\"></VTKFile>", "has no <ImageData>"},
         {"notxml.vti", "hello", "not well-formed XML"},
         {"root.vti", "<Other/>", "the root element is <Other>: expected <VTKFile>"},
-        {"pieces.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 0\"/><Piece Extent=\"0 1 0 1 1 1\"/></ImageData></VTKFile>",
+        {"pieces.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 "
+         "1 0 0\"/><Piece Extent=\"0 1 0 1 1 1\"/></ImageData></VTKFile>",
          "has 2 pieces: expected one"},
-        {"ascii_short.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 1\"><PointData>"
-                            "<DataArray type=\"Float32\" Name=\"a\" format=\"ascii\">1 2 3 4 5 6 7 8 9 10 11 12</DataArray></PointData></Piece></ImageData></VTKFile>",
+        {"ascii_short.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 "
+         "1 0 1\"><PointData>"
+         "<DataArray type=\"Float32\" Name=\"a\" format=\"ascii\">1 2 3 4 5 6 7 8 9 10 11 "
+         "12</DataArray></PointData></Piece></ImageData></VTKFile>",
          "the ascii data hold more than the 8 numbers"},
-        {"ascii_word.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 1\"><PointData>"
-                           "<DataArray type=\"Float32\" Name=\"a\" format=\"ascii\">1 2 3 4 five 6 7 8 9</DataArray></PointData></Piece></ImageData></VTKFile>",
+        {"ascii_word.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 "
+         "1 0 1\"><PointData>"
+         "<DataArray type=\"Float32\" Name=\"a\" format=\"ascii\">1 2 3 4 five 6 7 8 "
+         "9</DataArray></PointData></Piece></ImageData></VTKFile>",
          "ascii value 4 'five"},
-        {"ascii_claims_billions.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 999 0 999 0 99\"><Piece Extent=\"0 999 0 999 0 99\"><PointData>"
-                                      "<DataArray type=\"Float32\" Name=\"a\" format=\"ascii\">1 2 3</DataArray></PointData></Piece></ImageData></VTKFile>",
+        {"ascii_claims_billions.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 999 0 999 0 99\"><Piece "
+         "Extent=\"0 999 0 999 0 99\"><PointData>"
+         "<DataArray type=\"Float32\" Name=\"a\" format=\"ascii\">1 2 "
+         "3</DataArray></PointData></Piece></ImageData></VTKFile>",
          "cannot hold"},
-        {"appended_missing.vti", "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 1 0 1\"><PointData>"
-                                 "<DataArray type=\"Float32\" Name=\"a\" format=\"appended\" offset=\"0\"/></PointData></Piece></ImageData></VTKFile>",
+        {"appended_missing.vti",
+         "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece Extent=\"0 1 0 "
+         "1 0 1\"><PointData>"
+         "<DataArray type=\"Float32\" Name=\"a\" format=\"appended\" "
+         "offset=\"0\"/></PointData></Piece></ImageData></VTKFile>",
          "has no <AppendedData>"},
     };
     for (const Case& c : cases) {
@@ -291,7 +346,8 @@ TEST(VtkImageReader, AppendedAndCompressedSizesAreBoundedByTheFile)
     };
     auto word = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
     // A compression header claiming 2^31 blocks: refused before the block size list is allocated.
-    std::string s = raw.substr(0, us + 1) + word(0x7fffffff) + word(96) + word(16) + raw.substr(us + 13);
+    std::string s =
+        raw.substr(0, us + 1) + word(0x7fffffff) + word(96) + word(16) + raw.substr(us + 13);
     std::string e = errorOf([&] { readVti(write("blocks.vti", s)); });
     EXPECT_TRUE(contains(e, "does not add up")) << e;
     // Consistent with a 4 GB extent but its few bytes of deflate data cannot hold that.
@@ -299,7 +355,9 @@ TEST(VtkImageReader, AppendedAndCompressedSizesAreBoundedByTheFile)
     for (const char* key : {"WholeExtent=\"2 6 -1 2 3 5\"", "Extent=\"2 6 -1 2 3 5\""}) {
         const std::size_t at = big.find(key);
         ASSERT_NE(at, std::string::npos);
-        big.replace(at, std::strlen(key), std::string(key).replace(std::string(key).find("2 6 -1 2 3 5"), 12, "0 1023 0 1023 0 1023"));
+        big.replace(at, std::strlen(key),
+                    std::string(key).replace(std::string(key).find("2 6 -1 2 3 5"), 12,
+                                             "0 1023 0 1023 0 1023"));
     }
     const std::size_t bus = big.find('_', big.find("<AppendedData"));
     s = big.substr(0, bus + 1) + word(4096) + word(1 << 20) + word(0);

@@ -22,14 +22,16 @@ namespace {
 openvdb::FloatGrid::Ptr rotatedGrid()
 {
     auto g = fixtures::gridFromFunction(
-        [](int i, int j, int k) { return std::sin(0.3 * i) * std::cos(0.2 * j + 0.1 * k) + 0.01 * k; },
+        [](int i, int j, int k) {
+            return std::sin(0.3 * i) * std::cos(0.2 * j + 0.1 * k) + 0.01 * k;
+        },
         openvdb::Coord(-5, 0, 3), openvdb::Coord(30, 26, 40));
     openvdb::Mat4d m = openvdb::Mat4d::identity();
     m.setToRotation(openvdb::Vec3d(1, 2, 0.5).unit(), 0.7);
     m.preScale(openvdb::Vec3d(0.5, 1.5, 2.0));
     m.setTranslation(openvdb::Vec3d(3, -1, 2));
-    g->setTransform(openvdb::math::Transform::Ptr(
-        new openvdb::math::Transform(openvdb::math::MapBase::Ptr(new openvdb::math::AffineMap(m)))));
+    g->setTransform(openvdb::math::Transform::Ptr(new openvdb::math::Transform(
+        openvdb::math::MapBase::Ptr(new openvdb::math::AffineMap(m)))));
     return g;
 }
 
@@ -49,14 +51,16 @@ void expectSameAsSampler(const Sampler& proto, const std::vector<openvdb::Vec3d>
         const Sample e = world ? s.sampleWorld(pts[i]) : s.sample(pts[i]);
         ASSERT_TRUE(same(v[i], e.value)) << i << ": " << v[i] << " vs " << e.value;
         for (int c = 0; c < 3; ++c) ASSERT_TRUE(same(g[3 * i + c], e.gradient[c])) << i;
-        const float ev = s.value(world ? proto.dataGrid().transform().worldToIndex(pts[i]) : pts[i]);
+        const float ev =
+            s.value(world ? proto.dataGrid().transform().worldToIndex(pts[i]) : pts[i]);
         ASSERT_TRUE(same(vo[i], ev)) << i;
         if (!hess) continue;
         const SampleHessian eh = world ? s.sampleHessianWorld(pts[i]) : s.sampleHessian(pts[i]);
         ASSERT_TRUE(same(vh[i], eh.value)) << i;
         for (int c = 0; c < 3; ++c) ASSERT_TRUE(same(gh[3 * i + c], eh.gradient[c])) << i;
         for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) ASSERT_TRUE(same(h[9 * i + 3 * a + b], eh.hessian(a, b))) << i;
+            for (int b = 0; b < 3; ++b)
+                ASSERT_TRUE(same(h[9 * i + 3 * a + b], eh.hessian(a, b))) << i;
     }
 }
 
@@ -66,13 +70,15 @@ TEST(BatchSampler, DensePointsMatchTheSamplerInIndexAndWorldSpace)
 {
     const auto grid = rotatedGrid();
     const auto coeff = buildCoefficients(*grid);
-    const auto pts = fixtures::randomPoints(50000, openvdb::Vec3d(-8, -3, 0), openvdb::Vec3d(34, 30, 44), 3);
+    const auto pts =
+        fixtures::randomPoints(50000, openvdb::Vec3d(-8, -3, 0), openvdb::Vec3d(34, 30, 44), 3);
     for (Filter f : {Filter::BSplineInterp, Filter::Trilinear, Filter::CatmullRom}) {
         for (Gradient g : {Gradient::Analytic, Gradient::Central, Gradient::None}) {
             const Sampler proto(*grid, coeff.get(), f, g);
             expectSameAsSampler(proto, pts, false);
             std::vector<openvdb::Vec3d> world(pts.size());
-            for (std::size_t i = 0; i < pts.size(); ++i) world[i] = grid->transform().indexToWorld(pts[i]);
+            for (std::size_t i = 0; i < pts.size(); ++i)
+                world[i] = grid->transform().indexToWorld(pts[i]);
             expectSameAsSampler(proto, world, true);
         }
     }
@@ -83,26 +89,31 @@ TEST(BatchSampler, DenseLeafBlocksEqualTheSamplerAcrossLeavesTilesAndBackground)
     // The cubic B-spline paths evaluate on dense copies of each leaf and its neighbours' first
     // voxels: stencils that cross leaf boundaries, read active tiles (a 32^3 tile region beside
     // the leaves) or the background far away, all bit-for-bit the Sampler's.
-    auto grid = fixtures::gridFromFunction([](int i, int j, int k) { return std::cos(0.4 * i + 0.1 * j) - 0.02 * k; },
-                                           openvdb::Coord(-9, -4, 1), openvdb::Coord(21, 19, 30), 0.5f);
-    grid->tree().fill(openvdb::CoordBBox(openvdb::Coord(32, 0, 0), openvdb::Coord(63, 31, 31)), 2.0f, true);
+    auto grid = fixtures::gridFromFunction(
+        [](int i, int j, int k) { return std::cos(0.4 * i + 0.1 * j) - 0.02 * k; },
+        openvdb::Coord(-9, -4, 1), openvdb::Coord(21, 19, 30), 0.5f);
+    grid->tree().fill(openvdb::CoordBBox(openvdb::Coord(32, 0, 0), openvdb::Coord(63, 31, 31)),
+                      2.0f, true);
     ASSERT_GT(grid->tree().activeTileCount(), 0u);
     const auto coeff = buildCoefficients(*grid);
-    auto pts = fixtures::randomPoints(40000, openvdb::Vec3d(-14, -9, -4), openvdb::Vec3d(70, 36, 36), 11);
+    auto pts =
+        fixtures::randomPoints(40000, openvdb::Vec3d(-14, -9, -4), openvdb::Vec3d(70, 36, 36), 11);
     // Points on and near leaf faces and voxel centres (t = 0 exactly, and just below a face).
     for (int i = -16; i <= 40; ++i) {
         pts.emplace_back(double(i), 3.0, 7.0);
         pts.emplace_back(i * 8.0 - 1e-9, 8.0 + 1e-12, i * 0.5);
         pts.emplace_back(7.999999999, double(i) + 0.25, 15.0);
     }
-    for (int i = 0; i < 64; ++i) pts.emplace_back(200.0 + 0.1 * i, -100.0, 3.0); // background only, one leaf
+    for (int i = 0; i < 64; ++i)
+        pts.emplace_back(200.0 + 0.1 * i, -100.0, 3.0); // background only, one leaf
     grid->setTransform(openvdb::math::Transform::createLinearTransform(0.75));
     for (Filter f : {Filter::BSplineInterp, Filter::BSplineApprox})
         for (Gradient g : {Gradient::Analytic, Gradient::None}) {
             const Sampler proto(*grid, coeff.get(), f, g);
             expectSameAsSampler(proto, pts, false);
             std::vector<openvdb::Vec3d> world(pts.size());
-            for (std::size_t i = 0; i < pts.size(); ++i) world[i] = grid->transform().indexToWorld(pts[i]);
+            for (std::size_t i = 0; i < pts.size(); ++i)
+                world[i] = grid->transform().indexToWorld(pts[i]);
             expectSameAsSampler(proto, world, true);
         }
 }
@@ -115,7 +126,8 @@ TEST(BatchSampler, RayOrderedPointsAndAFrustumMapEqualTheSampler)
     const auto coeff = buildCoefficients(*grid);
     std::vector<openvdb::Vec3d> pts;
     for (int r = 0; r < 200; ++r)
-        for (int s = 0; s < 60; ++s) pts.emplace_back(-3.0 + 0.5 * s, 0.13 * r, 40.0 - 0.21 * r - 0.4 * s);
+        for (int s = 0; s < 60; ++s)
+            pts.emplace_back(-3.0 + 0.5 * s, 0.13 * r, 40.0 - 0.21 * r - 0.4 * s);
     const Sampler linear(*grid, coeff.get(), Filter::BSplineInterp, Gradient::Analytic);
     expectSameAsSampler(linear, pts, false);
     grid->setTransform(openvdb::math::Transform::createFrustumTransform(
@@ -128,11 +140,14 @@ TEST(BatchSampler, RayOrderedPointsAndAFrustumMapEqualTheSampler)
 
 TEST(BatchSampler, SpreadPointsTakeTheSortAndKeepTheCallersOrder)
 {
-    // A few points spread over far more leaves than there are points (the sort path), some repeated.
+    // A few points spread over far more leaves than there are points (the sort path), some
+    // repeated.
     const auto grid = rotatedGrid();
     const auto coeff = buildCoefficients(*grid);
-    auto pts = fixtures::randomPoints(300, openvdb::Vec3d(-1e5, -2e4, -3e5), openvdb::Vec3d(1e5, 5e4, 1e5), 5);
-    const auto near = fixtures::randomPoints(300, openvdb::Vec3d(-8, -3, 0), openvdb::Vec3d(34, 30, 44), 6);
+    auto pts = fixtures::randomPoints(300, openvdb::Vec3d(-1e5, -2e4, -3e5),
+                                      openvdb::Vec3d(1e5, 5e4, 1e5), 5);
+    const auto near =
+        fixtures::randomPoints(300, openvdb::Vec3d(-8, -3, 0), openvdb::Vec3d(34, 30, 44), 6);
     pts.insert(pts.end(), near.begin(), near.end());
     pts.push_back(pts[7]);
     pts.push_back(pts[400]);
@@ -145,7 +160,8 @@ TEST(BatchSampler, BadPointIsNamedAndNothingIsWritten)
     const auto grid = rotatedGrid();
     const Sampler proto(*grid, nullptr, Filter::Trilinear, Gradient::Analytic);
     BatchSampler batch(proto);
-    std::vector<openvdb::Vec3d> pts = fixtures::randomPoints(10000, openvdb::Vec3d(0), openvdb::Vec3d(20), 7);
+    std::vector<openvdb::Vec3d> pts =
+        fixtures::randomPoints(10000, openvdb::Vec3d(0), openvdb::Vec3d(20), 7);
     pts[6000][1] = std::numeric_limits<double>::quiet_NaN();
     pts[9000][0] = 1e300;
     std::vector<float> v(pts.size(), -7.0f), g(3 * pts.size(), -7.0f);

@@ -25,7 +25,8 @@ bool gOneD = false; // the field varies along x only (cheap fine grids)
 double field(const Vec3d& w)
 {
     if (gOneD) return std::sin(kTwoPi * w[0] + kPhase[0]);
-    return std::sin(kTwoPi * w[0] + kPhase[0]) * std::sin(kTwoPi * w[1] + kPhase[1]) * std::sin(kTwoPi * w[2] + kPhase[2]);
+    return std::sin(kTwoPi * w[0] + kPhase[0]) * std::sin(kTwoPi * w[1] + kPhase[1])
+           * std::sin(kTwoPi * w[2] + kPhase[2]);
 }
 
 Vec3d fieldGradient(const Vec3d& w)
@@ -38,7 +39,9 @@ Vec3d fieldGradient(const Vec3d& w)
     return Vec3d(kTwoPi * cx * sy * sz, kTwoPi * sx * cy * sz, kTwoPi * sx * sy * cz);
 }
 
-struct Errors { double value, gradient; };
+struct Errors {
+    double value, gradient;
+};
 
 /// RMS value and gradient errors with @a n samples per unit wavelength, on the
 /// world box [0,1]^3; the data reaches 24 voxels beyond it so that the grid's
@@ -48,13 +51,15 @@ Errors measure(int n, Filter f, Gradient g)
     const double h = 1.0 / n;
     const int margin = 24;
     const int ny = gOneD ? 0 : n; // a 1D field needs only the margin across
-    auto grid = fixtures::gridFromFunction([&](int i, int j, int k) { return field(Vec3d(i, j, k) * h); },
-                                           openvdb::Coord(-margin), openvdb::Coord(n + margin, ny + margin, ny + margin));
+    auto grid = fixtures::gridFromFunction(
+        [&](int i, int j, int k) { return field(Vec3d(i, j, k) * h); }, openvdb::Coord(-margin),
+        openvdb::Coord(n + margin, ny + margin, ny + margin));
     grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
     openvdb::FloatGrid::Ptr coeffs;
     if (needsCoefficients(f)) coeffs = buildCoefficients(*grid);
     Sampler s(*grid, coeffs.get(), f, g, Precision::Double);
-    const auto pts = fixtures::randomPoints(3000, Vec3d(0.0), gOneD ? Vec3d(1.0, 0.0, 0.0) : Vec3d(1.0), 77);
+    const auto pts =
+        fixtures::randomPoints(3000, Vec3d(0.0), gOneD ? Vec3d(1.0, 0.0, 0.0) : Vec3d(1.0), 77);
     double ev = 0, eg = 0;
     for (const auto& w : pts) {
         const Sample r = s.sampleWorld(w);
@@ -71,7 +76,10 @@ double fittedOrder(const std::vector<int>& ns, const std::vector<double>& errs)
     const double m = double(ns.size());
     for (std::size_t i = 0; i < ns.size(); ++i) {
         const double x = std::log(1.0 / ns[i]), y = std::log(errs[i]);
-        sx += x; sy += y; sxx += x * x; sxy += x * y;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
     }
     return (m * sxy - sx * sy) / (m * sxx - sx * sx);
 }
@@ -80,7 +88,14 @@ double fittedOrder(const std::vector<int>& ns, const std::vector<double>& errs)
 /// floor (~1e-7). Catmull-Rom's h^4 term is still 5% of its h^3 term at 96
 /// samples per wavelength, so it is measured on a field varying along x only,
 /// which makes 48..192 samples per wavelength cheap.
-struct Case { Filter filter; Gradient gradient; bool ofValue; double order; std::vector<int> ns; bool oneD = false; };
+struct Case {
+    Filter filter;
+    Gradient gradient;
+    bool ofValue;
+    double order;
+    std::vector<int> ns;
+    bool oneD = false;
+};
 
 } // namespace
 
@@ -105,9 +120,9 @@ TEST(Convergence, FittedOrdersMatchTheory)
             errs.push_back(c.ofValue ? e.value : e.gradient);
         }
         const double order = fittedOrder(ns, errs);
-        std::printf("%-15s %-17s %-8s errors %.3e %.3e %.3e  order %.3f (theory %.0f)\n", filterName(c.filter),
-                    gradientName(c.gradient), c.ofValue ? "value" : "gradient", errs[0], errs[1], errs[2], order,
-                    c.order);
+        std::printf("%-15s %-17s %-8s errors %.3e %.3e %.3e  order %.3f (theory %.0f)\n",
+                    filterName(c.filter), gradientName(c.gradient),
+                    c.ofValue ? "value" : "gradient", errs[0], errs[1], errs[2], order, c.order);
         EXPECT_NEAR(order, c.order, 0.1) << filterName(c.filter) << " " << gradientName(c.gradient)
                                          << (c.ofValue ? " value" : " gradient");
     }

@@ -29,7 +29,8 @@ TEST(Kernels, BSplineMoments)
         EXPECT_NEAR(moment(w, t, 1), 0.0, 1e-15);
         EXPECT_NEAR(moment(w, t, 2), 1.0 / 3.0, 1e-15);
         EXPECT_NEAR(moment(d, t, 0), 0.0, 1e-15);
-        // d/dx of sum c_k beta(x-k) with c_k = k - x0 has slope 1: sum w'_k (k - t) = 1 (taps at k-1)
+        // d/dx of sum c_k beta(x-k) with c_k = k - x0 has slope 1: sum w'_k (k - t) = 1 (taps at
+        // k-1)
         EXPECT_NEAR(moment(d, t, 1), 1.0, 1e-15);
         EXPECT_NEAR(moment(s, t, 0), 0.0, 1e-15);
         EXPECT_NEAR(moment(s, t, 2), 2.0, 1e-14);
@@ -62,10 +63,12 @@ TEST(Kernels, DerivativesMatchFiniteDifferences)
 {
     const double h = 1e-5;
     for (double x = -2.2; x <= 2.2; x += 0.0913) {
-        EXPECT_NEAR(bspline3Derivative(x), (bspline3(x + h) - bspline3(x - h)) / (2 * h), 1e-8) << x;
+        EXPECT_NEAR(bspline3Derivative(x), (bspline3(x + h) - bspline3(x - h)) / (2 * h), 1e-8)
+            << x;
         for (auto bc : {std::pair<double, double>{0.0, 0.5}, {1.0 / 3, 1.0 / 3}, {1.0, 0.0}}) {
             const double fd = (mitchellNetravali(x + h, bc.first, bc.second)
-                               - mitchellNetravali(x - h, bc.first, bc.second)) / (2 * h);
+                               - mitchellNetravali(x - h, bc.first, bc.second))
+                              / (2 * h);
             EXPECT_NEAR(mitchellNetravaliDerivative(x, bc.first, bc.second), fd, 1e-8) << x;
         }
     }
@@ -88,9 +91,11 @@ TEST(Kernels, BCFamilyContainsBSplineAndCatmullRom)
         catmullRomWeights(t, cr);
         // different polynomial forms of the same weights: a few ulps apart
         for (int k = 0; k < 4; ++k) EXPECT_NEAR(w[k], cr[k], 1e-14);
-        for (int k = 0; k < 4; ++k) EXPECT_NEAR(w[k], mitchellNetravali(t - double(k - 1), 0.0, 0.5), 1e-14);
+        for (int k = 0; k < 4; ++k)
+            EXPECT_NEAR(w[k], mitchellNetravali(t - double(k - 1), 0.0, 0.5), 1e-14);
         // first derivative weights are the kernel derivative at each tap's distance
-        for (int k = 0; k < 4; ++k) EXPECT_NEAR(d[k], mitchellNetravaliDerivative(t - double(k - 1), 0.0, 0.5), 1e-14);
+        for (int k = 0; k < 4; ++k)
+            EXPECT_NEAR(d[k], mitchellNetravaliDerivative(t - double(k - 1), 0.0, 0.5), 1e-14);
     }
 }
 

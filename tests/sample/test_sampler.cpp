@@ -20,7 +20,10 @@ using openvdb::Vec3d;
 
 namespace {
 
-double smooth(int i, int j, int k) { return std::sin(0.3 * i) * std::cos(0.2 * j) + 0.05 * k * k - 0.1 * i * k; }
+double smooth(int i, int j, int k)
+{
+    return std::sin(0.3 * i) * std::cos(0.2 * j) + 0.05 * k * k - 0.1 * i * k;
+}
 double noise(int i, int j, int k)
 {
     unsigned h = (unsigned(i) * 73856093u) ^ (unsigned(j) * 19349663u) ^ (unsigned(k) * 83492791u);
@@ -33,13 +36,18 @@ double kernelValue(const openvdb::FloatGrid& g, Filter f, const Vec3d& p)
 {
     auto acc = g.getConstAccessor();
     if (f == Filter::Nearest)
-        return acc.getValue(Coord(int(std::floor(p[0] + 0.5)), int(std::floor(p[1] + 0.5)), int(std::floor(p[2] + 0.5))));
+        return acc.getValue(Coord(int(std::floor(p[0] + 0.5)), int(std::floor(p[1] + 0.5)),
+                                  int(std::floor(p[2] + 0.5))));
     auto K = [f](double x) {
         switch (f) {
-        case Filter::Trilinear: return std::max(0.0, 1.0 - std::abs(x));
-        case Filter::CatmullRom: return kernels::mitchellNetravali(x, 0.0, 0.5);
-        case Filter::Mitchell: return kernels::mitchellNetravali(x, 1.0 / 3, 1.0 / 3);
-        default: return kernels::bspline3(x);
+        case Filter::Trilinear:
+            return std::max(0.0, 1.0 - std::abs(x));
+        case Filter::CatmullRom:
+            return kernels::mitchellNetravali(x, 0.0, 0.5);
+        case Filter::Mitchell:
+            return kernels::mitchellNetravali(x, 1.0 / 3, 1.0 / 3);
+        default:
+            return kernels::bspline3(x);
         }
     };
     double s = 0;
@@ -82,7 +90,8 @@ TEST(Sampler, MatchesKernelSumsAcrossLeavesAndTiles)
     for (Filter f : allFilters()) {
         Sampler s(*grid, coeffs.get(), f, Gradient::None);
         const openvdb::FloatGrid& src = needsCoefficients(f) ? *coeffs : *grid;
-        for (const auto& p : pts) ASSERT_NEAR(s.value(p), kernelValue(src, f, p), 2e-6) << filterName(f) << " " << p;
+        for (const auto& p : pts)
+            ASSERT_NEAR(s.value(p), kernelValue(src, f, p), 2e-6) << filterName(f) << " " << p;
     }
 }
 
@@ -90,7 +99,8 @@ TEST(Sampler, InterpolatingFiltersReturnTheDataAtNodes)
 {
     Fixture fx(noise, Coord(0, 0, 0), Coord(11, 9, 10), 0.1f);
     auto acc = fx.data->getConstAccessor();
-    for (Filter f : {Filter::Nearest, Filter::Trilinear, Filter::CatmullRom, Filter::BSplineInterp}) {
+    for (Filter f :
+         {Filter::Nearest, Filter::Trilinear, Filter::CatmullRom, Filter::BSplineInterp}) {
         Sampler s = fx.sampler(f, Gradient::None);
         for (int i = -2; i <= 13; i += 1)
             for (int j = -1; j <= 10; j += 3)
@@ -102,14 +112,16 @@ TEST(Sampler, InterpolatingFiltersReturnTheDataAtNodes)
     Sampler a = fx.sampler(Filter::BSplineApprox, Gradient::None);
     double maxDiff = 0;
     for (int i = 1; i < 10; ++i)
-        maxDiff = std::max(maxDiff, double(std::abs(a.value(Vec3d(i, 4, 5)) - acc.getValue(Coord(i, 4, 5)))));
+        maxDiff = std::max(
+            maxDiff, double(std::abs(a.value(Vec3d(i, 4, 5)) - acc.getValue(Coord(i, 4, 5)))));
     EXPECT_GT(maxDiff, 1e-2);
 }
 
 TEST(Sampler, ConstantAndLinearReproduction)
 {
     const double gx = 0.3, gy = -1.25, gz = 2.0;
-    Fixture lin([&](int i, int j, int k) { return 1.0 + gx * i + gy * j + gz * k; }, Coord(-20, -20, -20), Coord(20, 20, 20));
+    Fixture lin([&](int i, int j, int k) { return 1.0 + gx * i + gy * j + gz * k; },
+                Coord(-20, -20, -20), Coord(20, 20, 20));
     // 17 voxels from the data's edge, where the jump to the background has decayed
     // below 1e-7 (docs/bspline.md §4); float storage, relative to |f| <= 72
     const auto pts = fixtures::randomPoints(100, Vec3d(-3, -3, -3), Vec3d(3, 3, 3), 2);
@@ -121,7 +133,8 @@ TEST(Sampler, ConstantAndLinearReproduction)
             for (const auto& p : pts) {
                 const Sample r = s.sample(p);
                 if (f != Filter::Nearest) {
-                    ASSERT_NEAR(r.value, 1.0 + gx * p[0] + gy * p[1] + gz * p[2], tol) << filterName(f);
+                    ASSERT_NEAR(r.value, 1.0 + gx * p[0] + gy * p[1] + gz * p[2], tol)
+                        << filterName(f);
                 }
                 ASSERT_NEAR(r.gradient[0], gx, tol) << filterName(f) << " " << gradientName(g);
                 ASSERT_NEAR(r.gradient[1], gy, tol) << filterName(f) << " " << gradientName(g);
@@ -145,7 +158,8 @@ TEST(Sampler, SampleValueIsValueWhereItSaysSo)
                 // the gradient's frame is wider than the value's for central differences, and for
                 // improved-central (four taps) on the two-tap filters
                 const bool twoTaps = f == Filter::Nearest || f == Filter::Trilinear;
-                const bool same = g != Gradient::Central && !(g == Gradient::ImprovedCentral && twoTaps);
+                const bool same =
+                    g != Gradient::Central && !(g == Gradient::ImprovedCentral && twoTaps);
                 EXPECT_EQ(s.sampleValueIsValue(), same) << filterName(f) << " " << gradientName(g);
                 if (!s.sampleValueIsValue()) continue;
                 for (const auto& p : pts) {
@@ -168,7 +182,8 @@ TEST(Sampler, CentralIsTheCentralDifferenceOfTheReconstruction)
                 Vec3d e(0.0);
                 e[a] = 1.0;
                 const double cd = (v.value(p + e) - v.value(p - e)) / 2.0;
-                ASSERT_NEAR(r.gradient[a], cd, 1e-6) << filterName(f) << " axis " << a << " at " << p;
+                ASSERT_NEAR(r.gradient[a], cd, 1e-6)
+                    << filterName(f) << " axis " << a << " at " << p;
             }
         }
     }
@@ -200,7 +215,8 @@ TEST(Sampler, NodeDerivativesAreCentralDifferences)
                             d[(axis + 2) % 3] = v;
                             e[axis] = 1;
                             const Coord q = c + d;
-                            s += w[u + 1] * w[v + 1] * (acc.getValue(q + e) - acc.getValue(q - e)) / 2;
+                            s += w[u + 1] * w[v + 1] * (acc.getValue(q + e) - acc.getValue(q - e))
+                                 / 2;
                         }
                     return s;
                 };
@@ -263,7 +279,8 @@ TEST(Sampler, AnalyticGradientAndHessianMatchFiniteDifferences)
     };
     const double h = 1e-2, e = 2e-3;
     int checked = 0;
-    for (Filter f : {Filter::Trilinear, Filter::CatmullRom, Filter::Mitchell, Filter::BSplineApprox, Filter::BSplineInterp}) {
+    for (Filter f : {Filter::Trilinear, Filter::CatmullRom, Filter::Mitchell, Filter::BSplineApprox,
+                     Filter::BSplineInterp}) {
         Sampler s = fx.sampler(f, Gradient::Analytic, Precision::Double);
         Sampler v = fx.sampler(f, Gradient::None, Precision::Double);
         for (const auto& p : pts) {
@@ -273,7 +290,9 @@ TEST(Sampler, AnalyticGradientAndHessianMatchFiniteDifferences)
             for (int a = 0; a < 3; ++a) {
                 Vec3d d(0.0);
                 d[a] = h;
-                ASSERT_NEAR(r.gradient[a], (double(v.value(p + d)) - v.value(p - d)) / (2 * h), 1e-4) << filterName(f);
+                ASSERT_NEAR(r.gradient[a], (double(v.value(p + d)) - v.value(p - d)) / (2 * h),
+                            1e-4)
+                    << filterName(f);
             }
             if (!hasHessian(f)) continue;
             const SampleHessian H = s.sampleHessian(p);
@@ -284,7 +303,8 @@ TEST(Sampler, AnalyticGradientAndHessianMatchFiniteDifferences)
                 d[a] = e;
                 const Sample gp = s.sample(p + d), gm = s.sample(p - d);
                 for (int b = 0; b < 3; ++b)
-                    ASSERT_NEAR(H.hessian(a, b), (double(gp.gradient[b]) - gm.gradient[b]) / (2 * e), 2e-4)
+                    ASSERT_NEAR(H.hessian(a, b),
+                                (double(gp.gradient[b]) - gm.gradient[b]) / (2 * e), 2e-4)
                         << filterName(f) << a << b;
             }
         }
@@ -309,11 +329,14 @@ TEST(Sampler, WorldSpaceGradientForAnisotropicRotatedVoxels)
         const Vec3d w = fx.data->transform().indexToWorld(ip);
         const Sample r = s.sampleWorld(w);
         const double h = 1e-2;
-        auto valueAtWorld = [&](const Vec3d& q) { return double(v.value(fx.data->transform().worldToIndex(q))); };
+        auto valueAtWorld = [&](const Vec3d& q) {
+            return double(v.value(fx.data->transform().worldToIndex(q)));
+        };
         for (int a = 0; a < 3; ++a) {
             Vec3d e(0.0);
             e[a] = h;
-            ASSERT_NEAR(r.gradient[a], (valueAtWorld(w + e) - valueAtWorld(w - e)) / (2 * h), 2e-3 * (1 + std::abs(r.gradient[a])));
+            ASSERT_NEAR(r.gradient[a], (valueAtWorld(w + e) - valueAtWorld(w - e)) / (2 * h),
+                        2e-3 * (1 + std::abs(r.gradient[a])));
         }
         // world Hessian: derivative of the world gradient
         const SampleHessian H = s.sampleHessianWorld(w);
@@ -322,7 +345,8 @@ TEST(Sampler, WorldSpaceGradientForAnisotropicRotatedVoxels)
             e[a] = 2e-3;
             const Sample gp = s.sampleWorld(w + e), gm = s.sampleWorld(w - e);
             for (int b = 0; b < 3; ++b)
-                ASSERT_NEAR(H.hessian(a, b), (double(gp.gradient[b]) - gm.gradient[b]) / 4e-3, 5e-3 * (1 + std::abs(H.hessian(a, b))));
+                ASSERT_NEAR(H.hessian(a, b), (double(gp.gradient[b]) - gm.gradient[b]) / 4e-3,
+                            5e-3 * (1 + std::abs(H.hessian(a, b))));
         }
     }
 }
@@ -334,7 +358,8 @@ TEST(Sampler, FloatEvaluationWithinOneMicroOfDouble)
     for (Filter f : allFilters())
         for (Gradient g : allGradients()) {
             if (!isValidPair(f, g)) continue;
-            Sampler sf = fx.sampler(f, g, Precision::Float), sd = fx.sampler(f, g, Precision::Double);
+            Sampler sf = fx.sampler(f, g, Precision::Float),
+                    sd = fx.sampler(f, g, Precision::Double);
             double ev = 0, eg = 0;
             for (const auto& p : pts) {
                 const Sample a = sf.sample(p), b = sd.sample(p);

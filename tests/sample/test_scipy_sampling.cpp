@@ -57,9 +57,9 @@ using testsupport::dataLines;
 
 struct RefPoint {
     openvdb::Vec3d p;
-    double value3 = 0.0;      // order 3, prefilter=True
-    openvdb::Vec3d gradient;  // index space, FD of value3
-    double value1 = 0.0;      // order 1
+    double value3 = 0.0;     // order 3, prefilter=True
+    openvdb::Vec3d gradient; // index space, FD of value3
+    double value1 = 0.0;     // order 1
 };
 
 std::vector<RefPoint> readPoints(const std::string& name)
@@ -68,7 +68,8 @@ std::vector<RefPoint> readPoints(const std::string& name)
     for (const std::string& l : dataLines(scipyDir() + "/" + name)) {
         std::istringstream s(l);
         RefPoint r;
-        s >> r.p[0] >> r.p[1] >> r.p[2] >> r.value3 >> r.gradient[0] >> r.gradient[1] >> r.gradient[2] >> r.value1;
+        s >> r.p[0] >> r.p[1] >> r.p[2] >> r.value3 >> r.gradient[0] >> r.gradient[1]
+            >> r.gradient[2] >> r.value1;
         EXPECT_FALSE(s.fail()) << name << ": bad line " << l.substr(0, 60);
         pts.push_back(r);
     }
@@ -83,10 +84,14 @@ struct Dense {
     std::vector<double> v;
     double at(int i, int j, int k) const
     {
-        i -= o[0]; j -= o[1]; k -= o[2];
-        EXPECT_TRUE(i >= 0 && j >= 0 && k >= 0 && i < n[0] && j < n[1] && k < n[2]) << "tap outside the box";
+        i -= o[0];
+        j -= o[1];
+        k -= o[2];
+        EXPECT_TRUE(i >= 0 && j >= 0 && k >= 0 && i < n[0] && j < n[1] && k < n[2])
+            << "tap outside the box";
         if (!(i >= 0 && j >= 0 && k >= 0 && i < n[0] && j < n[1] && k < n[2])) return 0.0;
-        return v[std::size_t(i) + std::size_t(n[0]) * (std::size_t(j) + std::size_t(n[1]) * std::size_t(k))];
+        return v[std::size_t(i)
+                 + std::size_t(n[0]) * (std::size_t(j) + std::size_t(n[1]) * std::size_t(k))];
     }
 };
 
@@ -144,7 +149,8 @@ ConstantRef readConstantVolume()
     const std::size_t count = std::size_t(r.data.n[0] * r.data.n[1] * r.data.n[2]);
     for (; l < 2 + count; ++l) r.data.v.push_back(std::strtod(lines[l].c_str(), nullptr));
     std::istringstream cb(lines[l++]);
-    cb >> tag >> r.coeffs.o[0] >> r.coeffs.o[1] >> r.coeffs.o[2] >> r.coeffs.n[0] >> r.coeffs.n[1] >> r.coeffs.n[2];
+    cb >> tag >> r.coeffs.o[0] >> r.coeffs.o[1] >> r.coeffs.o[2] >> r.coeffs.n[0] >> r.coeffs.n[1]
+        >> r.coeffs.n[2];
     EXPECT_EQ(tag, "cbox");
     for (; l < lines.size(); ++l) r.coeffs.v.push_back(std::strtod(lines[l].c_str(), nullptr));
     EXPECT_EQ(r.coeffs.v.size(), std::size_t(r.coeffs.n[0] * r.coeffs.n[1] * r.coeffs.n[2]));
@@ -169,8 +175,8 @@ int mirrorIndex(int i, int n)
 
 /// Tensor-product cubic B-spline value and index-space gradient in double, with the
 /// library's weights (docs/bspline.md §1), from coefficients c(i,j,k).
-void evalSpline(const std::function<double(int, int, int)>& c, const openvdb::Vec3d& p, double& value,
-                openvdb::Vec3d& gradient)
+void evalSpline(const std::function<double(int, int, int)>& c, const openvdb::Vec3d& p,
+                double& value, openvdb::Vec3d& gradient)
 {
     int base[3];
     double w[3][4], d[3][4];
@@ -199,15 +205,22 @@ struct Errors {
     std::size_t valueAt = 0, gradientAt = 0;
     void add(std::size_t n, double ev, double eg)
     {
-        if (ev > value) { value = ev; valueAt = n; }
-        if (eg > gradient) { gradient = eg; gradientAt = n; }
+        if (ev > value) {
+            value = ev;
+            valueAt = n;
+        }
+        if (eg > gradient) {
+            gradient = eg;
+            gradientAt = n;
+        }
     }
 };
 
 /// Compares value and gradient from @a eval with value3 / gradient of every point.
 /// One failure per quantity, naming the worst point and how many points fail.
-Errors compareSpline(const std::vector<RefPoint>& pts, double R, const char* label,
-                     const std::function<void(const openvdb::Vec3d&, double&, openvdb::Vec3d&)>& eval)
+Errors
+compareSpline(const std::vector<RefPoint>& pts, double R, const char* label,
+              const std::function<void(const openvdb::Vec3d&, double&, openvdb::Vec3d&)>& eval)
 {
     Errors e;
     std::size_t badValues = 0, badGradients = 0;
@@ -225,14 +238,15 @@ Errors compareSpline(const std::vector<RefPoint>& pts, double R, const char* lab
         badGradients += eg > kGradientTol * R;
     }
     const RefPoint& rv = pts[e.valueAt];
-    EXPECT_LE(e.value, kValueTol * R) << label << ": " << badValues << " of " << pts.size()
-                                      << " values off; worst at " << rv.p << ": " << values[e.valueAt]
-                                      << " vs scipy " << rv.value3;
+    EXPECT_LE(e.value, kValueTol * R)
+        << label << ": " << badValues << " of " << pts.size() << " values off; worst at " << rv.p
+        << ": " << values[e.valueAt] << " vs scipy " << rv.value3;
     const RefPoint& rg = pts[e.gradientAt];
-    EXPECT_LE(e.gradient, kGradientTol * R) << label << ": " << badGradients << " of " << pts.size()
-                                            << " gradients off; worst at " << rg.p << ": " << gradients[e.gradientAt]
-                                            << " vs scipy " << rg.gradient;
-    std::printf("[scipy] %-58s max |value err| = %.3g R (bound %.0e), max |gradient err| = %.3g R (bound %.0e)\n",
+    EXPECT_LE(e.gradient, kGradientTol * R)
+        << label << ": " << badGradients << " of " << pts.size() << " gradients off; worst at "
+        << rg.p << ": " << gradients[e.gradientAt] << " vs scipy " << rg.gradient;
+    std::printf("[scipy] %-58s max |value err| = %.3g R (bound %.0e), max |gradient err| = %.3g R "
+                "(bound %.0e)\n",
                 label, e.value / R, kValueTol, e.gradient / R, kGradientTol);
     return e;
 }
@@ -246,11 +260,17 @@ void compareTrilinear(const std::vector<RefPoint>& pts, double R, const char* la
         const double v = s.value(pts[n].p);
         const double e = std::abs(v - pts[n].value1);
         bad += e > kValueTol * R;
-        if (e > worst) { worst = e; at = n; worstValue = v; }
+        if (e > worst) {
+            worst = e;
+            at = n;
+            worstValue = v;
+        }
     }
-    EXPECT_LE(worst, kValueTol * R) << label << ": " << bad << " of " << pts.size() << " values off; worst at "
-                                    << pts[at].p << ": " << worstValue << " vs scipy " << pts[at].value1;
-    std::printf("[scipy] %-58s max |value err| = %.3g R (bound %.0e)\n", label, worst / R, kValueTol);
+    EXPECT_LE(worst, kValueTol * R)
+        << label << ": " << bad << " of " << pts.size() << " values off; worst at " << pts[at].p
+        << ": " << worstValue << " vs scipy " << pts[at].value1;
+    std::printf("[scipy] %-58s max |value err| = %.3g R (bound %.0e)\n", label, worst / R,
+                kValueTol);
 }
 
 openvdb::FloatGrid::Ptr gridFromBox(const Dense& d, double background, bool skipBackgroundVoxels)
@@ -294,18 +314,24 @@ TEST_F(ScipySampling, MirrorPrefilterVolumeEvaluatedWithLibraryKernels)
     std::vector<float> c(f.v.begin(), f.v.end());
     prefilterVolume(c.data(), std::size_t(f.n[0]), std::size_t(f.n[1]), std::size_t(f.n[2]));
     const auto coeff = [&](int i, int j, int k) {
-        i = mirrorIndex(i, f.n[0]); j = mirrorIndex(j, f.n[1]); k = mirrorIndex(k, f.n[2]);
-        return double(c[std::size_t(i) + std::size_t(f.n[0]) * (std::size_t(j) + std::size_t(f.n[1]) * std::size_t(k))]);
+        i = mirrorIndex(i, f.n[0]);
+        j = mirrorIndex(j, f.n[1]);
+        k = mirrorIndex(k, f.n[2]);
+        return double(
+            c[std::size_t(i)
+              + std::size_t(f.n[0]) * (std::size_t(j) + std::size_t(f.n[1]) * std::size_t(k))]);
     };
-    compareSpline(pts, R, "mirror: prefilterVolume(float) + kernels (double)",
-                  [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) { evalSpline(coeff, p, v, g); });
+    compareSpline(
+        pts, R, "mirror: prefilterVolume(float) + kernels (double)",
+        [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) { evalSpline(coeff, p, v, g); });
 }
 
 namespace {
 
-/// A coefficient grid holding @a c (x-fastest over the box of @a f) mirrored 2 voxels past each face,
-/// so every tap of a point in [0, n-1]^3 reads the whole-sample mirror extension.
-openvdb::FloatGrid::Ptr mirroredCoefficientGrid(const Dense& f, const std::function<double(int, int, int)>& c)
+/// A coefficient grid holding @a c (x-fastest over the box of @a f) mirrored 2 voxels past each
+/// face, so every tap of a point in [0, n-1]^3 reads the whole-sample mirror extension.
+openvdb::FloatGrid::Ptr mirroredCoefficientGrid(const Dense& f,
+                                                const std::function<double(int, int, int)>& c)
 {
     auto grid = openvdb::FloatGrid::create(0.0f);
     grid->setName(coefficientGridName("density"));
@@ -316,7 +342,8 @@ openvdb::FloatGrid::Ptr mirroredCoefficientGrid(const Dense& f, const std::funct
         for (int j = -2; j < f.n[1] + 2; ++j)
             for (int i = -2; i < f.n[0] + 2; ++i)
                 acc.setValue(openvdb::Coord(i, j, k),
-                             float(c(mirrorIndex(i, f.n[0]), mirrorIndex(j, f.n[1]), mirrorIndex(k, f.n[2]))));
+                             float(c(mirrorIndex(i, f.n[0]), mirrorIndex(j, f.n[1]),
+                                     mirrorIndex(k, f.n[2]))));
     return grid;
 }
 
@@ -332,14 +359,18 @@ TEST_F(ScipySampling, MirrorSamplerOnMirroredPrefilterVolumeCoefficients)
     prefilterVolume(c.data(), std::size_t(f.n[0]), std::size_t(f.n[1]), std::size_t(f.n[2]));
     const auto data = gridFromBox(f, 0.0, false);
     const auto coeffs = mirroredCoefficientGrid(f, [&](int i, int j, int k) {
-        return double(c[std::size_t(i) + std::size_t(f.n[0]) * (std::size_t(j) + std::size_t(f.n[1]) * std::size_t(k))]);
+        return double(
+            c[std::size_t(i)
+              + std::size_t(f.n[0]) * (std::size_t(j) + std::size_t(f.n[1]) * std::size_t(k))]);
     });
     for (Precision prec : {Precision::Float, Precision::Double}) {
         Sampler s(*data, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic, prec);
         compareSpline(pts, R,
                       prec == Precision::Float ? "mirror: Sampler bspline-interp/analytic, float"
                                                : "mirror: Sampler bspline-interp/analytic, double",
-                      [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) { sampleThroughSampler(s, p, v, g); });
+                      [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) {
+                          sampleThroughSampler(s, p, v, g);
+                      });
     }
 }
 
@@ -352,10 +383,13 @@ TEST_F(ScipySampling, MirrorSamplerOnScipyCoefficients)
     ASSERT_EQ(cm.v.size(), 210u);
     const double R = rangeOf(f, 0.0);
     const auto data = gridFromBox(f, 0.0, false);
-    const auto coeffs = mirroredCoefficientGrid(f, [&](int i, int j, int k) { return cm.at(i, j, k); });
+    const auto coeffs =
+        mirroredCoefficientGrid(f, [&](int i, int j, int k) { return cm.at(i, j, k); });
     Sampler s(*data, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic);
     compareSpline(pts, R, "mirror: Sampler on scipy's coefficients (float grid)",
-                  [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) { sampleThroughSampler(s, p, v, g); });
+                  [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) {
+                      sampleThroughSampler(s, p, v, g);
+                  });
 }
 
 TEST_F(ScipySampling, MirrorTrilinearInsideTheBox)
@@ -373,8 +407,8 @@ namespace {
 
 /// buildCoefficients() of @a data compared with the reference coefficients, then the
 /// Sampler (both precisions) with the reference values and gradients, and trilinear.
-void checkConstantGrid(const openvdb::FloatGrid& data, const ConstantRef& ref, const std::vector<RefPoint>& pts,
-                       const std::string& label)
+void checkConstantGrid(const openvdb::FloatGrid& data, const ConstantRef& ref,
+                       const std::vector<RefPoint>& pts, const std::string& label)
 {
     const double R = rangeOf(ref.data, ref.background);
     CoefficientOptions opt;
@@ -390,22 +424,30 @@ void checkConstantGrid(const openvdb::FloatGrid& data, const ConstantRef& ref, c
     for (int k = 0; k < ref.coeffs.n[2]; ++k)
         for (int j = 0; j < ref.coeffs.n[1]; ++j)
             for (int i = 0; i < ref.coeffs.n[0]; ++i) {
-                const openvdb::Coord ijk(i + ref.coeffs.o[0], j + ref.coeffs.o[1], k + ref.coeffs.o[2]);
+                const openvdb::Coord ijk(i + ref.coeffs.o[0], j + ref.coeffs.o[1],
+                                         k + ref.coeffs.o[2]);
                 const double c = ref.coeffs.at(ijk[0], ijk[1], ijk[2]);
                 const double e = std::abs(double(acc.getValue(ijk)) - c);
                 cmax = std::max(cmax, std::abs(c));
-                if (e > cerr) { cerr = e; worst = ijk; }
+                if (e > cerr) {
+                    cerr = e;
+                    worst = ijk;
+                }
             }
-    EXPECT_LE(cerr, 1e-6 * cmax) << label << ": coefficient at " << worst << ": " << acc.getValue(worst)
-                                 << " vs scipy " << ref.coeffs.at(worst[0], worst[1], worst[2]);
+    EXPECT_LE(cerr, 1e-6 * cmax) << label << ": coefficient at " << worst << ": "
+                                 << acc.getValue(worst) << " vs scipy "
+                                 << ref.coeffs.at(worst[0], worst[1], worst[2]);
     std::printf("[scipy] %-58s max |coefficient err| = %.3g R (bound 1e-6 max|c| = %.3g R)\n",
                 (label + ": buildCoefficients").c_str(), cerr / R, 1e-6 * cmax / R);
 
     for (Precision prec : {Precision::Float, Precision::Double}) {
         Sampler s(data, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic, prec);
-        const std::string l = label + (prec == Precision::Float ? ": Sampler float" : ": Sampler double");
+        const std::string l =
+            label + (prec == Precision::Float ? ": Sampler float" : ": Sampler double");
         compareSpline(pts, R, l.c_str(),
-                      [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) { sampleThroughSampler(s, p, v, g); });
+                      [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) {
+                          sampleThroughSampler(s, p, v, g);
+                      });
     }
     Sampler tri(data, nullptr, Filter::Trilinear, Gradient::None);
     compareTrilinear(pts, R, (label + ": Sampler trilinear").c_str(), tri);
@@ -428,9 +470,12 @@ TEST_F(ScipySampling, ConstantSamplerOnScipyCoefficients)
     for (Precision prec : {Precision::Float, Precision::Double}) {
         Sampler s(*data, coeffs.get(), Filter::BSplineInterp, Gradient::Analytic, prec);
         compareSpline(pts, rangeOf(ref.data, ref.background),
-                      prec == Precision::Float ? "grid-constant: Sampler on scipy's coefficients, float"
-                                               : "grid-constant: Sampler on scipy's coefficients, double",
-                      [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) { sampleThroughSampler(s, p, v, g); });
+                      prec == Precision::Float
+                          ? "grid-constant: Sampler on scipy's coefficients, float"
+                          : "grid-constant: Sampler on scipy's coefficients, double",
+                      [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) {
+                          sampleThroughSampler(s, p, v, g);
+                      });
     }
 }
 
@@ -460,7 +505,8 @@ TEST_F(ScipySampling, ConstantBackgroundGridFromDense)
     const auto pts = readPoints("points_constant.txt");
     ASSERT_EQ(ref.data.v.size(), 9u * 8u * 7u);
     DenseVolume vol;
-    vol.dims = {{std::size_t(ref.data.n[0]), std::size_t(ref.data.n[1]), std::size_t(ref.data.n[2])}};
+    vol.dims = {
+        {std::size_t(ref.data.n[0]), std::size_t(ref.data.n[1]), std::size_t(ref.data.n[2])}};
     vol.values.assign(ref.data.v.begin(), ref.data.v.end());
     GridOptions go;
     go.background = float(ref.background);
@@ -479,19 +525,25 @@ TEST_F(ScipySampling, ConstantBackgroundDensePrefilterPadded)
     ASSERT_EQ(ref.data.v.size(), 9u * 8u * 7u);
     const int pad = 8;
     Dense c;
-    for (int a = 0; a < 3; ++a) { c.o[a] = -pad; c.n[a] = ref.data.n[a] + 2 * pad; }
+    for (int a = 0; a < 3; ++a) {
+        c.o[a] = -pad;
+        c.n[a] = ref.data.n[a] + 2 * pad;
+    }
     std::vector<float> buf(std::size_t(c.n[0] * c.n[1] * c.n[2]), float(ref.background));
     for (int k = 0; k < ref.data.n[2]; ++k)
         for (int j = 0; j < ref.data.n[1]; ++j)
             for (int i = 0; i < ref.data.n[0]; ++i)
-                buf[std::size_t(i + pad) + std::size_t(c.n[0]) * (std::size_t(j + pad) + std::size_t(c.n[1]) * std::size_t(k + pad))] =
+                buf[std::size_t(i + pad)
+                    + std::size_t(c.n[0])
+                          * (std::size_t(j + pad) + std::size_t(c.n[1]) * std::size_t(k + pad))] =
                     float(ref.data.at(i, j, k));
     PrefilterOptions opt;
     opt.boundary = Boundary::Constant;
     opt.background = ref.background;
     prefilterVolume(buf.data(), std::size_t(c.n[0]), std::size_t(c.n[1]), std::size_t(c.n[2]), opt);
     c.v.assign(buf.begin(), buf.end());
-    compareSpline(pts, rangeOf(ref.data, ref.background), "grid-constant: prefilterVolume(float, Constant) + kernels",
+    compareSpline(pts, rangeOf(ref.data, ref.background),
+                  "grid-constant: prefilterVolume(float, Constant) + kernels",
                   [&](const openvdb::Vec3d& p, double& v, openvdb::Vec3d& g) {
                       evalSpline([&](int i, int j, int k) { return c.at(i, j, k); }, p, v, g);
                   });

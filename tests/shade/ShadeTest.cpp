@@ -15,14 +15,19 @@ using namespace splinevdb;
 namespace {
 std::string errorOf(const std::function<void()>& f)
 {
-    try { f(); } catch (const Error& e) { return e.what(); }
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
     return "";
 }
 } // namespace
 
 TEST(TransferFunction, CsvParsesAndInterpolates)
 {
-    const auto tf = TransferFunction::parseCsv("# comment\nvalue,r,g,b,a\n10, 1,0,0, 0\n\n0,0,0,1,0.5 # inline\n20,0,1,0,1\n", "t.csv");
+    const auto tf = TransferFunction::parseCsv(
+        "# comment\nvalue,r,g,b,a\n10, 1,0,0, 0\n\n0,0,0,1,0.5 # inline\n20,0,1,0,1\n", "t.csv");
     ASSERT_EQ(tf.points().size(), 3u);
     EXPECT_FLOAT_EQ(tf.points().front().value, 0.0f) << "sorted";
     const auto v = tf(5.0f);
@@ -71,20 +76,24 @@ TEST(TransferFunction, ParaViewJson)
     EXPECT_FLOAT_EQ(tf(90.0f)[3], 0.8f);
     EXPECT_FLOAT_EQ(tf.maxOpacity(0.0f, 20.0f), 0.0f);
     // Without "Points": opacity ramps 0..1 over the colour points.
-    const auto ramp = TransferFunction::parseParaViewJson(R"({"RGBPoints":[-1,0,0,0, 1,1,1,1]})", "r.json");
+    const auto ramp =
+        TransferFunction::parseParaViewJson(R"({"RGBPoints":[-1,0,0,0, 1,1,1,1]})", "r.json");
     EXPECT_FLOAT_EQ(ramp(0.0f)[3], 0.5f);
 }
 
 TEST(TransferFunction, JsonErrorsNameFileAndLine)
 {
-    std::string e = errorOf([] { TransferFunction::parseParaViewJson("[\n {\n \"RGBPoints\": [0,0,0,\n }\n]", "x.json"); });
+    std::string e = errorOf([] {
+        TransferFunction::parseParaViewJson("[\n {\n \"RGBPoints\": [0,0,0,\n }\n]", "x.json");
+    });
     EXPECT_NE(e.find("x.json"), std::string::npos) << e;
     EXPECT_NE(e.find("line 4"), std::string::npos) << e;
     e = errorOf([] { TransferFunction::parseParaViewJson("{\"Name\": \"no points\"}", "y.json"); });
     EXPECT_NE(e.find("RGBPoints"), std::string::npos) << e;
     e = errorOf([] { TransferFunction::parseParaViewJson("{\"RGBPoints\": [0,0,0]}", "z.json"); });
     EXPECT_NE(e.find("groups of 4"), std::string::npos) << e;
-    e = errorOf([] { TransferFunction::parseParaViewJson("{\"RGBPoints\": [0,0,0,\"red\"]}", "w.json"); });
+    e = errorOf(
+        [] { TransferFunction::parseParaViewJson("{\"RGBPoints\": [0,0,0,\"red\"]}", "w.json"); });
     EXPECT_NE(e.find("only numbers"), std::string::npos) << e;
 }
 
@@ -99,13 +108,23 @@ TEST(TransferFunction, PresetsFilesAndUnknownNames)
         EXPECT_GE(abs.points().front().value, 100.0f);
         EXPECT_LE(abs.points().back().value, 300.0f);
     }
-    EXPECT_FLOAT_EQ(TransferFunction::preset("fog").maxOpacity(0.0f, 0.0f), 0.0f) << "background is transparent";
+    EXPECT_FLOAT_EQ(TransferFunction::preset("fog").maxOpacity(0.0f, 0.0f), 0.0f)
+        << "background is transparent";
     std::string e = errorOf([] { TransferFunction::load("no-such-preset-or-file"); });
     EXPECT_NE(e.find("ct-bone"), std::string::npos) << "lists the presets: " << e;
     const std::string dir = testsupport::tempDir("tf");
-    { std::ofstream f(dir + "/a.csv"); f << "0,0,0,0,0\n1,1,1,1,1\n"; }
-    { std::ofstream f(dir + "/b.json"); f << R"({"RGBPoints":[0,0,0,0, 1,1,1,1]})"; }
-    { std::ofstream f(dir + "/c.csv"); f << "0,0,0,0,0\n1,1,1,1\n"; }
+    {
+        std::ofstream f(dir + "/a.csv");
+        f << "0,0,0,0,0\n1,1,1,1,1\n";
+    }
+    {
+        std::ofstream f(dir + "/b.json");
+        f << R"({"RGBPoints":[0,0,0,0, 1,1,1,1]})";
+    }
+    {
+        std::ofstream f(dir + "/c.csv");
+        f << "0,0,0,0,0\n1,1,1,1\n";
+    }
     EXPECT_EQ(TransferFunction::load(dir + "/a.csv").points().size(), 2u);
     EXPECT_EQ(TransferFunction::load(dir + "/b.json").points().size(), 2u);
     e = errorOf([&] { TransferFunction::load(dir + "/c.csv"); });
@@ -114,11 +133,14 @@ TEST(TransferFunction, PresetsFilesAndUnknownNames)
 
 TEST(TransferFunction, MayBeVisibleHoldsEveryNonZeroOpacity)
 {
-    // mayBeVisible is a superset of maxOpacity > 0, and where it says no, every value has opacity 0;
-    // on every preset (rescaled) and a function with transparent gaps, opaque ends and a step.
+    // mayBeVisible is a superset of maxOpacity > 0, and where it says no, every value has opacity
+    // 0; on every preset (rescaled) and a function with transparent gaps, opaque ends and a step.
     std::vector<TransferFunction> tfs;
-    for (const auto& n : TransferFunction::presetNames()) tfs.push_back(TransferFunction::preset(n).rescaled(-50.0, 300.0));
-    tfs.push_back(TransferFunction::parseCsv("0,1,1,1,0.3\n10,1,1,1,0\n20,1,1,1,0\n30,1,1,1,0.5\n30,1,1,1,0\n40,1,1,1,0\n50,1,1,1,0.2\n", "gaps.csv"));
+    for (const auto& n : TransferFunction::presetNames())
+        tfs.push_back(TransferFunction::preset(n).rescaled(-50.0, 300.0));
+    tfs.push_back(TransferFunction::parseCsv(
+        "0,1,1,1,0.3\n10,1,1,1,0\n20,1,1,1,0\n30,1,1,1,0.5\n30,1,1,1,0\n40,1,1,1,0\n50,1,1,1,0.2\n",
+        "gaps.csv"));
     std::mt19937 rng(3);
     std::uniform_real_distribution<float> U(-80.0f, 330.0f), W(0.0f, 1.0f);
     for (const auto& tf : tfs) {
@@ -131,7 +153,10 @@ TEST(TransferFunction, MayBeVisibleHoldsEveryNonZeroOpacity)
             if (tf.maxOpacity(lo, hi) > 0.0f) {
                 ASSERT_TRUE(may) << "[" << lo << ", " << hi << "]";
             }
-            if (may) { ++yes; continue; }
+            if (may) {
+                ++yes;
+                continue;
+            }
             ++no;
             for (int k = 0; k < 8; ++k) {
                 const float v = lo + (hi - lo) * W(rng);
@@ -155,13 +180,20 @@ TEST(TransferFunction, MayBeVisibleHoldsEveryNonZeroOpacity)
 TEST(Shading, NormalsConventionsAndDegenerateGradients)
 {
     const openvdb::Vec3d ray(0, 0, -1);
-    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0.0), NormalConvention::Gradient, ray, false), openvdb::Vec3d(0, 0, 1));
-    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(NAN, 0, 0), NormalConvention::Gradient, ray, true), openvdb::Vec3d(0, 0, 1));
-    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::Gradient, ray, false), openvdb::Vec3d(0, 0, 1));
-    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::NegativeGradient, ray, false), openvdb::Vec3d(0, 0, -1));
-    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::NegativeGradient, ray, true), openvdb::Vec3d(0, 0, 1))
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0.0), NormalConvention::Gradient, ray, false),
+              openvdb::Vec3d(0, 0, 1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(NAN, 0, 0), NormalConvention::Gradient, ray, true),
+              openvdb::Vec3d(0, 0, 1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::Gradient, ray, false),
+              openvdb::Vec3d(0, 0, 1));
+    EXPECT_EQ(
+        surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::NegativeGradient, ray, false),
+        openvdb::Vec3d(0, 0, -1));
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, 2), NormalConvention::NegativeGradient, ray, true),
+              openvdb::Vec3d(0, 0, 1))
         << "two-sided: faces the viewer";
-    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, -2), NormalConvention::Gradient, ray, false), openvdb::Vec3d(0, 0, -1))
+    EXPECT_EQ(surfaceNormal(openvdb::Vec3d(0, 0, -2), NormalConvention::Gradient, ray, false),
+              openvdb::Vec3d(0, 0, -1))
         << "level sets are one-sided";
 }
 
@@ -171,7 +203,8 @@ TEST(Shading, BlinnPhong)
     const openvdb::Vec3f base(1.0f);
     const openvdb::Vec3d ray(0, 0, -1);
     const auto front = blinnPhong(base, openvdb::Vec3d(0, 0, 1), ray, o);
-    EXPECT_NEAR(front[0], o.ambient + o.diffuse + o.specular, 1e-6) << "headlight, normal toward the eye";
+    EXPECT_NEAR(front[0], o.ambient + o.diffuse + o.specular, 1e-6)
+        << "headlight, normal toward the eye";
     const auto back = blinnPhong(base, openvdb::Vec3d(0, 0, -1), ray, o);
     EXPECT_NEAR(back[0], o.ambient, 1e-6);
     o.headlight = false;
@@ -212,16 +245,20 @@ TEST(Shading, GradientShaderMatchesNormalAndBlinnPhong)
     std::uniform_real_distribution<double> e(-6.0, 6.0);
     auto unit = [&]() {
         openvdb::Vec3d v;
-        do v = openvdb::Vec3d(u(rng), u(rng), u(rng)); while (v.length() < 0.1);
+        do v = openvdb::Vec3d(u(rng), u(rng), u(rng));
+        while (v.length() < 0.1);
         return v / v.length();
     };
-    const openvdb::Mat3d rot = openvdb::math::rotation<openvdb::Mat3d>(openvdb::Vec3d(1, 2, 3).unit(), 0.7);
-    const std::vector<openvdb::Mat3d> mats{openvdb::Mat3d::identity() * 2.0,
-                                           rot * openvdb::Mat3d(1.0, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 4.0)};
+    const openvdb::Mat3d rot =
+        openvdb::math::rotation<openvdb::Mat3d>(openvdb::Vec3d(1, 2, 3).unit(), 0.7);
+    const std::vector<openvdb::Mat3d> mats{
+        openvdb::Mat3d::identity() * 2.0,
+        rot * openvdb::Mat3d(1.0, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 4.0)};
     const openvdb::Vec3f base(0.9f, 0.5f, 0.2f);
     std::size_t lit = 0, checked = 0;
     for (const openvdb::Mat3d& m : mats)
-        for (NormalConvention conv : {NormalConvention::Gradient, NormalConvention::NegativeGradient})
+        for (NormalConvention conv :
+             {NormalConvention::Gradient, NormalConvention::NegativeGradient})
             for (int light = 0; light < 2; ++light)
                 for (float shin : {40.0f, 7.5f}) {
                     ShadingOptions o;
@@ -233,16 +270,20 @@ TEST(Shading, GradientShaderMatchesNormalAndBlinnPhong)
                         const GradientShader sh(d, conv, m, o);
                         const LightFrame f = lightFrame(d, o);
                         const openvdb::Vec3f g(unit() * std::pow(10.0, e(rng)));
-                        const openvdb::Vec3f want = blinnPhong(base, surfaceNormal(m * openvdb::Vec3d(g), conv, d, true), f, o);
+                        const openvdb::Vec3f want = blinnPhong(
+                            base, surfaceNormal(m * openvdb::Vec3d(g), conv, d, true), f, o);
                         const openvdb::Vec3f got = sh(base, g);
-                        for (int c = 0; c < 3; ++c) ASSERT_NEAR(got[c], want[c], 1e-5) << "gradient " << g << ", ray " << d;
+                        for (int c = 0; c < 3; ++c)
+                            ASSERT_NEAR(got[c], want[c], 1e-5) << "gradient " << g << ", ray " << d;
                         if (want[0] > 0.9f * (o.ambient + 0.1f)) ++lit;
                         ++checked;
                         // degenerate gradients: the normal facing the viewer
                         const openvdb::Vec3f facing = blinnPhong(base, -d, f, o);
-                        const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
-                        for (const openvdb::Vec3f& z : {openvdb::Vec3f(0.0f), openvdb::Vec3f(1e-25f, 0.0f, 0.0f),
-                                                        openvdb::Vec3f(nan, 1.0f, 0.0f), openvdb::Vec3f(0.0f, inf, 0.0f)}) {
+                        const float nan = std::numeric_limits<float>::quiet_NaN(),
+                                    inf = std::numeric_limits<float>::infinity();
+                        for (const openvdb::Vec3f& z :
+                             {openvdb::Vec3f(0.0f), openvdb::Vec3f(1e-25f, 0.0f, 0.0f),
+                              openvdb::Vec3f(nan, 1.0f, 0.0f), openvdb::Vec3f(0.0f, inf, 0.0f)}) {
                             const openvdb::Vec3f zc = sh(base, z);
                             for (int c = 0; c < 3; ++c) {
                                 ASSERT_TRUE(std::isfinite(zc[c]));

@@ -25,7 +25,6 @@ std::string thpMode()
     return s;
 }
 
-
 } // namespace
 
 TEST(Heap, AllocationsLandInTheHugePageRange)
@@ -41,19 +40,23 @@ TEST(Heap, AllocationsLandInTheHugePageRange)
 #endif
     ASSERT_TRUE(s.hugePages) << s.why;
     EXPECT_GE(s.bytes, std::size_t(200) << 20);
-    // Blocks like a tree's leaves and a build's scratch, from the main thread (its arena is the main heap).
+    // Blocks like a tree's leaves and a build's scratch, from the main thread (its arena is the
+    // main heap).
     std::vector<std::unique_ptr<char[]>> blocks;
     for (int i = 0; i < 64; ++i) {
         blocks.emplace_back(new char[i % 2 ? 2048 : (1 << 20)]);
         blocks.back()[0] = 1;
     }
-    // Freed memory is reused, not returned: a block freed and asked for again lies in the range too.
+    // Freed memory is reused, not returned: a block freed and asked for again lies in the range
+    // too.
     blocks.pop_back();
     blocks.emplace_back(new char[1 << 20]);
     for (std::size_t i = 0; i < blocks.size(); ++i) {
         const std::string flags = testsupport::vmFlagsOf(blocks[i].get());
         ASSERT_FALSE(flags.empty()) << "no mapping holds a heap block";
-        EXPECT_NE(flags.find(" hg"), std::string::npos) << "heap block " << i << " at " << (void*)blocks[i].get() << " outside the advised range: " << flags;
+        EXPECT_NE(flags.find(" hg"), std::string::npos)
+            << "heap block " << i << " at " << (void*)blocks[i].get()
+            << " outside the advised range: " << flags;
     }
     // With a shared arena, blocks another thread allocates land in the range as well.
     if (s.sharedArena) {
@@ -66,7 +69,8 @@ TEST(Heap, AllocationsLandInTheHugePageRange)
         }).join();
         for (std::size_t i = 0; i < theirs.size(); ++i) {
             const std::string flags = testsupport::vmFlagsOf(theirs[i].get());
-            EXPECT_NE(flags.find(" hg"), std::string::npos) << "another thread's block " << i << " outside the advised range: " << flags;
+            EXPECT_NE(flags.find(" hg"), std::string::npos)
+                << "another thread's block " << i << " outside the advised range: " << flags;
         }
     } else {
         EXPECT_GT(std::thread::hardware_concurrency(), splinevdb::kSharedArenaThreads);

@@ -1,4 +1,5 @@
-// LargeBuffer: aligned, writable blocks; large ones are mappings of their own advised for huge pages.
+// LargeBuffer: aligned, writable blocks; large ones are mappings of their own advised for huge
+// pages.
 #include <splinevdb/util/Heap.h>
 
 #include "TestSupport.h"
@@ -11,10 +12,7 @@
 #include <fstream>
 #include <string>
 
-namespace {
-
-
-} // namespace
+namespace {} // namespace
 
 TEST(LargeBuffer, SmallAndLargeBlocksAreAlignedAndWritable)
 {
@@ -31,9 +29,11 @@ TEST(LargeBuffer, SmallAndLargeBlocksAreAlignedAndWritable)
         EXPECT_EQ(c[bytes - 1], 0x5a);
         if (bytes >= LargeBuffer::kLargeBufferMin) {
 #if defined(__linux__)
-            EXPECT_EQ(reinterpret_cast<std::uintptr_t>(b.data()) % (std::uintptr_t(2) << 20), 0u) << bytes;
+            EXPECT_EQ(reinterpret_cast<std::uintptr_t>(b.data()) % (std::uintptr_t(2) << 20), 0u)
+                << bytes;
             const std::string flags = testsupport::vmFlagsOf(b.data());
-            EXPECT_NE(flags.find(" hg"), std::string::npos) << "not advised for huge pages: " << flags;
+            EXPECT_NE(flags.find(" hg"), std::string::npos)
+                << "not advised for huge pages: " << flags;
 #endif
         }
     }

@@ -56,8 +56,8 @@ TEST(ImageWriter, ExrHasAovChannels)
         EXPECT_NE(std::find(names.begin(), names.end(), c), names.end()) << c;
     const std::vector<float>& buf = ch.data;
     const int z = int(std::find(names.begin(), names.end(), "Z") - names.begin());
-    EXPECT_TRUE(std::isinf(buf[z]));                      // pixel (0,0): no hit
-    EXPECT_FLOAT_EQ(buf[names.size() * 3 + z], 3.0f);    // pixel (3,0)
+    EXPECT_TRUE(std::isinf(buf[z]));                  // pixel (0,0): no hit
+    EXPECT_FLOAT_EQ(buf[names.size() * 3 + z], 3.0f); // pixel (3,0)
 }
 
 TEST(ImageWriter, ErrorsNameTheFileAndKeepTheOldOne)
@@ -73,7 +73,10 @@ TEST(ImageWriter, ErrorsNameTheFileAndKeepTheOldOne)
         EXPECT_NE(std::string(e.what()).find("EXR"), std::string::npos);
     }
     EXPECT_THROW(writeImage(dir + "/a.nosuchformat", gradientImage(false)), Error);
-    { std::ofstream f(dir + "/keep.png"); f << "old"; }
+    {
+        std::ofstream f(dir + "/keep.png");
+        f << "old";
+    }
     RenderImage bad;
     EXPECT_THROW(writeImage(dir + "/keep.png", bad), Error);
     EXPECT_EQ(testsupport::readFile(dir + "/keep.png"), "old");

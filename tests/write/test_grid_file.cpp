@@ -31,7 +31,8 @@ openvdb::FloatGrid::Ptr rampGrid(const std::string& name, int n = 12)
     auto acc = g->getAccessor();
     for (int k = 0; k < n; ++k)
         for (int j = 0; j < n; ++j)
-            for (int i = 0; i < n; ++i) acc.setValue(openvdb::Coord(i, j, k), float(i + 10 * j + 100 * k));
+            for (int i = 0; i < n; ++i)
+                acc.setValue(openvdb::Coord(i, j, k), float(i + 10 * j + 100 * k));
     return g;
 }
 
@@ -47,7 +48,10 @@ std::vector<std::string> tempFiles(const std::string& dir)
     return out;
 }
 
-void writeText(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void writeText(const std::string& path, const std::string& text)
+{
+    std::ofstream(path, std::ios::binary) << text;
+}
 
 void writeRamp(const std::string& path, int nx, int ny, int nz)
 {
@@ -76,7 +80,8 @@ openvdb::FloatGrid::Ptr scatteredGrid()
     std::uint32_t h = 12345;
     auto next = [&h] { return h = h * 1664525u + 1013904223u; };
     for (int n = 0; n < 3000; ++n) {
-        const openvdb::Coord c(int(next() % 200) - 100, int(next() % 200) - 100, int(next() % 200) - 100);
+        const openvdb::Coord c(int(next() % 200) - 100, int(next() % 200) - 100,
+                               int(next() % 200) - 100);
         acc.setValue(c, float(next() % 1000) * 0.25f);
         if (n % 3 == 0) acc.setValueOff(c.offsetBy(1, 0, 0), -2.0f);
         if (n % 5 == 0) acc.setValueOff(c.offsetBy(0, 1, 0), 7.5f);
@@ -85,24 +90,28 @@ openvdb::FloatGrid::Ptr scatteredGrid()
     return g;
 }
 
-/// Every leaf (origin, value mask, all 512 values bit for bit) and active tile of @a a and @a b agree.
+/// Every leaf (origin, value mask, all 512 values bit for bit) and active tile of @a a and @a b
+/// agree.
 ::testing::AssertionResult sameTrees(const openvdb::FloatTree& a, const openvdb::FloatTree& b)
 {
     if (a.leafCount() != b.leafCount())
-        return ::testing::AssertionFailure() << a.leafCount() << " leaves against " << b.leafCount();
+        return ::testing::AssertionFailure()
+               << a.leafCount() << " leaves against " << b.leafCount();
     auto la = a.cbeginLeaf();
     auto lb = b.cbeginLeaf();
     for (std::size_t n = 0; la && lb; ++la, ++lb, ++n) {
         if (la->origin() != lb->origin() || la->getValueMask() != lb->getValueMask()
             || std::memcmp(la->buffer().data(), lb->buffer().data(), sizeof(float) * 512) != 0)
-            return ::testing::AssertionFailure() << "leaf " << n << " at " << la->origin() << " differs";
+            return ::testing::AssertionFailure()
+                   << "leaf " << n << " at " << la->origin() << " differs";
     }
     // active tiles (inactive ones are the topology's)
     auto ta = a.cbeginValueOn(), tb = b.cbeginValueOn();
     ta.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
     tb.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);
     for (; ta && tb; ++ta, ++tb)
-        if (ta.getCoord() != tb.getCoord() || *ta != *tb || ta.isValueOn() != tb.isValueOn() || ta.getLevel() != tb.getLevel())
+        if (ta.getCoord() != tb.getCoord() || *ta != *tb || ta.isValueOn() != tb.isValueOn()
+            || ta.getLevel() != tb.getLevel())
             return ::testing::AssertionFailure() << "tile at " << ta.getCoord() << " differs";
     if (bool(ta) != bool(tb)) return ::testing::AssertionFailure() << "tile counts differ";
     return ::testing::AssertionSuccess();
@@ -145,8 +154,10 @@ TEST(GridFile, EachGridKeepsItsOwnCompression)
     const std::string dir = testsupport::tempDir("gridfile_per_grid_compression");
     const std::string path = dir + "/c.vdb";
     namespace io = openvdb::io;
-    const int blosc = int(io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK), none = int(io::COMPRESS_NONE);
-    writeGridsAtomic(path, {rampGrid("a"), rampGrid("b"), rampGrid("a")}, openvdb::MetaMap(), {blosc, none});
+    const int blosc = int(io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK),
+              none = int(io::COMPRESS_NONE);
+    writeGridsAtomic(path, {rampGrid("a"), rampGrid("b"), rampGrid("a")}, openvdb::MetaMap(),
+                     {blosc, none});
     // OpenVDB's own reader: the flags each grid was written with, its values, unique names.
     io::File file(path);
     file.open();
@@ -157,7 +168,9 @@ TEST(GridFile, EachGridKeepsItsOwnCompression)
     for (const auto& g : *grids) {
         flags.push_back(g->metaValue<std::string>(openvdb::GridBase::META_FILE_COMPRESSION));
         names.push_back(g->getName());
-        EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().getValue(openvdb::Coord(3, 4, 5)), 543.0f);
+        EXPECT_EQ(
+            openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().getValue(openvdb::Coord(3, 4, 5)),
+            543.0f);
     }
     EXPECT_EQ(flags[0], "blosc + active values");
     EXPECT_EQ(flags[1], "none");
@@ -166,7 +179,8 @@ TEST(GridFile, EachGridKeepsItsOwnCompression)
     const VdbFileContents c = readVdbFile(path);
     ASSERT_EQ(c.grids.size(), 3u);
     EXPECT_EQ(c.grids[1]->getName(), "b");
-    EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[2])->activeVoxelCount(), 12u * 12u * 12u);
+    EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[2])->activeVoxelCount(),
+              12u * 12u * 12u);
 }
 
 TEST(GridFile, LeavesSerializedInParallelGiveOpenVdbsOwnBytes)
@@ -180,7 +194,8 @@ TEST(GridFile, LeavesSerializedInParallelGiveOpenVdbsOwnBytes)
     auto bytesOf = [](const std::string& path) {
         std::ifstream f(path, std::ios::binary);
         std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-        // The header's 36-character UUID (after magic, three versions and the offsets flag) is random.
+        // The header's 36-character UUID (after magic, three versions and the offsets flag) is
+        // random.
         if (s.size() > 57) std::fill(s.begin() + 21, s.begin() + 57, 'u');
         return s;
     };
@@ -199,8 +214,8 @@ TEST(GridFile, LeavesSerializedInParallelGiveOpenVdbsOwnBytes)
             file.write({g}, meta);
             const std::string a = bytesOf(ours), b = bytesOf(theirs);
             ASSERT_GT(a.size(), 100000u);
-            EXPECT_TRUE(a == b) << "compression " << mode << (half ? " half" : "") << ": " << a.size()
-                                << " bytes against OpenVDB's " << b.size();
+            EXPECT_TRUE(a == b) << "compression " << mode << (half ? " half" : "") << ": "
+                                << a.size() << " bytes against OpenVDB's " << b.size();
         }
     }
 }
@@ -231,7 +246,8 @@ TEST(GridFile, LeavesDecodedInParallelGiveOpenVdbsOwnTrees)
             openvdb::FloatGrid::registerGrid();
             io::File file(path);
             file.open(false);
-            const openvdb::GridPtrVec serial{file.readGrid("density"), file.readGrid("velocity"), file.readGrid("second")};
+            const openvdb::GridPtrVec serial{file.readGrid("density"), file.readGrid("velocity"),
+                                             file.readGrid("second")};
             file.close();
             detail::registerParallelFloatGridIo();
             for (std::size_t chunk : chunks) {
@@ -239,9 +255,11 @@ TEST(GridFile, LeavesDecodedInParallelGiveOpenVdbsOwnTrees)
                 const VdbFileContents c = readVdbFile(path);
                 ASSERT_EQ(c.grids.size(), 3u);
                 for (int i : {0, 2})
-                    EXPECT_TRUE(sameTrees(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[i])->tree(),
-                                          openvdb::gridPtrCast<openvdb::FloatGrid>(serial[i])->tree()))
-                        << "grid " << i << ", compression " << mode << (half ? " half" : "") << ", chunk " << chunk;
+                    EXPECT_TRUE(
+                        sameTrees(openvdb::gridPtrCast<openvdb::FloatGrid>(c.grids[i])->tree(),
+                                  openvdb::gridPtrCast<openvdb::FloatGrid>(serial[i])->tree()))
+                        << "grid " << i << ", compression " << mode << (half ? " half" : "")
+                        << ", chunk " << chunk;
                 const auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(c.grids[1]);
                 ASSERT_TRUE(v);
                 EXPECT_EQ(v->tree().getValue(openvdb::Coord(5, 5, 5)), openvdb::Vec3s(4, 5, 6))
@@ -264,7 +282,8 @@ TEST(GridFile, AutomaticCompressionUsesBloscWhereItPays)
     for (int k = 0; k < 64; ++k)
         for (int j = 0; j < 64; ++j)
             for (int i = 0; i < 64; ++i) {
-                std::uint32_t h = std::uint32_t(i) * 73856093u ^ std::uint32_t(j) * 19349663u ^ std::uint32_t(k) * 83492791u;
+                std::uint32_t h = std::uint32_t(i) * 73856093u ^ std::uint32_t(j) * 19349663u
+                                  ^ std::uint32_t(k) * 83492791u;
                 h = (h ^ (h >> 13)) * 1274126177u;
                 na.setValue(openvdb::Coord(i, j, k), float(h) * 1e-9f + 0.5f);
                 ra.setValue(openvdb::Coord(i, j, k), float((i + j + k) / 8));
@@ -278,11 +297,14 @@ TEST(GridFile, AutomaticCompressionUsesBloscWhereItPays)
     file.close();
     ASSERT_EQ(grids->size(), 2u);
     for (const auto& g : *grids) {
-        const std::string flags = g->metaValue<std::string>(openvdb::GridBase::META_FILE_COMPRESSION);
-        EXPECT_EQ(flags, g->getName() == "noise" ? "active values" : "blosc + active values") << g->getName();
+        const std::string flags =
+            g->metaValue<std::string>(openvdb::GridBase::META_FILE_COMPRESSION);
+        EXPECT_EQ(flags, g->getName() == "noise" ? "active values" : "blosc + active values")
+            << g->getName();
         const auto& src = g->getName() == "noise" ? noise : ramp;
-        EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().getValue(openvdb::Coord(5, 6, 7)),
-                  src->tree().getValue(openvdb::Coord(5, 6, 7)));
+        EXPECT_EQ(
+            openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().getValue(openvdb::Coord(5, 6, 7)),
+            src->tree().getValue(openvdb::Coord(5, 6, 7)));
     }
     // What each choice saves or costs in bytes against blosc on both.
     const int blosc = int(io::COMPRESS_BLOSC | io::COMPRESS_ACTIVE_MASK);
@@ -322,7 +344,8 @@ TEST(GridFile, ReadErrorsNameTheFile)
         const std::string cut = dir + "/cut" + std::to_string(len) + ".vdb";
         writeText(cut, bytes.substr(0, len));
         m = errorOf([&] { readGrids(cut); });
-        EXPECT_TRUE(contains(m, cut) && contains(m, "truncated")) << "truncated to " << len << " bytes: " << m;
+        EXPECT_TRUE(contains(m, cut) && contains(m, "truncated"))
+            << "truncated to " << len << " bytes: " << m;
     }
 }
 
@@ -346,7 +369,8 @@ TEST(GridFile, SelectFloatGridExplains)
     std::string m = errorOf([&] { selectFloatGrid(grids, "velocity", "f.vdb"); });
     EXPECT_TRUE(contains(m, "f.vdb") && contains(m, "vec3s") && contains(m, "float")) << m;
     m = errorOf([&] { selectFloatGrid(grids, "nope", "f.vdb"); });
-    EXPECT_TRUE(contains(m, "'nope'") && contains(m, "'velocity'") && contains(m, "'density'")) << m;
+    EXPECT_TRUE(contains(m, "'nope'") && contains(m, "'velocity'") && contains(m, "'density'"))
+        << m;
     EXPECT_THROW(selectFloatGrid({}, "", "f.vdb"), Error);
 }
 
@@ -403,7 +427,8 @@ TEST(Convert, KeepSourcePathRecordsThePathAsGiven)
     opt.read.type = ScalarType::F32;
     opt.keepSourcePath = true;
     convertToVdb(dir + "/in.raw", dir + "/out.vdb", opt);
-    EXPECT_EQ(readVdbFile(dir + "/out.vdb").metadata->metaValue<std::string>(filemeta::kSourceFile), dir + "/in.raw");
+    EXPECT_EQ(readVdbFile(dir + "/out.vdb").metadata->metaValue<std::string>(filemeta::kSourceFile),
+              dir + "/in.raw");
 }
 
 TEST(Convert, SourceFileNameIsTheLastComponent)
@@ -485,8 +510,10 @@ TEST(GridInfo, ReportsGeometryAndDimsAsXYZ)
     EXPECT_EQ(gs.bbox, openvdb::CoordBBox(openvdb::Coord(-2, 3, 10), openvdb::Coord(5, 4, 13)));
     EXPECT_EQ(gs.background, "1.5");
     EXPECT_TRUE(gs.linear);
-    // Column form: world = M ijk + t, so M's first column is the world image of the i axis, (0,2,0).
-    const openvdb::Vec3d w = g->indexToWorld(openvdb::Vec3d(1, 0, 0)) - g->indexToWorld(openvdb::Vec3d(0, 0, 0));
+    // Column form: world = M ijk + t, so M's first column is the world image of the i axis,
+    // (0,2,0).
+    const openvdb::Vec3d w =
+        g->indexToWorld(openvdb::Vec3d(1, 0, 0)) - g->indexToWorld(openvdb::Vec3d(0, 0, 0));
     for (int r = 0; r < 3; ++r) EXPECT_DOUBLE_EQ(gs.matrix(r, 0), w[r]);
     EXPECT_TRUE(gs.translation.eq(openvdb::Vec3d(7, 8, 9)));
     const std::string text = formatSummary(s);

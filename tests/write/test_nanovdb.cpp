@@ -1,5 +1,6 @@
 // NanoVDB output: convert to .nvdb, read back with NanoVDB's own reader and compared with the .vdb
-// grid (exact for float, within the quantisation bound for fp16 and fpn); nanovdb_validate; atomic write.
+// grid (exact for float, within the quantisation bound for fp16 and fpn); nanovdb_validate; atomic
+// write.
 #include <splinevdb/pipeline/Convert.h>
 #include <splinevdb/io/VdbFile.h>
 #include <splinevdb/write/GridFile.h>
@@ -33,10 +34,13 @@ void writeBump(const std::string& path)
     for (int k = 0; k < NZ; ++k)
         for (int j = 0; j < NY; ++j)
             for (int i = 0; i < NX; ++i) {
-                const double r2 = (i - 20.0) * (i - 20.0) + (j - 17.0) * (j - 17.0) + (k - 14.0) * (k - 14.0);
-                v[std::size_t(i) + NX * (std::size_t(j) + NY * std::size_t(k))] = r2 < 144 ? float(1000.0 * std::exp(-r2 / 50.0)) : 0.0f;
+                const double r2 =
+                    (i - 20.0) * (i - 20.0) + (j - 17.0) * (j - 17.0) + (k - 14.0) * (k - 14.0);
+                v[std::size_t(i) + NX * (std::size_t(j) + NY * std::size_t(k))] =
+                    r2 < 144 ? float(1000.0 * std::exp(-r2 / 50.0)) : 0.0f;
             }
-    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
 }
 
 ConvertOptions bumpOptions()
@@ -49,10 +53,11 @@ ConvertOptions bumpOptions()
     return o;
 }
 
-/// Largest |nano - vdb| over every voxel of the source grid's leaves and active tiles (active or not),
-/// and each voxel's error against @a bound(leaf) for the leaf it is in.
+/// Largest |nano - vdb| over every voxel of the source grid's leaves and active tiles (active or
+/// not), and each voxel's error against @a bound(leaf) for the leaf it is in.
 template <typename NanoBuildT, typename BoundF>
-double compare(const openvdb::FloatGrid& src, const nanovdb::NanoGrid<NanoBuildT>& nano, BoundF bound)
+double compare(const openvdb::FloatGrid& src, const nanovdb::NanoGrid<NanoBuildT>& nano,
+               BoundF bound)
 {
     auto acc = nano.getAccessor();
     double worst = 0.0;
@@ -63,7 +68,8 @@ double compare(const openvdb::FloatGrid& src, const nanovdb::NanoGrid<NanoBuildT
         const double b = bound(lo, hi);
         for (openvdb::Index n = 0; n < openvdb::FloatTree::LeafNodeType::SIZE; ++n) {
             const openvdb::Coord c = leaf->offsetToGlobalCoord(n);
-            const double e = std::abs(double(acc.getValue(nanovdb::Coord(c.x(), c.y(), c.z()))) - double(leaf->getValue(n)));
+            const double e = std::abs(double(acc.getValue(nanovdb::Coord(c.x(), c.y(), c.z())))
+                                      - double(leaf->getValue(n)));
             EXPECT_LE(e, b) << c;
             if (e > b) return e;
             EXPECT_EQ(acc.isActive(nanovdb::Coord(c.x(), c.y(), c.z())), leaf->isValueOn(n)) << c;
@@ -75,7 +81,8 @@ double compare(const openvdb::FloatGrid& src, const nanovdb::NanoGrid<NanoBuildT
     return worst;
 }
 
-template <typename NanoBuildT> void expectSameGeometry(const openvdb::FloatGrid& src, const nanovdb::NanoGrid<NanoBuildT>& g)
+template <typename NanoBuildT>
+void expectSameGeometry(const openvdb::FloatGrid& src, const nanovdb::NanoGrid<NanoBuildT>& g)
 {
     EXPECT_EQ(std::string(g.gridName()), src.getName());
     const nanovdb::Map& map = g.map();
@@ -90,7 +97,9 @@ template <typename NanoBuildT> void expectSameGeometry(const openvdb::FloatGrid&
 void expectValid(const std::string& path)
 {
     if (!testsupport::exists("/usr/bin/nanovdb_validate")) {
-        std::printf("nanovdb_validate (libnanovdb-tools) is not installed: validation of %s skipped\n", path.c_str());
+        std::printf(
+            "nanovdb_validate (libnanovdb-tools) is not installed: validation of %s skipped\n",
+            path.c_str());
         return;
     }
     const auto r = testsupport::run("/usr/bin/nanovdb_validate '" + path + "'");
@@ -107,7 +116,8 @@ TEST(NanoVdb, FloatGridIsExactAndCarriesNameAndTransform)
     const ConvertOptions o = bumpOptions();
     convertToVdb(dir + "/in.raw", dir + "/ref.vdb", o);
     const ConvertResult r = convertToVdb(dir + "/in.raw", dir + "/out.nvdb", o);
-    const openvdb::FloatGrid::Ptr src = openvdb::gridPtrCast<openvdb::FloatGrid>(readGrids(dir + "/ref.vdb").at(0));
+    const openvdb::FloatGrid::Ptr src =
+        openvdb::gridPtrCast<openvdb::FloatGrid>(readGrids(dir + "/ref.vdb").at(0));
     EXPECT_EQ(r.activeVoxels, src->activeVoxelCount());
     expectValid(dir + "/out.nvdb");
     const auto handle = nanovdb::io::readGrid(dir + "/out.nvdb");
@@ -126,11 +136,13 @@ TEST(NanoVdb, Fp16AndFpnStayWithinTheirQuantisationBound)
     writeBump(dir + "/in.raw");
     ConvertOptions o = bumpOptions();
     convertToVdb(dir + "/in.raw", dir + "/ref.vdb", o);
-    const openvdb::FloatGrid::Ptr src = openvdb::gridPtrCast<openvdb::FloatGrid>(readGrids(dir + "/ref.vdb").at(0));
+    const openvdb::FloatGrid::Ptr src =
+        openvdb::gridPtrCast<openvdb::FloatGrid>(readGrids(dir + "/ref.vdb").at(0));
     double lo = 0, hi = 0;
     {
         const auto mm = openvdb::tools::minMax(src->tree());
-        lo = std::min(double(mm.min()), double(src->background())), hi = std::max(double(mm.max()), double(src->background()));
+        lo = std::min(double(mm.min()), double(src->background())),
+        hi = std::max(double(mm.max()), double(src->background()));
     }
 
     o.output.nanovdb = true; // any name but .vdb with the flag
@@ -143,7 +155,8 @@ TEST(NanoVdb, Fp16AndFpnStayWithinTheirQuantisationBound)
         ASSERT_NE(g, nullptr);
         // Half a 16-bit step of the leaf's range, plus float rounding of the decoded value.
         const double worst = compare(*src, *g, [](float a, float b) {
-            return 0.5 * (double(b) - double(a)) / 65535.0 * (1 + 1e-3) + 1e-6 * std::max(std::abs(a), std::abs(b));
+            return 0.5 * (double(b) - double(a)) / 65535.0 * (1 + 1e-3)
+                   + 1e-6 * std::max(std::abs(a), std::abs(b));
         });
         EXPECT_GT(worst, 0.0); // it is quantised
         EXPECT_LT(worst, 1000.0 / 65535.0);
@@ -162,7 +175,8 @@ TEST(NanoVdb, Fp16AndFpnStayWithinTheirQuantisationBound)
         const double worst = compare(*src, *g, [&](float, float) { return bound; });
         EXPECT_GT(worst, 0.0);
     }
-    const std::uintmax_t fp16 = std::filesystem::file_size(dir + "/fp16.nano"), fpn = std::filesystem::file_size(dir + "/fpn.nvdb");
+    const std::uintmax_t fp16 = std::filesystem::file_size(dir + "/fp16.nano"),
+                         fpn = std::filesystem::file_size(dir + "/fpn.nvdb");
     EXPECT_GT(fp16, 0u);
     EXPECT_GT(fpn, 0u);
 }
@@ -179,14 +193,14 @@ TEST(NanoVdb, ConstantLeavesStayExactInFp16AndFpn)
         for (int k = 0; k < 8; ++k)
             for (int j = 0; j < 8; ++j)
                 for (int i = 0; i < 8; ++i) {
-                    acc.setValue(openvdb::Coord(i, j, k), 3.25f);                       // constant, all active
-                    const openvdb::Coord m(i + 8, j, k);                                 // constant, half active
+                    acc.setValue(openvdb::Coord(i, j, k), 3.25f); // constant, all active
+                    const openvdb::Coord m(i + 8, j, k);          // constant, half active
                     acc.setValue(m, -1234.5f);
                     if ((i + j + k) % 2) acc.setValueOff(m);
-                    acc.setValue(openvdb::Coord(i + 16, j, k), 0.0f);                    // the background, active
+                    acc.setValue(openvdb::Coord(i + 16, j, k), 0.0f); // the background, active
                     // varying
                     acc.setValue(openvdb::Coord(i + 24, j, k), float(i + 0.5 * j + 0.25 * k));
-                    acc.setValue(openvdb::Coord(i, j + 8, k), 1.0e6f);                   // constant, large
+                    acc.setValue(openvdb::Coord(i, j + 8, k), 1.0e6f); // constant, large
                 }
     }
     ASSERT_EQ(g->tree().leafCount(), 5u);
@@ -199,9 +213,11 @@ TEST(NanoVdb, ConstantLeavesStayExactInFp16AndFpn)
         const std::string path = dir + "/c_" + nanoVdbPrecisionName(p) + ".nvdb";
         writeNanoVdbAtomic(path, {g}, o);
         expectValid(path);
-        // The varying leaf (range 12.25): half a 16-bit step, or FpN's tolerance relative to the grid's range.
-        const double bound = p == NanoVdbPrecision::Fp16 ? 0.5 * 12.25 / 65535.0 * (1 + 1e-3) + 1e-6 * 12.25
-                                                         : o.tolerance * (1.0e6 + 1234.5) * (1 + 1e-6);
+        // The varying leaf (range 12.25): half a 16-bit step, or FpN's tolerance relative to the
+        // grid's range.
+        const double bound = p == NanoVdbPrecision::Fp16
+                                 ? 0.5 * 12.25 / 65535.0 * (1 + 1e-3) + 1e-6 * 12.25
+                                 : o.tolerance * (1.0e6 + 1234.5) * (1 + 1e-6);
         const auto handle = nanovdb::io::readGrid(path);
         auto check = [&](const auto* ng) {
             ASSERT_NE(ng, nullptr);
@@ -213,14 +229,18 @@ TEST(NanoVdb, ConstantLeavesStayExactInFp16AndFpn)
                     const nanovdb::Coord nc(c.x(), c.y(), c.z());
                     const float v = acc.getValue(nc);
                     ASSERT_TRUE(std::isfinite(v)) << c;
-                    if (varying) EXPECT_NEAR(v, leaf->getValue(n), bound) << c;
-                    else ASSERT_EQ(v, leaf->getValue(n)) << c;
+                    if (varying)
+                        EXPECT_NEAR(v, leaf->getValue(n), bound) << c;
+                    else
+                        ASSERT_EQ(v, leaf->getValue(n)) << c;
                     EXPECT_EQ(acc.isActive(nc), leaf->isValueOn(n)) << c;
                 }
             }
         };
-        if (p == NanoVdbPrecision::Fp16) check(handle.grid<nanovdb::Fp16>());
-        else check(handle.grid<nanovdb::FpN>());
+        if (p == NanoVdbPrecision::Fp16)
+            check(handle.grid<nanovdb::Fp16>());
+        else
+            check(handle.grid<nanovdb::FpN>());
     }
 }
 
@@ -255,8 +275,11 @@ TEST(NanoVdb, BadOptionsAndFailedWritesLeaveNothing)
     std::ofstream(dir + "/keep.nvdb") << "existing";
     ConvertOptions o = bumpOptions();
     o.output.half = true;
-    std::string m = testsupport::errorOf([&] { convertToVdb(dir + "/in.raw", dir + "/keep.nvdb", o); });
-    EXPECT_TRUE(testsupport::contains(m, "keep.nvdb: --half and --compression apply to .vdb output")) << m;
+    std::string m =
+        testsupport::errorOf([&] { convertToVdb(dir + "/in.raw", dir + "/keep.nvdb", o); });
+    EXPECT_TRUE(
+        testsupport::contains(m, "keep.nvdb: --half and --compression apply to .vdb output"))
+        << m;
     o = bumpOptions();
     o.output.nano.precision = NanoVdbPrecision::FpN;
     o.output.nano.tolerance = 0.0;
@@ -265,7 +288,8 @@ TEST(NanoVdb, BadOptionsAndFailedWritesLeaveNothing)
     o = bumpOptions();
     o.output.nanovdb = true;
     m = testsupport::errorOf([&] { convertToVdb(dir + "/in.raw", dir + "/x.vdb", o); });
-    EXPECT_TRUE(testsupport::contains(m, "x.vdb: --nanovdb writes a NanoVDB file, not a .vdb")) << m;
+    EXPECT_TRUE(testsupport::contains(m, "x.vdb: --nanovdb writes a NanoVDB file, not a .vdb"))
+        << m;
     EXPECT_EQ(testsupport::readFile(dir + "/keep.nvdb"), "existing");
     for (const auto& e : std::filesystem::directory_iterator(dir))
         EXPECT_FALSE(testsupport::contains(e.path().filename().string(), ".tmp-")) << e.path();

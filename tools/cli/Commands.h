@@ -1,4 +1,5 @@
-// The subcommands of the splinevdb CLI: each registers its options and returns the function that runs it.
+// The subcommands of the splinevdb CLI: each registers its options and returns the function that
+// runs it.
 #pragma once
 
 #include <splinevdb/util/Phases.h>
@@ -39,8 +40,7 @@ void printPhases(const char* title);
 
 /// @brief Keeps @a object alive until the process ends: main() ends with std::_Exit, so its
 /// memory goes back to the system with the process instead of being freed block by block.
-template <typename T>
-void keepUntilExit(T&& object)
+template <typename T> void keepUntilExit(T&& object)
 {
     new std::decay_t<T>(std::forward<T>(object)); // deliberately never deleted
 }

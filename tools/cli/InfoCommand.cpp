@@ -19,7 +19,8 @@ struct InfoArgs {
 Action addInfo(CLI::App& app)
 {
     auto args = std::make_shared<InfoArgs>();
-    CLI::App* c = app.add_subcommand("info", "Describe the grids of a .vdb file (dims shown as x,y,z)");
+    CLI::App* c =
+        app.add_subcommand("info", "Describe the grids of a .vdb file (dims shown as x,y,z)");
     c->add_option("file", args->file, "A .vdb file")->required();
     c->add_flag("-q,--quiet", args->quiet, "No progress output (info prints none)");
     return [args] {

@@ -14,14 +14,17 @@ namespace cli {
 
 /// @brief The command line of `render`, as parsed.
 struct RenderArgs {
-    std::string in, out, grid, mode, iso, filter = "bspline-interp", gradient, camera = "persp", eye, lookat, up = "0,1,0",
-                res = "1024x1024", light, tf = "fog", aov, cameraPath;
-    double band = 0.0, fov = 40.0, frame = 0.0, step = 0.5, coeffTolerance = 1e-4, ambient = 0.12, earlyAlpha = 0.995;
+    std::string in, out, grid, mode, iso, filter = "bspline-interp", gradient, camera = "persp",
+                                          eye, lookat, up = "0,1,0", res = "1024x1024", light,
+                                          tf = "fog", aov, cameraPath;
+    double band = 0.0, fov = 40.0, frame = 0.0, step = 0.5, coeffTolerance = 1e-4, ambient = 0.12,
+           earlyAlpha = 0.995;
     int threads = 0, orbit = 0;
     bool stats = false, countFull = false, fullCoeff = false, noSkip = false, quiet = false;
 };
 
-/// @brief Registers the options of `render` on the subcommand @a c, parsed into @a a (which must outlive @a c).
+/// @brief Registers the options of `render` on the subcommand @a c, parsed into @a a (which must
+/// outlive @a c).
 void addRenderArgs(CLI::App& c, RenderArgs& a);
 
 /// @brief Checks @a a and fills the render and image-write options from it (not the animation's).

@@ -1,4 +1,5 @@
-// `splinevdb render IN.vdb OUT.{png,exr,tif}`: ray-marched pictures (iso, dvr, mip) with empty-space skipping.
+// `splinevdb render IN.vdb OUT.{png,exr,tif}`: ray-marched pictures (iso, dvr, mip) with
+// empty-space skipping.
 #include "Commands.h"
 #include "RenderArgs.h"
 
@@ -35,7 +36,9 @@ struct PathView {
 std::vector<PathView> readCameraPath(const std::string& path)
 {
     std::ifstream f(path);
-    if (!f) throw Error(path, "cannot open the camera path: expected a text file with one view per line");
+    if (!f)
+        throw Error(path,
+                    "cannot open the camera path: expected a text file with one view per line");
     std::vector<PathView> views;
     std::string line;
     for (int n = 1; std::getline(f, line); ++n) {
@@ -47,14 +50,19 @@ std::vector<PathView> readCameraPath(const std::string& path)
         std::string word;
         while (in >> word) v.push_back(parseDouble(word, path + ": line " + std::to_string(n)));
         if (v.size() != 10)
-            throw Error(path, "line " + std::to_string(n) + ": expected 10 numbers (eye x y z, look-at x y z, up x y z, "
-                                  "field of view in degrees), got " + std::to_string(v.size()));
+            throw Error(path, "line " + std::to_string(n)
+                                  + ": expected 10 numbers (eye x y z, look-at x y z, up x y z, "
+                                    "field of view in degrees), got "
+                                  + std::to_string(v.size()));
         PathView pv{{v[0], v[1], v[2]}, {v[3], v[4], v[5]}, {v[6], v[7], v[8]}, v[9]};
         if ((pv.eye - pv.lookat).length() == 0.0)
-            throw Error(path, "line " + std::to_string(n) + ": the eye and the look-at point coincide");
-        if (pv.up.length() == 0.0) throw Error(path, "line " + std::to_string(n) + ": the up vector is zero");
+            throw Error(path,
+                        "line " + std::to_string(n) + ": the eye and the look-at point coincide");
+        if (pv.up.length() == 0.0)
+            throw Error(path, "line " + std::to_string(n) + ": the up vector is zero");
         if (!(pv.fov > 0.0 && pv.fov < 180.0))
-            throw Error(path, "line " + std::to_string(n) + ": the field of view must be in (0, 180) degrees");
+            throw Error(path, "line " + std::to_string(n)
+                                  + ": the field of view must be in (0, 180) degrees");
         views.push_back(pv);
     }
     if (views.empty()) throw Error(path, "holds no view: expected one line per frame");
@@ -66,7 +74,8 @@ std::vector<PathView> readCameraPath(const std::string& path)
 void bookSceneSetUp(PhaseClock& clock, const RenderStats& sceneStats)
 {
     const double whole = clock.sinceLap();
-    const double parts = sceneStats.bandSeconds + sceneStats.coefficientSeconds + sceneStats.skipBuildSeconds;
+    const double parts =
+        sceneStats.bandSeconds + sceneStats.coefficientSeconds + sceneStats.skipBuildSeconds;
     if (sceneStats.bandSeconds > 0) clock.book("level set band", sceneStats.bandSeconds);
     if (sceneStats.coefficientsBuilt) clock.book("coefficients", sceneStats.coefficientSeconds);
     clock.book("skip mask", sceneStats.skipBuildSeconds);
@@ -82,8 +91,11 @@ void checkOrbitAxis(const RenderArgs& a, const RenderOptions& opt, const Camera&
     v.normalize();
     up.normalize();
     if (std::abs(v.dot(up)) > 1.0 - 1e-9)
-        throw Error(a.out, "--orbit: the eye lies on the orbit's axis (the up direction through the look-at point), "
-                           "so every frame would show the same view: give an --eye off that axis or another --up");
+        throw Error(
+            a.out,
+            "--orbit: the eye lies on the orbit's axis (the up direction through the look-at "
+            "point), "
+            "so every frame would show the same view: give an --eye off that axis or another --up");
 }
 
 /// The camera of frame @a k of @a count: on the orbit around the first camera's look-at point
@@ -121,9 +133,11 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
 {
     PhaseClock& clock = runClock();
     RenderStats sceneStats;
-    const std::unique_ptr<RenderScene> scene = RenderScene::fromGrids(grids, opt, a.in, &sceneStats);
+    const std::unique_ptr<RenderScene> scene =
+        RenderScene::fromGrids(grids, opt, a.in, &sceneStats);
     bookSceneSetUp(clock, sceneStats);
-    for (const std::string& w : sceneStats.warnings) std::cerr << "splinevdb: warning: " << w << "\n";
+    for (const std::string& w : sceneStats.warnings)
+        std::cerr << "splinevdb: warning: " << w << "\n";
     const int count = a.orbit > 0 ? a.orbit : int(path.size());
     const Camera first = scene->camera(opt.camera);
     if (a.orbit > 0) checkOrbitAxis(a, opt, first);
@@ -133,10 +147,13 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
     double raySeconds = 0.0, writeSeconds = 0.0;
     RayStats rays;
     for (int k = 0; k < count; ++k) {
-        if (progress.wasInterrupted(int(100.0 * k / count)) || ConsoleProgress::interruptRequested()) {
+        if (progress.wasInterrupted(int(100.0 * k / count))
+            || ConsoleProgress::interruptRequested()) {
             progress.end();
-            throw Error(a.out, "interrupted after " + std::to_string(k) + " of " + std::to_string(count)
-                                   + " frames: the frames written are complete, the others were not started");
+            throw Error(
+                a.out,
+                "interrupted after " + std::to_string(k) + " of " + std::to_string(count)
+                    + " frames: the frames written are complete, the others were not started");
         }
         const CameraOptions cam = frameCamera(a, opt, first, path, k, count);
         const auto t0 = std::chrono::steady_clock::now();
@@ -146,17 +163,20 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
         if (k == 0) loadImageIO();
         writeImage(frameName(a.out, k, count), img, wo);
         raySeconds += std::chrono::duration<double>(t1 - t0).count();
-        writeSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+        writeSeconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
         rays.add(st.rays);
         if (st.nonFinitePixels > 0)
-            std::cerr << "splinevdb: warning: frame " << k << ": " << st.nonFinitePixels << " non-finite pixel channels zeroed\n";
+            std::cerr << "splinevdb: warning: frame " << k << ": " << st.nonFinitePixels
+                      << " non-finite pixel channels zeroed\n";
     }
     progress.end();
     bookFrames(clock, raySeconds, writeSeconds);
     keepUntilExit(sceneStats.coefficients);
     if (a.stats) {
-        std::cerr << "frames: " << count << ", " << (raySeconds + writeSeconds) / count << " s per frame (rays "
-                  << raySeconds / count << " s, write " << writeSeconds / count << " s)\n";
+        std::cerr << "frames: " << count << ", " << (raySeconds + writeSeconds) / count
+                  << " s per frame (rays " << raySeconds / count << " s, write "
+                  << writeSeconds / count << " s)\n";
         sceneStats.rays = rays; // the frames' rays, all together
         sceneStats.renderSeconds = raySeconds;
         std::cerr << sceneStats.summary();
@@ -167,14 +187,16 @@ int runAnimation(const RenderArgs& a, const RenderOptions& opt, const ImageWrite
 
 int runRender(const RenderArgs& a)
 {
-    // OpenImageIO loads on another thread while the grid is read and traced; the write waits for it.
+    // OpenImageIO loads on another thread while the grid is read and traced; the write waits for
+    // it.
     preloadImageIO();
     RenderOptions opt;
     ImageWriteOptions wo;
     renderOptionsFrom(a, opt, wo);
 
     if (a.orbit < 0 || a.orbit > 100000) throw Error("--orbit must be in 1..100000 frames");
-    if (a.orbit > 0 && !a.cameraPath.empty()) throw Error("--orbit and --camera-path exclude each other: give one");
+    if (a.orbit > 0 && !a.cameraPath.empty())
+        throw Error("--orbit and --camera-path exclude each other: give one");
     std::vector<PathView> path;
     if (!a.cameraPath.empty()) path = readCameraPath(a.cameraPath);
 
@@ -201,12 +223,14 @@ int runRender(const RenderArgs& a)
     }
     progress.end();
     for (std::size_t w = 0; w < stats.warnings.size(); ++w)
-        if (std::find(stats.warnings.begin(), stats.warnings.begin() + long(w), stats.warnings[w]) == stats.warnings.begin() + long(w))
+        if (std::find(stats.warnings.begin(), stats.warnings.begin() + long(w), stats.warnings[w])
+            == stats.warnings.begin() + long(w))
             std::cerr << "splinevdb: warning: " << stats.warnings[w] << "\n";
     {
         // render()'s own phases, and what is left of its wall time (framing, set-up, its frees)
         const double whole = clock.sinceLap();
-        const double parts = stats.bandSeconds + stats.coefficientSeconds + stats.skipBuildSeconds + stats.renderSeconds;
+        const double parts = stats.bandSeconds + stats.coefficientSeconds + stats.skipBuildSeconds
+                             + stats.renderSeconds;
         if (stats.bandSeconds > 0) clock.book("level set band", stats.bandSeconds);
         if (stats.coefficientsBuilt) clock.book("coefficients", stats.coefficientSeconds);
         clock.book("skip mask", stats.skipBuildSeconds);
@@ -233,7 +257,8 @@ int runRender(const RenderArgs& a)
 Action addRender(CLI::App& app)
 {
     auto args = std::make_shared<RenderArgs>();
-    CLI::App* c = app.add_subcommand("render", "Ray-march a float grid into an image (iso surface, DVR or MIP)");
+    CLI::App* c = app.add_subcommand(
+        "render", "Ray-march a float grid into an image (iso surface, DVR or MIP)");
     addRenderArgs(*c, *args);
     return [args] { return runRender(*args); };
 }

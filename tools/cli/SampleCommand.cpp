@@ -18,7 +18,8 @@ namespace cli {
 namespace {
 
 struct SampleArgs {
-    std::string file, grid, filter = "bspline-interp", gradient, space = "index", points, precision = "float";
+    std::string file, grid, filter = "bspline-interp", gradient, space = "index", points,
+                            precision = "float";
     double coeffTolerance = 1e-6;
     bool quiet = false, stats = false;
 };
@@ -27,7 +28,8 @@ struct SampleArgs {
 void printStats(const ProbeReport& r)
 {
     std::fprintf(stderr,
-                 "splinevdb sample: %zu points: read grid + coefficients %.3f s, parse %.3f s, sample %.3f s, "
+                 "splinevdb sample: %zu points: read grid + coefficients %.3f s, parse %.3f s, "
+                 "sample %.3f s, "
                  "print %.3f s\n",
                  r.points, r.readSeconds, r.parseSeconds, r.sampleSeconds, r.printSeconds);
 }
@@ -38,12 +40,17 @@ int runSample(const SampleArgs& a)
     opt.grid = a.grid;
     opt.filter = parseFilter(a.filter);
     // Default gradient: analytic, or central for nearest (which has no analytic derivative).
-    opt.gradient = !a.gradient.empty() ? parseGradient(a.gradient)
-                                       : (opt.filter == Filter::Nearest ? Gradient::Central : Gradient::Analytic);
+    opt.gradient = !a.gradient.empty()
+                       ? parseGradient(a.gradient)
+                       : (opt.filter == Filter::Nearest ? Gradient::Central : Gradient::Analytic);
     opt.space = parseSpace(a.space);
-    if (a.precision == "float") opt.precision = Precision::Float;
-    else if (a.precision == "double") opt.precision = Precision::Double;
-    else throw Error("--precision: unknown precision '" + a.precision + "': expected float or double");
+    if (a.precision == "float")
+        opt.precision = Precision::Float;
+    else if (a.precision == "double")
+        opt.precision = Precision::Double;
+    else
+        throw Error("--precision: unknown precision '" + a.precision
+                    + "': expected float or double");
     opt.coeffTolerance = a.coeffTolerance;
 
     if (a.points.empty() || a.points == "-") {
@@ -52,8 +59,10 @@ int runSample(const SampleArgs& a)
         return 0;
     }
     std::error_code ec;
-    if (!std::filesystem::exists(a.points, ec)) throw Error(a.points, "no such file: expected a file of points x y z");
-    if (std::filesystem::is_directory(a.points, ec)) throw Error(a.points, "is a directory: expected a file of points");
+    if (!std::filesystem::exists(a.points, ec))
+        throw Error(a.points, "no such file: expected a file of points x y z");
+    if (std::filesystem::is_directory(a.points, ec))
+        throw Error(a.points, "is a directory: expected a file of points");
     std::ifstream in(a.points);
     if (!in) throw Error(a.points, std::string("cannot open for reading: ") + std::strerror(errno));
     const ProbeReport r = probeFile(a.file, in, a.points, std::cout, opt);
@@ -66,21 +75,28 @@ int runSample(const SampleArgs& a)
 Action addSample(CLI::App& app)
 {
     auto args = std::make_shared<SampleArgs>();
-    CLI::App* c = app.add_subcommand("sample", "Print 'x y z value gx gy gz' at points (three numbers per line)");
+    CLI::App* c = app.add_subcommand(
+        "sample", "Print 'x y z value gx gy gz' at points (three numbers per line)");
     c->add_option("file", args->file, "A .vdb file")->required();
-    c->add_option("--grid", args->grid, "Grid name (default: the first float grid that is not a coefficient grid)");
+    c->add_option("--grid", args->grid,
+                  "Grid name (default: the first float grid that is not a coefficient grid)");
     c->add_option("--filter", args->filter,
-                  "nearest|trilinear|catmull-rom|mitchell|bspline-approx|bspline-interp (default bspline-interp)");
+                  "nearest|trilinear|catmull-rom|mitchell|bspline-approx|bspline-interp (default "
+                  "bspline-interp)");
     c->add_option("--gradient", args->gradient,
                   "none|central|improved-central|analytic (default analytic; central for nearest)");
-    c->add_option("--space", args->space, "Space of the points and gradients: index|world (default index)");
+    c->add_option("--space", args->space,
+                  "Space of the points and gradients: index|world (default index)");
     c->add_option("--points", args->points, "File of points (default: standard input)");
-    c->add_option("--precision", args->precision, "Evaluation precision float|double (default float)");
-    c->add_option("--coeff-tolerance", args->coeffTolerance,
-                  "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "
-                  "else build them with it (default 1e-6)");
+    c->add_option("--precision", args->precision,
+                  "Evaluation precision float|double (default float)");
+    c->add_option(
+        "--coeff-tolerance", args->coeffTolerance,
+        "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "
+        "else build them with it (default 1e-6)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
-    c->add_flag("--stats", args->stats, "Print the wall time of reading, parsing, sampling and printing on stderr");
+    c->add_flag("--stats", args->stats,
+                "Print the wall time of reading, parsing, sampling and printing on stderr");
     return [args] { return runSample(*args); };
 }
 

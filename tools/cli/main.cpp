@@ -1,4 +1,5 @@
-// splinevdb: convert dense volumes to sparse VDB grids, inspect them, and sample them with B-spline filters.
+// splinevdb: convert dense volumes to sparse VDB grids, inspect them, and sample them with B-spline
+// filters.
 #include "Commands.h"
 
 #include <splinevdb/util/Error.h>
@@ -54,10 +55,12 @@ int main(int argc, char** argv)
         const double before = splinevdb::processSeconds();
         splinevdb::cli::runClock().book("start (to main)", before > 0 ? before : 0.0);
     }
-    // A file size limit makes writes fail with EFBIG (reported, temporary file removed) instead of killing us.
+    // A file size limit makes writes fail with EFBIG (reported, temporary file removed) instead of
+    // killing us.
     std::signal(SIGXFSZ, SIG_IGN);
-    // SIGINT, SIGTERM and SIGHUP set a flag from here on, so that a signal during the argument parsing
-    // reaches convert (which stops cleanly); the commands that do not watch the flag get the default back.
+    // SIGINT, SIGTERM and SIGHUP set a flag from here on, so that a signal during the argument
+    // parsing reaches convert (which stops cleanly); the commands that do not watch the flag get
+    // the default back.
     splinevdb::ConsoleProgress::installInterruptHandler();
     // Tree builds touch their memory page by page: huge pages make that a fraction of the faults.
     // SPLINEVDB_NO_HUGE_PAGES=1 keeps the default heap (for memory-tight or long-lived use).
@@ -87,7 +90,8 @@ int main(int argc, char** argv)
     if (!app.got_subcommand("convert") && !app.got_subcommand("bench")) {
         for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
             struct sigaction now {};
-            if (::sigaction(sig, nullptr, &now) == 0 && now.sa_handler != SIG_IGN) std::signal(sig, SIG_DFL);
+            if (::sigaction(sig, nullptr, &now) == 0 && now.sa_handler != SIG_IGN)
+                std::signal(sig, SIG_DFL);
         }
         if (const int sig = splinevdb::ConsoleProgress::interruptSignal()) std::raise(sig);
     }
@@ -97,10 +101,15 @@ int main(int argc, char** argv)
         std::cerr << "splinevdb: no subcommand given (run 'splinevdb --help' for usage)\n";
         return 2;
     } catch (const std::exception& e) {
-        // Stopped by SIGINT, SIGTERM or SIGHUP: said so, and the shell's exit status for a death by signal N, 128 + N.
+        // Stopped by SIGINT, SIGTERM or SIGHUP: said so, and the shell's exit status for a death by
+        // signal N, 128 + N.
         const int sig = splinevdb::ConsoleProgress::interruptSignal();
-        const char* name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
-        std::cerr << "splinevdb: " << e.what() << (sig ? std::string(" (interrupted by ") + name + ")" : std::string()) << "\n";
+        const char* name = sig == SIGINT    ? "SIGINT"
+                           : sig == SIGTERM ? "SIGTERM"
+                           : sig == SIGHUP  ? "SIGHUP"
+                                            : "a signal";
+        std::cerr << "splinevdb: " << e.what()
+                  << (sig ? std::string(" (interrupted by ") + name + ")" : std::string()) << "\n";
         if (sig) return 128 + sig;
     }
     finish(1);

@@ -44,8 +44,7 @@ struct PhaseFailed {};
 
 /// Runs @a fn on every rank, then agrees on the outcome: if any rank threw, the lowest such rank
 /// prints its message and every rank throws PhaseFailed (so no rank waits in a later collective).
-template <typename F>
-void collectively(F&& fn)
+template <typename F> void collectively(F&& fn)
 {
     std::string msg;
     int failed = 0;
@@ -89,30 +88,37 @@ openvdb::CoordBBox allUnion(const openvdb::CoordBBox& box)
     }
     MPI_Allreduce(MPI_IN_PLACE, v, 6, MPI_INT64_T, MPI_MAX, MPI_COMM_WORLD);
     if (v[0] == none) return openvdb::CoordBBox();
-    return openvdb::CoordBBox(openvdb::Coord(int(-v[0]), int(-v[1]), int(-v[2])), openvdb::Coord(int(v[3]), int(v[4]), int(v[5])));
+    return openvdb::CoordBBox(openvdb::Coord(int(-v[0]), int(-v[1]), int(-v[2])),
+                              openvdb::Coord(int(v[3]), int(v[4]), int(v[5])));
 }
 
-/// World box of the voxels of an inclusive index box (as the renderer frames it); (-1, 1) when empty.
+/// World box of the voxels of an inclusive index box (as the renderer frames it); (-1, 1) when
+/// empty.
 openvdb::BBoxd worldBoxOf(const openvdb::math::Transform& xf, const openvdb::CoordBBox& ib)
 {
     if (ib.empty()) return openvdb::BBoxd(openvdb::Vec3d(-1.0), openvdb::Vec3d(1.0));
     openvdb::BBoxd wb;
-    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5), hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
+    const openvdb::Vec3d lo = ib.min().asVec3d() - openvdb::Vec3d(0.5),
+                         hi = ib.max().asVec3d() + openvdb::Vec3d(0.5);
     for (int c = 0; c < 8; ++c)
-        wb.expand(xf.indexToWorld(openvdb::Vec3d((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2])));
+        wb.expand(xf.indexToWorld(openvdb::Vec3d((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1],
+                                                 (c & 4) ? hi[2] : lo[2])));
     return wb;
 }
 
 /// What each rank reports for --stats.
 struct RankStats {
-    double countSeconds = 0, readSeconds = 0, coefficientSeconds = 0, skipSeconds = 0, raySeconds = 0,
-           gatherSeconds = 0, compositeSeconds = 0, writeSeconds = 0, totalSeconds = 0, peakRssMiB = 0;
-    double rays = 0, samples = 0, refineSamples = 0, visible = 0, quiet = 0, spans = 0, lengthInBounds = 0,
-           lengthMarched = 0, localActiveVoxels = 0, coefficientVoxels = 0, maskLeaves = 0;
+    double countSeconds = 0, readSeconds = 0, coefficientSeconds = 0, skipSeconds = 0,
+           raySeconds = 0, gatherSeconds = 0, compositeSeconds = 0, writeSeconds = 0,
+           totalSeconds = 0, peakRssMiB = 0;
+    double rays = 0, samples = 0, refineSamples = 0, visible = 0, quiet = 0, spans = 0,
+           lengthInBounds = 0, lengthMarched = 0, localActiveVoxels = 0, coefficientVoxels = 0,
+           maskLeaves = 0;
     static constexpr int kCount = 21;
     double* data() { return &countSeconds; }
 };
-static_assert(sizeof(RankStats) == RankStats::kCount * sizeof(double), "RankStats is a packed array of doubles");
+static_assert(sizeof(RankStats) == RankStats::kCount * sizeof(double),
+              "RankStats is a packed array of doubles");
 
 /// The grid to render, read from the file's metadata alike on every rank.
 struct FileChoice {
@@ -128,39 +134,52 @@ FileChoice chooseGrid(const cli::RenderArgs& a, RenderOptions& opt, ImageWriteOp
     FileChoice f;
     cli::renderOptionsFrom(a, opt, wo);
     if (a.orbit != 0 || !a.cameraPath.empty())
-        throw Error("--orbit and --camera-path are not supported by splinevdb-mpi: it renders one view");
+        throw Error(
+            "--orbit and --camera-path are not supported by splinevdb-mpi: it renders one view");
     if (a.band > 0.0)
-        throw Error("--band is not supported by splinevdb-mpi: the level-set rebuild needs the whole band "
-                    "(render the widened grid, or use splinevdb render)");
+        throw Error(
+            "--band is not supported by splinevdb-mpi: the level-set rebuild needs the whole band "
+            "(render the widened grid, or use splinevdb render)");
     const VdbFileContents meta = readVdbMetadata(a.in);
-    // The grid renderGrids would pick: the named one, or the first float grid that is not a coefficient grid.
+    // The grid renderGrids would pick: the named one, or the first float grid that is not a
+    // coefficient grid.
     for (const auto& g : meta.grids) {
         CoefficientInfo info;
-        if (!opt.gridName.empty() ? g->getName() == opt.gridName
-                                  : (g->isType<openvdb::FloatGrid>() && !coefficientInfo(*g, info))) {
+        if (!opt.gridName.empty()
+                ? g->getName() == opt.gridName
+                : (g->isType<openvdb::FloatGrid>() && !coefficientInfo(*g, info))) {
             f.gridName = g->getName();
             if (!g->isType<openvdb::FloatGrid>())
-                throw Error(a.in, "grid '" + f.gridName + "' holds " + g->valueType() + " values: expected a float grid");
-            const auto lo = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
-            const auto hi = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+                throw Error(a.in, "grid '" + f.gridName + "' holds " + g->valueType()
+                                      + " values: expected a float grid");
+            const auto lo =
+                g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+            const auto hi =
+                g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
             if (!lo || !hi)
-                throw Error(a.in, "grid '" + f.gridName + "' has no bounding box statistics (file_bbox_min/max): "
-                                      "expected a file written with grid statistics (splinevdb convert writes them)");
-            f.activeBox = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
+                throw Error(a.in, "grid '" + f.gridName
+                                      + "' has no bounding box statistics (file_bbox_min/max): "
+                                        "expected a file written with grid statistics (splinevdb "
+                                        "convert writes them)");
+            f.activeBox =
+                openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
             break;
         }
     }
     if (f.gridName.empty())
-        throw Error(a.in, opt.gridName.empty() ? "no float grid (other than coefficient grids) in the file"
-                                               : "no grid named '" + opt.gridName + "'");
+        throw Error(a.in, opt.gridName.empty()
+                              ? "no float grid (other than coefficient grids) in the file"
+                              : "no grid named '" + opt.gridName + "'");
     if (needsCoefficients(opt.filter))
         if (auto c = findCoefficients(meta.grids, f.gridName, opt.coefficientTolerance)) {
             f.fileCoefficients = true;
             f.coeffName = c->getName();
         }
     if (opt.mode && *opt.mode == RenderMode::Dvr && (wo.normal || wo.depth))
-        throw Error(a.out, "--aov normal/depth are not composited for dvr by splinevdb-mpi: use iso, or only alpha");
-    if (f.activeBox.max().x() < f.activeBox.min().x()) f.activeBox = openvdb::CoordBBox(); // no active voxels
+        throw Error(a.out, "--aov normal/depth are not composited for dvr by splinevdb-mpi: use "
+                           "iso, or only alpha");
+    if (f.activeBox.max().x() < f.activeBox.min().x())
+        f.activeBox = openvdb::CoordBBox(); // no active voxels
     return f;
 }
 
@@ -172,35 +191,43 @@ std::vector<openvdb::CoordBBox> decompose(const std::string& path, const FileCho
     const openvdb::CoordBBox all = blockAligned(f.activeBox);
     if (!all.empty()) {
         int axis = 0;
-        for (int ax = 1; ax < 3; ++ax) if (all.dim()[ax] > all.dim()[axis]) axis = ax;
+        for (int ax = 1; ax < 3; ++ax)
+            if (all.dim()[ax] > all.dim()[axis]) axis = ax;
         const int blocks = all.dim()[axis] / 8;
         openvdb::CoordBBox slab = all;
         slab.min()[axis] = all.min()[axis] + 8 * int(std::int64_t(blocks) * gRank / gSize);
-        slab.max()[axis] = all.min()[axis] + 8 * int(std::int64_t(blocks) * (gRank + 1) / gSize) - 1;
+        slab.max()[axis] =
+            all.min()[axis] + 8 * int(std::int64_t(blocks) * (gRank + 1) / gSize) - 1;
         if (slab.max()[axis] >= slab.min()[axis]) {
             const openvdb::FloatGrid::Ptr part = readFloatGridClipped(path, f.gridName, slab);
             for (const BlockCount& b : activeBlockCounts(*part, slab)) {
-                mine.insert(mine.end(), {b.origin.x(), b.origin.y(), b.origin.z(), std::int64_t(b.voxels)});
+                mine.insert(mine.end(),
+                            {b.origin.x(), b.origin.y(), b.origin.z(), std::int64_t(b.voxels)});
             }
         }
     }
     int count = int(mine.size());
-    std::vector<int> counts(static_cast<std::size_t>(gSize)), offsets(static_cast<std::size_t>(gSize), 0);
+    std::vector<int> counts(static_cast<std::size_t>(gSize)),
+        offsets(static_cast<std::size_t>(gSize), 0);
     MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
-    for (int r = 1; r < gSize; ++r) offsets[std::size_t(r)] = offsets[std::size_t(r - 1)] + counts[std::size_t(r - 1)];
+    for (int r = 1; r < gSize; ++r)
+        offsets[std::size_t(r)] = offsets[std::size_t(r - 1)] + counts[std::size_t(r - 1)];
     std::vector<std::int64_t> every(std::size_t(offsets.back() + counts.back()));
-    MPI_Allgatherv(mine.data(), count, MPI_INT64_T, every.data(), counts.data(), offsets.data(), MPI_INT64_T,
-                   MPI_COMM_WORLD);
+    MPI_Allgatherv(mine.data(), count, MPI_INT64_T, every.data(), counts.data(), offsets.data(),
+                   MPI_INT64_T, MPI_COMM_WORLD);
     std::vector<BlockCount> blocks;
     for (std::size_t i = 0; i + 3 < every.size(); i += 4)
-        blocks.push_back({openvdb::Coord(int(every[i]), int(every[i + 1]), int(every[i + 2])), std::uint64_t(every[i + 3])});
+        blocks.push_back({openvdb::Coord(int(every[i]), int(every[i + 1]), int(every[i + 2])),
+                          std::uint64_t(every[i + 3])});
     return splitBricks(blocks, f.activeBox, gSize);
 }
 
-/// The whole field's value range (every active voxel lies in some rank's brick) into opt.valueRange.
+/// The whole field's value range (every active voxel lies in some rank's brick) into
+/// opt.valueRange.
 void globalValueRange(const openvdb::FloatGrid& local, RenderOptions& opt)
 {
-    float range[2] = {std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity()};
+    float range[2] = {std::numeric_limits<float>::infinity(),
+                      std::numeric_limits<float>::infinity()};
     if (local.activeVoxelCount() > 0) {
         const auto ex = openvdb::tools::minMax(local.tree());
         range[0] = ex.min();
@@ -212,16 +239,19 @@ void globalValueRange(const openvdb::FloatGrid& local, RenderOptions& opt)
 
 /// The single process's framing: its skip mask's candidate blocks clipped to the active box; a
 /// mask without sub-cell bounds holds all of them, each rank contributes those it owns.
-openvdb::BBoxd globalFrameBox(const RenderScene& scene, const openvdb::FloatGrid& stencil, const RenderOptions& opt,
-                              RenderMode mode, const OwnedRegion& owned, const openvdb::CoordBBox& activeBox,
+openvdb::BBoxd globalFrameBox(const RenderScene& scene, const openvdb::FloatGrid& stencil,
+                              const RenderOptions& opt, RenderMode mode, const OwnedRegion& owned,
+                              const openvdb::CoordBBox& activeBox,
                               const openvdb::math::Transform& xform)
 {
     openvdb::CoordBBox visible;
     if (mode != RenderMode::Mip && opt.frameVisible) {
         const MarchOptions& mo = scene.marcher().options();
         const SkipMask plain(stencil, opt.filter, interestingValues(mode, mo.iso, mo.tf, mo.mipLo));
-        if (!plain.backgroundInteresting()) visible = allUnion(candidateBoxWithin(plain, owned.voxels));
-        else allUnion(openvdb::CoordBBox());
+        if (!plain.backgroundInteresting())
+            visible = allUnion(candidateBoxWithin(plain, owned.voxels));
+        else
+            allUnion(openvdb::CoordBBox());
         visible.intersect(activeBox);
     }
     return worldBoxOf(xform, mode != RenderMode::Mip && !visible.empty() ? visible : activeBox);
@@ -250,8 +280,10 @@ void reduceParts(RenderMode mode, std::size_t n, PartialBuffers& mine, RankStats
     auto exchange = [&](int peer, bool send) {
         auto move = [&](void* data, std::size_t count, MPI_Datatype type) {
             if (count == 0) return;
-            if (send) MPI_Send(data, int(count), type, peer, 0, MPI_COMM_WORLD);
-            else MPI_Recv(data, int(count), type, peer, 0, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+            if (send)
+                MPI_Send(data, int(count), type, peer, 0, MPI_COMM_WORLD);
+            else
+                MPI_Recv(data, int(count), type, peer, 0, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
         };
         PartialBuffers other;
         PartialBuffers& buf = send ? mine : other;
@@ -276,60 +308,76 @@ void reduceParts(RenderMode mode, std::size_t n, PartialBuffers& mine, RankStats
         const int mid = r0 + (r1 - r0) / 2;
         reduce(r0, mid);
         reduce(mid, r1);
-        if (gRank == mid) exchange(r0, true);
-        else if (gRank == r0) exchange(mid, false);
+        if (gRank == mid)
+            exchange(r0, true);
+        else if (gRank == r0)
+            exchange(mid, false);
     };
     reduce(0, gSize);
 }
 
 /// Rank 0 prints every rank's phases, the sum and the slowest rank (--stats).
-void printRankStats(const RankStats& rs, const std::vector<openvdb::CoordBBox>& bricks, const std::string& gridName,
-                    RenderMode mode, int halo)
+void printRankStats(const RankStats& rs, const std::vector<openvdb::CoordBBox>& bricks,
+                    const std::string& gridName, RenderMode mode, int halo)
 {
     std::vector<double> every(std::size_t(RankStats::kCount) * static_cast<std::size_t>(gSize));
-    MPI_Gather(const_cast<RankStats&>(rs).data(), RankStats::kCount, MPI_DOUBLE, every.data(), RankStats::kCount,
-               MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    MPI_Gather(const_cast<RankStats&>(rs).data(), RankStats::kCount, MPI_DOUBLE, every.data(),
+               RankStats::kCount, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     if (gRank != 0) return;
     std::ostringstream s;
     s << std::fixed << std::setprecision(3);
-    s << "splinevdb-mpi: " << gSize << " ranks, grid '" << gridName << "', mode " << renderModeName(mode)
-      << ", halo " << halo << " voxels\n";
-    s << "rank  brick (inclusive index box)          read active  count  read   coeff  skip   rays   send   total  peakRSS MiB  samples\n";
+    s << "splinevdb-mpi: " << gSize << " ranks, grid '" << gridName << "', mode "
+      << renderModeName(mode) << ", halo " << halo << " voxels\n";
+    s << "rank  brick (inclusive index box)          read active  count  read   coeff  skip   rays "
+         "  send   total  peakRSS MiB  samples\n";
     RankStats sum, slow;
     int slowest = 0;
     for (int r = 0; r < gSize; ++r) {
         RankStats q;
-        std::copy(every.begin() + r * RankStats::kCount, every.begin() + (r + 1) * RankStats::kCount, q.data());
+        std::copy(every.begin() + r * RankStats::kCount,
+                  every.begin() + (r + 1) * RankStats::kCount, q.data());
         for (int k = 0; k < RankStats::kCount; ++k) sum.data()[k] += q.data()[k];
-        if (q.totalSeconds > slow.totalSeconds) { slow = q; slowest = r; }
+        if (q.totalSeconds > slow.totalSeconds) {
+            slow = q;
+            slowest = r;
+        }
         std::ostringstream b;
         b << bricks[std::size_t(r)];
-        s << std::setw(4) << r << "  " << std::left << std::setw(40) << b.str() << std::right << std::setw(8)
-          << std::size_t(q.localActiveVoxels) << " " << std::setw(6) << q.countSeconds << " " << std::setw(6)
-          << q.readSeconds << " " << std::setw(6) << q.coefficientSeconds << " " << std::setw(6) << q.skipSeconds
-          << " " << std::setw(6) << q.raySeconds << " " << std::setw(6) << q.gatherSeconds << " " << std::setw(6)
-          << q.totalSeconds << " " << std::setw(10) << q.peakRssMiB << "  " << std::size_t(q.samples) << "\n";
+        s << std::setw(4) << r << "  " << std::left << std::setw(40) << b.str() << std::right
+          << std::setw(8) << std::size_t(q.localActiveVoxels) << " " << std::setw(6)
+          << q.countSeconds << " " << std::setw(6) << q.readSeconds << " " << std::setw(6)
+          << q.coefficientSeconds << " " << std::setw(6) << q.skipSeconds << " " << std::setw(6)
+          << q.raySeconds << " " << std::setw(6) << q.gatherSeconds << " " << std::setw(6)
+          << q.totalSeconds << " " << std::setw(10) << q.peakRssMiB << "  "
+          << std::size_t(q.samples) << "\n";
     }
-    s << " sum  rays " << std::size_t(sum.rays) << " (one per pixel per rank), samples " << std::size_t(sum.samples)
-      << " (+" << std::size_t(sum.refineSamples) << " refinement, " << std::size_t(sum.visible) << " visible, "
-      << std::size_t(sum.quiet) << " quiet), spans " << std::size_t(sum.spans) << ", peak RSS " << sum.peakRssMiB
-      << " MiB\n";
-    s << " slowest rank " << slowest << ": " << slow.totalSeconds << " s (rays " << slow.raySeconds << " s), "
-      << "composite " << rs.compositeSeconds << " s and write " << rs.writeSeconds << " s on rank 0\n";
+    s << " sum  rays " << std::size_t(sum.rays) << " (one per pixel per rank), samples "
+      << std::size_t(sum.samples) << " (+" << std::size_t(sum.refineSamples) << " refinement, "
+      << std::size_t(sum.visible) << " visible, " << std::size_t(sum.quiet) << " quiet), spans "
+      << std::size_t(sum.spans) << ", peak RSS " << sum.peakRssMiB << " MiB\n";
+    s << " slowest rank " << slowest << ": " << slow.totalSeconds << " s (rays " << slow.raySeconds
+      << " s), "
+      << "composite " << rs.compositeSeconds << " s and write " << rs.writeSeconds
+      << " s on rank 0\n";
     std::cerr << s.str();
 }
 
 /// Rank 0 writes the composited image (with the requested AOVs) through the image library.
-void writeOnRankZero(const cli::RenderArgs& a, const ImageWriteOptions& wo, RenderMode mode, int w, int h,
-                     bool wantDepth, bool wantNormal, PartialBuffers& mine, RankStats& rs)
+void writeOnRankZero(const cli::RenderArgs& a, const ImageWriteOptions& wo, RenderMode mode, int w,
+                     int h, bool wantDepth, bool wantNormal, PartialBuffers& mine, RankStats& rs)
 {
     if (gRank != 0) return;
     const std::size_t n = std::size_t(w) * std::size_t(h);
     RenderImage img;
     img.resize(w, h, false, false);
     img.rgba = std::move(mine.rgba);
-    if (wantDepth) img.depth = mode == RenderMode::Iso ? std::move(mine.depth) : std::vector<float>(n, std::numeric_limits<float>::infinity());
-    if (wantNormal) img.normal = mode == RenderMode::Iso ? std::move(mine.normal) : std::vector<float>(3 * n, 0.0f);
+    if (wantDepth)
+        img.depth = mode == RenderMode::Iso
+                        ? std::move(mine.depth)
+                        : std::vector<float>(n, std::numeric_limits<float>::infinity());
+    if (wantNormal)
+        img.normal =
+            mode == RenderMode::Iso ? std::move(mine.normal) : std::vector<float>(3 * n, 0.0f);
     const auto tw = std::chrono::steady_clock::now();
     loadImageIO();
     writeImage(a.out, img, wo);
@@ -344,8 +392,8 @@ struct RankScene {
 };
 
 /// Reads the brick plus its halo (and its stored coefficients) and prepares its scene.
-void prepareBrick(const cli::RenderArgs& a, const FileChoice& f, const openvdb::CoordBBox& brick, int halo,
-                  RenderOptions& opt, RankScene& rsc, RankStats& rs)
+void prepareBrick(const cli::RenderArgs& a, const FileChoice& f, const openvdb::CoordBBox& brick,
+                  int halo, RenderOptions& opt, RankScene& rsc, RankStats& rs)
 {
     collectively([&] {
         const auto t0 = std::chrono::steady_clock::now();
@@ -365,7 +413,8 @@ void prepareBrick(const cli::RenderArgs& a, const FileChoice& f, const openvdb::
         rs.maskLeaves = double(rsc.stats.maskLeaves);
     });
     if (gRank == 0)
-        for (const std::string& w : rsc.stats.warnings) std::cerr << "splinevdb-mpi: warning: " << w << "\n";
+        for (const std::string& w : rsc.stats.warnings)
+            std::cerr << "splinevdb-mpi: warning: " << w << "\n";
 }
 
 int runRender(const cli::RenderArgs& a)
@@ -390,14 +439,16 @@ int runRender(const cli::RenderArgs& a)
     prepareBrick(a, f, brick, halo, opt, rsc, rs);
 
     // The single process's lattice box and framing, from every brick's part.
-    const openvdb::FloatGrid& stencil = needsCoefficients(opt.filter)
-                                            ? (rsc.localCoeff ? *rsc.localCoeff : *rsc.stats.coefficients)
-                                            : *rsc.local;
+    const openvdb::FloatGrid& stencil =
+        needsCoefficients(opt.filter) ? (rsc.localCoeff ? *rsc.localCoeff : *rsc.stats.coefficients)
+                                      : *rsc.local;
     RaySegment seg;
-    seg.latticeBox = latticeBoxFromNodes(allUnion(stencilNodeBox(stencil, owned.voxels)), opt.filter);
+    seg.latticeBox =
+        latticeBoxFromNodes(allUnion(stencilNodeBox(stencil, owned.voxels)), opt.filter);
     seg.ownedMin = owned.min;
     seg.ownedMax = owned.max;
-    if (seg.latticeBox.empty()) seg.ownedMin = seg.ownedMax = openvdb::Vec3d(0.0); // nothing to march anywhere
+    if (seg.latticeBox.empty())
+        seg.ownedMin = seg.ownedMax = openvdb::Vec3d(0.0); // nothing to march anywhere
     const RenderMode mode = rsc.stats.mode;
     const openvdb::BBoxd frameBox =
         globalFrameBox(*rsc.scene, stencil, opt, mode, owned, f.activeBox, rsc.local->transform());
@@ -448,13 +499,15 @@ int main(int argc, char** argv)
     MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
     MPI_Comm_rank(MPI_COMM_WORLD, &splinevdb::gRank);
     MPI_Comm_size(MPI_COMM_WORLD, &splinevdb::gSize);
-    CLI::App app{"splinevdb-mpi " SPLINEVDB_VERSION ": sort-last distributed rendering of a .vdb grid over MPI"};
+    CLI::App app{"splinevdb-mpi " SPLINEVDB_VERSION
+                 ": sort-last distributed rendering of a .vdb grid over MPI"};
     app.name("splinevdb-mpi");
     app.set_version_flag("--version", SPLINEVDB_VERSION);
     app.require_subcommand(1);
     splinevdb::cli::RenderArgs args;
-    CLI::App* c = app.add_subcommand("render", "Ray-march a float grid into an image, one brick per rank (the flags of "
-                                               "`splinevdb render`; not --orbit, --camera-path, --band)");
+    CLI::App* c = app.add_subcommand(
+        "render", "Ray-march a float grid into an image, one brick per rank (the flags of "
+                  "`splinevdb render`; not --orbit, --camera-path, --band)");
     splinevdb::cli::addRenderArgs(*c, args);
     int rc = 0;
     try {
@@ -464,7 +517,9 @@ int main(int argc, char** argv)
         MPI_Finalize();
         return rc;
     } catch (const CLI::ParseError& e) {
-        if (splinevdb::gRank == 0) std::cerr << "splinevdb-mpi: " << e.what() << " (run 'splinevdb-mpi --help' for usage)\n";
+        if (splinevdb::gRank == 0)
+            std::cerr << "splinevdb-mpi: " << e.what()
+                      << " (run 'splinevdb-mpi --help' for usage)\n";
         MPI_Finalize();
         return 2;
     }

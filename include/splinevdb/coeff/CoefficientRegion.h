@@ -29,14 +29,16 @@ namespace splinevdb {
 using ValuePredicate = std::function<bool(float lo, float hi)>;
 
 /// Region of interest for the coefficients: the data leaves whose values over the leaf
-/// dilated by the cubic stencil (plus one voxel), widened by half their extent, satisfy @a pred, and the data tiles whose
-/// value does, dilated by 3 voxels so that every sample of a candidate block reads only
-/// computed coefficients. Null when everything can matter (background interesting).
+/// dilated by the cubic stencil (plus one voxel), widened by half their extent, satisfy @a pred,
+/// and the data tiles whose value does, dilated by 3 voxels so that every sample of a candidate
+/// block reads only computed coefficients. Null when everything can matter (background
+/// interesting).
 /// @a candidates is set to the number of data leaves kept.
 openvdb::MaskGrid::Ptr coefficientRegion(const openvdb::FloatGrid& grid, const ValuePredicate& pred,
                                          std::size_t& candidates);
 
-/// Leaves a build without region computes: the data topology dilated by the halo @a H (box distance).
+/// Leaves a build without region computes: the data topology dilated by the halo @a H (box
+/// distance).
 std::size_t fullBuildLeaves(const openvdb::FloatGrid& grid, int H);
 
 /// Makes the coefficient leaves that a region build dropped read as the data there (a

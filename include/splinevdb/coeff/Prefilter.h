@@ -22,14 +22,16 @@ namespace splinevdb {
 /// @brief How a line is continued past its ends.
 enum class Boundary {
     Mirror,   ///< whole-sample symmetric, d c b | a b c d | c b a (scipy 'mirror')
-    Constant, ///< the samples continue as a constant background value on both sides (the VDB meaning)
+    Constant, ///< the samples continue as a constant background value on both sides (the VDB
+              ///< meaning)
     Periodic  ///< the line repeats (scipy 'grid-wrap')
 };
 
 /// @brief The cubic B-spline pole z = sqrt(3) - 2 (docs/bspline.md §2).
 constexpr double kBSplinePole = -0.267949192431122706472553658494127633;
 
-/// @brief Horizon H = ceil(ln tol / ln |z|) of the mirror causal initialisation (docs/bspline.md §2).
+/// @brief Horizon H = ceil(ln tol / ln |z|) of the mirror causal initialisation (docs/bspline.md
+/// §2).
 int causalHorizon(double tolerance);
 
 /// @brief Halo width in voxels beyond which sparse coefficients differ from the background
@@ -50,7 +52,8 @@ struct PrefilterOptions {
 template <typename T, typename Acc = double>
 void prefilterLine(T* data, std::size_t n, std::ptrdiff_t stride, const PrefilterOptions& opt = {});
 
-/// @brief Prefilters a dense x-fastest volume in place along x, then y, then z (TBB-parallel over lines).
+/// @brief Prefilters a dense x-fastest volume in place along x, then y, then z (TBB-parallel over
+/// lines).
 /// @details Mirror and periodic axes of length 1 are skipped. The recursions run in
 /// double; float storage rounds each stored value once, so the error stays within
 /// a few float ulps of the data range whatever the line length (measured in

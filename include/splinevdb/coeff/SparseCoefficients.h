@@ -28,7 +28,8 @@ namespace splinevdb {
 
 /// @brief Options of buildCoefficients().
 struct CoefficientOptions {
-    /// @brief Tolerance relative to max|f - background| of the data: sets the halo H (docs/bspline.md §3).
+    /// @brief Tolerance relative to max|f - background| of the data: sets the halo H
+    /// (docs/bspline.md §3).
     double relTolerance = 1e-6;
     /// @brief Halo in voxels; 0 derives it from relTolerance with coefficientHalo().
     int halo = 0;
@@ -41,21 +42,21 @@ struct CoefficientOptions {
 
 /// @brief Metadata a coefficient grid carries, so readers can reuse it.
 struct CoefficientInfo {
-    std::string sourceGrid;        ///< name of the grid the coefficients belong to
-    std::string kind;              ///< "bspline-interp"
-    double relTolerance = 0.0;     ///< tolerance it was built with
-    int halo = 0;                  ///< halo H in voxels
-    double dataRange = 0.0;        ///< max|f - background| of the source when built
-    bool partial = false;          ///< built for a region of interest only (not reusable elsewhere)
+    std::string sourceGrid;    ///< name of the grid the coefficients belong to
+    std::string kind;          ///< "bspline-interp"
+    double relTolerance = 0.0; ///< tolerance it was built with
+    int halo = 0;              ///< halo H in voxels
+    double dataRange = 0.0;    ///< max|f - background| of the source when built
+    bool partial = false;      ///< built for a region of interest only (not reusable elsewhere)
 };
 
 /// @brief Metadata keys on a coefficient grid.
 namespace coeffmeta {
-constexpr const char* kSource = "splinevdb_coefficients_of";  ///< source grid name (string)
-constexpr const char* kKind = "splinevdb_coefficient_kind";   ///< "bspline-interp" (string)
+constexpr const char* kSource = "splinevdb_coefficients_of"; ///< source grid name (string)
+constexpr const char* kKind = "splinevdb_coefficient_kind";  ///< "bspline-interp" (string)
 /// relative tolerance (double)
 constexpr const char* kTolerance = "splinevdb_coefficient_tolerance";
-constexpr const char* kHalo = "splinevdb_coefficient_halo";   ///< halo in voxels (int)
+constexpr const char* kHalo = "splinevdb_coefficient_halo"; ///< halo in voxels (int)
 /// max|f-b| of the source (double)
 constexpr const char* kRange = "splinevdb_coefficient_data_range";
 /// true when built for a region only (bool)
@@ -68,7 +69,8 @@ std::string coefficientGridName(const std::string& source);
 /// @brief Largest |value - background| over all values of @a grid (active, inactive and tiles).
 double dataRange(const openvdb::FloatGrid& grid);
 
-/// @brief Builds the sparse interpolating B-spline coefficients of @a data (TBB-parallel over leaves).
+/// @brief Builds the sparse interpolating B-spline coefficients of @a data (TBB-parallel over
+/// leaves).
 /// @details Topology: the active voxels of @a data (active tiles voxelized) dilated
 /// by H (box distance); inactive tiles (e.g. a level set's interior) stay tiles
 /// holding their value, which is their coefficient. Every voxel of an output leaf,
@@ -80,15 +82,17 @@ double dataRange(const openvdb::FloatGrid& grid);
 /// dataRange (a region of interest cuts lines short: there the halo sets the error).
 /// Background and transform are those of @a data; name from coefficientGridName();
 /// metadata as in CoefficientInfo. Throws splinevdb::Error on non-finite values.
-openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data, const CoefficientOptions& opt = {},
+openvdb::FloatGrid::Ptr buildCoefficients(const openvdb::FloatGrid& data,
+                                          const CoefficientOptions& opt = {},
                                           openvdb::util::NullInterrupter* interrupter = nullptr);
 
 /// @brief Reads the splinevdb metadata of a grid; false if it is not a coefficient grid.
 bool coefficientInfo(const openvdb::GridBase& grid, CoefficientInfo& info);
 
-/// @brief Finds, among @a grids, the complete (not partial) coefficient grid of @a sourceName built with tolerance <= @a maxRelTolerance.
+/// @brief Finds, among @a grids, the complete (not partial) coefficient grid of @a sourceName built
+/// with tolerance <= @a maxRelTolerance.
 /// @return null when there is none.
-openvdb::FloatGrid::Ptr findCoefficients(const openvdb::GridPtrVec& grids, const std::string& sourceName,
-                                         double maxRelTolerance);
+openvdb::FloatGrid::Ptr findCoefficients(const openvdb::GridPtrVec& grids,
+                                         const std::string& sourceName, double maxRelTolerance);
 
 } // namespace splinevdb

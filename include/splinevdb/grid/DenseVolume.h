@@ -30,35 +30,40 @@ namespace splinevdb {
 
 /// @brief Index-to-world geometry of a dense volume.
 struct VolumeGeometry {
-    openvdb::Vec3d spacing{1.0, 1.0, 1.0};                     ///< voxel size along each index axis (world units)
-    openvdb::Vec3d origin{0.0, 0.0, 0.0};                      ///< world position of the centre of voxel (0,0,0)
+    openvdb::Vec3d spacing{1.0, 1.0, 1.0}; ///< voxel size along each index axis (world units)
+    openvdb::Vec3d origin{0.0, 0.0, 0.0};  ///< world position of the centre of voxel (0,0,0)
     /// columns: world direction of the index axes i, j, k
     openvdb::Mat3d direction = openvdb::Mat3d::identity();
 };
 
-/// @brief Builds the OpenVDB transform of @a g: a scale-translate map, or an affine map when the directions are not the identity.
-/// @throws splinevdb::Error for zero, negative or non-finite spacing, or a singular direction matrix.
+/// @brief Builds the OpenVDB transform of @a g: a scale-translate map, or an affine map when the
+/// directions are not the identity.
+/// @throws splinevdb::Error for zero, negative or non-finite spacing, or a singular direction
+/// matrix.
 openvdb::math::Transform::Ptr makeTransform(const VolumeGeometry& g);
 
 /// @brief A dense float volume, x fastest, with the provenance of its values.
 struct DenseVolume {
     std::array<std::size_t, 3> dims{{0, 0, 0}}; ///< number of samples along x, y, z
-    std::vector<float> values;                   ///< nx*ny*nz samples, x fastest
-    VolumeGeometry geometry;                     ///< index-to-world geometry
-    std::string sourceFile;                      ///< file the values came from (for messages and metadata)
-    std::string sourceFormat;                    ///< e.g. "raw", "npy"
-    std::string sourceType;                      ///< element type in the file, e.g. "i16"
-    std::string space;                           ///< world convention of the geometry: "RAS", "LPS" or "" (unknown)
-    std::string fileSpace;                       ///< world convention the file stated ("RAS", "LPS", "LAS" or "")
-    std::string units;                           ///< world units stated by the file (e.g. "mm"), "" if none
+    std::vector<float> values;                  ///< nx*ny*nz samples, x fastest
+    VolumeGeometry geometry;                    ///< index-to-world geometry
+    std::string sourceFile;   ///< file the values came from (for messages and metadata)
+    std::string sourceFormat; ///< e.g. "raw", "npy"
+    std::string sourceType;   ///< element type in the file, e.g. "i16"
+    std::string space;        ///< world convention of the geometry: "RAS", "LPS" or "" (unknown)
+    std::string fileSpace;    ///< world convention the file stated ("RAS", "LPS", "LAS" or "")
+    std::string units;        ///< world units stated by the file (e.g. "mm"), "" if none
     /// value scaling the reader applied (file value * slope + intercept)
     double rescaleSlope = 1.0;
-    double rescaleIntercept = 0.0;               ///< value offset the reader applied
+    double rescaleIntercept = 0.0; ///< value offset the reader applied
 
     /// @brief Number of samples.
     std::size_t size() const { return dims[0] * dims[1] * dims[2]; }
     /// @brief Linear index of element (i,j,k).
-    std::size_t index(std::size_t i, std::size_t j, std::size_t k) const { return i + dims[0] * (j + dims[1] * k); }
+    std::size_t index(std::size_t i, std::size_t j, std::size_t k) const
+    {
+        return i + dims[0] * (j + dims[1] * k);
+    }
     /// @brief Element (i,j,k).
     float& at(std::size_t i, std::size_t j, std::size_t k) { return values[index(i, j, k)]; }
     /// @brief Element (i,j,k).

@@ -20,7 +20,8 @@ namespace splinevdb {
 /// @details Negative inside, where the field exceeds @a iso. The result is unnamed and of class
 /// GRID_UNKNOWN as levelSetRebuild returns it; it is empty when the field does not cross @a iso.
 /// @throws std::exception from OpenVDB when the rebuild fails.
-openvdb::FloatGrid::Ptr levelSetFromIsovalue(const openvdb::FloatGrid& grid, double iso, double band);
+openvdb::FloatGrid::Ptr levelSetFromIsovalue(const openvdb::FloatGrid& grid, double iso,
+                                             double band);
 
 /// @brief A copy of the level set @a ls dilated to @a halfWidth voxels on either side and
 /// renormalised (tools::LevelSetTracker::resize): the zero crossing is kept as stored, the new

@@ -57,11 +57,13 @@ VdbFileContents readVdbMetadata(const std::string& path);
 /// outside it are the background (inactive), those inside are as stored.
 /// @details OpenVDB reads the tree's buffers with a bounding box (io::File::readGrid), keeping only
 /// the nodes that touch it, so the memory is that of the part; the structure check runs first.
-/// @throws splinevdb::Error naming the file when it cannot be read or @a name is not a float grid of it.
+/// @throws splinevdb::Error naming the file when it cannot be read or @a name is not a float grid
+/// of it.
 openvdb::FloatGrid::Ptr readFloatGridClipped(const std::string& path, const std::string& name,
                                              const openvdb::CoordBBox& box);
 
-/// @brief Returns grid @a name of @a grids as a FloatGrid, or the first FloatGrid when @a name is empty.
+/// @brief Returns grid @a name of @a grids as a FloatGrid, or the first FloatGrid when @a name is
+/// empty.
 /// @throws splinevdb::Error (mentioning @a path) when there is no such grid or it is not float.
 openvdb::FloatGrid::Ptr selectFloatGrid(const openvdb::GridPtrVec& grids, const std::string& name,
                                         const std::string& path);

@@ -24,35 +24,40 @@ namespace splinevdb {
 
 /// @brief Camera projection.
 enum class Projection {
-    Perspective,  ///< pinhole, vertical field of view fovY
-    Orthographic  ///< parallel rays, view width frameWidth
+    Perspective, ///< pinhole, vertical field of view fovY
+    Orthographic ///< parallel rays, view width frameWidth
 };
 
 /// @brief What the user asked for; unset fields are derived by framing a bounding box.
 struct CameraOptions {
-    Projection projection = Projection::Perspective;       ///< projection
-    std::optional<openvdb::Vec3d> eye;                     ///< eye position (default: in front of the box along +Z)
-    std::optional<openvdb::Vec3d> lookat;                  ///< point looked at (default: the box centre)
-    openvdb::Vec3d up{0.0, 1.0, 0.0};                      ///< up hint (replaced when parallel to the view)
-    double fovY = 40.0;                                    ///< vertical field of view in degrees (perspective)
-    double frameWidth = 0.0;                               ///< orthographic view width in world units; 0 frames the box
-    int width = 1024;                                      ///< image width in pixels
-    int height = 1024;                                     ///< image height in pixels
+    Projection projection = Projection::Perspective; ///< projection
+    std::optional<openvdb::Vec3d> eye;    ///< eye position (default: in front of the box along +Z)
+    std::optional<openvdb::Vec3d> lookat; ///< point looked at (default: the box centre)
+    openvdb::Vec3d up{0.0, 1.0, 0.0};     ///< up hint (replaced when parallel to the view)
+    double fovY = 40.0;                   ///< vertical field of view in degrees (perspective)
+    double frameWidth = 0.0; ///< orthographic view width in world units; 0 frames the box
+    int width = 1024;        ///< image width in pixels
+    int height = 1024;       ///< image height in pixels
 };
 
 /// @brief A camera ready to generate rays.
 class Camera
 {
 public:
-    /// @brief Builds the camera, framing @a worldBox (its bounding sphere fills the view) for unset fields.
-    /// @throws splinevdb::Error for a zero-size image, fov outside (0,180), eye == lookat or non-finite input.
+    /// @brief Builds the camera, framing @a worldBox (its bounding sphere fills the view) for unset
+    /// fields.
+    /// @throws splinevdb::Error for a zero-size image, fov outside (0,180), eye == lookat or
+    /// non-finite input.
     Camera(const CameraOptions& opt, const openvdb::BBoxd& worldBox);
 
-    /// @brief World-space ray through image position (@a px, @a py) in pixels; @a dir is unit length.
+    /// @brief World-space ray through image position (@a px, @a py) in pixels; @a dir is unit
+    /// length.
     void ray(double px, double py, openvdb::Vec3d& origin, openvdb::Vec3d& dir) const;
     /// @brief Ray through the centre of pixel (@a ix, @a iy).
     void pixelRay(int ix, int iy, openvdb::Vec3d& origin, openvdb::Vec3d& dir) const
-    { ray(ix + 0.5, iy + 0.5, origin, dir); }
+    {
+        ray(ix + 0.5, iy + 0.5, origin, dir);
+    }
 
     /// @brief Eye position.
     const openvdb::Vec3d& eye() const { return mEye; }
@@ -66,7 +71,8 @@ public:
     const openvdb::Vec3d& up() const { return mUp; }
     /// @brief Vertical field of view in degrees.
     double fovY() const { return mFovY; }
-    /// @brief Orthographic view width in world units (also set for perspective: width of the view at the lookat distance).
+    /// @brief Orthographic view width in world units (also set for perspective: width of the view
+    /// at the lookat distance).
     double frameWidth() const { return mFrameWidth; }
     /// @brief Image width in pixels.
     int width() const { return mWidth; }

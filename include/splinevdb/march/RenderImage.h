@@ -17,16 +17,21 @@ namespace splinevdb {
 
 /// @brief A float image: premultiplied RGBA plus optional normal and depth AOVs, row 0 at the top.
 struct RenderImage {
-    int width = 0;                 ///< pixels per row
-    int height = 0;                ///< rows
-    std::vector<float> rgba;       ///< 4 floats per pixel, premultiplied colour and alpha
-    std::vector<float> normal;     ///< 3 floats per pixel: world unit normal at the first hit, 0 where none (empty if not requested)
-    std::vector<float> depth;      ///< 1 float per pixel: world distance from the eye to the first hit, +inf where none (empty if not requested)
+    int width = 0;             ///< pixels per row
+    int height = 0;            ///< rows
+    std::vector<float> rgba;   ///< 4 floats per pixel, premultiplied colour and alpha
+    std::vector<float> normal; ///< 3 floats per pixel: world unit normal at the first hit, 0 where
+                               ///< none (empty if not requested)
+    std::vector<float> depth;  ///< 1 float per pixel: world distance from the eye to the first hit,
+                               ///< +inf where none (empty if not requested)
 
     /// @brief Allocates @a w x @a h pixels (transparent black), with the requested AOVs.
     void resize(int w, int h, bool withNormal, bool withDepth);
     /// @brief Index of pixel (@a x, @a y).
-    std::size_t pixel(int x, int y) const { return std::size_t(y) * std::size_t(width) + std::size_t(x); }
+    std::size_t pixel(int x, int y) const
+    {
+        return std::size_t(y) * std::size_t(width) + std::size_t(x);
+    }
 };
 
 } // namespace splinevdb

@@ -62,23 +62,28 @@ class SkipMask
 public:
     /// @brief Decides from a value bound [lo, hi] whether it is interesting (see the file comment).
     using Predicate = std::function<bool(float lo, float hi)>;
-    /// @brief Builds the mask of the blocks of @a stencilGrid (read by filter @a f) that satisfy @a interesting (TBB-parallel).
+    /// @brief Builds the mask of the blocks of @a stencilGrid (read by filter @a f) that satisfy @a
+    /// interesting (TBB-parallel).
     SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting);
-    /// @brief Like the other constructor; also bounds the 2^3-voxel sub-cells of every marked block,
-    /// recording for the quiet ones whether their bound lies below @a reference, and with
+    /// @brief Like the other constructor; also bounds the 2^3-voxel sub-cells of every marked
+    /// block, recording for the quiet ones whether their bound lies below @a reference, and with
     /// @a withVoxels bounds each floor position of the interesting sub-cells alone (cells()).
-    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, float reference,
-             bool withVoxels = false);
+    SkipMask(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting,
+             float reference, bool withVoxels = false);
 
-    /// @brief Index box (min, min + dim) of sample positions whose value can differ from the background; empty if none.
+    /// @brief Index box (min, min + dim) of sample positions whose value can differ from the
+    /// background; empty if none.
     const openvdb::CoordBBox& bounds() const { return mBounds; }
-    /// @brief Mask of interesting blocks (leaves fully on, tiles for whole interesting nodes); identity transform.
+    /// @brief Mask of interesting blocks (leaves fully on, tiles for whole interesting nodes);
+    /// identity transform.
     openvdb::BoolGrid::ConstPtr mask() const { return mMask; }
     /// @brief Index box (inclusive) of the blocks and tiles whose own bound is interesting,
-    /// including marked-looking blocks left out of mask() because all their sub-cells are quiet on one side.
+    /// including marked-looking blocks left out of mask() because all their sub-cells are quiet on
+    /// one side.
     /// @details It does not depend on whether sub-cells were bounded: the box to frame a view on.
     const openvdb::CoordBBox& candidateBox() const { return mCandidateBox; }
-    /// @brief True when the background value itself is interesting (then all of bounds() is marched).
+    /// @brief True when the background value itself is interesting (then all of bounds() is
+    /// marched).
     bool backgroundInteresting() const { return mBackgroundInteresting; }
     /// @brief Number of 8^3 blocks marked.
     std::size_t leafCount() const { return mLeafCount; }
@@ -92,12 +97,13 @@ public:
     std::size_t quietSubCells() const { return mQuietSubCells; }
     /// @brief Number of floor positions of interesting sub-cells whose own bound is quiet.
     std::size_t quietVoxels() const { return mQuietVoxels; }
-    /// @brief The bounds inside the blocks (layout: src/march/SkipMaskLayout.h); null unless built with a reference.
+    /// @brief The bounds inside the blocks (layout: src/march/SkipMaskLayout.h); null unless built
+    /// with a reference.
     const skipmask::Cells* cells() const { return mCells.get(); }
 
 private:
-    void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting, const float* reference,
-               bool withVoxels);
+    void build(const openvdb::FloatGrid& stencilGrid, Filter f, const Predicate& interesting,
+               const float* reference, bool withVoxels);
     openvdb::CoordBBox mBounds, mCandidateBox;
     openvdb::BoolGrid::Ptr mMask;
     std::shared_ptr<skipmask::Cells> mCells;
@@ -107,9 +113,10 @@ private:
     double mBuildSeconds = 0.0;
 };
 
-/// @brief The predicate "interesting" of a mode (see the file comment): [lo, hi] holds @a iso (Iso),
-/// maps to non-zero opacity under @a tf somewhere (Dvr), or reaches above @a mipLo (Mip).
+/// @brief The predicate "interesting" of a mode (see the file comment): [lo, hi] holds @a iso
+/// (Iso), maps to non-zero opacity under @a tf somewhere (Dvr), or reaches above @a mipLo (Mip).
 /// @details The predicate refers to @a tf, which must outlive it.
-SkipMask::Predicate interestingValues(RenderMode mode, float iso, const TransferFunction& tf, float mipLo);
+SkipMask::Predicate interestingValues(RenderMode mode, float iso, const TransferFunction& tf,
+                                      float mipLo);
 
 } // namespace splinevdb

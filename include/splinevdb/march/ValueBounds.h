@@ -23,15 +23,19 @@
 
 namespace splinevdb {
 
-/// @brief Exact min/max of the values of @a grid (voxels, tiles and background) over the index box @a box (inclusive).
+/// @brief Exact min/max of the values of @a grid (voxels, tiles and background) over the index box
+/// @a box (inclusive).
 ValueRange storedRange(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box);
 
-/// @brief Factor (max_t sum_i |w_i(t)|)^3 by which a stencil's coefficient half-range bounds the reconstruction's deviation (1 for convex filters).
+/// @brief Factor (max_t sum_i |w_i(t)|)^3 by which a stencil's coefficient half-range bounds the
+/// reconstruction's deviation (1 for convex filters).
 double boundsWidening(Filter f);
 
-/// @brief Bound of the reconstruction with filter @a f over sample positions whose floor lies in @a floorBox.
+/// @brief Bound of the reconstruction with filter @a f over sample positions whose floor lies in @a
+/// floorBox.
 /// @details @a stencilGrid is the grid the filter reads (Sampler::stencilGrid()); the bound also
 /// covers float rounding of the weighted sums.
-ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f, const openvdb::CoordBBox& floorBox);
+ValueRange reconstructionBound(const openvdb::FloatGrid& stencilGrid, Filter f,
+                               const openvdb::CoordBBox& floorBox);
 
 } // namespace splinevdb

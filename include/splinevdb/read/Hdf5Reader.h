@@ -1,5 +1,6 @@
 /// @file Hdf5Reader.h
-/// @brief Reading a 3-D numeric dataset of an HDF5 file (NetCDF-4 files included) into a DenseVolume.
+/// @brief Reading a 3-D numeric dataset of an HDF5 file (NetCDF-4 files included) into a
+/// DenseVolume.
 /// @details The array convention is that of .npy: the last dimension varies fastest; with Axes::ZYX
 /// (the default) shape (nz, ny, nx) and element [k][j][i] is voxel (i,j,k), with Axes::XYZ shape
 /// (nx, ny, nz). Every integer and float type is read (chunked, gzip/szip/shuffle-filtered datasets
@@ -31,8 +32,9 @@ namespace splinevdb {
 struct Hdf5DatasetInfo {
     std::string name;                 ///< full path, e.g. "/group/data"
     std::vector<std::uint64_t> shape; ///< dimensions as stored (slowest first)
-    std::string type;                 ///< "u8", "i16", "f32", "f64", "i64", "f16", ... or the class of a non-numeric type ("string", "compound", ...)
-    bool numeric = false;             ///< an integer or float type readHdf5() can read
+    std::string type;     ///< "u8", "i16", "f32", "f64", "i64", "f16", ... or the class of a
+                          ///< non-numeric type ("string", "compound", ...)
+    bool numeric = false; ///< an integer or float type readHdf5() can read
 };
 
 /// @brief Options of readHdf5().
@@ -46,10 +48,12 @@ struct Hdf5Options {
 /// @throws splinevdb::Error naming the file when it is not a readable HDF5 file.
 std::vector<Hdf5DatasetInfo> listHdf5Datasets(const std::string& path);
 
-/// @brief Reads a 3-D dataset of @a path as a dense x-fastest volume with the geometry of its attributes.
+/// @brief Reads a 3-D dataset of @a path as a dense x-fastest volume with the geometry of its
+/// attributes.
 /// @details sourceFormat is "hdf5", sourceType the element type name.
-/// @throws splinevdb::Error naming the file: not HDF5, truncated or corrupt, no such dataset, several
-/// 3-D datasets and none named (the message lists them), not 3-D, not numeric, malformed attributes.
+/// @throws splinevdb::Error naming the file: not HDF5, truncated or corrupt, no such dataset,
+/// several 3-D datasets and none named (the message lists them), not 3-D, not numeric, malformed
+/// attributes.
 DenseVolume readHdf5(const std::string& path, const Hdf5Options& opt = {},
                      openvdb::util::NullInterrupter* interrupter = nullptr);
 

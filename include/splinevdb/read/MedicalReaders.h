@@ -28,43 +28,52 @@ namespace splinevdb {
 
 /// @brief Which 3-D volume to take from a 4-D (or 5-D) file.
 struct VolumeSelect {
-    std::optional<std::uint64_t> frame;   ///< index along the time axis (NIfTI dim 4, NRRD time/list axis)
-    std::optional<std::uint64_t> channel; ///< index along the vector/channel axis (NIfTI dim 5, NRRD vector axis, MHA channels)
+    std::optional<std::uint64_t>
+        frame; ///< index along the time axis (NIfTI dim 4, NRRD time/list axis)
+    std::optional<std::uint64_t> channel; ///< index along the vector/channel axis (NIfTI dim 5,
+                                          ///< NRRD vector axis, MHA channels)
 };
 
-/// @brief Reads a NRRD file (.nrrd, or a detached .nhdr header; raw, gzip, bzip2 and ascii encodings) via teem.
+/// @brief Reads a NRRD file (.nrrd, or a detached .nhdr header; raw, gzip, bzip2 and ascii
+/// encodings) via teem.
 /// @throws splinevdb::Error naming the file.
 DenseVolume readNrrd(const std::string& path, const VolumeSelect& sel = {},
                      openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// @brief Reads a NIfTI-1 or NIfTI-2 file (.nii, .nii.gz, .hdr/.img) via libnifti2; sform preferred over qform, scl_slope/scl_inter applied.
+/// @brief Reads a NIfTI-1 or NIfTI-2 file (.nii, .nii.gz, .hdr/.img) via libnifti2; sform preferred
+/// over qform, scl_slope/scl_inter applied.
 /// @throws splinevdb::Error naming the file.
 DenseVolume readNifti(const std::string& path, const VolumeSelect& sel = {},
                       openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// @brief Reads a MetaImage file (.mha, or .mhd with ElementDataFile = LOCAL, a file name or LIST; zlib-compressed or not).
+/// @brief Reads a MetaImage file (.mha, or .mhd with ElementDataFile = LOCAL, a file name or LIST;
+/// zlib-compressed or not).
 /// @throws splinevdb::Error naming the file.
 DenseVolume readMetaImage(const std::string& path, const VolumeSelect& sel = {},
                           openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// @brief The slice files of a TIFF stack in natural sort order ("s2" before "s10"): @a path itself,
-/// the .tif/.tiff files of a directory, or the files matching a glob pattern.
+/// @brief The slice files of a TIFF stack in natural sort order ("s2" before "s10"): @a path
+/// itself, the .tif/.tiff files of a directory, or the files matching a glob pattern.
 std::vector<std::string> tiffStackFiles(const std::string& path);
 
-/// @brief Reads a TIFF stack (a multi-page file, a directory or a glob of slices) via OpenImageIO; page n is z = n.
-/// @details TIFF states no slice spacing: the geometry's z spacing is 1, its x and y spacing come from
-/// XResolution/YResolution when ResolutionUnit is inch or cm (units "mm"), else 1; readVolume() requires
-/// ReadOptions::spacing, or ReadOptions::sliceSpacing with those tags.
-/// @throws splinevdb::Error naming the file: unreadable pages, slices of different sizes or channel counts.
+/// @brief Reads a TIFF stack (a multi-page file, a directory or a glob of slices) via OpenImageIO;
+/// page n is z = n.
+/// @details TIFF states no slice spacing: the geometry's z spacing is 1, its x and y spacing come
+/// from XResolution/YResolution when ResolutionUnit is inch or cm (units "mm"), else 1;
+/// readVolume() requires ReadOptions::spacing, or ReadOptions::sliceSpacing with those tags.
+/// @throws splinevdb::Error naming the file: unreadable pages, slices of different sizes or channel
+/// counts.
 DenseVolume readTiffStack(const std::string& path, const VolumeSelect& sel = {},
                           openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// @brief Series instance UIDs of the DICOM image files in directory @a dir, with their file counts.
+/// @brief Series instance UIDs of the DICOM image files in directory @a dir, with their file
+/// counts.
 /// @param skipped when given, receives the DICOM files that cannot be read (file, why): malformed
-/// or truncated files, DICOMDIR indexes, files without pixel data, colour images. Files that are not
-/// DICOM at all are ignored.
-std::vector<std::pair<std::string, std::size_t>> listDicomSeries(
-    const std::string& dir, std::vector<std::pair<std::string, std::string>>* skipped = nullptr);
+/// or truncated files, DICOMDIR indexes, files without pixel data, colour images. Files that are
+/// not DICOM at all are ignored.
+std::vector<std::pair<std::string, std::size_t>>
+listDicomSeries(const std::string& dir,
+                std::vector<std::pair<std::string, std::string>>* skipped = nullptr);
 
 /// @brief Reads DICOM via GDCM: one series of directory @a path (slices sorted along the normal,
 /// spacing from the positions), or @a path itself when it is a multi-frame file whose frames are
@@ -79,7 +88,9 @@ std::vector<std::pair<std::string, std::size_t>> listDicomSeries(
 DenseVolume readDicomSeries(const std::string& path, const std::string& seriesUid = "",
                             openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// @brief Throws splinevdb::Error naming @a path when @a count float samples would not fit in this machine's memory.
-void checkVolumeFitsMemory(const std::string& path, std::uint64_t count, const std::string& dimsText);
+/// @brief Throws splinevdb::Error naming @a path when @a count float samples would not fit in this
+/// machine's memory.
+void checkVolumeFitsMemory(const std::string& path, std::uint64_t count,
+                           const std::string& dimsText);
 
 } // namespace splinevdb

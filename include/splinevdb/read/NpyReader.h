@@ -58,8 +58,10 @@ DenseVolume readNpy(const std::string& path, const NpyOptions& opt = {},
 /// @throws splinevdb::Error naming the file when it is not a readable zip archive.
 std::vector<std::string> listNpz(const std::string& path);
 
-/// @brief Reads array @a array (or the only one when empty) of a .npz archive (stored or deflated members).
-/// @throws splinevdb::Error naming the file (and the member) for missing arrays, corrupt archives or .npy errors.
+/// @brief Reads array @a array (or the only one when empty) of a .npz archive (stored or deflated
+/// members).
+/// @throws splinevdb::Error naming the file (and the member) for missing arrays, corrupt archives
+/// or .npy errors.
 DenseVolume readNpz(const std::string& path, const std::string& array, const NpyOptions& opt = {},
                     openvdb::util::NullInterrupter* interrupter = nullptr);
 

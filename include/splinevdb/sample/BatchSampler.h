@@ -42,7 +42,8 @@ struct BatchPhases {
 class BatchSampler
 {
 public:
-    /// @brief Evaluates copies of @a prototype (which must outlive the BatchSampler; it is only copied, never called).
+    /// @brief Evaluates copies of @a prototype (which must outlive the BatchSampler; it is only
+    /// copied, never called).
     explicit BatchSampler(const Sampler& prototype) : mProto(&prototype) {}
 
     /// @brief Values (and gradients, and Hessians) at @a n points.
@@ -56,8 +57,9 @@ public:
     /// @param phases null, or where the call's phase times are written (benchmarks)
     /// @throws splinevdb::Error naming the first point (in the caller's order) that is not finite
     ///         or lies outside the VDB index range; nothing is evaluated then.
-    void evaluate(const openvdb::Vec3d* points, std::size_t n, bool world, float* values, float* gradients = nullptr,
-                  float* hessians = nullptr, BatchPhases* phases = nullptr) const;
+    void evaluate(const openvdb::Vec3d* points, std::size_t n, bool world, float* values,
+                  float* gradients = nullptr, float* hessians = nullptr,
+                  BatchPhases* phases = nullptr) const;
 
 private:
     const Sampler* mProto;

@@ -1,5 +1,6 @@
 /// @file Filter.h
-/// @brief Names of the reconstruction filters and gradient estimators (their facts: FilterTraits.h).
+/// @brief Names of the reconstruction filters and gradient estimators (their facts:
+/// FilterTraits.h).
 #pragma once
 
 #include <string>

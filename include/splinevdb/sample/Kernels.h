@@ -28,7 +28,10 @@ template <typename T> inline T bspline3(T x)
 {
     const T a = std::abs(x);
     if (a < T(1)) return T(2) / T(3) - a * a + a * a * a / T(2);
-    if (a < T(2)) { const T u = T(2) - a; return u * u * u / T(6); }
+    if (a < T(2)) {
+        const T u = T(2) - a;
+        return u * u * u / T(6);
+    }
     return T(0);
 }
 
@@ -37,7 +40,10 @@ template <typename T> inline T bspline2(T x)
 {
     const T a = std::abs(x);
     if (a < T(0.5)) return T(0.75) - a * a;
-    if (a < T(1.5)) { const T u = a - T(1.5); return u * u / T(2); }
+    if (a < T(1.5)) {
+        const T u = a - T(1.5);
+        return u * u / T(2);
+    }
     return T(0);
 }
 
@@ -46,7 +52,10 @@ template <typename T> inline T bspline3Derivative(T x)
 {
     const T a = std::abs(x), s = x < T(0) ? T(-1) : T(1);
     if (a < T(1)) return s * (T(1.5) * a * a - T(2) * a);
-    if (a < T(2)) { const T u = T(2) - a; return -s * u * u / T(2); }
+    if (a < T(2)) {
+        const T u = T(2) - a;
+        return -s * u * u / T(2);
+    }
     return T(0);
 }
 
@@ -56,10 +65,12 @@ template <typename T> inline T mitchellNetravali(T x, T B, T C)
     const T a = std::abs(x), a2 = a * a, a3 = a2 * a;
     if (a < T(1))
         return ((T(12) - T(9) * B - T(6) * C) * a3 + (T(-18) + T(12) * B + T(6) * C) * a2
-                + (T(6) - T(2) * B)) / T(6);
+                + (T(6) - T(2) * B))
+               / T(6);
     if (a < T(2))
-        return ((-B - T(6) * C) * a3 + (T(6) * B + T(30) * C) * a2
-                + (T(-12) * B - T(48) * C) * a + (T(8) * B + T(24) * C)) / T(6);
+        return ((-B - T(6) * C) * a3 + (T(6) * B + T(30) * C) * a2 + (T(-12) * B - T(48) * C) * a
+                + (T(8) * B + T(24) * C))
+               / T(6);
     return T(0);
 }
 
@@ -68,11 +79,15 @@ template <typename T> inline T mitchellNetravaliDerivative(T x, T B, T C)
 {
     const T a = std::abs(x), a2 = a * a, s = x < T(0) ? T(-1) : T(1);
     if (a < T(1))
-        return s * (T(3) * (T(12) - T(9) * B - T(6) * C) * a2
-                    + T(2) * (T(-18) + T(12) * B + T(6) * C) * a) / T(6);
+        return s
+               * (T(3) * (T(12) - T(9) * B - T(6) * C) * a2
+                  + T(2) * (T(-18) + T(12) * B + T(6) * C) * a)
+               / T(6);
     if (a < T(2))
-        return s * (T(3) * (-B - T(6) * C) * a2 + T(2) * (T(6) * B + T(30) * C) * a
-                    + (T(-12) * B - T(48) * C)) / T(6);
+        return s
+               * (T(3) * (-B - T(6) * C) * a2 + T(2) * (T(6) * B + T(30) * C) * a
+                  + (T(-12) * B - T(48) * C))
+               / T(6);
     return T(0);
 }
 
@@ -111,20 +126,37 @@ template <typename T> inline void bsplineSecondWeights(T t, T s[4])
 template <typename T> inline void bcWeights(T t, T B, T C, T w[4], T d[4], T s[4])
 {
     // Inner piece p(a) = (P3 a^3 + P2 a^2 + P0)/6, outer q(a) = (Q3 a^3 + Q2 a^2 + Q1 a + Q0)/6.
-    const T P3 = T(12) - T(9) * B - T(6) * C, P2 = T(-18) + T(12) * B + T(6) * C, P0 = T(6) - T(2) * B;
-    const T Q3 = -B - T(6) * C, Q2 = T(6) * B + T(30) * C, Q1 = T(-12) * B - T(48) * C, Q0 = T(8) * B + T(24) * C;
+    const T P3 = T(12) - T(9) * B - T(6) * C, P2 = T(-18) + T(12) * B + T(6) * C,
+            P0 = T(6) - T(2) * B;
+    const T Q3 = -B - T(6) * C, Q2 = T(6) * B + T(30) * C, Q1 = T(-12) * B - T(48) * C,
+            Q0 = T(8) * B + T(24) * C;
     const T sixth = T(1) / T(6);
-    auto p  = [&](T a) { return (P3 * a * a * a + P2 * a * a + P0) * sixth; };
-    auto q  = [&](T a) { return (Q3 * a * a * a + Q2 * a * a + Q1 * a + Q0) * sixth; };
+    auto p = [&](T a) { return (P3 * a * a * a + P2 * a * a + P0) * sixth; };
+    auto q = [&](T a) { return (Q3 * a * a * a + Q2 * a * a + Q1 * a + Q0) * sixth; };
     auto p1 = [&](T a) { return (T(3) * P3 * a * a + T(2) * P2 * a) * sixth; };
     auto q1 = [&](T a) { return (T(3) * Q3 * a * a + T(2) * Q2 * a + Q1) * sixth; };
     auto p2 = [&](T a) { return (T(6) * P3 * a + T(2) * P2) * sixth; };
     auto q2 = [&](T a) { return (T(6) * Q3 * a + T(2) * Q2) * sixth; };
     // Tap k sits at distance x - (i-1+k) = t+1, t, t-1, t-2 from the sample;
     // kernel k(x - tap); d/dx of k(x - tap) = k'(x - tap); k' is odd.
-    if (w) { w[0] = q(T(1) + t); w[1] = p(t); w[2] = p(T(1) - t); w[3] = q(T(2) - t); }
-    if (d) { d[0] = q1(T(1) + t); d[1] = p1(t); d[2] = -p1(T(1) - t); d[3] = -q1(T(2) - t); }
-    if (s) { s[0] = q2(T(1) + t); s[1] = p2(t); s[2] = p2(T(1) - t); s[3] = q2(T(2) - t); }
+    if (w) {
+        w[0] = q(T(1) + t);
+        w[1] = p(t);
+        w[2] = p(T(1) - t);
+        w[3] = q(T(2) - t);
+    }
+    if (d) {
+        d[0] = q1(T(1) + t);
+        d[1] = p1(t);
+        d[2] = -p1(T(1) - t);
+        d[3] = -q1(T(2) - t);
+    }
+    if (s) {
+        s[0] = q2(T(1) + t);
+        s[1] = p2(t);
+        s[2] = p2(T(1) - t);
+        s[3] = q2(T(2) - t);
+    }
 }
 
 /// @brief Catmull-Rom weights (B=0, C=1/2) in the closed form of docs/bspline.md §1.

@@ -26,26 +26,28 @@ namespace splinevdb {
 
 /// @brief Floating-point type used to evaluate the stencil sums.
 enum class Precision {
-    Float, ///< float accumulation (default; see the README's "Numerical behaviour" for its measured error)
+    Float, ///< float accumulation (default; see the README's "Numerical behaviour" for its measured
+           ///< error)
     Double ///< double accumulation (reference)
 };
 
 /// @brief A reconstructed value and its gradient.
 struct Sample {
-    float value = 0.0f;                           ///< reconstructed value
+    float value = 0.0f; ///< reconstructed value
     /// gradient (index or world space, as the call says)
     openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f};
 };
 
 /// @brief A reconstructed value, its gradient and its Hessian.
 struct SampleHessian {
-    float value = 0.0f;                           ///< reconstructed value
-    openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f};    ///< gradient
+    float value = 0.0f;                        ///< reconstructed value
+    openvdb::Vec3f gradient{0.0f, 0.0f, 0.0f}; ///< gradient
     /// symmetric matrix of second derivatives
     openvdb::math::Mat3f hessian = openvdb::math::Mat3f::zero();
 };
 
-/// @brief Index offsets [lo, hi] relative to floor(x) of the samples one evaluation reads, per axis.
+/// @brief Index offsets [lo, hi] relative to floor(x) of the samples one evaluation reads, per
+/// axis.
 std::pair<int, int> stencilSupport(Filter f, Gradient g);
 
 /// @brief Reconstructs a FloatGrid's field at arbitrary positions.
@@ -56,8 +58,8 @@ public:
     /// @param coefficients the B-spline coefficient grid of @a data; required when
     ///        needsCoefficients(f), ignored otherwise. Must outlive the Sampler.
     /// @throws splinevdb::Error for an invalid pair or a missing coefficient grid.
-    Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coefficients, Filter f, Gradient g,
-            Precision p = Precision::Float);
+    Sampler(const openvdb::FloatGrid& data, const openvdb::FloatGrid* coefficients, Filter f,
+            Gradient g, Precision p = Precision::Float);
     /// @brief A copy with its own, fresh accessor (for another thread).
     Sampler(const Sampler& other);
     /// @brief Not assignable (it holds a reference to the grid).
@@ -66,16 +68,19 @@ public:
 
     /// @brief Value at index-space position @a p.
     float value(const openvdb::Vec3d& p);
-    /// @brief Value and index-space gradient at index-space position @a p (gradient zero when the estimator is None).
+    /// @brief Value and index-space gradient at index-space position @a p (gradient zero when the
+    /// estimator is None).
     Sample sample(const openvdb::Vec3d& p);
     /// @brief Value and world-space gradient at world-space position @a w.
     Sample sampleWorld(const openvdb::Vec3d& w);
-    /// @brief Value, gradient and Hessian in index space at @a p (analytic; requires hasHessian(filter())).
+    /// @brief Value, gradient and Hessian in index space at @a p (analytic; requires
+    /// hasHessian(filter())).
     SampleHessian sampleHessian(const openvdb::Vec3d& p);
     /// @brief Value, gradient and Hessian in world space at world position @a w.
     SampleHessian sampleHessianWorld(const openvdb::Vec3d& w);
 
-    /// @brief True when sample(p).value is bit-for-bit value(p) (the gradient reads the value's own stencil).
+    /// @brief True when sample(p).value is bit-for-bit value(p) (the gradient reads the value's own
+    /// stencil).
     /// @details Then a caller that wants the gradient of most samples can take the value from
     /// sample() alone; false where the gradient's frame is wider than the value's (central
     /// differences; improved-central on the two-tap filters).
@@ -95,7 +100,8 @@ public:
     Gradient gradient() const { return mGradient; }
     /// @brief The evaluation precision.
     Precision precision() const { return mPrecision; }
-    /// @brief The grid the stencils are read from (the coefficients for BSplineInterp, the data otherwise).
+    /// @brief The grid the stencils are read from (the coefficients for BSplineInterp, the data
+    /// otherwise).
     const openvdb::FloatGrid& stencilGrid() const { return *mGrid; }
     /// @brief The grid being reconstructed.
     const openvdb::FloatGrid& dataGrid() const { return *mData; }

@@ -32,41 +32,44 @@ enum class NormalConvention {
 
 /// @brief Lighting parameters.
 struct ShadingOptions {
-    bool headlight = true;                     ///< light travels along the view ray (from the eye)
+    bool headlight = true; ///< light travels along the view ray (from the eye)
     /// direction from the surface toward the light, world space (when !headlight)
     openvdb::Vec3d lightDir{0.0, 0.0, 1.0};
-    float ambient = 0.12f;                     ///< ambient term
-    float diffuse = 0.78f;                     ///< Lambert weight
-    float specular = 0.30f;                    ///< Blinn-Phong specular weight
-    float shininess = 40.0f;                   ///< Blinn-Phong exponent
+    float ambient = 0.12f;                            ///< ambient term
+    float diffuse = 0.78f;                            ///< Lambert weight
+    float specular = 0.30f;                           ///< Blinn-Phong specular weight
+    float shininess = 40.0f;                          ///< Blinn-Phong exponent
     openvdb::Vec3f surfaceColor{0.92f, 0.90f, 0.86f}; ///< base colour of isosurfaces
 };
 
-/// @brief Unit outward normal from a world-space gradient; @a rayDir is the unit view ray direction.
+/// @brief Unit outward normal from a world-space gradient; @a rayDir is the unit view ray
+/// direction.
 /// @param twoSided flip the normal to face the viewer (isosurfaces of scalar fields).
 /// @details Zero, tiny or non-finite gradients return -rayDir.
 openvdb::Vec3d surfaceNormal(const openvdb::Vec3d& gradient, NormalConvention convention,
                              const openvdb::Vec3d& rayDir, bool twoSided);
 
-/// @brief Blinn-Phong colour of @a base lit with unit normal @a n seen along unit ray direction @a rayDir.
-/// @details Back-facing light gives only the ambient term; the result is finite and in [0, 1+specular].
-openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const openvdb::Vec3d& rayDir,
-                          const ShadingOptions& opt);
+/// @brief Blinn-Phong colour of @a base lit with unit normal @a n seen along unit ray direction @a
+/// rayDir.
+/// @details Back-facing light gives only the ambient term; the result is finite and in [0,
+/// 1+specular].
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n,
+                          const openvdb::Vec3d& rayDir, const ShadingOptions& opt);
 
 /// @brief The unit light and half vectors of one view ray, for shading many samples along it.
 struct LightFrame {
-    openvdb::Vec3d light{0.0};   ///< unit direction toward the light
-    openvdb::Vec3d half{0.0};    ///< unit half vector between light and eye (zero when they are opposite)
+    openvdb::Vec3d light{0.0}; ///< unit direction toward the light
+    openvdb::Vec3d half{
+        0.0}; ///< unit half vector between light and eye (zero when they are opposite)
 };
 
 /// @brief The LightFrame of unit ray direction @a rayDir under @a opt.
 LightFrame lightFrame(const openvdb::Vec3d& rayDir, const ShadingOptions& opt);
 
 namespace detail {
-/// @brief x^e for x in [0, 1]: by squaring for a whole exponent up to 1024 (a few products, within a
-/// few ulps of std::pow, which is a library call per shaded sample), else std::pow.
-template <typename T>
-inline T powShininess(T x, float e)
+/// @brief x^e for x in [0, 1]: by squaring for a whole exponent up to 1024 (a few products, within
+/// a few ulps of std::pow, which is a library call per shaded sample), else std::pow.
+template <typename T> inline T powShininess(T x, float e)
 {
     const T ed = T(e);
     if (ed >= T(0) && ed <= T(1024) && ed == std::floor(ed)) {
@@ -84,8 +87,8 @@ inline T powShininess(T x, float e)
 } // namespace detail
 
 /// @brief blinnPhong() with the ray's light and half vectors computed once (the same result).
-openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n, const LightFrame& frame,
-                          const ShadingOptions& opt);
+openvdb::Vec3f blinnPhong(const openvdb::Vec3f& base, const openvdb::Vec3d& n,
+                          const LightFrame& frame, const ShadingOptions& opt);
 
 /// @brief Two-sided Blinn-Phong of many gradient samples along one ray, in float (the DVR
 /// shading): the model of surfaceNormal(M g, convention, rayDir, true) + blinnPhong(), with the
@@ -99,11 +102,10 @@ class GradientShader
 public:
     /// @brief For unit ray direction @a rayDir, gradients of @a convention and the index-to-world
     /// gradient matrix @a m (world gradient = m * index gradient; Sampler::gradientMatrix()).
-    GradientShader(const openvdb::Vec3d& rayDir, NormalConvention convention, const openvdb::Mat3d& m,
-                   const ShadingOptions& opt)
+    GradientShader(const openvdb::Vec3d& rayDir, NormalConvention convention,
+                   const openvdb::Mat3d& m, const ShadingOptions& opt)
         : GradientShader(rayDir, lightFrame(rayDir, opt), convention, m, opt)
-    {
-    }
+    {}
     /// @brief The same, with the ray's LightFrame @a f already computed.
     GradientShader(const openvdb::Vec3d& rayDir, const LightFrame& f, NormalConvention convention,
                    const openvdb::Mat3d& m, const ShadingOptions& opt)
@@ -121,7 +123,8 @@ public:
         mZeroNdh = float(-rayDir.dot(f.half));
     }
 
-    /// @brief The Blinn-Phong colour of @a base at index-space gradient @a g (finite, in [0, 1+specular] for base in [0, 1]).
+    /// @brief The Blinn-Phong colour of @a base at index-space gradient @a g (finite, in [0,
+    /// 1+specular] for base in [0, 1]).
     openvdb::Vec3f operator()(const openvdb::Vec3f& base, const openvdb::Vec3f& g) const
     {
         float w[3];
@@ -129,7 +132,8 @@ public:
         const float l2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
         float ndl = mZeroNdl, ndh = mZeroNdh;
         if (l2 >= std::numeric_limits<float>::min() && l2 <= std::numeric_limits<float>::max()) {
-            // n = s g_w / |g_w| with s the convention's sign, flipped to face the viewer (n . d <= 0).
+            // n = s g_w / |g_w| with s the convention's sign, flipped to face the viewer (n . d <=
+            // 0).
             const float q = mSign * (w[0] * mDir[0] + w[1] * mDir[1] + w[2] * mDir[2]);
             const float sigma = (q > 0.0f ? -mSign : mSign) / std::sqrt(l2);
             ndl = sigma * (w[0] * mLight[0] + w[1] * mLight[1] + w[2] * mLight[2]);

@@ -16,7 +16,8 @@
 
 namespace splinevdb {
 
-/// @brief A user-facing error: the message names the file (when there is one), what was wrong and what was expected.
+/// @brief A user-facing error: the message names the file (when there is one), what was wrong and
+/// what was expected.
 class Error : public std::runtime_error
 {
 public:
@@ -24,9 +25,11 @@ public:
     explicit Error(const std::string& what) : std::runtime_error(what) {}
     /// @brief An error about @a file: the message reads "file: what".
     Error(const std::string& file, const std::string& what)
-        : std::runtime_error(file.empty() ? what : file + ": " + what), mFile(file) {}
+        : std::runtime_error(file.empty() ? what : file + ": " + what), mFile(file)
+    {}
     /// @brief The file the error is about, empty if none.
     const std::string& file() const { return mFile; }
+
 private:
     std::string mFile;
 };

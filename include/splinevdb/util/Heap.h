@@ -1,5 +1,6 @@
 /// @file Heap.h
-/// @brief Heap set-up for allocation-heavy work: malloc's main heap backed by transparent huge pages.
+/// @brief Heap set-up for allocation-heavy work: malloc's main heap backed by transparent huge
+/// pages.
 /// @par Example
 /// @code
 /// int main() {
@@ -16,11 +17,12 @@ namespace splinevdb {
 
 /// @brief What useHugePageHeap() set up.
 struct HeapSetup {
-    bool hugePages = false;  ///< a heap range is advised for transparent huge pages (MADV_HUGEPAGE)
+    bool hugePages = false; ///< a heap range is advised for transparent huge pages (MADV_HUGEPAGE)
     /// size of that range (address space only: pages are touched as allocations use them)
     std::size_t bytes = 0;
-    bool sharedArena = false; ///< every thread allocates from that heap (M_ARENA_MAX 1: at most kSharedArenaThreads hardware threads)
-    const char* why = "";    ///< why not, when hugePages is false
+    bool sharedArena = false; ///< every thread allocates from that heap (M_ARENA_MAX 1: at most
+                              ///< kSharedArenaThreads hardware threads)
+    const char* why = "";     ///< why not, when hugePages is false
 };
 
 /// @brief Hardware threads up to which useHugePageHeap() makes all threads share the main heap.
@@ -47,7 +49,8 @@ HeapSetup useHugePageHeap(std::size_t reserveBytes = std::size_t(1) << 30);
 /// @details From @a kLargeBufferMin bytes on Linux, the block is its own anonymous mapping, 2 MiB
 /// aligned and advised MADV_HUGEPAGE: the first touch then faults once per 2 MiB instead of once
 /// per 4 KiB, which dominated filling fresh arrays of tens of MB (each call maps new memory, as
-/// malloc returns such blocks to the system). Smaller blocks, and systems without it, use operator new.
+/// malloc returns such blocks to the system). Smaller blocks, and systems without it, use operator
+/// new.
 class LargeBuffer
 {
 public:
@@ -62,6 +65,7 @@ public:
     void* data() const { return mData; }
     /// @brief The block as an array of T.
     template <typename T> T* as() const { return static_cast<T*>(mData); }
+
 private:
     void* mData = nullptr;
     void* mMap = nullptr;      ///< the mapping (null when from operator new)

@@ -26,7 +26,8 @@ namespace splinevdb {
 /// @brief Named wall-clock durations in seconds, in the order they happened.
 struct PhaseTimes {
     std::vector<std::pair<std::string, double>> list; ///< (phase, seconds)
-    /// @brief Appends @a seconds to phase @a name (a new entry, or added to the last one of that name).
+    /// @brief Appends @a seconds to phase @a name (a new entry, or added to the last one of that
+    /// name).
     void add(const std::string& name, double seconds);
     /// @brief Appends every phase of @a other, each name prefixed by @a prefix.
     void append(const PhaseTimes& other, const std::string& prefix = "");
@@ -37,7 +38,8 @@ struct PhaseTimes {
 };
 
 /// @brief Books laps into a PhaseTimes (steady clock).
-class PhaseClock {
+class PhaseClock
+{
 public:
     PhaseClock() : mLast(std::chrono::steady_clock::now()) {}
     /// @brief Books the time since the previous lap (or construction) under @a name; returns it.

@@ -1,5 +1,6 @@
 /// @file Progress.h
-/// @brief A progress reporter for long operations: percentages on a terminal, and Ctrl-C as a clean cancel.
+/// @brief A progress reporter for long operations: percentages on a terminal, and Ctrl-C as a clean
+/// cancel.
 /// @par Example
 /// @code
 /// splinevdb::ConsoleProgress::installInterruptHandler();      // Ctrl-C cancels cleanly
@@ -16,8 +17,8 @@
 
 namespace splinevdb {
 
-/// @brief Prints "name NN%" on stderr when enabled; wasInterrupted() is true after SIGINT, SIGTERM or SIGHUP
-/// (see installInterruptHandler()).
+/// @brief Prints "name NN%" on stderr when enabled; wasInterrupted() is true after SIGINT, SIGTERM
+/// or SIGHUP (see installInterruptHandler()).
 class ConsoleProgress : public openvdb::util::NullInterrupter
 {
 public:
@@ -25,8 +26,8 @@ public:
     explicit ConsoleProgress(bool enabled);
     /// @brief True when stderr is a terminal.
     static bool stderrIsTerminal();
-    /// @brief Makes SIGINT, SIGTERM and SIGHUP set a flag that wasInterrupted() reports, so work stops cleanly
-    /// (a signal that is ignored when this is called stays ignored).
+    /// @brief Makes SIGINT, SIGTERM and SIGHUP set a flag that wasInterrupted() reports, so work
+    /// stops cleanly (a signal that is ignored when this is called stays ignored).
     static void installInterruptHandler();
     /// @brief True after SIGINT, SIGTERM or SIGHUP was received (with the handler installed).
     static bool interruptRequested();
@@ -42,7 +43,8 @@ public:
     void start(const char* name = nullptr) override;
     /// @brief Ends the current operation, clearing its line.
     void end() override;
-    /// @brief Reports @a percent (when >= 0 and above the last one shown); thread-safe. True when an interrupt was requested.
+    /// @brief Reports @a percent (when >= 0 and above the last one shown); thread-safe. True when
+    /// an interrupt was requested.
     bool wasInterrupted(int percent = -1) override;
 
 private:

@@ -16,8 +16,8 @@ namespace splinevdb {
 
 /// @brief A closed interval of values.
 struct ValueRange {
-    float lo = std::numeric_limits<float>::infinity();   ///< lower end
-    float hi = -std::numeric_limits<float>::infinity();  ///< upper end
+    float lo = std::numeric_limits<float>::infinity();  ///< lower end
+    float hi = -std::numeric_limits<float>::infinity(); ///< upper end
     /// @brief True when no value was added.
     bool empty() const { return lo > hi; }
 };

@@ -1,6 +1,6 @@
 /// @file ImageWriter.h
-/// @brief Image files through OpenImageIO (png, exr, tif, ...): a RenderImage written atomically, and
-/// images read back for tests and tools.
+/// @brief Image files through OpenImageIO (png, exr, tif, ...): a RenderImage written atomically,
+/// and images read back for tests and tools.
 /// @details
 /// @code
 /// #include <splinevdb/write/ImageWriter.h>
@@ -20,9 +20,9 @@ namespace splinevdb {
 
 /// @brief What to write.
 struct ImageWriteOptions {
-    bool alpha = false;   ///< write the A channel (png/tif: RGBA instead of RGB)
-    bool normal = false;  ///< write N.X N.Y N.Z (EXR only)
-    bool depth = false;   ///< write Z (EXR only)
+    bool alpha = false;  ///< write the A channel (png/tif: RGBA instead of RGB)
+    bool normal = false; ///< write N.X N.Y N.Z (EXR only)
+    bool depth = false;  ///< write Z (EXR only)
 };
 
 /// @brief Lower-case extension of @a path without the dot ("" if none).
@@ -31,8 +31,8 @@ std::string imageExtension(const std::string& path);
 /// @brief Writes @a img to @a path with OpenImageIO through a temporary file renamed at the end.
 /// @details EXR: half RGB(A) plus float AOV channels N.X N.Y N.Z Z; png: 8 bit; tif: 16 bit.
 /// Colour is written as is (premultiplied; over black when there is no alpha channel).
-/// @throws splinevdb::Error naming the file for an unknown format, AOVs on a non-EXR file, or any write failure;
-/// an existing file at @a path is left untouched on failure.
+/// @throws splinevdb::Error naming the file for an unknown format, AOVs on a non-EXR file, or any
+/// write failure; an existing file at @a path is left untouched on failure.
 void writeImage(const std::string& path, const RenderImage& img, const ImageWriteOptions& opt = {});
 
 /// @brief All channels of an image file as floats, interleaved.
@@ -47,7 +47,8 @@ struct ImageChannels {
 /// @throws splinevdb::Error naming the file.
 ImageChannels readImageChannels(const std::string& path);
 
-/// @brief Reads an image back with OpenImageIO as float RGBA (missing channels 0, alpha 1); for tests and tools.
+/// @brief Reads an image back with OpenImageIO as float RGBA (missing channels 0, alpha 1); for
+/// tests and tools.
 /// @throws splinevdb::Error naming the file.
 RenderImage readImageRGBA(const std::string& path);
 

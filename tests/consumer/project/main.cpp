@@ -25,7 +25,8 @@ int main(int argc, char** argv)
         for (int j = 0; j < 6; ++j)
             for (int k = 0; k < 6; ++k) acc.setValue(openvdb::Coord(i, j, k), float(i * j + k));
     auto coeffs = splinevdb::buildCoefficients(*grid);
-    splinevdb::Sampler s(*grid, coeffs.get(), splinevdb::Filter::BSplineInterp, splinevdb::Gradient::Analytic);
+    splinevdb::Sampler s(*grid, coeffs.get(), splinevdb::Filter::BSplineInterp,
+                         splinevdb::Gradient::Analytic);
     const float v = s.value(openvdb::Vec3d(2, 3, 4));
     std::printf("splinevdb %s: value %g (expected 10)\n", SPLINEVDB_VERSION, v);
     if (std::abs(v - 10.0f) > 1e-4f) return 1;
