@@ -121,12 +121,12 @@ bool hostIsLittle()
     return b == 1;
 }
 
-/// Converts the @a n elements of @a type at @a src to floats at @a dst; they are the elements from
-/// number @a first on of the file's order (x fastest, or z fastest with @a zFastest) of a
-/// @a dims volume, which names the voxel of an F64 value beyond the float range in the Error.
-void decodeChunk(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type,
-                 bool swap, float* dst, std::size_t first, const std::array<std::uint64_t, 3>& dims,
-                 bool zFastest)
+/// Converts the @a n elements of @a type at @a src to floats at @a dst, swapping their bytes when
+/// @a swap; an F64 value beyond the float range is an Error naming @a path and where(m), the place
+/// of element m.
+template <typename Where>
+void decodeElements(const std::string& path, const unsigned char* src, std::size_t n,
+                    ScalarType type, bool swap, float* dst, const Where& where)
 {
     switch (type) {
     case ScalarType::U8:
@@ -154,27 +154,40 @@ void decodeChunk(const std::string& path, const unsigned char* src, std::size_t 
         for (std::size_t m = 0; m < n; ++m) {
             const double v = load<double>(src + m * 8, swap);
             if (std::isfinite(v) && std::abs(v) > double(FLT_MAX)) {
-                const std::size_t f = first + m;
-                std::size_t i, j, k;
-                if (zFastest) {
-                    k = f % dims[2];
-                    j = (f / dims[2]) % dims[1];
-                    i = f / (dims[2] * dims[1]);
-                } else {
-                    i = f % dims[0];
-                    j = (f / dims[0]) % dims[1];
-                    k = f / (dims[0] * dims[1]);
-                }
                 std::ostringstream s;
                 s.precision(17);
-                s << "value " << v << " at voxel (" << i << "," << j << "," << k
-                  << ") is beyond the float range: expected |value| <= " << double(FLT_MAX);
+                s << "value " << v << " at " << where(m)
+                  << " is beyond the float range: expected |value| <= " << double(FLT_MAX);
                 throw Error(path, s.str());
             }
             dst[m] = static_cast<float>(v);
         }
         break;
     }
+}
+
+/// decodeElements() of the elements from number @a first on of the file's order (x fastest, or z
+/// fastest with @a zFastest) of a @a dims volume, naming the voxel of a value out of range.
+void decodeChunk(const std::string& path, const unsigned char* src, std::size_t n, ScalarType type,
+                 bool swap, float* dst, std::size_t first, const std::array<std::uint64_t, 3>& dims,
+                 bool zFastest)
+{
+    decodeElements(path, src, n, type, swap, dst, [&](std::size_t m) {
+        const std::size_t f = first + m;
+        std::size_t i, j, k;
+        if (zFastest) {
+            k = f % dims[2];
+            j = (f / dims[2]) % dims[1];
+            i = f / (dims[2] * dims[1]);
+        } else {
+            i = f % dims[0];
+            j = (f / dims[0]) % dims[1];
+            k = f / (dims[0] * dims[1]);
+        }
+        std::ostringstream s;
+        s << "voxel (" << i << "," << j << "," << k << ")";
+        return s.str();
+    });
 }
 
 /// The @a dims volume @a fileOrder, indexed z + nz*(y + ny*x), as x + nx*(y + ny*z), transposed
@@ -243,42 +256,8 @@ void decodeBuffer(const std::string& path, const unsigned char* src, std::size_t
                   Endian endian, float* dst)
 {
     const bool swap = scalarTypeSize(type) > 1 && ((endian == Endian::Little) != hostIsLittle());
-    switch (type) {
-    case ScalarType::U8:
-        convert<std::uint8_t>(src, n, swap, dst);
-        break;
-    case ScalarType::I8:
-        convert<std::int8_t>(src, n, swap, dst);
-        break;
-    case ScalarType::U16:
-        convert<std::uint16_t>(src, n, swap, dst);
-        break;
-    case ScalarType::I16:
-        convert<std::int16_t>(src, n, swap, dst);
-        break;
-    case ScalarType::U32:
-        convert<std::uint32_t>(src, n, swap, dst);
-        break;
-    case ScalarType::I32:
-        convert<std::int32_t>(src, n, swap, dst);
-        break;
-    case ScalarType::F32:
-        convert<float>(src, n, swap, dst);
-        break;
-    case ScalarType::F64:
-        for (std::size_t m = 0; m < n; ++m) {
-            const double v = load<double>(src + m * 8, swap);
-            if (std::isfinite(v) && std::abs(v) > double(FLT_MAX)) {
-                std::ostringstream s;
-                s.precision(17);
-                s << "value " << v << " at element " << m
-                  << " is beyond the float range: expected |value| <= " << double(FLT_MAX);
-                throw Error(path, s.str());
-            }
-            dst[m] = static_cast<float>(v);
-        }
-        break;
-    }
+    decodeElements(path, src, n, type, swap, dst,
+                   [](std::size_t m) { return "element " + std::to_string(m); });
 }
 
 } // namespace detail
