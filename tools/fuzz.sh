@@ -139,10 +139,13 @@ export ASAN_OPTIONS="allocator_may_return_null=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 failed=0
 for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$seeds/$t"
+  # Inputs that once failed (tests/fuzz/regressions/TARGET/) are replayed with the seeds.
+  regressions=()
+  [ -d "$root/tests/fuzz/regressions/$t" ] && regressions=("$root/tests/fuzz/regressions/$t")
   log=$build/$t.log
   mode=(-max_total_time="$secs")
   case " ${SPLINEVDB_FUZZ_REPLAY:-} " in *" $t "*) mode=(-runs=0) ;; esac
-  if "$build/tests/fuzz/$t" "$build/corpus/$t" "$seeds/$t" "${mode[@]}" -timeout=20 \
+  if "$build/tests/fuzz/$t" "$build/corpus/$t" "$seeds/$t" "${regressions[@]}" "${mode[@]}" -timeout=20 \
        ${SPLINEVDB_FUZZ_SEED:+-seed="$SPLINEVDB_FUZZ_SEED"} \
        -rss_limit_mb=2560 -malloc_limit_mb=1048576 -max_len=65536 -print_final_stats=1 \
        -artifact_prefix="$build/artifacts/$t-" >"$log" 2>&1; then

@@ -67,8 +67,10 @@ std::string shapeText(const std::vector<std::uint64_t>& s)
     return t + ")";
 }
 
-/// Name of a datatype as Hdf5DatasetInfo::type; @a numeric says whether it is an integer or float
-/// type.
+/// Name of a datatype as Hdf5DatasetInfo::type; @a numeric says whether it is an integer type of
+/// 1, 2, 4 or 8 bytes or a float type of 2, 4 or 8 bytes, the ones HDF5 converts to float and
+/// double. (An integer of another size, which only a corrupt file declares, would go through
+/// HDF5's conversion of arbitrary precisions, and that reads past its buffers.)
 std::string typeName(hid_t type, bool& numeric)
 {
     numeric = false;
@@ -76,12 +78,12 @@ std::string typeName(hid_t type, bool& numeric)
     const std::size_t size = H5Tget_size(type);
     switch (c) {
     case H5T_INTEGER: {
-        numeric = true;
+        numeric = size == 1 || size == 2 || size == 4 || size == 8;
         const bool sign = H5Tget_sign(type) == H5T_SGN_2;
         return (sign ? "i" : "u") + std::to_string(8 * size);
     }
     case H5T_FLOAT:
-        numeric = true;
+        numeric = size == 2 || size == 4 || size == 8;
         return "f" + std::to_string(8 * size);
     case H5T_STRING:
         return "string";
