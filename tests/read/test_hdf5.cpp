@@ -189,6 +189,10 @@ with h5py.File(d + '/flat.h5', 'w') as f:
     f.create_dataset('labels', data=ramp('i2') > 0)
 with h5py.File(d + '/empty.h5', 'w') as f:
     f.create_dataset('empty', shape=(0, 3, 4), dtype='f4')
+with h5py.File(d + '/wide.h5', 'w') as f:  # a 16-byte integer type, which no conversion reads
+    t = h5py.h5t.STD_I32LE.copy()
+    t.set_size(16)
+    h5py.h5d.create(f.id, b'wide', t, h5py.h5s.create_simple((2, 3, 4)))
 )"));
     const std::string m = errorOf([&] { readVolume(dir + "/m.h5", ReadOptions()); });
     EXPECT_TRUE(contains(
@@ -229,6 +233,9 @@ with h5py.File(d + '/empty.h5', 'w') as f:
         << e;
     e = errorOf([&] { readVolume(dir + "/empty.h5", ReadOptions()); });
     EXPECT_TRUE(contains(e, "empty.h5: dataset /empty is empty, of shape (0, 3, 4)")) << e;
+    e = errorOf([&] { readVolume(dir + "/wide.h5", ReadOptions()); });
+    EXPECT_TRUE(contains(e, "wide.h5: holds no 3-D numeric dataset (found /wide (2, 3, 4) i128)"))
+        << e;
     // --dataset on another format.
     o = ReadOptions();
     o.dataset = "/a";
