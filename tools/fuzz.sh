@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz with clang (-DSPLINEVDB_FUZZ=ON: ASan + UBSan +
-# coverage on the whole library), writes small valid seed files, and runs every target for a
+# coverage on the whole library), writes small valid starting inputs, and runs every target for a
 # bounded time. Crashes are saved in $build/artifacts and make the script fail.
 # Usage: tools/fuzz.sh [seconds per target, default 20] [target names...]
 #   build directory: $SPLINEVDB_FUZZ_BUILD_DIR or ./build-fuzz
-#   SPLINEVDB_FUZZ_REPLAY="t1 t2": these targets only replay their seeds and corpus (-runs=0).
-#   SPLINEVDB_FUZZ_SEED=N: libFuzzer's -seed (.ci/run sets 1, so that a run on a fresh corpus
-#   mutates the same way each time; unset, every run explores anew)
+#   SPLINEVDB_FUZZ_REPLAY="t1 t2": these targets only replay their inputs and corpus (-runs=0).
+#   SPLINEVDB_FUZZ_RANDOM=N: the start of libFuzzer's random numbers (.ci/run sets 1, so that a
+#   run on a fresh corpus mutates the same way each time; unset, every run explores anew)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/tools/install-deps.sh"
@@ -21,9 +21,9 @@ CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Re
   -DSPLINEVDB_FUZZ=ON -DSPLINEVDB_BUILD_TESTS=OFF -DSPLINEVDB_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 
-seeds=$build/seeds
-mkdir -p "$seeds" "$build/artifacts" "$build/corpus"
-SPLINEVDB_VTI_FIXTURES="$root/tests/data/vti" /usr/bin/python3 - "$seeds" <<'PY'
+inputs=$build/inputs
+mkdir -p "$inputs" "$build/artifacts" "$build/corpus"
+SPLINEVDB_VTI_FIXTURES="$root/tests/data/vti" /usr/bin/python3 - "$inputs" <<'PY'
 import io, os, sys, gzip, zipfile
 import numpy as np
 d = sys.argv[1]
@@ -57,7 +57,7 @@ try:
     img2 = nib.Nifti2Image(a.astype(np.int16).transpose(2, 1, 0).copy(), np.eye(4))
     put("fuzz_nifti", "n2.nii", img2.to_bytes())
 except Exception as e:
-    print("fuzz: no nibabel seeds:", e)
+    print("fuzz: no nibabel inputs:", e)
 try:
     import pydicom
     from pydicom.dataset import Dataset, FileMetaDataset
@@ -77,7 +77,7 @@ try:
         ds.PixelData = (np.arange(24, dtype="<i2") - 12).astype("<u2" if not signed else "<i2").tobytes()
         b = io.BytesIO(); ds.save_as(b, write_like_original=False); put("fuzz_dicom", name, b.getvalue())
 except Exception as e:
-    print("fuzz: no pydicom seeds:", e)
+    print("fuzz: no pydicom inputs:", e)
 # .vti: the files VTK writes (tests/data/vti), one per encoding, plus hand-written small ones.
 src = os.environ.get("SPLINEVDB_VTI_FIXTURES", "")
 if src and os.path.isdir(src):
@@ -105,7 +105,7 @@ try:
     with h5py.File(os.path.join(p, "two.h5"), "w", libver="latest") as f:
         f.create_dataset("a/x", data=a.astype(">f8")); f.create_dataset("b/y", data=a.astype("u1"))
 except Exception as e:
-    print("fuzz: no h5py seeds:", e)
+    print("fuzz: no h5py inputs:", e)
 put("fuzz_transfer_function", "tf.csv", b"# value,r,g,b,a\nvalue,r,g,b,a\n0,0,0,0,0\n0.5,1,0.5,0,0.2\n1,1,1,1,1\n")
 put("fuzz_transfer_function", "pv.json", b'[{"Name":"x","RGBPoints":[0,0,0,0, 1,1,1,1],"Points":[0,0,0.5,0, 1,1,0.5,0]}]')
 try:
@@ -127,7 +127,7 @@ try:
     ls = vdb.createLevelSetSphere(radius=3.0, halfWidth=2.0); ls.name = "ls"
     vdb.write(os.path.join(p, "ls.vdb"), grids=[ls])
 except Exception as e:
-    print("fuzz: no openvdb seeds:", e)
+    print("fuzz: no openvdb inputs:", e)
 PY
 
 # Third-party leaks on the libraries' own error paths (see the file for each); everything else fails.
@@ -138,15 +138,15 @@ export LSAN_OPTIONS="suppressions=$root/tests/fuzz/lsan.supp:print_suppressions=
 export ASAN_OPTIONS="allocator_may_return_null=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 failed=0
 for t in "${targets[@]}"; do
-  mkdir -p "$build/corpus/$t" "$seeds/$t"
-  # Inputs that once failed (tests/fuzz/regressions/TARGET/) are replayed with the seeds.
+  mkdir -p "$build/corpus/$t" "$inputs/$t"
+  # Inputs that once failed (tests/fuzz/regressions/TARGET/) are replayed with the others.
   regressions=()
   [ -d "$root/tests/fuzz/regressions/$t" ] && regressions=("$root/tests/fuzz/regressions/$t")
   log=$build/$t.log
   mode=(-max_total_time="$secs")
   case " ${SPLINEVDB_FUZZ_REPLAY:-} " in *" $t "*) mode=(-runs=0) ;; esac
-  if "$build/tests/fuzz/$t" "$build/corpus/$t" "$seeds/$t" "${regressions[@]}" "${mode[@]}" -timeout=20 \
-       ${SPLINEVDB_FUZZ_SEED:+-seed="$SPLINEVDB_FUZZ_SEED"} \
+  if "$build/tests/fuzz/$t" "$build/corpus/$t" "$inputs/$t" "${regressions[@]}" "${mode[@]}" -timeout=20 \
+       ${SPLINEVDB_FUZZ_RANDOM:+-seed="$SPLINEVDB_FUZZ_RANDOM"} \
        -rss_limit_mb=2560 -malloc_limit_mb=1048576 -max_len=65536 -print_final_stats=1 \
        -artifact_prefix="$build/artifacts/$t-" >"$log" 2>&1; then
     status=ok
@@ -155,7 +155,7 @@ for t in "${targets[@]}"; do
   fi
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   if [ "${mode[0]}" = -runs=0 ]; then
-    echo "fuzz: $t: $status, replayed its seeds and corpus only (log $log)"
+    echo "fuzz: $t: $status, replayed its inputs and corpus only (log $log)"
   else
     echo "fuzz: $t: $status, ${execs:-?} executions in ${secs} s (log $log)"
   fi
