@@ -91,8 +91,7 @@ int runBench(const BenchArgs& a)
     const std::string check = shellQuote(a.python) + " -c 'import matplotlib' >/dev/null 2>&1";
     if (script.empty()) {
         std::cerr << "splinevdb bench: plot_bench.py not found (looked in $SPLINEVDB_PLOT_SCRIPT, "
-                     "the executable's "
-                     "../share/splinevdb/ and ../tools/): no plots (CSV files in "
+                     "the executable's ../share/splinevdb/ and ../tools/): no plots (CSV files in "
                   << a.out << ")\n";
     } else if (std::system(check.c_str()) != 0) {
         std::cerr << "splinevdb bench: " << a.python
@@ -124,8 +123,8 @@ Action addBench(CLI::App& app)
                   "Extra .vdb files measured for speed, memory and build time")
         ->check(CLI::ExistingFile);
     c->add_option("--ct", args->ct,
-                  "Dense CT (npz, npy, nrrd, nifti, mha) for the Fig. 5 comparison "
-                  "(default: python3-imageio's stent.npz)")
+                  "Dense CT (npz, npy, nrrd, nifti, mha) for the Fig. 5 comparison (default: "
+                  "python3-imageio's stent.npz)")
         ->check(CLI::ExistingFile);
     c->add_option("--ct-iso", args->ctIso, "Iso value of the CT surface")->capture_default_str();
     c->add_flag("--no-ct", args->noCt, "Skip the CT (Fig. 5 and its speed rows)");

@@ -211,11 +211,10 @@ void addFileOptions(CLI::App* c, ConvertArgs& a)
     c->add_option("output", a.output,
                   "Output .vdb file, or .nvdb for NanoVDB (written atomically; never the input; "
                   "not with --list-series)");
-    c->add_option(
-        "--format", a.format,
-        "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5|vti (default: from the file "
-        "name; a directory is a "
-        "TIFF stack when it holds .tif files, else a DICOM series; a glob is a TIFF stack)");
+    c->add_option("--format", a.format,
+                  "Input format raw|npy|npz|nrrd|nifti|metaimage|tiff|dicom|hdf5|vti (default: "
+                  "from the file name; a directory is a TIFF stack when it holds .tif files, else "
+                  "a DICOM series; a glob is a TIFF stack)");
     c->add_option("--dims", a.dims, "Raw: samples along x,y,z, e.g. 256,256,128");
     c->add_option("--type", a.type, "Raw: element type u8|i8|u16|i16|u32|i32|f32|f64");
     c->add_option("--endian", a.endian, "Raw: byte order little|big (default little)");
@@ -290,25 +289,24 @@ void addValueOptions(CLI::App* c, ConvertArgs& a)
 void addOutputOptions(CLI::App* c, ConvertArgs& a)
 {
     c->add_flag("--half", a.half, "Save the values as 16-bit half floats");
-    c->add_option("--compression", a.compression,
-                  "auto|blosc|zip|none (default auto: blosc where a sample of the grid's leaves "
-                  "shrinks by 10% or more "
-                  "with it, else none; incompressible floats then cost no compression time)");
-    c->add_option("--coeff-compression", a.coeffCompression,
-                  "blosc|zip|none for the coefficient grid (default none: coefficients are "
-                  "incompressible floats, "
-                  "blosc saves about 5% of their size for a slower write and read)");
+    c->add_option(
+        "--compression", a.compression,
+        "auto|blosc|zip|none (default auto: blosc where a sample of the grid's leaves shrinks by "
+        "10% or more with it, else none; incompressible floats then cost no compression time)");
+    c->add_option(
+        "--coeff-compression", a.coeffCompression,
+        "blosc|zip|none for the coefficient grid (default none: coefficients are incompressible "
+        "floats, blosc saves about 5% of their size for a slower write and read)");
     c->add_flag("--coefficients", a.coefficients,
                 "Also store the sparse interpolating B-spline coefficient grid");
     c->add_option("--coeff-tolerance", a.coeffTolerance,
                   "Coefficient tolerance relative to the data range (default 1e-6)");
     c->add_flag("--nanovdb", a.nanovdb,
-                "Write NanoVDB (also chosen by OUT.nvdb): the grid, and the coefficients "
-                "with --coefficients (grid <name>_bspline_coeff); no file metadata");
+                "Write NanoVDB (also chosen by OUT.nvdb): the grid, and the coefficients with "
+                "--coefficients (grid <name>_bspline_coeff); no file metadata");
     c->add_option("--nanovdb-type", a.nanovdbType,
                   "NanoVDB values: float (exact; default), fp16 (16 bits per leaf range) or fpn "
-                  "(fewest bits within "
-                  "--nanovdb-tolerance)");
+                  "(fewest bits within --nanovdb-tolerance)");
     c->add_option("--nanovdb-tolerance", a.nanovdbTolerance,
                   "fpn: largest error relative to the grid's value range (default 1e-3)");
     c->add_flag(

@@ -46,9 +46,8 @@ void addRenderArgs(CLI::App& c, RenderArgs& a)
     c.add_option("--ambient", a.ambient, "Ambient term in [0,1] (default 0.12)");
     c.add_option("--tf", a.tf,
                  "Transfer function for dvr: a preset (fog, grey, ct-soft, ct-bone, ct-skin-bone, "
-                 "fire; on the data "
-                 "range) or a file: CSV lines value,r,g,b,a or a ParaView JSON colour map "
-                 "(absolute values)");
+                 "fire; on the data range) or a file: CSV lines value,r,g,b,a or a ParaView JSON "
+                 "colour map (absolute values)");
     c.add_option("--step", a.step, "March step in voxels (default 0.5)");
     c.add_option("--early-alpha", a.earlyAlpha,
                  "DVR: a ray stops once its opacity reaches this (default 0.995; above 1: never "
@@ -61,27 +60,23 @@ void addRenderArgs(CLI::App& c, RenderArgs& a)
         "else build them with it (default 1e-4: image differences below 8-bit steps)");
     c.add_option("--band", a.band,
                  "Level sets: rebuild a narrower band to this half-width in voxels before "
-                 "rendering, so the B-spline "
-                 "sees a true distance field (default 0 = as stored)");
+                 "rendering, so the B-spline sees a true distance field (default 0 = as stored)");
     c.add_flag("--full-coefficients", a.fullCoeff,
                "Build coefficients everywhere instead of only near the blocks the mode can see");
-    c.add_flag("--stats", a.stats,
-               "Print rays/s, samples per ray, fraction skipped and the wall time of every phase "
-               "of the process on "
-               "stderr (they sum to its wall time; measuring them costs nothing)");
+    c.add_flag(
+        "--stats", a.stats,
+        "Print rays/s, samples per ray, fraction skipped and the wall time of every phase of the "
+        "process on stderr (they sum to its wall time; measuring them costs nothing)");
     c.add_flag("--count-full-build", a.countFull,
                "With --stats: also count the leaves a coefficient build without region of interest "
-               "would compute "
-               "(an extra topology dilation, not timed in the phases)");
+               "would compute (an extra topology dilation, not timed in the phases)");
     c.add_option("--orbit", a.orbit,
                  "Render N frames turning the eye about the up axis through the look-at point (one "
-                 "turn); OUT gets "
-                 "a frame number: turn.png -> turn_0000.png ...; the grid, coefficients and skip "
-                 "mask are built once");
+                 "turn); OUT gets a frame number: turn.png -> turn_0000.png ...; the grid, "
+                 "coefficients and skip mask are built once");
     c.add_option("--camera-path", a.cameraPath,
                  "Render one frame per line of FILE: eye x y z, look-at x y z, up x y z, fov (10 "
-                 "numbers); OUT gets a "
-                 "frame number as with --orbit");
+                 "numbers); OUT gets a frame number as with --orbit");
     c.add_flag("--no-skip", a.noSkip,
                "Plain stepping over the whole field (no empty-space skipping)");
     c.add_flag("-q,--quiet", a.quiet, "No progress output");

@@ -91,11 +91,9 @@ void checkOrbitAxis(const RenderArgs& a, const RenderOptions& opt, const Camera&
     v.normalize();
     up.normalize();
     if (std::abs(v.dot(up)) > 1.0 - 1e-9)
-        throw Error(
-            a.out,
-            "--orbit: the eye lies on the orbit's axis (the up direction through the look-at "
-            "point), "
-            "so every frame would show the same view: give an --eye off that axis or another --up");
+        throw Error(a.out, "--orbit: the eye lies on the orbit's axis (the up direction through "
+                           "the look-at point), so every frame would show the same view: give an "
+                           "--eye off that axis or another --up");
 }
 
 /// The camera of frame @a k of @a count: on the orbit around the first camera's look-at point

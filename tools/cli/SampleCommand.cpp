@@ -26,8 +26,7 @@ void printStats(const ProbeReport& r)
 {
     std::fprintf(stderr,
                  "splinevdb sample: %zu points: read grid + coefficients %.3f s, parse %.3f s, "
-                 "sample %.3f s, "
-                 "print %.3f s\n",
+                 "sample %.3f s, print %.3f s\n",
                  r.points, r.readSeconds, r.parseSeconds, r.sampleSeconds, r.printSeconds);
 }
 
@@ -81,10 +80,9 @@ Action addSample(CLI::App& app)
         "value, gx, gy, gz if it ends in .npy (default: text on standard output)");
     c->add_option("--precision", args->precision,
                   "Evaluation precision float|double (default float)");
-    c->add_option(
-        "--coeff-tolerance", args->coeffTolerance,
-        "bspline-interp: reuse stored coefficients built with at most this relative tolerance, "
-        "else build them with it (default 1e-6)");
+    c->add_option("--coeff-tolerance", args->coeffTolerance,
+                  "bspline-interp: reuse stored coefficients built with at most this relative "
+                  "tolerance, else build them with it (default 1e-6)");
     c->add_flag("-q,--quiet", args->quiet, "No progress output");
     c->add_flag("--stats", args->stats,
                 "Print the wall time of reading, parsing, sampling and printing on stderr");

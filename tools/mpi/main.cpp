@@ -137,9 +137,8 @@ FileChoice chooseGrid(const cli::RenderArgs& a, RenderOptions& opt, ImageWriteOp
         throw Error(
             "--orbit and --camera-path are not supported by splinevdb-mpi: it renders one view");
     if (a.band > 0.0)
-        throw Error(
-            "--band is not supported by splinevdb-mpi: the level-set rebuild needs the whole band "
-            "(render the widened grid, or use splinevdb render)");
+        throw Error("--band is not supported by splinevdb-mpi: the level-set rebuild needs the "
+                    "whole band (render the widened grid, or use splinevdb render)");
     const VdbFileContents meta = readVdbMetadata(a.in);
     // The grid renderGrids would pick: the named one, or the first float grid that is not a
     // coefficient grid.
@@ -157,10 +156,11 @@ FileChoice chooseGrid(const cli::RenderArgs& a, RenderOptions& opt, ImageWriteOp
             const auto hi =
                 g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
             if (!lo || !hi)
-                throw Error(a.in, "grid '" + f.gridName
-                                      + "' has no bounding box statistics (file_bbox_min/max): "
-                                        "expected a file written with grid statistics (splinevdb "
-                                        "convert writes them)");
+                throw Error(
+                    a.in,
+                    "grid '" + f.gridName
+                        + "' has no bounding box statistics (file_bbox_min/max): expected a file "
+                          "written with grid statistics (splinevdb convert writes them)");
             f.activeBox =
                 openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
             break;
